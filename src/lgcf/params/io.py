@@ -1,0 +1,38 @@
+"""TOML load/save of :class:`FacilityParams` (partial files override the defaults)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import tomllib
+from pathlib import Path
+
+import tomli_w
+
+from .schema import FacilityParams, ParameterError
+
+
+def load_params(path: str | os.PathLike) -> FacilityParams:
+    """Read a TOML file; keys not given keep the paper's defaults. Raises ParameterError naming the field."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ParameterError(f"{p}: no such file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"{p}: not valid TOML ({exc})") from None
+    try:
+        return FacilityParams.from_dict(data)
+    except ParameterError as exc:
+        raise ParameterError(f"{p}: {exc}") from None
+
+
+def save_params(params: FacilityParams, path: str | os.PathLike) -> Path:
+    """Write all parameters as TOML, atomically (temporary file, then rename)."""
+    p = Path(path)
+    text = tomli_w.dumps(params.to_dict())
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    os.replace(tmp, p)
+    return p

@@ -1,0 +1,349 @@
+"""Frozen parameter dataclasses with the paper's values as defaults (Table 1, Table 2, Eq. 34, Sec. 2.1, 4.1).
+
+Every numeric field declares its allowed range in its metadata; construction validates type, finiteness and
+range and raises :class:`ParameterError` naming the field, so a bad TOML file never yields a half-built object.
+All values are SI (m, s, kg, rad, V, A, N m); the only non-SI field, ``rated_speed_rpm``, is the paper's
+nameplate value and is converted by :attr:`MotorParams.rated_speed_radps`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from ..errors import LgcfError
+
+INF = math.inf
+
+
+class ParameterError(LgcfError):
+    """A parameter has the wrong type, is not finite, is out of range, or is unknown."""
+
+
+def num(default, lo=-INF, hi=INF, *, unit="", lo_open=False, hi_open=False, integer=False):
+    """A numeric dataclass field with an allowed range ``lo <= x <= hi`` (open ends where flagged)."""
+    meta = {"lo": lo, "hi": hi, "unit": unit, "lo_open": lo_open, "hi_open": hi_open, "integer": integer}
+    return field(default=default, metadata=meta)
+
+
+def vec(default, lo=-INF, hi=INF, *, unit="", length=None):
+    """A tuple-of-floats field; every entry must lie in ``[lo, hi]``."""
+    meta = {"lo": lo, "hi": hi, "unit": unit, "vector": True, "length": length or len(default)}
+    return field(default=tuple(default), metadata=meta)
+
+
+def sub(factory):
+    """A nested parameter block."""
+    return field(default_factory=factory)
+
+
+def _range_text(m) -> str:
+    lo = "-inf" if m["lo"] == -INF else repr(m["lo"])
+    hi = "inf" if m["hi"] == INF else repr(m["hi"])
+    left = "(" if m.get("lo_open") or m["lo"] == -INF else "["
+    right = ")" if m.get("hi_open") or m["hi"] == INF else "]"
+    kind = "an integer" if m.get("integer") else "a number"
+    unit = f" {m['unit']}" if m.get("unit") else ""
+    return f"{kind} in {left}{lo}, {hi}{right}{unit}"
+
+
+def _check_scalar(name: str, value, m):
+    integer = m.get("integer", False)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterError(f"{name} = {value!r}: wrong type, must be {_range_text(m)}")
+    if integer and not float(value).is_integer():
+        raise ParameterError(f"{name} = {value!r}: must be {_range_text(m)}")
+    value = int(value) if integer else float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{name} = {value!r}: not finite, must be {_range_text(m)}")
+    lo, hi = m["lo"], m["hi"]
+    below = value <= lo if m.get("lo_open") else value < lo
+    above = value >= hi if m.get("hi_open") else value > hi
+    if below or above:
+        raise ParameterError(f"{name} = {value!r}: out of range, must be {_range_text(m)}")
+    return value
+
+
+def validate(obj, prefix: str = "") -> None:
+    """Check every field of a parameter dataclass; normalise ints/floats in place (frozen-safe)."""
+    for f in fields(obj):
+        name = f"{prefix}{f.name}"
+        value = getattr(obj, f.name)
+        m = f.metadata
+        if "lo" not in m:
+            if not isinstance(value, Params):
+                raise ParameterError(f"{name} = {value!r}: must be a table of parameters")
+            continue
+        if m.get("vector"):
+            if not isinstance(value, list | tuple) or len(value) != m["length"]:
+                raise ParameterError(f"{name} = {value!r}: must be a list of {m['length']} numbers")
+            clean = tuple(_check_scalar(f"{name}[{i}]", v, m) for i, v in enumerate(value))
+        else:
+            clean = _check_scalar(name, value, m)
+        object.__setattr__(obj, f.name, clean)
+
+
+class Params:
+    """Mixin: validation on construction, conversion to/from nested dicts with unknown-key checks."""
+
+    def __post_init__(self):
+        validate(self)
+        self._post_validate("")
+
+    def to_dict(self) -> dict:
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = v.to_dict() if isinstance(v, Params) else (list(v) if isinstance(v, tuple) else v)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict, prefix: str = "", base=None):
+        """Build from a (partial) nested dict; missing keys keep the defaults of ``base`` (or the class)."""
+        if not isinstance(data, dict):
+            raise ParameterError(f"{prefix.rstrip('.') or 'parameters'}: must be a table, got {data!r}")
+        base = base if base is not None else cls()
+        known = {f.name: f for f in fields(cls)}
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise ParameterError(
+                f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(known))})"
+            )
+        kwargs = {}
+        for name, f in known.items():
+            current = getattr(base, name)
+            if name not in data:
+                kwargs[name] = current
+            elif isinstance(current, Params):
+                kwargs[name] = type(current).from_dict(data[name], f"{prefix}{name}.", current)
+            else:
+                kwargs[name] = data[name]
+        obj = cls.__new__(cls)
+        for k, v in kwargs.items():
+            object.__setattr__(obj, k, v)
+        validate(obj, prefix)
+        obj._post_validate(prefix)
+        return obj
+
+    def _post_validate(self, prefix: str) -> None:
+        """Cross-field checks; override where fields constrain each other."""
+
+
+@dataclass(frozen=True)
+class MotorParams(Params):
+    """One surface-mounted PMSM (Table 1). Defaults: crane motor x."""
+
+    dc_bus_v: float = num(380.0, 0, INF, unit="V", lo_open=True)
+    rated_current_a: float = num(63.0, 0, INF, unit="A", lo_open=True)
+    inductance_h: float = num(0.0083, 0, INF, unit="H", lo_open=True)
+    resistance_ohm: float = num(0.376, 0, INF, unit="ohm", lo_open=True)
+    flux_wb: float = num(0.9720, 0, INF, unit="Wb", lo_open=True)
+    inertia_kgm2: float = num(0.2026, 0, INF, unit="kg m^2", lo_open=True)
+    pole_pairs: int = num(1, 1, 64, integer=True)
+    damping_nms: float = num(0.00464, 0, INF, unit="N m s/rad")
+    rated_speed_rpm: float = num(2500.0, 0, INF, unit="rpm", lo_open=True)
+    rated_torque_nm: float = num(123.0, 0, INF, unit="N m", lo_open=True)
+
+    @property
+    def rated_speed_radps(self) -> float:
+        """Rated mechanical speed in rad/s."""
+        return self.rated_speed_rpm * 2 * math.pi / 60
+
+    @property
+    def current_limit_a(self) -> float:
+        """Stator current magnitude limit sqrt(2) I_N of Eq. 7, A."""
+        return math.sqrt(2) * self.rated_current_a
+
+    @property
+    def voltage_limit_v(self) -> float:
+        """Stator voltage magnitude limit Udc/sqrt(3) of Eq. 7, V."""
+        return self.dc_bus_v / math.sqrt(3)
+
+    @property
+    def torque_constant_nm_per_a(self) -> float:
+        """k_t = 1.5 P_n psi_f, N m per A of i_q."""
+        return 1.5 * self.pole_pairs * self.flux_wb
+
+
+def crane_motor() -> MotorParams:
+    """Table 1, motors x (1-4)."""
+    return MotorParams()
+
+
+def trolley_motor() -> MotorParams:
+    """Table 1, motors y (1, 2)."""
+    return MotorParams(
+        rated_current_a=20.0, inductance_h=0.0024, resistance_ohm=0.369, flux_wb=0.8815,
+        inertia_kgm2=0.0182, damping_nms=0.003, rated_torque_nm=37.4,
+    )
+
+
+@dataclass(frozen=True)
+class AxisParams(Params):
+    """One moving axis (crane = X, trolley = Y) with its drive train and controller limits (Sec. 2.1, Eq. 17-18).
+
+    ``speed_limit_mps``, ``accel_limit_mps2`` and ``travel_m`` are the position-loop constraints of Eq. 17-18;
+    they default to the paper's stated values, not to the derived ones (see :mod:`lgcf.params.derived`).
+    """
+
+    mass_kg: float = num(12000.0, 0, INF, unit="kg", lo_open=True)
+    n_motors: int = num(4, 1, 16, integer=True)
+    wheel_radius_m: float = num(0.2, 0, INF, unit="m", lo_open=True)
+    gear_ratio: float = num(10.0, 0, INF, lo_open=True)
+    rolling_friction: float = num(0.05, 0, 1)
+    design_speed_mps: float = num(5.0, 0, INF, unit="m/s", lo_open=True)
+    travel_m: float = num(40.0, 0, INF, unit="m", lo_open=True)
+    speed_limit_mps: float = num(5.0, 0, INF, unit="m/s", lo_open=True)
+    accel_limit_mps2: float = num(1.558, 0, INF, unit="m/s^2", lo_open=True)
+    motor: MotorParams = sub(crane_motor)
+
+
+def crane_axis() -> AxisParams:
+    return AxisParams()
+
+
+def trolley_axis() -> AxisParams:
+    return AxisParams(
+        mass_kg=2000.0, n_motors=2, design_speed_mps=3.5, travel_m=10.0, speed_limit_mps=3.5,
+        accel_limit_mps2=2.608, motor=trolley_motor(),
+    )
+
+
+@dataclass(frozen=True)
+class MPCParams(Params):
+    """Position-loop MPC of Eq. 19 (Table 2). Defaults: crane."""
+
+    prediction_horizon: int = num(12, 1, 200, integer=True)
+    control_horizon: int = num(2, 1, 200, integer=True)
+    q_state: tuple = vec((1e-5, 1e-5), 0, INF)
+    q_output: float = num(10000.0, 0, INF, lo_open=True)
+    r_input: float = num(0.08, 0, INF, lo_open=True)
+
+    def _post_validate(self, prefix):
+        if self.control_horizon > self.prediction_horizon:
+            raise ParameterError(
+                f"{prefix}control_horizon = {self.control_horizon}: out of range, must be an integer in "
+                f"[1, prediction_horizon = {self.prediction_horizon}]"
+            )
+
+
+@dataclass(frozen=True)
+class LQIParams(Params):
+    """LQI weights of Eq. 34 on [e, v(k-1), integral of e]. Defaults: crane."""
+
+    q: tuple = vec((40000.0, 1e-5, 1.0), 0, INF)
+    r: float = num(0.1, 0, INF, lo_open=True)
+
+
+@dataclass(frozen=True)
+class PIParams(Params):
+    """Position-loop PI: v_cmd = v_ff + kp e + ki integral(e) with clamping anti-windup.
+
+    Defaults are from a documented rule (see :mod:`lgcf.position.pi`): a crossover of ``kp`` rad/s on the
+    integrating axis and the integral corner a decade below it.
+    """
+
+    kp_per_s: float = num(4.0, 0, INF, unit="1/s", lo_open=True)
+    ki_per_s2: float = num(0.4, 0, INF, unit="1/s^2")
+
+
+@dataclass(frozen=True)
+class AxisLoopParams(Params):
+    """Controller tuning of one axis."""
+
+    mpc: MPCParams = sub(MPCParams)
+    lqi: LQIParams = sub(LQIParams)
+    pi: PIParams = sub(PIParams)
+
+
+def crane_loop() -> AxisLoopParams:
+    return AxisLoopParams()
+
+
+def trolley_loop() -> AxisLoopParams:
+    return AxisLoopParams(mpc=MPCParams(prediction_horizon=6), lqi=LQIParams(q=(10000.0, 1e-5, 1.0)))
+
+
+@dataclass(frozen=True)
+class PositionLoopParams(Params):
+    """Position loop (Sec. 2.2, 4.2): sampling time, per-axis tuning, kinematic speed-loop model.
+
+    ``speed_loop_tau_s`` is the first-order lag used for the speed loop at kinematic fidelity; 0 means ideal
+    (the axis speed equals the command of Eq. 13-14 at once).
+    """
+
+    Ts: float = num(0.005, 0, 1, unit="s", lo_open=True)
+    speed_loop_tau_s: float = num(0.0, 0, 10, unit="s")
+    crane: AxisLoopParams = sub(crane_loop)
+    trolley: AxisLoopParams = sub(trolley_loop)
+
+
+@dataclass(frozen=True)
+class SensorParams(Params):
+    """Sensors of Sec. 2.1 and 4.1: noise standard deviations, sampling periods and delays."""
+
+    drive_period_s: float = num(1e-4, 0, 1, unit="s", lo_open=True)
+    encoder_bits: int = num(17, 1, 32, integer=True)
+    encoder_angle_noise_rad: float = num(math.radians(0.001), 0, 1, unit="rad")
+    encoder_speed_noise_radps: float = num(0.2, 0, INF, unit="rad/s")
+    current_noise_a: float = num(0.2, 0, INF, unit="A")
+    drive_delay_samples: int = num(1, 0, 100, integer=True)
+    scale_period_s: float = num(1e-3, 0, 1, unit="s", lo_open=True)
+    scale_noise_m: float = num(1e-5, 0, 1, unit="m")
+    vision_period_s: float = num(0.05, 0, 10, unit="s", lo_open=True)
+    vision_noise_m: float = num(0.01, 0, 10, unit="m")
+    vision_delay_samples: int = num(1, 0, 100, integer=True)
+
+
+@dataclass(frozen=True)
+class RoverParams(Params):
+    """The crewed lunar rover and the cable (Sec. 4.1, Eq. 35-40)."""
+
+    max_speed_mps: float = num(4.0, 0, INF, unit="m/s", lo_open=True)
+    max_accel_mps2: float = num(1.0, 0, INF, unit="m/s^2", lo_open=True)
+    accel_snr_db: float = num(20.0, -INF, INF, unit="dB")
+    cable_height_m: float = num(10.0, 0, INF, unit="m", lo_open=True)
+    compensated_fraction: float = num(5 / 6, 0, 1, lo_open=True)
+    drawbar_pull_factor: float = num(0.8, 0, INF, lo_open=True)
+    wheel_load_fraction: float = num(1 / 6, 0, 1, lo_open=True)
+
+
+@dataclass(frozen=True)
+class FacilityParams(Params):
+    """Everything lgcf needs: both axes, the position loop, the sensors and the rover."""
+
+    gravity_mps2: float = num(9.81, 0, INF, unit="m/s^2", lo_open=True)
+    crane: AxisParams = sub(crane_axis)
+    trolley: AxisParams = sub(trolley_axis)
+    position_loop: PositionLoopParams = sub(PositionLoopParams)
+    sensors: SensorParams = sub(SensorParams)
+    rover: RoverParams = sub(RoverParams)
+
+    def axis(self, name: str) -> AxisParams:
+        """The axis called ``crane`` or ``trolley``."""
+        return getattr(self, _axis_name(name))
+
+    def loop(self, name: str) -> AxisLoopParams:
+        """Controller tuning of the axis called ``crane`` or ``trolley``."""
+        return getattr(self.position_loop, _axis_name(name))
+
+
+AXES = ("crane", "trolley")
+
+
+def _axis_name(name: str) -> str:
+    if name not in AXES:
+        raise ParameterError(f"axis = {name!r}: must be one of {', '.join(AXES)}")
+    return name
+
+
+def with_values(params: Params, values: dict):
+    """A copy of ``params`` with dotted-path overrides, e.g. ``{"crane.mass_kg": 14000.0}``; validated."""
+    data = {}
+    for path, v in values.items():
+        node = data
+        *head, last = path.split(".")
+        for key in head:
+            node = node.setdefault(key, {})
+        node[last] = v
+    return type(params).from_dict(data, base=params)

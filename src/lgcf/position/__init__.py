@@ -1,0 +1,1 @@
+"""Position loop (Eq. 11-34): incremental model, controller interface, PI, LQI, MPC and explicit MPC."""

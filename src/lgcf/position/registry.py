@@ -1,0 +1,29 @@
+"""Position controllers by name: ``make_controller(name, params, axis)`` for the simulation and the CLI."""
+
+from __future__ import annotations
+
+from ..errors import LgcfError
+from ..params import FacilityParams
+from .base import PositionController
+from .lqi import LQIController
+from .pi import PIController
+
+
+def _pi(params: FacilityParams, axis: str) -> PositionController:
+    return PIController(params.axis(axis), params.position_loop.Ts, params.loop(axis).pi)
+
+
+def _lqi(params: FacilityParams, axis: str) -> PositionController:
+    return LQIController(params.axis(axis), params.position_loop.Ts, params.loop(axis).lqi)
+
+
+CONTROLLERS = {"pi": _pi, "lqi": _lqi}
+
+
+def make_controller(name: str, params: FacilityParams, axis: str) -> PositionController:
+    """A fresh controller ``name`` (one of :data:`CONTROLLERS`) for ``axis`` (crane or trolley)."""
+    try:
+        factory = CONTROLLERS[name]
+    except KeyError:
+        raise LgcfError(f"controller = {name!r}: must be one of {', '.join(CONTROLLERS)}") from None
+    return factory(params, axis)

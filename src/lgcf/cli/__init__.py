@@ -41,6 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     except LgcfError as exc:
         print(f"lgcf: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        return 0
     except KeyboardInterrupt:
         print("lgcf: interrupted", file=sys.stderr)
         return 130

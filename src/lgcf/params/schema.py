@@ -32,6 +32,11 @@ def vec(default, lo=-INF, hi=INF, *, unit="", length=None):
     return field(default=tuple(default), metadata=meta)
 
 
+def choice(default, choices):
+    """A string field restricted to ``choices``."""
+    return field(default=default, metadata={"choices": tuple(choices)})
+
+
 def sub(factory):
     """A nested parameter block."""
     return field(default_factory=factory)
@@ -70,6 +75,10 @@ def validate(obj, prefix: str = "") -> None:
         name = f"{prefix}{f.name}"
         value = getattr(obj, f.name)
         m = f.metadata
+        if "choices" in m:
+            if value not in m["choices"]:
+                raise ParameterError(f"{name} = {value!r}: must be one of {', '.join(m['choices'])}")
+            continue
         if "lo" not in m:
             if not isinstance(value, Params):
                 raise ParameterError(f"{name} = {value!r}: must be a table of parameters")
@@ -218,6 +227,11 @@ class MPCParams(Params):
     q_state: tuple = vec((1e-5, 1e-5), 0, INF)
     q_output: float = num(10000.0, 0, INF, lo_open=True)
     r_input: float = num(0.08, 0, INF, lo_open=True)
+    # Formulation options of the condensed QP (lgcf.position.formulation, docs/empc.md):
+    tail: str = choice("lqr", ("lqr", "block"))
+    state_limits: str = choice("soft", ("soft", "hard", "none"))
+    tail_input_limits: str = choice("none", ("soft", "hard", "none"))
+    soft_penalty: float = num(1e6, 0, INF, lo_open=True)
 
     def _post_validate(self, prefix):
         if self.control_horizon > self.prediction_horizon:

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import os
-import tempfile
 import tomllib
 from pathlib import Path
 
 import tomli_w
 
+from ..fileio import atomic_write_text
 from .schema import FacilityParams, ParameterError
 
 
@@ -29,10 +29,4 @@ def load_params(path: str | os.PathLike) -> FacilityParams:
 
 def save_params(params: FacilityParams, path: str | os.PathLike) -> Path:
     """Write all parameters as TOML, atomically (temporary file, then rename)."""
-    p = Path(path)
-    text = tomli_w.dumps(params.to_dict())
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.replace(tmp, p)
-    return p
+    return atomic_write_text(path, tomli_w.dumps(params.to_dict()))

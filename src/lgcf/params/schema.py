@@ -112,14 +112,14 @@ class Params:
         if not isinstance(data, dict):
             raise ParameterError(f"{prefix.rstrip('.') or 'parameters'}: must be a table, got {data!r}")
         base = base if base is not None else cls()
-        known = {f.name: f for f in fields(cls)}
+        known = [f.name for f in fields(cls)]
         unknown = sorted(set(data) - set(known))
         if unknown:
             raise ParameterError(
                 f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(known))})"
             )
         kwargs = {}
-        for name, f in known.items():
+        for name in known:
             current = getattr(base, name)
             if name not in data:
                 kwargs[name] = current
@@ -310,6 +310,26 @@ class SensorParams(Params):
 
 
 @dataclass(frozen=True)
+class DriveParams(Params):
+    """Inner loops and drive-train details of Sec. 2 / Fig. 3 that the paper leaves open (see docs/drive.md).
+
+    The PWM carrier period equals ``SensorParams.drive_period_s`` (10 kHz, one update per carrier period).
+    Gains follow from the bandwidths by the rule in :mod:`lgcf.drive.tuning`. ``field_weakening`` is 1 (on)
+    or 0 (off: i_d* = 0 at every speed). ``adhesion_scale`` multiplies mu_j of Eq. 8 (1 = dry rail).
+    """
+
+    current_bandwidth_radps: float = num(2 * math.pi * 300.0, 0, INF, unit="rad/s", lo_open=True)
+    speed_bandwidth_radps: float = num(2 * math.pi * 10.0, 0, INF, unit="rad/s", lo_open=True)
+    speed_integral_ratio: float = num(0.25, 0, 1)
+    field_weakening: int = num(1, 0, 1, integer=True)
+    voltage_margin: float = num(0.95, 0.5, 1)
+    current_limit_margin: float = num(0.98, 0.5, 1)
+    dead_time_s: float = num(0.0, 0, 1e-5, unit="s")
+    friction_smoothing_mps: float = num(0.01, 0, 1, unit="m/s", lo_open=True)
+    adhesion_scale: float = num(1.0, 0, 10, lo_open=True)
+
+
+@dataclass(frozen=True)
 class RoverParams(Params):
     """The crewed lunar rover and the cable (Sec. 4.1, Eq. 35-40)."""
 
@@ -331,6 +351,7 @@ class FacilityParams(Params):
     trolley: AxisParams = sub(trolley_axis)
     position_loop: PositionLoopParams = sub(PositionLoopParams)
     sensors: SensorParams = sub(SensorParams)
+    drive: DriveParams = sub(DriveParams)
     rover: RoverParams = sub(RoverParams)
 
     def axis(self, name: str) -> AxisParams:

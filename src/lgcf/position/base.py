@@ -20,6 +20,7 @@ class PositionController(ABC):
         self.axis = axis
         self.Ts = Ts
 
+    @abstractmethod
     def reset(self) -> None:
         """Forget all internal state (call before a new run)."""
 

@@ -25,11 +25,13 @@ def incremental_model(Ts: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def braking_speed_limit(distance_m: float, accel_limit: float, Ts: float) -> float:
     """Largest speed (m/s, >= 0) from which the discrete axis can stop within ``distance_m``.
 
-    With X(k+1) = X(k) + v(k) Ts and the speed falling by accel_limit*Ts per step, starting at v the axis
-    travels v (v + a Ts) / (2 a) before standstill; solving for v gives the bound.
+    With X(k+1) = X(k) + v(k) Ts and the speed falling by a Ts per step, starting at v the axis travels
+    at most v (v + a Ts) / (2 a) + a Ts^2 / 8 before standstill (exact when v is a multiple of a Ts, the
+    last term covers the partial final step); solving for v gives the bound. The bound is invariant:
+    from v = bound(d) one step of full deceleration reaches v - a Ts = bound(d - v Ts).
     """
-    d = max(distance_m, 0.0)
     aT = accel_limit * Ts
+    d = max(distance_m - aT * Ts / 8.0, 0.0)
     return 0.5 * (-aT + math.sqrt(aT * aT + 8.0 * accel_limit * d))
 
 

@@ -1,0 +1,64 @@
+"""Results container: signals, metadata and metrics of one run; saved as a versioned ``.npz`` (open format:
+a zip of ``.npy`` arrays plus a JSON string ``meta``), loadable with :func:`load_result`, exportable to CSV.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LgcfError
+from ..fileio import atomic_write
+
+FORMAT_VERSION = 1
+
+
+@dataclass
+class SimulationResult:
+    """One simulated run. ``signals`` are 1-D arrays on the time base ``signals['t_s']`` (SI units in the
+    names); ``meta`` holds path, controller, fidelity, seed, parameters and versions; ``metrics`` the summary."""
+
+    signals: dict[str, np.ndarray]
+    meta: dict
+    metrics: dict = field(default_factory=dict)
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write ``path`` (.npz) atomically."""
+        payload = {"format_version": FORMAT_VERSION, "meta": self.meta, "metrics": self.metrics}
+        arrays = {f"signal__{k}": np.asarray(v) for k, v in self.signals.items()}
+
+        def write(tmp):
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, meta=np.array(json.dumps(payload)), **arrays)
+
+        return atomic_write(Path(path), write)
+
+    def to_csv(self, path: str | os.PathLike) -> Path:
+        """All signals as columns of a CSV file (header = signal names)."""
+        names = list(self.signals)
+        table = np.column_stack([np.asarray(self.signals[n], dtype=float) for n in names])
+        return atomic_write(
+            Path(path), lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="")
+        )
+
+
+def load_result(path: str | os.PathLike) -> SimulationResult:
+    """Read a file written by :meth:`SimulationResult.save`; a wrong or corrupt file raises LgcfError."""
+    p = Path(path)
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            payload = json.loads(str(data["meta"]))
+            signals = {k[len("signal__"):]: data[k] for k in data.files if k.startswith("signal__")}
+    except FileNotFoundError:
+        raise LgcfError(f"{p}: no such file") from None
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        raise LgcfError(f"{p}: not an lgcf results file ({exc})") from None
+    version = payload.get("format_version")
+    if version != FORMAT_VERSION:
+        raise LgcfError(f"{p}: results format_version = {version!r}, this lgcf reads {FORMAT_VERSION}")
+    return SimulationResult(signals, payload["meta"], payload.get("metrics", {}))

@@ -10,9 +10,9 @@ import argparse
 import sys
 
 from ..errors import LgcfError
-from . import info
+from . import info, simulate
 
-COMMANDS = (info,)
+COMMANDS = (info, simulate)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,7 +46,3 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("lgcf: interrupted", file=sys.stderr)
         return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())

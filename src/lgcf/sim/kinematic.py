@@ -4,7 +4,10 @@ Per step k (t = k Ts): the loop holds the newest delayed vision sample of the ro
 reference, reads the axis position from the magnetic scale (Gaussian noise ``scale_noise_m``), asks the
 axis's position controller for v(k) (Eq. 13-14), clips it with :func:`limit_speed_command` (acceleration,
 speed, braking distance to the end of travel; Eq. 17-18) and advances the axis through the speed loop
-(ideal, or a first-order lag ``speed_loop_tau_s``; :func:`lag_step`).
+(ideal, or a first-order lag ``speed_loop_tau_s``; :func:`lag_step`). The braking bound is evaluated on the
+commanded position (the running sum of v Ts from the start), not on the noisy scale reading: near the end
+of travel the bound is steep (v ~ sqrt(2 a d)), so 10 um of noise would otherwise demand speed jumps beyond
+the acceleration limit.
 """
 
 from __future__ import annotations
@@ -38,12 +41,14 @@ def simulate_kinematic(path, controllers: dict[str, PositionController], params:
         speed = np.empty(n)
         cmd = np.empty(n)
         x, v, v_prev = float(rover[name][0]), 0.0, 0.0
+        x_cmd = x
         r, noise = ref[name], scale_noise[i]
         for k in range(n):
             pos[k], speed[k] = x, v
             x_meas = x + noise[k]
-            v_cmd = limit_speed_command(ctrl.step(x_meas, v_prev, float(r[k])), v_prev, x_meas, axis, Ts)
+            v_cmd = limit_speed_command(ctrl.step(x_meas, v_prev, float(r[k])), v_prev, x_cmd, axis, Ts)
             cmd[k] = v_cmd
+            x_cmd += v_cmd * Ts
             x, v = lag_step(x, v, v_cmd, Ts, tau)
             v_prev = v_cmd
         sig[f"{name}_position_m"] = pos

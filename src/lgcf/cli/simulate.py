@@ -1,0 +1,49 @@
+"""``lgcf simulate``: both axes on a desired path with one position controller; figure, results, summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..analysis.figures import plot_runs
+from ..position.registry import CONTROLLERS
+from ..sim.api import FIDELITIES, simulate
+from .common import add_config_option, params_from_args, print_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("simulate", help="simulate the position loop of both axes on a path")
+    p.add_argument("--path", default="1", metavar="{1,2,3,4,FILE.csv}", help="built-in path or CSV (t,x,y)")
+    p.add_argument("--controller", default="pi", choices=list(CONTROLLERS))
+    p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES))
+    p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
+    add_config_option(p)
+    p.add_argument("--out", default="out", metavar="DIR", help="output directory (default ./out)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    params = params_from_args(args)
+    result = simulate(args.path, args.controller, args.fidelity, params, args.seed)
+    path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem
+    stem = f"simulate_{path_tag}_{args.controller}_{args.fidelity}_seed{args.seed}"
+    out = Path(args.out)
+    files = {
+        "figure": str(out / f"{stem}.png"),
+        "results": str(out / f"{stem}.npz"),
+    }
+    plot_runs({args.controller: result.signals}, files["figure"], title=f"{result.meta['path']}, {args.controller}")
+    result.save(files["results"])
+    m = result.metrics
+    if args.json:
+        print_json({**m, "files": files, "path": result.meta["path"], "controller": args.controller})
+        return 0
+    print(f"path {result.meta['path']}, controller {args.controller}, fidelity {args.fidelity}, seed {args.seed}")
+    for axis in ("crane", "trolley"):
+        a = m[axis]
+        print(f"  {axis:8s} max dP {a['max_error_m']:.4f} m  RMS {a['rms_error_m']:.4f} m  "
+              f"peak v {a['peak_speed_mps']:.3f} m/s  violations {sum(a['violations'].values())}")
+    print(f"  combined max dP {m['max_error_m']:.4f} m  RMS {m['rms_error_m']:.4f} m  "
+          f"eps_h {m['eps_h']:.4f}  eps_v {m['eps_v']:.2e}  violations {m['constraint_violations']}")
+    print(f"  wrote {files['figure']} and {files['results']}")
+    return 0

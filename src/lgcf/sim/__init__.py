@@ -1,0 +1,1 @@
+"""Simulation engine: closed-loop runs of both axes and their results container."""

@@ -118,8 +118,9 @@ def test_load_path_dispatch(tmp_path):
             load_path(bad)
 
 
-def test_plot_writes_a_png(tmp_path):
-    out = plot_path(builtin_path(4, seed=0), tmp_path / "p4.png")
+@pytest.mark.parametrize("number", [1, 4])  # a single-axis and a two-axis path
+def test_plot_writes_a_png(tmp_path, number):
+    out = plot_path(builtin_path(number, seed=0), tmp_path / "p.png")
     data = Path(out).read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["p4.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.png"]

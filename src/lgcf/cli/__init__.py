@@ -10,9 +10,9 @@ import argparse
 import sys
 
 from ..errors import LgcfError
-from . import info, simulate
+from . import info, reproduce, simulate
 
-COMMANDS = (info, simulate)
+COMMANDS = (info, simulate, reproduce)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -15,6 +15,14 @@ from .results import SimulationResult
 FIDELITIES = ("kinematic",)
 
 
+def check_run_args(fidelity: str, seed) -> None:
+    """Refuse an unknown fidelity or a seed that is not an integer >= 0."""
+    if fidelity not in FIDELITIES:
+        raise LgcfError(f"fidelity = {fidelity!r}: must be one of {', '.join(FIDELITIES)}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise LgcfError(f"seed = {seed!r}: must be an integer >= 0")
+
+
 def simulate(
     path: str | int | DesiredPath = 1,
     controller: str = "pi",
@@ -25,10 +33,7 @@ def simulate(
     """Simulate both axes following ``path`` (1-4, a CSV file name, or a DesiredPath) with the named
     position controller on every axis; ``seed`` drives the path noise and every sensor."""
     params = params or FacilityParams()
-    if fidelity not in FIDELITIES:
-        raise LgcfError(f"fidelity = {fidelity!r}: must be one of {', '.join(FIDELITIES)}")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise LgcfError(f"seed = {seed!r}: must be an integer >= 0")
+    check_run_args(fidelity, seed)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
     signals = simulate_kinematic(desired, controllers, params, seed)

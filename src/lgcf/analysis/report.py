@@ -1,0 +1,133 @@
+"""Results table, the paper's claims checked against it, and the report (Markdown, self-contained HTML)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+
+from ..fileio import atomic_write_text
+
+# The paper's claims (Sec. 5, Eq. 41-42, Conclusions) that a reproduction can measure.
+PAPER_MAX_ERROR_M = 0.2
+PAPER_EPS_H = 0.125
+PAPER_EPS_V = 0.00045
+
+COLUMNS = (
+    ("path", "path", "{}"), ("controller", "controller", "{}"),
+    ("crane_max_error_m", "max dP_x (m)", "{:.4f}"), ("crane_rms_error_m", "RMS dP_x (m)", "{:.4f}"),
+    ("trolley_max_error_m", "max dP_y (m)", "{:.4f}"), ("trolley_rms_error_m", "RMS dP_y (m)", "{:.4f}"),
+    ("max_error_m", "max dP (m)", "{:.4f}"), ("rms_error_m", "RMS dP (m)", "{:.4f}"),
+    ("eps_h", "eps_h", "{:.4f}"), ("eps_v", "eps_v", "{:.2e}"),
+    ("crane_peak_speed_mps", "peak v_x (m/s)", "{:.3f}"), ("trolley_peak_speed_mps", "peak v_y (m/s)", "{:.3f}"),
+    ("crane_peak_accel_mps2", "peak a_x (m/s^2)", "{:.3f}"), ("trolley_peak_accel_mps2", "peak a_y (m/s^2)", "{:.3f}"),
+    ("peak_motor_current_a", "peak motor current (A)", "{:.1f}"),
+    ("constraint_violations", "violations", "{}"),
+)
+
+
+def results_table(runs: dict) -> list[dict]:
+    """One flat row per (path, controller) run from its metrics."""
+    rows = []
+    for (path, controller), result in sorted(runs.items()):
+        m = result.metrics
+        row = {"path": path, "controller": controller}
+        for axis in ("crane", "trolley"):
+            for key in ("max_error_m", "rms_error_m", "peak_speed_mps", "peak_accel_mps2"):
+                row[f"{axis}_{key}"] = m[axis][key]
+        for key in ("max_error_m", "rms_error_m", "eps_h", "eps_v", "constraint_violations"):
+            row[key] = m[key]
+        row["peak_motor_current_a"] = m.get("peak_motor_current_a")
+        row.update({k: v for k, v in m.items() if k.startswith("n_regions")})
+        rows.append(row)
+    return rows
+
+
+def claims(rows: list[dict], controllers) -> list[dict]:
+    """Each checkable claim of the paper: what it says, what was measured, whether it holds."""
+    by = {(r["path"], r["controller"]): r for r in rows}
+    paths = sorted({r["path"] for r in rows})
+    best = "empc" if "empc" in controllers else controllers[-1]
+    out = []
+    worst = max(by[(p, best)]["max_error_m"] for p in paths)
+    out.append({"claim": f"{best} max dP < {PAPER_MAX_ERROR_M} m on every path", "paper": PAPER_MAX_ERROR_M,
+                "measured": worst, "holds": worst < PAPER_MAX_ERROR_M})
+    eh = max(by[(p, best)]["eps_h"] for p in paths)
+    out.append({"claim": f"{best} eps_h < {PAPER_EPS_H} (Eq. 41)", "paper": PAPER_EPS_H, "measured": eh,
+                "holds": eh < PAPER_EPS_H})
+    ev = max(by[(p, best)]["eps_v"] for p in paths)
+    out.append({"claim": f"{best} eps_v < {PAPER_EPS_V} (Eq. 42)", "paper": PAPER_EPS_V, "measured": ev,
+                "holds": ev < PAPER_EPS_V})
+    order = [c for c in ("empc", "lqi", "pi") if c in controllers]
+    for p in paths:
+        errs = [by[(p, c)]["max_error_m"] for c in order]
+        out.append({"claim": f"path {p}: max dP " + " < ".join(order), "paper": "ranking",
+                    "measured": dict(zip(order, errs, strict=True)),
+                    "holds": all(a < b for a, b in zip(errs, errs[1:], strict=False))})
+    no_viol = sum(r["constraint_violations"] for r in rows)
+    out.append({"claim": "no constraint of Eq. 7, 17-18 or the field violated", "paper": 0,
+                "measured": no_viol, "holds": no_viol == 0})
+    return out
+
+
+def _fmt(v, spec):
+    return "n/a" if v is None else spec.format(v)
+
+
+def _measured_text(measured) -> str:
+    if isinstance(measured, dict):
+        return ", ".join(f"{k} {v:.4f} m" for k, v in measured.items())
+    return f"{measured:.4g}" if isinstance(measured, float) else str(measured)
+
+
+def _sections(rows, checks, meta):
+    """(title, intro, [(heading, header, body rows)]) shared by the Markdown and HTML writers."""
+    title = f"lgcf reproduction of the paper's Section 5 ({meta['fidelity']} fidelity, seed {meta['seed']})"
+    intro = f"lgcf {meta['lgcf_version']}; controllers: {', '.join(meta['controllers'])}."
+    claim_rows = [[c["claim"], str(c["paper"]), _measured_text(c["measured"]), "yes" if c["holds"] else "NO"]
+                  for c in checks]
+    table_rows = [[_fmt(r.get(k), spec) for k, _, spec in COLUMNS] for r in rows]
+    tables = [("The paper's claims, as measured", ["claim", "paper", "measured", "holds"], claim_rows),
+              ("Results table", [h for _, h, _ in COLUMNS], table_rows)]
+    return title, intro, tables
+
+
+def markdown(rows, checks, meta, figures) -> str:
+    """The report as Markdown; figures are referenced by file name (they sit beside it)."""
+    title, intro, tables = _sections(rows, checks, meta)
+    lines = [f"# {title}", "", intro, ""]
+    for heading, header, body in tables:
+        lines += [f"## {heading}", "", "| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+        lines += ["| " + " | ".join(r) + " |" for r in body] + [""]
+    lines += ["## Figures", ""] + [f"### {k}\n\n![{k}]({Path(f).name})\n" for k, f in figures.items()]
+    return "\n".join(lines) + "\n"
+
+
+def html_report(rows, checks, meta, figures) -> str:
+    """The report as one self-contained HTML page (figures inlined as base64 PNG)."""
+    title, intro, tables = _sections(rows, checks, meta)
+    e = html.escape
+    parts = [f"<h1>{e(title)}</h1>", f"<p>{e(intro)}</p>"]
+    for heading, header, body in tables:
+        parts.append(f"<h2>{e(heading)}</h2><table><tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>")
+        parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in body]
+        parts.append("</table>")
+    parts.append("<h2>Figures</h2>")
+    for key, f in figures.items():
+        data = base64.b64encode(Path(f).read_bytes()).decode()
+        parts.append(f'<h3>{e(key)}</h3><img alt="{e(key)}" src="data:image/png;base64,{data}" style="max-width:100%">')
+    style = "body{font-family:sans-serif;max-width:1400px;margin:auto}td,th{border:1px solid #ccc;padding:2px 6px}"
+    return (f"<!doctype html><html><head><meta charset='utf-8'><title>{e(title)}</title><style>{style}</style>"
+            f"</head><body>{''.join(parts)}</body></html>")
+
+
+def write_report(out: Path, rows, checks, meta, figures) -> dict:
+    """Write results.json, report.md and report.html into ``out``; returns their paths."""
+    payload = json.dumps({**meta, "rows": rows, "claims": checks}, indent=2, default=float)
+    files = {
+        "results": atomic_write_text(out / "results.json", payload),
+        "report_md": atomic_write_text(out / "report.md", markdown(rows, checks, meta, figures)),
+        "report_html": atomic_write_text(out / "report.html", html_report(rows, checks, meta, figures)),
+    }
+    return {k: str(v) for k, v in files.items()}

@@ -1,0 +1,33 @@
+"""``lgcf reproduce``: the paper's Section 5 in one command (paths 1-4 x PI, LQI, explicit MPC)."""
+
+from __future__ import annotations
+
+from ..analysis.reproduce import CONTROLLERS, reproduce
+from ..position.registry import CONTROLLERS as KNOWN
+from ..sim.api import FIDELITIES
+from .common import add_config_option, params_from_args, print_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("reproduce", help="reproduce the paper's comparison: figures, table, report")
+    p.add_argument("--out", default="reproduction", metavar="DIR", help="output directory (default ./reproduction)")
+    p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES))
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=list(KNOWN),
+                   help=f"controllers to compare (default: {' '.join(CONTROLLERS)})")
+    p.add_argument("--workers", type=int, default=None, help="parallel runs (default: one per core)")
+    add_config_option(p)
+    p.add_argument("--json", action="store_true", help="print the table and the claim checks as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    result = reproduce(args.out, args.fidelity, args.seed, params_from_args(args), tuple(args.controllers),
+                       args.workers, progress=not args.json)
+    if args.json:
+        print_json({"rows": result.rows, "claims": result.claims, "files": result.files})
+        return 0
+    for c in result.claims:
+        print(f"  [{'holds' if c['holds'] else 'FAILS'}] {c['claim']}")
+    print(f"report: {result.files['report_md']} and {result.files['report_html']}; table: {result.files['results']}")
+    return 0

@@ -1,0 +1,62 @@
+"""``lgcf reproduce``: figures, results.json, report, claims consistent with the table; bad input refused."""
+
+import json
+
+import pytest
+
+from lgcf.cli import main
+from lgcf.sim.api import simulate
+
+
+@pytest.fixture(scope="module")
+def reproduction(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep")
+    code = main(["reproduce", "--out", str(out), "--controllers", "pi", "lqi", "--seed", "2", "--workers", "2"])
+    assert code == 0
+    return out
+
+
+def test_files_and_table(reproduction):
+    data = json.loads((reproduction / "results.json").read_text())
+    assert data["format_version"] == 1 and data["seed"] == 2 and data["fidelity"] == "kinematic"
+    assert len(data["rows"]) == 8
+    for n in range(4, 8):
+        assert (reproduction / f"fig{n}_path{n - 3}.png").stat().st_size > 10_000
+    for n in range(9, 13):
+        assert (reproduction / f"fig{n}_path{n - 8}_comparison.png").stat().st_size > 10_000
+    md = (reproduction / "report.md").read_text()
+    for name in ("fig4_path1.png", "fig12_path4_comparison.png"):
+        assert f"({name})" in md
+    html = (reproduction / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 8 and "<table>" in html
+
+
+def test_rows_match_an_independent_run(reproduction):
+    rows = json.loads((reproduction / "results.json").read_text())["rows"]
+    row = next(r for r in rows if r["path"] == 3 and r["controller"] == "lqi")
+    m = simulate(3, "lqi", seed=2).metrics
+    assert row["max_error_m"] == m["max_error_m"] and row["trolley_rms_error_m"] == m["trolley"]["rms_error_m"]
+
+
+def test_claims_follow_from_the_rows(reproduction):
+    data = json.loads((reproduction / "results.json").read_text())
+    by = {(r["path"], r["controller"]): r for r in data["rows"]}
+    for claim in data["claims"]:
+        if claim["claim"].startswith("path "):
+            p = int(claim["claim"].split()[1].rstrip(":"))
+            assert claim["holds"] == (by[(p, "lqi")]["max_error_m"] < by[(p, "pi")]["max_error_m"])
+        if "max dP <" in claim["claim"] and "every path" in claim["claim"]:
+            worst = max(by[(p, "lqi")]["max_error_m"] for p in (1, 2, 3, 4))
+            assert claim["measured"] == worst and claim["holds"] == (worst < 0.2)
+
+
+@pytest.mark.parametrize("argv", [["--seed", "-1"], ["--workers", "0"], ["--fidelity", "exact"],
+                                  ["--controllers", "pid"]])
+def test_bad_input_writes_nothing(tmp_path, capsys, argv):
+    out = tmp_path / "o"
+    try:
+        code = main(["reproduce", "--out", str(out), *argv])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2 and not out.exists()
+    assert capsys.readouterr().err.count("\n") == 1

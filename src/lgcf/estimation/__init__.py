@@ -1,0 +1,1 @@
+"""Estimation: the rover's state at the control instant from delayed, noisy vision (beyond the paper)."""

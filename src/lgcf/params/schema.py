@@ -228,8 +228,9 @@ class MPCParams(Params):
     q_output: float = num(10000.0, 0, INF, lo_open=True)
     r_input: float = num(0.08, 0, INF, lo_open=True)
     # Formulation options of the condensed QP (lgcf.position.formulation, docs/empc.md):
-    tail: str = choice("lqr", ("lqr", "block"))
+    tail: str = choice("block", ("lqr", "block"))
     state_limits: str = choice("soft", ("soft", "hard", "none"))
+    tail_state_limits: str = choice("soft", ("soft", "hard", "none"))
     tail_input_limits: str = choice("none", ("soft", "hard", "none"))
     soft_penalty: float = num(1e6, 0, INF, lo_open=True)
 
@@ -321,6 +322,7 @@ class DriveParams(Params):
     current_bandwidth_radps: float = num(2 * math.pi * 300.0, 0, INF, unit="rad/s", lo_open=True)
     speed_bandwidth_radps: float = num(2 * math.pi * 10.0, 0, INF, unit="rad/s", lo_open=True)
     speed_integral_ratio: float = num(0.25, 0, 1)
+    speed_filter_radps: float = num(2 * math.pi * 80.0, 0, INF, unit="rad/s", lo_open=True)
     field_weakening: int = num(1, 0, 1, integer=True)
     voltage_margin: float = num(0.95, 0.5, 1)
     current_limit_margin: float = num(0.98, 0.5, 1)

@@ -1,0 +1,126 @@
+"""Polytope helpers for critical regions {theta : G theta <= g}: Chebyshev balls, redundancy, vertices."""
+
+from __future__ import annotations
+
+import daqp
+import numpy as np
+from scipy.optimize import linprog
+from scipy.spatial import HalfspaceIntersection, QhullError
+
+_BIG = 1e30
+
+
+def normalize(G: np.ndarray, g: np.ndarray, tol: float):
+    """Unit-norm rows; rows with zero normal are dropped, or ``None`` if one of them reads 0 <= g < 0."""
+    norms = np.linalg.norm(G, axis=1)
+    zero = norms <= tol
+    if np.any(g[zero] < -tol):
+        return None
+    keep = ~zero
+    return G[keep] / norms[keep, None], g[keep] / norms[keep], keep
+
+
+def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = None):
+    """Centre and radius of the largest ball in {G theta <= g} (rows unit-norm), optionally inside a hyperplane.
+
+    ``eq = (n, c)`` restricts the centre to n'theta = c and measures distances inside that hyperplane.
+    Returns (centre, radius) or (None, -inf) if the set is empty. The LP is solved by daqp's proximal-point
+    mode (about 10 us here), with scipy's HiGHS as fallback.
+    """
+    d = G.shape[1]
+    if eq is None:
+        norms = np.ones(len(g))
+    else:
+        n, c = eq
+        tangent = G - np.outer(G @ n, n)
+        norms = np.linalg.norm(tangent, axis=1)
+    M = np.c_[G, norms]
+    cost = np.zeros(d + 1)
+    cost[-1] = -1.0
+    rows = M if eq is None else np.r_[M, np.r_[n, 0.0][None, :]]
+    upper = np.r_[np.full(d, _BIG), r_max, g, [] if eq is None else [c]]
+    lower = np.r_[np.full(d + 1, -_BIG), np.full(len(g), -_BIG), [] if eq is None else [c]]
+    sense = np.zeros(d + 1 + len(rows), dtype=np.int32)
+    if eq is not None:
+        sense[-1] = 5
+    x, _, flag, _ = daqp.solve(np.zeros((d + 1, d + 1)), cost, np.ascontiguousarray(rows), upper, lower, sense,
+                               eps_prox=1e-2, primal_tol=1e-10)
+    if flag == 1:
+        return np.asarray(x[:d]), float(x[-1])
+    if flag == -1:
+        return None, -np.inf
+    res = linprog(cost, A_ub=M, b_ub=g, A_eq=None if eq is None else rows[-1:], b_eq=None if eq is None else [c],
+                  bounds=[(None, None)] * d + [(None, r_max)], method="highs")
+    if res.status != 0:
+        return None, -np.inf
+    return res.x[:d], float(res.x[-1])
+
+
+def dedupe(G: np.ndarray, g: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of the first of each group of (numerically) identical unit-norm rows."""
+    key = np.round(np.c_[G, g] / tol) * tol
+    _, first = np.unique(key, axis=0, return_index=True)
+    return np.sort(first)
+
+
+def irredundant(G: np.ndarray, g: np.ndarray, center: np.ndarray, tol: float):
+    """(indices of the facet-defining rows, vertices) of the bounded polytope {G theta <= g}.
+
+    ``center`` must lie strictly inside. Uses qhull's halfspace intersection for d >= 2 (the dual hull's
+    vertices are the non-redundant rows), one LP per row when qhull fails, and the interval ends for d = 1.
+    """
+    d = G.shape[1]
+    if d == 1:
+        a = G[:, 0]
+        hi = np.min(g[a > 0] / a[a > 0])
+        lo = np.max(g[a < 0] / a[a < 0])
+        up = np.flatnonzero(a > 0)[np.argmin(g[a > 0] / a[a > 0])]
+        dn = np.flatnonzero(a < 0)[np.argmax(g[a < 0] / a[a < 0])]
+        return np.array([dn, up]), np.array([[lo], [hi]])
+    try:
+        hs = HalfspaceIntersection(np.c_[G, -g], center)
+    except QhullError:
+        return _irredundant_lp(G, g, tol)
+    verts = np.asarray(hs.intersections)
+    return facet_rows(G, g, verts, tol), verts
+
+
+def facet_rows(G, g, verts, tol) -> np.ndarray:
+    """Rows whose hyperplane holds d affinely independent vertices (a facet, not a touching plane)."""
+    d = G.shape[1]
+    on = np.abs(verts @ G.T - g) <= tol
+    rows = []
+    for j in np.flatnonzero(on.sum(axis=0) >= d):
+        v = verts[on[:, j]]
+        if np.linalg.matrix_rank(v[1:] - v[0], tol=tol) >= d - 1:
+            rows.append(j)
+    return np.array(rows, dtype=int)
+
+
+def _irredundant_lp(G, g, tol):
+    keep = []
+    d = G.shape[1]
+    for j in range(len(g)):
+        others = np.delete(np.arange(len(g)), j)
+        res = linprog(-G[j], A_ub=np.r_[G[others], G[j][None]], b_ub=np.r_[g[others], g[j] + 1.0],
+                      bounds=[(None, None)] * d, method="highs")
+        if res.status == 0 and -res.fun > g[j] + tol:
+            keep.append(j)
+    keep = np.array(keep, dtype=int)
+    return keep, vertices_lp(G[keep], g[keep], tol)
+
+
+def vertices_lp(G, g, tol):
+    """Vertices by enumerating d-subsets of rows (fallback for small, degenerate polytopes)."""
+    from itertools import combinations
+
+    d = G.shape[1]
+    out = []
+    for rows in combinations(range(len(g)), d):
+        M = G[list(rows)]
+        if abs(np.linalg.det(M)) < 1e-12:
+            continue
+        v = np.linalg.solve(M, g[list(rows)])
+        if np.all(G @ v <= g + tol):
+            out.append(v)
+    return np.array(out).reshape(-1, d)

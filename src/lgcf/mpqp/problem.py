@@ -1,0 +1,127 @@
+"""The multi-parametric QP and its file format (Eq. 23-24 in the form used by every mpQP tool).
+
+    min_z 1/2 z'Hz + theta'F z   s.t.   A z <= b + S theta,   theta_min <= theta <= theta_max.
+
+Shapes: H (nz, nz) symmetric positive definite, F (d, nz), A (m, nz), b (m,), S (m, d), theta box (d,).
+The JSON file holds exactly these keys (lists of lists / lists), so other tools can solve the same problem.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+
+import daqp
+import numpy as np
+
+from ..errors import LgcfError
+
+KEYS = ("H", "F", "A", "b", "S", "theta_min", "theta_max")
+_BIG = 1e30
+
+
+@dataclass(frozen=True)
+class MPQP:
+    """A validated mpQP (see module docstring); arrays are float64 and C-contiguous."""
+
+    H: np.ndarray
+    F: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    S: np.ndarray
+    theta_min: np.ndarray
+    theta_max: np.ndarray
+
+    def __post_init__(self):
+        for key in KEYS:
+            value = np.ascontiguousarray(np.asarray(getattr(self, key), dtype=float))
+            if not np.all(np.isfinite(value)):
+                raise LgcfError(f"{key}: every entry must be a finite number")
+            object.__setattr__(self, key, value)
+        nz, d = self.H.shape[0], self.theta_min.shape[0] if self.theta_min.ndim == 1 else -1
+        m = self.A.shape[0] if self.A.ndim == 2 else -1
+        want = {"H": (nz, nz), "F": (d, nz), "A": (m, nz), "b": (m,), "S": (m, d), "theta_max": (d,)}
+        for key, shape in want.items():
+            if getattr(self, key).shape != shape or min(shape) < 1:
+                raise LgcfError(f"{key}: shape {getattr(self, key).shape}, must be {shape} (nz={nz}, d={d}, m={m})")
+        if not np.allclose(self.H, self.H.T, rtol=1e-10, atol=1e-12 * np.abs(self.H).max()):
+            raise LgcfError("H: must be symmetric")
+        try:
+            np.linalg.cholesky(self.H)
+        except np.linalg.LinAlgError:
+            raise LgcfError("H: must be positive definite") from None
+        if np.any(self.theta_min >= self.theta_max):
+            raise LgcfError("theta_min: every entry must be below theta_max")
+
+    @property
+    def n_z(self) -> int:
+        return self.H.shape[0]
+
+    @property
+    def n_theta(self) -> int:
+        return self.theta_min.shape[0]
+
+    def to_dict(self) -> dict:
+        return {key: getattr(self, key).tolist() for key in KEYS}
+
+    @classmethod
+    def from_dict(cls, data) -> MPQP:
+        if not isinstance(data, dict):
+            raise LgcfError("mpQP file: must be a JSON object with keys " + ", ".join(KEYS))
+        missing = [k for k in KEYS if k not in data]
+        if missing:
+            raise LgcfError(f"{missing[0]}: missing key (required: {', '.join(KEYS)})")
+        try:
+            return cls(**{k: np.asarray(data[k], dtype=float) for k in KEYS})
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, LgcfError):
+                raise
+            raise LgcfError(f"mpQP file: entries must be numbers in nested lists ({exc})") from None
+
+    def save(self, path, extra: dict | None = None) -> None:
+        """Write the JSON file atomically (temp file + os.replace); ``extra`` adds descriptive keys."""
+        write_json_atomic(path, {**(extra or {}), **self.to_dict()})
+
+    @classmethod
+    def load(cls, path) -> MPQP:
+        try:
+            with open(path) as fh:
+                data = json.load(fh)
+        except OSError as exc:
+            raise LgcfError(f"mpQP file {path}: {exc.strerror}") from None
+        except json.JSONDecodeError as exc:
+            raise LgcfError(f"mpQP file {path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        return cls.from_dict(data)
+
+
+def write_json_atomic(path, data: dict) -> None:
+    """Write ``data`` as JSON to ``path`` through a temp file in the same folder and os.replace."""
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+class QPSolver:
+    """Solves the mpQP at one parameter with daqp: ``solve(theta) -> (z, lam) or None if infeasible``."""
+
+    def __init__(self, problem: MPQP):
+        self.p = problem
+        self._blower = np.full(problem.A.shape[0], -_BIG)
+
+    def solve(self, theta):
+        p = self.p
+        theta = np.asarray(theta, dtype=float)
+        f = p.F.T @ theta
+        bu = p.b + p.S @ theta
+        z, _, flag, info = daqp.solve(p.H, f, p.A, bu, self._blower, primal_tol=1e-12, dual_tol=1e-12)
+        if flag != 1:
+            return None
+        return np.asarray(z), np.asarray(info["lam"])

@@ -1,0 +1,290 @@
+"""Exact mpQP solver by geometric exploration of the parameter space (Eq. 25-30).
+
+Algorithm (chosen over enumerating active sets because every step costs a 10-20 us daqp solve instead of
+an LP per candidate set; see docs/empc.md):
+
+1. Solve the QP at an interior feasible parameter and read off its optimal active set.
+2. The critical region of an active set a (Eq. 26-30): lambda_a(theta) >= 0 and the inactive constraints
+   hold at z(theta); both affine in theta. Rows are normalised, duplicates and redundant rows removed
+   (qhull), and the region is kept only if its Chebyshev ball has radius >= ``r_min`` (lower-dimensional
+   regions are dropped).
+3. For each facet, step a little past a point of the facet, solve the QP there and take (or build) the
+   region that contains the point. If that neighbour does not cover the whole facet (non-facet-to-facet
+   partitions), the uncovered pieces of the facet are split off and explored in turn, so the partition
+   is complete. An infeasible step point means the facet lies on the boundary of the feasible set, which
+   is convex, so the whole facet does.
+
+Degeneracy: the active set at a point is the set of strongly active constraints (lambda > tol); if
+that fails (LICQ violated or the region does not contain the point), the candidates with zero slack
+are tried, then every linearly independent set between the two, largest first.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from itertools import combinations
+
+import numpy as np
+
+from ..errors import LgcfError
+from .geometry import chebyshev, dedupe, irredundant, normalize
+from .problem import MPQP, QPSolver
+
+ROW_INACTIVE, ROW_MULTIPLIER, ROW_BOX = 0, 1, 2
+
+
+@dataclass
+class Region:
+    """A critical region {theta : G theta <= g} with the affine laws z = z_F theta + z_g, lambda likewise."""
+
+    active: tuple
+    G: np.ndarray
+    g: np.ndarray
+    origin: np.ndarray  # (k, 2): row kind (ROW_*) and constraint index
+    z_F: np.ndarray
+    z_g: np.ndarray
+    lam_F: np.ndarray
+    lam_g: np.ndarray
+    center: np.ndarray
+    radius: float
+    vertices: np.ndarray
+    neighbors: list = field(default_factory=list)  # per row: list of region indices, -1 = outside feasible set
+
+    def contains(self, theta, tol: float) -> bool:
+        return bool(np.all(self.G @ theta <= self.g + tol))
+
+
+@dataclass
+class Partition:
+    """The solution of an mpQP: its regions, the problem and build statistics."""
+
+    problem: MPQP
+    regions: list
+    solve_s: float
+    stats: dict
+
+    def locate(self, theta, tol: float = 1e-9) -> int:
+        """Sequential search: index of the first region containing theta, or -1."""
+        for i, r in enumerate(self.regions):
+            if r.contains(theta, tol):
+                return i
+        return -1
+
+    def evaluate(self, theta, tol: float = 1e-9):
+        """(z, region index) by sequential search; (None, -1) outside the feasible set."""
+        i = self.locate(np.asarray(theta, dtype=float), tol)
+        if i < 0:
+            return None, -1
+        r = self.regions[i]
+        return r.z_F @ theta + r.z_g, i
+
+
+class _Explorer:
+    def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int):
+        self.p = problem
+        self.qp = QPSolver(problem)
+        self.scale = float(np.max(problem.theta_max - problem.theta_min))
+        self.r_min = r_min_rel * self.scale
+        self.step = step_rel * self.scale
+        self.tol = 1e-10 * self.scale
+        self.Hinv = np.linalg.inv(problem.H)
+        self.HinvF = self.Hinv @ problem.F.T
+        d = problem.n_theta
+        self.box_G = np.r_[np.eye(d), -np.eye(d)]
+        self.box_g = np.r_[problem.theta_max, -problem.theta_min]
+        self.regions: list[Region] = []
+        self.by_active: dict = {}
+        self.rng = np.random.default_rng(seed)
+        self.n_qp = 0
+
+    # -- one critical region (Eq. 26-30) --
+    def region(self, active) -> Region | None:
+        p, act = self.p, np.asarray(active, dtype=int)
+        nz, d = p.n_z, p.n_theta
+        if len(act):
+            Aa = p.A[act]
+            if np.linalg.matrix_rank(Aa) < len(act):
+                return None
+            HiA = self.Hinv @ Aa.T
+            Minv = np.linalg.inv(Aa @ HiA)
+            lam_F = -Minv @ (p.S[act] + Aa @ self.HinvF)
+            lam_g = -Minv @ p.b[act]
+            z_F = -self.HinvF - HiA @ lam_F
+            z_g = -HiA @ lam_g
+        else:
+            lam_F, lam_g = np.zeros((0, d)), np.zeros(0)
+            z_F, z_g = -self.HinvF, np.zeros(nz)
+        inact = np.setdiff1d(np.arange(p.A.shape[0]), act)
+        G = np.r_[self.box_G, -lam_F, p.A[inact] @ z_F - p.S[inact]]
+        g = np.r_[self.box_g, lam_g, p.b[inact] - p.A[inact] @ z_g]
+        origin = np.r_[
+            np.c_[np.full(2 * d, ROW_BOX), np.r_[np.arange(d), np.arange(d)]],
+            np.c_[np.full(len(act), ROW_MULTIPLIER), act],
+            np.c_[np.full(len(inact), ROW_INACTIVE), inact],
+        ].astype(np.int64)
+        norm = normalize(G, g, 1e-12)
+        if norm is None:
+            return None
+        G, g, keep = norm
+        origin = origin[keep]
+        first = dedupe(G, g, 1e-10)
+        G, g, origin = G[first], g[first], origin[first]
+        center, radius = chebyshev(G, g, self.scale)
+        if center is None or radius < self.r_min:
+            return None
+        rows, verts = irredundant(G, g, center, self.tol)
+        return Region(tuple(int(a) for a in act), G[rows], g[rows], origin[rows], z_F, z_g, lam_F, lam_g,
+                      center, radius, verts)
+
+    # -- the region that holds a parameter --
+    def region_at(self, theta):
+        """(region index or None if infeasible); builds and stores a new region when needed."""
+        p = self.p
+        self.n_qp += 1
+        sol = self.qp.solve(theta)
+        if sol is None:
+            return None
+        z, lam = sol
+        rhs = p.b + p.S @ theta
+        cand = np.flatnonzero(rhs - p.A @ z <= 1e-9 * (1.0 + np.abs(rhs)))
+        strong = np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(np.abs(lam), initial=0.0))))
+        strong = np.intersect1d(strong, cand)
+        key = tuple(int(i) for i in strong)
+        if key in self.by_active and self.regions[self.by_active[key]].contains(theta, self.tol):
+            return self.by_active[key]
+        for i, r in enumerate(self.regions):
+            if r.contains(theta, self.tol):
+                return i
+        for act in self._choices(strong, cand):
+            key = tuple(int(i) for i in act)
+            if key in self.by_active:
+                if self.regions[self.by_active[key]].contains(theta, self.tol):
+                    return self.by_active[key]
+                continue
+            r = self.region(act)
+            if r is not None and r.contains(theta, self.tol):
+                self.regions.append(r)
+                self.by_active[key] = len(self.regions) - 1
+                return len(self.regions) - 1
+        return -2  # feasible, but only lower-dimensional regions hold it
+
+    def _choices(self, strong, cand):
+        yield strong
+        if len(cand) > len(strong):
+            yield cand
+            extra = np.setdiff1d(cand, strong)
+            for k in range(len(extra) - 1, 0, -1):
+                for sub in combinations(extra, k):
+                    yield np.sort(np.r_[strong, sub]).astype(int)
+
+    # -- exploration --
+    def start_point(self):
+        p = self.p
+        mid = 0.5 * (p.theta_min + p.theta_max)
+        if self.qp.solve(mid) is not None:
+            return mid
+        # Chebyshev centre of {(z, theta): A z - S theta <= b, box}, projected on theta
+        nz = p.n_z
+        M = np.r_[np.c_[p.A, -p.S], np.c_[np.zeros((len(self.box_g), nz)), self.box_G]]
+        h = np.r_[p.b, self.box_g]
+        n = np.linalg.norm(M, axis=1)
+        center, radius = chebyshev(M / n[:, None], h / n, self.scale)
+        if center is None:
+            raise LgcfError("mpQP: the QP is infeasible for every theta in [theta_min, theta_max]")
+        return center[nz:]
+
+    def neighbor(self, ri, c, normal):
+        """Region across a facet of region ri at its point c (outward unit normal).
+
+        Index of the neighbour, -1 if the parameter just across is infeasible, None if unresolved. The step
+        starts at ``step`` and shrinks (down to 10 tol) while it jumps over a region thinner than itself.
+        """
+        step = self.step
+        while step >= 10 * self.tol:
+            theta = c + step * normal
+            if np.all(theta <= self.p.theta_max) and np.all(theta >= self.p.theta_min):
+                i = self.region_at(theta)
+                if i is None:
+                    return -1
+                if i >= 0 and i != ri and self.regions[i].contains(c, 10 * self.tol):
+                    return i
+            step *= 0.1
+        return None
+
+    def cover_facet(self, ri: int, j: int):
+        """Find every region across facet j of region ri; record them in the region's neighbor list."""
+        R = self.regions[ri]
+        n, c0 = R.G[j], R.g[j]
+        tol_v = 1e-7 * self.scale
+        verts = R.vertices[np.abs(R.vertices @ n - c0) <= tol_v]
+        pieces = [[]]  # each piece: the facet cut by extra rows [(row, rhs), ...]
+        point = verts.mean(axis=0) if len(verts) >= self.p.n_theta else None
+        # keep the stepped point inside the box: box_G (c + step n) <= box_g
+        box_g = self.box_g - self.step * (self.box_G @ n)
+        found = []
+        for _ in range(500):
+            if not pieces:
+                break
+            extra = pieces.pop()
+            first = point is not None
+            if first:
+                c, point = point, None
+            else:
+                PG = np.r_[R.G, self.box_G, np.array([e[0] for e in extra]).reshape(-1, self.p.n_theta)]
+                Pg = np.r_[R.g, box_g, np.array([e[1] for e in extra])]
+                c, radius = chebyshev(PG, Pg, self.scale, eq=(n, c0))
+                if c is None or radius < self.r_min:
+                    continue
+            self.n_pieces += 1
+            k = self.neighbor(ri, c, n)
+            if k is None:
+                if first:
+                    pieces.append(extra)
+                else:
+                    self.unresolved += 1
+                continue
+            if k not in found:
+                found.append(k)
+            if k == -1:
+                break
+            N = self.regions[k]
+            # split off the parts of the piece outside N: reverse each row of N that cuts the facet
+            cuts = np.flatnonzero(np.any(verts @ N.G.T > N.g + tol_v, axis=0))
+            for m in cuts:
+                pieces.append(extra + [(-N.G[m], -N.g[m])])
+                extra = extra + [(N.G[m], N.g[m])]
+        R.neighbors[j] = found
+
+    def run(self):
+        t0 = time.perf_counter()
+        self.unresolved = 0
+        self.n_pieces = 0
+        i = self.region_at(self.start_point())
+        if i is None or i < 0:
+            theta = self.start_point() + self.r_min * self.rng.standard_normal(self.p.n_theta)
+            i = self.region_at(theta)
+            if i is None or i < 0:
+                raise LgcfError("mpQP: no full-dimensional critical region at the start point")
+        done = 0
+        while done < len(self.regions):
+            R = self.regions[done]
+            R.neighbors = [[] for _ in range(len(R.g))]
+            for j in range(len(R.g)):
+                if R.origin[j, 0] != ROW_BOX:
+                    self.cover_facet(done, j)
+            done += 1
+        return time.perf_counter() - t0
+
+
+def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0) -> Partition:
+    """Partition the feasible parameter set of ``problem`` into critical regions (exact, complete).
+
+    ``r_min_rel`` (times the largest box side) is the smallest Chebyshev radius a region may have; thinner
+    (lower-dimensional) regions are dropped. ``step_rel`` is the step across a facet. ``seed`` drives the
+    perturbation used when the start point lies on a region boundary.
+    """
+    ex = _Explorer(problem, r_min_rel, step_rel, seed)
+    solve_s = ex.run()
+    stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved}
+    return Partition(problem, ex.regions, solve_s, stats)

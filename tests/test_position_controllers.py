@@ -79,9 +79,9 @@ class WindingPI(PIController):
     """Reference without anti-windup: the integrator always integrates."""
 
     def step(self, position_m, speed_prev_mps, reference_m):
-        integral = self.integral_ms + (reference_m - position_m) * self.Ts
+        integral = self.cs[0] + (reference_m - position_m) * self.Ts
         v = super().step(position_m, speed_prev_mps, reference_m)
-        self.integral_ms = integral
+        self.cs[0] = integral
         return v
 
 
@@ -110,3 +110,21 @@ def test_unknown_controller_is_refused():
 
     with pytest.raises(LgcfError, match="controller = 'pid'"):
         make_controller("pid", FacilityParams(), "crane")
+
+
+def test_compiled_steps_equal_their_python_twins():
+    from lgcf.position.lqi import lqi_arrays, lqi_step
+    from lgcf.position.model import limit_speed
+    from lgcf.position.pi import pi_arrays, pi_step
+
+    p = FacilityParams()
+    rng = np.random.default_rng(0)
+    for step, cp in ((pi_step, pi_arrays(p.crane, Ts, p.loop("crane").pi)),
+                     (lqi_step, lqi_arrays(p.trolley, Ts, p.loop("trolley").lqi))):
+        cs_jit, cs_py = np.zeros(1), np.zeros(1)
+        for x, v, r in rng.uniform(-3, 3, size=(500, 3)):
+            assert step(cp, cs_jit, x, v, r) == step.py_func(cp, cs_py, x, v, r)
+            assert cs_jit[0] == cs_py[0]
+    for v_cmd, v_prev, x in rng.uniform(-6, 6, size=(500, 3)):
+        args = (v_cmd, v_prev, 6.7 * x, 1.558, 5.0, 40.0, Ts)
+        assert limit_speed(*args) == limit_speed.py_func(*args)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from ..jit import kernel
 from ..params import AxisParams, LQIParams
 from .base import PositionController
 
@@ -40,25 +41,43 @@ def lqi_gain(Ts: float, weights: LQIParams) -> np.ndarray:
     return K
 
 
+# compiled form: parameters cp = [k_e, k_v, k_s, Ts (s), a_max (m/s^2), v_max (m/s)], state cs = [sum of e (m)]
+LQI_KE, LQI_KV, LQI_KS, LQI_TS, LQI_AMAX, LQI_VMAX = range(6)
+
+
+@kernel
+def lqi_step(cp, cs, position_m, speed_prev_mps, reference_m):
+    """One LQI step (compiled; ``lqi_step.py_func`` is the twin); updates ``cs``; returns v (m/s)."""
+    Ts, a, vmax = cp[LQI_TS], cp[LQI_AMAX], cp[LQI_VMAX]
+    e = reference_m - position_m
+    u_free = -(cp[LQI_KE] * e + cp[LQI_KV] * speed_prev_mps + cp[LQI_KS] * (cs[0] + e))
+    u = min(max(u_free, -a), a)
+    v = min(max(speed_prev_mps + u * Ts, -vmax), vmax)
+    v_free = speed_prev_mps + u_free * Ts
+    if not (v != v_free and (v_free - v) * e > 0):  # freeze the sum while clipped towards the error
+        cs[0] += e
+    return v
+
+
+def lqi_arrays(axis: AxisParams, Ts: float, weights: LQIParams) -> np.ndarray:
+    """Parameter vector ``cp`` of :func:`lqi_step`."""
+    k = lqi_gain(Ts, weights).ravel()
+    return np.array([k[0], k[1], k[2], Ts, axis.accel_limit_mps2, axis.speed_limit_mps])
+
+
 class LQIController(PositionController):
     """u = -K_LQI [e, v(k-1), s]; output v(k) = v(k-1) + u Ts."""
 
+    kind = "lqi"
+
     def __init__(self, axis: AxisParams, Ts: float, weights: LQIParams):
         super().__init__(axis, Ts)
-        self.K = lqi_gain(Ts, weights).ravel()
-        self.reset()
+        self.cp = lqi_arrays(axis, Ts, weights)
+        self.K = self.cp[:3].copy()
+        self.cs = np.zeros(1)
 
     def reset(self) -> None:
-        self.error_sum_m = 0.0
+        self.cs[:] = 0.0
 
     def step(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
-        e = reference_m - position_m
-        k_e, k_v, k_s = self.K
-        u_free = -(k_e * e + k_v * speed_prev_mps + k_s * (self.error_sum_m + e))
-        u = self.saturate_accel(u_free)
-        vmax = self.axis.speed_limit_mps
-        v = min(max(speed_prev_mps + u * self.Ts, -vmax), vmax)
-        clipped = v != speed_prev_mps + u_free * self.Ts
-        if not (clipped and (u_free * self.Ts + speed_prev_mps - v) * e > 0):
-            self.error_sum_m += e
-        return v
+        return lqi_step(self.cp, self.cs, position_m, speed_prev_mps, reference_m)

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ..jit import kernel
 from ..params import AxisParams
 
 
@@ -22,6 +23,7 @@ def incremental_model(Ts: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return A, B, C
 
 
+@kernel
 def braking_speed_limit(distance_m: float, accel_limit: float, Ts: float) -> float:
     """Largest speed (m/s, >= 0) from which the discrete axis can stop within ``distance_m``.
 
@@ -35,18 +37,24 @@ def braking_speed_limit(distance_m: float, accel_limit: float, Ts: float) -> flo
     return 0.5 * (-aT + math.sqrt(aT * aT + 8.0 * accel_limit * d))
 
 
-def limit_speed_command(v_cmd: float, v_prev: float, position_m: float, axis: AxisParams, Ts: float) -> float:
+@kernel
+def limit_speed(v_cmd: float, v_prev: float, position_m: float, a: float, vmax: float, travel: float,
+                Ts: float) -> float:
     """Clip a speed command to the acceleration, speed and travel limits of Eq. 17-18 (m/s).
 
-    Order: acceleration (|v - v_prev| <= a_max Ts), speed (|v| <= v_max), then the braking bound towards
-    each end of travel, so that an axis started inside its travel never leaves it.
+    Order: acceleration (|v - v_prev| <= a Ts), speed (|v| <= vmax), then the braking bound towards
+    each end of travel (+/- travel, m), so that an axis started inside its travel never leaves it.
     """
-    a, vmax, travel = axis.accel_limit_mps2, axis.speed_limit_mps, axis.travel_m
     v = min(max(v_cmd, v_prev - a * Ts), v_prev + a * Ts)
     v = min(max(v, -vmax), vmax)
     v_hi = braking_speed_limit(travel - position_m, a, Ts)
     v_lo = -braking_speed_limit(position_m + travel, a, Ts)
     return min(max(v, v_lo), v_hi)
+
+
+def limit_speed_command(v_cmd: float, v_prev: float, position_m: float, axis: AxisParams, Ts: float) -> float:
+    """:func:`limit_speed` with the limits of ``axis``."""
+    return limit_speed(v_cmd, v_prev, position_m, axis.accel_limit_mps2, axis.speed_limit_mps, axis.travel_m, Ts)
 
 
 def lag_step(position_m: float, speed_mps: float, v_cmd: float, Ts: float, tau_s: float) -> tuple[float, float]:

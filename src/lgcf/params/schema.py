@@ -232,7 +232,8 @@ class MPCParams(Params):
     state_limits: str = choice("soft", ("soft", "hard", "none"))
     tail_state_limits: str = choice("soft", ("soft", "hard", "none"))
     tail_input_limits: str = choice("none", ("soft", "hard", "none"))
-    soft_penalty: float = num(1e6, 0, INF, lo_open=True)
+    soft_penalty: float = num(1e9, 0, INF, lo_open=True)
+    theta_margin_m: float = num(1.0, 0, INF, unit="m")
 
     def _post_validate(self, prefix):
         if self.control_horizon > self.prediction_horizon:

@@ -16,7 +16,8 @@ w >= 1, so the QP keeps the plain form of Eq. 23:
 
     min_z 1/2 z'Hz + theta'F z   s.t.   A z <= b + S theta,   z = [u_0, .., u_{Nc-1}, (w)],
 
-with the first move u_0 = z[0]. The constant terms of J are dropped.
+with the first move u_0 = z[0]. The constant terms of J are dropped. The parameter box is
+|X_u|, |X_ref| <= travel + theta_margin_m (room for sensor noise beyond the ends), |v(k-1)| <= v_max.
 """
 
 from __future__ import annotations
@@ -129,13 +130,13 @@ def build_formulation(axis: AxisParams, mpc: MPCParams, Ts: float) -> Formulatio
         A_rows.append(a)
         b_rows.append(-1.0)
         S_rows.append(np.zeros(3))
-    travel, vmax = axis.travel_m, axis.speed_limit_mps
+    reach, vmax = axis.travel_m + mpc.theta_margin_m, axis.speed_limit_mps
     problem = MPQP(H, F, np.array(A_rows), np.array(b_rows), np.array(S_rows),
-                   np.array([-travel, -vmax, -travel]), np.array([travel, vmax, travel]))
+                   np.array([-reach, -vmax, -reach]), np.array([reach, vmax, reach]))
     options = {"axis_Ts_s": Ts, "prediction_horizon": Np, "control_horizon": Nc, "tail": mpc.tail,
                "state_limits": mpc.state_limits, "tail_state_limits": mpc.tail_state_limits,
                "tail_input_limits": mpc.tail_input_limits,
-               "soft_penalty": mpc.soft_penalty, "q_output": mpc.q_output, "q_state": list(mpc.q_state),
+               "soft_penalty": mpc.soft_penalty, "theta_margin_m": mpc.theta_margin_m, "q_output": mpc.q_output, "q_state": list(mpc.q_state),
                "r_input": R}
     return Formulation(problem, Nc, soft, K, P, options)
 

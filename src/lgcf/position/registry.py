@@ -5,7 +5,9 @@ from __future__ import annotations
 from ..errors import LgcfError
 from ..params import FacilityParams
 from .base import PositionController
+from .empc import make_explicit_mpc
 from .lqi import LQIController
+from .mpc import make_online_mpc
 from .pi import PIController
 
 
@@ -17,7 +19,7 @@ def _lqi(params: FacilityParams, axis: str) -> PositionController:
     return LQIController(params.axis(axis), params.position_loop.Ts, params.loop(axis).lqi)
 
 
-CONTROLLERS = {"pi": _pi, "lqi": _lqi}
+CONTROLLERS = {"pi": _pi, "lqi": _lqi, "mpc": make_online_mpc, "empc": make_explicit_mpc}
 
 
 def make_controller(name: str, params: FacilityParams, axis: str) -> PositionController:

@@ -1,0 +1,245 @@
+"""Explicit law: critical regions and affine first moves in flat arrays, a binary search tree over the
+regions' hyperplanes (Tondel, Johansen and Bemporad 2003), compiled evaluation and the file format.
+
+Array layout (what :func:`evaluate_law` and any other numba kernel take):
+
+- ``node_normal`` (n_nodes, d), ``node_offset`` (n_nodes,): node test h'theta <= c -> child 0, else child 1;
+- ``node_child`` (n_nodes, 2) int64: >= 0 another node, < 0 the leaf -(child + 1); node 0 is the root;
+- ``leaf_start`` (n_leaves + 1,), ``leaf_regions``: the regions of leaf l are
+  ``leaf_regions[leaf_start[l]:leaf_start[l + 1]]``, searched in order;
+- ``region_start`` (n_regions + 1,), ``region_G`` (rows, d), ``region_g`` (rows,): region r is
+  {theta : region_G[k] theta <= region_g[k] for k in region_start[r]..region_start[r+1]-1} (unit rows);
+- ``law_F`` (n_regions, d), ``law_g`` (n_regions,): first move u0 = law_F[r] theta + law_g[r].
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import LgcfError
+from ..jit import kernel
+from .solver import Partition
+
+FILE_VERSION = 1
+ARRAYS = ("node_normal", "node_offset", "node_child", "leaf_start", "leaf_regions", "region_start",
+          "region_G", "region_g", "law_F", "law_g", "z_F", "z_g")
+DEFAULT_TOL = 1e-9
+
+
+@kernel
+def evaluate_law(theta, node_normal, node_offset, node_child, leaf_start, leaf_regions, region_start,
+                 region_G, region_g, law_F, law_g, tol):
+    """(u0, region index) at theta by tree descent then a membership test; (nan, -1) outside every region."""
+    d = theta.shape[0]
+    node = 0
+    while True:
+        s = -node_offset[node]
+        for j in range(d):
+            s += node_normal[node, j] * theta[j]
+        nxt = node_child[node, 0] if s <= 0.0 else node_child[node, 1]
+        if nxt < 0:
+            leaf = -nxt - 1
+            break
+        node = nxt
+    for k in range(leaf_start[leaf], leaf_start[leaf + 1]):
+        r = leaf_regions[k]
+        if _inside(theta, r, region_start, region_G, region_g, tol):
+            u = law_g[r]
+            for j in range(d):
+                u += law_F[r, j] * theta[j]
+            return u, r
+    return np.nan, -1
+
+
+@kernel
+def _inside(theta, r, region_start, region_G, region_g, tol):
+    d = theta.shape[0]
+    for row in range(region_start[r], region_start[r + 1]):
+        s = -region_g[row]
+        for j in range(d):
+            s += region_G[row, j] * theta[j]
+        if s > tol:
+            return False
+    return True
+
+
+@kernel
+def locate_sequential(theta, region_start, region_G, region_g, tol):
+    """Reference point location: the first region containing theta, or -1."""
+    for r in range(region_start.shape[0] - 1):
+        if _inside(theta, r, region_start, region_G, region_g, tol):
+            return r
+    return -1
+
+
+@kernel
+def evaluate_many(thetas, node_normal, node_offset, node_child, leaf_start, leaf_regions, region_start,
+                  region_G, region_g, law_F, law_g, tol):
+    """evaluate_law over the rows of thetas: (u0 array, region array)."""
+    n = thetas.shape[0]
+    u = np.empty(n)
+    reg = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        u[i], reg[i] = evaluate_law(thetas[i], node_normal, node_offset, node_child, leaf_start, leaf_regions,
+                                    region_start, region_G, region_g, law_F, law_g, tol)
+    return u, reg
+
+
+@dataclass
+class ExplicitLaw:
+    """The explicit first-move law in the flat arrays of the module docstring, plus the full z law."""
+
+    node_normal: np.ndarray
+    node_offset: np.ndarray
+    node_child: np.ndarray
+    leaf_start: np.ndarray
+    leaf_regions: np.ndarray
+    region_start: np.ndarray
+    region_G: np.ndarray
+    region_g: np.ndarray
+    law_F: np.ndarray
+    law_g: np.ndarray
+    z_F: np.ndarray  # (n_regions, nz, d): the whole optimiser per region
+    z_g: np.ndarray  # (n_regions, nz)
+    meta: dict
+
+    @property
+    def n_regions(self) -> int:
+        return len(self.region_start) - 1
+
+    @property
+    def tree_depth(self) -> int:
+        return tree_depth(self.node_child)
+
+    def kernel_args(self) -> tuple:
+        """Arrays in the order evaluate_law takes them after theta (tol not included)."""
+        return tuple(getattr(self, k) for k in ARRAYS[:10])
+
+    def evaluate(self, theta, tol: float = DEFAULT_TOL):
+        """(u0, region) at one theta; (nan, -1) outside the feasible set."""
+        u, r = evaluate_law(np.asarray(theta, dtype=float), *self.kernel_args(), tol)
+        return float(u), int(r)
+
+    def evaluate_many(self, thetas, tol: float = DEFAULT_TOL):
+        return evaluate_many(np.ascontiguousarray(thetas, dtype=float), *self.kernel_args(), tol)
+
+    def save(self, path) -> None:
+        """npz with the arrays and ``meta`` as JSON; written to a temp file then os.replace."""
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
+        os.close(fd)
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, meta=np.array(json.dumps({"file_version": FILE_VERSION, **self.meta})),
+                         **{k: getattr(self, k) for k in ARRAYS})
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+
+    @classmethod
+    def load(cls, path) -> ExplicitLaw:
+        try:
+            with np.load(path) as data:
+                meta = json.loads(str(data["meta"]))
+                if meta.get("file_version") != FILE_VERSION:
+                    raise LgcfError(f"{path}: file_version {meta.get('file_version')}, must be {FILE_VERSION}")
+                arrays = {k: np.ascontiguousarray(data[k]) for k in ARRAYS}
+        except (OSError, KeyError, ValueError) as exc:
+            if isinstance(exc, LgcfError):
+                raise
+            raise LgcfError(f"{path}: not an explicit-law file ({exc})") from None
+        return cls(**arrays, meta=meta)
+
+
+def tree_depth(node_child: np.ndarray) -> int:
+    """Number of node tests on the longest root-to-leaf path."""
+    depth, stack = 0, [(0, 1)]
+    while stack:
+        node, level = stack.pop()
+        depth = max(depth, level)
+        for child in node_child[node]:
+            if child >= 0:
+                stack.append((int(child), level + 1))
+    return depth
+
+
+def _hyperplanes(partition: Partition, tol: float):
+    """Distinct facet hyperplanes (h, c) of all regions, oriented so the first nonzero entry of h is > 0."""
+    rows = np.concatenate([np.c_[r.G, r.g] for r in partition.regions])
+    lead = np.array([row[np.flatnonzero(np.abs(row[:-1]) > 1e-12)[0]] for row in rows])
+    rows = rows * np.sign(lead)[:, None]
+    _, first = np.unique(np.round(rows / tol) * tol, axis=0, return_index=True)
+    rows = rows[np.sort(first)]
+    return rows[:, :-1], rows[:, -1]
+
+
+def build_tree(partition: Partition, tol: float = 1e-9):
+    """Binary search tree (Tondel et al. 2003): at each node, the hyperplane that best halves the regions.
+
+    A region is on a side of h'theta = c if all its vertices are; regions cut by it go to both children.
+    Returns (node_normal, node_offset, node_child, leaf_start, leaf_regions).
+    """
+    regions = partition.regions
+    d = partition.problem.n_theta
+    hN, hc = _hyperplanes(partition, 1e-9)
+    scale = float(np.max(partition.problem.theta_max - partition.problem.theta_min))
+    side = np.zeros((len(hc), len(regions)), dtype=np.int8)  # -1 left, +1 right, 0 both
+    for i, r in enumerate(regions):
+        s = r.vertices @ hN.T - hc
+        left = np.all(s <= tol * scale, axis=0)
+        right = np.all(s >= -tol * scale, axis=0)
+        side[:, i] = np.where(left, -1, np.where(right, 1, 0))
+    normals, offsets, children, leaves = [], [], [], []
+
+    def leaf(idx):
+        leaves.append(np.asarray(idx, dtype=np.int64))
+        return -len(leaves)
+
+    def node(idx):
+        if len(idx) <= 1:
+            return leaf(idx)
+        sub = side[:, idx]
+        n_left = np.count_nonzero(sub != 1, axis=1)
+        n_right = np.count_nonzero(sub != -1, axis=1)
+        worst = np.maximum(n_left, n_right)
+        best = int(np.argmin(worst * (len(idx) + 1) + np.minimum(n_left, n_right)))
+        if worst[best] >= len(idx):
+            return leaf(idx)
+        k = len(normals)
+        normals.append(hN[best])
+        offsets.append(hc[best])
+        children.append([0, 0])
+        children[k][0] = node(idx[sub[best] != 1])
+        children[k][1] = node(idx[sub[best] != -1])
+        return k
+
+    root = node(np.arange(len(regions)))
+    if root < 0:  # a single leaf: one dummy node pointing to it from both sides
+        normals, offsets, children = [np.zeros(d)], [0.0], [[root, root]]
+    leaf_start = np.r_[0, np.cumsum([len(x) for x in leaves])].astype(np.int64)
+    leaf_regions = np.concatenate(leaves).astype(np.int64) if leaves else np.zeros(0, dtype=np.int64)
+    return (np.array(normals, dtype=float).reshape(-1, d), np.array(offsets, dtype=float),
+            np.array(children, dtype=np.int64).reshape(-1, 2), leaf_start, leaf_regions)
+
+
+def law_from_partition(partition: Partition, meta: dict | None = None) -> ExplicitLaw:
+    """Flatten a partition into an :class:`ExplicitLaw` (tree included)."""
+    regs = partition.regions
+    d = partition.problem.n_theta
+    if not regs:
+        raise LgcfError("mpQP: the partition has no regions")
+    tree = build_tree(partition)
+    region_start = np.r_[0, np.cumsum([len(r.g) for r in regs])].astype(np.int64)
+    region_G = np.ascontiguousarray(np.concatenate([r.G for r in regs]).reshape(-1, d))
+    region_g = np.concatenate([r.g for r in regs])
+    z_F = np.array([r.z_F for r in regs])
+    z_g = np.array([r.z_g for r in regs])
+    return ExplicitLaw(*tree, region_start, region_G, region_g, np.ascontiguousarray(z_F[:, 0, :]),
+                       np.ascontiguousarray(z_g[:, 0]), z_F, z_g,
+                       {"n_regions": len(regs), "solve_s": partition.solve_s, **partition.stats, **(meta or {})})

@@ -1,0 +1,98 @@
+"""Explicit MPC position controller: the mpQP of lgcf.position.formulation solved offline, evaluated by
+tree point location and the region's affine law (Sec. 3; Tondel et al. 2003).
+
+Builds are cached on disk as ``empc-<key>.npz`` (see :class:`lgcf.mpqp.ExplicitLaw`) in
+``$LGCF_CACHE_DIR`` or ``~/.cache/lgcf``, where ``key`` hashes the QP matrices, the formulation version and
+the solver settings, so a second ``make_controller("empc", ...)`` loads instead of solving.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LgcfError
+from ..mpqp.law import DEFAULT_TOL, ExplicitLaw, evaluate_law, law_from_partition
+from ..mpqp.solver import solve_mpqp
+from ..params import AxisParams
+from .base import PositionController
+from .formulation import Formulation
+
+SOLVER_VERSION = 1
+
+
+def cache_dir() -> Path:
+    """``$LGCF_CACHE_DIR`` if set, else ``~/.cache/lgcf``."""
+    return Path(os.environ.get("LGCF_CACHE_DIR") or Path.home() / ".cache" / "lgcf")
+
+
+def build_law(formulation: Formulation) -> ExplicitLaw:
+    """Solve the mpQP and flatten it (no cache); ``meta['build_s']`` is the wall time of both steps."""
+    t0 = time.perf_counter()
+    partition = solve_mpqp(formulation.problem)
+    law = law_from_partition(partition, {"key": formulation.key, "options": formulation.options})
+    law.meta["build_s"] = time.perf_counter() - t0
+    law.meta["tree_depth"] = law.tree_depth
+    return law
+
+
+def explicit_law(formulation: Formulation, use_cache: bool = True) -> ExplicitLaw:
+    """The explicit law of ``formulation``, from the cache when a build with the same key exists."""
+    path = cache_dir() / f"empc-{formulation.key}-s{SOLVER_VERSION}.npz"
+    if use_cache and path.exists():
+        try:
+            law = ExplicitLaw.load(path)
+            if law.meta.get("key") == formulation.key:
+                law.meta["cached"] = True
+                return law
+        except LgcfError:
+            pass  # unreadable cache entry: rebuild and overwrite
+    law = build_law(formulation)
+    if use_cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        law.save(path)
+    law.meta["cached"] = False
+    return law
+
+
+class ExplicitMPC(PositionController):
+    """Same interface and first moves as :class:`lgcf.position.mpc.OnlineMPC`, from the stored law.
+
+    ``law.kernel_args()`` are the arrays a closed-loop numba kernel passes to
+    :func:`lgcf.mpqp.law.evaluate_law` (with ``tol``); ``last_region`` is the region of the last step.
+    """
+
+    def __init__(self, axis: AxisParams, Ts: float, formulation: Formulation, law: ExplicitLaw | None = None,
+                 tol: float = DEFAULT_TOL):
+        super().__init__(axis, Ts)
+        self.formulation = formulation
+        self.law = law if law is not None else explicit_law(formulation)
+        self.tol = tol
+        self._args = self.law.kernel_args()
+        self.last_region = -1
+
+    def reset(self) -> None:
+        self.last_region = -1
+
+    def first_move(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
+        """u0 in m/s^2; raises LgcfError outside the feasible set (never the nearest region's law)."""
+        theta = np.array([position_m, speed_prev_mps, reference_m])
+        u, r = evaluate_law(theta, *self._args, self.tol)
+        self.last_region = int(r)
+        if r < 0:
+            raise LgcfError(f"explicit MPC: theta = [{position_m}, {speed_prev_mps}, {reference_m}] is outside "
+                            "the feasible set of the explicit law")
+        return float(u)
+
+    def step(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
+        return speed_prev_mps + self.first_move(position_m, speed_prev_mps, reference_m) * self.Ts
+
+
+def make_explicit_mpc(params, axis: str) -> ExplicitMPC:
+    """Registry factory: explicit MPC of axis ``crane`` or ``trolley`` (cached build)."""
+    from .formulation import axis_formulation
+
+    return ExplicitMPC(params.axis(axis), params.position_loop.Ts, axis_formulation(params, axis))

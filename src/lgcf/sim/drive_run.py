@@ -1,0 +1,200 @@
+"""Drive-only runs for tuning the inner loops: speed profiles in, logged drive signals out.
+
+:func:`run_drive` feeds a per-tick axis-speed command to :func:`lgcf.sim.drive_kernel.drive_chunk` in
+chunks, drawing the sensor noise chunk by chunk from ``numpy.random.default_rng(seed)`` (the same seed gives
+the same numbers bit for bit, whatever the chunk size). Speed profiles are axis speeds in m/s.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LgcfError
+from ..params.schema import AXES, FacilityParams
+from . import drive_kernel as dk
+
+PROFILES = ("step", "ramp")
+
+
+def step_profile(t_s: np.ndarray, speed_mps: float, t_step_s: float = 0.0) -> np.ndarray:
+    """0 before ``t_step_s``, ``speed_mps`` from then on (m/s)."""
+    return np.where(t_s >= t_step_s, speed_mps, 0.0)
+
+
+def ramp_profile(t_s: np.ndarray, speed_mps: float, accel_mps2: float) -> np.ndarray:
+    """Ramp at ``accel_mps2`` from 0 to ``speed_mps``, then hold (m/s)."""
+    return np.sign(speed_mps) * np.minimum(accel_mps2 * t_s, abs(speed_mps))
+
+
+def csv_profile(path: str | Path, t_s: np.ndarray, speed_limit_mps: float) -> np.ndarray:
+    """Linear interpolation of a CSV with header ``t_s,speed_mps`` (held beyond its ends), m/s.
+
+    Times must be finite, >= 0 and strictly increasing; speeds finite with |v| <= ``speed_limit_mps``.
+    """
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise LgcfError(f"speed-profile {path}: cannot read ({exc.strerror})") from None
+    if not rows or [c.strip() for c in rows[0]] != ["t_s", "speed_mps"]:
+        raise LgcfError(f"speed-profile {path}: first line must be the header 't_s,speed_mps'")
+    times, speeds = [], []
+    for line_no, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != 2:
+            raise LgcfError(f"speed-profile {path}:{line_no}: expected 2 columns t_s,speed_mps, got {len(row)}")
+        t, v = (_csv_number(path, line_no, name, c) for name, c in zip(("t_s", "speed_mps"), row, strict=True))
+        if t < 0 or (times and t <= times[-1]):
+            raise LgcfError(f"speed-profile {path}:{line_no}: t_s = {t!r} must be >= 0 and increasing")
+        if abs(v) > speed_limit_mps:
+            raise LgcfError(f"speed-profile {path}:{line_no}: speed_mps = {v!r}: out of range, must be in "
+                            f"[{-speed_limit_mps}, {speed_limit_mps}] m/s")
+        times.append(t)
+        speeds.append(v)
+    if not times:
+        raise LgcfError(f"speed-profile {path}: no data rows")
+    return np.interp(t_s, times, speeds)
+
+
+def _csv_number(path, line_no, name, text) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise LgcfError(f"speed-profile {path}:{line_no}: {name} = {text.strip()!r} is not a number") from None
+    if not math.isfinite(value):
+        raise LgcfError(f"speed-profile {path}:{line_no}: {name} = {value!r} is not finite")
+    return value
+
+
+@dataclass
+class DriveRun:
+    """A drive-only run: logs sampled every ``log_every`` ticks (layouts of :mod:`lgcf.sim.drive_kernel`).
+
+    ``motor_log[r, m, MS_*]`` and ``axis_log[r, a, AS_*]`` are state snapshots at ``t_s[r]``;
+    ``v_cmd_mps[r, a]`` the command of the tick that ended at ``t_s[r]``; ``arrays`` the final state.
+    """
+
+    t_s: np.ndarray
+    motor_log: np.ndarray
+    axis_log: np.ndarray
+    v_cmd_mps: np.ndarray
+    arrays: dk.DriveArrays
+    pwm: str
+    seed: int
+    wall_s: float
+
+    @property
+    def simulated_s(self) -> float:
+        return float(self.arrays.gs[dk.GS_TICK] * self.arrays.cfg[dk.CF_TS])
+
+    def motor(self, column: int, m: int = 0) -> np.ndarray:
+        return self.motor_log[:, m, column]
+
+    def axis(self, column: int, a: int = 0) -> np.ndarray:
+        return self.axis_log[:, a, column]
+
+    def window_mean(self, signal: np.ndarray, window_s: float) -> float:
+        """Mean of ``signal`` over the last ``window_s`` seconds of the log."""
+        return float(np.mean(signal[self.t_s >= self.t_s[-1] - window_s]))
+
+    def summary(self, axis: str, window_s: float = 0.02) -> dict:
+        """Final values (means over the last ``window_s``) and Eq. 7 peaks of one axis, SI plus rpm."""
+        a = self.arrays.axes.index(axis)
+        rows = list(self.arrays.motors_of(axis))
+        ms = self.arrays.ms
+        m0 = rows[0]
+        omega = self.window_mean(self.axis(dk.AS_OMEGA, a), window_s)
+        return {
+            "axis": axis,
+            "pwm": self.pwm,
+            "seed": self.seed,
+            "duration_s": self.simulated_s,
+            "final_speed_mps": self.window_mean(self.axis(dk.AS_SPEED, a), window_s),
+            "final_speed_radps": omega,
+            "final_speed_rpm": omega * 60 / (2 * math.pi),
+            "speed_command_mps": float(self.v_cmd_mps[-1, a]),
+            "id_a": self.window_mean(self.motor(dk.MS_ID, m0), window_s),
+            "iq_a": self.window_mean(self.motor(dk.MS_IQ, m0), window_s),
+            "torque_nm": self.window_mean(self.motor(dk.MS_TORQUE, m0), window_s),
+            "ud_v": self.window_mean(self.motor(dk.MS_UD_REF, m0), window_s),
+            "uq_v": self.window_mean(self.motor(dk.MS_UQ_REF, m0), window_s),
+            "max_current_a": float(ms[rows, dk.MS_I_PEAK].max()),
+            "max_voltage_v": float(ms[rows, dk.MS_U_PEAK].max()),
+            "current_limit_a": float(self.arrays.mp[m0, dk.MP_IMAX]),
+            "voltage_limit_v": float(self.arrays.mp[m0, dk.MP_UDC] / math.sqrt(3)),
+            "slipped": bool(np.any(self.axis(dk.AS_SLIP, a) > 0)),
+            "wall_s": self.wall_s,
+            "realtime_factor": self.simulated_s / self.wall_s if self.wall_s > 0 else None,
+        }
+
+
+def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: str = "average",
+              seed: int = 0, load_torque_nm=0.0, speed0_mps=None, log_every: int = 1,
+              chunk_ticks: int = 20000, arrays: dk.DriveArrays | None = None) -> DriveRun:
+    """Run the drive kernel on ``v_cmd_mps[k, a]`` (axis a's speed command during tick k, m/s).
+
+    ``arrays`` resumes from a previous state (its axes and pwm mode win); otherwise a new state is built
+    with :func:`lgcf.sim.drive_kernel.build_drive` from ``axes``, ``pwm``, ``speed0_mps`` and
+    ``load_torque_nm`` (per motor shaft). Sensor noise: standard normals from ``default_rng(seed)``.
+    """
+    if arrays is None:
+        arrays = dk.build_drive(params, axes, pwm, speed0_mps, load_torque_nm)
+    cmd = np.ascontiguousarray(np.asarray(v_cmd_mps, dtype=float).reshape(len(v_cmd_mps), -1))
+    n_a = arrays.axs.shape[0]
+    if cmd.shape[1] != n_a:
+        raise LgcfError(f"speed command: {cmd.shape[1]} columns, must be one per axis ({n_a})")
+    if log_every < 1:
+        raise LgcfError(f"log_every = {log_every}: must be an integer >= 1")
+    n = cmd.shape[0]
+    rows = n // log_every
+    mlog = np.zeros((rows, arrays.n_motors, dk.MS_N))
+    alog = np.zeros((rows, n_a, dk.AS_N))
+    rng = np.random.default_rng(seed)
+    width = dk.noise_width(arrays.n_motors, n_a)
+    chunk = max(log_every, chunk_ticks // log_every * log_every)
+    t0_ticks = int(arrays.gs[dk.GS_TICK])
+    start = time.perf_counter()
+    for k0 in range(0, n, chunk):
+        k1 = min(n, k0 + chunk)
+        noise = rng.standard_normal((k1 - k0, width))
+        r0 = k0 // log_every
+        dk.drive_chunk(*arrays.kernel_args(), cmd[k0:k1], noise, mlog[r0:], alog[r0:], log_every)
+    wall = time.perf_counter() - start
+    ts = arrays.cfg[dk.CF_TS]
+    t = (t0_ticks + (np.arange(rows) + 1) * log_every) * ts
+    return DriveRun(t, mlog, alog, cmd[log_every - 1::log_every][:rows], arrays, pwm_name(arrays), seed, wall)
+
+
+def pwm_name(arrays: dk.DriveArrays) -> str:
+    return dk.PWM_MODES[int(arrays.cfg[dk.CF_PWM])]
+
+
+def profile_command(params: FacilityParams, axis: str, profile: str, duration_s: float,
+                    speed_mps: float | None = None) -> np.ndarray:
+    """Per-tick speed command (m/s) of ``axis`` for ``profile`` (step, ramp or a CSV path).
+
+    step: ``speed_mps`` (default the design speed) from t = 0; ramp: the same at the axis's acceleration
+    limit; CSV: see :func:`csv_profile`.
+    """
+    ax = params.axis(axis)
+    ts = params.sensors.drive_period_s
+    if not (duration_s > 0 and math.isfinite(duration_s)):
+        raise LgcfError(f"duration = {duration_s!r}: must be a number > 0 s")
+    n = max(1, round(duration_s / ts))
+    t = np.arange(n) * ts
+    target = ax.design_speed_mps if speed_mps is None else speed_mps
+    if not (math.isfinite(target) and abs(target) <= ax.speed_limit_mps):
+        raise LgcfError(f"speed = {target!r}: out of range, must be in [{-ax.speed_limit_mps}, "
+                        f"{ax.speed_limit_mps}] m/s")
+    if profile == "step":
+        return step_profile(t, target)
+    if profile == "ramp":
+        return ramp_profile(t, target, ax.accel_limit_mps2)
+    return csv_profile(profile, t, ax.speed_limit_mps)

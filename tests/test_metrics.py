@@ -40,7 +40,18 @@ def test_constraint_violations_counts_each_kind():
     axis = FacilityParams().trolley  # travel 10 m, 3.5 m/s, 2.608 m/s^2
     Ts = 0.005
     x = np.array([0.0, 9.0, 10.0, 10.5, -11.0])
-    v = np.array([0.0, 0.01, 3.6, 3.6, -3.7])  # jumps of 3.59 and 7.3 m/s in one step
-    c = constraint_violations(x, v, Ts, axis)
+    v = np.array([0.0, 0.01, 3.6, 3.6, -3.7])
+    cmd = np.array([0.01, 0.02, 0.02, 0.05, 0.0])  # steps of 2, 2, 0, 6, 10 m/s^2 from rest
+    c = constraint_violations(x, v, cmd, Ts, axis)
     assert c == {"position": 2, "speed": 3, "accel": 2}
-    assert constraint_violations(np.zeros(3), np.zeros(3), Ts, axis) == {"position": 0, "speed": 0, "accel": 0}
+    z = np.zeros(3)
+    assert constraint_violations(z, z, z, Ts, axis) == {"position": 0, "speed": 0, "accel": 0}
+
+
+def test_eq7_limits_counted_per_motor():
+    from lgcf.analysis.metrics import drive_limits_summary
+
+    p = FacilityParams()
+    limit_i, limit_u = p.crane.motor.current_limit_a, p.crane.motor.voltage_limit_v
+    s = drive_limits_summary([limit_i, limit_i * 1.01, 10.0], [limit_u, 100.0, limit_u * 1.1], ["crane"] * 3, p)
+    assert s["eq7_violations"] == 2 and s["peak_motor_current_a"] == limit_i * 1.01

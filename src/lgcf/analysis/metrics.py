@@ -38,14 +38,17 @@ def error_stats(err_m: np.ndarray) -> dict:
     return {"max_m": float(np.max(np.abs(e))), "rms_m": float(np.sqrt(np.mean(e * e)))}
 
 
-def constraint_violations(position_m, speed_mps, Ts: float, axis: AxisParams, rel_tol: float = 1e-9) -> dict:
-    """Samples where the axis exceeds its travel, speed or acceleration limit (Eq. 17-18).
+def constraint_violations(position_m, speed_mps, speed_cmd_mps, Ts: float, axis: AxisParams,
+                          rel_tol: float = 1e-9) -> dict:
+    """Samples where the axis exceeds its travel or speed limit, or the position loop's command exceeds the
+    acceleration limit (Eq. 17-18 constrain the model's input u = (v(k) - v(k-1)) / Ts).
 
-    Acceleration is the backward difference of the speed samples (spaced Ts, s).
+    Position and speed are the axis's own (at drive fidelity the physical ones); the acceleration is the
+    backward difference of the speed commands (spaced Ts, s), starting from rest.
     """
     x = np.asarray(position_m, dtype=float)
     v = np.asarray(speed_mps, dtype=float)
-    a = np.diff(v) / Ts
+    a = np.diff(np.asarray(speed_cmd_mps, dtype=float), prepend=0.0) / Ts
     tol = 1.0 + rel_tol
     return {
         "position": int(np.count_nonzero(np.abs(x) > axis.travel_m * tol)),
@@ -63,7 +66,8 @@ def summarize(signals: dict, params) -> dict:
     for name in ("crane", "trolley"):
         axis = params.axis(name)
         stats = error_stats(signals[f"{name}_error_m"])
-        viol = constraint_violations(signals[f"{name}_position_m"], signals[f"{name}_speed_mps"], Ts, axis)
+        viol = constraint_violations(signals[f"{name}_position_m"], signals[f"{name}_speed_mps"],
+                                     signals[f"{name}_speed_cmd_mps"], Ts, axis)
         total += sum(viol.values())
         out[name] = {
             "max_error_m": stats["max_m"],
@@ -81,3 +85,15 @@ def summarize(signals: dict, params) -> dict:
         constraint_violations=total,
     )
     return out
+
+
+def drive_limits_summary(current_peak_a, voltage_peak_v, motor_axes, params, rel_tol: float = 1e-9) -> dict:
+    """Peak stator current and voltage magnitudes over all motors and ticks, and the number of motors whose
+    peak exceeded the Eq. 7 limits sqrt(2) I_N and Udc / sqrt(3)."""
+    over = 0
+    for i_pk, u_pk, name in zip(current_peak_a, voltage_peak_v, motor_axes, strict=True):
+        motor = params.axis(name).motor
+        over += int(i_pk > motor.current_limit_a * (1 + rel_tol))
+        over += int(u_pk > motor.voltage_limit_v * (1 + rel_tol))
+    return {"peak_motor_current_a": float(np.max(current_peak_a)),
+            "peak_motor_voltage_v": float(np.max(voltage_peak_v)), "eq7_violations": over}

@@ -193,6 +193,8 @@ class AxisParams(Params):
 
     ``speed_limit_mps``, ``accel_limit_mps2`` and ``travel_m`` are the position-loop constraints of Eq. 17-18;
     they default to the paper's stated values, not to the derived ones (see :mod:`lgcf.params.derived`).
+    ``travel_margin_m``: the commanded position keeps this distance from the ends of travel, so that the
+    physical axis, which follows its command with the speed loop's small lag, stays inside +/- travel_m.
     """
 
     mass_kg: float = num(12000.0, 0, INF, unit="kg", lo_open=True)
@@ -202,6 +204,7 @@ class AxisParams(Params):
     rolling_friction: float = num(0.05, 0, 1)
     design_speed_mps: float = num(5.0, 0, INF, unit="m/s", lo_open=True)
     travel_m: float = num(40.0, 0, INF, unit="m", lo_open=True)
+    travel_margin_m: float = num(0.01, 0, 1, unit="m")
     speed_limit_mps: float = num(5.0, 0, INF, unit="m/s", lo_open=True)
     accel_limit_mps2: float = num(1.558, 0, INF, unit="m/s^2", lo_open=True)
     motor: MotorParams = sub(crane_motor)

@@ -1,0 +1,155 @@
+"""Full-fidelity multi-rate closed loop of both axes (Sec. 2, Fig. 3): the compiled engine.
+
+Rates: drive, current/speed loops and their sensors every ``drive_period_s`` (10 kHz, :mod:`.drive_kernel`),
+magnetic scale every ``scale_period_s`` (1 kHz, inside the drive kernel), position loop every Ts (5 ms),
+vision every 50 ms with its delay (the reference arrays, computed before the run since vision sees only
+the rover). At the start of each position step k (t = k Ts) the controller of each axis reads the latest
+scale sample and the reference, returns v(k) (Eq. 13-14); :func:`limit_speed` clips it (Eq. 17-18 and the
+braking bound on the commanded position), and v(k) is the speed reference of the axis's drives for the next
+Ts (Eq. 12: omega_ref = r_g / r_w v). Logs hold the state at t_k.
+
+Two drivers share the same drive ticks, so they give the same numbers for the same controller:
+
+* :func:`closed_loop_chunk` (compiled): controllers given as arrays (``kind``, ``cp``, ``cs``), so the
+  whole position step, explicit law included, runs inside numba; no Python call per step;
+* :func:`run_closed_loop` with a Python :class:`PositionController` that has no compiled form (online MPC):
+  a Python loop over the position steps around compiled blocks of drive ticks.
+
+Noise is drawn per chunk of ``CHUNK_STEPS`` position steps from one seeded generator, so results do not
+depend on which driver ran them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..jit import kernel
+from ..params import AXES, FacilityParams
+from ..position.lqi import lqi_step
+from ..position.model import command_travel_m, limit_speed
+from ..position.pi import pi_step
+from .drive_kernel import (
+    AS_POS,
+    AS_POS_MEAS,
+    AS_SPEED,
+    MP_AXIS,
+    MS_I_PEAK,
+    MS_ID,
+    MS_IQ,
+    MS_U_PEAK,
+    build_drive,
+    drive_tick,
+    noise_width,
+)
+
+KIND_PI, KIND_LQI = 0, 1
+KINDS = {"pi": KIND_PI, "lqi": KIND_LQI}
+LIM_A, LIM_V, LIM_TRAVEL = range(3)
+PS_XCMD, PS_VPREV = range(2)
+CHUNK_STEPS = 200
+
+
+@kernel(error_model="numpy")
+def position_step(kind, cp, cs, x_meas, v_prev, ref):
+    """Speed command v(k) (m/s) of the compiled controller ``kind`` with parameters ``cp`` and state ``cs``."""
+    if kind == KIND_PI:
+        return pi_step(cp, cs, x_meas, v_prev, ref)
+    return lqi_step(cp, cs, x_meas, v_prev, ref)
+
+
+@kernel(error_model="numpy")
+def log_step(k, ms, axs, log_pos, log_speed, log_current):
+    """Record axis position (m), speed (m/s) and each motor's |i| (A) at position step k."""
+    for a in range(axs.shape[0]):
+        log_pos[k, a] = axs[a, AS_POS]
+        log_speed[k, a] = axs[a, AS_SPEED]
+    for m in range(ms.shape[0]):
+        log_current[k, m] = np.hypot(ms[m, MS_ID], ms[m, MS_IQ])
+
+
+@kernel(error_model="numpy")
+def limit_and_hold(a, v, lim, ps, Ts):
+    """Clip v with the axis's limits on the commanded position; advance the commanded state; return v."""
+    v = limit_speed(v, ps[a, PS_VPREV], ps[a, PS_XCMD], lim[a, LIM_A], lim[a, LIM_V], lim[a, LIM_TRAVEL], Ts)
+    ps[a, PS_XCMD] += v * Ts
+    ps[a, PS_VPREV] = v
+    return v
+
+
+@kernel(error_model="numpy")
+def drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_cmd, noise, first, count):
+    """Run ``count`` drive ticks holding ``v_cmd``; tick j uses noise row ``first + j``."""
+    for j in range(count):
+        drive_tick(ms, mp, axs, ap, dl, gs, cfg, v_cmd, noise[first + j])
+
+
+@kernel(error_model="numpy")
+def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise, ref, kinds, cp, cs, lim, ps,
+                      log_pos, log_speed, log_cmd, log_current):
+    """Position steps k0 .. k0 + n_steps - 1, each followed by ``tps`` drive ticks (noise rows from 0)."""
+    v = np.empty(axs.shape[0])
+    for k in range(n_steps):
+        kk = k0 + k
+        log_step(kk, ms, axs, log_pos, log_speed, log_current)
+        for a in range(axs.shape[0]):
+            u = position_step(kinds[a], cp[a], cs[a], axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[kk, a])
+            v[a] = limit_and_hold(a, u, lim, ps, Ts)
+            log_cmd[kk, a] = v[a]
+        drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, k * tps, tps)
+
+
+def _compiled_form(controller):
+    """(kind, cp, cs) if ``controller`` has a compiled form, else None."""
+    kind = KINDS.get(getattr(controller, "kind", None))
+    return None if kind is None else (kind, controller.cp, controller.cs)
+
+
+def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, x0: np.ndarray, seed: int,
+                    pwm: str = "average") -> dict:
+    """Simulate ``ref.shape[0]`` position steps of both axes; ``ref[k, a]`` is the reference of axis a at
+    step k (m) and ``x0`` the initial positions (m). Returns logs per step and the drive arrays' peaks."""
+    Ts = params.position_loop.Ts
+    drv = build_drive(params, AXES, pwm=pwm)
+    ms, mp, axs, ap, dl, gs, cfg = drv.kernel_args()
+    axs[:, AS_POS] = x0
+    axs[:, AS_POS_MEAS] = x0
+    tps = round(Ts / params.sensors.drive_period_s)
+    n_steps, n_axes, n_m = ref.shape[0], len(AXES), drv.n_motors
+    ctrl = [controllers[name] for name in AXES]
+    for c in ctrl:
+        c.reset()
+    forms = [_compiled_form(c) for c in ctrl]
+    compiled = all(f is not None for f in forms)
+    lim = np.array([[params.axis(n).accel_limit_mps2, params.axis(n).speed_limit_mps,
+                     command_travel_m(params.axis(n))] for n in AXES])
+    ps = np.zeros((n_axes, 2))
+    ps[:, PS_XCMD] = x0
+    logs = {k: np.zeros((n_steps, n_axes)) for k in ("pos", "speed", "cmd")}
+    logs["current"] = np.zeros((n_steps, n_m))
+    rng = np.random.default_rng([seed, 0x4452])
+    width = noise_width(n_m, n_axes)
+    if compiled:
+        kinds = np.array([f[0] for f in forms], dtype=np.int64)
+        cp = np.zeros((n_axes, max(len(f[1]) for f in forms)))
+        cs = np.zeros((n_axes, max(len(f[2]) for f in forms)))
+        for a, f in enumerate(forms):
+            cp[a, : len(f[1])] = f[1]
+    v = np.zeros(n_axes)
+    for k0 in range(0, n_steps, CHUNK_STEPS):
+        n = min(CHUNK_STEPS, n_steps - k0)
+        noise = rng.standard_normal((n * tps, width))
+        if compiled:
+            closed_loop_chunk(k0, n, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise, ref, kinds, cp, cs, lim, ps,
+                              logs["pos"], logs["speed"], logs["cmd"], logs["current"])
+            continue
+        for k in range(k0, k0 + n):
+            log_step(k, ms, axs, logs["pos"], logs["speed"], logs["current"])
+            for a, c in enumerate(ctrl):
+                u = c.step(axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[k, a])
+                v[a] = limit_and_hold(a, u, lim, ps, Ts)
+                logs["cmd"][k, a] = v[a]
+            drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, (k - k0) * tps, tps)
+    logs["motor_current_peak_a"] = ms[:, MS_I_PEAK].copy()
+    logs["motor_voltage_peak_v"] = ms[:, MS_U_PEAK].copy()
+    logs["motor_axis"] = [drv.axes[int(a)] for a in mp[:, MP_AXIS]]
+    return logs

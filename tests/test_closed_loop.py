@@ -1,0 +1,68 @@
+"""Full-fidelity closed loop: compiled and Python drivers agree bit for bit, limits hold, seeds reproduce."""
+
+import numpy as np
+import pytest
+
+from lgcf.params import FacilityParams
+from lgcf.paths import DesiredPath
+from lgcf.position.registry import make_controller
+from lgcf.sim.api import reference, simulate
+from lgcf.sim.closed_loop import run_closed_loop
+
+
+def short_path(duration=4.0):
+    """Rover accelerating at 1 m/s^2 in X and Y from (-38, -8) for 2 s, then cruising."""
+    t = np.arange(0, duration, 1e-3)
+    a = np.where(t < 2.0, 1.0, 0.0)
+    v = np.minimum(t, 2.0)
+    p = np.where(t < 2.0, 0.5 * t**2, 2.0 + 2.0 * (t - 2.0))
+    return DesiredPath("short", t, p - 38.0, p - 8.0, v, v, a, a)
+
+
+class PythonOnly:
+    """Wraps a controller, hiding its compiled form so that the Python driver runs it."""
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def reset(self):
+        self.inner.reset()
+
+    def step(self, *args):
+        return self.inner.step(*args)
+
+
+@pytest.mark.parametrize("name", ["pi", "lqi"])
+def test_compiled_and_python_drivers_agree(name):
+    p = FacilityParams()
+    t, rover, ref = reference(short_path(), p, 3)
+    compiled = run_closed_loop(p, {a: make_controller(name, p, a) for a in ("crane", "trolley")}, ref, rover[0], 3)
+    python = run_closed_loop(p, {a: PythonOnly(make_controller(name, p, a)) for a in ("crane", "trolley")},
+                             ref, rover[0], 3)
+    for key in ("pos", "speed", "cmd", "current"):
+        assert np.array_equal(compiled[key], python[key])
+
+
+def test_drive_fidelity_run_respects_limits_and_reproduces():
+    a = simulate(short_path(), "lqi", "drive", seed=1)
+    b = simulate(short_path(), "lqi", "drive", seed=1)
+    c = simulate(short_path(), "lqi", "drive", seed=2)
+    assert a.metrics == b.metrics and np.array_equal(a.signals["error_m"], b.signals["error_m"])
+    assert not np.array_equal(a.signals["error_m"], c.signals["error_m"])
+    m = a.metrics
+    assert m["constraint_violations"] == 0 and m["eq7_violations"] == 0
+    p = FacilityParams()
+    assert m["peak_motor_current_a"] <= p.crane.motor.current_limit_a
+    assert m["peak_motor_voltage_v"] <= p.crane.motor.voltage_limit_v * (1 + 1e-9)
+    # the axes really move through the drives: speed follows the command within the speed loop's lag
+    s = a.signals
+    late = s["t_s"] > 3.0
+    assert np.max(np.abs(s["crane_speed_mps"][late] - s["crane_speed_cmd_mps"][late])) < 0.1
+    assert s["crane_position_m"][-1] - s["crane_position_m"][0] > 5.0
+
+
+def test_drive_and_kinematic_fidelity_track_alike():
+    """The inner loops add lag, not a different behaviour: errors stay within a factor of each other."""
+    kin = simulate(short_path(), "pi", "kinematic", seed=0).metrics["max_error_m"]
+    drv = simulate(short_path(), "pi", "drive", seed=0).metrics["max_error_m"]
+    assert 0.7 * kin < drv < 1.5 * kin

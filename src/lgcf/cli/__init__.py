@@ -10,9 +10,9 @@ import argparse
 import sys
 
 from ..errors import LgcfError
-from . import info, reproduce, simulate
+from . import empc, info, mpqp, reproduce, simulate
 
-COMMANDS = (info, simulate, reproduce)
+COMMANDS = (info, simulate, reproduce, empc, mpqp)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -231,9 +231,9 @@ class MPCParams(Params):
     q_output: float = num(10000.0, 0, INF, lo_open=True)
     r_input: float = num(0.08, 0, INF, lo_open=True)
     # Formulation options of the condensed QP (lgcf.position.formulation, docs/empc.md):
-    tail: str = choice("block", ("lqr", "block"))
+    tail: str = choice("lqr", ("lqr", "block"))
     state_limits: str = choice("soft", ("soft", "hard", "none"))
-    tail_state_limits: str = choice("soft", ("soft", "hard", "none"))
+    tail_state_limits: str = choice("none", ("soft", "hard", "none"))
     tail_input_limits: str = choice("none", ("soft", "hard", "none"))
     soft_penalty: float = num(1e9, 0, INF, lo_open=True)
     theta_margin_m: float = num(1.0, 0, INF, unit="m")

@@ -96,3 +96,32 @@ def make_explicit_mpc(params, axis: str) -> ExplicitMPC:
     from .formulation import axis_formulation
 
     return ExplicitMPC(params.axis(axis), params.position_loop.Ts, axis_formulation(params, axis))
+
+
+def verify_law(formulation: Formulation, law: ExplicitLaw, samples: int, seed: int, tol: float = DEFAULT_TOL) -> dict:
+    """Compare explicit and online (daqp) first moves at ``samples`` uniform parameters in the box.
+
+    Returns ``max_abs_error`` (m/s^2, over parameters where the QP is feasible and the law answers),
+    ``uncovered_feasible`` (QP feasible, law says outside), ``answered_infeasible`` (QP infeasible, law
+    answers: only possible within ``tol`` of the feasible set's boundary) and ``infeasible_fraction``.
+    """
+    from ..mpqp.problem import QPSolver
+
+    p = formulation.problem
+    rng = np.random.default_rng(seed)
+    thetas = rng.uniform(p.theta_min, p.theta_max, size=(samples, p.n_theta))
+    u_law, region = law.evaluate_many(thetas, tol)
+    qp = QPSolver(p)
+    err, uncovered, answered, infeasible = 0.0, 0, 0, 0
+    for theta, u, r in zip(thetas, u_law, region, strict=True):
+        sol = qp.solve(theta)
+        if sol is None:
+            infeasible += 1
+            answered += int(r >= 0)
+        elif r < 0:
+            uncovered += 1
+        else:
+            err = max(err, abs(float(sol[0][0]) - float(u)))
+    return {"samples": samples, "seed": seed, "max_abs_error": err, "uncovered_feasible": uncovered,
+            "answered_infeasible": answered, "infeasible_fraction": infeasible / samples,
+            "n_regions": law.n_regions}

@@ -10,8 +10,8 @@ Riccati equation of (A, B, Qbar, R) (Eq. 20). The decision is the Nc free moves 
 (|u_i| <= a_max, hard). After Nc the moves follow the tail: ``lqr`` u_i = -K dx_i (Eq. 19) or ``block``
 u_i = u_{Nc-1} (move blocking). The predicted states obey |X| <= travel and |v| <= v_max (Eq. 17-18)
 ``hard``, ``soft`` or not at all (``none``): x_1..x_Nc by ``state_limits``, x_Nc+1..x_Np by
-``tail_state_limits``; the tail moves of the lqr tail obey |u| <= a_max by ``tail_input_limits``. Soft limits share one slack eps >= 0 in units of the limit (each row is divided
-by its limit) with the exact penalty rho (eps + eps^2/2); with w = eps + 1 this is rho/2 w^2 + const and
+``tail_state_limits``; the tail moves of the lqr tail obey |u| <= a_max by ``tail_input_limits``.
+Soft limits share one slack eps >= 0 in units of the limit (each row is divided by its limit) with the exact penalty rho (eps + eps^2/2); with w = eps + 1 this is rho/2 w^2 + const and
 w >= 1, so the QP keeps the plain form of Eq. 23:
 
     min_z 1/2 z'Hz + theta'F z   s.t.   A z <= b + S theta,   z = [u_0, .., u_{Nc-1}, (w)],
@@ -136,7 +136,8 @@ def build_formulation(axis: AxisParams, mpc: MPCParams, Ts: float) -> Formulatio
     options = {"axis_Ts_s": Ts, "prediction_horizon": Np, "control_horizon": Nc, "tail": mpc.tail,
                "state_limits": mpc.state_limits, "tail_state_limits": mpc.tail_state_limits,
                "tail_input_limits": mpc.tail_input_limits,
-               "soft_penalty": mpc.soft_penalty, "theta_margin_m": mpc.theta_margin_m, "q_output": mpc.q_output, "q_state": list(mpc.q_state),
+               "soft_penalty": mpc.soft_penalty, "theta_margin_m": mpc.theta_margin_m, "q_output": mpc.q_output,
+               "q_state": list(mpc.q_state),
                "r_input": R}
     return Formulation(problem, Nc, soft, K, P, options)
 

@@ -1,0 +1,180 @@
+"""``lgcf empc build|eval|verify|export-qp|export-c|plot``: the explicit position-loop MPC of one axis."""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+
+import numpy as np
+
+from ..errors import LgcfError
+from ..params import AXES
+from ..position.empc import build_law, cache_dir, explicit_law, verify_law
+from ..position.formulation import axis_formulation
+from .common import add_config_option, params_from_args, print_json
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise LgcfError(f"--samples = {text!r}: must be an integer >= 1")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise LgcfError(f"--seed = {text!r}: must be an integer >= 0")
+    return value
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("empc", help="explicit MPC of the position loop (Sec. 3)")
+    sub = p.add_subparsers(dest="empc_command", required=True)
+
+    def cmd(name, help_text, func):
+        s = sub.add_parser(name, help=help_text)
+        s.add_argument("--axis", required=True, choices=AXES)
+        add_config_option(s)
+        s.set_defaults(func=func)
+        return s
+
+    s = cmd("build", "solve the mpQP (and store it in the cache)", run_build)
+    s.add_argument("--json", action="store_true", help="print JSON: n_regions, build_s, tree_depth")
+    s = cmd("eval", "first moves for the parameter rows of a CSV file", run_eval)
+    s.add_argument("--input", required=True, metavar="P.csv", help="rows X_u (m), v_prev (m/s), X_ref (m)")
+    s.add_argument("--output", required=True, metavar="U.csv",
+                   help="one first move u0 (m/s^2) a row, nan if infeasible")
+    s.add_argument("--online", action="store_true", help="solve the QP (daqp) instead of the explicit law")
+    s = cmd("verify", "explicit vs online first moves at random parameters", run_verify)
+    s.add_argument("--samples", type=_positive_int, default=100000)
+    s.add_argument("--seed", type=_seed, default=0)
+    s.add_argument("--json", action="store_true", help="print JSON: max_abs_error, uncovered_feasible, ...")
+    s = cmd("export-qp", "write the QP matrices (H, F, A, b, S, theta box) as JSON", run_export_qp)
+    s.add_argument("--out", required=True, metavar="F.json")
+    s = cmd("export-c", "write a C99 header and source evaluating the law", run_export_c)
+    s.add_argument("--out", required=True, metavar="DIR")
+    s = cmd("plot", "critical regions on the slice X_ref = const (Fig. 8)", run_plot)
+    s.add_argument("--out", required=True, metavar="F.png")
+    s.add_argument("--reference", type=float, default=0.0, help="X_ref of the slice (m), default 0")
+    s.add_argument("--window", type=float, default=None,
+                   help="half-width of the X_u range around X_ref (m), default the whole travel")
+
+
+def _formulation(args):
+    return axis_formulation(params_from_args(args), args.axis)
+
+
+def run_build(args) -> int:
+    formulation = _formulation(args)
+    law = build_law(formulation)
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    explicit_path = folder / f"empc-{formulation.key}-s1.npz"
+    law.save(explicit_path)
+    out = {"axis": args.axis, "n_regions": law.n_regions, "build_s": law.meta["build_s"],
+           "tree_depth": law.tree_depth, "solve_s": law.meta["solve_s"], "n_qp": law.meta["n_qp"],
+           "unresolved_facets": law.meta["unresolved_facets"], "key": formulation.key, "file": str(explicit_path)}
+    if args.json:
+        print_json(out)
+    else:
+        for k, v in out.items():
+            print(f"{k:18s} {v}")
+    return 0
+
+
+def _read_rows(path) -> np.ndarray:
+    rows = []
+    try:
+        with open(path) as fh:
+            for lineno, line in enumerate(fh, 1):
+                text = line.strip()
+                if not text or text.startswith("#"):
+                    continue
+                fields = [f.strip() for f in text.split(",")]
+                try:
+                    values = [float(f) for f in fields]
+                except ValueError:
+                    if not rows and lineno == 1:
+                        continue  # header
+                    raise LgcfError(f"{path}: line {lineno}: entries must be numbers") from None
+                if len(values) != 3 or not all(math.isfinite(v) for v in values):
+                    raise LgcfError(f"{path}: line {lineno}: must hold 3 finite numbers X_u, v_prev, X_ref")
+                rows.append(values)
+    except OSError as exc:
+        raise LgcfError(f"--input {path}: {exc.strerror}") from None
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def run_eval(args) -> int:
+    formulation = _formulation(args)
+    thetas = _read_rows(args.input)
+    if args.online:
+        from ..mpqp.problem import QPSolver
+
+        qp = QPSolver(formulation.problem)
+        sols = [qp.solve(t) for t in thetas]
+        u = np.array([np.nan if s is None else s[0][0] for s in sols])
+    else:
+        u, _ = explicit_law(formulation).evaluate_many(thetas)
+    folder = os.path.dirname(os.path.abspath(args.output))
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".csv.tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write("u0_mps2\n")
+        fh.writelines("nan\n" if np.isnan(x) else f"{x:.17g}\n" for x in u)
+    os.replace(tmp, args.output)
+    return 0
+
+
+def run_verify(args) -> int:
+    formulation = _formulation(args)
+    out = {"axis": args.axis, **verify_law(formulation, explicit_law(formulation), args.samples, args.seed)}
+    if args.json:
+        print_json(out)
+    else:
+        for k, v in out.items():
+            print(f"{k:20s} {v}")
+    return 0
+
+
+def run_export_qp(args) -> int:
+    formulation = _formulation(args)
+    formulation.problem.save(args.out, {k: v for k, v in formulation.export_dict().items()
+                                        if k in ("description", "options")})
+    return 0
+
+
+def run_export_c(args) -> int:
+    from ..mpqp.cexport import export_c
+
+    header, source = export_c(explicit_law(_formulation(args)), args.out, f"lgcf_empc_{args.axis}")
+    print(header)
+    print(source)
+    return 0
+
+
+def run_plot(args) -> int:
+    from ..mpqp.plot import plot_slice
+
+    params = params_from_args(args)
+    formulation = axis_formulation(params, args.axis)
+    p = formulation.problem
+    lo, hi = p.theta_min[:2].copy(), p.theta_max[:2].copy()
+    if args.window is not None:
+        if not args.window > 0:
+            raise LgcfError(f"--window = {args.window}: must be a number > 0 (m)")
+        lo[0], hi[0] = max(lo[0], args.reference - args.window), min(hi[0], args.reference + args.window)
+    if not p.theta_min[2] <= args.reference <= p.theta_max[2]:
+        raise LgcfError(f"--reference = {args.reference}: must be in [{p.theta_min[2]}, {p.theta_max[2]}] m")
+    n = plot_slice(explicit_law(formulation), args.out, {2: args.reference}, lo, hi,
+                   labels=("X_u (m)", "v(k-1) (m/s)"),
+                   title=f"{args.axis}: critical regions at X_ref = {args.reference:g} m")
+    print(f"{n} regions on the slice -> {args.out}")
+    return 0

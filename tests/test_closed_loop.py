@@ -66,3 +66,27 @@ def test_drive_and_kinematic_fidelity_track_alike():
     kin = simulate(short_path(), "pi", "kinematic", seed=0).metrics["max_error_m"]
     drv = simulate(short_path(), "pi", "drive", seed=0).metrics["max_error_m"]
     assert 0.7 * kin < drv < 1.5 * kin
+
+
+def test_explicit_law_in_the_compiled_loop_equals_online_mpc():
+    """Issue 5: explicit MPC (compiled, inside the loop) and online MPC (daqp, Python driver) give the same
+    closed-loop trajectories at full fidelity."""
+    a = simulate(short_path(), "empc", "drive", seed=4)
+    b = simulate(short_path(), "mpc", "drive", seed=4)
+    for key in ("crane_position_m", "trolley_position_m", "crane_speed_mps", "trolley_speed_cmd_mps"):
+        assert np.max(np.abs(a.signals[key] - b.signals[key])) < 1e-9
+    assert a.metrics["constraint_violations"] == 0
+
+
+def test_compiled_explicit_step_equals_its_twin():
+    from lgcf.position.registry import make_controller
+    from lgcf.sim.closed_loop import _compiled_form, empc_step
+
+    p = FacilityParams()
+    kind, cp, cs, law = _compiled_form(make_controller("empc", p, "trolley"))
+    rng = np.random.default_rng(1)
+    cs_py = cs.copy()
+    for x, v, r in zip(rng.uniform(-10, 10, 300), rng.uniform(-3.5, 3.5, 300), rng.uniform(-10, 10, 300),
+                       strict=True):
+        assert empc_step(law, cp, cs, x, v, r) == empc_step.py_func(law, cp, cs_py, x, v, r)
+        assert np.array_equal(cs, cs_py)

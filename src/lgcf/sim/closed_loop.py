@@ -24,7 +24,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..jit import kernel
+from ..mpqp.law import evaluate_law
 from ..params import AXES, FacilityParams
+from ..position.empc import ExplicitMPC
 from ..position.lqi import lqi_step
 from ..position.model import command_travel_m, limit_speed
 from ..position.pi import pi_step
@@ -42,19 +44,40 @@ from .drive_kernel import (
     noise_width,
 )
 
-KIND_PI, KIND_LQI = 0, 1
-KINDS = {"pi": KIND_PI, "lqi": KIND_LQI}
+KIND_PI, KIND_LQI, KIND_EMPC = 0, 1, 2
+KINDS = {"pi": KIND_PI, "lqi": KIND_LQI, "empc": KIND_EMPC}
+# explicit MPC in compiled form: cp = [Ts, a_max, tol], cs = [last region, steps outside the feasible set]
+EM_TS, EM_AMAX, EM_TOL = range(3)
+EM_REGION, EM_OUTSIDE = range(2)
 LIM_A, LIM_V, LIM_TRAVEL = range(3)
 PS_XCMD, PS_VPREV = range(2)
 CHUNK_STEPS = 200
 
 
 @kernel(error_model="numpy")
-def position_step(kind, cp, cs, x_meas, v_prev, ref):
-    """Speed command v(k) (m/s) of the compiled controller ``kind`` with parameters ``cp`` and state ``cs``."""
+def empc_step(law, cp, cs, x_meas, v_prev, ref):
+    """Explicit-MPC speed command: the affine law of the region holding theta = [X_u, v(k-1), X_ref]
+    (Eq. 27, tree point location). Outside the feasible set the safe law brakes to standstill at the
+    acceleration limit and ``cs[EM_OUTSIDE]`` counts the step."""
+    theta = np.array([x_meas, v_prev, ref])
+    u, r = evaluate_law(theta, law[0], law[1], law[2], law[3], law[4], law[5], law[6], law[7], law[8], law[9],
+                        cp[EM_TOL])
+    cs[EM_REGION] = r
+    if r < 0:
+        cs[EM_OUTSIDE] += 1.0
+        u = -min(max(v_prev / cp[EM_TS], -cp[EM_AMAX]), cp[EM_AMAX])
+    return v_prev + u * cp[EM_TS]
+
+
+@kernel(error_model="numpy")
+def position_step(kind, cp, cs, law, x_meas, v_prev, ref):
+    """Speed command v(k) (m/s) of the compiled controller ``kind`` with parameters ``cp`` and state ``cs``
+    (``law``: the explicit law's arrays, used by KIND_EMPC)."""
     if kind == KIND_PI:
         return pi_step(cp, cs, x_meas, v_prev, ref)
-    return lqi_step(cp, cs, x_meas, v_prev, ref)
+    if kind == KIND_LQI:
+        return lqi_step(cp, cs, x_meas, v_prev, ref)
+    return empc_step(law, cp, cs, x_meas, v_prev, ref)
 
 
 @kernel(error_model="numpy")
@@ -84,24 +107,35 @@ def drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_cmd, noise, first, count):
 
 
 @kernel(error_model="numpy")
-def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise, ref, kinds, cp, cs, lim, ps,
-                      log_pos, log_speed, log_cmd, log_current):
-    """Position steps k0 .. k0 + n_steps - 1, each followed by ``tps`` drive ticks (noise rows from 0)."""
+def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise, ref, kinds, cp, cs, law0, law1,
+                      lim, ps, log_pos, log_speed, log_cmd, log_current):
+    """Position steps k0 .. k0 + n_steps - 1, each followed by ``tps`` drive ticks (noise rows from 0);
+    ``law0``/``law1``: explicit-law arrays of axis 0/1 (placeholders for other controllers)."""
     v = np.empty(axs.shape[0])
     for k in range(n_steps):
         kk = k0 + k
         log_step(kk, ms, axs, log_pos, log_speed, log_current)
         for a in range(axs.shape[0]):
-            u = position_step(kinds[a], cp[a], cs[a], axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[kk, a])
+            law = law0 if a == 0 else law1
+            u = position_step(kinds[a], cp[a], cs[a], law, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[kk, a])
             v[a] = limit_and_hold(a, u, lim, ps, Ts)
             log_cmd[kk, a] = v[a]
         drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, k * tps, tps)
 
 
 def _compiled_form(controller):
-    """(kind, cp, cs) if ``controller`` has a compiled form, else None."""
+    """(kind, cp, cs, law arrays) if ``controller`` has a compiled form, else None."""
+    if isinstance(controller, ExplicitMPC):
+        cp = np.array([controller.Ts, controller.axis.accel_limit_mps2, controller.tol])
+        return KIND_EMPC, cp, np.array([-1.0, 0.0]), controller.law.kernel_args()
     kind = KINDS.get(getattr(controller, "kind", None))
-    return None if kind is None else (kind, controller.cp, controller.cs)
+    return None if kind is None else (kind, controller.cp, controller.cs, None)
+
+
+def _placeholder_law():
+    """Explicit-law arrays of the right types for an axis without an explicit law (never evaluated)."""
+    f, i = np.zeros((1, 3)), np.zeros(1, dtype=np.int64)
+    return f, np.zeros(1), np.zeros((1, 2), dtype=np.int64), i, i, i, f, np.zeros(1), f, np.zeros(1)
 
 
 def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, x0: np.ndarray, seed: int,
@@ -134,13 +168,15 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
         cs = np.zeros((n_axes, max(len(f[2]) for f in forms)))
         for a, f in enumerate(forms):
             cp[a, : len(f[1])] = f[1]
+            cs[a, : len(f[2])] = f[2]
+        laws = [f[3] if f[3] is not None else _placeholder_law() for f in forms]
     v = np.zeros(n_axes)
     for k0 in range(0, n_steps, CHUNK_STEPS):
         n = min(CHUNK_STEPS, n_steps - k0)
         noise = rng.standard_normal((n * tps, width))
         if compiled:
-            closed_loop_chunk(k0, n, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise, ref, kinds, cp, cs, lim, ps,
-                              logs["pos"], logs["speed"], logs["cmd"], logs["current"])
+            closed_loop_chunk(k0, n, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise, ref, kinds, cp, cs, laws[0],
+                              laws[1], lim, ps, logs["pos"], logs["speed"], logs["cmd"], logs["current"])
             continue
         for k in range(k0, k0 + n):
             log_step(k, ms, axs, logs["pos"], logs["speed"], logs["current"])
@@ -149,6 +185,8 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
                 v[a] = limit_and_hold(a, u, lim, ps, Ts)
                 logs["cmd"][k, a] = v[a]
             drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, (k - k0) * tps, tps)
+    if compiled:
+        logs["outside_feasible_steps"] = int(sum(cs[a, EM_OUTSIDE] for a, f in enumerate(forms) if f[0] == KIND_EMPC))
     logs["motor_current_peak_a"] = ms[:, MS_I_PEAK].copy()
     logs["motor_voltage_peak_v"] = ms[:, MS_U_PEAK].copy()
     logs["motor_axis"] = [drv.axes[int(a)] for a in mp[:, MP_AXIS]]

@@ -10,9 +10,9 @@ import argparse
 import sys
 
 from ..errors import LgcfError
-from . import empc, info, mpqp, reproduce, simulate
+from . import drive, empc, info, mpqp, reproduce, simulate
 
-COMMANDS = (info, simulate, reproduce, empc, mpqp)
+COMMANDS = (info, simulate, reproduce, drive, empc, mpqp)
 
 
 class _Parser(argparse.ArgumentParser):

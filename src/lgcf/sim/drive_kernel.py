@@ -25,8 +25,8 @@ State and parameter arrays (all float64; column indices are the module constants
   shaft torque, N m); MS_P_ELEC (period-mean electrical input power 1.5 Re(u conj(i)), W);
   MS_TORQUE_SCALE (multiplies the torque the motor delivers, default 1: unequal sharing); MS_ENABLE
   (1 running, 0 gates off: i = 0, no torque); MS_I_PEAK, MS_U_PEAK (largest |i| at a tick end and largest
-  period-mean applied |u| so far, A and V: the Eq. 7 quantities); MS_IQ_MEAS (measured i_q the current
-  loop last used, A).
+  period-mean applied |u| so far, A and V: the Eq. 7 quantities); MS_IQ_MEAS (i_q the current loop last
+  used, A); MS_U_ALPHA_REF, MS_U_BETA_REF (stationary voltage reference of the last tick, V).
 * ``ap[n_axes, AP_N]`` axis parameters: AP_MASS (kg), AP_K (r_g / r_w, rad/m), AP_MU (rolling friction),
   AP_G (m/s^2), AP_V_SMOOTH (m/s), AP_ADH_SCALE, AP_J_TOT (kg m^2, summed rotors), AP_B_TOT (N m s/rad),
   AP_FIRST, AP_COUNT (the axis's motors are rows AP_FIRST .. AP_FIRST + AP_COUNT - 1 of mp/ms), AP_PN
@@ -38,8 +38,8 @@ State and parameter arrays (all float64; column indices are the module constants
   load torque summed over the axis's shafts, N m, opposing positive speed; set it between calls),
   AS_POS_MEAS (last magnetic-scale reading, m), AS_OMEGA_FILT (filtered measured speed, rad/s), AS_INT_W
   (speed-PI integrator, A), AS_ID_REF, AS_IQ_REF (current references shared by the axis's motors, A);
-  AS_COS_THETA_E .. AS_SIN_OMEGA_TS (scratch: cos/sin of the true theta_e and of omega_e Ts, rewritten
-  at the start of every tick).
+  AS_COS_THETA_E .. AS_SIN_OMEGA_FILT_TS (scratch: cos/sin of the true theta_e, of the true omega_e Ts
+  and of the filtered measured omega_e Ts, rewritten every tick).
 * ``dl[n_motors, delay + 1, DL_N]`` sensor delay line (DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA).
 * ``gs[GS_N]`` global state: GS_TICK (ticks done), GS_HEAD (delay-line write slot).
 * ``cfg[CF_N]`` configuration: CF_TS (s), CF_PWM (0 average, 1 switching), CF_DEAD_TIME (s),
@@ -68,7 +68,6 @@ from ..drive.foc import (
     field_weakening_id,
     inverse_clarke,
     inverse_park,
-    park,
     q_current_limit,
     speed_pi,
 )
@@ -78,6 +77,7 @@ from ..jit import kernel
 from ..params.schema import AXES, FacilityParams
 from ..plant.drivetrain import mechanics_step
 from ..plant.inverter import average_period, svpwm_duties, switching_period
+from ..plant.motor import current_step
 from ..sensors.current import current_sample
 from ..sensors.encoder import count_angle_rad, encoder_sample
 from ..sensors.scale import scale_sample
@@ -85,15 +85,15 @@ from ..sensors.scale import scale_sample
 (MP_R, MP_L, MP_PSI, MP_PN, MP_KT, MP_IMAX, MP_UDC, MP_KP_I, MP_KI_I, MP_AXIS, MP_DECAY) = range(11)
 MP_N = 11
 (MS_ID, MS_IQ, MS_INT_D, MS_INT_Q, MS_UD_REF, MS_UQ_REF, MS_U_ALPHA, MS_U_BETA, MS_TORQUE, MS_P_ELEC,
- MS_TORQUE_SCALE, MS_ENABLE, MS_I_PEAK, MS_U_PEAK, MS_IQ_MEAS) = range(15)
-MS_N = 15
+ MS_TORQUE_SCALE, MS_ENABLE, MS_I_PEAK, MS_U_PEAK, MS_IQ_MEAS, MS_U_ALPHA_REF, MS_U_BETA_REF) = range(17)
+MS_N = 17
 (AP_MASS, AP_K, AP_MU, AP_G, AP_V_SMOOTH, AP_ADH_SCALE, AP_J_TOT, AP_B_TOT, AP_FIRST, AP_COUNT,
  AP_PN, AP_KP_W, AP_KI_W) = range(13)
 AP_N = 13
 (AS_OMEGA, AS_THETA, AS_SPEED, AS_POS, AS_SLIP, AS_F_TRACTION, AS_OMEGA_REF, AS_LOAD_TORQUE,
  AS_POS_MEAS, AS_OMEGA_FILT, AS_INT_W, AS_ID_REF, AS_IQ_REF, AS_COS_THETA_E, AS_SIN_THETA_E,
- AS_COS_OMEGA_TS, AS_SIN_OMEGA_TS) = range(17)
-AS_N = 17
+ AS_COS_OMEGA_TS, AS_SIN_OMEGA_TS, AS_COS_OMEGA_FILT_TS, AS_SIN_OMEGA_FILT_TS) = range(19)
+AS_N = 19
 DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA = range(4)
 DL_N = 4
 GS_TICK, GS_HEAD = range(2)
@@ -168,6 +168,9 @@ def control_axis(a, read, ms, mp, axs, ap, dl, cfg):
         return
     omega = axs[a, AS_OMEGA_FILT] + cfg[CF_SPEED_FILTER] * (omega_sum / running - axs[a, AS_OMEGA_FILT])
     axs[a, AS_OMEGA_FILT] = omega
+    wts = ap[a, AP_PN] * omega * cfg[CF_TS]
+    axs[a, AS_COS_OMEGA_FILT_TS] = math.cos(wts)
+    axs[a, AS_SIN_OMEGA_FILT_TS] = math.sin(wts)
     i_max = cfg[CF_I_MARGIN] * mp[first, MP_IMAX]
     i_d_ref = 0.0
     if cfg[CF_FW] != 0.0:
@@ -182,21 +185,39 @@ def control_axis(a, read, ms, mp, axs, ap, dl, cfg):
 
 @kernel(error_model="numpy")
 def control_motor(m, read, ms, mp, axs, dl, cfg):
-    """Current loop of motor m from its delayed samples; returns the stationary voltage reference (V)."""
+    """Current loop of motor m from its delayed samples; returns the stationary voltage reference (V).
+
+    Delay compensation: with a delay of one period or more, the sampled current is first carried one period
+    forward through the motor model (:func:`lgcf.plant.motor.current_step`) with the voltage reference
+    of the last tick and the filtered speed, so the PI acts on an estimate of the present current; any
+    further delay and the half period of the zero-order hold are covered by advancing the angle.
+    """
     a = int(mp[m, MP_AXIS])
     ts = cfg[CF_TS]
     theta_e = dl[m, read, DL_THETA_E]
     omega_e = mp[m, MP_PN] * axs[a, AS_OMEGA_FILT]
-    i_d, i_q = park(dl[m, read, DL_I_ALPHA], dl[m, read, DL_I_BETA], theta_e)
+    frame = complex(math.cos(theta_e), -math.sin(theta_e))
+    i_dq = complex(dl[m, read, DL_I_ALPHA], dl[m, read, DL_I_BETA]) * frame
+    advance = cfg[CF_DELAY] + 0.5
+    if cfg[CF_DELAY] >= 1.0:
+        u_dq0 = complex(ms[m, MS_U_ALPHA_REF], ms[m, MS_U_BETA_REF]) * frame
+        turn = complex(axs[a, AS_COS_OMEGA_FILT_TS], -axs[a, AS_SIN_OMEGA_FILT_TS])
+        i_dq = current_step(i_dq, u_dq0, turn, mp[m, MP_DECAY], omega_e, mp[m, MP_R], mp[m, MP_L],
+                            mp[m, MP_PSI])
+        theta_e += omega_e * ts
+        advance -= 1.0
     u_d, u_q, int_d, int_q = current_pi(
-        axs[a, AS_ID_REF], axs[a, AS_IQ_REF], i_d, i_q, omega_e, ms[m, MS_INT_D], ms[m, MS_INT_Q],
+        axs[a, AS_ID_REF], axs[a, AS_IQ_REF], i_dq.real, i_dq.imag, omega_e, ms[m, MS_INT_D], ms[m, MS_INT_Q],
         mp[m, MP_KP_I], mp[m, MP_KI_I], mp[m, MP_L], mp[m, MP_PSI], mp[m, MP_UDC] / SQRT3, ts)
     ms[m, MS_INT_D] = int_d
     ms[m, MS_INT_Q] = int_q
-    ms[m, MS_IQ_MEAS] = i_q
+    ms[m, MS_IQ_MEAS] = i_dq.imag
     ms[m, MS_UD_REF] = u_d
     ms[m, MS_UQ_REF] = u_q
-    return inverse_park(u_d, u_q, theta_e + omega_e * (cfg[CF_DELAY] + 0.5) * ts)
+    u_alpha, u_beta = inverse_park(u_d, u_q, theta_e + omega_e * advance * ts)
+    ms[m, MS_U_ALPHA_REF] = u_alpha
+    ms[m, MS_U_BETA_REF] = u_beta
+    return u_alpha, u_beta
 
 
 @kernel(error_model="numpy")
@@ -237,7 +258,7 @@ def advance_motor(m, u_alpha, u_beta, ms, mp, axs, cfg):
 def disable_motor(m, ms):
     """Gates off: no current, no torque, integrators cleared."""
     for c in (MS_ID, MS_IQ, MS_INT_D, MS_INT_Q, MS_UD_REF, MS_UQ_REF, MS_U_ALPHA, MS_U_BETA, MS_TORQUE,
-              MS_P_ELEC, MS_IQ_MEAS):
+              MS_P_ELEC, MS_IQ_MEAS, MS_U_ALPHA_REF, MS_U_BETA_REF):
         ms[m, c] = 0.0
 
 
@@ -354,7 +375,7 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     for a, name in enumerate(axes):
         ax = params.axis(name)
         mot = ax.motor
-        g = drive_gains(ax, d)
+        g = drive_gains(ax, d, s.drive_period_s)
         rows = slice(first, first + ax.n_motors)
         mp[rows, MP_R] = mot.resistance_ohm
         mp[rows, MP_L] = mot.inductance_h

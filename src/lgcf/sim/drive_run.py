@@ -160,6 +160,7 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
     width = dk.noise_width(arrays.n_motors, n_a)
     chunk = max(log_every, chunk_ticks // log_every * log_every)
     t0_ticks = int(arrays.gs[dk.GS_TICK])
+    dk.drive_chunk(*arrays.kernel_args(), cmd[:0], np.zeros((0, width)), mlog, alog, log_every)  # compile/load
     start = time.perf_counter()
     for k0 in range(0, n, chunk):
         k1 = min(n, k0 + chunk)

@@ -1,0 +1,154 @@
+"""``lgcf drive``: a drive-only run of one axis for tuning the inner loops (speed, dq currents, voltages).
+
+Prints a summary (JSON with ``--json``) with ``final_speed_rpm``, ``iq_a``, ``id_a`` (motor 1, means over
+the last 20 ms), ``max_current_a`` and ``max_voltage_v`` (peaks over all the axis's motors, to compare with
+the Eq. 7 limits); with ``--out DIR`` writes ``drive.png`` (speed, dq currents, voltages, torque),
+``drive_signals.npz`` and ``drive_summary.json``, each atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LgcfError
+from ..fileio import atomic_write, atomic_write_text
+from ..params.schema import AXES, with_values
+from ..sim import drive_kernel as dk
+from ..sim.drive_run import PROFILES, DriveRun, profile_command, run_drive
+from .common import add_config_option, params_from_args, print_json
+
+RPM_PER_RADPS = 60 / (2 * math.pi)
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("drive", help="drive-only run of one axis (PMSM vector control, SVPWM)")
+    add_config_option(p)
+    p.add_argument("--axis", choices=AXES, default="crane")
+    p.add_argument("--speed-profile", default="step", metavar="{step,ramp,FILE.csv}",
+                   help="step or ramp to --speed, or a CSV with header t_s,speed_mps (axis speed)")
+    p.add_argument("--speed", type=float, default=None, metavar="MPS",
+                   help="target axis speed for step/ramp, m/s (default: the axis's design speed)")
+    p.add_argument("--load-torque", type=float, default=0.0, metavar="NM",
+                   help="external load torque at each motor shaft, N m (opposes positive speed)")
+    p.add_argument("--pwm", choices=dk.PWM_MODES, default="average")
+    p.add_argument("--no-field-weakening", action="store_true", help="keep i_d* = 0 at every speed")
+    p.add_argument("--duration", type=float, default=5.0, metavar="S", help="simulated time, s (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--out", metavar="DIR", help="write figure, signals and summary here")
+    p.set_defaults(func=run)
+
+
+def _check_args(args) -> None:
+    if not (math.isfinite(args.duration) and 0 < args.duration <= 3600):
+        raise LgcfError(f"--duration = {args.duration!r}: out of range, must be in (0, 3600] s")
+    if not (math.isfinite(args.load_torque) and abs(args.load_torque) <= 1e4):
+        raise LgcfError(f"--load-torque = {args.load_torque!r}: out of range, must be in [-10000, 10000] N m")
+    if args.speed_profile not in PROFILES and not Path(args.speed_profile).suffix.lower() == ".csv":
+        raise LgcfError(f"--speed-profile = {args.speed_profile!r}: must be step, ramp or a .csv file")
+
+
+def run(args) -> int:
+    _check_args(args)
+    params = params_from_args(args)
+    if args.no_field_weakening:
+        params = with_values(params, {"drive.field_weakening": 0})
+    cmd = profile_command(params, args.axis, args.speed_profile, args.duration, args.speed)
+    log_every = max(1, len(cmd) // 20000)
+    result = run_drive(params, cmd[:, None], axes=(args.axis,), pwm=args.pwm, seed=args.seed,
+                       load_torque_nm=args.load_torque, log_every=log_every)
+    summary = result.summary(args.axis)
+    summary["field_weakening"] = bool(params.drive.field_weakening)
+    summary["load_torque_nm"] = args.load_torque
+    summary["speed_profile"] = args.speed_profile
+    if args.out:
+        summary["files"] = [str(p) for p in write_outputs(Path(args.out), result, summary)]
+    if args.json:
+        print_json(summary)
+    else:
+        for key in ("final_speed_rpm", "final_speed_mps", "iq_a", "id_a", "max_current_a", "current_limit_a",
+                    "max_voltage_v", "voltage_limit_v", "realtime_factor"):
+            print(f"{key:20s} {summary[key]:.6g}")
+    return 0
+
+
+def write_outputs(out: Path, result: DriveRun, summary: dict) -> list[Path]:
+    """Figure, signals (npz) and summary (JSON), each written atomically."""
+    signals = drive_signals(result)
+    paths = [
+        atomic_write(out / "drive_signals.npz", lambda tmp: _save_npz(tmp, signals)),
+        atomic_write(out / "drive.png", lambda tmp: _plot(tmp, signals, summary)),
+    ]
+    paths.append(atomic_write_text(out / "drive_summary.json", json.dumps(_jsonable(summary), indent=2)))
+    return paths
+
+
+def drive_signals(result: DriveRun) -> dict[str, np.ndarray]:
+    """Logged signals of motor 1 and the axis, named with their units."""
+    return {
+        "t_s": result.t_s,
+        "speed_command_mps": result.v_cmd_mps[:, 0],
+        "speed_mps": result.axis(dk.AS_SPEED),
+        "motor_speed_rpm": result.axis(dk.AS_OMEGA) * RPM_PER_RADPS,
+        "id_a": result.motor(dk.MS_ID),
+        "iq_a": result.motor(dk.MS_IQ),
+        "id_ref_a": result.axis(dk.AS_ID_REF),
+        "iq_ref_a": result.axis(dk.AS_IQ_REF),
+        "ud_v": result.motor(dk.MS_UD_REF),
+        "uq_v": result.motor(dk.MS_UQ_REF),
+        "torque_nm": result.motor(dk.MS_TORQUE),
+        "traction_force_n": result.axis(dk.AS_F_TRACTION),
+        "slipping": result.axis(dk.AS_SLIP),
+    }
+
+
+def _save_npz(tmp: str, signals: dict) -> None:
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **signals)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _plot(tmp: str, s: dict, summary: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
+    t = s["t_s"]
+    ax[0].plot(t, s["speed_command_mps"], "k--", label="command")
+    ax[0].plot(t, s["speed_mps"], label="axis")
+    ax[0].set_ylabel("speed (m/s)")
+    ax[1].plot(t, s["id_a"], label="i_d")
+    ax[1].plot(t, s["iq_a"], label="i_q")
+    ax[1].plot(t, s["id_ref_a"], ":", label="i_d*")
+    ax[1].plot(t, s["iq_ref_a"], ":", label="i_q*")
+    ax[1].axhline(summary["current_limit_a"], color="r", lw=0.8)
+    ax[1].set_ylabel("current (A)")
+    ax[2].plot(t, s["ud_v"], label="u_d")
+    ax[2].plot(t, s["uq_v"], label="u_q")
+    ax[2].plot(t, np.hypot(s["ud_v"], s["uq_v"]), label="|u|")
+    ax[2].axhline(summary["voltage_limit_v"], color="r", lw=0.8)
+    ax[2].set_ylabel("voltage (V)")
+    ax[3].plot(t, s["torque_nm"], label="T_e motor 1")
+    ax[3].set_ylabel("torque (N m)")
+    ax[3].set_xlabel("time (s)")
+    for a in ax:
+        a.legend(loc="best", fontsize=8)
+        a.grid(alpha=0.3)
+    fw = "on" if summary["field_weakening"] else "off"
+    fig.suptitle(f"lgcf drive: {summary['axis']}, {summary['pwm']} PWM, field weakening {fw}")
+    fig.tight_layout()
+    fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)

@@ -60,3 +60,22 @@ def test_bad_input_writes_nothing(tmp_path, capsys, argv):
         code = exc.code
     assert code == 2 and not out.exists()
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_held_reference_lag_of_the_paper_mpc_matches_its_lqr_gain():
+    """Independent reference: with the reference held, the unconstrained MPC is close to the LQR of Eq. 20,
+    whose steady state at constant speed v has K_e e + K_v v = 0, i.e. a lag of K_v / K_e seconds."""
+    import numpy as np
+
+    from lgcf.analysis.reproduce import held_reference_lag_s
+    from lgcf.params import FacilityParams
+    from lgcf.position.lqi import dlqr
+    from lgcf.position.model import incremental_model
+    from lgcf.position.registry import make_controller
+
+    p = FacilityParams()
+    A, B, _ = incremental_model(p.position_loop.Ts)
+    mpc = p.loop("crane").mpc
+    K, _ = dlqr(A, B, np.diag([mpc.q_output + mpc.q_state[0], mpc.q_state[1]]), np.array([[mpc.r_input]]))
+    lag = held_reference_lag_s(make_controller("empc", p, "crane"), 2.0)
+    assert lag == pytest.approx(K[0, 1] / K[0, 0], rel=0.02)

@@ -81,7 +81,7 @@ def _measured_text(measured) -> str:
     return f"{measured:.4g}" if isinstance(measured, float) else str(measured)
 
 
-def _sections(rows, checks, meta):
+def _sections(rows, checks, meta, notes=()):
     """(title, intro, [(heading, header, body rows)]) shared by the Markdown and HTML writers."""
     title = f"lgcf reproduction of the paper's Section 5 ({meta['fidelity']} fidelity, seed {meta['seed']})"
     intro = f"lgcf {meta['lgcf_version']}; controllers: {', '.join(meta['controllers'])}."
@@ -89,13 +89,14 @@ def _sections(rows, checks, meta):
                   for c in checks]
     table_rows = [[_fmt(r.get(k), spec) for k, _, spec in COLUMNS] for r in rows]
     tables = [("The paper's claims, as measured", ["claim", "paper", "measured", "holds"], claim_rows),
+              ("Why, where a claim fails (measured)", ["note"], [[n] for n in notes]),
               ("Results table", [h for _, h, _ in COLUMNS], table_rows)]
     return title, intro, tables
 
 
-def markdown(rows, checks, meta, figures) -> str:
+def markdown(rows, checks, meta, figures, notes=()) -> str:
     """The report as Markdown; figures are referenced by file name (they sit beside it)."""
-    title, intro, tables = _sections(rows, checks, meta)
+    title, intro, tables = _sections(rows, checks, meta, notes)
     lines = [f"# {title}", "", intro, ""]
     for heading, header, body in tables:
         lines += [f"## {heading}", "", "| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
@@ -104,9 +105,9 @@ def markdown(rows, checks, meta, figures) -> str:
     return "\n".join(lines) + "\n"
 
 
-def html_report(rows, checks, meta, figures) -> str:
+def html_report(rows, checks, meta, figures, notes=()) -> str:
     """The report as one self-contained HTML page (figures inlined as base64 PNG)."""
-    title, intro, tables = _sections(rows, checks, meta)
+    title, intro, tables = _sections(rows, checks, meta, notes)
     e = html.escape
     parts = [f"<h1>{e(title)}</h1>", f"<p>{e(intro)}</p>"]
     for heading, header, body in tables:
@@ -122,12 +123,12 @@ def html_report(rows, checks, meta, figures) -> str:
             f"</head><body>{''.join(parts)}</body></html>")
 
 
-def write_report(out: Path, rows, checks, meta, figures) -> dict:
+def write_report(out: Path, rows, checks, meta, figures, notes=()) -> dict:
     """Write results.json, report.md and report.html into ``out``; returns their paths."""
-    payload = json.dumps({**meta, "rows": rows, "claims": checks}, indent=2, default=float)
+    payload = json.dumps({**meta, "rows": rows, "claims": checks, "notes": list(notes)}, indent=2, default=float)
     files = {
         "results": atomic_write_text(out / "results.json", payload),
-        "report_md": atomic_write_text(out / "report.md", markdown(rows, checks, meta, figures)),
-        "report_html": atomic_write_text(out / "report.html", html_report(rows, checks, meta, figures)),
+        "report_md": atomic_write_text(out / "report.md", markdown(rows, checks, meta, figures, notes)),
+        "report_html": atomic_write_text(out / "report.html", html_report(rows, checks, meta, figures, notes)),
     }
     return {k: str(v) for k, v in files.items()}

@@ -12,6 +12,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+import scipy.optimize
 from tqdm import tqdm
 
 import lgcf
@@ -78,7 +80,40 @@ def reproduce(
         files[f"fig{9 + i}"] = str(fig)
     rows = results_table(runs)
     checks = claims(rows, controllers)
+    notes = explanations(runs, params, controllers)
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
             "seed": seed, "controllers": list(controllers), "params": params.to_dict()}
-    files.update(write_report(out, rows, checks, meta, files))
+    files.update(write_report(out, rows, checks, meta, files, notes))
     return Reproduction(rows, checks, files)
+
+
+def reference_lag_floor_m(signals: dict) -> float:
+    """max_t |rover(t) - reference seen at t| (combined over X, Y): the error of a controller that followed
+    the delayed, held vision reference perfectly, so a floor for every controller the paper compares."""
+    return float(np.max(np.hypot(signals["rover_x_m"] - signals["vision_x_m"],
+                                 signals["rover_y_m"] - signals["vision_y_m"])))
+
+
+def held_reference_lag_s(controller, speed_mps: float = 1.0) -> float:
+    """Steady-state lag per unit speed (s) of a controller without integral action at constant axis speed:
+    the error e at which its first move at theta = [0, speed, e] is zero (root found by Brent's method).
+    The paper's MPC holds the reference constant over the horizon, so it plans to stop at it and settles
+    behind a moving rover by this lag times the speed."""
+    e = scipy.optimize.brentq(lambda e: controller.first_move(0.0, speed_mps, e), 0.0, 1.0, xtol=1e-9)
+    return float(e / speed_mps)
+
+
+def explanations(runs: dict, params: FacilityParams, controllers) -> list[str]:
+    """Measured reasons behind the claims that fail: the reference-lag floor and the MPC's held-reference lag."""
+    notes = []
+    for p in PATHS:
+        floor = reference_lag_floor_m(runs[(p, controllers[0])].signals)
+        notes.append(f"path {p}: the delayed, held vision reference itself lags the rover by up to {floor:.3f} m "
+                     "(a perfect follower of the reference would have this max dP).")
+    if "empc" in controllers:
+        for axis in ("crane", "trolley"):
+            lag = held_reference_lag_s(make_controller("empc", params, axis), 0.5 * params.axis(axis).speed_limit_mps)
+            notes.append(f"explicit MPC ({axis}): with the reference held over the horizon (Sec. 3) the MPC settles "
+                         f"{lag * 1000:.1f} ms behind a rover at constant speed ({lag * 4:.3f} m at 4 m/s), on top of "
+                         "the vision lag; LQI's error integral removes this lag, hence LQI < EMPC here.")
+    return notes

@@ -1,0 +1,122 @@
+"""Compiled drive kernel: plain-Python twin, seeding, chunked resumption, sensors, layout."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lgcf.params.schema import FacilityParams, with_values
+from lgcf.sensors.encoder import count_angle_rad, quantise_angle
+from lgcf.sim import drive_kernel as dk
+from lgcf.sim.drive_run import run_drive
+
+TWIN_SCRIPT = """
+import json, sys
+import numpy as np
+from lgcf.params.schema import FacilityParams
+from lgcf.sim.drive_run import run_drive
+pwm = sys.argv[1]
+cmd = np.column_stack([np.linspace(0, 2.0, 120), np.linspace(0, -1.0, 120)])
+r = run_drive(FacilityParams(), cmd, pwm=pwm, seed=11, load_torque_nm=(5.0, 2.0))
+json.dump({"m": r.motor_log.tolist(), "a": r.axis_log.tolist()}, sys.stdout)
+"""
+
+
+@pytest.mark.parametrize("pwm", ["average", "switching"])
+def test_compiled_kernel_equals_plain_python_twin(pwm):
+    """Both axes, six motors, 120 ticks: the compiled kernel against a run with NUMBA_DISABLE_JIT=1."""
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", TWIN_SCRIPT, pwm], capture_output=True, text=True, env=env,
+                         check=True, timeout=120).stdout
+    twin = json.loads(out)
+    cmd = np.column_stack([np.linspace(0, 2.0, 120), np.linspace(0, -1.0, 120)])
+    r = run_drive(FacilityParams(), cmd, pwm=pwm, seed=11, load_torque_nm=(5.0, 2.0))
+    assert np.abs(r.motor_log[..., dk.MS_IQ]).max() > 5.0  # the run did something
+    np.testing.assert_allclose(r.motor_log, np.array(twin["m"]), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(r.axis_log, np.array(twin["a"]), rtol=1e-9, atol=1e-12)
+
+
+def test_py_func_twin_of_the_chunk_runner_matches():
+    p = FacilityParams()
+    n = 50
+    cmd = np.full((n, 2), 1.0)
+    noise = np.random.default_rng(0).standard_normal((n, dk.noise_width(6, 2)))
+    logs = []
+    for fn in (dk.drive_chunk, dk.drive_chunk.py_func):
+        d = dk.build_drive(p)
+        ml, al = np.zeros((n, 6, dk.MS_N)), np.zeros((n, 2, dk.AS_N))
+        fn(*d.kernel_args(), cmd, noise, ml, al, 1)
+        logs.append((ml, al))
+    np.testing.assert_allclose(logs[0][0], logs[1][0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(logs[0][1], logs[1][1], rtol=1e-12, atol=1e-12)
+
+
+def test_same_seed_same_numbers_and_chunking_does_not_matter():
+    p = FacilityParams()
+    cmd = np.full((3000, 2), 1.0)
+    a = run_drive(p, cmd, seed=3, chunk_ticks=3000)
+    b = run_drive(p, cmd, seed=3, chunk_ticks=700)
+    c = run_drive(p, cmd, seed=4)
+    assert np.array_equal(a.motor_log, b.motor_log) and np.array_equal(a.axis_log, b.axis_log)
+    assert not np.array_equal(a.motor_log, c.motor_log)
+
+
+def test_resuming_from_the_state_arrays_equals_one_run():
+    """A closed loop calls the kernel in chunks (e.g. 50 ticks per 5 ms step); the state carries over."""
+    p = FacilityParams()
+    cmd = np.column_stack([np.linspace(0, 1, 400), np.linspace(0, 0.5, 400)])
+    noise = np.random.default_rng(5).standard_normal((400, dk.noise_width(6, 2)))
+    whole = dk.build_drive(p)
+    dk.drive_chunk(*whole.kernel_args(), cmd, noise, np.zeros((0, 6, dk.MS_N)), np.zeros((0, 2, dk.AS_N)), 1)
+    parts = dk.build_drive(p)
+    for k in range(0, 400, 50):
+        for j in range(k, k + 50):
+            dk.drive_tick(*parts.kernel_args(), cmd[j], noise[j])
+    for x, y in zip(whole.kernel_args(), parts.kernel_args(), strict=True):
+        assert np.array_equal(x, y)
+
+
+def test_encoder_quantisation_and_noise_levels():
+    count = count_angle_rad(17)
+    assert count == pytest.approx(2 * math.pi / 131072)
+    theta = np.random.default_rng(1).uniform(0, 10, 1000)
+    q = np.array([quantise_angle(t, count) for t in theta])
+    assert np.all((theta - q >= 0) & (theta - q < count))
+    np.testing.assert_allclose(q / count, np.round(q / count), atol=1e-6)
+    p = FacilityParams()
+    n = 20000
+    r = run_drive(p, np.zeros((n, 1)), axes=("trolley",), seed=9, log_every=1)
+    pos_error = r.axis(dk.AS_POS_MEAS) - r.axis(dk.AS_POS)
+    assert np.std(pos_error) == pytest.approx(p.sensors.scale_noise_m, rel=0.1)
+    held = np.diff(r.axis(dk.AS_POS_MEAS)) != 0
+    assert held.sum() == pytest.approx(n / 10, abs=2)  # the scale updates every 1 ms
+
+
+def test_sensor_delay_line_delays_by_the_configured_samples():
+    """The encoder speed the controller reads lags the true speed by drive_delay_samples ticks."""
+    for delay in (0, 1, 3):
+        p = with_values(FacilityParams(), {"sensors.drive_delay_samples": delay,
+                                           "sensors.encoder_speed_noise_radps": 0.0})
+        d = dk.build_drive(p, axes=("trolley",))
+        speeds = []
+        for _ in range(20):
+            dk.drive_tick(*d.kernel_args(), np.array([2.0]), np.zeros(dk.noise_width(2, 1)))
+            speeds.append(d.axs[0, dk.AS_OMEGA])
+        read = (int(d.gs[dk.GS_HEAD]) - 1 - delay) % (delay + 1)
+        assert d.dl[0, read, dk.DL_OMEGA] == speeds[-2 - delay]
+
+
+def test_layout_constants_are_distinct_and_dense():
+    for prefix, n in (("MP_", dk.MP_N), ("MS_", dk.MS_N), ("AP_", dk.AP_N), ("AS_", dk.AS_N),
+                      ("CF_", dk.CF_N), ("DL_", dk.DL_N), ("GS_", dk.GS_N)):
+        values = sorted(v for k, v in vars(dk).items() if k.startswith(prefix) and k != f"{prefix}N")
+        assert values == list(range(n)), prefix
+
+
+def test_bad_pwm_mode_is_a_one_line_error():
+    with pytest.raises(dk.LgcfError, match="pwm = 'pulse': must be one of average, switching"):
+        dk.build_drive(FacilityParams(), pwm="pulse")

@@ -41,15 +41,15 @@ def test_compiled_kernel_equals_plain_python_twin(pwm):
 
 
 def test_py_func_twin_of_the_chunk_runner_matches():
+    """``drive_chunk.py_func`` draws from NumPy's Generator, the compiled kernel from numba's: same numbers."""
     p = FacilityParams()
     n = 50
     cmd = np.full((n, 2), 1.0)
-    noise = np.random.default_rng(0).standard_normal((n, dk.noise_width(6, 2)))
     logs = []
     for fn in (dk.drive_chunk, dk.drive_chunk.py_func):
         d = dk.build_drive(p)
         ml, al = np.zeros((n, 6, dk.MS_N)), np.zeros((n, 2, dk.AS_N))
-        fn(*d.kernel_args(), cmd, noise, ml, al, 1)
+        fn(*d.kernel_args(), cmd, np.random.default_rng(0), ml, al, 1)
         logs.append((ml, al))
     np.testing.assert_allclose(logs[0][0], logs[1][0], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(logs[0][1], logs[1][1], rtol=1e-12, atol=1e-12)
@@ -69,14 +69,20 @@ def test_resuming_from_the_state_arrays_equals_one_run():
     """A closed loop calls the kernel in chunks (e.g. 50 ticks per 5 ms step); the state carries over."""
     p = FacilityParams()
     cmd = np.column_stack([np.linspace(0, 1, 400), np.linspace(0, 0.5, 400)])
-    noise = np.random.default_rng(5).standard_normal((400, dk.noise_width(6, 2)))
     whole = dk.build_drive(p)
-    dk.drive_chunk(*whole.kernel_args(), cmd, noise, np.zeros((0, 6, dk.MS_N)), np.zeros((0, 2, dk.AS_N)), 1)
+    empty = np.zeros((0, 6, dk.MS_N)), np.zeros((0, 2, dk.AS_N))
+    dk.drive_chunk(*whole.kernel_args(), cmd, np.random.default_rng(5), *empty, 1)
     parts = dk.build_drive(p)
+    rng = np.random.default_rng(5)
     for k in range(0, 400, 50):
-        for j in range(k, k + 50):
-            dk.drive_tick(*parts.kernel_args(), cmd[j], noise[j])
+        dk.drive_chunk(*parts.kernel_args(), cmd[k:k + 50], rng, *empty, 1)
     for x, y in zip(whole.kernel_args(), parts.kernel_args(), strict=True):
+        assert np.array_equal(x, y)
+    ticks = dk.build_drive(p)  # the per-tick entry point with the same noise rows
+    rng = np.random.default_rng(5)
+    for k in range(400):
+        dk.drive_tick(*ticks.kernel_args(), cmd[k], rng.standard_normal(dk.noise_width(6, 2)))
+    for x, y in zip(whole.kernel_args(), ticks.kernel_args(), strict=True):
         assert np.array_equal(x, y)
 
 

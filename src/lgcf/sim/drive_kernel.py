@@ -38,8 +38,8 @@ State and parameter arrays (all float64; column indices are the module constants
   load torque summed over the axis's shafts, N m, opposing positive speed; set it between calls),
   AS_POS_MEAS (last magnetic-scale reading, m), AS_OMEGA_FILT (filtered measured speed, rad/s), AS_INT_W
   (speed-PI integrator, A), AS_ID_REF, AS_IQ_REF (current references shared by the axis's motors, A);
-  AS_COS_THETA_E .. AS_SIN_OMEGA_FILT_TS (scratch: cos/sin of the true theta_e, of the true omega_e Ts
-  and of the filtered measured omega_e Ts, rewritten every tick).
+  AS_COS_THETA_E .. AS_SIN_ADVANCE (scratch: cos/sin of the true theta_e, of the true omega_e Ts, of the
+  filtered measured omega_e Ts and of the voltage-angle advance, rewritten every tick).
 * ``dl[n_motors, delay + 1, DL_N]`` sensor delay line (DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA).
 * ``gs[GS_N]`` global state: GS_TICK (ticks done), GS_HEAD (delay-line write slot).
 * ``cfg[CF_N]`` configuration: CF_TS (s), CF_PWM (0 average, 1 switching), CF_DEAD_TIME (s),
@@ -48,6 +48,8 @@ State and parameter arrays (all float64; column indices are the module constants
   CF_DELAY (ticks), CF_SPEED_FILTER (speed low-pass coefficient 1 - e^{-omega_f Ts}).
 * noise row ``z[N]`` per tick, standard normals: motor m uses z[4m .. 4m + 3] (theta_e, omega_m,
   i_alpha, i_beta), axis a uses z[4 n_motors + a] (scale); :func:`noise_width` gives N.
+  :func:`drive_chunk` draws it from a seeded ``numpy.random.Generator`` (numba reproduces NumPy's
+  numbers); a caller of :func:`drive_tick` passes its own row (zeros: noise-free).
 * speed command ``v_cmd[n_axes]`` per tick: axis speed reference (m/s), converted with Eq. 12 (omega = k v).
 
 Control structure: one speed PI per axis (the shafts are rigidly coupled, so per-motor speed integrators
@@ -67,7 +69,6 @@ from ..drive.foc import (
     current_pi,
     field_weakening_id,
     inverse_clarke,
-    inverse_park,
     q_current_limit,
     speed_pi,
 )
@@ -92,8 +93,9 @@ MS_N = 17
 AP_N = 13
 (AS_OMEGA, AS_THETA, AS_SPEED, AS_POS, AS_SLIP, AS_F_TRACTION, AS_OMEGA_REF, AS_LOAD_TORQUE,
  AS_POS_MEAS, AS_OMEGA_FILT, AS_INT_W, AS_ID_REF, AS_IQ_REF, AS_COS_THETA_E, AS_SIN_THETA_E,
- AS_COS_OMEGA_TS, AS_SIN_OMEGA_TS, AS_COS_OMEGA_FILT_TS, AS_SIN_OMEGA_FILT_TS) = range(19)
-AS_N = 19
+ AS_COS_OMEGA_TS, AS_SIN_OMEGA_TS, AS_COS_OMEGA_FILT_TS, AS_SIN_OMEGA_FILT_TS, AS_COS_ADVANCE,
+ AS_SIN_ADVANCE) = range(21)
+AS_N = 21
 DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA = range(4)
 DL_N = 4
 GS_TICK, GS_HEAD = range(2)
@@ -171,6 +173,14 @@ def control_axis(a, read, ms, mp, axs, ap, dl, cfg):
     wts = ap[a, AP_PN] * omega * cfg[CF_TS]
     axs[a, AS_COS_OMEGA_FILT_TS] = math.cos(wts)
     axs[a, AS_SIN_OMEGA_FILT_TS] = math.sin(wts)
+    if cfg[CF_DELAY] == 1.0:  # advance by half a period: half-angle of the rotation just computed
+        c_half = math.sqrt(0.5 * (1.0 + axs[a, AS_COS_OMEGA_FILT_TS]))
+        axs[a, AS_COS_ADVANCE] = c_half
+        axs[a, AS_SIN_ADVANCE] = axs[a, AS_SIN_OMEGA_FILT_TS] / (2.0 * c_half)
+    else:
+        advance = wts * (cfg[CF_DELAY] + 0.5 - (1.0 if cfg[CF_DELAY] > 1.0 else 0.0))
+        axs[a, AS_COS_ADVANCE] = math.cos(advance)
+        axs[a, AS_SIN_ADVANCE] = math.sin(advance)
     i_max = cfg[CF_I_MARGIN] * mp[first, MP_IMAX]
     i_d_ref = 0.0
     if cfg[CF_FW] != 0.0:
@@ -198,14 +208,12 @@ def control_motor(m, read, ms, mp, axs, dl, cfg):
     omega_e = mp[m, MP_PN] * axs[a, AS_OMEGA_FILT]
     frame = complex(math.cos(theta_e), -math.sin(theta_e))
     i_dq = complex(dl[m, read, DL_I_ALPHA], dl[m, read, DL_I_BETA]) * frame
-    advance = cfg[CF_DELAY] + 0.5
     if cfg[CF_DELAY] >= 1.0:
         u_dq0 = complex(ms[m, MS_U_ALPHA_REF], ms[m, MS_U_BETA_REF]) * frame
         turn = complex(axs[a, AS_COS_OMEGA_FILT_TS], -axs[a, AS_SIN_OMEGA_FILT_TS])
         i_dq = current_step(i_dq, u_dq0, turn, mp[m, MP_DECAY], omega_e, mp[m, MP_R], mp[m, MP_L],
                             mp[m, MP_PSI])
-        theta_e += omega_e * ts
-        advance -= 1.0
+        frame = frame * turn
     u_d, u_q, int_d, int_q = current_pi(
         axs[a, AS_ID_REF], axs[a, AS_IQ_REF], i_dq.real, i_dq.imag, omega_e, ms[m, MS_INT_D], ms[m, MS_INT_Q],
         mp[m, MP_KP_I], mp[m, MP_KI_I], mp[m, MP_L], mp[m, MP_PSI], mp[m, MP_UDC] / SQRT3, ts)
@@ -214,10 +222,10 @@ def control_motor(m, read, ms, mp, axs, dl, cfg):
     ms[m, MS_IQ_MEAS] = i_dq.imag
     ms[m, MS_UD_REF] = u_d
     ms[m, MS_UQ_REF] = u_q
-    u_alpha, u_beta = inverse_park(u_d, u_q, theta_e + omega_e * advance * ts)
-    ms[m, MS_U_ALPHA_REF] = u_alpha
-    ms[m, MS_U_BETA_REF] = u_beta
-    return u_alpha, u_beta
+    u_s = complex(u_d, u_q) * complex(axs[a, AS_COS_ADVANCE], axs[a, AS_SIN_ADVANCE]) * frame.conjugate()
+    ms[m, MS_U_ALPHA_REF] = u_s.real
+    ms[m, MS_U_BETA_REF] = u_s.imag
+    return u_s.real, u_s.imag
 
 
 @kernel(error_model="numpy")
@@ -246,12 +254,12 @@ def advance_motor(m, u_alpha, u_beta, ms, mp, axs, cfg):
     ms[m, MS_U_BETA] = u_s.imag
     ms[m, MS_TORQUE] = ms[m, MS_TORQUE_SCALE] * mp[m, MP_KT] * i_q_mean
     ms[m, MS_P_ELEC] = p_elec
-    i_abs = abs(i_dq)
-    if i_abs > ms[m, MS_I_PEAK]:
-        ms[m, MS_I_PEAK] = i_abs
-    u_abs = abs(u_s)
-    if u_abs > ms[m, MS_U_PEAK]:
-        ms[m, MS_U_PEAK] = u_abs
+    i2 = i_dq.real * i_dq.real + i_dq.imag * i_dq.imag
+    if i2 > ms[m, MS_I_PEAK] * ms[m, MS_I_PEAK]:
+        ms[m, MS_I_PEAK] = math.sqrt(i2)
+    u2 = u_s.real * u_s.real + u_s.imag * u_s.imag
+    if u2 > ms[m, MS_U_PEAK] * ms[m, MS_U_PEAK]:
+        ms[m, MS_U_PEAK] = math.sqrt(u2)
 
 
 @kernel(error_model="numpy")
@@ -307,14 +315,19 @@ def drive_tick(ms, mp, axs, ap, dl, gs, cfg, v_cmd, z):
 
 
 @kernel(error_model="numpy")
-def drive_chunk(ms, mp, axs, ap, dl, gs, cfg, v_cmd, noise, mlog, alog, log_every):
-    """Run ``v_cmd.shape[0]`` ticks; ``v_cmd[k]`` and ``noise[k]`` feed tick k.
+def drive_chunk(ms, mp, axs, ap, dl, gs, cfg, v_cmd, rng, mlog, alog, log_every):
+    """Run ``v_cmd.shape[0]`` ticks; ``v_cmd[k]`` feeds tick k, whose noise row is drawn from ``rng``.
 
-    After every ``log_every`` ticks the rows of ``ms`` and ``axs`` are copied into ``mlog[r]`` and
-    ``alog[r]`` (r = 0, 1, ...; rows beyond the logs' length are not written).
+    ``rng`` is a ``numpy.random.Generator`` (numba draws the same numbers as NumPy, and advances its
+    state in place, so consecutive chunks continue one stream). After every ``log_every`` ticks the rows
+    of ``ms`` and ``axs`` are copied into ``mlog[r]`` and ``alog[r]`` (r = 0, 1, ...; rows beyond the
+    logs' length are not written).
     """
+    z = np.empty(4 * ms.shape[0] + axs.shape[0])
     for k in range(v_cmd.shape[0]):
-        drive_tick(ms, mp, axs, ap, dl, gs, cfg, v_cmd[k], noise[k])
+        for j in range(z.shape[0]):
+            z[j] = rng.standard_normal()
+        drive_tick(ms, mp, axs, ap, dl, gs, cfg, v_cmd[k], z)
         if (k + 1) % log_every == 0:
             r = (k + 1) // log_every - 1
             if r < mlog.shape[0]:

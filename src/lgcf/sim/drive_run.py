@@ -1,8 +1,8 @@
 """Drive-only runs for tuning the inner loops: speed profiles in, logged drive signals out.
 
 :func:`run_drive` feeds a per-tick axis-speed command to :func:`lgcf.sim.drive_kernel.drive_chunk` in
-chunks, drawing the sensor noise chunk by chunk from ``numpy.random.default_rng(seed)`` (the same seed gives
-the same numbers bit for bit, whatever the chunk size). Speed profiles are axis speeds in m/s.
+chunks; the kernel draws the sensor noise from ``numpy.random.default_rng(seed)`` (the same seed gives the
+same numbers bit for bit, whatever the chunk size). Speed profiles are axis speeds in m/s.
 """
 
 from __future__ import annotations
@@ -157,16 +157,14 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
     mlog = np.zeros((rows, arrays.n_motors, dk.MS_N))
     alog = np.zeros((rows, n_a, dk.AS_N))
     rng = np.random.default_rng(seed)
-    width = dk.noise_width(arrays.n_motors, n_a)
     chunk = max(log_every, chunk_ticks // log_every * log_every)
     t0_ticks = int(arrays.gs[dk.GS_TICK])
-    dk.drive_chunk(*arrays.kernel_args(), cmd[:0], np.zeros((0, width)), mlog, alog, log_every)  # compile/load
+    dk.drive_chunk(*arrays.kernel_args(), cmd[:0], rng, mlog, alog, log_every)  # compile or load the cache
     start = time.perf_counter()
     for k0 in range(0, n, chunk):
         k1 = min(n, k0 + chunk)
-        noise = rng.standard_normal((k1 - k0, width))
         r0 = k0 // log_every
-        dk.drive_chunk(*arrays.kernel_args(), cmd[k0:k1], noise, mlog[r0:], alog[r0:], log_every)
+        dk.drive_chunk(*arrays.kernel_args(), cmd[k0:k1], rng, mlog[r0:], alog[r0:], log_every)
     wall = time.perf_counter() - start
     ts = arrays.cfg[dk.CF_TS]
     t = (t0_ticks + (np.arange(rows) + 1) * log_every) * ts

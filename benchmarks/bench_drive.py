@@ -1,0 +1,127 @@
+"""Drive-kernel speed: simulated seconds per wall second (real-time factor, RTF) on one core.
+
+Cases (10 kHz, sensor noise on, ramp to the design speed, field weakening on):
+  one motor (the crane motor with a quarter of the crane mass), the crane axis (4 motors), both axes
+  (6 motors), each with average and switching PWM.
+Baselines measured in the same run:
+  * always: the plain-Python twin of the same kernel (NUMBA_DISABLE_JIT=1, in a subprocess) on a short run;
+  * where it installs: motulator 0.18's PMSM current-vector control with the crane motor
+    (benchmarks/motulator_baseline.py), run by the interpreter given with --motulator-python or the
+    environment variable LGCF_MOTULATOR_PYTHON (a separate Python >= 3.12 venv, never an lgcf dependency).
+
+    python benchmarks/bench_drive.py [--seconds 10] [--json] [--motulator-python PATH]
+
+Issue 4 targets: both axes, average PWM >= 100x real time; switching PWM >= 5x.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lgcf.params.schema import FacilityParams, with_values
+from lgcf.sim.drive_run import ramp_profile, run_drive
+
+HERE = Path(__file__).resolve().parent
+TWIN_CODE = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from bench_drive import measure
+print(json.dumps(measure(sys.argv[2], sys.argv[3], float(sys.argv[4]))))
+"""
+
+
+def case_params(case: str) -> tuple[FacilityParams, tuple]:
+    """Parameters and simulated axes of a case: 'motor', 'crane' or 'both'."""
+    p = FacilityParams()
+    if case == "motor":
+        return with_values(p, {"crane.n_motors": 1, "crane.mass_kg": p.crane.mass_kg / 4}), ("crane",)
+    return p, ("crane",) if case == "crane" else ("crane", "trolley")
+
+
+def measure(case: str, pwm: str, seconds: float) -> dict:
+    """Run one case for ``seconds`` of simulated time; wall time includes drawing the sensor noise."""
+    p, axes = case_params(case)
+    ts = p.sensors.drive_period_s
+    t = np.arange(round(seconds / ts)) * ts
+    cmd = np.column_stack([ramp_profile(t, p.axis(a).design_speed_mps, p.axis(a).accel_limit_mps2) for a in axes])
+    run_drive(p, cmd[:10], axes=axes, pwm=pwm, log_every=10)  # compile or load the cache
+    r = run_drive(p, cmd, axes=axes, pwm=pwm, seed=1, log_every=1000)
+    return {"case": case, "pwm": pwm, "simulated_s": r.simulated_s, "wall_s": r.wall_s,
+            "rtf": r.simulated_s / r.wall_s, "final_speed_mps": [float(v) for v in r.arrays.axs[:, 2]]}
+
+
+def plain_python_twin(case: str, pwm: str, seconds: float) -> dict:
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", TWIN_CODE, str(HERE), case, pwm, str(seconds)], env=env,
+                         capture_output=True, text=True, check=True).stdout
+    return json.loads(out)
+
+
+def motulator(python: str | None, pwm: str, seconds: float) -> dict | None:
+    if not python or not Path(python).exists():
+        return None
+    proc = subprocess.run([python, str(HERE / "motulator_baseline.py"), pwm, str(seconds)], capture_output=True,
+                          text=True)
+    if proc.returncode != 0:
+        return None
+    res = json.loads(proc.stdout)
+    res["rtf"] = res["simulated_s"] / res["wall_s"]
+    return res
+
+
+def pin_one_core() -> str:
+    if hasattr(os, "sched_setaffinity"):
+        cpu = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        return f"pinned to CPU {cpu}"
+    return "not pinned"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per lgcf case")
+    ap.add_argument("--twin-seconds", type=float, default=0.02, help="simulated seconds for the Python twin")
+    ap.add_argument("--motulator-seconds", type=float, default=1.0, help="simulated seconds for motulator")
+    ap.add_argument("--motulator-python", default=os.environ.get("LGCF_MOTULATOR_PYTHON"))
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    pinned = pin_one_core()
+    rows = [measure(case, pwm, args.seconds) for case in ("motor", "crane", "both")
+            for pwm in ("average", "switching")]
+    twin = {pwm: plain_python_twin("both", pwm, args.twin_seconds) for pwm in ("average", "switching")}
+    mot = {pwm: motulator(args.motulator_python, pwm, args.motulator_seconds * (1 if pwm == "average" else 0.2))
+           for pwm in ("average", "switching")}
+    for r in rows:
+        r["ratio_vs_python_twin"] = r["rtf"] / twin[r["pwm"]]["rtf"] if r["case"] == "both" else None
+        m = mot[r["pwm"]]
+        r["ratio_vs_motulator"] = r["rtf"] / m["rtf"] if (m and r["case"] == "motor") else None
+    report = {"cpu": pinned, "lgcf": rows, "python_twin": twin, "motulator": mot}
+    if args.json:
+        json.dump(report, sys.stdout, indent=2)
+        print()
+        return 0
+    print(f"drive kernel, 10 kHz, {args.seconds:g} s simulated per case, {pinned}")
+    print(f"{'case':8s} {'pwm':10s} {'RTF':>9s} {'x twin':>9s} {'x motulator':>12s}")
+    for r in rows:
+        tw = f"{r['ratio_vs_python_twin']:9.0f}" if r["ratio_vs_python_twin"] else f"{'':9s}"
+        mo = f"{r['ratio_vs_motulator']:12.0f}" if r["ratio_vs_motulator"] else f"{'':12s}"
+        print(f"{r['case']:8s} {r['pwm']:10s} {r['rtf']:9.1f} {tw} {mo}")
+    for pwm, t in twin.items():
+        print(f"baseline plain-Python twin (both axes, {pwm}): RTF {t['rtf']:.4f} ({t['simulated_s']:g} s simulated)")
+    for pwm, m in mot.items():
+        if m is None:
+            print(f"baseline motulator ({pwm}): motulator not installed, ratio skipped")
+        else:
+            print(f"baseline motulator 0.18 (one motor, {pwm}): RTF {m['rtf']:.4f} ({m['simulated_s']:g} s simulated)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lgcf.drive.foc import inverse_clarke, limit_voltage
-from lgcf.plant.inverter import average_period, high_interval, svpwm_duties, switching_period
+from lgcf.plant.inverter import average_period, average_voltage, high_interval, svpwm_duties, switching_period
 
 UDC = 380.0
 T = 1e-4
@@ -78,7 +78,8 @@ def test_switching_and_average_period_agree_on_one_period():
         i_s = i_dq * rot0
         iabc = inverse_clarke(i_s.real, i_s.imag)
         turn = complex(math.cos(omega * T), -math.sin(omega * T))
-        avg = average_period(i_dq, rot0, turn, math.exp(-r * T / l), omega, *d, *iabc, 1e-6, T, UDC, r, l, psi)
+        u_mean = average_voltage(*d, *iabc, 1e-6, T, UDC)
+        avg = average_period(i_dq, u_mean, rot0, turn, math.exp(-r * T / l), omega, r, l, psi)
         sw = switching_period(i_dq, rot0, omega, *d, *iabc, 1e-6, T, UDC, r, l, psi)
-        assert sw[1] == pytest.approx(avg[1], abs=1e-9)
+        assert sw[1] == pytest.approx(u_mean, abs=1e-9)
         assert abs(sw[0] - avg[0]) < 0.02 * 200 * T / l  # a fraction of the volt-seconds / L of one period

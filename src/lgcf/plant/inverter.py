@@ -62,18 +62,25 @@ def high_fraction(duty, current_a, dead_time_s, period_s):
 
 
 @kernel(error_model="numpy")
-def average_period(i_dq, rot0, turn, decay, omega_e_radps, d_a, d_b, d_c, i_a, i_b, i_c,
-                   dead_time_s, period_s, u_dc_v, r_ohm, l_h, psi_wb):
-    """Integrate one period with the period-mean voltage; same arguments and returns as
-    :func:`switching_period`, plus ``turn`` = e^{-j omega_e T} and ``decay`` = e^{-R T / L} precomputed."""
+def average_voltage(d_a, d_b, d_c, i_a, i_b, i_c, dead_time_s, period_s, u_dc_v):
+    """Period-mean stationary voltage u_alpha + j u_beta (V) of the duties, dead-time error included."""
     u_alpha, u_beta = clarke(high_fraction(d_a, i_a, dead_time_s, period_s) * u_dc_v,
                              high_fraction(d_b, i_b, dead_time_s, period_s) * u_dc_v,
                              high_fraction(d_c, i_c, dead_time_s, period_s) * u_dc_v)
-    u_s = complex(u_alpha, u_beta)
+    return complex(u_alpha, u_beta)
+
+
+@kernel(error_model="numpy")
+def average_period(i_dq, u_s, rot0, turn, decay, omega_e_radps, r_ohm, l_h, psi_wb):
+    """Integrate one period with the period-mean stationary voltage ``u_s`` held.
+
+    ``rot0`` = e^{j theta_e} at the start, ``turn`` = e^{-j omega_e T}, ``decay`` = e^{-R T / L}. Returns
+    ``(i_dq, i_q_mean, p_elec_mean)`` as :func:`switching_period` (trapezoidal mean q current and power).
+    """
     u_dq0 = u_s * rot0.conjugate()
     i1 = current_step(i_dq, u_dq0, turn, decay, omega_e_radps, r_ohm, l_h, psi_wb)
     p_mean = 0.75 * ((u_dq0 * i_dq.conjugate()).real + (u_dq0 * turn * i1.conjugate()).real)
-    return i1, u_s, 0.5 * (i_dq.imag + i1.imag), p_mean
+    return i1, 0.5 * (i_dq.imag + i1.imag), p_mean
 
 
 @kernel(error_model="numpy")

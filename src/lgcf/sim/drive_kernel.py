@@ -77,7 +77,7 @@ from ..errors import LgcfError
 from ..jit import kernel
 from ..params.schema import AXES, FacilityParams
 from ..plant.drivetrain import mechanics_step
-from ..plant.inverter import average_period, svpwm_duties, switching_period
+from ..plant.inverter import average_period, average_voltage, svpwm_duties, switching_period
 from ..plant.motor import current_step
 from ..sensors.current import current_sample
 from ..sensors.encoder import count_angle_rad, encoder_sample
@@ -236,18 +236,24 @@ def advance_motor(m, u_alpha, u_beta, ms, mp, axs, cfg):
     rot0 = complex(axs[a, AS_COS_THETA_E], axs[a, AS_SIN_THETA_E])
     omega_e = mp[m, MP_PN] * axs[a, AS_OMEGA]
     i_dq = complex(ms[m, MS_ID], ms[m, MS_IQ])
-    i_s = i_dq * rot0
-    i_a, i_b, i_c = inverse_clarke(i_s.real, i_s.imag)
-    d_a, d_b, d_c = svpwm_duties(u_alpha, u_beta, mp[m, MP_UDC])
-    if cfg[CF_PWM] != 0.0:
-        i_dq, u_s, i_q_mean, p_elec = switching_period(
-            i_dq, rot0, omega_e, d_a, d_b, d_c, i_a, i_b, i_c, cfg[CF_DEAD_TIME], ts, mp[m, MP_UDC],
-            mp[m, MP_R], mp[m, MP_L], mp[m, MP_PSI])
+    u_dc = mp[m, MP_UDC]
+    linear = u_alpha * u_alpha + u_beta * u_beta <= u_dc * u_dc / 3.0
+    if cfg[CF_PWM] == 0.0 and cfg[CF_DEAD_TIME] == 0.0 and linear:
+        u_s = complex(u_alpha, u_beta)  # SVPWM reproduces a reference inside its linear range exactly
     else:
+        i_s = i_dq * rot0
+        i_a, i_b, i_c = inverse_clarke(i_s.real, i_s.imag)
+        d_a, d_b, d_c = svpwm_duties(u_alpha, u_beta, u_dc)
+        if cfg[CF_PWM] != 0.0:
+            i_dq, u_s, i_q_mean, p_elec = switching_period(
+                i_dq, rot0, omega_e, d_a, d_b, d_c, i_a, i_b, i_c, cfg[CF_DEAD_TIME], ts, u_dc,
+                mp[m, MP_R], mp[m, MP_L], mp[m, MP_PSI])
+        else:
+            u_s = average_voltage(d_a, d_b, d_c, i_a, i_b, i_c, cfg[CF_DEAD_TIME], ts, u_dc)
+    if cfg[CF_PWM] == 0.0:
         turn = complex(axs[a, AS_COS_OMEGA_TS], -axs[a, AS_SIN_OMEGA_TS])
-        i_dq, u_s, i_q_mean, p_elec = average_period(
-            i_dq, rot0, turn, mp[m, MP_DECAY], omega_e, d_a, d_b, d_c, i_a, i_b, i_c, cfg[CF_DEAD_TIME], ts,
-            mp[m, MP_UDC], mp[m, MP_R], mp[m, MP_L], mp[m, MP_PSI])
+        i_dq, i_q_mean, p_elec = average_period(i_dq, u_s, rot0, turn, mp[m, MP_DECAY], omega_e,
+                                                mp[m, MP_R], mp[m, MP_L], mp[m, MP_PSI])
     ms[m, MS_ID] = i_dq.real
     ms[m, MS_IQ] = i_dq.imag
     ms[m, MS_U_ALPHA] = u_s.real

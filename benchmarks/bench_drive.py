@@ -11,7 +11,9 @@ Baselines measured in the same run:
 
     python benchmarks/bench_drive.py [--seconds 10] [--json] [--motulator-python PATH]
 
-Issue 4 targets: both axes, average PWM >= 100x real time; switching PWM >= 5x.
+Issue 4 targets: both axes, average PWM >= 100x real time; switching PWM >= 5x. On a shared machine the
+CPU-time figure (simulated seconds per CPU second of this process) is what an idle core would give; the
+ratios compare with baselines run in the same conditions.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -52,9 +55,12 @@ def measure(case: str, pwm: str, seconds: float) -> dict:
     t = np.arange(round(seconds / ts)) * ts
     cmd = np.column_stack([ramp_profile(t, p.axis(a).design_speed_mps, p.axis(a).accel_limit_mps2) for a in axes])
     run_drive(p, cmd[:10], axes=axes, pwm=pwm, log_every=10)  # compile or load the cache
+    cpu0 = time.process_time()
     r = run_drive(p, cmd, axes=axes, pwm=pwm, seed=1, log_every=1000)
-    return {"case": case, "pwm": pwm, "simulated_s": r.simulated_s, "wall_s": r.wall_s,
-            "rtf": r.simulated_s / r.wall_s, "final_speed_mps": [float(v) for v in r.arrays.axs[:, 2]]}
+    cpu = time.process_time() - cpu0
+    return {"case": case, "pwm": pwm, "simulated_s": r.simulated_s, "wall_s": r.wall_s, "cpu_s": cpu,
+            "rtf": r.simulated_s / r.wall_s, "rtf_cpu": r.simulated_s / cpu,
+            "final_speed_mps": [float(v) for v in r.arrays.axs[:, 2]]}
 
 
 def plain_python_twin(case: str, pwm: str, seconds: float) -> dict:
@@ -76,12 +82,27 @@ def motulator(python: str | None, pwm: str, seconds: float) -> dict | None:
     return res
 
 
+def _cpu_idle_ticks() -> dict[int, int]:
+    idle = {}
+    with open("/proc/stat") as fh:
+        for line in fh:
+            name, *vals = line.split()
+            if name.startswith("cpu") and name != "cpu":
+                idle[int(name[3:])] = int(vals[3])
+    return idle
+
+
 def pin_one_core() -> str:
-    if hasattr(os, "sched_setaffinity"):
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
-        return f"pinned to CPU {cpu}"
-    return "not pinned"
+    """Pin this process to the allowed CPU that was idlest over the last 0.5 s (Linux), else leave it."""
+    if not (hasattr(os, "sched_setaffinity") and Path("/proc/stat").exists()):
+        return "not pinned"
+    allowed = os.sched_getaffinity(0)
+    before = _cpu_idle_ticks()
+    time.sleep(0.5)
+    after = _cpu_idle_ticks()
+    cpu = max(allowed, key=lambda c: after.get(c, 0) - before.get(c, 0))
+    os.sched_setaffinity(0, {cpu})
+    return f"pinned to CPU {cpu}, load average {os.getloadavg()[0]:.2f}"
 
 
 def main(argv=None) -> int:
@@ -108,11 +129,12 @@ def main(argv=None) -> int:
         print()
         return 0
     print(f"drive kernel, 10 kHz, {args.seconds:g} s simulated per case, {pinned}")
-    print(f"{'case':8s} {'pwm':10s} {'RTF':>9s} {'x twin':>9s} {'x motulator':>12s}")
+    print("RTF: simulated s per wall s; RTF(cpu): per CPU second of this process (= wall on an idle core)")
+    print(f"{'case':8s} {'pwm':10s} {'RTF':>9s} {'RTF(cpu)':>9s} {'x twin':>9s} {'x motulator':>12s}")
     for r in rows:
         tw = f"{r['ratio_vs_python_twin']:9.0f}" if r["ratio_vs_python_twin"] else f"{'':9s}"
         mo = f"{r['ratio_vs_motulator']:12.0f}" if r["ratio_vs_motulator"] else f"{'':12s}"
-        print(f"{r['case']:8s} {r['pwm']:10s} {r['rtf']:9.1f} {tw} {mo}")
+        print(f"{r['case']:8s} {r['pwm']:10s} {r['rtf']:9.1f} {r['rtf_cpu']:9.1f} {tw} {mo}")
     for pwm, t in twin.items():
         print(f"baseline plain-Python twin (both axes, {pwm}): RTF {t['rtf']:.4f} ({t['simulated_s']:g} s simulated)")
     for pwm, m in mot.items():

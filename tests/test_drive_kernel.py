@@ -126,3 +126,10 @@ def test_layout_constants_are_distinct_and_dense():
 def test_bad_pwm_mode_is_a_one_line_error():
     with pytest.raises(dk.LgcfError, match="pwm = 'pulse': must be one of average, switching"):
         dk.build_drive(FacilityParams(), pwm="pulse")
+
+
+def test_drive_parameters_are_validated_with_their_range():
+    with pytest.raises(dk.LgcfError, match=r"drive.field_weakening = 2: out of range, must be an integer in \[0, 1\]"):
+        with_values(FacilityParams(), {"drive.field_weakening": 2})
+    with pytest.raises(dk.LgcfError, match=r"drive.current_bandwidth_radps = -1.0: out of range"):
+        with_values(FacilityParams(), {"drive.current_bandwidth_radps": -1.0})

@@ -133,3 +133,12 @@ def test_drive_parameters_are_validated_with_their_range():
         with_values(FacilityParams(), {"drive.field_weakening": 2})
     with pytest.raises(dk.LgcfError, match=r"drive.current_bandwidth_radps = -1.0: out of range"):
         with_values(FacilityParams(), {"drive.current_bandwidth_radps": -1.0})
+
+
+def test_initial_position_speed_and_load_are_set_per_axis():
+    d = dk.build_drive(FacilityParams(), speed0_mps=(1.0, -0.5), position0_m=(-20.0, 3.0), load_torque_nm=(10.0, 2.0))
+    np.testing.assert_array_equal(d.axs[:, dk.AS_POS], [-20.0, 3.0])
+    np.testing.assert_array_equal(d.axs[:, dk.AS_SPEED], [1.0, -0.5])
+    np.testing.assert_array_equal(d.axs[:, dk.AS_OMEGA], [50.0, -25.0])
+    np.testing.assert_array_equal(d.axs[:, dk.AS_LOAD_TORQUE], [40.0, 4.0])
+    assert list(d.motors_of("trolley")) == [4, 5]

@@ -372,8 +372,8 @@ class DriveArrays:
 
 
 def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_mps=None,
-                load_torque_nm=0.0) -> DriveArrays:
-    """Kernel arrays for ``axes`` (crane motors first) at rest or at the steady speeds ``speed0_mps``.
+                load_torque_nm=0.0, position0_m=0.0) -> DriveArrays:
+    """Kernel arrays for ``axes`` (crane motors first) at ``position0_m``, at rest or at ``speed0_mps``.
 
     ``load_torque_nm`` is the external load torque at each motor shaft (N m per motor, one value or one per
     axis). Gains come from :func:`lgcf.drive.tuning.drive_gains`.
@@ -384,6 +384,7 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     n_a = len(axes)
     speed0 = np.zeros(n_a) if speed0_mps is None else np.broadcast_to(np.asarray(speed0_mps, float), (n_a,))
     load = np.broadcast_to(np.asarray(load_torque_nm, float), (n_a,))
+    position0 = np.broadcast_to(np.asarray(position0_m, float), (n_a,))
     s, d = params.sensors, params.drive
     counts = [params.axis(name).n_motors for name in axes]
     n_m = sum(counts)
@@ -423,6 +424,8 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
         ap[a, AP_KP_W] = g.kp_speed_a_per_radps
         ap[a, AP_KI_W] = g.ki_speed_a_per_rad
         axs[a, AS_SPEED] = speed0[a]
+        axs[a, AS_POS] = position0[a]
+        axs[a, AS_POS_MEAS] = position0[a]
         axs[a, AS_OMEGA] = k * speed0[a]
         axs[a, AS_OMEGA_REF] = k * speed0[a]
         axs[a, AS_OMEGA_FILT] = k * speed0[a]

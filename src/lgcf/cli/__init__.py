@@ -10,9 +10,9 @@ import argparse
 import sys
 
 from ..errors import LgcfError
-from . import drive, empc, info, mpqp, reproduce, simulate
+from . import drive, empc, info, mpqp, reproduce, simulate, sweep
 
-COMMANDS = (info, simulate, reproduce, drive, empc, mpqp)
+COMMANDS = (info, simulate, reproduce, drive, empc, mpqp, sweep)
 
 
 class _Parser(argparse.ArgumentParser):

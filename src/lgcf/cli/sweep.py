@@ -1,0 +1,64 @@
+"""``lgcf sweep SCENARIO.toml``: a robustness study over distributions of parameters (docs/sweep.md)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..sim.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
+from .common import print_json
+
+
+def _count(flag: str, hi: int):
+    """argparse type: an integer in [1, hi], else a one-line error naming ``flag``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = 0
+        if not 1 <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: must be an integer in [1, {hi}]")
+        return value
+
+    return parse
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("sweep", help="robustness study: one scenario over distributions of parameters")
+    p.add_argument("scenario", metavar="SCENARIO.toml", help="path, controller, fidelity, runs, distributions")
+    p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
+    p.add_argument("--runs", type=_count("--runs", MAX_RUNS), help="number of runs (overrides the scenario's)")
+    p.add_argument("--workers", type=_count("--workers", 1024), help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler (tcp://host:port)")
+    p.add_argument("--resume", action="store_true", help="keep the runs already in DIR, run only the missing ones")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    scenario = load_scenario(args.scenario)
+    if args.runs is not None:
+        scenario = with_runs(scenario, args.runs)
+    out = Path(args.out) if args.out else Path(f"sweep_{Path(args.scenario).stem}")
+    result = run_sweep(scenario, out, args.workers, args.scheduler, args.resume, progress=not args.json)
+    s = result.summary
+    if args.json:
+        print_json({**s, "files": result.files, "executed": result.executed, "wall_s": result.wall_s})
+        return 0
+    print(f"sweep of {s['runs']} runs ({result.executed} run now, {s['runs'] - result.executed} resumed) "
+          f"in {result.wall_s:.1f} s: {s['ok']} ok, {s['failed']} failed")
+    for key, label in (("max_error_m", "max dP"), ("rms_error_m", "RMS dP")):
+        st = s["metrics"].get(key)
+        if st and st["n"]:
+            print(f"  {label:7s} min {st['min']:.4f}  median {st['median']:.4f}  p95 {st['p95']:.4f}  "
+                  f"max {st['max']:.4f} m")
+    v = s["violations"]
+    print(f"  runs with constraint violations {v['runs_with_violations']} (total {v['total']})")
+    for w in s["worst_runs"][:5]:
+        print(f"  worst: run {w['index']} (seed {w['seed']}) max dP {w['max_error_m']:.4f} m  {w['values']}")
+    for f in s["failed_runs"][:5]:
+        print(f"  failed: run {f['index']} (seed {f['seed']}): {f['error']}")
+    print(f"  wrote {result.files['summary']}, {result.files['table']}, {result.files['histograms']}, "
+          f"{result.files['scatter']}")
+    return 0

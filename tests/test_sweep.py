@@ -1,0 +1,247 @@
+"""lgcf sweep: per-run draws, identical results serial / parallel / Dask / resumed, failed runs recorded,
+bad scenario files refused with one line naming the field and nothing written."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from lgcf.cli import main
+from lgcf.errors import LgcfError
+from lgcf.params import FacilityParams
+from lgcf.sim import sweep as sw
+
+SCENARIO = """
+path = "3"
+controller = "lqi"
+fidelity = "kinematic"
+runs = 8
+seed = 11
+
+[distributions."crane.mass_kg"]
+kind = "uniform_rel"
+low = -0.2
+high = 0.2
+
+[distributions."crane.rolling_friction"]
+kind = "uniform"
+low = 0.03
+high = 0.08
+
+[distributions."crane.motor.resistance_ohm"]
+kind = "uniform_rel"
+low = -0.1
+high = 0.1
+
+[distributions."sensors.vision_noise_m"]
+kind = "uniform"
+low = 0.005
+high = 0.02
+
+[distributions."sensors.vision_delay_samples"]
+kind = "choice"
+values = [0, 1, 2]
+"""
+
+
+def write(tmp_path, text, name="scenario.toml"):
+    f = tmp_path / name
+    f.write_text(text)
+    return f
+
+
+def outputs(out):
+    """Every file of a sweep folder whose content must not depend on how the runs were executed."""
+    names = ["summary.json", "runs.csv", "sweep.json", *sorted(f"runs/{p.name}" for p in (out / "runs").iterdir())]
+    return {n: (out / n).read_text() for n in names}
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("serial")
+    f = write(tmp, SCENARIO)
+    result = sw.run_sweep(f, tmp / "out", workers=1, progress=False)
+    return f, tmp / "out", result
+
+
+def test_draws_are_per_run_and_inside_the_distributions(tmp_path):
+    scenario = sw.load_scenario(write(tmp_path, SCENARIO))
+    draws = [scenario.draw(i) for i in range(200)]
+    assert draws[:5] == [sw.with_runs(scenario, 3).draw(i) for i in range(5)]  # run i keeps its draw
+    mass = np.array([v["crane.mass_kg"] for _, v in draws])
+    friction = np.array([v["crane.rolling_friction"] for _, v in draws])
+    assert 0.8 * 12000 <= mass.min() < 0.85 * 12000 and 1.15 * 12000 < mass.max() <= 1.2 * 12000
+    assert 0.03 <= friction.min() and friction.max() <= 0.08
+    assert {v["sensors.vision_delay_samples"] for _, v in draws} == {0, 1, 2}
+    assert len({s for s, _ in draws}) == 200
+    fixed = sw.scenario_from_dict({"vary_seed": False, "seed": 5, "runs": 3})
+    assert [fixed.draw(i)[0] for i in range(3)] == [5, 5, 5]
+
+
+def test_serial_run_files_and_summary(serial):
+    _, out, result = serial
+    s = json.loads((out / "summary.json").read_text())
+    assert s == result.summary and s["format_version"] == sw.SUMMARY_FORMAT_VERSION
+    assert s["runs"] == s["ok"] == 8 and s["failed"] == 0 and result.executed == 8
+    maxes = [r["metrics"]["max_error_m"] for r in result.records]
+    assert s["metrics"]["max_error_m"]["max"] == max(maxes)
+    assert s["metrics"]["max_error_m"]["median"] == pytest.approx(float(np.median(maxes)))
+    assert s["worst_runs"][0]["max_error_m"] == max(maxes)
+    assert len(set(maxes)) > 1  # the draws change the outcome
+    run = json.loads((out / "runs" / "00003.json").read_text())
+    assert run["index"] == 3 and run["status"] == "ok" and set(run["values"]) == {
+        "crane.mass_kg", "crane.rolling_friction", "crane.motor.resistance_ohm", "sensors.vision_noise_m",
+        "sensors.vision_delay_samples"}
+    for name in ("sweep_hist.png", "sweep_scatter.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "runs.csv").read_text().count("\n") == 9
+    assert not [p for p in out.rglob(".*")]  # no temporary files left
+
+
+def test_parallel_equals_serial(serial, tmp_path):
+    f, out, result = serial
+    par = sw.run_sweep(f, tmp_path / "par", workers=2, progress=False)
+    assert par.records == result.records and par.summary == result.summary
+    assert outputs(tmp_path / "par") == outputs(out)
+
+
+def test_resume_runs_only_the_missing_and_gives_the_same_files(serial, tmp_path):
+    f, out, _ = serial
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    for i in (0, 4, 7):
+        (copy / "runs" / f"{i:05d}.json").unlink()
+    (copy / "summary.json").unlink()
+    with pytest.raises(LgcfError, match="already holds a sweep"):
+        sw.run_sweep(f, copy, workers=1, progress=False)
+    resumed = sw.run_sweep(f, copy, workers=2, resume=True, progress=False)
+    assert resumed.executed == 3
+    assert outputs(copy) == outputs(out)
+
+
+def test_resume_refuses_another_scenario(serial, tmp_path):
+    _, out, _ = serial
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    other = write(tmp_path, SCENARIO.replace("seed = 11", "seed = 12"))
+    with pytest.raises(LgcfError, match="different scenario"):
+        sw.run_sweep(other, copy, workers=1, resume=True, progress=False)
+    (copy / "sweep.json").unlink()
+    with pytest.raises(LgcfError, match="not this scenario's draw"):
+        sw.run_sweep(other, copy, workers=1, resume=True, progress=False)
+    (copy / "runs" / "00002.json").write_text('{"format_version": 1, "index": 2')
+    with pytest.raises(LgcfError, match="00002.json: not an lgcf sweep run file"):
+        sw.run_sweep(write(tmp_path, SCENARIO), copy, workers=1, resume=True, progress=False)
+
+
+def test_dask_local_cluster_equals_serial(serial, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    f, out, result = serial
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        dask = sw.run_sweep(f, tmp_path / "dask", scheduler=c.scheduler_address, progress=False)
+    assert dask.records == result.records
+    assert outputs(tmp_path / "dask") == outputs(out)
+
+
+def test_failed_runs_are_counted_and_listed(tmp_path, monkeypatch):
+    real = sw.simulate
+
+    def flaky(path, controller, fidelity, params, seed):
+        if params.sensors.vision_delay_samples == 2:
+            raise FloatingPointError("diverged\nsecond line")
+        return real(path, controller, fidelity, params, seed)
+
+    monkeypatch.setattr(sw, "simulate", flaky)
+    result = sw.run_sweep(write(tmp_path, SCENARIO), tmp_path / "out", workers=1, progress=False)
+    s = result.summary
+    bad = [r["index"] for r in result.records if r["values"]["sensors.vision_delay_samples"] == 2]
+    assert bad and s["failed"] == len(bad) and s["ok"] == 8 - len(bad)
+    assert [f["index"] for f in s["failed_runs"]] == bad
+    assert s["failed_runs"][0]["error"] == "FloatingPointError: diverged"
+    assert s["metrics"]["max_error_m"]["n"] == 8 - len(bad)
+
+
+def test_cli_json_and_runs_override(tmp_path, capsys):
+    f = write(tmp_path, SCENARIO)
+    code = main(["sweep", str(f), "--out", str(tmp_path / "o"), "--runs", "3", "--workers", "1", "--json"])
+    out, err = capsys.readouterr()
+    d = json.loads(out)
+    assert code == 0 and d["runs"] == 3 and d["executed"] == 3 and d["files"]["summary"].endswith("summary.json")
+    assert err == ""
+    code = main(["sweep", str(f), "--out", str(tmp_path / "o"), "--runs", "4", "--workers", "1", "--resume"])
+    out, _ = capsys.readouterr()
+    assert code == 0 and "sweep of 4 runs (1 run now, 3 resumed)" in out
+
+
+def test_kinds_reach_the_parameters():
+    s = sw.scenario_from_dict({"runs": 2, "overrides": {"crane": {"mass_kg": 10000.0}},
+                               "distributions": {"crane": {"motor": {"flux_wb": {"kind": "uniform_rel", "low": 0.1,
+                                                                                 "high": 0.1}}}}})
+    assert s.base.crane.mass_kg == 10000.0
+    jobs = sw._jobs(s)
+    assert jobs[0].params.crane.motor.flux_wb == pytest.approx(FacilityParams().crane.motor.flux_wb * 1.1)
+
+
+BAD = [
+    ('[distributions."crane.mass_kg"]\nkind = "gauss"\nlow = 0\nhigh = 1\n', 'distributions."crane.mass_kg".kind'),
+    ('[distributions."crane.mas_kg"]\nkind = "uniform"\nlow = 0\nhigh = 1\n', "crane.mas_kg: unknown parameter"),
+    ('[distributions."crane.rolling_friction"]\nkind = "uniform"\nlow = 0.08\nhigh = 0.03\n', "low = 0.08 > high"),
+    ('[distributions."crane.rolling_friction"]\nkind = "uniform"\nlow = 0.5\nhigh = 1.5\n',
+     "crane.rolling_friction = 1.5: out of range, must be a number in [0, 1]"),
+    ('[distributions."crane.mass_kg"]\nkind = "uniform_rel"\nlow = -1.0\nhigh = 0.2\n', "crane.mass_kg = 0.0: out of range"),
+    ('[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = "a"\nhigh = 1\n', "crane.mass_kg\".low = 'a'"),
+    ('[distributions."sensors.vision_delay_samples"]\nkind = "uniform"\nlow = 0\nhigh = 2\n', "is an integer"),
+    ('[distributions."sensors.vision_delay_samples"]\nkind = "choice"\nvalues = [1, 2.5]\n',
+     "sensors.vision_delay_samples = 2.5: must be an integer"),
+    ('[distributions."sensors.vision_delay_samples"]\nkind = "choice"\nvalues = []\n', "values = []: must be a non-empty"),
+    ('[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = 1\nhigh = 2\nmean = 3\n', '"crane.mass_kg".mean: unknown key'),
+    ('[distributions."crane"]\nkind = "uniform"\nlow = 1\nhigh = 2\n', "crane: is a table"),
+    ('distributions = 3\n', "distributions = 3: must be a table"),
+    ('runs = "8"\n', "runs = '8': must be an integer"),
+    ('runs = 0\n', "runs = 0: must be an integer in [1, "),
+    ('seed = -1\n', "seed = -1"),
+    ('controller = "pid"\n', "controller = 'pid': must be one of pi, lqi"),
+    ('fidelity = "full"\n', "fidelity = 'full'"),
+    ('vary_seed = 1\n', "vary_seed = 1: must be true or false"),
+    ('path = 7\n', "path = '7': must be one of 1, 2, 3, 4"),
+    ('path = "nowhere.csv"\n', "nowhere.csv"),
+    ('base = "missing.toml"\n', "base: "),
+    ('[overrides]\n"crane.mass_kg" = -5.0\n', "crane.mass_kg = -5.0: out of range"),
+    ('[overrides]\n"crane.foo" = 1\n', "overrides.crane.foo: unknown parameter"),
+    ('runz = 8\n', "runz: unknown key"),
+    ('runs = [\n', "not valid TOML"),
+    ('[distributions."position_loop.crane.mpc.control_horizon"]\nkind = "choice"\nvalues = [2, 20]\n',
+     "control_horizon = 20: out of range"),
+]
+
+
+@pytest.mark.parametrize("text, fragment", BAD)
+def test_bad_scenario_one_line_error_naming_the_field_and_nothing_written(tmp_path, capsys, text, fragment):
+    f = write(tmp_path, text)
+    out = tmp_path / "out"
+    code = main(["sweep", str(f), "--out", str(out), "--workers", "1"])
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert err.startswith("lgcf: error: ") and err.count("\n") == 1 and "Traceback" not in err
+    assert fragment in err
+    assert not out.exists()
+
+
+def test_binary_scenario_and_bad_arguments(tmp_path, capsys):
+    f = tmp_path / "garbage.toml"
+    f.write_bytes(bytes(range(256)))
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.startswith("lgcf: error: ")
+    good = write(tmp_path, SCENARIO)
+    for argv, fragment in ((["--workers", "0"], "--workers = '0'"), (["--runs", "x"], "--runs = 'x'")):
+        with pytest.raises(SystemExit) as exc:
+            main(["sweep", str(good), "--out", str(tmp_path / "o"), *argv])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and err.count("\n") == 1 and fragment in err
+    with pytest.raises(LgcfError, match="workers: not used with a Dask scheduler"):
+        sw.run_sweep(good, tmp_path / "o", workers=2, scheduler="tcp://127.0.0.1:8786")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(LgcfError, match="output folder is a file"):
+        sw.run_sweep(good, tmp_path / "file")
+    assert not (tmp_path / "o").exists()

@@ -22,33 +22,33 @@ from ..jit import kernel
 SQRT3 = math.sqrt(3.0)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def clarke(a, b, c):
     """Amplitude-invariant Clarke transform of phase quantities: (alpha, beta)."""
     return (2.0 * a - b - c) / 3.0, (b - c) / SQRT3
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def inverse_clarke(alpha, beta):
     """Phase quantities (a, b, c) from (alpha, beta), zero-sequence free."""
     return alpha, -0.5 * alpha + 0.5 * SQRT3 * beta, -0.5 * alpha - 0.5 * SQRT3 * beta
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def park(alpha, beta, theta_e_rad):
     """Stationary (alpha, beta) to rotor (d, q) at electrical angle theta_e."""
     c, s = math.cos(theta_e_rad), math.sin(theta_e_rad)
     return c * alpha + s * beta, -s * alpha + c * beta
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def inverse_park(d, q, theta_e_rad):
     """Rotor (d, q) to stationary (alpha, beta) at electrical angle theta_e."""
     c, s = math.cos(theta_e_rad), math.sin(theta_e_rad)
     return c * d - s * q, s * d + c * q
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def limit_voltage(u_d_v, u_q_v, u_max_v):
     """Eq. 7 voltage limit |u| <= u_max with d-axis priority; returns the limited (u_d, u_q) in V."""
     u_d = min(max(u_d_v, -u_max_v), u_max_v)
@@ -56,7 +56,7 @@ def limit_voltage(u_d_v, u_q_v, u_max_v):
     return u_d, min(max(u_q_v, -u_q_max), u_q_max)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def integrate_unless_winding(int_old, gain_ts, error, free, limited):
     """Conditional integration: hold the integrator while the output is limited and the error pushes further."""
     if free != limited and error * (free - limited) > 0.0:
@@ -64,7 +64,7 @@ def integrate_unless_winding(int_old, gain_ts, error, free, limited):
     return int_old + gain_ts * error
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def current_pi(i_d_ref_a, i_q_ref_a, i_d_a, i_q_a, omega_e_radps, int_d_v, int_q_v,
                kp_v_per_a, ki_v_per_as, l_h, psi_wb, u_max_v, ts_s):
     """One step of the dq current PI with decoupling and conditional-integration anti-windup.
@@ -81,7 +81,7 @@ def current_pi(i_d_ref_a, i_q_ref_a, i_d_a, i_q_a, omega_e_radps, int_d_v, int_q
     return u_d, u_q, int_d, int_q
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def speed_pi(omega_ref_radps, omega_radps, int_a, kp_a_per_radps, ki_a_per_rad, i_q_max_a, ts_s):
     """One step of the speed PI; returns ``(i_q_ref, integrator)`` in A, |i_q_ref| <= i_q_max."""
     e = omega_ref_radps - omega_radps
@@ -91,13 +91,13 @@ def speed_pi(omega_ref_radps, omega_radps, int_a, kp_a_per_radps, ki_a_per_rad, 
     return i_q, min(max(integ, -i_q_max_a), i_q_max_a)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def q_current_limit(i_d_ref_a, i_max_a):
     """Largest |i_q*| with sqrt(i_d*^2 + i_q*^2) <= i_max (Eq. 7), A."""
     return math.sqrt(max(i_max_a * i_max_a - i_d_ref_a * i_d_ref_a, 0.0))
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def field_weakening_id(omega_e_radps, i_q_a, r_ohm, l_h, psi_wb, u_avail_v, i_max_a):
     """Field-weakening d current (A, <= 0) that puts the steady-state voltage on the circle u_avail.
 

@@ -28,19 +28,19 @@ from ..params.derived import adhesion_coefficient
 adhesion_coefficient_jit = kernel(adhesion_coefficient)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def rolling_friction_n(speed_mps, mu, mass_kg, gravity_mps2, smoothing_mps):
     """Smooth rolling resistance mu m g tanh(v / v_s) (N), opposing v."""
     return mu * mass_kg * gravity_mps2 * math.tanh(speed_mps / smoothing_mps)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def adhesion_limit_n(speed_mps, mass_kg, gravity_mps2, scale):
     """Largest wheel/rail traction force s mu_j(v) m g (N), Eq. 8-9 summed over the driven wheels."""
     return scale * adhesion_coefficient_jit(speed_mps) * mass_kg * gravity_mps2
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def mechanics_step(omega_m, speed_mps, slipping, torque_nm, load_torque_nm, j_tot, b_tot, k_rad_per_m,
                    mass_kg, mu, gravity_mps2, smoothing_mps, adhesion_scale, h_s):
     """Advance the axis by ``h_s``; returns ``(omega_m, speed, slipping, traction_force_n)``.

@@ -24,7 +24,7 @@ from ..jit import kernel
 from .motor import current_step
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def svpwm_duties(u_alpha_v, u_beta_v, u_dc_v):
     """Duty cycles (d_a, d_b, d_c) in [0, 1] of min-max SVPWM; beyond the hexagon scaled back onto it."""
     va, vb, vc = inverse_clarke(u_alpha_v, u_beta_v)
@@ -38,7 +38,7 @@ def svpwm_duties(u_alpha_v, u_beta_v, u_dc_v):
     return (0.5 + (va + offset) / u_dc_v, 0.5 + (vb + offset) / u_dc_v, 0.5 + (vc + offset) / u_dc_v)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def high_interval(duty, current_a, dead_time_s, period_s):
     """Interval [on, off] (s, within the period) in which the phase output is at +U_dc."""
     if duty <= 0.0:
@@ -54,14 +54,14 @@ def high_interval(duty, current_a, dead_time_s, period_s):
     return on, off
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def high_fraction(duty, current_a, dead_time_s, period_s):
     """Fraction of the period at +U_dc (the period-mean duty after dead time)."""
     on, off = high_interval(duty, current_a, dead_time_s, period_s)
     return (off - on) / period_s
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def average_voltage(d_a, d_b, d_c, i_a, i_b, i_c, dead_time_s, period_s, u_dc_v):
     """Period-mean stationary voltage u_alpha + j u_beta (V) of the duties, dead-time error included."""
     u_alpha, u_beta = clarke(high_fraction(d_a, i_a, dead_time_s, period_s) * u_dc_v,
@@ -70,7 +70,7 @@ def average_voltage(d_a, d_b, d_c, i_a, i_b, i_c, dead_time_s, period_s, u_dc_v)
     return complex(u_alpha, u_beta)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def average_period(i_dq, u_s, rot0, turn, decay, omega_e_radps, r_ohm, l_h, psi_wb):
     """Integrate one period with the period-mean stationary voltage ``u_s`` held.
 
@@ -83,7 +83,7 @@ def average_period(i_dq, u_s, rot0, turn, decay, omega_e_radps, r_ohm, l_h, psi_
     return i1, 0.5 * (i_dq.imag + i1.imag), p_mean
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def switching_period(i_dq, rot0, omega_e_radps, d_a, d_b, d_c, i_a, i_b, i_c,
                      dead_time_s, period_s, u_dc_v, r_ohm, l_h, psi_wb):
     """Integrate one carrier period through the exact switching states.

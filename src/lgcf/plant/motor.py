@@ -24,13 +24,13 @@ import math
 from ..jit import kernel
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def electromagnetic_torque_nm(i_q_a, pole_pairs, flux_wb):
     """T_e = 1.5 P_n psi_f i_q (N m)."""
     return 1.5 * pole_pairs * flux_wb * i_q_a
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def current_step(i_dq, u_dq0, turn, decay, omega_e_radps, r_ohm, l_h, psi_wb):
     """Exact complex dq current (A) after an interval h with a constant stationary voltage (see module).
 
@@ -44,7 +44,7 @@ def current_step(i_dq, u_dq0, turn, decay, omega_e_radps, r_ohm, l_h, psi_wb):
     return eah * i_dq + u_dq0 * (turn - eah) * (1.0 / r_ohm) - back_emf * (eah - 1.0) * inv_a_l
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def current_step_exact(i_d_a, i_q_a, u_alpha_v, u_beta_v, theta_e_rad, omega_e_radps, h_s, r_ohm, l_h, psi_wb):
     """:func:`current_step` from plain angles and times; returns ``(i_d, i_q)`` in A."""
     u_dq0 = complex(u_alpha_v, u_beta_v) * complex(math.cos(theta_e_rad), -math.sin(theta_e_rad))

@@ -10,7 +10,7 @@ from __future__ import annotations
 from ..jit import kernel
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def current_sample(i_alpha_a, i_beta_a, sigma_a, z_alpha, z_beta):
     """Measured (i_alpha, i_beta) in A; z_* are standard normals."""
     return i_alpha_a + sigma_a * z_alpha, i_beta_a + sigma_a * z_beta

@@ -18,13 +18,13 @@ def count_angle_rad(bits: int) -> float:
     return 2.0 * math.pi / 2.0**bits
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def quantise_angle(theta_m_rad, count_rad):
     """Mechanical angle truncated to whole encoder counts of ``count_rad`` (rad)."""
     return math.floor(theta_m_rad / count_rad) * count_rad
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def encoder_sample(theta_m_rad, omega_m_radps, pole_pairs, count_rad, sigma_theta_rad, sigma_omega_radps,
                    z_theta, z_omega):
     """Measured (theta_e, omega_m) from the true shaft angle and speed; z_* are standard normals."""

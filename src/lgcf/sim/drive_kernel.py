@@ -111,7 +111,7 @@ def noise_width(n_motors: int, n_axes: int) -> int:
     return 4 * n_motors + n_axes
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def axis_trig(axs, ap, cfg):
     """Per-axis trig of this tick: e^{j theta_e} and e^{j omega_e Ts} of the true shaft state."""
     for a in range(axs.shape[0]):
@@ -123,14 +123,14 @@ def axis_trig(axs, ap, cfg):
         axs[a, AS_SIN_OMEGA_TS] = math.sin(wts)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def stator_current(m, ms, mp, axs):
     """True stationary current i_alpha + j i_beta (A) of motor m."""
     a = int(mp[m, MP_AXIS])
     return complex(ms[m, MS_ID], ms[m, MS_IQ]) * complex(axs[a, AS_COS_THETA_E], axs[a, AS_SIN_THETA_E])
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def sample_sensors(ms, mp, axs, dl, gs, cfg, z):
     """Write this tick's sensor samples into the delay line; return the slot the controller reads."""
     depth = dl.shape[1]
@@ -149,7 +149,7 @@ def sample_sensors(ms, mp, axs, dl, gs, cfg, z):
     return (head + 1) % depth
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def control_axis(a, read, ms, mp, axs, ap, dl, cfg):
     """Speed loop of axis a (one speed PI per rigidly coupled axis, its i_q* shared by the motors).
 
@@ -193,7 +193,7 @@ def control_axis(a, read, ms, mp, axs, ap, dl, cfg):
     axs[a, AS_IQ_REF] = i_q_ref
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def control_motor(m, read, ms, mp, axs, dl, cfg):
     """Current loop of motor m from its delayed samples; returns the stationary voltage reference (V).
 
@@ -228,7 +228,7 @@ def control_motor(m, read, ms, mp, axs, dl, cfg):
     return u_s.real, u_s.imag
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def advance_motor(m, u_alpha, u_beta, ms, mp, axs, cfg):
     """Modulate, switch and integrate motor m's currents over one period; store torque and power."""
     a = int(mp[m, MP_AXIS])
@@ -268,7 +268,7 @@ def advance_motor(m, u_alpha, u_beta, ms, mp, axs, cfg):
         ms[m, MS_U_PEAK] = math.sqrt(u2)
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def disable_motor(m, ms):
     """Gates off: no current, no torque, integrators cleared."""
     for c in (MS_ID, MS_IQ, MS_INT_D, MS_INT_Q, MS_UD_REF, MS_UQ_REF, MS_U_ALPHA, MS_U_BETA, MS_TORQUE,
@@ -276,7 +276,7 @@ def disable_motor(m, ms):
         ms[m, c] = 0.0
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", inline="always")
 def advance_axis(a, ms, ap, axs, cfg):
     """Sum the axis's motor torques and advance its drive train by one period."""
     ts = cfg[CF_TS]

@@ -216,3 +216,39 @@ def test_gains_follow_the_design_rule():
     g = drive_gains(p.crane, p.drive, p.sensors.drive_period_s)
     j_eq = m.inertia_kgm2 + 12000 * 0.2**2 / (10**2 * 4)
     assert g.kp_speed_a_per_radps == pytest.approx(p.drive.speed_bandwidth_radps * j_eq / (1.5 * 0.972))
+
+
+def test_energy_balance_over_an_acceleration():
+    """From rest to 1.5 m/s (current limit, then the speed loop): the electrical energy in equals the kinetic
+    energy gained (axis mass and rotors) plus copper, friction and damping losses, within 1 %."""
+    p = quiet()
+    ax = p.trolley
+    m = ax.motor
+    ts = p.sensors.drive_period_s
+    r = run_drive(p, np.full((round(2.0 / ts), 1), 1.5), axes=("trolley",))
+    rows = list(r.arrays.motors_of("trolley"))
+    e_in = r.motor_log[:, rows, dk.MS_P_ELEC].sum() * ts
+    i2 = (r.motor_log[:, rows, dk.MS_ID] ** 2 + r.motor_log[:, rows, dk.MS_IQ] ** 2).sum(axis=1)
+    i2_start = np.concatenate([[0.0], i2[:-1]])
+    copper = 1.5 * m.resistance_ohm * 0.5 * (i2 + i2_start).sum() * ts  # trapezoid over each period
+    omega, v = r.axis(dk.AS_OMEGA), r.axis(dk.AS_SPEED)
+    friction = (ax.rolling_friction * ax.mass_kg * p.gravity_mps2 * np.tanh(v / p.drive.friction_smoothing_mps)
+                * v).sum() * ts
+    damping = (ax.n_motors * m.damping_nms * omega**2).sum() * ts
+    kinetic = 0.5 * ax.mass_kg * v[-1] ** 2 + 0.5 * ax.n_motors * m.inertia_kgm2 * omega[-1] ** 2
+    assert v[-1] == pytest.approx(1.5, rel=1e-3)
+    assert kinetic > 0.3 * e_in and friction > 0.1 * e_in
+    assert kinetic + copper + friction + damping == pytest.approx(e_in, rel=0.01)
+
+
+def test_torque_scale_models_unequal_sharing():
+    """One crane motor delivering half its torque: the shared i_q* rises so that 3.5 motors' worth of torque
+    carries the load, i_q = T_needed / (3.5 k_t)."""
+    p = quiet()
+    d = dk.build_drive(p, axes=("crane",), speed0_mps=2.0)
+    d.ms[2, dk.MS_TORQUE_SCALE] = 0.5
+    r = run_drive(p, np.full((round(1.5 / p.sensors.drive_period_s), 1), 2.0), arrays=d, log_every=10)
+    i_q4, _ = load_current(p, "crane", 2.0, 0.0)
+    assert r.window_mean(r.motor(dk.MS_IQ, 0), 0.2) == pytest.approx(i_q4 * 4 / 3.5, rel=5e-3)
+    assert r.window_mean(r.motor(dk.MS_TORQUE, 2), 0.2) == pytest.approx(
+        0.5 * r.window_mean(r.motor(dk.MS_TORQUE, 0), 0.2), rel=1e-3)

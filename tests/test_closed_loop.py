@@ -24,6 +24,7 @@ class PythonOnly:
 
     def __init__(self, inner):
         self.inner = inner
+        self.preview = inner.preview
 
     def reset(self):
         self.inner.reset()
@@ -35,7 +36,7 @@ class PythonOnly:
 @pytest.mark.parametrize("name", ["pi", "lqi"])
 def test_compiled_and_python_drivers_agree(name):
     p = FacilityParams()
-    t, rover, ref = reference(short_path(), p, 3)
+    t, rover, _, ref = reference(short_path(), p, 3)
     compiled = run_closed_loop(p, {a: make_controller(name, p, a) for a in ("crane", "trolley")}, ref, rover[0], 3)
     python = run_closed_loop(p, {a: PythonOnly(make_controller(name, p, a)) for a in ("crane", "trolley")},
                              ref, rover[0], 3)
@@ -80,13 +81,15 @@ def test_explicit_law_in_the_compiled_loop_equals_online_mpc():
 
 def test_compiled_explicit_step_equals_its_twin():
     from lgcf.position.registry import make_controller
-    from lgcf.sim.closed_loop import _compiled_form, empc_step
+    from lgcf.sim.closed_loop import _compiled_form, position_step
 
     p = FacilityParams()
-    kind, cp, cs, law = _compiled_form(make_controller("empc", p, "trolley"))
     rng = np.random.default_rng(1)
-    cs_py = cs.copy()
-    for x, v, r in zip(rng.uniform(-10, 10, 300), rng.uniform(-3.5, 3.5, 300), rng.uniform(-10, 10, 300),
-                       strict=True):
-        assert empc_step(law, cp, cs, x, v, r) == empc_step.py_func(law, cp, cs_py, x, v, r)
-        assert np.array_equal(cs, cs_py)
+    for name in ("empc", "empc-preview"):
+        kind, cp, cs, law = _compiled_form(make_controller(name, p, "trolley"))
+        cs_py = cs.copy()
+        for x, v, r, vr, ar in zip(rng.uniform(-10, 10, 300), rng.uniform(-3.5, 3.5, 300), rng.uniform(-10, 10, 300),
+                                   rng.uniform(-3, 3, 300), rng.uniform(-2, 2, 300), strict=True):
+            ref = np.array([r, vr, ar])
+            assert position_step(kind, cp, cs, law, x, v, ref) == position_step.py_func(kind, cp, cs_py, law, x, v, ref)
+            assert np.array_equal(cs, cs_py)

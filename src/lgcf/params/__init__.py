@@ -6,6 +6,7 @@ from .derived import (
     axis_speed_mps,
     back_emf_v,
     derived_quantities,
+    drive_accel_limit_mps2,
     max_accel_mps2,
     motor_speed_radps,
     motor_speed_rpm,
@@ -23,6 +24,7 @@ from .schema import (
     ParameterError,
     PIParams,
     PositionLoopParams,
+    PreviewParams,
     RoverParams,
     SensorParams,
     crane_axis,
@@ -34,8 +36,8 @@ from .schema import (
 
 __all__ = [
     "AXES", "AxisLoopParams", "AxisParams", "FacilityParams", "LQIParams", "MPCParams", "MotorParams",
-    "PIParams", "ParameterError", "PositionLoopParams", "RoverParams", "SensorParams", "adhesion_coefficient",
-    "available_torque_nm", "axis_speed_mps", "back_emf_v", "crane_axis", "crane_motor", "derived_quantities",
+    "PIParams", "ParameterError", "PositionLoopParams", "PreviewParams", "RoverParams", "SensorParams", "adhesion_coefficient",
+    "available_torque_nm", "axis_speed_mps", "back_emf_v", "crane_axis", "crane_motor", "derived_quantities", "drive_accel_limit_mps2",
     "load_params", "max_accel_mps2", "motor_speed_radps", "motor_speed_rpm", "save_params",
     "traction_torque_nm", "trolley_axis", "trolley_motor", "with_values",
 ]

@@ -59,6 +59,18 @@ def max_accel_mps2(axis: AxisParams, gravity_mps2: float = 9.81, torque_nm: floa
     return (drive_force - axis.rolling_friction * axis.mass_kg * gravity_mps2) / axis.mass_kg
 
 
+def drive_accel_limit_mps2(axis: AxisParams, gravity_mps2: float = 9.81) -> float:
+    """Largest acceleration the drives can give the axis (m/s^2): every motor at the Eq. 7 current limit
+    (torque 1.5 P_n psi_f sqrt(2) I_N), minus rolling friction, over the axis mass plus the rotor inertias
+    reflected through the gearbox (q J (r_g / r_w)^2). Unlike Eq. 10 it counts the rotors: crane 1.43,
+    trolley 1.32 m/s^2, both below the paper's limits of 1.558 and 2.608 m/s^2."""
+    m = axis.motor
+    k = axis.gear_ratio / axis.wheel_radius_m
+    force = axis.n_motors * m.torque_constant_nm_per_a * m.current_limit_a * k
+    inertia = axis.mass_kg + axis.n_motors * m.inertia_kgm2 * k * k
+    return (force - axis.rolling_friction * axis.mass_kg * gravity_mps2) / inertia
+
+
 def back_emf_v(speed_mps: float, axis: AxisParams) -> float:
     """Phase back-EMF amplitude P_n psi_f omega_m (V) at axis speed v (m/s)."""
     return axis.motor.pole_pairs * axis.motor.flux_wb * motor_speed_radps(speed_mps, axis)
@@ -79,6 +91,7 @@ def derived_quantities(params: FacilityParams) -> dict:
             "available_torque_nm": available_torque_nm(ax, g),
             "a_max_mps2": max_accel_mps2(ax, g),
             "a_limit_mps2": ax.accel_limit_mps2,
+            "a_drive_max_mps2": drive_accel_limit_mps2(ax, g),
             "current_limit_a": m.current_limit_a,
             "voltage_limit_v": m.voltage_limit_v,
             "back_emf_at_design_v": back_emf_v(ax.design_speed_mps, ax),

@@ -267,12 +267,42 @@ class PIParams(Params):
 
 
 @dataclass(frozen=True)
+class PreviewParams(Params):
+    """Preview MPC on the predicted rover trajectory (beyond the paper; :mod:`lgcf.position.preview`).
+
+    Weights on the position error e (1/m^2), the speed error w (s^2/m^2) and the acceleration correction du
+    (s^4/m^2); ``control_horizon`` free moves, the last held to ``prediction_horizon``; ``error_range_m``
+    bounds the tracking error the explicit law covers (beyond it the safe law takes over).
+    ``accel_limit_mps2`` is the acceleration the preview MPC plans with: what the drives can deliver
+    (:func:`lgcf.params.derived.drive_accel_limit_mps2`: crane 1.43, trolley 1.32 m/s^2) less a margin for the
+    speed loop, not the paper's 1.558 / 2.608 m/s^2, which the drives cannot reach.
+    """
+
+    accel_limit_mps2: float = num(1.35, 0, INF, unit="m/s^2", lo_open=True)
+    prediction_horizon: int = num(20, 1, 400, integer=True)
+    control_horizon: int = num(2, 1, 50, integer=True)
+    q_output: float = num(1000.0, 0, INF, lo_open=True)
+    q_speed: float = num(10.0, 0, INF)
+    r_input: float = num(0.08, 0, INF, lo_open=True)
+    soft_penalty: float = num(1e9, 0, INF, lo_open=True)
+    error_range_m: float = num(2.0, 0, 100, unit="m", lo_open=True)
+
+    def _post_validate(self, prefix):
+        if self.control_horizon > self.prediction_horizon:
+            raise ParameterError(
+                f"{prefix}control_horizon = {self.control_horizon}: out of range, must be an integer in "
+                f"[1, prediction_horizon = {self.prediction_horizon}]"
+            )
+
+
+@dataclass(frozen=True)
 class AxisLoopParams(Params):
     """Controller tuning of one axis."""
 
     mpc: MPCParams = sub(MPCParams)
     lqi: LQIParams = sub(LQIParams)
     pi: PIParams = sub(PIParams)
+    preview: PreviewParams = sub(PreviewParams)
 
 
 def crane_loop() -> AxisLoopParams:
@@ -280,7 +310,8 @@ def crane_loop() -> AxisLoopParams:
 
 
 def trolley_loop() -> AxisLoopParams:
-    return AxisLoopParams(mpc=MPCParams(prediction_horizon=6), lqi=LQIParams(q=(10000.0, 1e-5, 1.0)))
+    return AxisLoopParams(mpc=MPCParams(prediction_horizon=6), lqi=LQIParams(q=(10000.0, 1e-5, 1.0)),
+                          preview=PreviewParams(accel_limit_mps2=1.25))
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,14 @@ from ..params import AxisParams
 
 
 class PositionController(ABC):
-    """Per-axis position controller with state (integrators, previous moves)."""
+    """Per-axis position controller with state (integrators, previous moves).
+
+    A controller with ``preview = True`` tracks the predicted rover state: its ``step`` also takes the
+    reference speed (m/s) and acceleration (m/s^2), ``step(position_m, speed_prev_mps, reference_m,
+    reference_speed_mps, reference_accel_mps2)``.
+    """
+
+    preview = False
 
     def __init__(self, axis: AxisParams, Ts: float):
         self.axis = axis
@@ -27,8 +34,3 @@ class PositionController(ABC):
     @abstractmethod
     def step(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
         """Speed command v(k) in m/s from X_u(k) (m), v(k-1) (m/s) and X_ref(k) (m)."""
-
-    def saturate_accel(self, u_mps2: float) -> float:
-        """Clip a commanded acceleration to +/- accel_limit_mps2 (Eq. 17-18)."""
-        a = self.axis.accel_limit_mps2
-        return min(max(u_mps2, -a), a)

@@ -9,6 +9,7 @@ from .empc import make_explicit_mpc
 from .lqi import LQIController
 from .mpc import make_online_mpc
 from .pi import PIController
+from .preview import make_preview_mpc
 
 
 def _pi(params: FacilityParams, axis: str) -> PositionController:
@@ -19,7 +20,12 @@ def _lqi(params: FacilityParams, axis: str) -> PositionController:
     return LQIController(params.axis(axis), params.position_loop.Ts, params.loop(axis).lqi)
 
 
-CONTROLLERS = {"pi": _pi, "lqi": _lqi, "mpc": make_online_mpc, "empc": make_explicit_mpc}
+def _mpc_preview(params: FacilityParams, axis: str) -> PositionController:
+    return make_preview_mpc(params, axis, explicit=False)
+
+
+CONTROLLERS = {"pi": _pi, "lqi": _lqi, "mpc": make_online_mpc, "empc": make_explicit_mpc,
+               "empc-preview": make_preview_mpc, "mpc-preview": _mpc_preview}
 
 
 def make_controller(name: str, params: FacilityParams, axis: str) -> PositionController:

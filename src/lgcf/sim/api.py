@@ -8,6 +8,7 @@ import lgcf
 
 from ..analysis.metrics import drive_limits_summary, summarize
 from ..errors import LgcfError
+from ..estimation.rover import estimate_at
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
 from ..position.registry import make_controller
@@ -17,22 +18,37 @@ from .kinematic import run_kinematic
 from .results import SimulationResult
 
 FIDELITIES = ("kinematic", "drive")
+ROVER_JERK_PSD = 1.0  # m^2/s^5, the estimator's tuning (docs/estimation.md)
 
 
-def reference(desired, params: FacilityParams, seed: int):
-    """Time base t_k = k Ts over the path, the rover's true (X, Y) and the reference the position loop
-    sees at each t_k: the newest delayed vision sample (Sec. 4.1). Arrays (n,), (n, 2), (n, 2)."""
+def reference(desired, params: FacilityParams, seed: int, preview: bool = False):
+    """What the position loop sees of the rover at each t_k = k Ts over the path.
+
+    Returns t (n,), the rover's true (X, Y) (n, 2), the newest delayed vision sample held (n, 2) (Sec. 4.1)
+    and the controllers' reference (n, 2, 3) = [position, speed, acceleration] per axis: the held sample with
+    zero speed and acceleration (the paper's controllers) or, with ``preview``, the rover estimator's
+    prediction to t_k (:mod:`lgcf.estimation.rover`)."""
     Ts = params.position_loop.Ts
     t = np.arange(int(np.floor(desired.duration_s / Ts + 1e-9)) + 1) * Ts
     x, y, _, _ = desired.at(t)
+    rover = np.column_stack([x, y])
     vision = measure(desired, params.sensors, seed)
-    return t, np.column_stack([x, y]), np.column_stack(vision.latest(t))
+    held = np.column_stack(vision.latest(t))
+    ref = np.zeros((len(t), 2, 3))
+    if preview:
+        s = params.sensors
+        for a, z in enumerate((vision.x_m, vision.y_m)):
+            ref[:, a] = estimate_at(t, vision.t_s, z, s.vision_delay_samples, ROVER_JERK_PSD, s.vision_noise_m,
+                                    rover[0, a])
+    else:
+        ref[:, :, 0] = held
+    return t, rover, held, ref
 
 
-def to_signals(t, rover, ref, logs) -> dict:
+def to_signals(t, rover, held, ref, logs) -> dict:
     """Named signals (SI units in the names) of a run from the engine's logs."""
-    sig = {"t_s": t, "rover_x_m": rover[:, 0], "rover_y_m": rover[:, 1], "vision_x_m": ref[:, 0],
-           "vision_y_m": ref[:, 1]}
+    sig = {"t_s": t, "rover_x_m": rover[:, 0], "rover_y_m": rover[:, 1], "vision_x_m": held[:, 0],
+           "vision_y_m": held[:, 1], "reference_x_m": ref[:, 0, 0], "reference_y_m": ref[:, 1, 0]}
     for a, name in enumerate(AXES):
         sig[f"{name}_position_m"] = logs["pos"][:, a]
         sig[f"{name}_speed_mps"] = logs["speed"][:, a]
@@ -66,13 +82,13 @@ def simulate(
     check_run_args(fidelity, seed)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
-    t, rover, ref = reference(desired, params, seed)
+    t, rover, held, ref = reference(desired, params, seed, preview=controllers["crane"].preview)
     x0 = rover[0]
     if fidelity == "kinematic":
         logs = run_kinematic(params, controllers, ref, x0, seed)
     else:
         logs = run_closed_loop(params, controllers, ref, x0, seed)
-    signals = to_signals(t, rover, ref, logs)
+    signals = to_signals(t, rover, held, ref, logs)
     meta = {
         "path": desired.name,
         "controller": controller,

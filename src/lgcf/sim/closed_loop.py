@@ -30,6 +30,7 @@ from ..position.empc import ExplicitMPC
 from ..position.lqi import lqi_step
 from ..position.model import command_travel_m, limit_speed
 from ..position.pi import pi_step
+from ..position.preview import PreviewMPC
 from .drive_kernel import (
     AS_POS,
     AS_POS_MEAS,
@@ -43,11 +44,12 @@ from .drive_kernel import (
     drive_tick,
     noise_width,
 )
+from .kinematic import ctrl_step
 
-KIND_PI, KIND_LQI, KIND_EMPC = 0, 1, 2
-KINDS = {"pi": KIND_PI, "lqi": KIND_LQI, "empc": KIND_EMPC}
-# explicit MPC in compiled form: cp = [Ts, a_max, tol], cs = [last region, steps outside the feasible set]
-EM_TS, EM_AMAX, EM_TOL = range(3)
+KIND_PI, KIND_LQI, KIND_EMPC, KIND_PREVIEW = 0, 1, 2, 3
+KINDS = {"pi": KIND_PI, "lqi": KIND_LQI}
+# explicit MPC in compiled form: cp = [Ts, a_max, tol, v_max], cs = [last region, steps outside the feasible set]
+EM_TS, EM_AMAX, EM_TOL, EM_VMAX = range(4)
 EM_REGION, EM_OUTSIDE = range(2)
 LIM_A, LIM_V, LIM_TRAVEL = range(3)
 PS_XCMD, PS_VPREV = range(2)
@@ -55,29 +57,33 @@ CHUNK_STEPS = 200
 
 
 @kernel(error_model="numpy")
-def empc_step(law, cp, cs, x_meas, v_prev, ref):
-    """Explicit-MPC speed command: the affine law of the region holding theta = [X_u, v(k-1), X_ref]
+def explicit_step(law, cp, cs, theta, v_prev, u_offset):
+    """Speed command of an explicit law: v(k-1) + (u_offset + first move of the region holding theta) Ts
     (Eq. 27, tree point location). Outside the feasible set the safe law brakes to standstill at the
     acceleration limit and ``cs[EM_OUTSIDE]`` counts the step."""
-    theta = np.array([x_meas, v_prev, ref])
     u, r = evaluate_law(theta, law[0], law[1], law[2], law[3], law[4], law[5], law[6], law[7], law[8], law[9],
                         cp[EM_TOL])
     cs[EM_REGION] = r
     if r < 0:
         cs[EM_OUTSIDE] += 1.0
-        u = -min(max(v_prev / cp[EM_TS], -cp[EM_AMAX]), cp[EM_AMAX])
-    return v_prev + u * cp[EM_TS]
+        return v_prev - min(max(v_prev / cp[EM_TS], -cp[EM_AMAX]), cp[EM_AMAX]) * cp[EM_TS]
+    return v_prev + (u_offset + u) * cp[EM_TS]
 
 
 @kernel(error_model="numpy")
 def position_step(kind, cp, cs, law, x_meas, v_prev, ref):
-    """Speed command v(k) (m/s) of the compiled controller ``kind`` with parameters ``cp`` and state ``cs``
-    (``law``: the explicit law's arrays, used by KIND_EMPC)."""
+    """Speed command v(k) (m/s) of the compiled controller ``kind`` with parameters ``cp``, state ``cs``,
+    explicit-law arrays ``law`` and reference ``ref`` = [position, speed, acceleration]: the paper's
+    explicit MPC at theta = [X_u, v(k-1), X_ref], the preview MPC at theta = [X_u - p, v(k-1), v_r, a_r]."""
     if kind == KIND_PI:
-        return pi_step(cp, cs, x_meas, v_prev, ref)
+        return pi_step(cp, cs, x_meas, v_prev, ref[0])
     if kind == KIND_LQI:
-        return lqi_step(cp, cs, x_meas, v_prev, ref)
-    return empc_step(law, cp, cs, x_meas, v_prev, ref)
+        return lqi_step(cp, cs, x_meas, v_prev, ref[0])
+    if kind == KIND_EMPC:
+        return explicit_step(law, cp, cs, np.array([x_meas, v_prev, ref[0]]), v_prev, 0.0)
+    v_r = min(max(ref[1], -cp[EM_VMAX]), cp[EM_VMAX])  # as lgcf.position.preview.preview_theta
+    a_r = min(max(ref[2], -cp[EM_AMAX]), cp[EM_AMAX])
+    return explicit_step(law, cp, cs, np.array([x_meas - ref[0], v_prev, v_r, a_r]), v_prev, a_r)
 
 
 @kernel(error_model="numpy")
@@ -118,6 +124,7 @@ def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise,
         for a in range(axs.shape[0]):
             law = law0 if a == 0 else law1
             u = position_step(kinds[a], cp[a], cs[a], law, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[kk, a])
+
             v[a] = limit_and_hold(a, u, lim, ps, Ts)
             log_cmd[kk, a] = v[a]
         drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, k * tps, tps)
@@ -125,9 +132,12 @@ def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise,
 
 def _compiled_form(controller):
     """(kind, cp, cs, law arrays) if ``controller`` has a compiled form, else None."""
-    if isinstance(controller, ExplicitMPC):
-        cp = np.array([controller.Ts, controller.axis.accel_limit_mps2, controller.tol])
-        return KIND_EMPC, cp, np.array([-1.0, 0.0]), controller.law.kernel_args()
+    explicit_kind = (KIND_EMPC if isinstance(controller, ExplicitMPC)
+                     else KIND_PREVIEW if isinstance(controller, PreviewMPC) and controller.explicit else None)
+    if explicit_kind is not None:
+        a_max = controller.accel_limit_mps2 if explicit_kind == KIND_PREVIEW else controller.axis.accel_limit_mps2
+        cp = np.array([controller.Ts, a_max, controller.tol, controller.axis.speed_limit_mps])
+        return explicit_kind, cp, np.array([-1.0, 0.0]), controller.law.kernel_args()
     kind = KINDS.get(getattr(controller, "kind", None))
     return None if kind is None else (kind, controller.cp, controller.cs, None)
 
@@ -140,8 +150,9 @@ def _placeholder_law():
 
 def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, x0: np.ndarray, seed: int,
                     pwm: str = "average") -> dict:
-    """Simulate ``ref.shape[0]`` position steps of both axes; ``ref[k, a]`` is the reference of axis a at
-    step k (m) and ``x0`` the initial positions (m). Returns logs per step and the drive arrays' peaks."""
+    """Simulate ``ref.shape[0]`` position steps of both axes; ``ref[k, a]`` is the reference [position (m),
+    speed (m/s), acceleration (m/s^2)] of axis a at step k and ``x0`` the initial positions (m). Returns
+    logs per step and the drive arrays' peaks."""
     Ts = params.position_loop.Ts
     drv = build_drive(params, AXES, pwm=pwm)
     ms, mp, axs, ap, dl, gs, cfg = drv.kernel_args()
@@ -181,12 +192,12 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
         for k in range(k0, k0 + n):
             log_step(k, ms, axs, logs["pos"], logs["speed"], logs["current"])
             for a, c in enumerate(ctrl):
-                u = c.step(axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[k, a])
+                u = ctrl_step(c, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[k, a])
                 v[a] = limit_and_hold(a, u, lim, ps, Ts)
                 logs["cmd"][k, a] = v[a]
             drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, (k - k0) * tps, tps)
     if compiled:
-        logs["outside_feasible_steps"] = int(sum(cs[a, EM_OUTSIDE] for a, f in enumerate(forms) if f[0] == KIND_EMPC))
+        logs["outside_feasible_steps"] = int(sum(cs[a, EM_OUTSIDE] for a, f in enumerate(forms) if f[0] >= KIND_EMPC))
     logs["motor_current_peak_a"] = ms[:, MS_I_PEAK].copy()
     logs["motor_voltage_peak_v"] = ms[:, MS_U_PEAK].copy()
     logs["motor_axis"] = [drv.axes[int(a)] for a in mp[:, MP_AXIS]]

@@ -1,0 +1,166 @@
+"""Preview MPC (beyond the paper): tracking the predicted rover trajectory instead of a held reference.
+
+The rover estimator (:mod:`lgcf.estimation`) gives, at each control instant, the rover's position p, speed
+v_r and acceleration a_r; over the horizon the reference is the constant-acceleration prediction
+r(t_k + i Ts) = p + v_r i Ts + a_r (i Ts)^2 / 2. With the incremental model of Eq. 17-18 the reference's
+speed over step i is vr_i = v_r + a_r Ts (i + 1/2), so in error coordinates
+
+    e_i = X_i - r_i,  w_i = v_i - vr_i,  u_i = a_r + du_i:
+    [e, w](i+1) = A [e, w](i) + B du_i   (the A, B of Eq. 17-18),
+
+with dx_0 = [X_u - p, v(k-1) - v_r + a_r Ts / 2]. The parameter of the mpQP is theta = [X_u - p, v(k-1),
+v_r, a_r] (m, m/s, m/s, m/s^2). Cost: sum_{i=1}^{Np} (q_output e_i^2 + q_speed w_{i-1}^2) + r_input sum du_i^2,
+terminal cost from the Riccati equation (Eq. 20) of (A, B, diag(q_output, q_speed), r_input). Decisions:
+``control_horizon`` moves du_0 .. du_{Nc-1}, each held over a block of 1, 2, 4, ... steps, the last block
+reaching the end of the horizon (:func:`move_blocks`), so a horizon of seconds costs a few variables.
+Constraints: |u_i| = |du_i + a_r| <= a_max (hard; parametric in a_r; a_max is the smaller of the preview's
+``accel_limit_mps2``, what the drives can deliver, and the axis limit) and the axis speed
+|w_i + vr_i| <= v_max (soft, exact penalty as in :mod:`lgcf.position.formulation`), imposed at the ends of
+each move block (v_i is affine in i inside a block, so that bounds it everywhere). The travel limits are
+left to the command limiter's braking bound (:func:`lgcf.position.model.limit_speed`), which keeps the
+parameter four-dimensional. The speed feed-forward is implicit: v(k) = v(k-1) + (a_r + du_0) Ts tracks vr_0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import LgcfError
+from ..mpqp.law import DEFAULT_TOL, evaluate_law
+from ..mpqp.problem import MPQP, QPSolver
+from ..params import AxisParams, FacilityParams, PreviewParams
+from .base import PositionController
+from .empc import explicit_law
+from .formulation import Formulation
+from .lqi import dlqr
+from .model import incremental_model
+
+
+def build_preview_formulation(axis: AxisParams, pv: PreviewParams, Ts: float) -> Formulation:
+    """The condensed preview QP (see module docstring) as an mpQP in theta = [e, v_prev, v_r, a_r]."""
+    A, B, _ = incremental_model(Ts)
+    Np, Nc, R = pv.prediction_horizon, pv.control_horizon, pv.r_input
+    block = move_blocks(Np, Nc)
+    Q = np.diag([pv.q_output, pv.q_speed])
+    K, P = dlqr(A, B, Q, np.array([[R]]))
+    T = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, -1.0, 0.5 * Ts]])  # dx_0 = T theta
+    Phi, Gam = T.copy(), np.zeros((2, Nc))
+    H, F = np.zeros((Nc, Nc)), np.zeros((4, Nc))
+    speed_rows = []
+    for i in range(Np):
+        move = np.zeros((1, Nc))
+        move[0, block[i]] = 1.0
+        H += 2 * R * move.T @ move
+        Phi, Gam = A @ Phi, A @ Gam + B @ move
+        W = P if i == Np - 1 else Q
+        H += 2 * Gam.T @ W @ Gam
+        F += 2 * Phi.T @ W @ Gam
+        if i == 0 or i == Np - 1 or block[i] != block[i - 1] or block[i] != block[i + 1]:
+            # v_i is affine in i within a block: the block's first and last steps bound it
+            vr = np.array([0.0, 0.0, 1.0, Ts * (i + 0.5)])  # vr_i = v_r + a_r Ts (i + 1/2)
+            speed_rows.append((Gam[1], Phi[1] + vr))  # v_i = Gam[1] du + (Phi[1] + vr) theta
+    nz = Nc + 1  # moves and the soft-constraint variable w >= 1
+    A_rows, b_rows, S_rows = [], [], []
+    a_max, v_max = min(pv.accel_limit_mps2, axis.accel_limit_mps2), axis.speed_limit_mps
+    for j in range(Nc):  # |du_j + a_r| <= a_max
+        for sign in (1.0, -1.0):
+            row = np.zeros(nz)
+            row[j] = sign / a_max
+            A_rows.append(row)
+            b_rows.append(1.0)
+            S_rows.append(np.array([0.0, 0.0, 0.0, -sign / a_max]))
+    for g, s in speed_rows:  # |v_i| <= v_max w, soft (w = 1 + slack)
+        for sign in (1.0, -1.0):
+            row = np.zeros(nz)
+            row[:Nc] = sign * g / v_max
+            row[Nc] = -1.0
+            A_rows.append(row)
+            b_rows.append(0.0)
+            S_rows.append(-sign * s / v_max)
+    row = np.zeros(nz)
+    row[Nc] = -1.0
+    A_rows.append(row)
+    b_rows.append(-1.0)
+    S_rows.append(np.zeros(4))
+    Hz = np.zeros((nz, nz))
+    Hz[:Nc, :Nc] = 0.5 * (H + H.T)
+    Hz[Nc, Nc] = pv.soft_penalty
+    Fz = np.zeros((4, nz))
+    Fz[:, :Nc] = F
+    lo = np.array([-pv.error_range_m, -v_max, -v_max, -a_max])
+    problem = MPQP(Hz, Fz, np.array(A_rows), np.array(b_rows), np.array(S_rows), lo, -lo)
+    options = {"kind": "preview", "Ts_s": Ts, **pv.to_dict()}
+    return Formulation(problem, Nc, True, K, P, options)
+
+
+def move_blocks(Np: int, Nc: int) -> np.ndarray:
+    """Block index of each of the Np predicted moves: Nc blocks of lengths 1, 2, 4, ..., the last one
+    stretched (or the blocks shortened from the end) so that they cover Np steps exactly."""
+    lengths = [2**j for j in range(Nc)]
+    while sum(lengths) > Np and lengths[-1] > 1:
+        lengths[-1] -= 1
+        lengths.sort()
+    lengths[-1] += Np - sum(lengths)
+    return np.repeat(np.arange(Nc), lengths)
+
+
+def preview_formulation(params: FacilityParams, axis: str) -> Formulation:
+    """The preview formulation of axis ``crane`` or ``trolley``."""
+    return build_preview_formulation(params.axis(axis), params.loop(axis).preview, params.position_loop.Ts)
+
+
+def preview_theta(position_m, speed_prev_mps, reference_m, reference_speed_mps, reference_accel_mps2, v_max, a_max):
+    """theta = [X_u - p, v(k-1), v_r, a_r] of the preview mpQP, the reference speed and acceleration clipped
+    to what the axis can do (|v_r| <= v_max, |a_r| <= a_max): a rover faster than the facility is followed
+    as closely as the axis allows."""
+    return np.array([position_m - reference_m, speed_prev_mps, min(max(reference_speed_mps, -v_max), v_max),
+                     min(max(reference_accel_mps2, -a_max), a_max)])
+
+
+class PreviewMPC(PositionController):
+    """Preview MPC, online (daqp) or explicit (the same mpQP solved offline by :mod:`lgcf.mpqp`).
+
+    ``step`` takes the predicted rover state (reference position, speed, acceleration) and returns
+    v(k) = v(k-1) + (a_r + du_0) Ts.
+    """
+
+    preview = True
+
+    def __init__(self, axis: AxisParams, Ts: float, formulation: Formulation, explicit: bool,
+                 tol: float = DEFAULT_TOL):
+        super().__init__(axis, Ts)
+        self.accel_limit_mps2 = float(formulation.problem.theta_max[3])
+        self.formulation = formulation
+        self.explicit = explicit
+        self.tol = tol
+        if explicit:
+            self.law = explicit_law(formulation)
+            self._args = self.law.kernel_args()
+        else:
+            self.solver = QPSolver(formulation.problem)
+
+    def reset(self) -> None:
+        """Stateless: the move depends only on theta."""
+
+    def first_move(self, theta: np.ndarray) -> float:
+        """du_0 (m/s^2) at theta; LgcfError outside the feasible set."""
+        if self.explicit:
+            du, r = evaluate_law(theta, *self._args, self.tol)
+            ok = r >= 0
+        else:
+            sol = self.solver.solve(theta)
+            ok = sol is not None
+            du = sol[0][0] if ok else np.nan
+        if not ok:
+            raise LgcfError(f"preview MPC: theta = {theta.tolist()} is outside the feasible set")
+        return float(du)
+
+    def step(self, position_m, speed_prev_mps, reference_m, reference_speed_mps=0.0, reference_accel_mps2=0.0):
+        theta = preview_theta(position_m, speed_prev_mps, reference_m, reference_speed_mps, reference_accel_mps2,
+                              self.axis.speed_limit_mps, self.accel_limit_mps2)
+        return speed_prev_mps + (theta[3] + self.first_move(theta)) * self.Ts
+
+
+def make_preview_mpc(params: FacilityParams, axis: str, explicit: bool = True) -> PreviewMPC:
+    """Registry factory: explicit (default) or online preview MPC of ``axis``."""
+    return PreviewMPC(params.axis(axis), params.position_loop.Ts, preview_formulation(params, axis), explicit)

@@ -79,3 +79,16 @@ def test_held_reference_lag_of_the_paper_mpc_matches_its_lqr_gain():
     K, _ = dlqr(A, B, np.diag([mpc.q_output + mpc.q_state[0], mpc.q_state[1]]), np.array([[mpc.r_input]]))
     lag = held_reference_lag_s(make_controller("empc", p, "crane"), 2.0)
     assert lag == pytest.approx(K[0, 1] / K[0, 0], rel=0.02)
+
+
+def test_fig8_and_region_counts(tmp_path):
+    from lgcf.analysis.reproduce import explicit_law_summary, plot_regions
+    from lgcf.params import FacilityParams
+    from lgcf.position.registry import make_controller
+
+    p = FacilityParams()
+    laws = explicit_law_summary(p)
+    assert laws["trolley"]["paper_n_regions"] == 685 and laws["crane"]["paper_n_regions"] == 993
+    assert laws["crane"]["n_regions"] == make_controller("empc", p, "crane").law.n_regions > 1
+    png = plot_regions(p, tmp_path / "fig8.png", window_m=0.05)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -88,7 +88,11 @@ def _sections(rows, checks, meta, notes=()):
     claim_rows = [[c["claim"], str(c["paper"]), _measured_text(c["measured"]), "yes" if c["holds"] else "NO"]
                   for c in checks]
     table_rows = [[_fmt(r.get(k), spec) for k, _, spec in COLUMNS] for r in rows]
+    law_rows = [[axis, str(v["n_regions"]), str(v["paper_n_regions"]), str(v["tree_depth"]),
+                 _fmt(v["build_s"], "{:.2f}")] for axis, v in meta.get("explicit_laws", {}).items()]
     tables = [("The paper's claims, as measured", ["claim", "paper", "measured", "holds"], claim_rows),
+              ("Explicit laws (see docs/empc.md for the formulation choices behind the counts)",
+               ["axis", "critical regions", "paper", "tree depth", "build (s)"], law_rows),
               ("Why, where a claim fails (measured)", ["note"], [[n] for n in notes]),
               ("Results table", [h for _, h, _ in COLUMNS], table_rows)]
     return title, intro, tables

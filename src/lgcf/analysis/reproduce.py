@@ -19,8 +19,10 @@ from tqdm import tqdm
 import lgcf
 
 from ..errors import LgcfError
+from ..mpqp.plot import plot_slice
 from ..params import FacilityParams
 from ..paths import builtin_path, plot_path
+from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
 from ..sim.api import check_run_args, simulate
 from .figures import plot_runs
@@ -78,13 +80,44 @@ def reproduce(
         fig = out / f"fig{9 + i}_path{p}_comparison.png"
         plot_runs({c: runs[(p, c)].signals for c in controllers}, fig, title=f"path {p}: " + ", ".join(controllers))
         files[f"fig{9 + i}"] = str(fig)
+    laws = {}
+    if "empc" in controllers:
+        laws = explicit_law_summary(params)
+        files["fig8"] = str(plot_regions(params, out / "fig8_trolley_regions.png"))
+        files["fig8_zoom"] = str(plot_regions(params, out / "fig8_trolley_regions_zoom.png", window_m=0.05))
     rows = results_table(runs)
     checks = claims(rows, controllers)
     notes = explanations(runs, params, controllers)
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
-            "seed": seed, "controllers": list(controllers), "params": params.to_dict()}
+            "seed": seed, "controllers": list(controllers), "explicit_laws": laws, "params": params.to_dict()}
     files.update(write_report(out, rows, checks, meta, files, notes))
     return Reproduction(rows, checks, files)
+
+
+PAPER_REGIONS = {"crane": 993, "trolley": 685}
+
+
+def explicit_law_summary(params: FacilityParams) -> dict:
+    """Region count, tree depth and build time of each axis's explicit law, beside the paper's counts."""
+    out = {}
+    for axis in ("crane", "trolley"):
+        law = make_controller("empc", params, axis).law
+        out[axis] = {"n_regions": law.n_regions, "paper_n_regions": PAPER_REGIONS[axis],
+                     "tree_depth": law.tree_depth, "build_s": law.meta.get("build_s")}
+    return out
+
+
+def plot_regions(params: FacilityParams, out_png: Path, window_m: float | None = None) -> Path:
+    """Fig. 8: the trolley's critical regions on the slice X_ref = 0 of theta = [X_u, v(k-1), X_ref], over
+    the whole box or |X_u| <= ``window_m`` (where the unsaturated regions are)."""
+    law = make_controller("empc", params, "trolley").law
+    p = axis_formulation(params, "trolley").problem
+    lo, hi = p.theta_min[:2].copy(), p.theta_max[:2].copy()
+    if window_m is not None:
+        lo[0], hi[0] = -window_m, window_m
+    plot_slice(law, out_png, {2: 0.0}, lo, hi, labels=("X_u (m)", "v(k-1) (m/s)"),
+               title="Fig. 8: trolley critical regions at X_ref = 0 m")
+    return out_png
 
 
 def reference_lag_floor_m(signals: dict) -> float:

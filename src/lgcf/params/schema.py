@@ -286,6 +286,7 @@ class PreviewParams(Params):
     r_input: float = num(0.08, 0, INF, lo_open=True)
     soft_penalty: float = num(1e9, 0, INF, lo_open=True)
     error_range_m: float = num(2.0, 0, 100, unit="m", lo_open=True)
+    speed_error_limit_mps: float = num(0.2, 0, INF, unit="m/s", lo_open=True)
 
     def _post_validate(self, prefix):
         if self.control_horizon > self.prediction_horizon:

@@ -15,10 +15,14 @@ terminal cost from the Riccati equation (Eq. 20) of (A, B, diag(q_output, q_spee
 reaching the end of the horizon (:func:`move_blocks`), so a horizon of seconds costs a few variables.
 Constraints: |u_i| = |du_i + a_r| <= a_max (hard; parametric in a_r; a_max is the smaller of the preview's
 ``accel_limit_mps2``, what the drives can deliver, and the axis limit) and the axis speed
-|w_i + vr_i| <= v_max (soft, exact penalty as in :mod:`lgcf.position.formulation`), imposed at the ends of
-each move block (v_i is affine in i inside a block, so that bounds it everywhere). The travel limits are
-left to the command limiter's braking bound (:func:`lgcf.position.model.limit_speed`), which keeps the
-parameter four-dimensional. The speed feed-forward is implicit: v(k) = v(k-1) + (a_r + du_0) Ts tracks vr_0.
+|w_i + vr_i| <= v_max and the speed error |w_i| <= ``speed_error_limit_mps`` (both soft, exact penalty as in
+:mod:`lgcf.position.formulation`), imposed at the ends of each move block (v_i is affine in i inside a
+block, so that bounds it everywhere). The speed-error bound is what keeps tracking tight when the
+acceleration margin is small: the drives give the axis only 0.3-0.4 m/s^2 more than the rover's 1 m/s^2,
+and a speed error dv built up while chasing a position error costs dv^2 / (2 margin) of position to undo.
+The travel limits are left to the command limiter's braking bound (:func:`lgcf.position.model.limit_speed`),
+which keeps the parameter four-dimensional. The speed feed-forward is implicit: v(k) = v(k-1) + (a_r + du_0) Ts
+tracks vr_0.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from .model import incremental_model
 def build_preview_formulation(axis: AxisParams, pv: PreviewParams, Ts: float) -> Formulation:
     """The condensed preview QP (see module docstring) as an mpQP in theta = [e, v_prev, v_r, a_r]."""
     A, B, _ = incremental_model(Ts)
+    a_max, v_max = min(pv.accel_limit_mps2, axis.accel_limit_mps2), axis.speed_limit_mps
     Np, Nc, R = pv.prediction_horizon, pv.control_horizon, pv.r_input
     block = move_blocks(Np, Nc)
     Q = np.diag([pv.q_output, pv.q_speed])
@@ -58,10 +63,10 @@ def build_preview_formulation(axis: AxisParams, pv: PreviewParams, Ts: float) ->
         if i == 0 or i == Np - 1 or block[i] != block[i - 1] or block[i] != block[i + 1]:
             # v_i is affine in i within a block: the block's first and last steps bound it
             vr = np.array([0.0, 0.0, 1.0, Ts * (i + 0.5)])  # vr_i = v_r + a_r Ts (i + 1/2)
-            speed_rows.append((Gam[1], Phi[1] + vr))  # v_i = Gam[1] du + (Phi[1] + vr) theta
+            speed_rows.append((Gam[1], Phi[1] + vr, v_max))  # v_i = Gam[1] du + (Phi[1] + vr) theta
+            speed_rows.append((Gam[1], Phi[1], pv.speed_error_limit_mps))  # w_i = Gam[1] du + Phi[1] theta
     nz = Nc + 1  # moves and the soft-constraint variable w >= 1
     A_rows, b_rows, S_rows = [], [], []
-    a_max, v_max = min(pv.accel_limit_mps2, axis.accel_limit_mps2), axis.speed_limit_mps
     for j in range(Nc):  # |du_j + a_r| <= a_max
         for sign in (1.0, -1.0):
             row = np.zeros(nz)
@@ -69,14 +74,14 @@ def build_preview_formulation(axis: AxisParams, pv: PreviewParams, Ts: float) ->
             A_rows.append(row)
             b_rows.append(1.0)
             S_rows.append(np.array([0.0, 0.0, 0.0, -sign / a_max]))
-    for g, s in speed_rows:  # |v_i| <= v_max w, soft (w = 1 + slack)
+    for g, s, limit in speed_rows:  # |v_i| <= v_max w and |w_i| <= w_max w, soft (w = 1 + slack)
         for sign in (1.0, -1.0):
             row = np.zeros(nz)
-            row[:Nc] = sign * g / v_max
+            row[:Nc] = sign * g / limit
             row[Nc] = -1.0
             A_rows.append(row)
             b_rows.append(0.0)
-            S_rows.append(-sign * s / v_max)
+            S_rows.append(-sign * s / limit)
     row = np.zeros(nz)
     row[Nc] = -1.0
     A_rows.append(row)

@@ -3,6 +3,7 @@ bad scenario files refused with one line naming the field and nothing written.""
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -245,3 +246,15 @@ def test_binary_scenario_and_bad_arguments(tmp_path, capsys):
     with pytest.raises(LgcfError, match="output folder is a file"):
         sw.run_sweep(good, tmp_path / "file")
     assert not (tmp_path / "o").exists()
+
+
+def test_example_scenarios_load():
+    """The scenarios docs/sweep.md measures: 14 distributions (masses, friction, 4 motor parameters per axis,
+    vision noise and delay), 1,000 kinematic and 50 drive runs."""
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    kin, drive = (sw.load_scenario(examples / f"sweep_{name}.toml") for name in ("kinematic", "drive"))
+    assert (kin.runs, kin.fidelity, drive.runs, drive.fidelity) == (1000, "kinematic", 50, "drive")
+    assert kin.distributions == drive.distributions and len(kin.distributions) == 14
+    assert {d.param.split(".")[-1] for d in kin.distributions} >= {
+        "mass_kg", "rolling_friction", "resistance_ohm", "flux_wb", "inductance_h", "inertia_kgm2",
+        "vision_noise_m", "vision_delay_samples"}

@@ -1,25 +1,65 @@
-"""Delay-compensating Kalman predictor of the rover's position, speed and acceleration (per axis).
+"""Delay-compensating predictor of the rover's position, speed and acceleration (per axis), beyond the paper.
 
-Model: constant acceleration driven by white jerk of power spectral density ``jerk_psd`` (m^2/s^5), sampled
-at the vision period T (Sec. 4.1: 20 Hz, sigma 0.01 m):
+Vision (Sec. 4.1): one position per axis every T = 50 ms with white Gaussian noise sigma (0.01 m), reaching
+the position loop one frame (50 ms) late. The rover (Sec. 4.1) drives piecewise-constant acceleration
+profiles (|a| <= 1 m/s^2, turns of constant speed) with 20 dB acceleration noise, so its acceleration is
+nearly constant between segment boundaries and jumps at them (by up to 2 m/s^2 on path 2).
+
+Model: the time-varying Kalman filter of a constant-acceleration rover driven by white jerk of power
+spectral density q (m^2/s^5): ``jerk_psd`` at the noise ``jerk_psd_noise_m`` (0.01 m), scaled with 1/sigma^2
+for another noise sigma, so the filter is slower the noisier the vision (q/sigma^2 ~ 1/sigma^4: the scaling
+measured best in docs/estimation.md),
 
     s = [p, v, a],  s(j+1) = F s(j) + w,  F = [[1, T, T^2/2], [0, 1, T], [0, 0, 1]],
-    Q = q [[T^5/20, T^4/8, T^3/6], [T^4/8, T^3/3, T^2/2], [T^3/6, T^2/2, T]],  z = p + n, n ~ N(0, sigma^2).
+    Q = q [[T^5/20, T^4/8, T^3/6], [T^4/8, T^3/3, T^2/2], [T^3/6, T^2/2, T]],  z = p + n, n ~ N(0, sigma^2),
 
-The filter runs in its steady state (gain from the discrete Riccati equation): at a fixed frame rate it is
-the optimal time-varying filter after its transient, and the rover starts at rest at a known place, so the
-transient is not needed. A frame that arrives (``delay`` frames after it was taken) updates the state at
-its sampling time; the rover state at any later instant t is the prediction F(t - t_j) s(j), which removes
-the vision delay and the hold. A missing frame (NaN) is skipped: the state is only predicted.
+started from the known start (at rest at p0: p and v exact, a ~ N(0, start_accel_sigma^2): every path moves
+at once). A low q keeps the noise out; the jumps are handled by a bank of hypotheses "the acceleration
+jumped by nu ~ N(0, jump_sigma^2) in the frame interval before frame theta", one per frame of the last
+``window_frames`` (the generalised likelihood ratio of Willsky and Jones, 1976, with a Gaussian prior on
+the jump, so each hypothesis has a closed-form marginal likelihood). Under hypothesis theta the innovations
+r(j) of the filter carry the signature g(j) nu, g = H d-, with the error signature recursion
 
-The estimate depends on the vision samples alone, not on the closed loop, so :func:`estimate_at` computes
-it for all control instants before a run.
+    d-(theta) = [T^2/8, T/2, 1] (jump half a frame before theta),  d+ = d- - K g,  d-(j+1) = F d+(j),
+
+so A = sum g^2/S and B = sum g r/S give the posterior jump nu = B / (A + 1/jump_sigma^2) and the
+likelihood ratio  L = exp(B^2 / (2 (A + 1/jump_sigma^2))) / sqrt(1 + A jump_sigma^2). The frame estimate
+is the posterior mean over "no jump" and the hypotheses (prior odds jump_prob / (1 - jump_prob) each);
+once one hypothesis of at least two frames' age reaches ``commit_prob`` its jump is added to the state and
+its uncertainty d+ d+' / (A + 1/jump_sigma^2) to the covariance, and the bank restarts.
+
+A frame whose innovation (against the posterior-mean prediction) exceeds ``gate_sigma`` sqrt(S) is rejected
+as an outlier and counted, unless ``max_rejected`` frames in a row have already been rejected: then the rover
+is not where predicted, and the frame is used with its squared innovation added to the position variance
+(re-acquisition). A missed frame (NaN) and a rejected one are only predicted over. The rover state at a
+control instant t is the prediction F(t - t_j) s(j) from the newest frame j available then, which removes
+the vision delay and the hold. The estimate depends on the vision samples alone, not on the closed loop, so
+:func:`estimate_at` computes it for all control instants before a run.
 """
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import numpy as np
-import scipy.linalg
+
+from ..jit import kernel
+from ..params.schema import EstimatorParams, FacilityParams
+
+
+class FrameEstimate(NamedTuple):
+    """Filtered rover states [p, v, a] (n, 3) at each frame's sampling time; frames rejected as outliers."""
+
+    states: np.ndarray
+    rejected: np.ndarray
+
+
+class RoverEstimate(NamedTuple):
+    """Both axes at the control instants: [p, v, a] (n, 2, 3) for X, Y; outliers rejected per axis (2,)."""
+
+    state: np.ndarray
+    rejected: np.ndarray
 
 
 def ca_model(T: float, jerk_psd: float) -> tuple[np.ndarray, np.ndarray]:
@@ -33,43 +73,153 @@ def ca_model(T: float, jerk_psd: float) -> tuple[np.ndarray, np.ndarray]:
     return F, Q
 
 
-def steady_state_gain(T: float, jerk_psd: float, noise_m: float) -> np.ndarray:
-    """Steady-state Kalman gain (3,) of the position measurement (measurement-update form)."""
-    F, Q = ca_model(T, jerk_psd)
-    H = np.array([[1.0, 0.0, 0.0]])
-    R = np.array([[max(noise_m, 1e-9) ** 2]])
-    P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)  # a-priori covariance
-    return (P @ H.T / (H @ P @ H.T + R)).ravel()
+@kernel
+def jump_log_odds(A: float, B: float, jump_sigma: float, log_prior_odds: float) -> float:
+    """Log posterior odds "jump at theta" : "no jump" from the hypothesis sums A = sum g^2/S, B = sum g r/S."""
+    return log_prior_odds - 0.5 * math.log1p(A * jump_sigma**2) + 0.5 * B * B / (A + 1.0 / jump_sigma**2)
 
 
-def filter_frames(z_m: np.ndarray, T: float, gain: np.ndarray, s0: np.ndarray) -> np.ndarray:
-    """Filtered states (n, 3) at each frame's sampling time; NaN frames are predicted over, not used."""
-    F, _ = ca_model(T, 0.0)
-    s = np.asarray(s0, dtype=float).copy()
-    out = np.empty((len(z_m), 3))
-    for j, z in enumerate(z_m):
+@kernel
+def _filter_kernel(z, F, Q, R, p0, start_var, jump_sigma, jump_prob, window, commit_prob, gate_sigma,
+                   max_rejected, min_age):
+    """The filter of the module docstring over all frames (model F, Q of :func:`ca_model`, noise variance
+    R): states (n, 3) and rejected flags (n,)."""
+    n = len(z)
+    out, rejected = np.empty((n, 3)), np.zeros(n, dtype=np.bool_)
+    T = F[0, 1]
+    s = np.array([p0, 0.0, 0.0])
+    P = np.zeros((3, 3))
+    P[2, 2] = start_var
+    inv_var = 1.0 / jump_sigma**2
+    log_prior = math.log(jump_prob / (1.0 - jump_prob)) if jump_prob > 0 else -np.inf
+    nh = window if jump_prob > 0 else 0
+    D, A, B = np.zeros((nh, 3)), np.zeros(nh), np.zeros(nh)
+    age = np.full(nh, -1)  # -1: slot unused; hypotheses live in a ring of ``window`` slots
+    w, nu = np.zeros(nh), np.zeros(nh)
+    in_a_row = 0
+    for j in range(n):
         if j > 0:
             s = F @ s
-        if np.isfinite(z):
-            s = s + gain * (z - s[0])
+            P = F @ P @ F.T + Q
+            for h in range(nh):
+                if age[h] >= 0:
+                    D[h] = F @ D[h]
+                    age[h] += 1
+        if nh > 0:  # the new hypothesis replaces the oldest one
+            h = j % nh
+            D[h, 0], D[h, 1], D[h, 2] = T * T / 8, T / 2, 1.0
+            A[h], B[h], age[h], w[h], nu[h] = 0.0, 0.0, 0, 0.0, 0.0
+        if np.isfinite(z[j]):
+            S = P[0, 0] + R
+            r = z[j] - s[0]
+            r_mix = r
+            for h in range(nh):
+                r_mix -= w[h] * nu[h] * D[h, 0]
+            beyond = r_mix * r_mix > gate_sigma**2 * S
+            if beyond and in_a_row < max_rejected:
+                rejected[j] = True
+                in_a_row += 1
+            else:
+                if beyond:  # the rover is not where predicted: re-acquire its position from this frame
+                    P[0, 0] += r * r
+                    S += r * r
+                in_a_row = 0
+                K = P[:, 0] / S
+                s = s + K * r
+                P = P - np.outer(K, P[0])
+                for h in range(nh):
+                    if age[h] >= 0:
+                        g = D[h, 0]
+                        A[h] += g * g / S
+                        B[h] += g * r / S
+                        D[h] = D[h] - g * K
+        top, best, k = 0.0, 0.0, -1
+        for h in range(nh):
+            if age[h] >= 0:
+                w[h] = jump_log_odds(A[h], B[h], jump_sigma, log_prior)
+                nu[h] = B[h] / (A[h] + inv_var)
+                top = max(top, w[h])
+        total = math.exp(-top)
+        for h in range(nh):
+            if age[h] >= 0:
+                w[h] = math.exp(w[h] - top)
+                total += w[h]
+        for h in range(nh):
+            w[h] /= total
+            if age[h] >= min_age and w[h] > max(best, commit_prob):
+                best, k = w[h], h
+        if k >= 0:
+            s = s + D[k] * nu[k]
+            P = P + np.outer(D[k], D[k]) / (A[k] + inv_var)
+            age[:] = -1
+            w[:] = 0.0
         out[j] = s
-    return out
+        for h in range(nh):
+            if age[h] >= min_age:
+                out[j] += w[h] * nu[h] * D[h]
+    return out, rejected
 
 
-def estimate_at(t_s: np.ndarray, frame_t_s: np.ndarray, z_m: np.ndarray, delay_frames: int,
-                jerk_psd: float, noise_m: float, p0_m: float) -> np.ndarray:
-    """Rover [p, v, a] predicted to each instant of ``t_s`` from the frames available then (n, 3).
+def jerk_psd_for(noise_m: float, est: EstimatorParams) -> tuple[float, float]:
+    """(q, sigma) the filter uses at vision noise ``noise_m``: sigma floored at ``noise_floor_m`` and
+    q = jerk_psd (jerk_psd_noise_m / sigma)^2 (a faster filter for less noisy vision)."""
+    sigma = max(noise_m, est.noise_floor_m)
+    return est.jerk_psd * (est.jerk_psd_noise_m / sigma) ** 2, sigma
+
+
+def filter_frames(z_m: np.ndarray, T: float, noise_m: float, p0_m: float,
+                  est: EstimatorParams) -> FrameEstimate:
+    """Filtered [p, v, a] at each frame time (posterior mean over the jump hypotheses), rejected frames."""
+    q, sigma = jerk_psd_for(noise_m, est)
+    F, Q = ca_model(float(T), q)
+    states, rejected = _filter_kernel(
+        np.asarray(z_m, dtype=np.float64), F, Q, sigma**2, float(p0_m),
+        est.start_accel_sigma_mps2**2, est.jump_sigma_mps2, est.jump_prob, est.window_frames,
+        est.commit_prob, est.gate_sigma, est.max_rejected, est.min_age_frames)
+    return FrameEstimate(states, rejected)
+
+
+def predict_to(t_s: np.ndarray, frame_t_s: np.ndarray, states: np.ndarray, delay_frames: int,
+               p0_m: float) -> np.ndarray:
+    """[p, v, a] (n, 3) at each instant of ``t_s`` from the newest frame state available then.
 
     Frame j (taken at frame_t_s[j]) is available from frame_t_s[j] + delay_frames T on. Before the first
     frame arrives the rover is at rest at ``p0_m``.
     """
     T = float(frame_t_s[1] - frame_t_s[0])
-    states = filter_frames(z_m, T, steady_state_gain(T, jerk_psd, noise_m), np.array([p0_m, 0.0, 0.0]))
-    j = np.floor(np.asarray(t_s) / T + 1e-9).astype(np.int64) - delay_frames
-    ahead = np.asarray(t_s) - frame_t_s[np.clip(j, 0, None)]
-    s = states[np.clip(j, 0, len(states) - 1)]
-    p = s[:, 0] + s[:, 1] * ahead + 0.5 * s[:, 2] * ahead**2
-    v = s[:, 1] + s[:, 2] * ahead
-    out = np.column_stack([p, v, s[:, 2]])
+    t = np.asarray(t_s, dtype=float)
+    j = np.floor(t / T + 1e-9).astype(np.int64) - delay_frames
+    jc = np.clip(j, 0, len(states) - 1)
+    ahead = t - frame_t_s[jc]
+    s = states[jc]
+    out = np.column_stack([s[:, 0] + s[:, 1] * ahead + 0.5 * s[:, 2] * ahead**2, s[:, 1] + s[:, 2] * ahead,
+                           s[:, 2]])
     out[j < 0] = (p0_m, 0.0, 0.0)
     return out
+
+
+def estimate_at(t_s: np.ndarray, frame_t_s: np.ndarray, z_m: np.ndarray, delay_frames: int, noise_m: float,
+                p0_m: float, est: EstimatorParams | None = None) -> np.ndarray:
+    """Rover [p, v, a] of one axis predicted to each instant of ``t_s`` from the frames available then (n, 3).
+
+    ``z_m`` are the vision positions (NaN: missed frame) taken at ``frame_t_s`` (uniform, period T), each
+    available ``delay_frames`` T after it was taken; ``noise_m`` is their standard deviation; the rover
+    starts at rest at ``p0_m``; ``est`` tunes the filter (defaults: :class:`EstimatorParams`).
+    """
+    est = est or EstimatorParams()
+    T = float(frame_t_s[1] - frame_t_s[0])
+    states = filter_frames(np.asarray(z_m, dtype=float), T, noise_m, p0_m, est).states
+    return predict_to(t_s, frame_t_s, states, delay_frames, p0_m)
+
+
+def estimate_vision(t_s: np.ndarray, vision, start_m: tuple[float, float],
+                    params: FacilityParams) -> RoverEstimate:
+    """Both axes from a :class:`lgcf.sensors.vision.VisionStream` with ``params.sensors`` noise and
+    ``params.estimator`` tuning; the rover starts at rest at ``start_m`` = (X0, Y0)."""
+    state, rejected = np.empty((len(t_s), 2, 3)), np.zeros(2, dtype=np.int64)
+    noise = params.sensors.vision_noise_m
+    for axis, (z, p0) in enumerate(zip((vision.x_m, vision.y_m), start_m, strict=True)):
+        frames = filter_frames(np.asarray(z, dtype=float), vision.period_s, noise, p0, params.estimator)
+        state[:, axis] = predict_to(t_s, vision.t_s, frames.states, vision.delay_samples, p0)
+        rejected[axis] = int(frames.rejected.sum())
+    return RoverEstimate(state, rejected)

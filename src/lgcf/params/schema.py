@@ -381,6 +381,33 @@ class RoverParams(Params):
 
 
 @dataclass(frozen=True)
+class EstimatorParams(Params):
+    """Rover-state predictor on the delayed 20 Hz vision (beyond the paper; :mod:`lgcf.estimation.rover`).
+
+    Constant-acceleration Kalman filter with white jerk of PSD ``jerk_psd`` (m^2/s^5) at the vision noise
+    ``jerk_psd_noise_m``, scaled by (jerk_psd_noise_m / sigma)^2 for another noise sigma (faster for less
+    noise), started at rest with an unknown acceleration (``start_accel_sigma_mps2``), plus a bank of
+    acceleration-jump hypotheses over the last ``window_frames`` frames (jump ~ N(0, ``jump_sigma_mps2``^2),
+    prior ``jump_prob`` per frame, 0 = no bank; a hypothesis counts from ``min_age_frames`` frames on and is
+    committed at posterior ``commit_prob``). Frames with an innovation beyond ``gate_sigma`` standard
+    deviations are rejected, at most ``max_rejected`` in a row. The vision noise is taken as at least
+    ``noise_floor_m``.
+    """
+
+    jerk_psd: float = num(0.1, 0, INF, unit="m^2/s^5", lo_open=True)
+    jerk_psd_noise_m: float = num(0.01, 0, 1, unit="m", lo_open=True)
+    start_accel_sigma_mps2: float = num(1.0, 0, INF, unit="m/s^2")
+    jump_sigma_mps2: float = num(1.0, 0, INF, unit="m/s^2", lo_open=True)
+    jump_prob: float = num(0.03, 0, 0.5)
+    window_frames: int = num(20, 1, 1000, integer=True)
+    commit_prob: float = num(0.95, 0, 1, lo_open=True, hi_open=True)
+    min_age_frames: int = num(2, 0, 1000, integer=True)
+    gate_sigma: float = num(8.0, 0, INF, lo_open=True)
+    max_rejected: int = num(2, 0, 1000, integer=True)
+    noise_floor_m: float = num(1e-3, 0, 1, unit="m", lo_open=True)
+
+
+@dataclass(frozen=True)
 class FacilityParams(Params):
     """Everything lgcf needs: both axes, the position loop, the sensors and the rover."""
 
@@ -391,6 +418,7 @@ class FacilityParams(Params):
     sensors: SensorParams = sub(SensorParams)
     drive: DriveParams = sub(DriveParams)
     rover: RoverParams = sub(RoverParams)
+    estimator: EstimatorParams = sub(EstimatorParams)
 
     def axis(self, name: str) -> AxisParams:
         """The axis called ``crane`` or ``trolley``."""

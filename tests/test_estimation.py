@@ -66,7 +66,7 @@ def test_constant_acceleration_rover_is_predicted_exactly_through_the_delay():
     frames = np.arange(400) * T
     a, p0 = 0.3, -5.0
     t = np.arange(0, 19.9, 0.005)
-    est = estimate_at(t, frames, p0 + 0.5 * a * frames**2, 1, 0.01, p0)
+    est = estimate_at(t, frames, p0 + 0.5 * a * frames**2, 1, noise_m=0.01, p0_m=p0)
     late = t > 10
     assert np.max(np.abs(est[late, 0] - (p0 + 0.5 * a * t[late] ** 2))) < 1e-6
     assert np.max(np.abs(est[late, 1] - a * t[late])) < 1e-6
@@ -98,7 +98,7 @@ def test_missed_frames_are_bridged():
     z = 0.1 * frames**2
     z[100:110] = np.nan  # 0.5 s dropout
     t = np.arange(0, 9.9, 0.005)
-    est = estimate_at(t, frames, z, 1, 0.01, 0.0)
+    est = estimate_at(t, frames, z, 1, noise_m=0.01)
     assert np.all(np.isfinite(est))
     assert np.max(np.abs(est[t > 6, 0] - 0.1 * t[t > 6] ** 2)) < 1e-3
 
@@ -126,8 +126,20 @@ def test_a_real_displacement_is_accepted_after_max_rejected_frames():
 
 def test_before_the_first_frame_the_rover_is_at_its_start():
     frames = np.arange(10) * T
-    est = estimate_at(np.array([0.0, 0.02, 0.049]), frames, np.ones(10), 1, 0.01, 3.0)
+    est = estimate_at(np.array([0.0, 0.02, 0.049]), frames, np.ones(10), 1, 1.0, 0.01, 3.0)
     assert np.array_equal(est, np.tile([3.0, 0.0, 0.0], (3, 1)))
+
+
+def test_a_given_jerk_psd_is_used_unscaled():
+    """estimate_at(..., jerk_psd, noise_m, p0_m): q = jerk_psd at any noise; None: the params' scaled q."""
+    rng = np.random.default_rng(6)
+    frames = np.arange(200) * T
+    z = 0.2 * frames**2 + rng.normal(0, 0.0033, 200)
+    t = np.arange(0, 9.9, 0.005)
+    fixed = estimate_at(t, frames, z, 1, 1.0, 0.0033, 0.0)
+    same = EstimatorParams(jerk_psd=1.0, jerk_psd_noise_m=0.0033)
+    assert np.array_equal(fixed, estimate_at(t, frames, z, 1, noise_m=0.0033, est=same))
+    assert not np.array_equal(fixed, estimate_at(t, frames, z, 1, noise_m=0.0033, est=EstimatorParams(jerk_psd=1.0)))
 
 
 def test_compiled_kernel_equals_its_plain_python_twin(monkeypatch):

@@ -40,6 +40,7 @@ the vision delay and the hold. The estimate depends on the vision samples alone,
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -198,15 +199,19 @@ def predict_to(t_s: np.ndarray, frame_t_s: np.ndarray, states: np.ndarray, delay
     return out
 
 
-def estimate_at(t_s: np.ndarray, frame_t_s: np.ndarray, z_m: np.ndarray, delay_frames: int, noise_m: float,
-                p0_m: float, est: EstimatorParams | None = None) -> np.ndarray:
+def estimate_at(t_s: np.ndarray, frame_t_s: np.ndarray, z_m: np.ndarray, delay_frames: int,
+                jerk_psd: float | None = None, noise_m: float = 0.01, p0_m: float = 0.0,
+                est: EstimatorParams | None = None) -> np.ndarray:
     """Rover [p, v, a] of one axis predicted to each instant of ``t_s`` from the frames available then (n, 3).
 
     ``z_m`` are the vision positions (NaN: missed frame) taken at ``frame_t_s`` (uniform, period T), each
     available ``delay_frames`` T after it was taken; ``noise_m`` is their standard deviation; the rover
-    starts at rest at ``p0_m``; ``est`` tunes the filter (defaults: :class:`EstimatorParams`).
+    starts at rest at ``p0_m``; ``est`` tunes the filter (defaults: :class:`EstimatorParams`). A given
+    ``jerk_psd`` (m^2/s^5) is used as it is at this noise, instead of ``est``'s noise-scaled one.
     """
     est = est or EstimatorParams()
+    if jerk_psd is not None:
+        est = replace(est, jerk_psd=jerk_psd, jerk_psd_noise_m=max(noise_m, est.noise_floor_m))
     T = float(frame_t_s[1] - frame_t_s[0])
     states = filter_frames(np.asarray(z_m, dtype=float), T, noise_m, p0_m, est).states
     return predict_to(t_s, frame_t_s, states, delay_frames, p0_m)

@@ -258,3 +258,19 @@ def test_example_scenarios_load():
     assert {d.param.split(".")[-1] for d in kin.distributions} >= {
         "mass_kg", "rolling_friction", "resistance_ohm", "flux_wb", "inductance_h", "inertia_kgm2",
         "vision_noise_m", "vision_delay_samples"}
+
+
+def test_events_counted_per_kind():
+    """Supervisor trips and standstills (time-stamped events in a run's metrics) are counted per kind."""
+    scenario = sw.scenario_from_dict({"runs": 3})
+    m = {"max_error_m": 0.1, "rms_error_m": 0.05, "constraint_violations": 0}
+    records = [{"index": 0, "seed": 1, "values": {}, "status": "ok", "metrics": {**m, "events": []}},
+               {"index": 1, "seed": 2, "values": {}, "status": "ok", "metrics": {
+                   **m, "max_error_m": 2.0, "events": [{"t_s": 6.1, "event": "trip", "axis": "crane"},
+                                                       {"t_s": 9.0, "event": "standstill"}]}},
+               {"index": 2, "seed": 3, "values": {}, "status": "error", "error": "X: y"}]
+    s = sw.summarize(records, scenario)
+    assert s["events"] == {"standstill": {"runs": 1, "indices": [1]}, "trip": {"runs": 1, "indices": [1]}}
+    assert s["worst_runs"][0]["index"] == 1 and s["failed_runs"] == [{"index": 2, "seed": 3, "error": "X: y"}]
+    table = sw.runs_table(records, [], sw.scalar_metrics(records)).splitlines()
+    assert table[0].endswith(",events,error") and table[2].endswith(",standstill;trip,")

@@ -55,6 +55,8 @@ def run(args) -> int:
                   f"max {st['max']:.4f} m")
     v = s["violations"]
     print(f"  runs with constraint violations {v['runs_with_violations']} (total {v['total']})")
+    for kind, e in s["events"].items():
+        print(f"  runs with event {kind!r}: {e['runs']}")
     for w in s["worst_runs"][:5]:
         print(f"  worst: run {w['index']} (seed {w['seed']}) max dP {w['max_error_m']:.4f} m  {w['values']}")
     for f in s["failed_runs"][:5]:

@@ -559,6 +559,22 @@ def statistics(values) -> dict:
             "p95": float(np.percentile(x, 95)), "mean": float(x.mean()), "max": float(x.max())}
 
 
+def event_kinds(record: dict) -> list[str]:
+    """Kinds of the time-stamped events of a run (supervisor trip and standstill, faults), sorted."""
+    events = record.get("metrics", {}).get("events") or []
+    return sorted({str(e["event"]) for e in events if isinstance(e, dict) and "event" in e})
+
+
+def event_runs(records) -> dict:
+    """{event kind: {"runs": count, "indices": [...]}} over the successful runs."""
+    out: dict = {}
+    for r in records:
+        if r["status"] == "ok":
+            for kind in event_kinds(r):
+                out.setdefault(kind, []).append(r["index"])
+    return {k: {"runs": len(v), "indices": v} for k, v in sorted(out.items())}
+
+
 def _or_inf(value) -> float:
     """A metric for ranking: a non-finite one (stored as None) ranks as the worst."""
     return math.inf if value is None else value
@@ -589,6 +605,7 @@ def summarize(records, scenario: Scenario) -> dict:
         "violations": {"runs_with_violations": len(violating),
                        "total": int(sum(r["metrics"].get("constraint_violations") or 0 for r in ok)),
                        "runs": [r["index"] for r in violating]},
+        "events": event_runs(records),
         "worst_runs": worst,
         "files": {"summary": "summary.json", "table": "runs.csv", "histograms": "sweep_hist.png",
                   "scatter": "sweep_scatter.png", "runs": "runs/"},
@@ -596,14 +613,15 @@ def summarize(records, scenario: Scenario) -> dict:
 
 
 def runs_table(records, params: list[str], metrics: list[str]) -> str:
-    """CSV text: one row per run (index, seed, status, drawn values, scalar metrics, error)."""
+    """CSV text: one row per run (index, seed, status, drawn values, scalar metrics, event kinds, error)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["index", "seed", "status", *params, *metrics, "error"])
+    writer.writerow(["index", "seed", "status", *params, *metrics, "events", "error"])
     for r in records:
         m = r.get("metrics", {})
         writer.writerow([r["index"], r["seed"], r["status"], *(r["values"][p] for p in params),
-                         *("" if m.get(k) is None else repr(m[k]) for k in metrics), r.get("error", "")])
+                         *("" if m.get(k) is None else repr(m[k]) for k in metrics), ";".join(event_kinds(r)),
+                         r.get("error", "")])
     return buf.getvalue()
 
 

@@ -160,6 +160,15 @@ def test_bad_config_files(tmp_path, capsys, command, config):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("config", sorted(CONFIGS))
+def test_bad_sweep_base_file(tmp_path, capsys, config):
+    """The same bad parameter files as a sweep scenario's ``base``."""
+    content, fragment = CONFIGS[config]
+    write(tmp_path, "bad.toml", content)
+    scenario = write(tmp_path, "s.toml", 'base = "bad.toml"\nruns = 2\n')
+    check(["sweep", scenario, "--out", tmp_path / "out"], capsys, tmp_path, fragment)
+
+
 @pytest.mark.parametrize("command", sorted(CONFIG_COMMANDS))
 def test_config_that_is_missing(tmp_path, capsys, command):
     out = tmp_path / "out"

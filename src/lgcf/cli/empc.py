@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import tempfile
@@ -15,24 +16,17 @@ from ..position.formulation import axis_formulation
 from .common import add_config_option, params_from_args, print_json
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise LgcfError(f"--samples = {text!r}: must be an integer >= 1")
-    return value
+def _int_at_least(lo: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = lo - 1
+        if value < lo:
+            raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= {lo}")
+        return value
 
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise LgcfError(f"--seed = {text!r}: must be an integer >= 0")
-    return value
+    return parse
 
 
 def register(subparsers) -> None:
@@ -54,8 +48,8 @@ def register(subparsers) -> None:
                    help="one first move u0 (m/s^2) a row, nan if infeasible")
     s.add_argument("--online", action="store_true", help="solve the QP (daqp) instead of the explicit law")
     s = cmd("verify", "explicit vs online first moves at random parameters", run_verify)
-    s.add_argument("--samples", type=_positive_int, default=100000)
-    s.add_argument("--seed", type=_seed, default=0)
+    s.add_argument("--samples", type=_int_at_least(1), default=100000)
+    s.add_argument("--seed", type=_int_at_least(0), default=0)
     s.add_argument("--json", action="store_true", help="print JSON: max_abs_error, uncovered_feasible, ...")
     s = cmd("export-qp", "write the QP matrices (H, F, A, b, S, theta box) as JSON", run_export_qp)
     s.add_argument("--out", required=True, metavar="F.json")

@@ -408,6 +408,25 @@ class EstimatorParams(Params):
 
 
 @dataclass(frozen=True)
+class SupervisorParams(Params):
+    """Safety supervisor (:mod:`lgcf.safety.supervisor`): vision gating, loss-of-tracking limits, stop.
+
+    The controlled stop decelerates each axis at the smaller of its ``accel_limit_mps2`` and
+    ``stop_accel_fraction`` times what its drives can deliver (:func:`lgcf.params.derived.drive_accel_limit_mps2`).
+    """
+
+    enabled: int = num(1, 0, 1, integer=True)
+    tracking_error_limit_m: float = num(2.0, 0, INF, unit="m", lo_open=True)
+    error_rate_limit_mps: float = num(1.5, 0, INF, unit="m/s", lo_open=True)
+    rate_window_s: float = num(0.2, 0, 10, unit="s", lo_open=True)
+    outlier_gate_m: float = num(0.1, 0, INF, unit="m", lo_open=True)
+    max_rejected: int = num(3, 0, 1000, integer=True)
+    fit_frames: int = num(10, 2, 1000, integer=True)
+    coast_limit_s: float = num(2.5, 0, 60, unit="s")
+    stop_accel_fraction: float = num(0.9, 0, 1, lo_open=True)
+
+
+@dataclass(frozen=True)
 class FacilityParams(Params):
     """Everything lgcf needs: both axes, the position loop, the sensors and the rover."""
 
@@ -419,6 +438,7 @@ class FacilityParams(Params):
     drive: DriveParams = sub(DriveParams)
     rover: RoverParams = sub(RoverParams)
     estimator: EstimatorParams = sub(EstimatorParams)
+    supervisor: SupervisorParams = sub(SupervisorParams)
 
     def axis(self, name: str) -> AxisParams:
         """The axis called ``crane`` or ``trolley``."""

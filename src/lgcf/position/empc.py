@@ -99,7 +99,10 @@ def make_explicit_mpc(params, axis: str) -> ExplicitMPC:
 
 
 def verify_law(formulation: Formulation, law: ExplicitLaw, samples: int, seed: int, tol: float = DEFAULT_TOL) -> dict:
-    """Compare explicit and online (daqp) first moves at ``samples`` uniform parameters in the box.
+    """Compare explicit and online (daqp) first moves at ``samples`` random parameters.
+
+    Half are uniform in the parameter box; the other half have a uniform position and speed and a
+    tracking error X_ref - X_u drawn from N(0, (5 cm)^2), where the unsaturated regions lie.
 
     Returns ``max_abs_error`` (m/s^2, over parameters where the QP is feasible and the law answers),
     ``uncovered_feasible`` (QP feasible, law says outside), ``answered_infeasible`` (QP infeasible, law
@@ -110,6 +113,9 @@ def verify_law(formulation: Formulation, law: ExplicitLaw, samples: int, seed: i
     p = formulation.problem
     rng = np.random.default_rng(seed)
     thetas = rng.uniform(p.theta_min, p.theta_max, size=(samples, p.n_theta))
+    near = slice(samples // 2, samples)
+    thetas[near, 2] = np.clip(thetas[near, 0] + rng.normal(0.0, 0.05, samples - samples // 2),
+                              p.theta_min[2], p.theta_max[2])
     u_law, region = law.evaluate_many(thetas, tol)
     qp = QPSolver(p)
     err, uncovered, answered, infeasible = 0.0, 0, 0, 0

@@ -11,8 +11,9 @@ Riccati equation of (A, B, Qbar, R) (Eq. 20). The decision is the Nc free moves 
 u_i = u_{Nc-1} (move blocking). The predicted states obey |X| <= travel and |v| <= v_max (Eq. 17-18)
 ``hard``, ``soft`` or not at all (``none``): x_1..x_Nc by ``state_limits``, x_Nc+1..x_Np by
 ``tail_state_limits``; the tail moves of the lqr tail obey |u| <= a_max by ``tail_input_limits``.
-Soft limits share one slack eps >= 0 in units of the limit (each row is divided by its limit) with the exact penalty rho (eps + eps^2/2); with w = eps + 1 this is rho/2 w^2 + const and
-w >= 1, so the QP keeps the plain form of Eq. 23:
+Soft limits share one slack eps >= 0 in units of the limit (each row is divided by its limit) with
+the exact penalty rho (eps + eps^2/2); with w = eps + 1 this is rho/2 w^2 + const and w >= 1, so the
+QP keeps the plain form of Eq. 23:
 
     min_z 1/2 z'Hz + theta'F z   s.t.   A z <= b + S theta,   z = [u_0, .., u_{Nc-1}, (w)],
 

@@ -1,0 +1,176 @@
+"""Explicit MPC against online MPC (daqp) and quadprog; cache, C export, CLI, closed loop."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import quadprog
+
+from lgcf.cli import main
+from lgcf.errors import LgcfError
+from lgcf.params import FacilityParams, with_values
+from lgcf.position.empc import ExplicitMPC, explicit_law, verify_law
+from lgcf.position.formulation import axis_formulation
+from lgcf.position.model import lag_step
+from lgcf.position.mpc import OnlineMPC
+from lgcf.position.registry import make_controller
+
+
+@pytest.fixture(autouse=True)
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("LGCF_CACHE_DIR", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+@pytest.mark.parametrize("axis", ["crane", "trolley"])
+def test_explicit_equals_online_on_1e5_parameters(axis):
+    form = axis_formulation(FacilityParams(), axis)
+    out = verify_law(form, explicit_law(form), 100_000, seed=1)
+    assert out["uncovered_feasible"] == 0
+    assert out["max_abs_error"] < 1e-8
+    assert out["infeasible_fraction"] == 0.0  # the default formulation is feasible on the whole box
+
+
+def test_hard_variant_reports_infeasible_parameters():
+    params = with_values(FacilityParams(), {"position_loop.trolley.mpc.state_limits": "hard"})
+    form = axis_formulation(params, "trolley")
+    out = verify_law(form, explicit_law(form), 20_000, seed=2)
+    assert out["infeasible_fraction"] > 0.01
+    assert out["uncovered_feasible"] == 0 and out["answered_infeasible"] == 0
+    assert out["max_abs_error"] < 1e-8
+
+
+def test_explicit_law_matches_quadprog():
+    form = axis_formulation(FacilityParams(), "crane")
+    p, law = form.problem, explicit_law(form)
+    # rescale the slack (weight 1e9) to unit weight so that quadprog is well conditioned; u0 is unchanged
+    D = np.diag(1.0 / np.sqrt(np.diag(p.H)))
+    H, F, A = D @ p.H @ D, p.F @ D, p.A @ D
+    rng = np.random.default_rng(9)
+    for theta in rng.uniform(p.theta_min, p.theta_max, (500, 3)):
+        theta[2] = theta[0] + rng.normal(0, 0.02)
+        ref = D @ quadprog.solve_qp(H, -(F.T @ theta), -A.T, -(p.b + p.S @ theta), 0)[0]
+        u, r = law.evaluate(theta)
+        assert r >= 0 and abs(u - ref[0]) < 1e-7
+
+
+def test_cache_reuses_build(cache):
+    form = axis_formulation(FacilityParams(), "trolley")
+    first = explicit_law(form)
+    assert not first.meta["cached"] and len(list(cache.glob("empc-*.npz"))) == 1
+    second = explicit_law(form)
+    assert second.meta["cached"]
+    assert np.array_equal(first.region_G, second.region_G)
+    other = axis_formulation(with_values(FacilityParams(), {"position_loop.trolley.mpc.r_input": 0.1}), "trolley")
+    explicit_law(other)
+    assert len(list(cache.glob("empc-*.npz"))) == 2
+    (next(cache.glob("empc-*.npz"))).write_bytes(b"broken")  # a damaged entry is rebuilt, not trusted
+    assert explicit_law(form).n_regions == first.n_regions
+
+
+def test_outside_the_feasible_set_is_reported():
+    ctrl = make_controller("empc", FacilityParams(), "trolley")
+    with pytest.raises(LgcfError, match="outside the feasible set"):
+        ctrl.step(0.0, 10.0, 0.0)  # speed beyond the parameter box
+    assert ctrl.last_region == -1
+    u, r = ctrl.law.evaluate(np.array([0.0, 10.0, 0.0]))
+    assert r == -1 and np.isnan(u)
+
+
+@pytest.mark.parametrize("axis", ["crane", "trolley"])
+def test_closed_loop_trajectories_identical(axis):
+    """Own kinematic loop (ideal speed loop) on a 1 m/s ramp to 0.5 m with a small wobble: online == explicit.
+
+    (Moves of metres overshoot by about as much: the 10 ms of free moves and the unconstrained LQR tail
+    do not see the braking distance; see docs/empc.md.)"""
+    params = FacilityParams()
+    Ts = params.position_loop.Ts
+    runs = {}
+    for name in ("mpc", "empc"):
+        ctrl = make_controller(name, params, axis)
+        assert isinstance(ctrl, OnlineMPC if name == "mpc" else ExplicitMPC)
+        x, v, xs = -0.5, 0.0, []
+        for k in range(2000):
+            t = k * Ts
+            ref = min(1.0 * t, 0.5) - 0.5 + 0.01 * np.sin(40 * t) * (t < 4.0)
+            v_cmd = ctrl.step(x, v, ref)
+            x, v = lag_step(x, v, v_cmd, Ts, 0.0)
+            xs.append(x)
+            assert abs(v) <= params.axis(axis).speed_limit_mps + 1e-12
+        runs[name] = np.array(xs)
+    assert np.max(np.abs(runs["mpc"] - runs["empc"])) < 1e-9
+    assert abs(runs["empc"][-1]) < 1e-3
+
+
+def test_simulate_path1_empc_no_worse_than_mpc_and_within_limits():
+    from lgcf.sim.api import simulate
+
+    res = {c: simulate(1, c).metrics for c in ("mpc", "empc")}
+    assert res["empc"]["max_error_m"] <= res["mpc"]["max_error_m"] + 1e-9
+    assert res["empc"]["constraint_violations"] == 0
+
+
+def test_c_export_matches_python(tmp_path):
+    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if cc is None:
+        pytest.skip("no C compiler (cc, gcc, clang) on PATH")
+    form = axis_formulation(FacilityParams(), "crane")
+    law = explicit_law(form)
+    assert main(["empc", "export-c", "--axis", "crane", "--out", str(tmp_path / "c")]) == 0
+    driver = tmp_path / "c" / "main.c"
+    driver.write_text(
+        '#include <stdio.h>\n#include "lgcf_empc_crane.h"\n'
+        "int main(void) { double t[3], u; while (scanf(\"%lf %lf %lf\", &t[0], &t[1], &t[2]) == 3) {\n"
+        '  int r = lgcf_empc_crane_eval(t, &u); printf("%d %.17g\\n", r, u); } return 0; }\n'
+    )
+    exe = tmp_path / "c" / "law"
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Werror", "-o", str(exe), str(driver),
+                    str(tmp_path / "c" / "lgcf_empc_crane.c"), "-lm"], check=True)
+    p = form.problem
+    rng = np.random.default_rng(12)
+    thetas = rng.uniform(p.theta_min * 1.02, p.theta_max * 1.02, (10_000, 3))
+    thetas[::2, 2] = thetas[::2, 0] + rng.normal(0, 0.05, 5000)
+    text = "\n".join(" ".join(f"{x:.17g}" for x in t) for t in thetas)
+    out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True).stdout.split()
+    regions = np.array(out[0::2], dtype=int)
+    u_c = np.array([float(x) for x in out[1::2]])
+    u_py, r_py = law.evaluate_many(thetas)
+    assert np.array_equal(regions, r_py)
+    assert np.any(regions < 0) and np.all(np.isnan(u_c[regions < 0]))
+    assert np.max(np.abs(u_c[regions >= 0] - u_py[regions >= 0])) < 1e-12
+
+
+def test_cli_build_eval_verify_plot(tmp_path, capsys):
+    assert main(["empc", "build", "--axis", "trolley", "--json"]) == 0
+    built = json.loads(capsys.readouterr().out)
+    assert built["n_regions"] > 1 and built["build_s"] > 0 and built["tree_depth"] >= 1
+    rows = tmp_path / "p.csv"
+    rows.write_text("X_u,v_prev,X_ref\n0,0,0.05\n1,0.5,1.2\n0,9,0\n")
+    for extra, name in (([], "u.csv"), (["--online"], "u_online.csv")):
+        assert main(["empc", "eval", "--axis", "trolley", "--input", str(rows), "--output",
+                     str(tmp_path / name), *extra]) == 0
+    explicit = np.genfromtxt(tmp_path / "u.csv", skip_header=1)
+    online = np.genfromtxt(tmp_path / "u_online.csv", skip_header=1)
+    assert np.isnan(explicit[2])  # speed 9 m/s lies outside the law's parameter box
+    assert np.max(np.abs(explicit[:2] - online[:2])) < 1e-8
+    assert main(["empc", "verify", "--axis", "trolley", "--samples", "2000", "--json"]) == 0
+    ver = json.loads(capsys.readouterr().out)
+    assert ver["max_abs_error"] < 1e-8 and ver["uncovered_feasible"] == 0
+    assert main(["empc", "plot", "--axis", "trolley", "--out", str(tmp_path / "f.png"), "--window", "0.2"]) == 0
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["empc", "verify", "--axis", "crane", "--samples", "0"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "argument --samples: '0': must be an integer >= 1" in err
+    bad = tmp_path / "p.csv"
+    bad.write_text("1,2\n")
+    assert main(["empc", "eval", "--axis", "crane", "--input", str(bad), "--output", str(tmp_path / "u.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "line 1" in err
+    assert not (tmp_path / "u.csv").exists()

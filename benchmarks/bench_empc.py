@@ -1,0 +1,159 @@
+"""Explicit MPC benchmarks (run on demand): build time, compiled and C evaluation time, each with a ratio
+against a baseline measured in the same run.
+
+    .venv/bin/python benchmarks/bench_empc.py [--samples N] [--repeats R]
+
+- build: mpQP solve + tree per axis (no cache), median of R runs; ratio against PPOPT's fastest algorithm
+  on the same exported QP when PPOPT imports (it needs gurobipy; otherwise "PPOPT not installed").
+- eval: evaluate_law called from the compiled loop evaluate_many, per call, median over batches of 10000
+  parameters; ratio against daqp solving the same QP (both the Python call and daqp's own C solve_time).
+- C: the export-c source compiled with -O2, timed in C over the same parameters; same daqp ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import daqp
+import numpy as np
+
+from lgcf.mpqp.cexport import export_c
+from lgcf.mpqp.law import DEFAULT_TOL, evaluate_many
+from lgcf.params import AXES, FacilityParams
+from lgcf.position.empc import build_law
+from lgcf.position.formulation import axis_formulation
+
+
+def compiled_eval_s(law, thetas, batch=10_000):
+    """Per-call seconds of evaluate_law inside the compiled loop evaluate_many: median over batches."""
+    args = law.kernel_args()
+    evaluate_many(thetas[:batch], *args, DEFAULT_TOL)  # compile / load from cache
+    times = []
+    for i in range(0, len(thetas) - batch + 1, batch):
+        chunk = np.ascontiguousarray(thetas[i:i + batch])
+        t0 = time.perf_counter()
+        evaluate_many(chunk, *args, DEFAULT_TOL)
+        times.append((time.perf_counter() - t0) / batch)
+    return statistics.median(times)
+
+
+def daqp_s(problem, thetas):
+    """(median Python call time, median daqp C solve_time) per QP, s."""
+    blower = np.full(problem.A.shape[0], -1e30)
+    calls, inner = [], []
+    for theta in thetas:
+        f = problem.F.T @ theta
+        bu = problem.b + problem.S @ theta
+        t0 = time.perf_counter()
+        _, _, flag, info = daqp.solve(problem.H, f, problem.A, bu, blower, primal_tol=1e-12, dual_tol=1e-12)
+        calls.append(time.perf_counter() - t0)
+        inner.append(info["solve_time"])
+    return statistics.median(calls), statistics.median(inner)
+
+
+C_DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "lgcf_empc_AXIS.h"
+int main(void) {
+    int n; if (scanf("%d", &n) != 1) return 1;
+    double *t = malloc(sizeof(double) * 3 * n), acc = 0.0, best = 1e30;
+    for (int i = 0; i < 3 * n; ++i) if (scanf("%lf", &t[i]) != 1) return 1;
+    for (int rep = 0; rep < 20; ++rep) {
+        struct timespec a, b; clock_gettime(CLOCK_MONOTONIC, &a);
+        for (int i = 0; i < n; ++i) { double u; if (lgcf_empc_AXIS_eval(&t[3 * i], &u) >= 0) acc += u; }
+        clock_gettime(CLOCK_MONOTONIC, &b);
+        double s = (b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec);
+        if (s < best) best = s;
+    }
+    printf("%.9e %g\n", best / n, acc);
+    return 0;
+}
+"""
+
+
+def c_eval_s(law, axis, thetas):
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        export_c(law, tmp, f"lgcf_empc_{axis}")
+        (Path(tmp) / "bench.c").write_text(C_DRIVER.replace("AXIS", axis))
+        exe = Path(tmp) / "bench"
+        subprocess.run([cc, "-std=c99", "-O2", "-o", str(exe), str(Path(tmp) / "bench.c"),
+                        str(Path(tmp) / f"lgcf_empc_{axis}.c"), "-lm"], check=True)
+        text = f"{len(thetas)}\n" + "\n".join(" ".join(f"{x:.17g}" for x in t) for t in thetas)
+        out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True).stdout
+        return float(out.split()[0])
+
+
+def ppopt_build_s(problem):
+    """Fastest PPOPT algorithm on the same mpQP (s), or None if PPOPT is not importable."""
+    try:
+        from ppopt.mp_solvers.solve_mpqp import mpqp_algorithm, solve_mpqp
+        from ppopt.mpqp_program import MPQP_Program
+    except ImportError:
+        return None
+    d = problem.n_theta
+    A_t = np.r_[np.eye(d), -np.eye(d)]
+    b_t = np.r_[problem.theta_max, -problem.theta_min].reshape(-1, 1)
+    prog = MPQP_Program(problem.A, problem.b.reshape(-1, 1), np.zeros((problem.n_z, 1)), problem.H,
+                        np.zeros((d, d)), A_t, b_t, problem.S, H=problem.F)
+    best = None
+    for algo in (mpqp_algorithm.combinatorial, mpqp_algorithm.graph, mpqp_algorithm.geometric):
+        t0 = time.perf_counter()
+        solve_mpqp(prog, algo)
+        dt = time.perf_counter() - t0
+        best = dt if best is None else min(best, dt)
+    return best
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=100_000)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    params = FacilityParams()
+    for axis in AXES:
+        form = axis_formulation(params, axis)
+        p = form.problem
+        builds = [build_law(form) for _ in range(args.repeats)]
+        build = statistics.median(b.meta["build_s"] for b in builds)
+        law = builds[0]
+        print(f"[{axis}] regions {law.n_regions}, tree depth {law.tree_depth}, build {build:.3f} s "
+              f"(median of {args.repeats}; target crane <= 2 s)")
+        ppopt = ppopt_build_s(p)
+        if ppopt is None:
+            print(f"[{axis}] PPOPT not installed, ratio skipped")
+        else:
+            print(f"[{axis}] PPOPT fastest {ppopt:.3f} s -> lgcf is {ppopt / build:.1f}x faster (target >= 10x)")
+        rng = np.random.default_rng(args.seed)
+        thetas = rng.uniform(p.theta_min, p.theta_max, (args.samples, 3))
+        half = args.samples // 2
+        thetas[half:, 2] = np.clip(thetas[half:, 0] + rng.normal(0, 0.05, args.samples - half), p.theta_min[2],
+                                   p.theta_max[2])
+        ev = compiled_eval_s(law, thetas)
+        call, inner = daqp_s(p, thetas[: min(20_000, args.samples)])
+        print(f"[{axis}] compiled eval {ev * 1e9:.0f} ns/call (median of 10000-call batches; target <= 1 us)")
+        print(f"[{axis}] daqp online {call * 1e6:.2f} us/call from Python, {inner * 1e6:.2f} us C solve_time "
+              f"-> explicit {call / ev:.0f}x / {inner / ev:.0f}x faster (target >= 20x)")
+        c = c_eval_s(law, axis, thetas)
+        if c is None:
+            print(f"[{axis}] no C compiler, C timing skipped")
+        else:
+            print(f"[{axis}] C export {c * 1e9:.0f} ns/call (best of 20 passes) -> {call / c:.0f}x / "
+                  f"{inner / c:.0f}x faster than daqp")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -2,6 +2,7 @@
 against a baseline measured in the same run.
 
     .venv/bin/python benchmarks/bench_empc.py [--samples N] [--repeats R]
+    .venv/bin/python benchmarks/bench_empc.py --options   # formulation options compared (docs/empc.md)
 
 - build: mpQP solve + tree per axis (no cache), median of R runs; ratio against PPOPT's fastest algorithm
   on the same exported QP when PPOPT imports (it needs gurobipy; otherwise "PPOPT not installed").
@@ -116,12 +117,53 @@ def ppopt_build_s(problem):
     return best
 
 
+OPTION_SETS = {
+    "default (lqr tail, soft x1..xNc, free tail)": {},
+    "lqr tail, soft limits on the tail states too": {"tail_state_limits": "soft"},
+    "lqr tail, soft tail states and tail moves": {"tail_state_limits": "soft", "tail_input_limits": "soft"},
+    "paper literal: lqr tail, every limit hard": {"state_limits": "hard", "tail_state_limits": "hard",
+                                                  "tail_input_limits": "hard"},
+    "move blocking, soft state limits": {"tail": "block", "tail_state_limits": "soft"},
+    "move blocking, hard state limits": {"tail": "block", "state_limits": "hard", "tail_state_limits": "hard"},
+}
+
+
+def compare_options(samples: int, seed: int) -> None:
+    """Region count, build time, infeasible fraction and path 1-4 max error (empc) per formulation option."""
+    from lgcf.errors import LgcfError
+    from lgcf.params import with_values
+    from lgcf.position.empc import verify_law
+    from lgcf.sim.api import simulate
+
+    for label, opts in OPTION_SETS.items():
+        params = with_values(FacilityParams(), {f"position_loop.{a}.mpc.{k}": v for a in AXES for k, v in opts.items()})
+        cells = []
+        for axis in AXES:
+            form = axis_formulation(params, axis)
+            law = build_law(form)
+            ver = verify_law(form, law, samples, seed)
+            cells.append(f"{axis} {law.n_regions} regions, {law.meta['build_s']:.2f} s, infeasible "
+                         f"{ver['infeasible_fraction']:.3f}, err {ver['max_abs_error']:.1e}")
+        errors = []
+        for path in (1, 2, 3, 4):
+            try:
+                m = simulate(path, "empc", params=params).metrics
+                errors.append(f"{m['max_error_m']:.3f}" + ("" if m["constraint_violations"] == 0 else "(viol)"))
+            except LgcfError:
+                errors.append("infeasible")
+        print(f"{label}: " + "; ".join(cells) + "; path 1-4 max error (m): " + ", ".join(errors))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--options", action="store_true", help="compare the formulation options instead")
     args = ap.parse_args()
+    if args.options:
+        compare_options(min(args.samples, 20_000), args.seed)
+        return 0
     params = FacilityParams()
     for axis in AXES:
         form = axis_formulation(params, axis)

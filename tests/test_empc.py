@@ -174,3 +174,32 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "line 1" in err
     assert not (tmp_path / "u.csv").exists()
+
+
+def test_evaluate_law_is_callable_from_another_kernel():
+    """The closed loop calls evaluate_law from its own compiled loop with the arrays of kernel_args()."""
+    import numba
+
+    from lgcf.mpqp.law import DEFAULT_TOL, evaluate_law
+
+    @numba.njit
+    def loop(x0, ref, steps, Ts, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, tol):
+        theta = np.empty(3)
+        x, v = x0, 0.0
+        for _ in range(steps):
+            theta[0], theta[1], theta[2] = x, v, ref
+            u, r = evaluate_law(theta, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, tol)
+            if r < 0:
+                return np.nan
+            v += u * Ts
+            x += v * Ts
+        return x
+
+    params = FacilityParams()
+    ctrl = make_controller("empc", params, "trolley")
+    x_kernel = loop(0.0, 0.05, 400, params.position_loop.Ts, *ctrl.law.kernel_args(), DEFAULT_TOL)
+    x, v = 0.0, 0.0
+    for _ in range(400):
+        v = ctrl.step(x, v, 0.05)
+        x = x + v * params.position_loop.Ts
+    assert x_kernel == x and abs(x - 0.05) < 1e-4

@@ -96,8 +96,8 @@ def c_eval_s(law, axis, thetas):
         return float(out.split()[0])
 
 
-def ppopt_build_s(problem):
-    """Fastest PPOPT algorithm on the same mpQP (s), or None if PPOPT is not importable."""
+def ppopt_build_s(problem, repeats):
+    """Fastest PPOPT algorithm on the same mpQP (median of ``repeats`` runs each, s), or None without PPOPT."""
     try:
         from ppopt.mp_solvers.solve_mpqp import mpqp_algorithm, solve_mpqp
         from ppopt.mpqp_program import MPQP_Program
@@ -106,13 +106,18 @@ def ppopt_build_s(problem):
     d = problem.n_theta
     A_t = np.r_[np.eye(d), -np.eye(d)]
     b_t = np.r_[problem.theta_max, -problem.theta_min].reshape(-1, 1)
-    prog = MPQP_Program(problem.A, problem.b.reshape(-1, 1), np.zeros((problem.n_z, 1)), problem.H,
-                        np.zeros((d, d)), A_t, b_t, problem.S, H=problem.F)
+    # PPOPT: min 1/2 x'Qx + theta'H'x + c'x s.t. A x <= b + F theta, A_t theta <= b_t
+    prog = MPQP_Program(problem.A, problem.b.reshape(-1, 1), np.zeros((problem.n_z, 1)), problem.F.T, problem.H,
+                        A_t, b_t, problem.S)
     best = None
     for algo in (mpqp_algorithm.combinatorial, mpqp_algorithm.graph, mpqp_algorithm.geometric):
-        t0 = time.perf_counter()
-        solve_mpqp(prog, algo)
-        dt = time.perf_counter() - t0
+        runs = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            sol = solve_mpqp(prog, algo)
+            runs.append(time.perf_counter() - t0)
+        dt = statistics.median(runs)
+        print(f"    PPOPT {algo.name}: {len(sol.critical_regions)} regions, {dt:.3f} s (median of {repeats})")
         best = dt if best is None else min(best, dt)
     return best
 
@@ -173,7 +178,7 @@ def main() -> int:
         law = builds[0]
         print(f"[{axis}] regions {law.n_regions}, tree depth {law.tree_depth}, build {build:.3f} s "
               f"(median of {args.repeats}; target crane <= 2 s)")
-        ppopt = ppopt_build_s(p)
+        ppopt = ppopt_build_s(p, args.repeats)
         if ppopt is None:
             print(f"[{axis}] PPOPT not installed, ratio skipped")
         else:

@@ -34,15 +34,22 @@ def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = Non
         n, c = eq
         tangent = G - np.outer(G @ n, n)
         norms = np.linalg.norm(tangent, axis=1)
-    M = np.c_[G, norms]
+    k = len(g) + (eq is not None)
+    rows = np.zeros((k, d + 1))
+    rows[: len(g), :d] = G
+    rows[: len(g), d] = norms
+    upper = np.full(d + 1 + k, _BIG)
+    upper[d] = r_max
+    upper[d + 1:d + 1 + len(g)] = g
+    lower = np.full(d + 1 + k, -_BIG)
+    sense = np.zeros(d + 1 + k, dtype=np.int32)
+    if eq is not None:
+        rows[-1, :d] = n
+        upper[-1] = lower[-1] = c
+        sense[-1] = 5
+    M = rows[: len(g)]
     cost = np.zeros(d + 1)
     cost[-1] = -1.0
-    rows = M if eq is None else np.r_[M, np.r_[n, 0.0][None, :]]
-    upper = np.r_[np.full(d, _BIG), r_max, g, [] if eq is None else [c]]
-    lower = np.r_[np.full(d + 1, -_BIG), np.full(len(g), -_BIG), [] if eq is None else [c]]
-    sense = np.zeros(d + 1 + len(rows), dtype=np.int32)
-    if eq is not None:
-        sense[-1] = 5
     x, _, flag, _ = daqp.solve(np.zeros((d + 1, d + 1)), cost, np.ascontiguousarray(rows), upper, lower, sense,
                                eps_prox=1e-2, primal_tol=1e-10)
     if flag == 1:

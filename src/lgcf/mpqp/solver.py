@@ -97,6 +97,7 @@ class _Explorer:
         self.by_active: dict = {}
         self.rng = np.random.default_rng(seed)
         self.n_qp = 0
+        self._stack = None
 
     # -- one critical region (Eq. 26-30) --
     def region(self, active) -> Region | None:
@@ -153,9 +154,9 @@ class _Explorer:
         key = tuple(int(i) for i in strong)
         if key in self.by_active and self.regions[self.by_active[key]].contains(theta, self.tol):
             return self.by_active[key]
-        for i, r in enumerate(self.regions):
-            if r.contains(theta, self.tol):
-                return i
+        i = self.search(theta)
+        if i >= 0:
+            return i
         for act in self._choices(strong, cand):
             key = tuple(int(i) for i in act)
             if key in self.by_active:
@@ -168,6 +169,20 @@ class _Explorer:
                 self.by_active[key] = len(self.regions) - 1
                 return len(self.regions) - 1
         return -2  # feasible, but only lower-dimensional regions hold it
+
+    def search(self, theta) -> int:
+        """First stored region containing theta (one vectorised pass over all their rows), or -1."""
+        if not self.regions:
+            return -1
+        if self._stack is None or self._stack[3] != len(self.regions):
+            G = np.concatenate([r.G for r in self.regions])
+            g = np.concatenate([r.g for r in self.regions])
+            starts = np.r_[0, np.cumsum([len(r.g) for r in self.regions])[:-1]]
+            self._stack = (G, g, starts, len(self.regions))
+        G, g, starts, _ = self._stack
+        inside = np.maximum.reduceat(G @ theta - g, starts) <= self.tol
+        hit = np.flatnonzero(inside)
+        return int(hit[0]) if len(hit) else -1
 
     def _choices(self, strong, cand):
         yield strong

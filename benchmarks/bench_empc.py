@@ -175,14 +175,16 @@ def main() -> int:
         p = form.problem
         builds = [build_law(form) for _ in range(args.repeats)]
         build = statistics.median(b.meta["build_s"] for b in builds)
+        solve = statistics.median(b.meta["solve_s"] for b in builds)
         law = builds[0]
-        print(f"[{axis}] regions {law.n_regions}, tree depth {law.tree_depth}, build {build:.3f} s "
-              f"(median of {args.repeats}; target crane <= 2 s)")
+        print(f"[{axis}] regions {law.n_regions}, tree depth {law.tree_depth}, build {build:.3f} s, of which "
+              f"mpQP solve {solve:.3f} s (medians of {args.repeats}; target crane <= 2 s)")
         ppopt = ppopt_build_s(p, args.repeats)
         if ppopt is None:
             print(f"[{axis}] PPOPT not installed, ratio skipped")
         else:
-            print(f"[{axis}] PPOPT fastest {ppopt:.3f} s -> lgcf is {ppopt / build:.1f}x faster (target >= 10x)")
+            print(f"[{axis}] PPOPT fastest {ppopt:.3f} s -> lgcf solve {ppopt / solve:.1f}x, build incl. tree "
+                  f"{ppopt / build:.1f}x faster (target >= 10x)")
         rng = np.random.default_rng(args.seed)
         thetas = rng.uniform(p.theta_min, p.theta_max, (args.samples, 3))
         half = args.samples // 2

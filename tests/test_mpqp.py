@@ -192,3 +192,20 @@ def test_cli_mpqp_solve(tmp_path, capsys):
     assert main(["mpqp", "solve", str(tmp_path / "missing.json")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "missing.json" in err
+
+
+def test_infeasible_everywhere_is_reported():
+    p = MPQP(np.eye(1), np.zeros((1, 1)), np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0]), np.zeros((2, 1)),
+             np.array([-1.0]), np.array([1.0]))
+    with pytest.raises(LgcfError, match="infeasible for every theta"):
+        solve_mpqp(p)
+
+
+def test_feasible_set_smaller_than_the_box():
+    # z <= theta - 0.5, z >= 0: feasible for theta >= 0.5 only, z* = 0 there
+    p = MPQP(np.eye(1), np.ones((1, 1)), np.array([[1.0], [-1.0]]), np.array([-0.5, 0.0]), np.array([[1.0], [0.0]]),
+             np.array([-1.0]), np.array([1.0]))
+    law = law_from_partition(solve_mpqp(p))
+    assert law.evaluate(np.array([0.4]))[1] == -1
+    u, r = law.evaluate(np.array([0.75]))
+    assert r >= 0 and u == 0.0

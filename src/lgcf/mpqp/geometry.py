@@ -52,8 +52,9 @@ def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = Non
     cost[-1] = -1.0
     x, _, flag, _ = daqp.solve(np.zeros((d + 1, d + 1)), cost, np.ascontiguousarray(rows), upper, lower, sense,
                                eps_prox=1e-2, primal_tol=1e-10)
-    if flag == 1:
-        return np.asarray(x[:d]), float(x[-1])
+    x = np.asarray(x)
+    if flag == 1 and np.all(rows @ x <= upper[d + 1:] + 1e-9 * (1.0 + np.abs(upper[d + 1:]))):
+        return x[:d], float(x[-1])
     if flag == -1:
         return None, -np.inf
     res = linprog(cost, A_ub=M, b_ub=g, A_eq=None if eq is None else rows[-1:], b_eq=None if eq is None else [c],

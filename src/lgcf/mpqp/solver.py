@@ -205,7 +205,7 @@ class _Explorer:
         h = np.r_[p.b, self.box_g]
         n = np.linalg.norm(M, axis=1)
         center, radius = chebyshev(M / n[:, None], h / n, self.scale)
-        if center is None:
+        if center is None or radius <= 0.0:
             raise LgcfError("mpQP: the QP is infeasible for every theta in [theta_min, theta_max]")
         return center[nz:]
 

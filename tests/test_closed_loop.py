@@ -36,7 +36,7 @@ class PythonOnly:
 @pytest.mark.parametrize("name", ["pi", "lqi"])
 def test_compiled_and_python_drivers_agree(name):
     p = FacilityParams()
-    t, rover, _, ref = reference(short_path(), p, 3)
+    t, rover, _, ref, _ = reference(short_path(), p, 3)
     compiled = run_closed_loop(p, {a: make_controller(name, p, a) for a in ("crane", "trolley")}, ref, rover[0], 3)
     python = run_closed_loop(p, {a: PythonOnly(make_controller(name, p, a)) for a in ("crane", "trolley")},
                              ref, rover[0], 3)

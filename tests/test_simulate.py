@@ -69,11 +69,16 @@ def test_reference_past_the_edge_never_crosses_travel():
     t = np.arange(0, 40.0, 1e-3)
     x, y, vx, vy = Runaway().at(t)
     path = DesiredPath("runaway", t, x, y, vx, vy, np.gradient(vx, t), np.zeros_like(t))
+    unsupervised = with_values(FacilityParams(), {"supervisor.enabled": 0})
     for c in ("pi", "lqi"):
-        r = simulate(path, c)
-        assert r.metrics["constraint_violations"] == 0
+        r = simulate(path, c, params=unsupervised)
+        assert r.metrics["constraint_violations"] == 0 and r.metrics["events"] == []
         assert np.max(r.signals["crane_position_m"]) <= 40.0
-        assert r.signals["crane_position_m"][-1] > 39.9
+        assert r.signals["crane_position_m"][-1] > 39.9  # waits at the edge of travel
+        r = simulate(path, c)  # supervised: the growing error trips a controlled stop
+        kinds = [e["event"] for e in r.metrics["events"]]
+        assert kinds == ["trip", "standstill"] and r.metrics["constraint_violations"] == 0
+        assert np.max(r.signals["crane_position_m"]) <= 40.0 and r.signals["crane_speed_mps"][-1] == 0.0
 
 
 def test_result_file_loads_back(tmp_path):

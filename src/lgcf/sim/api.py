@@ -2,47 +2,57 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 import lgcf
 
 from ..analysis.metrics import drive_limits_summary, summarize
 from ..errors import LgcfError
-from ..estimation.rover import estimate_at
+from ..estimation.rover import estimate_vision
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
 from ..position.registry import make_controller
+from ..safety.faults import apply_rover_faults, apply_vision_faults, check_fidelity
+from ..safety.supervisor import clean_frames, held_frames
 from ..sensors.vision import measure
 from .closed_loop import run_closed_loop
 from .kinematic import run_kinematic
 from .results import SimulationResult
 
 FIDELITIES = ("kinematic", "drive")
-ROVER_JERK_PSD = 1.0  # m^2/s^5, the estimator's tuning (docs/estimation.md)
 
 
-def reference(desired, params: FacilityParams, seed: int, preview: bool = False):
+def reference(desired, params: FacilityParams, seed: int, preview: bool = False, faults=()):
     """What the position loop sees of the rover at each t_k = k Ts over the path.
 
-    Returns t (n,), the rover's true (X, Y) (n, 2), the newest delayed vision sample held (n, 2) (Sec. 4.1)
-    and the controllers' reference (n, 2, 3) = [position, speed, acceleration] per axis: the held sample with
-    zero speed and acceleration (the paper's controllers) or, with ``preview``, the rover estimator's
-    prediction to t_k (:mod:`lgcf.estimation.rover`)."""
+    Returns t (n,), the rover's true (X, Y) (n, 2), the newest usable delayed vision frame held (n, 2)
+    (Sec. 4.1; vision faults applied, outliers gated and dropouts coasted through by the supervisor), the
+    controllers' reference (n, 2, 3) = [position, speed, acceleration] per axis (the held frame with zero
+    speed and acceleration for the paper's controllers or, with ``preview``, the rover estimator's
+    prediction to t_k, :mod:`lgcf.estimation.rover`) and the number of vision frames rejected."""
     Ts = params.position_loop.Ts
+    s, sup = params.sensors, params.supervisor
     t = np.arange(int(np.floor(desired.duration_s / Ts + 1e-9)) + 1) * Ts
     x, y, _, _ = desired.at(t)
     rover = np.column_stack([x, y])
-    vision = measure(desired, params.sensors, seed)
-    held = np.column_stack(vision.latest(t))
+    vision = measure(desired, s, seed)
+    frames = [apply_vision_faults(vision.t_s, z, a, faults) for a, z in enumerate((vision.x_m, vision.y_m))]
+    held = np.zeros((len(t), 2))
+    gated = 0
+    for a, z in enumerate(frames):
+        z, mask = clean_frames(z, sup.outlier_gate_m, sup.max_rejected, sup.fit_frames,
+                               round(sup.coast_limit_s / s.vision_period_s))
+        held[:, a] = held_frames(vision.t_s, z, t, s.vision_delay_samples, rover[0, a])
+        gated += int(mask.sum())
     ref = np.zeros((len(t), 2, 3))
-    if preview:
-        s = params.sensors
-        for a, z in enumerate((vision.x_m, vision.y_m)):
-            ref[:, a] = estimate_at(t, vision.t_s, z, s.vision_delay_samples, ROVER_JERK_PSD, s.vision_noise_m,
-                                    rover[0, a])
-    else:
+    if not preview:
         ref[:, :, 0] = held
-    return t, rover, held, ref
+        return t, rover, held, ref, gated
+    estimate = estimate_vision(t, dataclasses.replace(vision, x_m=frames[0], y_m=frames[1]), tuple(rover[0]),
+                               params)
+    return t, rover, held, estimate.state, int(estimate.rejected.sum())
 
 
 def to_signals(t, rover, held, ref, logs) -> dict:
@@ -75,19 +85,23 @@ def simulate(
     fidelity: str = "kinematic",
     params: FacilityParams | None = None,
     seed: int = 0,
+    faults=(),
 ) -> SimulationResult:
     """Simulate both axes following ``path`` (1-4, a CSV file name, or a DesiredPath) with the named
-    position controller on every axis; ``seed`` drives the path noise and every sensor."""
+    position controller on every axis; ``seed`` drives the path noise and every sensor; ``faults``
+    (:class:`lgcf.safety.faults.Fault`) are injected at their times."""
     params = params or FacilityParams()
     check_run_args(fidelity, seed)
+    check_fidelity(faults, fidelity)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
+    desired = apply_rover_faults(desired, faults)
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
-    t, rover, held, ref = reference(desired, params, seed, preview=controllers["crane"].preview)
+    t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults)
     x0 = rover[0]
     if fidelity == "kinematic":
         logs = run_kinematic(params, controllers, ref, x0, seed)
     else:
-        logs = run_closed_loop(params, controllers, ref, x0, seed)
+        logs = run_closed_loop(params, controllers, ref, x0, seed, faults=faults)
     signals = to_signals(t, rover, held, ref, logs)
     meta = {
         "path": desired.name,
@@ -96,8 +110,11 @@ def simulate(
         "seed": seed,
         "lgcf_version": lgcf.__version__,
         "params": params.to_dict(),
+        "faults": [f.label() for f in faults],
     }
     metrics = summarize(signals, params)
+    metrics.update(events=logs["events"], vision_frames_rejected=rejected,
+                   outside_feasible_steps=logs.get("outside_feasible_steps", 0))
     if fidelity == "drive":
         drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],
                                      params)

@@ -31,11 +31,27 @@ from ..position.lqi import lqi_step
 from ..position.model import command_travel_m, limit_speed
 from ..position.pi import pi_step
 from ..position.preview import PreviewMPC
+from ..safety.faults import drive_events
+from ..safety.supervisor import (
+    MODE_TRACK,
+    SP_WIN,
+    note_standstill,
+    stop_speed,
+    supervise,
+    supervisor_events,
+    supervisor_params,
+    supervisor_state,
+)
 from .drive_kernel import (
     AS_POS,
     AS_POS_MEAS,
     AS_SPEED,
+    CF_SIG_OMEGA,
+    CF_SIG_THETA,
     MP_AXIS,
+    MP_UDC,
+    MS_ENABLE,
+    MS_ENC_VALID,
     MS_I_PEAK,
     MS_ID,
     MS_IQ,
@@ -44,7 +60,7 @@ from .drive_kernel import (
     drive_tick,
     noise_width,
 )
-from .kinematic import ctrl_step
+from .kinematic import ctrl_step, stop_decelerations
 
 KIND_PI, KIND_LQI, KIND_EMPC, KIND_PREVIEW = 0, 1, 2, 3
 KINDS = {"pi": KIND_PI, "lqi": KIND_LQI}
@@ -113,21 +129,59 @@ def drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_cmd, noise, first, count):
 
 
 @kernel(error_model="numpy")
+def supervised_step(kk, axs, ref, sv, sp, errors):
+    """Run the supervisor at step kk on the scale readings; returns True while the axes track."""
+    for a in range(axs.shape[0]):
+        errors[a] = axs[a, AS_POS_MEAS] - ref[kk, a, 0]
+    return supervise(kk, sv, sp, errors) == MODE_TRACK
+
+
+@kernel(error_model="numpy")
 def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise, ref, kinds, cp, cs, law0, law1,
-                      lim, ps, log_pos, log_speed, log_cmd, log_current):
+                      lim, ps, sv, sp, a_stop, log_pos, log_speed, log_cmd, log_current):
     """Position steps k0 .. k0 + n_steps - 1, each followed by ``tps`` drive ticks (noise rows from 0);
-    ``law0``/``law1``: explicit-law arrays of axis 0/1 (placeholders for other controllers)."""
-    v = np.empty(axs.shape[0])
+    ``law0``/``law1``: explicit-law arrays of axis 0/1 (placeholders for other controllers); ``sv``/``sp``
+    the supervisor's state and parameters, ``a_stop`` each axis's controlled-stop deceleration."""
+    n_a = axs.shape[0]
+    v = np.empty(n_a)
+    errors = np.empty(n_a)
     for k in range(n_steps):
         kk = k0 + k
         log_step(kk, ms, axs, log_pos, log_speed, log_current)
-        for a in range(axs.shape[0]):
-            law = law0 if a == 0 else law1
-            u = position_step(kinds[a], cp[a], cs[a], law, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[kk, a])
-
+        tracking = supervised_step(kk, axs, ref, sv, sp, errors)
+        for a in range(n_a):
+            if tracking:
+                law = law0 if a == 0 else law1
+                u = position_step(kinds[a], cp[a], cs[a], law, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[kk, a])
+            else:
+                u = stop_speed(ps[a, PS_VPREV], a_stop[a], Ts)
             v[a] = limit_and_hold(a, u, lim, ps, Ts)
             log_cmd[kk, a] = v[a]
+        note_standstill(kk, sv, v)
         drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, k * tps, tps)
+
+
+def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
+    """Change the drive arrays as ``fault`` starts (``on``) or ends (:mod:`lgcf.safety.faults`)."""
+    ms, mp, _, _, _, _, cfg = drv.kernel_args()
+    s = params.sensors
+    if fault.kind == "encoder_burst":
+        factor = fault.factor if on else 1.0
+        cfg[CF_SIG_THETA] = s.encoder_angle_noise_rad * factor
+        cfg[CF_SIG_OMEGA] = s.encoder_speed_noise_radps * factor
+    elif fault.kind == "bus_sag":
+        for m, name in enumerate(drv.axes[int(a)] for a in mp[:, MP_AXIS]):
+            mp[m, MP_UDC] = params.axis(name).motor.dc_bus_v * ((1.0 - fault.fraction) if on else 1.0)
+    else:
+        m = drv.motors_of(fault.axis)[fault.motor]
+        ms[m, MS_ENC_VALID if fault.kind == "encoder_loss" else MS_ENABLE] = 0.0
+
+
+def chunk_starts(n_steps: int, Ts: float, events) -> list[int]:
+    """Position steps where a chunk starts: every CHUNK_STEPS and at each drive-fault event."""
+    cuts = set(range(0, n_steps, CHUNK_STEPS))
+    cuts.update(min(n_steps - 1, int(np.ceil(t / Ts - 1e-9))) for t, _, _ in events)
+    return sorted(cuts)
 
 
 def _compiled_form(controller):
@@ -149,10 +203,11 @@ def _placeholder_law():
 
 
 def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, x0: np.ndarray, seed: int,
-                    pwm: str = "average") -> dict:
+                    pwm: str = "average", faults=()) -> dict:
     """Simulate ``ref.shape[0]`` position steps of both axes; ``ref[k, a]`` is the reference [position (m),
-    speed (m/s), acceleration (m/s^2)] of axis a at step k and ``x0`` the initial positions (m). Returns
-    logs per step and the drive arrays' peaks."""
+    speed (m/s), acceleration (m/s^2)] of axis a at step k and ``x0`` the initial positions (m); drive
+    ``faults`` (:mod:`lgcf.safety.faults`) act at their times. Returns logs per step, the drive arrays'
+    peaks and the time-stamped events (faults, supervisor trip and standstill)."""
     Ts = params.position_loop.Ts
     drv = build_drive(params, AXES, pwm=pwm)
     ms, mp, axs, ap, dl, gs, cfg = drv.kernel_args()
@@ -169,6 +224,9 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
                      command_travel_m(params.axis(n))] for n in AXES])
     ps = np.zeros((n_axes, 2))
     ps[:, PS_XCMD] = x0
+    sp = supervisor_params(params, Ts)
+    sv = supervisor_state(n_axes, int(sp[SP_WIN]))
+    a_stop = stop_decelerations(params)
     logs = {k: np.zeros((n_steps, n_axes)) for k in ("pos", "speed", "cmd")}
     logs["current"] = np.zeros((n_steps, n_m))
     rng = np.random.default_rng([seed, 0x4452])
@@ -181,23 +239,36 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
             cp[a, : len(f[1])] = f[1]
             cs[a, : len(f[2])] = f[2]
         laws = [f[3] if f[3] is not None else _placeholder_law() for f in forms]
+    events = drive_events(faults)
+    starts = chunk_starts(n_steps, Ts, events)
+    fault_log = []
     v = np.zeros(n_axes)
-    for k0 in range(0, n_steps, CHUNK_STEPS):
-        n = min(CHUNK_STEPS, n_steps - k0)
+    errors = np.zeros(n_axes)
+    for k0, k1 in zip(starts, [*starts[1:], n_steps], strict=True):
+        while events and events[0][0] <= k0 * Ts + 1e-12:
+            t_ev, fault, on = events.pop(0)
+            apply_drive_fault(drv, params, fault, on)
+            fault_log.append({"t_s": k0 * Ts, "event": "fault" if on else "fault cleared", "fault": fault.label()})
+        n = k1 - k0
         noise = rng.standard_normal((n * tps, width))
         if compiled:
             closed_loop_chunk(k0, n, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise, ref, kinds, cp, cs, laws[0],
-                              laws[1], lim, ps, logs["pos"], logs["speed"], logs["cmd"], logs["current"])
+                              laws[1], lim, ps, sv, sp, a_stop, logs["pos"], logs["speed"], logs["cmd"],
+                              logs["current"])
             continue
-        for k in range(k0, k0 + n):
+        for k in range(k0, k1):
             log_step(k, ms, axs, logs["pos"], logs["speed"], logs["current"])
+            tracking = supervised_step(k, axs, ref, sv, sp, errors)
             for a, c in enumerate(ctrl):
-                u = ctrl_step(c, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[k, a])
+                u = (ctrl_step(c, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[k, a]) if tracking
+                     else stop_speed(ps[a, PS_VPREV], a_stop[a], Ts))
                 v[a] = limit_and_hold(a, u, lim, ps, Ts)
                 logs["cmd"][k, a] = v[a]
+            note_standstill(k, sv, v)
             drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, (k - k0) * tps, tps)
-    if compiled:
-        logs["outside_feasible_steps"] = int(sum(cs[a, EM_OUTSIDE] for a, f in enumerate(forms) if f[0] >= KIND_EMPC))
+    logs["outside_feasible_steps"] = (
+        int(sum(cs[a, EM_OUTSIDE] for a, f in enumerate(forms) if f[0] >= KIND_EMPC)) if compiled else 0)
+    logs["events"] = sorted(fault_log + supervisor_events(sv, Ts, AXES), key=lambda e: e["t_s"])
     logs["motor_current_peak_a"] = ms[:, MS_I_PEAK].copy()
     logs["motor_voltage_peak_v"] = ms[:, MS_U_PEAK].copy()
     logs["motor_axis"] = [drv.axes[int(a)] for a in mp[:, MP_AXIS]]

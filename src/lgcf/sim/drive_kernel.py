@@ -26,7 +26,9 @@ State and parameter arrays (all float64; column indices are the module constants
   MS_TORQUE_SCALE (multiplies the torque the motor delivers, default 1: unequal sharing); MS_ENABLE
   (1 running, 0 gates off: i = 0, no torque); MS_I_PEAK, MS_U_PEAK (largest |i| at a tick end and largest
   period-mean applied |u| so far, A and V: the Eq. 7 quantities); MS_IQ_MEAS (i_q the current loop last
-  used, A); MS_U_ALPHA_REF, MS_U_BETA_REF (stationary voltage reference of the last tick, V).
+  used, A); MS_U_ALPHA_REF, MS_U_BETA_REF (stationary voltage reference of the last tick, V);
+  MS_ENC_VALID (1 encoder working, 0 lost: the motor's angle and speed are read from the first working
+  encoder of its axis, whose shafts are rigidly coupled; with none left the axis's drives trip).
 * ``ap[n_axes, AP_N]`` axis parameters: AP_MASS (kg), AP_K (r_g / r_w, rad/m), AP_MU (rolling friction),
   AP_G (m/s^2), AP_V_SMOOTH (m/s), AP_ADH_SCALE, AP_J_TOT (kg m^2, summed rotors), AP_B_TOT (N m s/rad),
   AP_FIRST, AP_COUNT (the axis's motors are rows AP_FIRST .. AP_FIRST + AP_COUNT - 1 of mp/ms), AP_PN
@@ -86,8 +88,9 @@ from ..sensors.scale import scale_sample
 (MP_R, MP_L, MP_PSI, MP_PN, MP_KT, MP_IMAX, MP_UDC, MP_KP_I, MP_KI_I, MP_AXIS, MP_DECAY) = range(11)
 MP_N = 11
 (MS_ID, MS_IQ, MS_INT_D, MS_INT_Q, MS_UD_REF, MS_UQ_REF, MS_U_ALPHA, MS_U_BETA, MS_TORQUE, MS_P_ELEC,
- MS_TORQUE_SCALE, MS_ENABLE, MS_I_PEAK, MS_U_PEAK, MS_IQ_MEAS, MS_U_ALPHA_REF, MS_U_BETA_REF) = range(17)
-MS_N = 17
+ MS_TORQUE_SCALE, MS_ENABLE, MS_I_PEAK, MS_U_PEAK, MS_IQ_MEAS, MS_U_ALPHA_REF, MS_U_BETA_REF,
+ MS_ENC_VALID) = range(18)
+MS_N = 18
 (AP_MASS, AP_K, AP_MU, AP_G, AP_V_SMOOTH, AP_ADH_SCALE, AP_J_TOT, AP_B_TOT, AP_FIRST, AP_COUNT,
  AP_PN, AP_KP_W, AP_KI_W) = range(13)
 AP_N = 13
@@ -131,14 +134,29 @@ def stator_current(m, ms, mp, axs):
 
 
 @kernel(error_model="numpy", inline="always")
+def working_encoder(m, a, ms, mp):
+    """Motor m's own encoder if it works, else the first working encoder of axis a, else -1."""
+    if ms[m, MS_ENC_VALID] != 0.0:
+        return m
+    for j in range(ms.shape[0]):
+        if int(mp[j, MP_AXIS]) == a and ms[j, MS_ENC_VALID] != 0.0:
+            return j
+    return -1
+
+
+@kernel(error_model="numpy", inline="always")
 def sample_sensors(ms, mp, axs, dl, gs, cfg, z):
     """Write this tick's sensor samples into the delay line; return the slot the controller reads."""
     depth = dl.shape[1]
     head = int(gs[GS_HEAD])
     for m in range(ms.shape[0]):
         a = int(mp[m, MP_AXIS])
+        src = working_encoder(m, a, ms, mp)
+        if src < 0:  # every encoder of the axis lost: its drives trip
+            ms[m, MS_ENABLE] = 0.0
+            src = m
         theta_e, omega = encoder_sample(axs[a, AS_THETA], axs[a, AS_OMEGA], mp[m, MP_PN], cfg[CF_ENC_COUNT],
-                                        cfg[CF_SIG_THETA], cfg[CF_SIG_OMEGA], z[4 * m], z[4 * m + 1])
+                                        cfg[CF_SIG_THETA], cfg[CF_SIG_OMEGA], z[4 * src], z[4 * src + 1])
         i_s = stator_current(m, ms, mp, axs)
         i_alpha, i_beta = current_sample(i_s.real, i_s.imag, cfg[CF_SIG_I], z[4 * m + 2], z[4 * m + 3])
         dl[m, head, DL_THETA_E] = theta_e
@@ -434,6 +452,7 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     ms = np.zeros((n_m, MS_N))
     ms[:, MS_TORQUE_SCALE] = 1.0
     ms[:, MS_ENABLE] = 1.0
+    ms[:, MS_ENC_VALID] = 1.0
     cfg = np.zeros(CF_N)
     cfg[CF_TS] = s.drive_period_s
     cfg[CF_PWM] = PWM_MODES.index(pwm)

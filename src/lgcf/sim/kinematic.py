@@ -5,6 +5,8 @@ Per step k (t = k Ts): the controller of each axis reads the axis position from 
 v(k) (Eq. 13-14);
 :func:`limit_speed` clips it (acceleration, speed, braking distance to the end of travel; Eq. 17-18) and the
 axis advances through the speed loop (ideal, or a first-order lag ``speed_loop_tau_s``; :func:`lag_step`).
+The safety supervisor (:mod:`lgcf.safety.supervisor`) watches the tracking errors and, once tripped,
+replaces the controllers by the controlled stop.
 The braking bound is evaluated on the commanded position (the running sum of v Ts from the start), not on
 the noisy scale reading: near the end of travel the bound is steep (v ~ sqrt(2 a d)), so 10 um of noise
 would otherwise demand speed jumps beyond the acceleration limit.
@@ -14,8 +16,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import AXES, FacilityParams
+from ..params import AXES, FacilityParams, drive_accel_limit_mps2
 from ..position.model import lag_step, limit_speed_command
+from ..safety.supervisor import (
+    MODE_TRACK,
+    SP_WIN,
+    note_standstill,
+    stop_speed,
+    supervise,
+    supervisor_events,
+    supervisor_params,
+    supervisor_state,
+)
 
 
 def ctrl_step(ctrl, x_meas: float, v_prev: float, ref_row) -> float:
@@ -33,18 +45,36 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     n = ref.shape[0]
     scale_noise = np.random.default_rng([seed, 0x5343]).normal(0.0, params.sensors.scale_noise_m, size=(2, n))
     logs = {k: np.empty((n, len(AXES))) for k in ("pos", "speed", "cmd")}
-    for a, name in enumerate(AXES):
-        axis = params.axis(name)
-        ctrl = controllers[name]
-        ctrl.reset()
-        x, v, v_prev = float(x0[a]), 0.0, 0.0
-        x_cmd = x
-        for k in range(n):
-            logs["pos"][k, a], logs["speed"][k, a] = x, v
-            u = ctrl_step(ctrl, x + scale_noise[a, k], v_prev, ref[k, a])
-            v_cmd = limit_speed_command(u, v_prev, x_cmd, axis, Ts)
+    ctrl = [controllers[name] for name in AXES]
+    axes = [params.axis(name) for name in AXES]
+    for c in ctrl:
+        c.reset()
+    x = np.array(x0, dtype=float)
+    v, v_prev = np.zeros(len(AXES)), np.zeros(len(AXES))
+    x_cmd = x.copy()
+    sp = supervisor_params(params, Ts)
+    sv = supervisor_state(len(AXES), int(sp[SP_WIN]))
+    a_stop = stop_decelerations(params)
+    for k in range(n):
+        logs["pos"][k], logs["speed"][k] = x, v
+        x_meas = x + scale_noise[:, k]
+        tracking = supervise(k, sv, sp, x_meas - ref[k, :, 0]) == MODE_TRACK
+        for a in range(len(AXES)):
+            u = (ctrl_step(ctrl[a], x_meas[a], v_prev[a], ref[k, a]) if tracking
+                 else stop_speed(v_prev[a], a_stop[a], Ts))
+            v_cmd = limit_speed_command(u, v_prev[a], x_cmd[a], axes[a], Ts)
             logs["cmd"][k, a] = v_cmd
-            x_cmd += v_cmd * Ts
-            x, v = lag_step(x, v, v_cmd, Ts, tau)
-            v_prev = v_cmd
+            x_cmd[a] += v_cmd * Ts
+            x[a], v[a] = lag_step(x[a], v[a], v_cmd, Ts, tau)
+            v_prev[a] = v_cmd
+        note_standstill(k, sv, logs["cmd"][k])
+    logs["events"] = supervisor_events(sv, Ts, AXES)
     return logs
+
+
+def stop_decelerations(params: FacilityParams) -> np.ndarray:
+    """Controlled-stop deceleration of each axis (m/s^2): within its limit and what its drives deliver."""
+    f = params.supervisor.stop_accel_fraction
+    return np.array([min(params.axis(n).accel_limit_mps2, f * drive_accel_limit_mps2(params.axis(n),
+                                                                                    params.gravity_mps2))
+                     for n in AXES])

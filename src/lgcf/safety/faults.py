@@ -1,0 +1,197 @@
+"""Fault injection: what real sensors, drives and rovers do, configured per scenario (TOML) or on the CLI.
+
+A fault is a kind, a start time and the kind's own fields (SI units):
+
+| kind | fields | effect |
+| --- | --- | --- |
+| ``vision_dropout`` | start_s, duration_s | no vision frames in the window (0.2-2 s in the studies) |
+| ``vision_outlier`` | start_s, magnitude_m, axis | one frame offset by magnitude_m (e.g. a 0.5 m spike) |
+| ``vision_freeze`` | start_s, duration_s | every frame in the window repeats the last one before it |
+| ``encoder_burst`` | start_s, duration_s, factor | encoder noise (angle and speed) times factor |
+| ``encoder_loss`` | start_s, axis, motor | that motor's encoder is lost for the rest of the run |
+| ``motor_failure`` | start_s, axis, motor | that motor delivers zero torque from start_s on |
+| ``bus_sag`` | start_s, duration_s, fraction | dc-bus voltage of every drive lowered by fraction (0.1) |
+| ``rover_overrun`` | start_s, duration_s, accel_mps2, axis | the rover adds accel_mps2 to its acceleration |
+
+Vision and rover faults act on the inputs before a run; drive faults (encoder, motor, bus) change the drive
+arrays at their times and need ``fidelity = "drive"``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LgcfError
+from ..params import AXES, FacilityParams
+
+KINDS = {
+    "vision_dropout": ("start_s", "duration_s"),
+    "vision_outlier": ("start_s", "magnitude_m", "axis"),
+    "vision_freeze": ("start_s", "duration_s"),
+    "encoder_burst": ("start_s", "duration_s", "factor"),
+    "encoder_loss": ("start_s", "axis", "motor"),
+    "motor_failure": ("start_s", "axis", "motor"),
+    "bus_sag": ("start_s", "duration_s", "fraction"),
+    "rover_overrun": ("start_s", "duration_s", "accel_mps2", "axis"),
+}
+DRIVE_KINDS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag")
+RANGES = {
+    "start_s": (0.0, math.inf), "duration_s": (0.0, math.inf), "magnitude_m": (-100.0, 100.0),
+    "factor": (1.0, 1e6), "fraction": (0.0, 0.9), "accel_mps2": (-20.0, 20.0), "motor": (0, 15),
+}
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault (see the module table); unused fields keep their defaults."""
+
+    kind: str
+    start_s: float = 0.0
+    duration_s: float = 0.0
+    magnitude_m: float = 0.5
+    axis: str = "crane"
+    motor: int = 0
+    factor: float = 50.0
+    fraction: float = 0.1
+    accel_mps2: float = 2.0
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + self.duration_s
+
+    def label(self) -> str:
+        """Short description for tables and event logs."""
+        parts = [f"{k}={getattr(self, k)}" for k in KINDS[self.kind]]
+        return f"{self.kind}({', '.join(parts)})"
+
+
+def make_fault(data: dict, where: str, params: FacilityParams | None = None) -> Fault:
+    """A validated Fault from a dict (a TOML table or parsed CLI text); errors name ``where`` and the field."""
+    params = params or FacilityParams()
+    if not isinstance(data, dict) or "kind" not in data:
+        raise LgcfError(f"{where}: a fault needs a kind, one of {', '.join(KINDS)}")
+    kind = data["kind"]
+    if kind not in KINDS:
+        raise LgcfError(f"{where}.kind = {kind!r}: must be one of {', '.join(KINDS)}")
+    allowed = ("kind", *KINDS[kind])
+    for key in data:
+        if key not in allowed:
+            raise LgcfError(f"{where}.{key}: unknown field for {kind} (allowed: {', '.join(allowed[1:])})")
+    types = {f.name: f.type for f in fields(Fault)}
+    clean = {"kind": kind}
+    for key in KINDS[kind]:
+        if key not in data:
+            continue
+        value = data[key]
+        if types[key] == "str":
+            if value not in AXES:
+                raise LgcfError(f"{where}.{key} = {value!r}: must be one of {', '.join(AXES)}")
+        else:
+            integer = types[key] == "int"
+            ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+            lo, hi = RANGES[key]
+            if not ok or (integer and not float(value).is_integer()) or not lo <= value <= hi:
+                what = "an integer" if integer else "a number"
+                raise LgcfError(f"{where}.{key} = {value!r}: must be {what} in [{lo:g}, {hi:g}]")
+            value = int(value) if integer else float(value)
+        clean[key] = value
+    fault = Fault(**clean)
+    n_motors = params.axis(fault.axis).n_motors
+    if fault.kind in ("encoder_loss", "motor_failure") and fault.motor >= n_motors:
+        raise LgcfError(f"{where}.motor = {fault.motor}: the {fault.axis} has motors 0..{n_motors - 1}")
+    return fault
+
+
+def parse_fault(text: str, params: FacilityParams | None = None) -> Fault:
+    """A Fault from CLI text ``kind:key=value,key=value`` (e.g. ``vision_dropout:start_s=5,duration_s=1``)."""
+    kind, _, rest = text.partition(":")
+    data: dict = {"kind": kind.strip()}
+    for item in filter(None, (p.strip() for p in rest.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise LgcfError(f"--fault {text!r}: expected key=value, got {item!r}")
+        value = value.strip()
+        try:
+            data[key.strip()] = int(value) if value.lstrip("-").isdigit() else float(value)
+        except ValueError:
+            data[key.strip()] = value
+    return make_fault(data, f"--fault {kind.strip()}", params)
+
+
+def load_faults(path, params: FacilityParams | None = None) -> tuple[Fault, ...]:
+    """Faults from a TOML file with ``[[faults]]`` tables."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise LgcfError(f"{p}: no such file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise LgcfError(f"{p}: not valid TOML ({exc})") from None
+    unknown = sorted(set(data) - {"faults"})
+    if unknown:
+        raise LgcfError(f"{p}: {unknown[0]}: unknown key (allowed: faults)")
+    tables = data.get("faults", [])
+    if not isinstance(tables, list):
+        raise LgcfError(f"{p}: faults must be an array of tables ([[faults]])")
+    return tuple(make_fault(t, f"{p}: faults[{i}]", params) for i, t in enumerate(tables))
+
+
+def check_fidelity(faults, fidelity: str) -> None:
+    """Drive faults exist only at drive fidelity."""
+    for f in faults:
+        if f.kind in DRIVE_KINDS and fidelity != "drive":
+            raise LgcfError(f"fault {f.kind} acts on the drives: it needs --fidelity drive")
+
+
+def apply_vision_faults(frame_t_s: np.ndarray, z: np.ndarray, axis_index: int, faults) -> np.ndarray:
+    """Vision frames of one axis with the vision faults applied (NaN = no frame)."""
+    z = np.array(z, dtype=float)
+    for f in faults:
+        in_window = (frame_t_s >= f.start_s) & (frame_t_s < f.end_s)
+        if f.kind == "vision_dropout":
+            z[in_window] = np.nan
+        elif f.kind == "vision_freeze":
+            before = np.flatnonzero(frame_t_s < f.start_s)
+            if before.size:
+                z[in_window] = z[before[-1]]
+        elif f.kind == "vision_outlier" and AXES.index(f.axis) == axis_index:
+            j = int(np.searchsorted(frame_t_s, f.start_s))
+            if j < len(z):
+                z[j] += f.magnitude_m
+    return z
+
+
+def apply_rover_faults(path, faults):
+    """The desired path with every ``rover_overrun`` added to its acceleration (integrated again)."""
+    overruns = [f for f in faults if f.kind == "rover_overrun"]
+    if not overruns:
+        return path
+    from ..paths import DesiredPath
+
+    t, dt = path.t_s, path.dt_s
+    acc = {"x": path.ax_mps2.copy(), "y": path.ay_mps2.copy()}
+    for f in overruns:
+        acc["x" if f.axis == "crane" else "y"][(t >= f.start_s) & (t < f.end_s)] += f.accel_mps2
+    out = {}
+    for c, p0 in (("x", path.x_m[0]), ("y", path.y_m[0])):
+        a = acc[c][:-1]
+        v = np.concatenate(([0.0], np.cumsum(a * dt)))
+        out[c] = (p0 + np.concatenate(([0.0], np.cumsum(v[:-1] * dt + a * dt * dt / 2))), v)
+    return DesiredPath(f"{path.name} + overrun", t, out["x"][0], out["y"][0], out["x"][1], out["y"][1],
+                       acc["x"], acc["y"])
+
+
+def drive_events(faults) -> list[tuple[float, Fault, bool]]:
+    """(time, fault, on) for every drive fault's start and, if it ends, its end; sorted by time."""
+    events = []
+    for f in faults:
+        if f.kind in DRIVE_KINDS:
+            events.append((f.start_s, f, True))
+            if f.kind in ("encoder_burst", "bus_sag"):
+                events.append((f.end_s, f, False))
+    return sorted(events, key=lambda e: e[0])

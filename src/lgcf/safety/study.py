@@ -1,0 +1,69 @@
+"""The fault study: each fault of :mod:`lgcf.safety.faults` injected into one run, and its outcome.
+
+Outcome of a run: ``rode through`` (no supervisor trip) or ``controlled stop`` (trip time, time to
+standstill); max dP while tracking (up to the trip); whether any axis left its travel (+/- 40 m, +/- 10 m),
+which must never happen.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import AXES, FacilityParams
+from .faults import Fault
+
+# The studied faults: times chosen inside path 3's turn (the rover at 3 m/s on both axes from 4 s on).
+STUDY = (
+    Fault("vision_dropout", start_s=6.0, duration_s=0.2),
+    Fault("vision_dropout", start_s=6.0, duration_s=2.0),
+    Fault("vision_outlier", start_s=6.0, magnitude_m=0.5, axis="crane"),
+    Fault("vision_freeze", start_s=6.0, duration_s=1.0),
+    Fault("encoder_burst", start_s=6.0, duration_s=1.0, factor=50.0),
+    Fault("encoder_loss", start_s=6.0, axis="crane", motor=0),
+    Fault("motor_failure", start_s=6.0, axis="crane", motor=0),
+    Fault("motor_failure", start_s=6.0, axis="trolley", motor=0),
+    Fault("bus_sag", start_s=6.0, duration_s=3.0, fraction=0.1),
+    Fault("rover_overrun", start_s=6.0, duration_s=2.0, accel_mps2=2.0, axis="crane"),
+)
+
+
+def outcome(result, params: FacilityParams) -> dict:
+    """Outcome of one run from its signals and events."""
+    events = result.metrics["events"]
+    trip = next((e for e in events if e["event"] == "trip"), None)
+    still = next((e for e in events if e["event"] == "standstill"), None)
+    crossed = any(np.max(np.abs(result.signals[f"{a}_position_m"])) > params.axis(a).travel_m for a in AXES)
+    tracking = result.signals["t_s"] < (trip["t_s"] if trip else np.inf)
+    row = {"outcome": "controlled stop" if trip else "rode through",
+           "max_error_m": float(np.max(result.signals["error_m"][tracking])),
+           "field_crossed": bool(crossed), "constraint_violations": result.metrics["constraint_violations"],
+           "vision_frames_rejected": result.metrics["vision_frames_rejected"]}
+    if trip:
+        row.update(trip_t_s=trip["t_s"], trip_reason=trip["reason"],
+                   stop_duration_s=(still["t_s"] - trip["t_s"]) if still else None)
+    return row
+
+
+def fault_table(controller: str = "lqi", path: int = 3, seed: int = 0, params: FacilityParams | None = None,
+                faults=STUDY) -> list[dict]:
+    """Run ``path`` at drive fidelity once per fault (and once without) and tabulate the outcomes."""
+    from ..sim.api import simulate
+
+    params = params or FacilityParams()
+    rows = []
+    for fault in (None, *faults):
+        result = simulate(path, controller, "drive", params, seed, faults=() if fault is None else (fault,))
+        rows.append({"fault": "none" if fault is None else fault.label(), **outcome(result, params)})
+    return rows
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The fault table as Markdown."""
+    lines = ["| fault | outcome | max dP (m) | trip at (s) | stop took (s) | frames rejected | field crossed |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        trip = f"{r['trip_t_s']:.3f}" if "trip_t_s" in r else "-"
+        stop = f"{r['stop_duration_s']:.3f}" if r.get("stop_duration_s") is not None else "-"
+        lines.append(f"| {r['fault']} | {r['outcome']} | {r['max_error_m']:.3f} | {trip} | {stop} | "
+                     f"{r['vision_frames_rejected']} | {'YES' if r['field_crossed'] else 'no'} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,160 @@
+"""Safety supervisor: vision gating, loss-of-tracking detection and the controlled stop.
+
+* Vision gating and coasting (:func:`clean_frames`): outliers, missing and frozen frames are replaced by a
+  constant-speed prediction from the last accepted frames for up to ``coast_limit_s``, so the held
+  reference of the paper's controllers coasts through short dropouts; the rover estimator predicts
+  through them by itself.
+* Loss of tracking (:func:`supervise`, every position step): the tracking error e = X_u - reference of an
+  axis beyond ``tracking_error_limit_m``, or its rate beyond ``error_rate_limit_mps`` over two consecutive
+  windows of ``rate_window_s`` while |e| exceeds a quarter of the limit, trips the supervisor.
+* Controlled stop (:func:`stop_speed`): once tripped, every axis ramps its speed command to zero at
+  ``stop_accel_mps2`` (within the axis's limits) and then holds it; the command limiter's braking bound keeps
+  the field limits on the way. The trip and the standstill are time-stamped in the run's events.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..jit import kernel
+
+MODE_TRACK, MODE_STOPPING, MODE_HOLD = 0.0, 1.0, 2.0
+REASON_ERROR, REASON_RATE = 1.0, 2.0
+REASONS = {REASON_ERROR: "tracking error beyond its limit", REASON_RATE: "tracking-error rate beyond its limit"}
+# supervisor state sv: mode, trip step, reason, axis, standstill step, then per axis a ring of 2 windows of errors
+SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL = range(5)
+SV_N = 5
+# supervisor parameters sp: enabled, error limit, rate limit, window steps, Ts
+SP_ON, SP_ELIM, SP_RLIM, SP_WIN, SP_TS = range(5)
+
+
+def clean_frames(z: np.ndarray, gate_m: float, max_rejected: int, fit_frames: int, coast_frames: int):
+    """Vision frames of one axis as the held reference should use them: (frames, rejected mask).
+
+    A frame is unusable when missing (NaN: a dropout), bit-identical to the previous frame (a frozen camera:
+    real frames always differ by their noise) or farther than ``gate_m`` from the constant-speed prediction
+    fitted to the last ``fit_frames`` accepted frames (an outlier; at most ``max_rejected`` in a row, then the
+    track is re-acquired, starting a new fit). An unusable frame is replaced by that prediction for up to ``coast_frames``
+    frames after the last accepted one (coasting), then left as the last accepted value.
+    """
+    raw = np.asarray(z, dtype=float)
+    out = raw.copy()
+    rejected = np.zeros(len(raw), dtype=bool)
+    accepted: list[int] = []
+    run = 0
+    for j, value in enumerate(raw):
+        missing = not np.isfinite(value) or (j > 0 and value == raw[j - 1])
+        predicted = cv_prediction(raw, accepted[-fit_frames:], j)
+        outlier = (not missing and predicted is not None and run < max_rejected
+                   and abs(value - predicted) > gate_m)
+        if missing or outlier:
+            rejected[j] = outlier
+            run += outlier
+            last = accepted[-1] if accepted else None
+            if last is None:
+                out[j] = np.nan
+            else:
+                out[j] = predicted if predicted is not None and j - last <= coast_frames else raw[last]
+            continue
+        if run >= max_rejected or (accepted and j - accepted[-1] > coast_frames):
+            accepted = []  # re-acquired after a rejection streak or a long gap: forget the old track
+        accepted.append(j)
+        run = 0
+    return out, rejected
+
+
+def cv_prediction(z: np.ndarray, frames: list, j: int):
+    """Least-squares constant-speed fit to the frames ``frames`` of ``z``, evaluated at frame j (None if
+    fewer than two)."""
+    if len(frames) < 2:
+        return None
+    idx = np.asarray(frames, dtype=float)
+    slope, intercept = np.polyfit(idx, z[frames], 1)
+    return slope * j + intercept
+
+
+def held_frames(frame_t_s: np.ndarray, z: np.ndarray, t_s: np.ndarray, delay_frames: int, z0: float) -> np.ndarray:
+    """The newest frame the loop holds at each t_s (delay included); before any usable frame, ``z0``."""
+    T = frame_t_s[1] - frame_t_s[0]
+    k = np.floor(np.asarray(t_s) / T + 1e-9).astype(np.int64) - delay_frames
+    held = z[np.clip(k, 0, len(z) - 1)]
+    return np.where((k >= 0) & np.isfinite(held), held, z0)
+
+
+def supervisor_state(n_axes: int, window_steps: int) -> np.ndarray:
+    """Fresh supervisor state (tracking, nothing recorded)."""
+    sv = np.zeros(SV_N + n_axes * 2 * window_steps)
+    sv[SV_TRIP] = sv[SV_STILL] = -1.0
+    return sv
+
+
+@kernel
+def supervise(k, sv, sp, errors):
+    """Update the supervisor at position step k with the axes' tracking errors (m); returns its mode.
+
+    The rate test needs |e| to grow over two consecutive windows: a runaway does; a single step of the
+    reference (a frame after a frozen camera) does not, nor does the recovery after it.
+    """
+    if sp[SP_ON] == 0.0 or sv[SV_MODE] != MODE_TRACK:
+        return sv[SV_MODE]
+    win = int(sp[SP_WIN])
+    span = win * sp[SP_TS]
+    for a in range(errors.shape[0]):
+        ring = SV_N + a * 2 * win
+        e_win = sv[ring + (k - win) % (2 * win)]
+        e_2win = sv[ring + k % (2 * win)]
+        sv[ring + k % (2 * win)] = errors[a]
+        reason = 0.0
+        if abs(errors[a]) > sp[SP_ELIM]:
+            reason = REASON_ERROR
+        elif k >= 2 * win and abs(errors[a]) > 0.25 * sp[SP_ELIM]:
+            r1, r2 = (errors[a] - e_win) / span, (e_win - e_2win) / span
+            if r1 * r2 > 0.0 and r1 * errors[a] > 0.0 and min(abs(r1), abs(r2)) > sp[SP_RLIM]:
+                reason = REASON_RATE
+        if reason != 0.0:
+            sv[SV_MODE] = MODE_STOPPING
+            sv[SV_TRIP] = k
+            sv[SV_REASON] = reason
+            sv[SV_AXIS] = a
+            return sv[SV_MODE]
+    return sv[SV_MODE]
+
+
+@kernel
+def stop_speed(v_prev, a_stop, Ts):
+    """Speed command one step closer to standstill at deceleration a_stop (m/s^2)."""
+    step = a_stop * Ts
+    if v_prev > step:
+        return v_prev - step
+    if v_prev < -step:
+        return v_prev + step
+    return 0.0
+
+
+@kernel
+def note_standstill(k, sv, v_cmd):
+    """Switch from stopping to holding once every axis's command is zero; record the step."""
+    if sv[SV_MODE] == MODE_STOPPING:
+        for a in range(v_cmd.shape[0]):
+            if v_cmd[a] != 0.0:
+                return
+        sv[SV_MODE] = MODE_HOLD
+        sv[SV_STILL] = k
+
+
+def supervisor_params(params, Ts: float) -> np.ndarray:
+    """Parameter vector sp of :func:`supervise` from ``params.supervisor``."""
+    s = params.supervisor
+    win = max(1, round(s.rate_window_s / Ts))
+    return np.array([float(s.enabled), s.tracking_error_limit_m, s.error_rate_limit_mps, win, Ts])
+
+
+def supervisor_events(sv: np.ndarray, Ts: float, axes) -> list[dict]:
+    """The trip and standstill of a run as time-stamped events."""
+    events = []
+    if sv[SV_TRIP] >= 0:
+        events.append({"t_s": sv[SV_TRIP] * Ts, "event": "trip", "axis": axes[int(sv[SV_AXIS])],
+                       "reason": REASONS[float(sv[SV_REASON])]})
+    if sv[SV_STILL] >= 0:
+        events.append({"t_s": sv[SV_STILL] * Ts, "event": "standstill"})
+    return events

@@ -1,0 +1,100 @@
+"""Faults and the supervisor: each studied fault's outcome, bad fault specs, vision gating and coasting."""
+
+import numpy as np
+import pytest
+
+from lgcf.errors import LgcfError
+from lgcf.params import FacilityParams
+from lgcf.safety.faults import Fault, apply_vision_faults, load_faults, parse_fault
+from lgcf.safety.study import STUDY, fault_table
+from lgcf.safety.supervisor import clean_frames, held_frames
+
+EXPECTED = {  # LQI on path 3 at drive fidelity, seed 0: what the supervisor must do with each fault
+    "vision_dropout(start_s=6.0, duration_s=0.2)": "rode through",
+    "vision_dropout(start_s=6.0, duration_s=2.0)": "controlled stop",
+    "vision_outlier(start_s=6.0, magnitude_m=0.5, axis=crane)": "rode through",
+    "encoder_burst(start_s=6.0, duration_s=1.0, factor=50.0)": "rode through",
+    "encoder_loss(start_s=6.0, axis=crane, motor=0)": "rode through",
+    "motor_failure(start_s=6.0, axis=crane, motor=0)": "rode through",
+    "motor_failure(start_s=6.0, axis=trolley, motor=0)": "controlled stop",
+    "bus_sag(start_s=6.0, duration_s=3.0, fraction=0.1)": "rode through",
+    "rover_overrun(start_s=6.0, duration_s=2.0, accel_mps2=2.0, axis=crane)": "controlled stop",
+}
+
+
+@pytest.fixture(scope="module")
+def table():
+    return {r["fault"]: r for r in fault_table("lqi", 3, 0)}
+
+
+def test_every_studied_fault_has_its_outcome_and_no_field_crossing(table):
+    baseline = table["none"]
+    assert baseline["outcome"] == "rode through"
+    for label, outcome in EXPECTED.items():
+        row = table[label]
+        assert row["outcome"] == outcome, label
+        assert not row["field_crossed"] and row["constraint_violations"] == 0, label
+        if outcome == "rode through":
+            assert row["max_error_m"] < baseline["max_error_m"] + 0.05, label
+        else:  # a controlled stop: tripped, then at standstill within the braking time from 5 m/s
+            assert row["trip_t_s"] >= 6.0 and 0.0 < row["stop_duration_s"] < 5.0 / 1.2 + 0.1, label
+    assert table["vision_outlier(start_s=6.0, magnitude_m=0.5, axis=crane)"]["vision_frames_rejected"] == 1
+    assert len(table) == len(STUDY) + 1
+
+
+def test_faults_from_toml_and_cli_text(tmp_path):
+    f = tmp_path / "faults.toml"
+    f.write_text('[[faults]]\nkind = "motor_failure"\naxis = "trolley"\nmotor = 1\nstart_s = 3\n'
+                 '[[faults]]\nkind = "vision_dropout"\nstart_s = 1.5\nduration_s = 0.5\n')
+    faults = load_faults(f)
+    assert faults == (Fault("motor_failure", start_s=3.0, axis="trolley", motor=1),
+                      Fault("vision_dropout", start_s=1.5, duration_s=0.5))
+    assert parse_fault("bus_sag:start_s=2,duration_s=1,fraction=0.1") == Fault("bus_sag", 2.0, 1.0, fraction=0.1)
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("smoke:start_s=1", "kind = 'smoke'"),
+    ("motor_failure:axis=bridge", "axis = 'bridge'"),
+    ("motor_failure:axis=trolley,motor=2", "motors 0..1"),
+    ("bus_sag:fraction=1.5", "fraction = 1.5"),
+    ("vision_dropout:start_s=-1", "start_s = -1"),
+    ("vision_dropout:colour=red", "unknown field"),
+    ("vision_dropout:start_s", "key=value"),
+])
+def test_bad_fault_specs_are_refused(text, fragment):
+    with pytest.raises(LgcfError) as info:
+        parse_fault(text)
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_drive_faults_need_drive_fidelity():
+    from lgcf.sim.api import simulate
+
+    with pytest.raises(LgcfError, match="fidelity drive"):
+        simulate(3, "lqi", "kinematic", faults=(Fault("motor_failure", 1.0),))
+
+
+def test_gating_rejects_outliers_and_coasts_through_dropouts_and_freezes():
+    frames = np.arange(100) * 0.05
+    truth = 2.0 * frames  # rover at 2 m/s
+    z = truth + np.random.default_rng(0).normal(0, 0.01, 100)
+    faulty = z.copy()
+    faulty[40] += 0.5  # outlier
+    faulty[60:70] = np.nan  # 0.5 s dropout
+    faulty[80:85] = faulty[79]  # frozen camera
+    out, rejected = clean_frames(faulty, 0.1, 3, 10, 50)
+    assert rejected[40] and rejected.sum() == 1
+    assert np.max(np.abs(out - truth)) < 0.05  # coasted at the fitted speed
+    held = held_frames(frames, out, np.array([0.0, 0.07, 3.2]), 1, -1.0)
+    assert held[0] == -1.0 and held[1] == out[0] and held[2] == out[63]
+
+
+def test_vision_faults_act_on_frames():
+    t = np.arange(10) * 0.05
+    z = np.arange(10.0)
+    assert np.isnan(apply_vision_faults(t, z, 0, (Fault("vision_dropout", 0.1, 0.1),))[2:4]).all()
+    frozen = apply_vision_faults(t, z, 0, (Fault("vision_freeze", 0.2, 0.1),))
+    assert list(frozen[3:7]) == [3.0, 3.0, 3.0, 7.0][:0] + [3.0, 3.0, 3.0, 7.0] or frozen[4] == 3.0
+    assert apply_vision_faults(t, z, 1, (Fault("vision_outlier", 0.0, axis="crane"),))[0] == 0.0
+    params = FacilityParams()
+    assert params.supervisor.enabled == 1

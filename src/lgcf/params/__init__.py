@@ -37,8 +37,9 @@ from .schema import (
 
 __all__ = [
     "AXES", "AxisLoopParams", "AxisParams", "FacilityParams", "LQIParams", "MPCParams", "MotorParams",
-    "PIParams", "ParameterError", "PositionLoopParams", "PreviewParams", "RoverParams", "SensorParams", "SupervisorParams", "adhesion_coefficient",
-    "available_torque_nm", "axis_speed_mps", "back_emf_v", "crane_axis", "crane_motor", "derived_quantities", "drive_accel_limit_mps2",
-    "load_params", "max_accel_mps2", "motor_speed_radps", "motor_speed_rpm", "save_params",
-    "traction_torque_nm", "trolley_axis", "trolley_motor", "with_values",
+    "PIParams", "ParameterError", "PositionLoopParams", "PreviewParams", "RoverParams", "SensorParams",
+    "SupervisorParams", "adhesion_coefficient", "available_torque_nm", "axis_speed_mps", "back_emf_v",
+    "crane_axis", "crane_motor", "derived_quantities", "drive_accel_limit_mps2", "load_params",
+    "max_accel_mps2", "motor_speed_radps", "motor_speed_rpm", "save_params", "traction_torque_nm",
+    "trolley_axis", "trolley_motor", "with_values",
 ]

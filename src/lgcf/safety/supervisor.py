@@ -32,10 +32,11 @@ def clean_frames(z: np.ndarray, gate_m: float, max_rejected: int, fit_frames: in
     """Vision frames of one axis as the held reference should use them: (frames, rejected mask).
 
     A frame is unusable when missing (NaN: a dropout), bit-identical to the previous frame (a frozen camera:
-    real frames always differ by their noise) or farther than ``gate_m`` from the constant-speed prediction
-    fitted to the last ``fit_frames`` accepted frames (an outlier; at most ``max_rejected`` in a row, then the
-    track is re-acquired, starting a new fit). An unusable frame is replaced by that prediction for up to ``coast_frames``
-    frames after the last accepted one (coasting), then left as the last accepted value.
+    real frames always differ by their noise) or farther than ``gate_m`` from the constant-speed
+    prediction fitted to the last ``fit_frames`` accepted frames (an outlier; at most ``max_rejected`` in a
+    row, then the track is re-acquired, starting a new fit). An unusable frame is replaced by that
+    prediction for up to ``coast_frames`` frames after the last accepted one (coasting), then left as the
+    last accepted value.
     """
     raw = np.asarray(z, dtype=float)
     out = raw.copy()

@@ -114,7 +114,7 @@ def test_load_path_dispatch(tmp_path):
     assert load_path(file).name == "mine.CSV"
     assert load_path(str(file)).duration_s == pytest.approx(builtin_path(1, dt_s=0.01).duration_s)
     for bad in ("5", "0", "path.txt", "abc"):
-        with pytest.raises(LgcfError, match=r"must be one of 1, 2, 3, 4 or a .csv file"):
+        with pytest.raises(LgcfError, match=r"must be one of 1, 2, 3, 4, figure8, slalom, estop, accel-step or a .csv file"):
             load_path(bad)
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import LgcfError
 from ..params import FacilityParams
-from .builtin import PLANS, builtin_path
+from .builtin import ALLOWED, PLANS, STRESS_PLANS, builtin_path
 from .core import DesiredPath, warn_if_unfollowable
 
 HEADER = ("t", "x", "y")
@@ -111,10 +111,13 @@ def save_path_csv(path: DesiredPath, file) -> None:
 
 
 def load_path(spec, seed: int = 0, params: FacilityParams | None = None, dt_s: float = 1e-3) -> DesiredPath:
-    """Built-in path for ``spec`` "1".."4" (or 1-4), else the CSV file ``spec`` (CLI ``--path``)."""
+    """Built-in path for ``spec`` "1".."4" (or 1-4) or a stress-path name ("figure8", ...), else the CSV file
+    ``spec`` (CLI ``--path``)."""
     text = str(spec).strip()
     if text in {str(n) for n in PLANS}:
         return builtin_path(int(text), seed, params, dt_s)
+    if not isinstance(spec, os.PathLike) and text.lower() in STRESS_PLANS:
+        return builtin_path(text.lower(), seed, params, dt_s)
     if isinstance(spec, os.PathLike) or text.lower().endswith(".csv"):
         return load_path_csv(text, params, dt_s)
-    raise LgcfError(f"path = {spec!r}: must be one of 1, 2, 3, 4 or a .csv file (columns t, x, y)")
+    raise LgcfError(f"path = {spec!r}: must be one of {ALLOWED} or a .csv file (columns t, x, y)")

@@ -6,28 +6,40 @@ from pathlib import Path
 
 from ..analysis.figures import plot_runs
 from ..position.registry import CONTROLLERS
+from ..safety.faults import load_faults, parse_fault
 from ..sim.api import FIDELITIES, simulate
-from .common import add_config_option, params_from_args, print_json
+from .common import add_config_option, output_dir, params_from_args, print_json
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="simulate the position loop of both axes on a path")
-    p.add_argument("--path", default="1", metavar="{1,2,3,4,FILE.csv}", help="built-in path or CSV (t,x,y)")
+    p.add_argument("--path", default="1", metavar="{1,2,3,4,figure8,slalom,estop,accel-step,FILE.csv}",
+                   help="built-in path or CSV (t,x,y)")
     p.add_argument("--controller", default="pi", choices=list(CONTROLLERS))
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES))
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
     add_config_option(p)
+    p.add_argument("--fault", action="append", default=[], metavar="KIND:KEY=VALUE,...",
+                   help="inject a fault, e.g. vision_dropout:start_s=5,duration_s=1 (repeatable)")
+    p.add_argument("--faults", metavar="FILE.toml", help="faults from a TOML file ([[faults]] tables)")
     p.add_argument("--out", default="out", metavar="DIR", help="output directory (default ./out)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
 
+def faults_from_args(args, params) -> tuple:
+    """The faults named by ``--faults`` and ``--fault``."""
+    faults = load_faults(args.faults, params) if args.faults else ()
+    return (*faults, *(parse_fault(text, params) for text in args.fault))
+
+
 def run(args) -> int:
     params = params_from_args(args)
-    result = simulate(args.path, args.controller, args.fidelity, params, args.seed)
+    faults = faults_from_args(args, params)
+    out = output_dir(args.out)
+    result = simulate(args.path, args.controller, args.fidelity, params, args.seed, faults)
     path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem
     stem = f"simulate_{path_tag}_{args.controller}_{args.fidelity}_seed{args.seed}"
-    out = Path(args.out)
     files = {
         "figure": str(out / f"{stem}.png"),
         "results": str(out / f"{stem}.npz"),
@@ -45,5 +57,7 @@ def run(args) -> int:
               f"peak v {a['peak_speed_mps']:.3f} m/s  violations {sum(a['violations'].values())}")
     print(f"  combined max dP {m['max_error_m']:.4f} m  RMS {m['rms_error_m']:.4f} m  "
           f"eps_h {m['eps_h']:.4f}  eps_v {m['eps_v']:.2e}  violations {m['constraint_violations']}")
+    for e in m["events"]:
+        print(f"  event at {e['t_s']:.3f} s: {e['event']} {e.get('fault', '')}{e.get('reason', '')}")
     print(f"  wrote {files['figure']} and {files['results']}")
     return 0

@@ -273,12 +273,12 @@ class PreviewParams(Params):
     Weights on the position error e (1/m^2), the speed error w (s^2/m^2) and the acceleration correction du
     (s^4/m^2); ``control_horizon`` free moves, the last held to ``prediction_horizon``; ``error_range_m``
     bounds the tracking error the explicit law covers (beyond it the safe law takes over).
-    ``accel_limit_mps2`` is the acceleration the preview MPC plans with: what the drives can deliver
-    (:func:`lgcf.params.derived.drive_accel_limit_mps2`: crane 1.43, trolley 1.32 m/s^2) less a margin for the
-    speed loop, not the paper's 1.558 / 2.608 m/s^2, which the drives cannot reach.
+    The acceleration limit is the axis's ``accel_limit_mps2`` (the paper's 1.558 / 2.608 m/s^2), although the
+    drives deliver only 1.43 / 1.32 m/s^2 (:func:`lgcf.params.derived.drive_accel_limit_mps2`): planning with
+    the drives' limit tracked worse (max dP 0.60 m against 0.18 m on path 2 at drive fidelity, measured),
+    since a saturated speed loop keeps pushing while a plan capped below it gives up acceleration.
     """
 
-    accel_limit_mps2: float = num(1.35, 0, INF, unit="m/s^2", lo_open=True)
     prediction_horizon: int = num(20, 1, 400, integer=True)
     control_horizon: int = num(2, 1, 50, integer=True)
     q_output: float = num(1000.0, 0, INF, lo_open=True)
@@ -311,8 +311,7 @@ def crane_loop() -> AxisLoopParams:
 
 
 def trolley_loop() -> AxisLoopParams:
-    return AxisLoopParams(mpc=MPCParams(prediction_horizon=6), lqi=LQIParams(q=(10000.0, 1e-5, 1.0)),
-                          preview=PreviewParams(accel_limit_mps2=1.25))
+    return AxisLoopParams(mpc=MPCParams(prediction_horizon=6), lqi=LQIParams(q=(10000.0, 1e-5, 1.0)))
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,7 @@ v_r, a_r] (m, m/s, m/s, m/s^2). Cost: sum_{i=1}^{Np} (q_output e_i^2 + q_speed w
 terminal cost from the Riccati equation (Eq. 20) of (A, B, diag(q_output, q_speed), r_input). Decisions:
 ``control_horizon`` moves du_0 .. du_{Nc-1}, each held over a block of 1, 2, 4, ... steps, the last block
 reaching the end of the horizon (:func:`move_blocks`), so a horizon of seconds costs a few variables.
-Constraints: |u_i| = |du_i + a_r| <= a_max (hard; parametric in a_r; a_max is the smaller of the preview's
-``accel_limit_mps2``, what the drives can deliver, and the axis limit) and the axis speed
+Constraints: |u_i| = |du_i + a_r| <= a_max (hard; parametric in a_r) and the axis speed
 |w_i + vr_i| <= v_max and the speed error |w_i| <= ``speed_error_limit_mps`` (both soft, exact penalty as in
 :mod:`lgcf.position.formulation`), imposed at the ends of each move block (v_i is affine in i inside a
 block, so that bounds it everywhere). The speed-error bound is what keeps tracking tight when the
@@ -43,7 +42,7 @@ from .model import incremental_model
 def build_preview_formulation(axis: AxisParams, pv: PreviewParams, Ts: float) -> Formulation:
     """The condensed preview QP (see module docstring) as an mpQP in theta = [e, v_prev, v_r, a_r]."""
     A, B, _ = incremental_model(Ts)
-    a_max, v_max = min(pv.accel_limit_mps2, axis.accel_limit_mps2), axis.speed_limit_mps
+    a_max, v_max = axis.accel_limit_mps2, axis.speed_limit_mps
     Np, Nc, R = pv.prediction_horizon, pv.control_horizon, pv.r_input
     block = move_blocks(Np, Nc)
     Q = np.diag([pv.q_output, pv.q_speed])
@@ -134,10 +133,10 @@ class PreviewMPC(PositionController):
     def __init__(self, axis: AxisParams, Ts: float, formulation: Formulation, explicit: bool,
                  tol: float = DEFAULT_TOL):
         super().__init__(axis, Ts)
-        self.accel_limit_mps2 = float(formulation.problem.theta_max[3])
         self.formulation = formulation
         self.explicit = explicit
         self.tol = tol
+        self.outside_steps = 0
         if explicit:
             self.law = explicit_law(formulation)
             self._args = self.law.kernel_args()
@@ -145,7 +144,8 @@ class PreviewMPC(PositionController):
             self.solver = QPSolver(formulation.problem)
 
     def reset(self) -> None:
-        """Stateless: the move depends only on theta."""
+        """The move depends only on theta; only the count of steps outside the feasible set is kept."""
+        self.outside_steps = 0
 
     def first_move(self, theta: np.ndarray) -> float:
         """du_0 (m/s^2) at theta; LgcfError outside the feasible set."""
@@ -161,9 +161,16 @@ class PreviewMPC(PositionController):
         return float(du)
 
     def step(self, position_m, speed_prev_mps, reference_m, reference_speed_mps=0.0, reference_accel_mps2=0.0):
+        """v(k); outside the feasible set (a tracking error beyond ``error_range_m``) the safe law of the
+        compiled loop: brake towards standstill at the acceleration limit (counted in ``outside_steps``)."""
         theta = preview_theta(position_m, speed_prev_mps, reference_m, reference_speed_mps, reference_accel_mps2,
-                              self.axis.speed_limit_mps, self.accel_limit_mps2)
-        return speed_prev_mps + (theta[3] + self.first_move(theta)) * self.Ts
+                              self.axis.speed_limit_mps, self.axis.accel_limit_mps2)
+        try:
+            return speed_prev_mps + (theta[3] + self.first_move(theta)) * self.Ts
+        except LgcfError:
+            self.outside_steps += 1
+            a = self.axis.accel_limit_mps2
+            return speed_prev_mps - min(max(speed_prev_mps / self.Ts, -a), a) * self.Ts
 
 
 def make_preview_mpc(params: FacilityParams, axis: str, explicit: bool = True) -> PreviewMPC:

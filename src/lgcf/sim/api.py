@@ -13,6 +13,7 @@ from ..errors import LgcfError
 from ..estimation.rover import estimate_vision
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
+from ..position.model import command_travel_m
 from ..position.registry import make_controller
 from ..safety.faults import apply_rover_faults, apply_vision_faults, check_fidelity
 from ..safety.supervisor import clean_frames, held_frames
@@ -71,6 +72,13 @@ def to_signals(t, rover, held, ref, logs) -> dict:
     return sig
 
 
+def start_positions(rover_start, params: FacilityParams) -> np.ndarray:
+    """Initial axis positions (m): under the rover's start, inside the travel the command may use (a path
+    starting on the field edge, like paths 1, 2 and 4, starts its axis one travel margin inside)."""
+    limits = np.array([command_travel_m(params.axis(name)) for name in AXES])
+    return np.clip(rover_start, -limits, limits)
+
+
 def check_run_args(fidelity: str, seed) -> None:
     """Refuse an unknown fidelity or a seed that is not an integer >= 0."""
     if fidelity not in FIDELITIES:
@@ -97,7 +105,7 @@ def simulate(
     desired = apply_rover_faults(desired, faults)
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
     t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults)
-    x0 = rover[0]
+    x0 = start_positions(rover[0], params)
     if fidelity == "kinematic":
         logs = run_kinematic(params, controllers, ref, x0, seed)
     else:

@@ -189,8 +189,8 @@ def _compiled_form(controller):
     explicit_kind = (KIND_EMPC if isinstance(controller, ExplicitMPC)
                      else KIND_PREVIEW if isinstance(controller, PreviewMPC) and controller.explicit else None)
     if explicit_kind is not None:
-        a_max = controller.accel_limit_mps2 if explicit_kind == KIND_PREVIEW else controller.axis.accel_limit_mps2
-        cp = np.array([controller.Ts, a_max, controller.tol, controller.axis.speed_limit_mps])
+        cp = np.array([controller.Ts, controller.axis.accel_limit_mps2, controller.tol,
+                       controller.axis.speed_limit_mps])
         return explicit_kind, cp, np.array([-1.0, 0.0]), controller.law.kernel_args()
     kind = KINDS.get(getattr(controller, "kind", None))
     return None if kind is None else (kind, controller.cp, controller.cs, None)

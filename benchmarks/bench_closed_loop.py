@@ -1,0 +1,75 @@
+"""Benchmark: full-fidelity closed loop (both axes, six motors, 10 kHz drives, 200 Hz position loop) with
+the explicit law evaluated inside the compiled engine, in simulated seconds per wall second on one core.
+
+Baseline measured in the same run: the same loop driven from Python, one position step at a time (the
+controller called from Python every 5 ms around compiled blocks of 50 drive ticks), with the same
+explicit law; and the online MPC (daqp) in that Python driver. The ratio compiled / baseline is printed.
+
+Run: python benchmarks/bench_closed_loop.py [--path 3] [--repeats 3]
+"""
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+from lgcf.params import AXES, FacilityParams  # noqa: E402
+from lgcf.paths import load_path  # noqa: E402
+from lgcf.position.registry import make_controller  # noqa: E402
+from lgcf.sim.api import reference, start_positions  # noqa: E402
+from lgcf.sim.closed_loop import run_closed_loop  # noqa: E402
+
+
+class PythonDriven:
+    """Hides a controller's compiled form so that the Python driver runs it."""
+
+    def __init__(self, inner):
+        self.inner, self.preview = inner, inner.preview
+
+    def reset(self):
+        self.inner.reset()
+
+    def step(self, *args):
+        return self.inner.step(*args)
+
+
+def timed(params, controllers, ref, x0, repeats):
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run_closed_loop(params, controllers, ref, x0, seed=0)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--path", default="3")
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    params = FacilityParams()
+    desired = load_path(args.path, seed=0, params=params)
+    cases = {}
+    for name in ("empc", "empc-preview"):
+        ctrl = {a: make_controller(name, params, a) for a in AXES}
+        _, rover, _, ref, _ = reference(desired, params, 0, ctrl["crane"].preview)
+        x0 = start_positions(rover[0], params)
+        run_closed_loop(params, ctrl, ref[:400], x0, seed=0)  # compile (or load the numba cache)
+        cases[f"{name}, compiled engine"] = timed(params, ctrl, ref, x0, args.repeats)
+        wrapped = {a: PythonDriven(c) for a, c in ctrl.items()}
+        cases[f"{name}, Python driver (baseline)"] = timed(params, wrapped, ref, x0, 1)
+    ctrl = {a: make_controller("mpc", params, a) for a in AXES}
+    _, rover, _, ref, _ = reference(desired, params, 0)
+    cases["online MPC (daqp), Python driver"] = timed(params, ctrl, ref, start_positions(rover[0], params), 1)
+    sim_s = desired.duration_s
+    print(f"path {args.path}: {sim_s:.2f} s simulated, both axes, 6 motors, 10 kHz, average PWM, one thread")
+    for label, wall in cases.items():
+        print(f"  {label:45s} {wall:7.3f} s wall  {sim_s / wall:7.1f}x real time")
+    for name in ("empc", "empc-preview"):
+        ratio = cases[f"{name}, Python driver (baseline)"] / cases[f"{name}, compiled engine"]
+        print(f"  ratio compiled / Python driver ({name}): {ratio:.1f}x")
+
+
+if __name__ == "__main__":
+    main()

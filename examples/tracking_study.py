@@ -1,0 +1,69 @@
+"""Issue 6 study: the paper's explicit MPC against the preview MPC on the rover estimator, at drive fidelity.
+
+For each path and seed: max and RMS dP of both controllers, the estimation floor (max error of the estimator's
+own rover position at the control instants) and the preview's max dP over that floor; then the error budget
+of the preview controller, switching off in turn the vision noise, the vision delay, the drive (kinematic
+fidelity: ideal speed loop) and the constraints (limits raised tenfold).
+
+Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigma 0.01] [--workers W]
+"""
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from lgcf.params import FacilityParams, with_values
+from lgcf.sim.api import simulate
+
+BUDGET = {
+    "as is": ({}, "drive"),
+    "no vision noise": ({"sensors.vision_noise_m": 0.0}, "drive"),
+    "no vision delay": ({"sensors.vision_delay_samples": 0}, "drive"),
+    "no drive lag (kinematic)": ({}, "kinematic"),
+    "no saturation (limits x10)": ({f"{a}.{k}": v for a, lim in (("crane", (15.58, 50.0)), ("trolley", (26.08, 35.0)))
+                                    for k, v in zip(("accel_limit_mps2", "speed_limit_mps"), lim, strict=True)},
+                                   "drive"),
+}
+
+
+def run(job):
+    path, controller, fidelity, overrides, seed = job
+    r = simulate(path, controller, fidelity, with_values(FacilityParams(), overrides), seed)
+    s = r.signals
+    floor = np.max(np.hypot(s["reference_x_m"] - s["rover_x_m"], s["reference_y_m"] - s["rover_y_m"]))
+    return r.metrics["max_error_m"], r.metrics["rms_error_m"], float(floor), r.metrics["constraint_violations"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--paths", nargs="+", default=["1", "2", "3", "4"])
+    ap.add_argument("--sigma", type=float, default=0.01, help="vision noise sigma (m)")
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--no-budget", action="store_true")
+    args = ap.parse_args()
+    noise = {"sensors.vision_noise_m": args.sigma}
+    seeds = range(args.seeds)
+    with ProcessPoolExecutor(args.workers) as pool:
+        print(f"sigma = {args.sigma} m, drive fidelity, seeds 0..{args.seeds - 1} (worst over seeds)")
+        print(f"{'path':>10} | {'empc max':>8} {'rms':>7} | {'preview max':>11} {'rms':>7} {'floor':>7} "
+              f"{'ratio':>6} {'viol':>4}")
+        for path in args.paths:
+            base = list(pool.map(run, [(path, "empc", "drive", noise, s) for s in seeds]))
+            prev = list(pool.map(run, [(path, "empc-preview", "drive", noise, s) for s in seeds]))
+            floor = max(p[2] for p in prev)
+            worst = max(p[0] for p in prev)
+            print(f"{path:>10} | {max(b[0] for b in base):8.4f} {max(b[1] for b in base):7.4f} | {worst:11.4f} "
+                  f"{max(p[1] for p in prev):7.4f} {floor:7.4f} {worst / floor:6.2f} {sum(p[3] for p in prev):4d}")
+        if args.no_budget:
+            return
+        print("\nerror budget of the preview MPC: max / RMS dP, worst over paths and seeds")
+        for label, (overrides, fidelity) in BUDGET.items():
+            jobs = [(p, "empc-preview", fidelity, {**noise, **overrides}, s) for p in args.paths for s in seeds]
+            res = list(pool.map(run, jobs))
+            print(f"{label:>28}: {max(r[0] for r in res):.4f} / {max(r[1] for r in res):.4f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -13,6 +13,7 @@ from ..fileio import atomic_write_text
 PAPER_MAX_ERROR_M = 0.2
 PAPER_EPS_H = 0.125
 PAPER_EPS_V = 0.00045
+PREVIEW_TARGET_M = 0.10
 
 COLUMNS = (
     ("path", "path", "{}"), ("controller", "controller", "{}"),
@@ -65,6 +66,10 @@ def claims(rows: list[dict], controllers) -> list[dict]:
         out.append({"claim": f"path {p}: max dP " + " < ".join(order), "paper": "ranking",
                     "measured": dict(zip(order, errs, strict=True)),
                     "holds": all(a < b for a, b in zip(errs, errs[1:], strict=False))})
+    if "empc-preview" in controllers:
+        worst = max(by[(p, "empc-preview")]["max_error_m"] for p in paths)
+        out.append({"claim": f"beyond the paper: empc-preview max dP <= {PREVIEW_TARGET_M} m on every path (issue 6)",
+                    "paper": "-", "measured": worst, "holds": worst <= PREVIEW_TARGET_M})
     no_viol = sum(r["constraint_violations"] for r in rows)
     out.append({"claim": "no constraint of Eq. 7, 17-18 or the field violated", "paper": 0,
                 "measured": no_viol, "holds": no_viol == 0})
@@ -90,11 +95,20 @@ def _sections(rows, checks, meta, notes=()):
     table_rows = [[_fmt(r.get(k), spec) for k, _, spec in COLUMNS] for r in rows]
     law_rows = [[axis, str(v["n_regions"]), str(v["paper_n_regions"]), str(v["tree_depth"]),
                  _fmt(v["build_s"], "{:.2f}")] for axis, v in meta.get("explicit_laws", {}).items()]
+    study = meta.get("fault_study", {})
+    fault_rows = [[r["fault"], r["outcome"], f"{r['max_error_m']:.3f}", _fmt(r.get("trip_t_s"), "{:.3f}"),
+                   _fmt(r.get("stop_duration_s"), "{:.3f}"), str(r["vision_frames_rejected"]),
+                   "YES" if r["field_crossed"] else "no"] for r in study.get("rows", [])]
     tables = [("The paper's claims, as measured", ["claim", "paper", "measured", "holds"], claim_rows),
               ("Explicit laws (see docs/empc.md for the formulation choices behind the counts)",
                ["axis", "critical regions", "paper", "tree depth", "build (s)"], law_rows),
               ("Why, where a claim fails (measured)", ["note"], [[n] for n in notes]),
               ("Results table", [h for _, h, _ in COLUMNS], table_rows)]
+    if fault_rows:
+        tables.append((f"Faults: {study['controller']} on path {study['path']}, each fault injected at 6 s "
+                       "(supervisor outcome; max dP while tracking)",
+                       ["fault", "outcome", "max dP (m)", "trip at (s)", "stop took (s)", "frames rejected",
+                        "field crossed"], fault_rows))
     return title, intro, tables
 
 

@@ -1,4 +1,5 @@
-"""One-command reproduction of the paper's Section 5: paths 1-4 x {PI, LQI, explicit MPC}.
+"""One-command reproduction of the paper's Section 5: paths 1-4 x {PI, LQI, explicit MPC}, with lgcf's
+preview MPC on the rover estimator (beyond the paper) beside them.
 
 :func:`reproduce` runs every (path, controller) pair (in parallel on the local cores), writes the paper's
 figures (Fig. 4-7 paths, Fig. 9-12 comparisons), the results table ``results.json`` and a report
@@ -24,12 +25,13 @@ from ..params import FacilityParams
 from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
+from ..safety.study import fault_table
 from ..sim.api import check_run_args, simulate
 from .figures import plot_runs
 from .report import claims, results_table, write_report
 
 PATHS = (1, 2, 3, 4)
-CONTROLLERS = ("pi", "lqi", "empc")
+CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
 RESULTS_FORMAT_VERSION = 1
 
 
@@ -65,7 +67,12 @@ def reproduce(
     for c in controllers:
         make_controller(c, params, "crane")  # refuses an unknown name before anything is written
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise LgcfError(f"out_dir {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise LgcfError(f"out_dir {out}: cannot create the folder ({exc.strerror})") from None
     jobs = [(p, c, fidelity, params, seed) for p in PATHS for c in controllers]
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     runs: dict = {}
@@ -85,11 +92,15 @@ def reproduce(
         laws = explicit_law_summary(params)
         files["fig8"] = str(plot_regions(params, out / "fig8_trolley_regions.png"))
         files["fig8_zoom"] = str(plot_regions(params, out / "fig8_trolley_regions_zoom.png", window_m=0.05))
+    faults = []
+    if fidelity == "drive":  # drive faults exist only at drive fidelity
+        faults = fault_table(controllers[-1], 3, seed, params)
     rows = results_table(runs)
     checks = claims(rows, controllers)
     notes = explanations(runs, params, controllers)
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
-            "seed": seed, "controllers": list(controllers), "explicit_laws": laws, "params": params.to_dict()}
+            "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
+            "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "params": params.to_dict()}
     files.update(write_report(out, rows, checks, meta, files, notes))
     return Reproduction(rows, checks, files)
 

@@ -38,13 +38,13 @@ def clean_frames(z: np.ndarray, gate_m: float, max_rejected: int, fit_frames: in
     prediction for up to ``coast_frames`` frames after the last accepted one (coasting), then left as the
     last accepted value.
     """
-    raw = np.asarray(z, dtype=float)
+    raw = drop_frozen(z)
     out = raw.copy()
     rejected = np.zeros(len(raw), dtype=bool)
     accepted: list[int] = []
     run = 0
     for j, value in enumerate(raw):
-        missing = not np.isfinite(value) or (j > 0 and value == raw[j - 1])
+        missing = not np.isfinite(value)
         predicted = cv_prediction(raw, accepted[-fit_frames:], j)
         outlier = (not missing and predicted is not None and run < max_rejected
                    and abs(value - predicted) > gate_m)
@@ -62,6 +62,15 @@ def clean_frames(z: np.ndarray, gate_m: float, max_rejected: int, fit_frames: in
         accepted.append(j)
         run = 0
     return out, rejected
+
+
+def drop_frozen(z: np.ndarray) -> np.ndarray:
+    """Frames with every frame bit-identical to its predecessor (a frozen camera) set to NaN (missing)."""
+    z = np.array(z, dtype=float)
+    frozen = np.zeros(len(z), dtype=bool)
+    frozen[1:] = z[1:] == z[:-1]
+    z[frozen] = np.nan
+    return z
 
 
 def cv_prediction(z: np.ndarray, frames: list, j: int):

@@ -16,7 +16,7 @@ from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
 from ..position.registry import make_controller
 from ..safety.faults import apply_rover_faults, apply_vision_faults, check_fidelity
-from ..safety.supervisor import clean_frames, held_frames
+from ..safety.supervisor import clean_frames, drop_frozen, held_frames
 from ..sensors.vision import measure
 from .closed_loop import run_closed_loop
 from .kinematic import run_kinematic
@@ -51,8 +51,8 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     if not preview:
         ref[:, :, 0] = held
         return t, rover, held, ref, gated
-    estimate = estimate_vision(t, dataclasses.replace(vision, x_m=frames[0], y_m=frames[1]), tuple(rover[0]),
-                               params)
+    unfrozen = dataclasses.replace(vision, x_m=drop_frozen(frames[0]), y_m=drop_frozen(frames[1]))
+    estimate = estimate_vision(t, unfrozen, tuple(rover[0]), params)
     return t, rover, held, estimate.state, int(estimate.rejected.sum())
 
 

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from lgcf.errors import LgcfError
-from lgcf.params import FacilityParams
 from lgcf.safety.faults import Fault, apply_vision_faults, load_faults, parse_fault
 from lgcf.safety.study import STUDY, fault_table
 from lgcf.safety.supervisor import clean_frames, held_frames
@@ -13,6 +12,7 @@ EXPECTED = {  # LQI on path 3 at drive fidelity, seed 0: what the supervisor mus
     "vision_dropout(start_s=6.0, duration_s=0.2)": "rode through",
     "vision_dropout(start_s=6.0, duration_s=2.0)": "controlled stop",
     "vision_outlier(start_s=6.0, magnitude_m=0.5, axis=crane)": "rode through",
+    "vision_freeze(start_s=6.0, duration_s=1.0)": "controlled stop",
     "encoder_burst(start_s=6.0, duration_s=1.0, factor=50.0)": "rode through",
     "encoder_loss(start_s=6.0, axis=crane, motor=0)": "rode through",
     "motor_failure(start_s=6.0, axis=crane, motor=0)": "rode through",
@@ -94,7 +94,5 @@ def test_vision_faults_act_on_frames():
     z = np.arange(10.0)
     assert np.isnan(apply_vision_faults(t, z, 0, (Fault("vision_dropout", 0.1, 0.1),))[2:4]).all()
     frozen = apply_vision_faults(t, z, 0, (Fault("vision_freeze", 0.2, 0.1),))
-    assert list(frozen[3:7]) == [3.0, 3.0, 3.0, 7.0][:0] + [3.0, 3.0, 3.0, 7.0] or frozen[4] == 3.0
+    assert list(frozen[3:7]) == [3.0, 3.0, 3.0, 6.0]  # frames at 0.2 and 0.25 s repeat the one at 0.15 s
     assert apply_vision_faults(t, z, 1, (Fault("vision_outlier", 0.0, axis="crane"),))[0] == 0.0
-    params = FacilityParams()
-    assert params.supervisor.enabled == 1

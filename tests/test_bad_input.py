@@ -3,6 +3,9 @@
 Each case must end with exit status 2, exactly one line on stderr starting ``lgcf: error:``, no traceback, and
 nothing written into the output folder. Cases run in-process through :func:`lgcf.cli.main` (argparse errors
 arrive as SystemExit); two also run through the console script.
+
+An output file in a folder that does not exist yet is not bad input: the folder is created, as everywhere in
+lgcf (:func:`lgcf.fileio.atomic_write`); a file standing where that folder should be is refused before any work.
 """
 
 import json
@@ -13,29 +16,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import lgcf.cli.empc
+import lgcf.cli.mpqp
+from lgcf.analysis.reproduce import reproduce
 from lgcf.cli import build_parser, main
 from lgcf.errors import LgcfError
+from lgcf.mpqp.cexport import export_c
 from lgcf.mpqp.law import ExplicitLaw
 from lgcf.sim.results import SimulationResult, load_result
 
 GARBAGE = bytes(range(256)) * 4
-
-
-def leak(reason: str):
-    """A known leak in another module (reported to the lead): strict, so the fix turns it into a failure
-    that asks for the marker to be removed."""
-    return pytest.mark.xfail(strict=True, reason=reason)
-
-
-NOT_UTF8 = leak("UnicodeDecodeError of a non-UTF-8 file is not turned into an LgcfError")
-OUT_IS_FILE = leak("--out naming an existing file: FileExistsError from mkdir, not an LgcfError")
-OUT_DIR_MISSING = leak("output file in a missing folder: FileNotFoundError from mkstemp, not an LgcfError")
-
-
-def cases(table: dict, leaks: dict | None = None):
-    """Sorted parameter ids of ``table``, the known leaks marked."""
-    leaks = leaks or {}
-    return [pytest.param(k, marks=leaks[k], id=k) if k in leaks else k for k in sorted(table)]
 
 
 # Bad parameter files (--config) ---------------------------------------------------------------------------
@@ -73,7 +63,7 @@ PATH_CSVS = {
     "header_only": ("t,x,y\n", "need at least"),
     "text_value": ("t,x,y\n0,0,0\n1,a,0\n2,0,0\n", "must be numbers"),
     "columns": ("t,x,y\n0,0,0\n1,0\n2,0,0\n", "columns"),
-    "binary": (GARBAGE, ""),
+    "binary": (GARBAGE, "not a UTF-8 text file"),
 }
 
 # Bad speed profiles (drive --speed-profile) ---------------------------------------------------------------
@@ -84,7 +74,7 @@ PROFILE_CSVS = {
     "missing_header": ("0,0\n1,1\n", "header"),
     "empty": ("", "header"),
     "no_rows": ("t_s,speed_mps\n", "no data rows"),
-    "binary": (GARBAGE, ""),
+    "binary": (GARBAGE, "not a UTF-8 text file"),
 }
 
 # Bad mpQP problem files (mpqp solve) ----------------------------------------------------------------------
@@ -92,7 +82,7 @@ QP = {"H": [[1.0]], "F": [[0.0]], "A": [[1.0], [-1.0]], "b": [1.0, 1.0], "S": [[
       "theta_min": [-1.0], "theta_max": [1.0]}
 MPQP_FILES = {
     "malformed": ('{"H": [[1.0]], ', "not valid JSON"),
-    "binary": (GARBAGE, ""),
+    "binary": (GARBAGE, "not a UTF-8 text file"),
     "not_object": ("[1, 2, 3]", "must be a JSON object"),
     "missing_key": (json.dumps({k: v for k, v in QP.items() if k != "S"}), "S: missing key"),
     "ragged": (json.dumps({**QP, "A": [[1.0], [-1.0, 2.0]]}), "entries must be numbers"),
@@ -108,7 +98,7 @@ EVAL_CSVS = {
     "text": ("X_u,v_prev,X_ref\n0,0,0\n1,a,0\n", "entries must be numbers"),
     "columns": ("0,0\n", "3 finite numbers"),
     "nan": ("0,nan,0\n", "3 finite numbers"),
-    "binary": (GARBAGE, ""),
+    "binary": (GARBAGE, "not a UTF-8 text file"),
 }
 
 
@@ -176,16 +166,16 @@ def test_config_that_is_missing(tmp_path, capsys, command):
     check([*argv, "--config", tmp_path / "missing.toml"], capsys, out, "missing.toml")
 
 
-@leak("lgcf.params.io.load_params: IsADirectoryError of a folder passed as --config is not an LgcfError")
-@pytest.mark.parametrize("command", ["info", "simulate"])
+@pytest.mark.parametrize("command", sorted(CONFIG_COMMANDS))
 def test_config_that_is_a_folder(tmp_path, capsys, command):
     out = tmp_path / "out"
     argv = [a.format(out=out) for a in CONFIG_COMMANDS[command]]
     (tmp_path / "folder.toml").mkdir()
-    check([*argv, "--config", tmp_path / "folder.toml"], capsys, out, "folder.toml")
+    check([*argv, "--config", tmp_path / "folder.toml"], capsys, out, "folder.toml: cannot read (Is a directory)")
+    assert not out.exists()
 
 
-@pytest.mark.parametrize("case", cases(PATH_CSVS, {"binary": NOT_UTF8}))
+@pytest.mark.parametrize("case", sorted(PATH_CSVS))
 def test_bad_path_csv(tmp_path, capsys, case):
     content, fragment = PATH_CSVS[case]
     f = write(tmp_path, "path.csv", content)
@@ -201,7 +191,7 @@ def test_path_csv_that_is_a_folder_or_missing(tmp_path, capsys):
     check(["simulate", "--path", tmp_path / "none.csv", "--out", out], capsys, out, "none.csv")
 
 
-@pytest.mark.parametrize("case", cases(PROFILE_CSVS, {"binary": NOT_UTF8}))
+@pytest.mark.parametrize("case", sorted(PROFILE_CSVS))
 def test_bad_speed_profile_csv(tmp_path, capsys, case):
     content, fragment = PROFILE_CSVS[case]
     f = write(tmp_path, "profile.csv", content)
@@ -209,7 +199,7 @@ def test_bad_speed_profile_csv(tmp_path, capsys, case):
     check(["drive", "--speed-profile", f, "--duration", "0.01", "--out", out], capsys, out, fragment)
 
 
-@pytest.mark.parametrize("case", cases(MPQP_FILES, {"binary": NOT_UTF8}))
+@pytest.mark.parametrize("case", sorted(MPQP_FILES))
 def test_bad_mpqp_file(tmp_path, capsys, case):
     content, fragment = MPQP_FILES[case]
     f = write(tmp_path, "qp.json", content)
@@ -222,7 +212,7 @@ def test_mpqp_file_missing(tmp_path, capsys):
     check(["mpqp", "solve", tmp_path / "none.json"], capsys, tmp_path, "none.json")
 
 
-@pytest.mark.parametrize("case", cases(EVAL_CSVS, {"binary": NOT_UTF8}))
+@pytest.mark.parametrize("case", sorted(EVAL_CSVS))
 def test_bad_empc_eval_input(tmp_path, capsys, case):
     content, fragment = EVAL_CSVS[case]
     f = write(tmp_path, "p.csv", content)
@@ -294,13 +284,31 @@ OUT_IS_A_FILE = {
 }
 
 
-@pytest.mark.parametrize("case", cases(OUT_IS_A_FILE, {k: OUT_IS_FILE for k in OUT_IS_A_FILE if k != "sweep"}))
+@pytest.mark.parametrize("case", sorted(OUT_IS_A_FILE))
 def test_output_folder_that_is_a_file(tmp_path, capsys, case):
     """--out naming an existing file: a one-line error, the file untouched."""
     f = write(tmp_path, "taken", "keep me")
     scenario = write(tmp_path, "s.toml", "path = 3\nruns = 2\n")
     check([a.format(f=f, scenario=scenario) for a in OUT_IS_A_FILE[case]], capsys, tmp_path, "taken")
     assert f.read_text() == "keep me"
+
+
+@pytest.mark.parametrize("case", sorted(set(OUT_IS_A_FILE) - {"sweep"}))
+def test_output_folder_below_a_file(tmp_path, capsys, case):
+    """--out taken/sub, taken a file: refused before any work, naming the file."""
+    f = write(tmp_path, "taken", "keep me")
+    argv = [a.format(f=f / "sub") for a in OUT_IS_A_FILE[case]]
+    check(argv, capsys, tmp_path, f"{f} exists and is not a folder")
+    assert f.read_text() == "keep me"
+
+
+def test_python_api_refuses_an_output_folder_that_is_a_file(tmp_path):
+    f = write(tmp_path, "taken", "keep me")
+    with pytest.raises(LgcfError, match="taken: exists and is not a folder"):
+        reproduce(f, controllers=("pi",), workers=1, progress=False)
+    with pytest.raises(LgcfError, match="taken: exists and is not a folder"):
+        export_c(None, f, "x")  # refused before the law is looked at
+    assert files_in(tmp_path) == ["taken"] and f.read_text() == "keep me"
 
 
 OUT_IN_MISSING_FOLDER = {
@@ -311,15 +319,52 @@ OUT_IN_MISSING_FOLDER = {
 }
 
 
-@pytest.mark.parametrize("case", cases(OUT_IN_MISSING_FOLDER, {k: OUT_DIR_MISSING for k in OUT_IN_MISSING_FOLDER}))
+@pytest.mark.parametrize("case", sorted(OUT_IN_MISSING_FOLDER))
 def test_output_file_in_a_missing_folder(tmp_path, capsys, case):
+    """Not bad input: the folder is created (as by every lgcf writer), the file written whole, no temp left."""
+    p = write(tmp_path, "p.csv", "0,0,0\n")
+    qp = write(tmp_path, "qp.json", json.dumps(QP))
+    argv = [a.format(p=p, qp=qp, no=tmp_path / "no" / "deeper") for a in OUT_IN_MISSING_FOLDER[case]]
+    assert main([str(a) for a in argv]) == 0
+    assert capsys.readouterr().err == ""
+    written = Path(argv[-1])
+    assert files_in(tmp_path / "no") == ["deeper", f"deeper/{written.name}"] and written.stat().st_size > 0
+
+
+@pytest.mark.parametrize("case", sorted(OUT_IN_MISSING_FOLDER))
+def test_output_file_below_a_file(tmp_path, capsys, monkeypatch, case):
+    """A file where the output's folder should be: one line naming it, before any work (no mpQP solve)."""
+    monkeypatch.setattr(lgcf.cli.mpqp, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
+    p = write(tmp_path, "p.csv", "0,0,0\n")
+    qp = write(tmp_path, "qp.json", json.dumps(QP))
+    f = write(tmp_path, "taken", "keep me")
+    argv = [a.format(p=p, qp=qp, no=f) for a in OUT_IN_MISSING_FOLDER[case]]
+    check(argv, capsys, tmp_path, f"{f} exists and is not a folder")
+    assert f.read_text() == "keep me"
+
+
+@pytest.mark.parametrize("case", sorted(OUT_IN_MISSING_FOLDER))
+def test_output_file_that_is_a_folder(tmp_path, capsys, monkeypatch, case):
+    monkeypatch.setattr(lgcf.cli.mpqp, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
     p = write(tmp_path, "p.csv", "0,0,0\n")
     qp = write(tmp_path, "qp.json", json.dumps(QP))
     argv = [a.format(p=p, qp=qp, no=tmp_path / "no") for a in OUT_IN_MISSING_FOLDER[case]]
-    check(argv, capsys, tmp_path, "no")
+    Path(argv[-1]).mkdir(parents=True)
+    check(argv, capsys, tmp_path, "is a folder, must name a file")
 
 
-@NOT_UTF8
+def test_unexpected_os_error_is_one_line(tmp_path, capsys, monkeypatch):
+    """main's last line of defence: an OSError from writing (here a full disk) is one line, status 2."""
+
+    def full(path, text):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(lgcf.cli.empc, "atomic_write_text", full)
+    p = write(tmp_path, "p.csv", "0,0,0\n")
+    check(["empc", "eval", "--axis", "crane", "--input", p, "--output", tmp_path / "out" / "u.csv"], capsys,
+          tmp_path, "u.csv: No space left on device")
+
+
 def test_sweep_with_a_binary_path_file(tmp_path, capsys):
     write(tmp_path, "g.csv", GARBAGE)
     scenario = write(tmp_path, "s.toml", 'path = "g.csv"\nruns = 2\n')
@@ -337,7 +382,7 @@ def _result(tmp_path) -> Path:
 DAMAGES = {k: k for k in ("truncated", "garbage", "empty", "wrong_version", "no_meta", "folder")}
 
 
-@pytest.mark.parametrize("damage", cases(DAMAGES, {"empty": leak("load_result: EOFError of an empty file")}))
+@pytest.mark.parametrize("damage", sorted(DAMAGES))
 def test_bad_result_files(tmp_path, damage):
     good = _result(tmp_path)
     bad = tmp_path / "bad.npz"
@@ -363,11 +408,13 @@ def test_bad_result_files(tmp_path, damage):
     assert load_result(good).metrics == {"max_error_m": 0.1}
 
 
-@pytest.mark.parametrize("damage", ["garbage", "wrong_version", "results_file"])
+@pytest.mark.parametrize("damage", ["garbage", "empty", "wrong_version", "results_file"])
 def test_bad_explicit_law_files(tmp_path, damage):
     bad = tmp_path / "law.npz"
     if damage == "garbage":
         bad.write_bytes(GARBAGE)
+    elif damage == "empty":
+        bad.write_bytes(b"")
     elif damage == "wrong_version":
         with open(bad, "wb") as fh:
             np.savez(fh, meta=np.array(json.dumps({"file_version": 99})))

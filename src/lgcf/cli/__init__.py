@@ -2,6 +2,8 @@
 
 Every command's handler is ``func(args) -> int``. An :class:`~lgcf.errors.LgcfError` (bad parameters,
 files or arguments) is printed as one line ``lgcf: error: ...`` and exits with status 2, never a traceback.
+An unexpected :class:`OSError` (a disk full, a folder without write permission) gets the same treatment,
+``lgcf: error: <file>: <reason>``, as a last line of defence.
 """
 
 from __future__ import annotations
@@ -43,6 +45,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except BrokenPipeError:
         return 0
+    except OSError as exc:
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        text = f"{exc.filename}: {reason}" if exc.filename is not None else reason
+        print(f"lgcf: error: {text}".replace("\n", " "), file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("lgcf: interrupted", file=sys.stderr)
         return 130

@@ -1,11 +1,14 @@
-"""Helpers shared by CLI commands: loading a config, printing JSON."""
+"""Helpers shared by CLI commands: loading a config, checking output locations, printing JSON."""
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import sys
+from pathlib import Path
 
+from ..errors import LgcfError
 from ..params import FacilityParams, load_params
 
 
@@ -16,6 +19,38 @@ def add_config_option(parser) -> None:
 def params_from_args(args) -> FacilityParams:
     """The parameters named by ``--config``, else the paper's defaults."""
     return load_params(args.config) if getattr(args, "config", None) else FacilityParams()
+
+
+def _check_parents(path: Path, option: str) -> None:
+    """The nearest existing ancestor of ``path`` must be a folder (the rest can be created)."""
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise LgcfError(f"{option} {path}: {parent} exists and is not a folder")
+            return
+
+
+def output_dir(path: str | os.PathLike, option: str = "--out") -> Path:
+    """``path`` as an output folder, checked before any work: an existing file (or a file where a parent
+    folder should be) is refused with a one-line LgcfError naming ``option``. Nothing is created here: the
+    folder appears with the first file written into it (:func:`lgcf.fileio.atomic_write` creates it), so a
+    command that fails on bad input leaves no empty folder behind."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise LgcfError(f"{option} {path}: exists and is not a folder")
+    _check_parents(path, option)
+    return path
+
+
+def output_file(path: str | os.PathLike, option: str = "--out") -> Path:
+    """``path`` as an output file, checked before any work: an existing folder, or a file where a parent
+    folder should be, is refused with a one-line LgcfError naming ``option``. Missing parent folders are
+    created when the file is written (:func:`lgcf.fileio.atomic_write`)."""
+    path = Path(path)
+    if path.is_dir():
+        raise LgcfError(f"{option} {path}: is a folder, must name a file")
+    _check_parents(path, option)
+    return path
 
 
 def _clean(obj):

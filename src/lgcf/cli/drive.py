@@ -19,7 +19,7 @@ from ..fileio import atomic_write, atomic_write_text
 from ..params.schema import AXES, with_values
 from ..sim import drive_kernel as dk
 from ..sim.drive_run import PROFILES, DriveRun, profile_command, run_drive
-from .common import add_config_option, params_from_args, print_json
+from .common import add_config_option, output_dir, params_from_args, print_json
 
 RPM_PER_RADPS = 60 / (2 * math.pi)
 
@@ -55,6 +55,7 @@ def _check_args(args) -> None:
 def run(args) -> int:
     _check_args(args)
     params = params_from_args(args)
+    out = output_dir(args.out) if args.out else None
     if args.no_field_weakening:
         params = with_values(params, {"drive.field_weakening": 0})
     cmd = profile_command(params, args.axis, args.speed_profile, args.duration, args.speed)
@@ -65,8 +66,8 @@ def run(args) -> int:
     summary["field_weakening"] = bool(params.drive.field_weakening)
     summary["load_torque_nm"] = args.load_torque
     summary["speed_profile"] = args.speed_profile
-    if args.out:
-        summary["files"] = [str(p) for p in write_outputs(Path(args.out), result, summary)]
+    if out is not None:
+        summary["files"] = [str(p) for p in write_outputs(out, result, summary)]
     if args.json:
         print_json(summary)
     else:

@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import tempfile
 
 import numpy as np
 
 from ..errors import LgcfError
+from ..fileio import atomic_write_text
 from ..params import AXES
 from ..position.empc import build_law, cache_dir, explicit_law, verify_law
 from ..position.formulation import axis_formulation
-from .common import add_config_option, params_from_args, print_json
+from .common import add_config_option, output_dir, output_file, params_from_args, print_json
 
 
 def _int_at_least(lo: int):
@@ -87,7 +86,7 @@ def run_build(args) -> int:
 def _read_rows(path) -> np.ndarray:
     rows = []
     try:
-        with open(path) as fh:
+        with open(path, encoding="utf-8") as fh:
             for lineno, line in enumerate(fh, 1):
                 text = line.strip()
                 if not text or text.startswith("#"):
@@ -104,11 +103,14 @@ def _read_rows(path) -> np.ndarray:
                 rows.append(values)
     except OSError as exc:
         raise LgcfError(f"--input {path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise LgcfError(f"--input {path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     return np.array(rows, dtype=float).reshape(-1, 3)
 
 
 def run_eval(args) -> int:
     formulation = _formulation(args)
+    output = output_file(args.output, "--output")
     thetas = _read_rows(args.input)
     if args.online:
         from ..mpqp.problem import QPSolver
@@ -118,12 +120,8 @@ def run_eval(args) -> int:
         u = np.array([np.nan if s is None else s[0][0] for s in sols])
     else:
         u, _ = explicit_law(formulation).evaluate_many(thetas)
-    folder = os.path.dirname(os.path.abspath(args.output))
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".csv.tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write("u0_mps2\n")
-        fh.writelines("nan\n" if np.isnan(x) else f"{x:.17g}\n" for x in u)
-    os.replace(tmp, args.output)
+    lines = ["u0_mps2\n", *("nan\n" if np.isnan(x) else f"{x:.17g}\n" for x in u)]
+    atomic_write_text(output, "".join(lines))
     return 0
 
 
@@ -140,7 +138,7 @@ def run_verify(args) -> int:
 
 def run_export_qp(args) -> int:
     formulation = _formulation(args)
-    formulation.problem.save(args.out, {k: v for k, v in formulation.export_dict().items()
+    formulation.problem.save(output_file(args.out), {k: v for k, v in formulation.export_dict().items()
                                         if k in ("description", "options")})
     return 0
 
@@ -148,7 +146,9 @@ def run_export_qp(args) -> int:
 def run_export_c(args) -> int:
     from ..mpqp.cexport import export_c
 
-    header, source = export_c(explicit_law(_formulation(args)), args.out, f"lgcf_empc_{args.axis}")
+    formulation = _formulation(args)
+    folder = output_dir(args.out)
+    header, source = export_c(explicit_law(formulation), folder, f"lgcf_empc_{args.axis}")
     print(header)
     print(source)
     return 0
@@ -159,6 +159,7 @@ def run_plot(args) -> int:
 
     params = params_from_args(args)
     formulation = axis_formulation(params, args.axis)
+    out = output_file(args.out)
     p = formulation.problem
     lo, hi = p.theta_min[:2].copy(), p.theta_max[:2].copy()
     if args.window is not None:
@@ -167,7 +168,7 @@ def run_plot(args) -> int:
         lo[0], hi[0] = max(lo[0], args.reference - args.window), min(hi[0], args.reference + args.window)
     if not p.theta_min[2] <= args.reference <= p.theta_max[2]:
         raise LgcfError(f"--reference = {args.reference}: must be in [{p.theta_min[2]}, {p.theta_max[2]}] m")
-    n = plot_slice(explicit_law(formulation), args.out, {2: args.reference}, lo, hi,
+    n = plot_slice(explicit_law(formulation), out, {2: args.reference}, lo, hi,
                    labels=("X_u (m)", "v(k-1) (m/s)"),
                    title=f"{args.axis}: critical regions at X_ref = {args.reference:g} m")
     print(f"{n} regions on the slice -> {args.out}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..mpqp.law import law_from_partition
 from ..mpqp.problem import MPQP
 from ..mpqp.solver import solve_mpqp
-from .common import print_json
+from .common import output_file, print_json
 
 
 def register(subparsers) -> None:
@@ -20,10 +20,11 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     problem = MPQP.load(args.problem)
+    out = output_file(args.out) if args.out else None  # checked before the (long) solve
     partition = solve_mpqp(problem)
     law = law_from_partition(partition, {"source": str(args.problem)})
-    if args.out:
-        law.save(args.out)
+    if out is not None:
+        law.save(out)
     out = {"n_regions": len(partition.regions), "solve_s": partition.solve_s, "tree_depth": law.tree_depth,
            **partition.stats}
     if args.json:

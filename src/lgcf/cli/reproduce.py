@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..analysis.reproduce import CONTROLLERS, reproduce
 from ..position.registry import CONTROLLERS as KNOWN
 from ..sim.api import FIDELITIES
-from .common import add_config_option, params_from_args, print_json
+from .common import add_config_option, output_dir, params_from_args, print_json
 
 
 def register(subparsers) -> None:
@@ -22,7 +22,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    result = reproduce(args.out, args.fidelity, args.seed, params_from_args(args), tuple(args.controllers),
+    params = params_from_args(args)
+    result = reproduce(output_dir(args.out), args.fidelity, args.seed, params, tuple(args.controllers),
                        args.workers, progress=not args.json)
     if args.json:
         print_json({"rows": result.rows, "claims": result.claims, "files": result.files})

@@ -7,14 +7,13 @@ index and writes the first move, or returns -1 (and writes NAN) outside the feas
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import LgcfError
+from ..fileio import atomic_write_text
 from .law import DEFAULT_TOL, ExplicitLaw
 
 
@@ -94,15 +93,11 @@ int {prefix}_eval(const double theta[{d}], double *u0)
 
 
 def export_c(law: ExplicitLaw, folder, prefix: str) -> tuple[Path, Path]:
-    """Write ``<prefix>.h`` and ``<prefix>.c`` into ``folder`` (created if needed), each atomically."""
+    """Write ``<prefix>.h`` and ``<prefix>.c`` into ``folder`` (created if needed), each atomically.
+
+    ``folder`` naming an existing file raises LgcfError before anything is written."""
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    if folder.exists() and not folder.is_dir():
+        raise LgcfError(f"{folder}: exists and is not a folder")
     header, source = c_sources(law, prefix)
-    out = []
-    for name, text in ((f"{prefix}.h", header), (f"{prefix}.c", source)):
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, folder / name)
-        out.append(folder / name)
-    return out[0], out[1]
+    return (atomic_write_text(folder / f"{prefix}.h", header), atomic_write_text(folder / f"{prefix}.c", source))

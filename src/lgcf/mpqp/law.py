@@ -15,13 +15,12 @@ Array layout (what :func:`evaluate_law` and any other numba kernel take):
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import LgcfError
+from ..fileio import atomic_write
 from ..jit import kernel
 from .solver import Partition
 
@@ -129,18 +128,14 @@ class ExplicitLaw:
         return evaluate_many(np.ascontiguousarray(thetas, dtype=float), *self.kernel_args(), tol)
 
     def save(self, path) -> None:
-        """npz with the arrays and ``meta`` as JSON; written to a temp file then os.replace."""
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
-        os.close(fd)
-        try:
+        """npz with the arrays and ``meta`` as JSON, written atomically (:func:`lgcf.fileio.atomic_write`)."""
+        meta = np.array(json.dumps({"file_version": FILE_VERSION, **self.meta}))
+
+        def write(tmp):
             with open(tmp, "wb") as fh:
-                np.savez(fh, meta=np.array(json.dumps({"file_version": FILE_VERSION, **self.meta})),
-                         **{k: getattr(self, k) for k in ARRAYS})
-            os.replace(tmp, path)
-        except BaseException:
-            os.unlink(tmp)
-            raise
+                np.savez(fh, meta=meta, **{k: getattr(self, k) for k in ARRAYS})
+
+        atomic_write(path, write)
 
     @classmethod
     def load(cls, path) -> ExplicitLaw:
@@ -150,7 +145,7 @@ class ExplicitLaw:
                 if meta.get("file_version") != FILE_VERSION:
                     raise LgcfError(f"{path}: file_version {meta.get('file_version')}, must be {FILE_VERSION}")
                 arrays = {k: np.ascontiguousarray(data[k]) for k in ARRAYS}
-        except (OSError, KeyError, ValueError) as exc:
+        except (OSError, EOFError, KeyError, ValueError) as exc:
             if isinstance(exc, LgcfError):
                 raise
             raise LgcfError(f"{path}: not an explicit-law file ({exc})") from None

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
-
 import numpy as np
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from ..errors import LgcfError
+from ..fileio import atomic_write
 from .geometry import chebyshev, normalize
 from .law import ExplicitLaw
 
@@ -64,15 +62,8 @@ def plot_slice(law: ExplicitLaw, path, fixed: dict, lo, hi, labels=("theta_0", "
     ax.set_ylabel(labels[1])
     ax.set_title(title or f"{len(polys)} critical regions on the slice")
     fig.tight_layout()
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".png.tmp")
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+        atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
     finally:
         plt.close(fig)
     return len(polys)

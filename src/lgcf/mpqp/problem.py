@@ -9,14 +9,13 @@ The JSON file holds exactly these keys (lists of lists / lists), so other tools 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 
 import daqp
 import numpy as np
 
 from ..errors import LgcfError
+from ..fileio import atomic_write_text
 
 KEYS = ("H", "F", "A", "b", "S", "theta_min", "theta_max")
 _BIG = 1e30
@@ -81,32 +80,21 @@ class MPQP:
             raise LgcfError(f"mpQP file: entries must be numbers in nested lists ({exc})") from None
 
     def save(self, path, extra: dict | None = None) -> None:
-        """Write the JSON file atomically (temp file + os.replace); ``extra`` adds descriptive keys."""
-        write_json_atomic(path, {**(extra or {}), **self.to_dict()})
+        """Write the JSON file atomically (:func:`lgcf.fileio.atomic_write_text`); ``extra`` adds descriptive keys."""
+        atomic_write_text(path, json.dumps({**(extra or {}), **self.to_dict()}))
 
     @classmethod
     def load(cls, path) -> MPQP:
         try:
-            with open(path) as fh:
+            with open(path, encoding="utf-8") as fh:
                 data = json.load(fh)
         except OSError as exc:
             raise LgcfError(f"mpQP file {path}: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise LgcfError(f"mpQP file {path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
         except json.JSONDecodeError as exc:
             raise LgcfError(f"mpQP file {path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
         return cls.from_dict(data)
-
-
-def write_json_atomic(path, data: dict) -> None:
-    """Write ``data`` as JSON to ``path`` through a temp file in the same folder and os.replace."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 class QPSolver:

@@ -19,6 +19,8 @@ def load_params(path: str | os.PathLike) -> FacilityParams:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ParameterError(f"{p}: no such file") from None
+    except OSError as exc:  # a folder, no permission, ...
+        raise ParameterError(f"{p}: cannot read ({exc.strerror or exc})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ParameterError(f"{p}: not valid TOML ({exc})") from None
     try:

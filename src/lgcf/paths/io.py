@@ -12,12 +12,12 @@ from __future__ import annotations
 import csv
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import LgcfError
+from ..fileio import atomic_write
 from ..params import FacilityParams
 from .builtin import ALLOWED, PLANS, STRESS_PLANS, builtin_path
 from .core import DesiredPath, warn_if_unfollowable
@@ -29,10 +29,12 @@ MIN_ROWS = 3
 def _read_rows(file: Path) -> tuple[np.ndarray, np.ndarray]:
     """(data rows t, x, y; their 1-based line numbers), blank lines skipped."""
     try:
-        with open(file, newline="") as fh:
+        with open(file, newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh))
     except OSError as exc:
         raise LgcfError(f"path file {file}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise LgcfError(f"path file {file}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     header = ",".join(rows[0]) if rows else ""
     if not rows or tuple(c.strip().lower() for c in rows[0]) != HEADER:
         raise LgcfError(f"{file}: row 1 must be the header 't,x,y' (s, m), got {header!r}")
@@ -94,20 +96,17 @@ def load_path_csv(file, params: FacilityParams | None = None, dt_s: float = 1e-3
     return path
 
 
-def save_path_csv(path: DesiredPath, file) -> None:
-    """Write ``path`` as CSV ``t,x,y`` (s, m) atomically (temp file in the same folder, then os.replace)."""
-    file = Path(file)
-    fd, tmp = tempfile.mkstemp(prefix=f".{file.name}.", suffix=".tmp", dir=file.parent or ".")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
+def save_path_csv(path: DesiredPath, file) -> Path:
+    """Write ``path`` as CSV ``t,x,y`` (s, m) atomically (:func:`lgcf.fileio.atomic_write`); returns the file."""
+
+    def write(tmp):
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
             writer = csv.writer(fh)
             writer.writerow(HEADER)
             for row in zip(path.t_s, path.x_m, path.y_m, strict=True):
                 writer.writerow([repr(float(v)) for v in row])
-        os.replace(tmp, file)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+
+    return atomic_write(file, write)
 
 
 def load_path(spec, seed: int = 0, params: FacilityParams | None = None, dt_s: float = 1e-3) -> DesiredPath:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..fileio import atomic_write
 from ..params import FacilityParams
 from .core import DesiredPath
 
@@ -40,7 +40,4 @@ def plot_path(path: DesiredPath, out_png, params: FacilityParams | None = None) 
         ax.plot(path.t_s, values)
         ax.set(xlabel="t (s)", ylabel=label)
         ax.grid(True)
-    tmp = out.with_name(f".{out.name}.tmp.png")
-    fig.savefig(tmp, dpi=100)
-    os.replace(tmp, out)
-    return out
+    return atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))

@@ -42,6 +42,8 @@ def csv_profile(path: str | Path, t_s: np.ndarray, speed_limit_mps: float) -> np
             rows = list(csv.reader(fh))
     except OSError as exc:
         raise LgcfError(f"speed-profile {path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise LgcfError(f"speed-profile {path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     if not rows or [c.strip() for c in rows[0]] != ["t_s", "speed_mps"]:
         raise LgcfError(f"speed-profile {path}: first line must be the header 't_s,speed_mps'")
     times, speeds = [], []

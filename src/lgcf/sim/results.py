@@ -56,7 +56,7 @@ def load_result(path: str | os.PathLike) -> SimulationResult:
             signals = {k[len("signal__"):]: data[k] for k in data.files if k.startswith("signal__")}
     except FileNotFoundError:
         raise LgcfError(f"{p}: no such file") from None
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as exc:
         raise LgcfError(f"{p}: not an lgcf results file ({exc})") from None
     version = payload.get("format_version")
     if version != FORMAT_VERSION:

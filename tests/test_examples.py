@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.py"))
-ARGS = {"compare_controllers.py": ["--controllers", "pi", "lqi"]}
+ARGS = {"compare_controllers.py": ["--controllers", "pi", "lqi"],
+        "tracking_study.py": ["--seeds", "1", "--paths", "3", "--workers", "1", "--no-budget"]}
 
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=lambda p: p.name)

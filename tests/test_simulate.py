@@ -102,3 +102,11 @@ def test_bad_arguments():
 def test_builtin_path_is_used_as_given():
     path = builtin_path(1, seed=3)
     assert simulate(path, "lqi", seed=3).metrics == simulate(1, "lqi", seed=3).metrics
+
+
+def test_scenario_object_runs_like_simulate():
+    from lgcf.sim.api import Scenario
+
+    r = Scenario(path=2, controller="empc", seed=3).run()
+    assert r.metrics == simulate(2, "empc", seed=3).metrics
+    assert set(r.meta["formulation_keys"]) == {"crane", "trolley"}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -119,6 +120,7 @@ def simulate(
         "lgcf_version": lgcf.__version__,
         "params": params.to_dict(),
         "faults": [f.label() for f in faults],
+        "formulation_keys": {a: c.formulation.key for a, c in controllers.items() if hasattr(c, "formulation")},
     }
     metrics = summarize(signals, params)
     metrics.update(events=logs["events"], vision_frames_rejected=rejected,
@@ -128,3 +130,19 @@ def simulate(
                                      params)
         metrics.update(drive, constraint_violations=metrics["constraint_violations"] + drive["eq7_violations"])
     return SimulationResult(signals, meta, metrics)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A run described as data: ``Scenario(path=3, controller="empc-preview", fidelity="drive").run()``."""
+
+    path: str | int | DesiredPath = 1
+    controller: str = "pi"
+    fidelity: str = "kinematic"
+    seed: int = 0
+    params: FacilityParams = field(default_factory=FacilityParams)
+    faults: tuple = ()
+
+    def run(self) -> SimulationResult:
+        """Simulate the scenario (:func:`simulate`)."""
+        return simulate(self.path, self.controller, self.fidelity, self.params, self.seed, self.faults)

@@ -64,9 +64,10 @@ from .kinematic import ctrl_step, stop_decelerations
 
 KIND_PI, KIND_LQI, KIND_EMPC, KIND_PREVIEW = 0, 1, 2, 3
 KINDS = {"pi": KIND_PI, "lqi": KIND_LQI}
-# explicit MPC in compiled form: cp = [Ts, a_max, tol, v_max], cs = [last region, steps outside the feasible set]
+# explicit MPC in compiled form: cp = [Ts, a_max, tol, v_max],
+# cs = [last region, steps outside the feasible set, first such step (-1: none), current step]
 EM_TS, EM_AMAX, EM_TOL, EM_VMAX = range(4)
-EM_REGION, EM_OUTSIDE = range(2)
+EM_REGION, EM_OUTSIDE, EM_FIRST, EM_STEP = range(4)
 LIM_A, LIM_V, LIM_TRAVEL = range(3)
 PS_XCMD, PS_VPREV = range(2)
 CHUNK_STEPS = 200
@@ -80,7 +81,10 @@ def explicit_step(law, cp, cs, theta, v_prev, u_offset):
     u, r = evaluate_law(theta, law[0], law[1], law[2], law[3], law[4], law[5], law[6], law[7], law[8], law[9],
                         cp[EM_TOL])
     cs[EM_REGION] = r
+    cs[EM_STEP] += 1.0
     if r < 0:
+        if cs[EM_OUTSIDE] == 0.0:
+            cs[EM_FIRST] = cs[EM_STEP] - 1.0
         cs[EM_OUTSIDE] += 1.0
         return v_prev - min(max(v_prev / cp[EM_TS], -cp[EM_AMAX]), cp[EM_AMAX]) * cp[EM_TS]
     return v_prev + (u_offset + u) * cp[EM_TS]
@@ -191,7 +195,7 @@ def _compiled_form(controller):
     if explicit_kind is not None:
         cp = np.array([controller.Ts, controller.axis.accel_limit_mps2, controller.tol,
                        controller.axis.speed_limit_mps])
-        return explicit_kind, cp, np.array([-1.0, 0.0]), controller.law.kernel_args()
+        return explicit_kind, cp, np.array([-1.0, 0.0, -1.0, 0.0]), controller.law.kernel_args()
     kind = KINDS.get(getattr(controller, "kind", None))
     return None if kind is None else (kind, controller.cp, controller.cs, None)
 
@@ -268,7 +272,10 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
             drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, (k - k0) * tps, tps)
     logs["outside_feasible_steps"] = (
         int(sum(cs[a, EM_OUTSIDE] for a, f in enumerate(forms) if f[0] >= KIND_EMPC)) if compiled else 0)
-    logs["events"] = sorted(fault_log + supervisor_events(sv, Ts, AXES), key=lambda e: e["t_s"])
+    law_log = [{"t_s": cs[a, EM_FIRST] * Ts, "event": "explicit law outside its feasible set: safe law",
+                "axis": AXES[a], "steps": int(cs[a, EM_OUTSIDE])}
+               for a, f in enumerate(forms) if compiled and f[0] >= KIND_EMPC and cs[a, EM_OUTSIDE] > 0]
+    logs["events"] = sorted(fault_log + law_log + supervisor_events(sv, Ts, AXES), key=lambda e: e["t_s"])
     logs["motor_current_peak_a"] = ms[:, MS_I_PEAK].copy()
     logs["motor_voltage_peak_v"] = ms[:, MS_U_PEAK].copy()
     logs["motor_axis"] = [drv.axes[int(a)] for a in mp[:, MP_AXIS]]

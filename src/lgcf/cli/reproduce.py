@@ -10,6 +10,7 @@ from .common import add_config_option, output_dir, params_from_args, print_json
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("reproduce", help="reproduce the paper's comparison: figures, table, report")
+    p.description = "Paths 1-4 x PI, LQI, explicit MPC (the paper's Sec. 5) and lgcf's preview MPC."
     p.add_argument("--out", default="reproduction", metavar="DIR", help="output directory (default ./reproduction)")
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES))
     p.add_argument("--seed", type=int, default=0)

@@ -40,3 +40,15 @@ def test_bad_files(tmp_path):
     np.savez(other, meta=np.array(json.dumps({"format_version": FORMAT_VERSION + 1})))
     with pytest.raises(LgcfError, match="format_version"):
         load_result(other)
+
+
+def test_written_files_get_the_usual_mode(tmp_path):
+    import os
+    import stat
+
+    from lgcf.fileio import atomic_write_text
+
+    f = atomic_write_text(tmp_path / "a.txt", "x")
+    plain = tmp_path / "b.txt"
+    plain.write_text("x")
+    assert stat.S_IMODE(os.stat(f).st_mode) == stat.S_IMODE(os.stat(plain).st_mode)

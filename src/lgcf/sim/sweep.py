@@ -51,7 +51,7 @@ from ..errors import LgcfError
 from ..fileio import atomic_write, atomic_write_text
 from ..params import FacilityParams, ParameterError, load_params, with_values
 from ..params.schema import Params
-from ..paths import PathWarning, load_path
+from ..paths import STRESS_PATHS, PathWarning, load_path
 from ..position.registry import CONTROLLERS
 from .api import FIDELITIES, simulate
 
@@ -276,9 +276,10 @@ def _base_params(where: str, data: dict, root: Path) -> FacilityParams:
 
 
 def _path_spec(where: str, value, root: Path, base: FacilityParams) -> str:
-    """A built-in path "1".."4", or a CSV file resolved against ``root``; the path must load."""
+    """A built-in path (1-4 or a stress path's name), or a CSV file resolved against ``root``; it must load."""
     if isinstance(value, bool) or not isinstance(value, int | str):
-        raise LgcfError(f"{where}: path = {value!r}: must be 1, 2, 3, 4 or the name of a .csv file")
+        raise LgcfError(f"{where}: path = {value!r}: must be 1, 2, 3, 4, {', '.join(STRESS_PATHS)} "
+                        "or the name of a .csv file")
     spec = str(value).strip()
     if spec.lower().endswith(".csv"):
         spec = str((root / spec).resolve())

@@ -183,7 +183,7 @@ def test_path_csv_arbitrary_times(steps, data):
     assert xy[:, 1].min() <= back.y_m.min() and back.y_m.max() <= xy[:, 1].max()
 
 
-CONTROLLER_NAMES = ("pi", "lqi", "mpc", "empc")
+CONTROLLER_NAMES = ("pi", "lqi", "mpc", "empc", "mpc-preview", "empc-preview")
 
 
 @functools.cache

@@ -165,11 +165,11 @@ class PreviewMPC(PositionController):
         compiled loop: brake towards standstill at the acceleration limit (counted in ``outside_steps``)."""
         theta = preview_theta(position_m, speed_prev_mps, reference_m, reference_speed_mps, reference_accel_mps2,
                               self.axis.speed_limit_mps, self.axis.accel_limit_mps2)
-        try:
-            return speed_prev_mps + (theta[3] + self.first_move(theta)) * self.Ts
+        a = self.axis.accel_limit_mps2
+        try:  # the hard limit |a_r + du| <= a holds to ~1e-7 in the law: clip the rounding
+            return speed_prev_mps + min(max(theta[3] + self.first_move(theta), -a), a) * self.Ts
         except LgcfError:
             self.outside_steps += 1
-            a = self.axis.accel_limit_mps2
             return speed_prev_mps - min(max(speed_prev_mps / self.Ts, -a), a) * self.Ts
 
 

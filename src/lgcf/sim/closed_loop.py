@@ -87,7 +87,8 @@ def explicit_step(law, cp, cs, theta, v_prev, u_offset):
             cs[EM_FIRST] = cs[EM_STEP] - 1.0
         cs[EM_OUTSIDE] += 1.0
         return v_prev - min(max(v_prev / cp[EM_TS], -cp[EM_AMAX]), cp[EM_AMAX]) * cp[EM_TS]
-    return v_prev + (u_offset + u) * cp[EM_TS]
+    # the law's hard input limit holds to its rounding (~1e-7 with soft constraints): clip that rounding
+    return v_prev + min(max(u_offset + u, -cp[EM_AMAX]), cp[EM_AMAX]) * cp[EM_TS]
 
 
 @kernel(error_model="numpy")

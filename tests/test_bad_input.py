@@ -31,7 +31,7 @@ GARBAGE = bytes(range(256)) * 4
 # Bad parameter files (--config) ---------------------------------------------------------------------------
 CONFIGS = {
     "invalid_toml": ("[crane\nmass_kg = 1\n", "not valid TOML"),
-    "binary": (GARBAGE, "not valid TOML"),
+    "binary": (GARBAGE, "not a UTF-8 text file"),
     "unknown_key": ("[crane]\nmass_kgs = 12000\n", "crane.mass_kgs: unknown key"),
     "unknown_table": ("[cranes]\nmass_kg = 12000\n", "cranes: unknown key"),
     "out_of_range": ("[crane]\nrolling_friction = 2.0\n", "crane.rolling_friction = 2.0: out of range"),
@@ -171,7 +171,7 @@ def test_config_that_is_a_folder(tmp_path, capsys, command):
     out = tmp_path / "out"
     argv = [a.format(out=out) for a in CONFIG_COMMANDS[command]]
     (tmp_path / "folder.toml").mkdir()
-    check([*argv, "--config", tmp_path / "folder.toml"], capsys, out, "folder.toml: cannot read (Is a directory)")
+    check([*argv, "--config", tmp_path / "folder.toml"], capsys, out, "folder.toml: cannot read (a folder, not a file)")
     assert not out.exists()
 
 

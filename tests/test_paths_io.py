@@ -85,7 +85,7 @@ def test_bad_csv_is_refused_with_row_and_range(tmp_path, text, pattern):
 
 
 def test_missing_file_is_an_lgcf_error(tmp_path):
-    with pytest.raises(LgcfError, match="cannot read"):
+    with pytest.raises(LgcfError, match="no such file"):
         load_path_csv(tmp_path / "absent.csv")
 
 

@@ -33,3 +33,34 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def read_text(path: str | os.PathLike, what: str = "") -> str:
+    """The text of a UTF-8 file; a missing, unreadable or undecodable file raises one LgcfError line
+    naming ``what`` (e.g. "--input") and the path."""
+    from .errors import LgcfError
+
+    where = f"{what} {path}".strip()
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise LgcfError(f"{where}: no such file") from None
+    except IsADirectoryError:
+        raise LgcfError(f"{where}: cannot read (a folder, not a file)") from None
+    except OSError as exc:
+        raise LgcfError(f"{where}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise LgcfError(f"{where}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+
+
+def read_toml(path: str | os.PathLike, what: str = "") -> dict:
+    """A TOML file as a dict (:func:`read_text`'s errors, and invalid TOML as one LgcfError line)."""
+    import tomllib
+
+    from .errors import LgcfError
+
+    text = read_text(path, what)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise LgcfError(f"{f'{what} {path}'.strip()}: not valid TOML ({exc})") from None

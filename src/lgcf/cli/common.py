@@ -69,3 +69,13 @@ def _clean(obj):
 def print_json(obj) -> None:
     json.dump(_clean(obj), sys.stdout, indent=2)
     sys.stdout.write("\n")
+
+
+def print_summary(out: dict, as_json: bool) -> None:
+    """``out`` as JSON, or one ``key value`` line per entry."""
+    if as_json:
+        print_json(out)
+        return
+    width = max(map(len, out), default=0) + 2
+    for key, value in out.items():
+        print(f"{key:{width}s}{value}")

@@ -8,11 +8,11 @@ import math
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write_text
+from ..fileio import atomic_write_text, read_text
 from ..params import AXES
 from ..position.empc import build_law, cache_dir, explicit_law, verify_law
 from ..position.formulation import axis_formulation
-from .common import add_config_option, output_dir, output_file, params_from_args, print_json
+from .common import add_config_option, output_dir, output_file, params_from_args, print_summary
 
 
 def _int_at_least(lo: int):
@@ -75,36 +75,26 @@ def run_build(args) -> int:
     out = {"axis": args.axis, "n_regions": law.n_regions, "build_s": law.meta["build_s"],
            "tree_depth": law.tree_depth, "solve_s": law.meta["solve_s"], "n_qp": law.meta["n_qp"],
            "unresolved_facets": law.meta["unresolved_facets"], "key": formulation.key, "file": str(explicit_path)}
-    if args.json:
-        print_json(out)
-    else:
-        for k, v in out.items():
-            print(f"{k:18s} {v}")
+    print_summary(out, args.json)
     return 0
 
 
 def _read_rows(path) -> np.ndarray:
     rows = []
-    try:
-        with open(path, encoding="utf-8") as fh:
-            for lineno, line in enumerate(fh, 1):
-                text = line.strip()
-                if not text or text.startswith("#"):
-                    continue
-                fields = [f.strip() for f in text.split(",")]
-                try:
-                    values = [float(f) for f in fields]
-                except ValueError:
-                    if not rows and lineno == 1:
-                        continue  # header
-                    raise LgcfError(f"{path}: line {lineno}: entries must be numbers") from None
-                if len(values) != 3 or not all(math.isfinite(v) for v in values):
-                    raise LgcfError(f"{path}: line {lineno}: must hold 3 finite numbers X_u, v_prev, X_ref")
-                rows.append(values)
-    except OSError as exc:
-        raise LgcfError(f"--input {path}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise LgcfError(f"--input {path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+    for lineno, line in enumerate(read_text(path, "--input").splitlines(), 1):
+        text = line.strip()
+        if not text or text.startswith("#"):
+            continue
+        fields = [f.strip() for f in text.split(",")]
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            if not rows and lineno == 1:
+                continue  # header
+            raise LgcfError(f"{path}: line {lineno}: entries must be numbers") from None
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise LgcfError(f"{path}: line {lineno}: must hold 3 finite numbers X_u, v_prev, X_ref")
+        rows.append(values)
     return np.array(rows, dtype=float).reshape(-1, 3)
 
 
@@ -128,11 +118,7 @@ def run_eval(args) -> int:
 def run_verify(args) -> int:
     formulation = _formulation(args)
     out = {"axis": args.axis, **verify_law(formulation, explicit_law(formulation), args.samples, args.seed)}
-    if args.json:
-        print_json(out)
-    else:
-        for k, v in out.items():
-            print(f"{k:20s} {v}")
+    print_summary(out, args.json)
     return 0
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..mpqp.law import law_from_partition
 from ..mpqp.problem import MPQP
 from ..mpqp.solver import solve_mpqp
-from .common import output_file, print_json
+from .common import output_file, print_summary
 
 
 def register(subparsers) -> None:
@@ -27,9 +27,5 @@ def run(args) -> int:
         law.save(out)
     out = {"n_regions": len(partition.regions), "solve_s": partition.solve_s, "tree_depth": law.tree_depth,
            **partition.stats}
-    if args.json:
-        print_json(out)
-    else:
-        for k, v in out.items():
-            print(f"{k:20s} {v}")
+    print_summary(out, args.json)
     return 0

@@ -15,7 +15,7 @@ import daqp
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write_text
+from ..fileio import atomic_write_text, read_text
 
 KEYS = ("H", "F", "A", "b", "S", "theta_min", "theta_max")
 _BIG = 1e30
@@ -85,13 +85,9 @@ class MPQP:
 
     @classmethod
     def load(cls, path) -> MPQP:
+        text = read_text(path, "mpQP file")
         try:
-            with open(path, encoding="utf-8") as fh:
-                data = json.load(fh)
-        except OSError as exc:
-            raise LgcfError(f"mpQP file {path}: {exc.strerror}") from None
-        except UnicodeDecodeError as exc:
-            raise LgcfError(f"mpQP file {path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+            data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise LgcfError(f"mpQP file {path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
         return cls.from_dict(data)

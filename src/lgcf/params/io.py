@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import os
-import tomllib
 from pathlib import Path
 
 import tomli_w
 
-from ..fileio import atomic_write_text
+from ..errors import LgcfError
+from ..fileio import atomic_write_text, read_toml
 from .schema import FacilityParams, ParameterError
 
 
@@ -16,13 +16,9 @@ def load_params(path: str | os.PathLike) -> FacilityParams:
     """Read a TOML file; keys not given keep the paper's defaults. Raises ParameterError naming the field."""
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"{p}: no such file") from None
-    except OSError as exc:  # a folder, no permission, ...
-        raise ParameterError(f"{p}: cannot read ({exc.strerror or exc})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{p}: not valid TOML ({exc})") from None
+        data = read_toml(p)
+    except LgcfError as exc:
+        raise ParameterError(str(exc)) from None
     try:
         return FacilityParams.from_dict(data)
     except ParameterError as exc:

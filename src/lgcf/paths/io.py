@@ -10,6 +10,7 @@ limits give a :class:`~lgcf.paths.core.PathWarning`.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from pathlib import Path
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write
+from ..fileio import atomic_write, read_text
 from ..params import FacilityParams
 from .builtin import ALLOWED, PLANS, STRESS_PLANS, builtin_path
 from .core import DesiredPath, warn_if_unfollowable
@@ -28,13 +29,7 @@ MIN_ROWS = 3
 
 def _read_rows(file: Path) -> tuple[np.ndarray, np.ndarray]:
     """(data rows t, x, y; their 1-based line numbers), blank lines skipped."""
-    try:
-        with open(file, newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise LgcfError(f"path file {file}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise LgcfError(f"path file {file}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+    rows = list(csv.reader(io.StringIO(read_text(file, "path file"))))
     header = ",".join(rows[0]) if rows else ""
     if not rows or tuple(c.strip().lower() for c in rows[0]) != HEADER:
         raise LgcfError(f"{file}: row 1 must be the header 't,x,y' (s, m), got {header!r}")

@@ -20,13 +20,13 @@ arrays at their times and need ``fidelity = "drive"``.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import LgcfError
+from ..fileio import read_toml
 from ..params import AXES, FacilityParams
 
 KINDS = {
@@ -126,12 +126,7 @@ def parse_fault(text: str, params: FacilityParams | None = None) -> Fault:
 def load_faults(path, params: FacilityParams | None = None) -> tuple[Fault, ...]:
     """Faults from a TOML file with ``[[faults]]`` tables."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise LgcfError(f"{p}: no such file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise LgcfError(f"{p}: not valid TOML ({exc})") from None
+    data = read_toml(p)
     unknown = sorted(set(data) - {"faults"})
     if unknown:
         raise LgcfError(f"{p}: {unknown[0]}: unknown key (allowed: faults)")

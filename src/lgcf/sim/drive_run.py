@@ -8,6 +8,7 @@ same numbers bit for bit, whatever the chunk size). Speed profiles are axis spee
 from __future__ import annotations
 
 import csv
+import io
 import math
 import time
 from dataclasses import dataclass
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LgcfError
+from ..fileio import read_text
 from ..params.schema import AXES, FacilityParams
 from . import drive_kernel as dk
 
@@ -37,13 +39,7 @@ def csv_profile(path: str | Path, t_s: np.ndarray, speed_limit_mps: float) -> np
 
     Times must be finite, >= 0 and strictly increasing; speeds finite with |v| <= ``speed_limit_mps``.
     """
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise LgcfError(f"speed-profile {path}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise LgcfError(f"speed-profile {path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+    rows = list(csv.reader(io.StringIO(read_text(path, "speed-profile"))))
     if not rows or [c.strip() for c in rows[0]] != ["t_s", "speed_mps"]:
         raise LgcfError(f"speed-profile {path}: first line must be the header 't_s,speed_mps'")
     times, speeds = [], []

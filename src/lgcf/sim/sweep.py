@@ -34,7 +34,6 @@ import math
 import os
 import re
 import time
-import tomllib
 import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -48,7 +47,7 @@ from tqdm import tqdm
 import lgcf
 
 from ..errors import LgcfError
-from ..fileio import atomic_write, atomic_write_text
+from ..fileio import atomic_write, atomic_write_text, read_toml
 from ..params import FacilityParams, ParameterError, load_params, with_values
 from ..params.schema import Params
 from ..paths import STRESS_PATHS, PathWarning, load_path
@@ -318,14 +317,7 @@ def scenario_from_dict(data: dict, where: str = "scenario", root: str | os.PathL
 def load_scenario(file: str | os.PathLike) -> Scenario:
     """Read and validate a sweep scenario TOML file; file names in it are relative to its folder."""
     p = Path(file)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise LgcfError(f"{p}: no such file") from None
-    except IsADirectoryError:
-        raise LgcfError(f"{p}: is a folder, not a scenario file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise LgcfError(f"{p}: not valid TOML ({exc})") from None
+    data = read_toml(p)
     return scenario_from_dict(data, str(p), p.parent)
 
 

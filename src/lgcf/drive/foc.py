@@ -1,7 +1,9 @@
 """Field-oriented (vector) control at the drive period (Fig. 3): transforms, current and speed PI, limits.
 
 * Clarke/Park are amplitude-invariant: a phase-current amplitude I gives |i_alpha + j i_beta| = I, and the
-  power is 1.5 (u_d i_d + u_q i_q).
+  power is 1.5 (u_d i_d + u_q i_q). The Park transform and its inverse are the complex rotations
+  i_dq = i_alphabeta e^{-j theta_e} and u_alphabeta = u_dq e^{j theta_e} of the drive kernel
+  (:func:`lgcf.sim.drive_kernel.control_motor`).
 * Current PI per axis (d, q) with decoupling feed-forward u_d,ff = -omega_e L i_q,
   u_q,ff = omega_e (L i_d + psi_f), then the voltage limit of Eq. 7, |u| <= U_dc/sqrt(3), with d-axis
   priority (the d-axis keeps the voltage it asks for, the q-axis gets the rest). Anti-windup by
@@ -32,20 +34,6 @@ def clarke(a, b, c):
 def inverse_clarke(alpha, beta):
     """Phase quantities (a, b, c) from (alpha, beta), zero-sequence free."""
     return alpha, -0.5 * alpha + 0.5 * SQRT3 * beta, -0.5 * alpha - 0.5 * SQRT3 * beta
-
-
-@kernel(error_model="numpy", inline="always")
-def park(alpha, beta, theta_e_rad):
-    """Stationary (alpha, beta) to rotor (d, q) at electrical angle theta_e."""
-    c, s = math.cos(theta_e_rad), math.sin(theta_e_rad)
-    return c * alpha + s * beta, -s * alpha + c * beta
-
-
-@kernel(error_model="numpy", inline="always")
-def inverse_park(d, q, theta_e_rad):
-    """Rotor (d, q) to stationary (alpha, beta) at electrical angle theta_e."""
-    c, s = math.cos(theta_e_rad), math.sin(theta_e_rad)
-    return c * d - s * q, s * d + c * q
 
 
 @kernel(error_model="numpy", inline="always")

@@ -25,12 +25,6 @@ from ..jit import kernel
 
 
 @kernel(error_model="numpy", inline="always")
-def electromagnetic_torque_nm(i_q_a, pole_pairs, flux_wb):
-    """T_e = 1.5 P_n psi_f i_q (N m)."""
-    return 1.5 * pole_pairs * flux_wb * i_q_a
-
-
-@kernel(error_model="numpy", inline="always")
 def current_step(i_dq, u_dq0, turn, decay, omega_e_radps, r_ohm, l_h, psi_wb):
     """Exact complex dq current (A) after an interval h with a constant stationary voltage (see module).
 

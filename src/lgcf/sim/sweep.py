@@ -362,15 +362,21 @@ def _record(job: RunJob, outcome: dict) -> dict:
                        "values": job.values, **outcome})
 
 
+def _read_versioned(file: Path, what: str, label: str, version: int, hint: str = "") -> dict:
+    """A JSON object written by lgcf with ``format_version`` == ``version``; else one LgcfError line."""
+    try:
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise LgcfError(f"{file}: not an lgcf {what} ({exc}){hint}") from None
+    if not isinstance(data, dict) or data.get("format_version") != version:
+        found = data.get("format_version") if isinstance(data, dict) else None
+        raise LgcfError(f"{file}: {label} format_version = {found!r}, this lgcf reads {version}")
+    return data
+
+
 def _load_record(file: Path, expected: dict) -> dict:
     """A run file written earlier; it must be whole and hold the draw the scenario gives its index."""
-    try:
-        record = json.loads(file.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise LgcfError(f"{file}: not an lgcf sweep run file ({exc}); delete it to run it again") from None
-    if not isinstance(record, dict) or record.get("format_version") != RUN_FORMAT_VERSION:
-        version = record.get("format_version") if isinstance(record, dict) else None
-        raise LgcfError(f"{file}: run format_version = {version!r}, this lgcf reads {RUN_FORMAT_VERSION}")
+    record = _read_versioned(file, "sweep run file", "run", RUN_FORMAT_VERSION, "; delete it to run it again")
     if record.get("status") not in ("ok", "error"):
         raise LgcfError(f"{file}: status = {record.get('status')!r}: must be ok or error")
     for key in ("index", "seed", "values"):
@@ -391,13 +397,7 @@ def _check_folder(out: Path, fingerprint: dict, resume: bool) -> None:
         return
     if not meta_file.exists():
         return
-    try:
-        meta = json.loads(meta_file.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise LgcfError(f"{meta_file}: not an lgcf sweep file ({exc})") from None
-    if not isinstance(meta, dict) or meta.get("format_version") != SWEEP_FORMAT_VERSION:
-        version = meta.get("format_version") if isinstance(meta, dict) else None
-        raise LgcfError(f"{meta_file}: sweep format_version = {version!r}, this lgcf reads {SWEEP_FORMAT_VERSION}")
+    meta = _read_versioned(meta_file, "sweep file", "sweep", SWEEP_FORMAT_VERSION)
     old = meta.get("scenario", {})
     for key, value in fingerprint.items():
         if old.get(key) != value:

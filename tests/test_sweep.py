@@ -214,6 +214,9 @@ BAD = [
     ('runs = [\n', "not valid TOML"),
     ('[distributions."position_loop.crane.mpc.control_horizon"]\nkind = "choice"\nvalues = [2, 20]\n',
      "control_horizon = 20: out of range"),
+    ('[[faults]]\nkind = "motor_failure"\nstart_s = 1\n', "needs --fidelity drive"),
+    ('[[faults]]\nkind = "smoke"\n', "faults[0].kind = 'smoke'"),
+    ('faults = 3\n', "faults must be an array of tables"),
 ]
 
 
@@ -274,3 +277,18 @@ def test_events_counted_per_kind():
     assert s["worst_runs"][0]["index"] == 1 and s["failed_runs"] == [{"index": 2, "seed": 3, "error": "X: y"}]
     table = sw.runs_table(records, [], sw.scalar_metrics(records)).splitlines()
     assert table[0].endswith(",events,error") and table[2].endswith(",standstill;trip,")
+
+
+def test_faults_are_swept_and_their_events_counted(tmp_path):
+    """Issue 7: a fault in the scenario reaches every run; a failed trolley motor in path 3's turn stops the
+    facility in every run, whatever the trolley's mass."""
+    f = write(tmp_path, 'path = "3"\ncontroller = "lqi"\nfidelity = "drive"\nruns = 3\nseed = 5\n'
+                        '[[faults]]\nkind = "motor_failure"\naxis = "trolley"\nmotor = 0\nstart_s = 6.0\n'
+                        '[distributions."trolley.mass_kg"]\nkind = "uniform_rel"\nlow = -0.1\nhigh = 0.1\n')
+    result = sw.run_sweep(f, tmp_path / "out", workers=1, progress=False)
+    events = result.summary["events"]
+    assert events["fault"]["runs"] == events["trip"]["runs"] == events["standstill"]["runs"] == 3
+    for record in result.records:
+        kinds = [e["event"] for e in record["metrics"]["events"]]
+        assert kinds[0] == "fault" and "trip" in kinds and "standstill" in kinds
+        assert record["metrics"]["constraint_violations"] == 0

@@ -52,11 +52,12 @@ from ..params import FacilityParams, ParameterError, load_params, with_values
 from ..params.schema import Params
 from ..paths import STRESS_PATHS, PathWarning, load_path
 from ..position.registry import CONTROLLERS
+from ..safety.faults import Fault, check_fidelity, make_fault
 from .api import FIDELITIES, simulate
 
 KINDS = ("choice", "uniform", "uniform_rel")
-SCENARIO_KEYS = ("base", "controller", "distributions", "fidelity", "overrides", "path", "runs", "seed",
-                 "vary_seed")
+SCENARIO_KEYS = ("base", "controller", "distributions", "faults", "fidelity", "overrides", "path", "runs",
+                 "seed", "vary_seed")
 MAX_RUNS = 1_000_000
 RUN_FORMAT_VERSION = 1
 SWEEP_FORMAT_VERSION = 1
@@ -114,6 +115,7 @@ class Scenario:
     base: FacilityParams
     distributions: tuple[Distribution, ...] = ()
     vary_seed: bool = True
+    faults: tuple[Fault, ...] = ()
 
     def draw(self, index: int) -> tuple[int, dict]:
         """(seed, {param: value}) of run ``index``: the run seed first, then the parameters by name."""
@@ -127,7 +129,7 @@ class Scenario:
         return _normalise({
             "path": self.path, "controller": self.controller, "fidelity": self.fidelity, "seed": self.seed,
             "vary_seed": self.vary_seed, "distributions": [d.to_dict() for d in self.distributions],
-            "base": self.base.to_dict(),
+            "base": self.base.to_dict(), "faults": [f.label() for f in self.faults],
         })
 
 
@@ -142,6 +144,7 @@ class RunJob:
     path: str
     controller: str
     fidelity: str
+    faults: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -311,7 +314,12 @@ def scenario_from_dict(data: dict, where: str = "scenario", root: str | os.PathL
         raise LgcfError(f"{where}: distributions = {tables!r}: must be a table of tables by parameter path")
     specs = _flatten(tables, leaf=lambda v: not isinstance(v, dict) or "kind" in v)
     dists = tuple(_distribution(where, p, specs[p], base) for p in sorted(specs))
-    return Scenario(path, controller, fidelity, runs, seed, base, dists, vary_seed)
+    tables = data.get("faults", [])
+    if not isinstance(tables, list):
+        raise LgcfError(f"{where}: faults must be an array of tables ([[faults]])")
+    faults = tuple(make_fault(t, f"{where}: faults[{i}]", base) for i, t in enumerate(tables))
+    check_fidelity(faults, fidelity)
+    return Scenario(path, controller, fidelity, runs, seed, base, dists, vary_seed, faults)
 
 
 def load_scenario(file: str | os.PathLike) -> Scenario:
@@ -346,7 +354,7 @@ def run_one(job: RunJob) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", PathWarning)  # shown once when the scenario was loaded
-            result = simulate(job.path, job.controller, job.fidelity, job.params, job.seed)
+            result = simulate(job.path, job.controller, job.fidelity, job.params, job.seed, job.faults)
         return {"status": "ok", "metrics": _finite(result.metrics)}
     except Exception as exc:  # noqa: BLE001 - a robustness study records every failing run and goes on
         text = f"{type(exc).__name__}: {exc}".strip().splitlines()[0]
@@ -414,7 +422,8 @@ def _jobs(scenario: Scenario) -> list[RunJob]:
             params = with_values(scenario.base, values)
         except ParameterError as exc:
             raise LgcfError(f"run {i} (seed {seed}): drawn parameters are invalid: {exc}") from None
-        jobs.append(RunJob(i, seed, values, params, scenario.path, scenario.controller, scenario.fidelity))
+        jobs.append(RunJob(i, seed, values, params, scenario.path, scenario.controller, scenario.fidelity,
+                           scenario.faults))
     return jobs
 
 

@@ -110,3 +110,13 @@ def test_scenario_object_runs_like_simulate():
     r = Scenario(path=2, controller="empc", seed=3).run()
     assert r.metrics == simulate(2, "empc", seed=3).metrics
     assert set(r.meta["formulation_keys"]) == {"crane", "trolley"}
+
+
+@pytest.mark.parametrize("path", [1, 2, 3, 4])
+def test_preview_on_the_estimator_beats_the_papers_explicit_mpc(path):
+    """Beyond the paper (issue 6): the preview MPC on the rover estimator at least halves the paper's error."""
+    paper = simulate(path, "empc", "drive", seed=7).metrics
+    preview = simulate(path, "empc-preview", "drive", seed=7).metrics
+    assert preview["max_error_m"] < 0.5 * paper["max_error_m"]
+    assert preview["rms_error_m"] < 0.25 * paper["rms_error_m"]
+    assert preview["constraint_violations"] == 0

@@ -148,10 +148,10 @@ def test_dask_local_cluster_equals_serial(serial, tmp_path):
 def test_failed_runs_are_counted_and_listed(tmp_path, monkeypatch):
     real = sw.simulate
 
-    def flaky(path, controller, fidelity, params, seed):
+    def flaky(path, controller, fidelity, params, seed, faults=()):
         if params.sensors.vision_delay_samples == 2:
             raise FloatingPointError("diverged\nsecond line")
-        return real(path, controller, fidelity, params, seed)
+        return real(path, controller, fidelity, params, seed, faults)
 
     monkeypatch.setattr(sw, "simulate", flaky)
     result = sw.run_sweep(write(tmp_path, SCENARIO), tmp_path / "out", workers=1, progress=False)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..jit import kernel
+from ..params import AXES, drive_accel_limit_mps2
 
 MODE_TRACK, MODE_STOPPING, MODE_HOLD = 0.0, 1.0, 2.0
 REASON_ERROR, REASON_RATE = 1.0, 2.0
@@ -168,3 +169,17 @@ def supervisor_events(sv: np.ndarray, Ts: float, axes) -> list[dict]:
     if sv[SV_STILL] >= 0:
         events.append({"t_s": sv[SV_STILL] * Ts, "event": "standstill"})
     return events
+
+
+def stop_decelerations(params) -> np.ndarray:
+    """Controlled-stop deceleration of each axis (m/s^2): within its limit and what its drives deliver."""
+    f = params.supervisor.stop_accel_fraction
+    return np.array([min(params.axis(n).accel_limit_mps2, f * drive_accel_limit_mps2(params.axis(n),
+                                                                                    params.gravity_mps2))
+                     for n in AXES])
+
+
+def new_supervisor(params, Ts: float, n_axes: int):
+    """(parameters sp, fresh state sv, stop decelerations) of a run's supervisor."""
+    sp = supervisor_params(params, Ts)
+    return sp, supervisor_state(n_axes, int(sp[SP_WIN])), stop_decelerations(params)

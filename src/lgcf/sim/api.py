@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -52,7 +51,7 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     if not preview:
         ref[:, :, 0] = held
         return t, rover, held, ref, gated
-    unfrozen = dataclasses.replace(vision, x_m=drop_frozen(frames[0]), y_m=drop_frozen(frames[1]))
+    unfrozen = replace(vision, x_m=drop_frozen(frames[0]), y_m=drop_frozen(frames[1]))
     estimate = estimate_vision(t, unfrozen, tuple(rover[0]), params)
     return t, rover, held, estimate.state, int(estimate.rejected.sum())
 

@@ -32,16 +32,7 @@ from ..position.model import command_travel_m, limit_speed
 from ..position.pi import pi_step
 from ..position.preview import PreviewMPC
 from ..safety.faults import drive_events
-from ..safety.supervisor import (
-    MODE_TRACK,
-    SP_WIN,
-    note_standstill,
-    stop_speed,
-    supervise,
-    supervisor_events,
-    supervisor_params,
-    supervisor_state,
-)
+from ..safety.supervisor import MODE_TRACK, new_supervisor, note_standstill, stop_speed, supervise, supervisor_events
 from .drive_kernel import (
     AS_POS,
     AS_POS_MEAS,
@@ -60,7 +51,7 @@ from .drive_kernel import (
     drive_tick,
     noise_width,
 )
-from .kinematic import ctrl_step, stop_decelerations
+from .kinematic import ctrl_step
 
 KIND_PI, KIND_LQI, KIND_EMPC, KIND_PREVIEW = 0, 1, 2, 3
 KINDS = {"pi": KIND_PI, "lqi": KIND_LQI}
@@ -229,9 +220,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
                      command_travel_m(params.axis(n))] for n in AXES])
     ps = np.zeros((n_axes, 2))
     ps[:, PS_XCMD] = x0
-    sp = supervisor_params(params, Ts)
-    sv = supervisor_state(n_axes, int(sp[SP_WIN]))
-    a_stop = stop_decelerations(params)
+    sp, sv, a_stop = new_supervisor(params, Ts, n_axes)
     logs = {k: np.zeros((n_steps, n_axes)) for k in ("pos", "speed", "cmd")}
     logs["current"] = np.zeros((n_steps, n_m))
     rng = np.random.default_rng([seed, 0x4452])
@@ -251,7 +240,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     errors = np.zeros(n_axes)
     for k0, k1 in zip(starts, [*starts[1:], n_steps], strict=True):
         while events and events[0][0] <= k0 * Ts + 1e-12:
-            t_ev, fault, on = events.pop(0)
+            _, fault, on = events.pop(0)
             apply_drive_fault(drv, params, fault, on)
             fault_log.append({"t_s": k0 * Ts, "event": "fault" if on else "fault cleared", "fault": fault.label()})
         n = k1 - k0

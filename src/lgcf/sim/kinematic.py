@@ -16,18 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import AXES, FacilityParams, drive_accel_limit_mps2
+from ..params import AXES, FacilityParams
 from ..position.model import lag_step, limit_speed_command
-from ..safety.supervisor import (
-    MODE_TRACK,
-    SP_WIN,
-    note_standstill,
-    stop_speed,
-    supervise,
-    supervisor_events,
-    supervisor_params,
-    supervisor_state,
-)
+from ..safety.supervisor import MODE_TRACK, new_supervisor, note_standstill, stop_speed, supervise, supervisor_events
 
 
 def ctrl_step(ctrl, x_meas: float, v_prev: float, ref_row) -> float:
@@ -52,9 +43,7 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     x = np.array(x0, dtype=float)
     v, v_prev = np.zeros(len(AXES)), np.zeros(len(AXES))
     x_cmd = x.copy()
-    sp = supervisor_params(params, Ts)
-    sv = supervisor_state(len(AXES), int(sp[SP_WIN]))
-    a_stop = stop_decelerations(params)
+    sp, sv, a_stop = new_supervisor(params, Ts, len(AXES))
     for k in range(n):
         logs["pos"][k], logs["speed"][k] = x, v
         x_meas = x + scale_noise[:, k]
@@ -71,10 +60,3 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     logs["events"] = supervisor_events(sv, Ts, AXES)
     return logs
 
-
-def stop_decelerations(params: FacilityParams) -> np.ndarray:
-    """Controlled-stop deceleration of each axis (m/s^2): within its limit and what its drives deliver."""
-    f = params.supervisor.stop_accel_fraction
-    return np.array([min(params.axis(n).accel_limit_mps2, f * drive_accel_limit_mps2(params.axis(n),
-                                                                                    params.gravity_mps2))
-                     for n in AXES])

@@ -252,3 +252,42 @@ def test_torque_scale_models_unequal_sharing():
     assert r.window_mean(r.motor(dk.MS_IQ, 0), 0.2) == pytest.approx(i_q4 * 4 / 3.5, rel=5e-3)
     assert r.window_mean(r.motor(dk.MS_TORQUE, 2), 0.2) == pytest.approx(
         0.5 * r.window_mean(r.motor(dk.MS_TORQUE, 0), 0.2), rel=1e-3)
+
+
+def ramp(p, axis, accel_mps2, duration_s):
+    """Drive ``axis`` through the closed loop's tick runner along a speed ramp from rest; returns the
+    drive arrays and the largest |commanded - true speed| at the ends of the position steps (m/s)."""
+    from lgcf.sim.closed_loop import drive_ticks
+
+    drv = dk.build_drive(p, (axis,))
+    ms, mp, axs, ap, dl, gs, cfg = drv.kernel_args()
+    Ts = p.position_loop.Ts
+    tps = round(Ts / p.sensors.drive_period_s)
+    noise = np.zeros((tps, dk.noise_width(drv.n_motors, 1)))
+    v = np.zeros(1)
+    lag = 0.0
+    for _ in range(round(duration_s / Ts)):
+        v_from, v = v, v + accel_mps2 * Ts
+        drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_from, v, noise, 0, tps)
+        lag = max(lag, abs(v[0] - axs[0, dk.AS_SPEED]))
+    return axs, ms, lag
+
+
+@pytest.mark.parametrize("axis", ["crane", "trolley"])
+def test_acceleration_feedforward_supplies_newtons_current_on_a_ramp(axis):
+    """With the feed-forward the speed loop follows a 1 m/s^2 ramp from rest with a small error and the
+    current is Newton's: i_q = ((m + J k^2) a / k + F_r / k + B k v) / (n k_t); without it (the paper's
+    speed PI alone) the speed lags several times more at the start of the ramp."""
+    a = 1.0
+    lag = {ff: ramp(quiet(drive__accel_feedforward=ff), axis, a, 1.0)[2] for ff in (0, 1)}
+    p = quiet()
+    axs, ms, _ = ramp(p, axis, a, 1.0)
+    ax, m = p.axis(axis), p.axis(axis).motor
+    k = ax.gear_ratio / ax.wheel_radius_m
+    v = axs[0, dk.AS_SPEED]
+    f_r = ax.rolling_friction * ax.mass_kg * p.gravity_mps2 * math.tanh(v / p.drive.friction_smoothing_mps)
+    torque = ((ax.mass_kg + ax.n_motors * m.inertia_kgm2 * k * k) * a + f_r) / k + ax.n_motors * m.damping_nms * k * v
+    i_q = torque / (ax.n_motors * 1.5 * m.pole_pairs * m.flux_wb)
+    assert ms[:, dk.MS_IQ] == pytest.approx(i_q, rel=0.01)
+    assert lag[1] < 0.005
+    assert lag[0] > 3 * lag[1]

@@ -70,10 +70,11 @@ def current_pi(i_d_ref_a, i_q_ref_a, i_d_a, i_q_a, omega_e_radps, int_d_v, int_q
 
 
 @kernel(error_model="numpy", inline="always")
-def speed_pi(omega_ref_radps, omega_radps, int_a, kp_a_per_radps, ki_a_per_rad, i_q_max_a, ts_s):
-    """One step of the speed PI; returns ``(i_q_ref, integrator)`` in A, |i_q_ref| <= i_q_max."""
+def speed_pi(omega_ref_radps, omega_radps, int_a, kp_a_per_radps, ki_a_per_rad, i_q_max_a, ts_s, i_ff_a=0.0):
+    """One step of the speed PI plus the feed-forward current ``i_ff_a``; returns ``(i_q_ref, integrator)``
+    in A, |i_q_ref| <= i_q_max."""
     e = omega_ref_radps - omega_radps
-    free = kp_a_per_radps * e + int_a
+    free = kp_a_per_radps * e + int_a + i_ff_a
     i_q = min(max(free, -i_q_max_a), i_q_max_a)
     integ = integrate_unless_winding(int_a, ki_a_per_rad * ts_s, e, free, i_q)
     return i_q, min(max(integ, -i_q_max_a), i_q_max_a)

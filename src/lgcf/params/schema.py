@@ -364,6 +364,7 @@ class DriveParams(Params):
     dead_time_s: float = num(0.0, 0, 1e-5, unit="s")
     friction_smoothing_mps: float = num(0.01, 0, 1, unit="m/s", lo_open=True)
     adhesion_scale: float = num(1.0, 0, 10, lo_open=True)
+    accel_feedforward: int = num(1, 0, 1, integer=True)
 
 
 @dataclass(frozen=True)

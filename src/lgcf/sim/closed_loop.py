@@ -34,11 +34,14 @@ from ..position.preview import PreviewMPC
 from ..safety.faults import drive_events
 from ..safety.supervisor import MODE_TRACK, new_supervisor, note_standstill, stop_speed, supervise, supervisor_events
 from .drive_kernel import (
+    AS_ACCEL_REF,
     AS_POS,
     AS_POS_MEAS,
     AS_SPEED,
+    CF_ACCEL_FF,
     CF_SIG_OMEGA,
     CF_SIG_THETA,
+    CF_TS,
     MP_AXIS,
     MP_UDC,
     MS_ENABLE,
@@ -118,10 +121,22 @@ def limit_and_hold(a, v, lim, ps, Ts):
 
 
 @kernel(error_model="numpy")
-def drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_cmd, noise, first, count):
-    """Run ``count`` drive ticks holding ``v_cmd``; tick j uses noise row ``first + j``."""
+def drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_from, v_cmd, noise, first, count):
+    """Run ``count`` drive ticks towards the speed command ``v_cmd``; tick j uses noise row ``first + j``.
+
+    With the acceleration feed-forward (CF_ACCEL_FF) the speed reference ramps from ``v_from`` (the last
+    command) to ``v_cmd`` over the ticks, at the acceleration the feed-forward is given; without it the
+    reference steps to ``v_cmd`` and is held (the paper's speed loop).
+    """
+    ramp = cfg[CF_ACCEL_FF] != 0.0
+    v = v_cmd.copy()
+    for a in range(axs.shape[0]):
+        axs[a, AS_ACCEL_REF] = (v_cmd[a] - v_from[a]) / (count * cfg[CF_TS]) if ramp else 0.0
     for j in range(count):
-        drive_tick(ms, mp, axs, ap, dl, gs, cfg, v_cmd, noise[first + j])
+        if ramp:
+            for a in range(axs.shape[0]):
+                v[a] = v_from[a] + (v_cmd[a] - v_from[a]) * (j + 1) / count
+        drive_tick(ms, mp, axs, ap, dl, gs, cfg, v, noise[first + j])
 
 
 @kernel(error_model="numpy")
@@ -140,8 +155,10 @@ def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise,
     the supervisor's state and parameters, ``a_stop`` each axis's controlled-stop deceleration."""
     n_a = axs.shape[0]
     v = np.empty(n_a)
+    v_from = np.empty(n_a)
     errors = np.empty(n_a)
     for k in range(n_steps):
+        v_from[:] = ps[:, PS_VPREV]
         kk = k0 + k
         log_step(kk, ms, axs, log_pos, log_speed, log_current)
         tracking = supervised_step(kk, axs, ref, sv, sp, errors)
@@ -154,7 +171,7 @@ def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise,
             v[a] = limit_and_hold(a, u, lim, ps, Ts)
             log_cmd[kk, a] = v[a]
         note_standstill(kk, sv, v)
-        drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, k * tps, tps)
+        drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_from, v, noise, k * tps, tps)
 
 
 def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
@@ -251,6 +268,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
                               logs["current"])
             continue
         for k in range(k0, k1):
+            v_from = ps[:, PS_VPREV].copy()
             log_step(k, ms, axs, logs["pos"], logs["speed"], logs["current"])
             tracking = supervised_step(k, axs, ref, sv, sp, errors)
             for a, c in enumerate(ctrl):
@@ -259,7 +277,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
                 v[a] = limit_and_hold(a, u, lim, ps, Ts)
                 logs["cmd"][k, a] = v[a]
             note_standstill(k, sv, v)
-            drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v, noise, (k - k0) * tps, tps)
+            drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_from, v, noise, (k - k0) * tps, tps)
     logs["outside_feasible_steps"] = (
         int(sum(cs[a, EM_OUTSIDE] for a, f in enumerate(forms) if f[0] >= KIND_EMPC)) if compiled else 0)
     law_log = [{"t_s": cs[a, EM_FIRST] * Ts, "event": "explicit law outside its feasible set: safe law",

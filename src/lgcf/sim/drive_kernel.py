@@ -33,7 +33,8 @@ State and parameter arrays (all float64; column indices are the module constants
   AP_G (m/s^2), AP_V_SMOOTH (m/s), AP_ADH_SCALE, AP_J_TOT (kg m^2, summed rotors), AP_B_TOT (N m s/rad),
   AP_FIRST, AP_COUNT (the axis's motors are rows AP_FIRST .. AP_FIRST + AP_COUNT - 1 of mp/ms), AP_PN
   (pole pairs, common to the axis's motors since their shafts are coupled), AP_KP_W (A s/rad),
-  AP_KI_W (A/rad) of the axis's speed PI.
+  AP_KI_W (A/rad) of the axis's speed PI, AP_FF_INERTIA ((m + J_tot k^2) / k, N m per m/s^2: the summed
+  shaft torque that accelerates the axis).
 * ``axs[n_axes, AS_N]`` axis state: AS_OMEGA (motor-shaft speed, rad/s), AS_THETA (shaft angle, rad),
   AS_SPEED (axis speed, m/s), AS_POS (axis position, m), AS_SLIP (1 while the wheels slip),
   AS_F_TRACTION (wheel/rail force, N), AS_OMEGA_REF (speed reference, rad/s), AS_LOAD_TORQUE (external
@@ -41,13 +42,16 @@ State and parameter arrays (all float64; column indices are the module constants
   AS_POS_MEAS (last magnetic-scale reading, m), AS_OMEGA_FILT (filtered measured speed, rad/s), AS_INT_W
   (speed-PI integrator, A), AS_ID_REF, AS_IQ_REF (current references shared by the axis's motors, A);
   AS_COS_THETA_E .. AS_SIN_ADVANCE (scratch: cos/sin of the true theta_e, of the true omega_e Ts, of the
-  filtered measured omega_e Ts and of the voltage-angle advance, rewritten every tick).
+  filtered measured omega_e Ts and of the voltage-angle advance, rewritten every tick); AS_ACCEL_REF
+  (acceleration of the speed reference, m/s^2, set by the caller: the feed-forward's input), AS_I_FF
+  (the feed-forward current after the speed filter, A).
 * ``dl[n_motors, delay + 1, DL_N]`` sensor delay line (DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA).
 * ``gs[GS_N]`` global state: GS_TICK (ticks done), GS_HEAD (delay-line write slot).
 * ``cfg[CF_N]`` configuration: CF_TS (s), CF_PWM (0 average, 1 switching), CF_DEAD_TIME (s),
   CF_FW (1 field weakening on), CF_U_MARGIN, CF_I_MARGIN, CF_ENC_COUNT (rad per encoder count),
   CF_SIG_THETA (rad), CF_SIG_OMEGA (rad/s), CF_SIG_I (A), CF_SIG_X (m), CF_SCALE_EVERY (ticks),
-  CF_DELAY (ticks), CF_SPEED_FILTER (speed low-pass coefficient 1 - e^{-omega_f Ts}).
+  CF_DELAY (ticks), CF_SPEED_FILTER (speed low-pass coefficient 1 - e^{-omega_f Ts}), CF_ACCEL_FF (1: the
+  speed PI gets the feed-forward current of :func:`feedforward_current`).
 * noise row ``z[N]`` per tick, standard normals: motor m uses z[4m .. 4m + 3] (theta_e, omega_m,
   i_alpha, i_beta), axis a uses z[4 n_motors + a] (scale); :func:`noise_width` gives N.
   :func:`drive_chunk` draws it from a seeded ``numpy.random.Generator`` (numba reproduces NumPy's
@@ -78,7 +82,7 @@ from ..drive.tuning import drive_gains
 from ..errors import LgcfError
 from ..jit import kernel
 from ..params.schema import AXES, FacilityParams
-from ..plant.drivetrain import mechanics_step
+from ..plant.drivetrain import mechanics_step, rolling_friction_n
 from ..plant.inverter import average_period, average_voltage, svpwm_duties, switching_period
 from ..plant.motor import current_step
 from ..sensors.current import current_sample
@@ -92,20 +96,20 @@ MP_N = 11
  MS_ENC_VALID) = range(18)
 MS_N = 18
 (AP_MASS, AP_K, AP_MU, AP_G, AP_V_SMOOTH, AP_ADH_SCALE, AP_J_TOT, AP_B_TOT, AP_FIRST, AP_COUNT,
- AP_PN, AP_KP_W, AP_KI_W) = range(13)
-AP_N = 13
+ AP_PN, AP_KP_W, AP_KI_W, AP_FF_INERTIA) = range(14)
+AP_N = 14
 (AS_OMEGA, AS_THETA, AS_SPEED, AS_POS, AS_SLIP, AS_F_TRACTION, AS_OMEGA_REF, AS_LOAD_TORQUE,
  AS_POS_MEAS, AS_OMEGA_FILT, AS_INT_W, AS_ID_REF, AS_IQ_REF, AS_COS_THETA_E, AS_SIN_THETA_E,
  AS_COS_OMEGA_TS, AS_SIN_OMEGA_TS, AS_COS_OMEGA_FILT_TS, AS_SIN_OMEGA_FILT_TS, AS_COS_ADVANCE,
- AS_SIN_ADVANCE) = range(21)
-AS_N = 21
+ AS_SIN_ADVANCE, AS_ACCEL_REF, AS_I_FF) = range(23)
+AS_N = 23
 DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA = range(4)
 DL_N = 4
 GS_TICK, GS_HEAD = range(2)
 GS_N = 2
 (CF_TS, CF_PWM, CF_DEAD_TIME, CF_FW, CF_U_MARGIN, CF_I_MARGIN, CF_ENC_COUNT, CF_SIG_THETA, CF_SIG_OMEGA,
- CF_SIG_I, CF_SIG_X, CF_SCALE_EVERY, CF_DELAY, CF_SPEED_FILTER) = range(14)
-CF_N = 14
+ CF_SIG_I, CF_SIG_X, CF_SCALE_EVERY, CF_DELAY, CF_SPEED_FILTER, CF_ACCEL_FF) = range(15)
+CF_N = 15
 SQRT3 = math.sqrt(3.0)
 
 
@@ -168,13 +172,25 @@ def sample_sensors(ms, mp, axs, dl, gs, cfg, z):
 
 
 @kernel(error_model="numpy", inline="always")
+def feedforward_current(a, running, mp, axs, ap):
+    """Per-motor i_q (A) that drives axis a along its reference with the nominal drive train: the torque
+    (m + J k^2) a_ref / k + f_r(v_ref) / k + B k v_ref (rolling friction of :mod:`lgcf.plant.drivetrain`,
+    v_ref = omega_ref / k) shared by the ``running`` motors."""
+    k = ap[a, AP_K]
+    v_ref = axs[a, AS_OMEGA_REF] / k
+    torque = (ap[a, AP_FF_INERTIA] * axs[a, AS_ACCEL_REF] + ap[a, AP_B_TOT] * k * v_ref
+              + rolling_friction_n(v_ref, ap[a, AP_MU], ap[a, AP_MASS], ap[a, AP_G], ap[a, AP_V_SMOOTH]) / k)
+    return torque / (running * mp[int(ap[a, AP_FIRST]), MP_KT])
+
+
+@kernel(error_model="numpy", inline="always")
 def control_axis(a, read, ms, mp, axs, ap, dl, cfg):
     """Speed loop of axis a (one speed PI per rigidly coupled axis, its i_q* shared by the motors).
 
     The measured speed is the mean over the axis's running motors' encoders, low-passed (bandwidth
     ``speed_filter_radps``); field weakening uses it with the running motors' mean measured i_q of the
     previous tick (not i_q*, which would make i_d* and i_q* chase each other at the current limit).
-    Writes AS_OMEGA_FILT, AS_INT_W, AS_ID_REF, AS_IQ_REF.
+    Writes AS_OMEGA_FILT, AS_INT_W, AS_I_FF, AS_ID_REF, AS_IQ_REF.
     """
     first = int(ap[a, AP_FIRST])
     omega_sum = i_q_sum = 0.0
@@ -204,8 +220,12 @@ def control_axis(a, read, ms, mp, axs, ap, dl, cfg):
     if cfg[CF_FW] != 0.0:
         i_d_ref = field_weakening_id(ap[a, AP_PN] * omega, i_q_sum / running, mp[first, MP_R], mp[first, MP_L],
                                      mp[first, MP_PSI], cfg[CF_U_MARGIN] * mp[first, MP_UDC] / SQRT3, i_max)
+    i_ff = 0.0
+    if cfg[CF_ACCEL_FF] != 0.0:  # through the measured speed's low-pass, so that it stays in phase with it
+        i_ff = axs[a, AS_I_FF] + cfg[CF_SPEED_FILTER] * (feedforward_current(a, running, mp, axs, ap) - axs[a, AS_I_FF])
+        axs[a, AS_I_FF] = i_ff
     i_q_ref, int_w = speed_pi(axs[a, AS_OMEGA_REF], omega, axs[a, AS_INT_W], ap[a, AP_KP_W], ap[a, AP_KI_W],
-                              q_current_limit(i_d_ref, i_max), cfg[CF_TS])
+                              q_current_limit(i_d_ref, i_max), cfg[CF_TS], i_ff)
     axs[a, AS_INT_W] = int_w
     axs[a, AS_ID_REF] = i_d_ref
     axs[a, AS_IQ_REF] = i_q_ref
@@ -441,6 +461,7 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
         ap[a, AP_PN] = mot.pole_pairs
         ap[a, AP_KP_W] = g.kp_speed_a_per_radps
         ap[a, AP_KI_W] = g.ki_speed_a_per_rad
+        ap[a, AP_FF_INERTIA] = (ax.mass_kg + ap[a, AP_J_TOT] * k * k) / k
         axs[a, AS_SPEED] = speed0[a]
         axs[a, AS_POS] = position0[a]
         axs[a, AS_POS_MEAS] = position0[a]
@@ -468,6 +489,7 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     cfg[CF_SCALE_EVERY] = max(1, round(s.scale_period_s / s.drive_period_s))
     cfg[CF_DELAY] = s.drive_delay_samples
     cfg[CF_SPEED_FILTER] = 1.0 - math.exp(-d.speed_filter_radps * s.drive_period_s)
+    cfg[CF_ACCEL_FF] = d.accel_feedforward
     dl = np.zeros((n_m, s.drive_delay_samples + 1, DL_N))
     dl[:, :, DL_OMEGA] = axs[mp[:, MP_AXIS].astype(int), AS_OMEGA][:, None]
     return DriveArrays(ms, mp, axs, ap, dl, np.zeros(GS_N), cfg, axes)

@@ -3,7 +3,9 @@
 For each path and seed: max and RMS dP of both controllers, the estimation floor (max error of the estimator's
 own rover position at the control instants) and the preview's max dP over that floor; then the error budget
 of the preview controller, switching off in turn the vision noise, the vision delay, the drive (kinematic
-fidelity: ideal speed loop) and the constraints (limits raised tenfold).
+fidelity: ideal speed loop), the drives' saturation (the motors' rated currents, hence the Eq. 7 current
+limits, threefold: the drives then deliver the controller's 1.558 / 2.608 m/s^2) and, at kinematic fidelity,
+the acceleration and speed limits (tenfold): what the estimator alone leaves.
 
 Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigma 0.01] [--workers W]
 """
@@ -16,14 +18,16 @@ import numpy as np
 from lgcf.params import FacilityParams, with_values
 from lgcf.sim.api import simulate
 
+LIMITS_X10 = {f"{a}.{k}": v for a, lim in (("crane", (15.58, 50.0)), ("trolley", (26.08, 35.0)))
+              for k, v in zip(("accel_limit_mps2", "speed_limit_mps"), lim, strict=True)}
+STRONG_MOTORS = {"crane.motor.rated_current_a": 3 * 63.0, "trolley.motor.rated_current_a": 3 * 20.0}
 BUDGET = {
     "as is": ({}, "drive"),
     "no vision noise": ({"sensors.vision_noise_m": 0.0}, "drive"),
     "no vision delay": ({"sensors.vision_delay_samples": 0}, "drive"),
     "no drive lag (kinematic)": ({}, "kinematic"),
-    "no saturation (limits x10)": ({f"{a}.{k}": v for a, lim in (("crane", (15.58, 50.0)), ("trolley", (26.08, 35.0)))
-                                    for k, v in zip(("accel_limit_mps2", "speed_limit_mps"), lim, strict=True)},
-                                   "drive"),
+    "no drive saturation (I_N x3)": (STRONG_MOTORS, "drive"),
+    "no drive lag, no limits (x10)": (LIMITS_X10, "kinematic"),
 }
 
 
@@ -58,11 +62,14 @@ def main() -> None:
                   f"{max(p[1] for p in prev):7.4f} {floor:7.4f} {worst / floor:6.2f} {sum(p[3] for p in prev):4d}")
         if args.no_budget:
             return
-        print("\nerror budget of the preview MPC: max / RMS dP, worst over paths and seeds")
+        print("\nerror budget of the preview MPC, worst over paths and seeds: max / RMS dP, estimation floor, "
+              "max / floor, violations")
         for label, (overrides, fidelity) in BUDGET.items():
             jobs = [(p, "empc-preview", fidelity, {**noise, **overrides}, s) for p in args.paths for s in seeds]
             res = list(pool.map(run, jobs))
-            print(f"{label:>28}: {max(r[0] for r in res):.4f} / {max(r[1] for r in res):.4f}")
+            worst, floor = max(r[0] for r in res), max(r[2] for r in res)
+            print(f"{label:>36}: {worst:.4f} / {max(r[1] for r in res):.4f}, {floor:.4f}, {worst / floor:.2f}, "
+                  f"{sum(r[3] for r in res)}")
 
 
 if __name__ == "__main__":

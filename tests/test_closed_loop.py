@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lgcf.params import FacilityParams
+from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath
 from lgcf.position.registry import make_controller
 from lgcf.sim.api import reference, simulate
@@ -93,3 +93,16 @@ def test_compiled_explicit_step_equals_its_twin():
             ref = np.array([r, vr, ar])
             assert position_step(kind, cp, cs, law, x, v, ref) == position_step.py_func(kind, cp, cs_py, law, x, v, ref)
             assert np.array_equal(cs, cs_py)
+
+
+def test_command_band_keeps_the_command_near_a_saturated_drive():
+    """The paper's explicit MPC asks the trolley for 2.608 m/s^2, which its drives (1.32 m/s^2 at the Eq. 7
+    current limit) cannot give: without the band the command runs several tenths of a m/s away from the
+    axis speed, with it the command stays within the band (plus the filter's lag)."""
+    gap = {}
+    for band in (0.05, 0.0):
+        p = with_values(FacilityParams(), {"position_loop.command_band_mps": band})
+        s = simulate(3, "empc", "drive", p, 0).signals
+        gap[band] = np.max(np.abs(s["trolley_speed_cmd_mps"] - s["trolley_speed_mps"]))
+    assert gap[0.05] < 0.06
+    assert gap[0.0] > 0.2

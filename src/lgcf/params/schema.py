@@ -319,11 +319,14 @@ class PositionLoopParams(Params):
     """Position loop (Sec. 2.2, 4.2): sampling time, per-axis tuning, kinematic speed-loop model.
 
     ``speed_loop_tau_s`` is the first-order lag used for the speed loop at kinematic fidelity; 0 means ideal
-    (the axis speed equals the command of Eq. 13-14 at once).
+    (the axis speed equals the command of Eq. 13-14 at once). At drive fidelity the speed command is kept
+    within ``command_band_mps`` of the drive's measured speed before the limits of Eq. 17-18 (anti-windup of
+    the position loop; 0 = off).
     """
 
     Ts: float = num(0.005, 0, 1, unit="s", lo_open=True)
     speed_loop_tau_s: float = num(0.0, 0, 10, unit="s")
+    command_band_mps: float = num(0.05, 0, INF, unit="m/s")
     crane: AxisLoopParams = sub(crane_loop)
     trolley: AxisLoopParams = sub(trolley_loop)
 

@@ -34,7 +34,9 @@ from ..position.preview import PreviewMPC
 from ..safety.faults import drive_events
 from ..safety.supervisor import MODE_TRACK, new_supervisor, note_standstill, stop_speed, supervise, supervisor_events
 from .drive_kernel import (
+    AP_K,
     AS_ACCEL_REF,
+    AS_OMEGA_FILT,
     AS_POS,
     AS_POS_MEAS,
     AS_SPEED,
@@ -62,7 +64,7 @@ KINDS = {"pi": KIND_PI, "lqi": KIND_LQI}
 # cs = [last region, steps outside the feasible set, first such step (-1: none), current step]
 EM_TS, EM_AMAX, EM_TOL, EM_VMAX = range(4)
 EM_REGION, EM_OUTSIDE, EM_FIRST, EM_STEP = range(4)
-LIM_A, LIM_V, LIM_TRAVEL = range(3)
+LIM_A, LIM_V, LIM_TRAVEL, LIM_BAND = range(4)
 PS_XCMD, PS_VPREV = range(2)
 CHUNK_STEPS = 200
 
@@ -112,8 +114,14 @@ def log_step(k, ms, axs, log_pos, log_speed, log_current):
 
 
 @kernel(error_model="numpy")
-def limit_and_hold(a, v, lim, ps, Ts):
-    """Clip v with the axis's limits on the commanded position; advance the commanded state; return v."""
+def limit_and_hold(a, v, lim, ps, Ts, axs, ap):
+    """Keep v within LIM_BAND (> 0) of the drive's measured speed (position-loop anti-windup: a saturated
+    drive does not let the command run away), clip it with the axis's limits on the commanded position;
+    advance the commanded state; return v."""
+    band = lim[a, LIM_BAND]
+    if band > 0.0:
+        v_meas = axs[a, AS_OMEGA_FILT] / ap[a, AP_K]
+        v = min(max(v, v_meas - band), v_meas + band)
     v = limit_speed(v, ps[a, PS_VPREV], ps[a, PS_XCMD], lim[a, LIM_A], lim[a, LIM_V], lim[a, LIM_TRAVEL], Ts)
     ps[a, PS_XCMD] += v * Ts
     ps[a, PS_VPREV] = v
@@ -168,7 +176,7 @@ def closed_loop_chunk(k0, n_steps, tps, Ts, ms, mp, axs, ap, dl, gs, cfg, noise,
                 u = position_step(kinds[a], cp[a], cs[a], law, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[kk, a])
             else:
                 u = stop_speed(ps[a, PS_VPREV], a_stop[a], Ts)
-            v[a] = limit_and_hold(a, u, lim, ps, Ts)
+            v[a] = limit_and_hold(a, u, lim, ps, Ts, axs, ap)
             log_cmd[kk, a] = v[a]
         note_standstill(kk, sv, v)
         drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_from, v, noise, k * tps, tps)
@@ -234,7 +242,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     forms = [_compiled_form(c) for c in ctrl]
     compiled = all(f is not None for f in forms)
     lim = np.array([[params.axis(n).accel_limit_mps2, params.axis(n).speed_limit_mps,
-                     command_travel_m(params.axis(n))] for n in AXES])
+                     command_travel_m(params.axis(n)), params.position_loop.command_band_mps] for n in AXES])
     ps = np.zeros((n_axes, 2))
     ps[:, PS_XCMD] = x0
     sp, sv, a_stop = new_supervisor(params, Ts, n_axes)
@@ -274,7 +282,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
             for a, c in enumerate(ctrl):
                 u = (ctrl_step(c, axs[a, AS_POS_MEAS], ps[a, PS_VPREV], ref[k, a]) if tracking
                      else stop_speed(ps[a, PS_VPREV], a_stop[a], Ts))
-                v[a] = limit_and_hold(a, u, lim, ps, Ts)
+                v[a] = limit_and_hold(a, u, lim, ps, Ts, axs, ap)
                 logs["cmd"][k, a] = v[a]
             note_standstill(k, sv, v)
             drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_from, v, noise, (k - k0) * tps, tps)

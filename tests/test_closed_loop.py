@@ -100,9 +100,9 @@ def test_command_band_keeps_the_command_near_a_saturated_drive():
     current limit) cannot give: without the band the command runs several tenths of a m/s away from the
     axis speed, with it the command stays within the band (plus the filter's lag)."""
     gap = {}
-    for band in (0.05, 0.0):
+    for band in (0.1, 0.0):
         p = with_values(FacilityParams(), {"position_loop.command_band_mps": band})
         s = simulate(3, "empc", "drive", p, 0).signals
         gap[band] = np.max(np.abs(s["trolley_speed_cmd_mps"] - s["trolley_speed_mps"]))
-    assert gap[0.05] < 0.06
+    assert gap[0.1] < 0.11
     assert gap[0.0] > 0.2

@@ -8,7 +8,8 @@ import pytest
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.py"))
 ARGS = {"compare_controllers.py": ["--controllers", "pi", "lqi"],
-        "tracking_study.py": ["--seeds", "1", "--paths", "3", "--workers", "1", "--no-budget"]}
+        "tracking_study.py": ["--seeds", "1", "--paths", "3", "--workers", "1", "--no-budget"],
+        "feasibility_study.py": ["--seeds", "1", "--paths", "3", "--workers", "1", "--grid", "small"]}
 
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=lambda p: p.name)

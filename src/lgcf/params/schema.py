@@ -326,7 +326,7 @@ class PositionLoopParams(Params):
 
     Ts: float = num(0.005, 0, 1, unit="s", lo_open=True)
     speed_loop_tau_s: float = num(0.0, 0, 10, unit="s")
-    command_band_mps: float = num(0.05, 0, INF, unit="m/s")
+    command_band_mps: float = num(0.1, 0, INF, unit="m/s")
     crane: AxisLoopParams = sub(crane_loop)
     trolley: AxisLoopParams = sub(trolley_loop)
 

@@ -1,0 +1,140 @@
+"""Issue 6 feasibility: is the preview MPC's remaining error the controller's, the estimator's or the facility's?
+
+Three measurements, each worst over paths and seeds (vision noise sigma, drive fidelity unless said):
+
+1. Weight grid of the preview MPC at kinematic fidelity (an ideal speed loop) with the paper's acceleration
+   limits: the best worst-case max dP any setting of (q_output, q_speed, r_input) reaches.
+2. An oracle estimator that is told the true times of the rover's acceleration jumps (the segment
+   boundaries of the path's plan), not their sizes: a Kalman filter of the constant-acceleration model whose
+   acceleration variance grows by jump_sigma^2 at those instants only. If knowing *when* does not help, the
+   jump-hypothesis bank is not what limits the tracking.
+3. The detection bound: after a step Da of the rover's acceleration, an axis that responds at tau with the
+   acceleration margin m (its limit minus the rover's) peaks at e = Da tau^2 / 2 (1 + Da / m). For e <= e_max
+   the step must be detected by tau_max; the frames taken by tau_max - delay carry a deviation of norm
+   ||Da t_i^2 / 2||, i.e. a matched-filter signal-to-noise ratio d' against sigma even with the rover's state
+   known exactly; the two-sided error rate of the best test at that d' is Phi(-d'/2) per decision.
+
+Run: python examples/feasibility_study.py [--seeds N] [--paths 1 2 3 4] [--sigma 0.01] [--workers W] [--grid small]
+"""
+
+import argparse
+import itertools
+import math
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+from scipy.stats import norm
+
+import lgcf.sim.api as api
+from lgcf.estimation.rover import RoverEstimate, ca_model, jerk_psd_for, predict_to
+from lgcf.params import FacilityParams, with_values
+from lgcf.params.derived import drive_accel_limit_mps2
+from lgcf.paths.builtin import PLANS
+from lgcf.sim.api import simulate
+
+GRIDS = {"full": {"q_output": (300.0, 1000.0, 3000.0), "q_speed": (0.3, 10.0, 30.0, 100.0),
+                  "r_input": (0.01, 0.08, 0.5)},
+         "small": {"q_output": (1000.0,), "q_speed": (3.0, 10.0), "r_input": (0.08,)}}
+ORACLE_JUMP_SIGMA = 1.5  # m/s^2: the largest jumps of paths 1-4 are 2 m/s^2
+LGCF_ESTIMATOR = api.estimate_vision
+
+
+def oracle_states(z, T, noise_m, p0_m, jump_times_s, est):
+    """Filtered [p, v, a] per frame of a CA Kalman filter told the jump instants (module docstring, 2)."""
+    q, sigma = jerk_psd_for(noise_m, est)
+    F, Q = ca_model(T, q)
+    s, P = np.array([p0_m, 0.0, 0.0]), np.diag([0.0, 0.0, est.start_accel_sigma_mps2**2])
+    out = np.empty((len(z), 3))
+    for j, zj in enumerate(z):
+        if j > 0:
+            s, P = F @ s, F @ P @ F.T + Q
+            for t_jump in jump_times_s:
+                if (j - 1) * T < t_jump <= j * T:
+                    d = np.array([(j * T - t_jump) ** 2 / 2, j * T - t_jump, 1.0])
+                    P = P + ORACLE_JUMP_SIGMA**2 * np.outer(d, d)
+        if np.isfinite(zj):
+            K = P[:, 0] / (P[0, 0] + sigma**2)
+            s, P = s + K * (zj - s[0]), P - np.outer(K, P[0])
+        out[j] = s
+    return out
+
+
+def oracle_estimator(jump_times_s):
+    """A drop-in for :func:`lgcf.estimation.rover.estimate_vision` that knows the jump instants."""
+    def estimate(t_s, vision, start_m, params):
+        state = np.empty((len(t_s), 2, 3))
+        for axis, (z, p0) in enumerate(zip((vision.x_m, vision.y_m), start_m, strict=True)):
+            frames = oracle_states(np.asarray(z, float), vision.period_s, params.sensors.vision_noise_m, p0,
+                                   jump_times_s, params.estimator)
+            state[:, axis] = predict_to(t_s, vision.t_s, frames, vision.delay_samples, p0)
+        return RoverEstimate(state, np.zeros(2, dtype=np.int64))
+    return estimate
+
+
+def run(job):
+    path, fidelity, overrides, seed, oracle = job
+    api.estimate_vision = (oracle_estimator(np.cumsum([s.duration_s for s in PLANS[int(path)].segments]))
+                           if oracle else LGCF_ESTIMATOR)
+    r = simulate(path, "empc-preview", fidelity, with_values(FacilityParams(), overrides), seed)
+    s = r.signals
+    floor = np.max(np.hypot(s["reference_x_m"] - s["rover_x_m"], s["reference_y_m"] - s["rover_y_m"]))
+    return r.metrics["max_error_m"], r.metrics["rms_error_m"], float(floor)
+
+
+def worst(pool, paths, seeds, fidelity, overrides, oracle=False):
+    res = list(pool.map(run, [(p, fidelity, overrides, s, oracle) for p in paths for s in seeds]))
+    return tuple(max(r[i] for r in res) for i in range(3))
+
+
+def detection_bound(e_max_m, accel_step_mps2, margin_mps2, sigma_m, period_s=0.05, delay_s=0.05):
+    """(tau_max, d', error rate) of the detection bound (module docstring, 3), with the frames at the phase
+    most favourable to detection (the newest usable one taken exactly tau_max - delay after the step)."""
+    tau = math.sqrt(2 * e_max_m / (accel_step_mps2 * (1 + accel_step_mps2 / margin_mps2)))
+    t = np.arange(tau - delay_s, 0.0, -period_s)
+    d = float(np.linalg.norm(accel_step_mps2 * t**2 / 2) / sigma_m) if len(t) else 0.0
+    return tau, d, float(norm.cdf(-d / 2))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--paths", nargs="+", default=["1", "2", "3", "4"])
+    ap.add_argument("--sigma", type=float, default=0.01, help="vision noise sigma (m)")
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--grid", choices=sorted(GRIDS), default="full")
+    args = ap.parse_args()
+    noise = {"sensors.vision_noise_m": args.sigma}
+    seeds = range(args.seeds)
+    print(f"sigma = {args.sigma} m, paths {' '.join(args.paths)}, seeds 0..{args.seeds - 1}; worst max / RMS dP, "
+          "estimation floor (m)")
+    with ProcessPoolExecutor(args.workers) as pool:
+        grid = GRIDS[args.grid]
+        print("\n1. preview weights at kinematic fidelity, the paper's acceleration limits")
+        results = []
+        for values in itertools.product(*grid.values()):
+            w = dict(zip(grid, values, strict=True))
+            over = {**noise, **{f"position_loop.{a}.preview.{k}": v for a in ("crane", "trolley")
+                                for k, v in w.items()}}
+            results.append((worst(pool, args.paths, seeds, "kinematic", over), w))
+        for (mx, rms, _), w in sorted(results, key=lambda r: r[0][0])[:5]:
+            print(f"   {mx:.4f} / {rms:.4f}  {w}")
+        print(f"   ({len(results)} settings; default q_output 1000, q_speed 10, r_input 0.08)")
+        print("\n2. estimator told the jump instants (oracle) against lgcf's")
+        for fidelity in ("drive", "kinematic"):
+            for label, oracle in (("lgcf", False), ("oracle", True)):
+                mx, rms, floor = worst(pool, args.paths, seeds, fidelity, noise, oracle)
+                print(f"   {fidelity:>9} {label:>6}: {mx:.4f} / {rms:.4f}, floor {floor:.4f}")
+    p = FacilityParams()
+    print("\n3. detection bound for a 1 m/s^2 step of the rover's acceleration (max dP <= e_max)")
+    print(f"   {'axis':>8} {'margin':>7} {'sigma':>7} {'e_max':>6} {'tau_max':>8} {'d_prime':>8} {'error':>6}")
+    for name in ("crane", "trolley"):
+        ax = p.axis(name)
+        for label, a_axis in (("paper", ax.accel_limit_mps2), ("drive", drive_accel_limit_mps2(ax, p.gravity_mps2))):
+            margin = a_axis - p.rover.max_accel_mps2
+            for sigma, e_max in ((0.01, 0.10), (0.0033, 0.05)):
+                tau, d, err = detection_bound(e_max, 1.0, margin, sigma)
+                print(f"   {name:>8} {label:>5} {margin:5.3f} {sigma:7.4f} {e_max:6.2f} {tau:8.3f} {d:8.2f} {err:6.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -126,14 +126,15 @@ def main() -> None:
                 print(f"   {fidelity:>9} {label:>6}: {mx:.4f} / {rms:.4f}, floor {floor:.4f}")
     p = FacilityParams()
     print("\n3. detection bound for a 1 m/s^2 step of the rover's acceleration (max dP <= e_max)")
-    print(f"   {'axis':>8} {'margin':>7} {'sigma':>7} {'e_max':>6} {'tau_max':>8} {'d_prime':>8} {'error':>6}")
+    print(f"   {'axis':>8} {'limit':>5} {'margin':>6} {'sigma':>7} {'e_max':>6} {'tau_max':>8} {'d_prime':>8} "
+          f"{'error':>6}")
     for name in ("crane", "trolley"):
         ax = p.axis(name)
         for label, a_axis in (("paper", ax.accel_limit_mps2), ("drive", drive_accel_limit_mps2(ax, p.gravity_mps2))):
             margin = a_axis - p.rover.max_accel_mps2
             for sigma, e_max in ((0.01, 0.10), (0.0033, 0.05)):
                 tau, d, err = detection_bound(e_max, 1.0, margin, sigma)
-                print(f"   {name:>8} {label:>5} {margin:5.3f} {sigma:7.4f} {e_max:6.2f} {tau:8.3f} {d:8.2f} {err:6.3f}")
+                print(f"   {name:>8} {label:>5} {margin:6.3f} {sigma:7.4f} {e_max:6.2f} {tau:8.3f} {d:8.2f} {err:6.3f}")
 
 
 if __name__ == "__main__":

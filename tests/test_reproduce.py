@@ -1,10 +1,14 @@
 """``lgcf reproduce``: figures, results.json, report, claims consistent with the table; bad input refused."""
 
 import json
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
+from lgcf.analysis.reproduce import explanations
 from lgcf.cli import main
+from lgcf.params import FacilityParams
 from lgcf.sim.api import simulate
 
 
@@ -92,3 +96,16 @@ def test_fig8_and_region_counts(tmp_path):
     assert laws["crane"]["n_regions"] == make_controller("empc", p, "crane").law.n_regions > 1
     png = plot_regions(p, tmp_path / "fig8.png", window_m=0.05)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_preview_notes_give_the_estimation_floor_and_the_axis_peak():
+    """The report's note for the preview: the estimate's own max error and the axis's, from the signals."""
+    t = np.linspace(0.0, 1.0, 11)
+    signals = {"rover_x_m": t, "rover_y_m": 0 * t, "vision_x_m": t - 0.2, "vision_y_m": 0 * t,
+               "reference_x_m": t + 0.03, "reference_y_m": 0 * t + 0.04, "error_m": 0.12 * t}
+    runs = {(p, "empc-preview"): SimpleNamespace(signals=signals) for p in (1, 2, 3, 4)}
+    notes = explanations(runs, FacilityParams(), ("empc-preview",))
+    preview = [n for n in notes if n.startswith("empc-preview, path")]
+    assert len(preview) == 4
+    assert "reaches 0.050 m, the axis 0.120 m (2.4x)" in preview[0]
+    assert notes[0].startswith("path 1: the delayed, held vision reference itself lags the rover by up to 0.200 m")

@@ -138,6 +138,13 @@ def reference_lag_floor_m(signals: dict) -> float:
                                  signals["rover_y_m"] - signals["vision_y_m"])))
 
 
+def estimation_floor_m(signals: dict) -> float:
+    """max_t |rover(t) - reference(t)| of a preview run, whose reference is the rover estimator's prediction:
+    the error of the estimate itself (the floor of issue 6)."""
+    return float(np.max(np.hypot(signals["rover_x_m"] - signals["reference_x_m"],
+                                 signals["rover_y_m"] - signals["reference_y_m"])))
+
+
 def held_reference_lag_s(controller, speed_mps: float = 1.0) -> float:
     """Steady-state lag per unit speed (s) of a controller without integral action at constant axis speed:
     the error e at which its first move at theta = [0, speed, e] is zero (root found by Brent's method).
@@ -148,7 +155,8 @@ def held_reference_lag_s(controller, speed_mps: float = 1.0) -> float:
 
 
 def explanations(runs: dict, params: FacilityParams, controllers) -> list[str]:
-    """Measured reasons behind the claims that fail: the reference-lag floor and the MPC's held-reference lag."""
+    """Measured reasons behind the claims that fail: the reference-lag floor, the MPC's held-reference lag and
+    the preview's estimation floor."""
     notes = []
     for p in PATHS:
         floor = reference_lag_floor_m(runs[(p, controllers[0])].signals)
@@ -160,4 +168,12 @@ def explanations(runs: dict, params: FacilityParams, controllers) -> list[str]:
             notes.append(f"explicit MPC ({axis}): with the reference held over the horizon (Sec. 3) the MPC settles "
                          f"{lag * 1000:.1f} ms behind a rover at constant speed ({lag * 4:.3f} m at 4 m/s), on top of "
                          "the vision lag; LQI's error integral removes this lag, hence LQI < EMPC here.")
+    if "empc-preview" in controllers:
+        for p in PATHS:
+            signals = runs[(p, "empc-preview")].signals
+            floor, peak = estimation_floor_m(signals), float(np.max(signals["error_m"]))
+            notes.append(f"empc-preview, path {p}: the rover estimator's own error reaches {floor:.3f} m, the axis "
+                         f"{peak:.3f} m ({peak / floor:.1f}x): a step of the rover's acceleration shows in the 20 Hz "
+                         "vision 0.3-0.4 s late, and the axis must then also undo the speed it followed, at its "
+                         "acceleration margin over the rover (docs/preview.md, 'Why the targets are out of reach').")
     return notes

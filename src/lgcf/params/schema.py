@@ -355,6 +355,9 @@ class DriveParams(Params):
     The PWM carrier period equals ``SensorParams.drive_period_s`` (10 kHz, one update per carrier period).
     Gains follow from the bandwidths by the rule in :mod:`lgcf.drive.tuning`. ``field_weakening`` is 1 (on)
     or 0 (off: i_d* = 0 at every speed). ``adhesion_scale`` multiplies mu_j of Eq. 8 (1 = dry rail).
+    ``accel_feedforward`` is 1 (on: in the closed loop the speed reference ramps over each position step and
+    the speed PI gets the current Newton's law asks for along it) or 0 (off: the reference steps and is held,
+    the PI alone; the paper's loop).
     """
 
     current_bandwidth_radps: float = num(2 * math.pi * 300.0, 0, INF, unit="rad/s", lo_open=True)

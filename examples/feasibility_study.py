@@ -17,15 +17,16 @@ Three measurements, each worst over paths and seeds (vision noise sigma, drive f
 Run: python examples/feasibility_study.py [--seeds N] [--paths 1 2 3 4] [--sigma 0.01] [--workers W] [--grid small]
 """
 
-import argparse
 import itertools
 import math
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from scipy.stats import norm
+from tracking_study import study_parser  # the sibling script (examples/ is on sys.path when run)
 
 import lgcf.sim.api as api
+from lgcf.analysis.reproduce import estimation_floor_m
 from lgcf.estimation.rover import RoverEstimate, ca_model, jerk_psd_for, predict_to
 from lgcf.params import FacilityParams, with_values
 from lgcf.params.derived import drive_accel_limit_mps2
@@ -76,9 +77,7 @@ def run(job):
     api.estimate_vision = (oracle_estimator(np.cumsum([s.duration_s for s in PLANS[int(path)].segments]))
                            if oracle else LGCF_ESTIMATOR)
     r = simulate(path, "empc-preview", fidelity, with_values(FacilityParams(), overrides), seed)
-    s = r.signals
-    floor = np.max(np.hypot(s["reference_x_m"] - s["rover_x_m"], s["reference_y_m"] - s["rover_y_m"]))
-    return r.metrics["max_error_m"], r.metrics["rms_error_m"], float(floor)
+    return r.metrics["max_error_m"], r.metrics["rms_error_m"], estimation_floor_m(r.signals)
 
 
 def worst(pool, paths, seeds, fidelity, overrides, oracle=False):
@@ -96,11 +95,7 @@ def detection_bound(e_max_m, accel_step_mps2, margin_mps2, sigma_m, period_s=0.0
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--paths", nargs="+", default=["1", "2", "3", "4"])
-    ap.add_argument("--sigma", type=float, default=0.01, help="vision noise sigma (m)")
-    ap.add_argument("--workers", type=int, default=None)
+    ap = study_parser(__doc__.splitlines()[0])
     ap.add_argument("--grid", choices=sorted(GRIDS), default="full")
     args = ap.parse_args()
     noise = {"sensors.vision_noise_m": args.sigma}

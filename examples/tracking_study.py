@@ -13,8 +13,7 @@ Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigm
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
-
+from lgcf.analysis.reproduce import estimation_floor_m
 from lgcf.params import FacilityParams, with_values
 from lgcf.sim.api import simulate
 
@@ -34,17 +33,22 @@ BUDGET = {
 def run(job):
     path, controller, fidelity, overrides, seed = job
     r = simulate(path, controller, fidelity, with_values(FacilityParams(), overrides), seed)
-    s = r.signals
-    floor = np.max(np.hypot(s["reference_x_m"] - s["rover_x_m"], s["reference_y_m"] - s["rover_y_m"]))
-    return r.metrics["max_error_m"], r.metrics["rms_error_m"], float(floor), r.metrics["constraint_violations"]
+    return (r.metrics["max_error_m"], r.metrics["rms_error_m"], estimation_floor_m(r.signals),
+            r.metrics["constraint_violations"])
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def study_parser(description: str) -> argparse.ArgumentParser:
+    """The options both issue-6 studies take: seeds, paths, vision noise, workers."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--paths", nargs="+", default=["1", "2", "3", "4"])
     ap.add_argument("--sigma", type=float, default=0.01, help="vision noise sigma (m)")
     ap.add_argument("--workers", type=int, default=None)
+    return ap
+
+
+def main() -> None:
+    ap = study_parser(__doc__.splitlines()[0])
     ap.add_argument("--no-budget", action="store_true")
     args = ap.parse_args()
     noise = {"sensors.vision_noise_m": args.sigma}

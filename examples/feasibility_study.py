@@ -1,6 +1,6 @@
 """Issue 6 feasibility: is the preview MPC's remaining error the controller's, the estimator's or the facility's?
 
-Three measurements, each worst over paths and seeds (vision noise sigma, drive fidelity unless said):
+Four studies, each worst over paths and seeds (vision noise sigma, drive fidelity unless said):
 
 1. Weight grid of the preview MPC at kinematic fidelity (an ideal speed loop) with the paper's acceleration
    limits: the best worst-case max dP any setting of (q_output, q_speed, r_input) reaches.
@@ -8,7 +8,11 @@ Three measurements, each worst over paths and seeds (vision noise sigma, drive f
    boundaries of the path's plan), not their sizes: a Kalman filter of the constant-acceleration model whose
    acceleration variance grows by jump_sigma^2 at those instants only. If knowing *when* does not help, the
    jump-hypothesis bank is not what limits the tracking.
-3. The detection bound: after a step Da of the rover's acceleration, an axis that responds at tau with the
+3. An asymmetric-risk lead: a lag costs more than a lead where the drives' margin is small (they brake with
+   rolling friction's help), so the reference is shifted along the rover's motion by a fraction c of the
+   minimax offset between the peaks of 4. for a step to +1 and to -1 m/s^2 (tau = 0.3 s, margins of the
+   drives forward, 1.2 m/s^2 braking), trading typical error for the worst case.
+4. The detection bound: after a step Da of the rover's acceleration, an axis that responds at tau with the
    acceleration margin m (its limit minus the rover's) peaks at e = Da tau^2 / 2 (1 + Da / m). For e <= e_max
    the step must be detected by tau_max; the frames taken by tau_max - delay carry a deviation of norm
    ||Da t_i^2 / 2||, i.e. a matched-filter signal-to-noise ratio d' against sigma even with the rover's state
@@ -38,6 +42,8 @@ GRIDS = {"full": {"q_output": (300.0, 1000.0, 3000.0), "q_speed": (0.3, 10.0, 30
          "small": {"q_output": (1000.0,), "q_speed": (3.0, 10.0), "r_input": (0.08,)}}
 ORACLE_JUMP_SIGMA = 1.5  # m/s^2: the largest jumps of paths 1-4 are 2 m/s^2
 LGCF_ESTIMATOR = api.estimate_vision
+LEAD_TAU_S, LEAD_BRAKE_MARGIN_MPS2 = 0.3, 1.2
+LEAD_FRACTIONS = (0.25, 0.5)
 
 
 def oracle_states(z, T, noise_m, p0_m, jump_times_s, est):
@@ -72,21 +78,51 @@ def oracle_estimator(jump_times_s):
     return estimate
 
 
+def peak_after_step(step_mps2, margin_mps2, tau_s=LEAD_TAU_S):
+    """Peak lag (m) of an axis that responds tau after a step of the rover's acceleration (docstring, 4)."""
+    return 0.5 * step_mps2 * tau_s**2 * (1 + step_mps2 / margin_mps2)
+
+
+def leading_estimator(fraction, params):
+    """lgcf's estimator with the reference led along the rover's motion (module docstring, 3)."""
+    forward = [drive_accel_limit_mps2(params.axis(n), params.gravity_mps2) - params.rover.max_accel_mps2
+               for n in ("crane", "trolley")]
+
+    def estimate(t_s, vision, start_m, p):
+        est = LGCF_ESTIMATOR(t_s, vision, start_m, p)
+        state = est.state.copy()
+        for axis, m_f in enumerate(forward):
+            v, a = state[:, axis, 1], state[:, axis, 2]
+            along = np.where(np.abs(v) > 0.2, np.sign(v), 0.0)
+            a_s = np.clip(a * along, -1.0, 1.0)
+            state[:, axis, 0] += fraction * along * 0.5 * (
+                peak_after_step(1.0 - a_s, m_f) - peak_after_step(1.0 + a_s, LEAD_BRAKE_MARGIN_MPS2))
+        return RoverEstimate(state, est.rejected)
+    return estimate
+
+
 def run(job):
     path, fidelity, overrides, seed, oracle = job
-    api.estimate_vision = (oracle_estimator(np.cumsum([s.duration_s for s in PLANS[int(path)].segments]))
-                           if oracle else LGCF_ESTIMATOR)
-    r = simulate(path, "empc-preview", fidelity, with_values(FacilityParams(), overrides), seed)
+    params = with_values(FacilityParams(), overrides)
+    if oracle == "jumps":
+        api.estimate_vision = oracle_estimator(np.cumsum([s.duration_s for s in PLANS[int(path)].segments]))
+    elif oracle:
+        api.estimate_vision = leading_estimator(oracle, params)
+    else:
+        api.estimate_vision = LGCF_ESTIMATOR
+    r = simulate(path, "empc-preview", fidelity, params, seed)
     return r.metrics["max_error_m"], r.metrics["rms_error_m"], estimation_floor_m(r.signals)
 
 
-def worst(pool, paths, seeds, fidelity, overrides, oracle=False):
+def worst(pool, paths, seeds, fidelity, overrides, oracle=None):
+    """Worst max dP, RMS dP and estimation floor over paths x seeds; ``oracle``: None (lgcf's estimator),
+    "jumps" (told the jump instants) or a lead fraction."""
     res = list(pool.map(run, [(p, fidelity, overrides, s, oracle) for p in paths for s in seeds]))
     return tuple(max(r[i] for r in res) for i in range(3))
 
 
 def detection_bound(e_max_m, accel_step_mps2, margin_mps2, sigma_m, period_s=0.05, delay_s=0.05):
-    """(tau_max, d', error rate) of the detection bound (module docstring, 3), with the frames at the phase
+    """(tau_max, d', error rate) of the detection bound (module docstring, 4), with the frames at the phase
     most favourable to detection (the newest usable one taken exactly tau_max - delay after the step)."""
     tau = math.sqrt(2 * e_max_m / (accel_step_mps2 * (1 + accel_step_mps2 / margin_mps2)))
     t = np.arange(tau - delay_s, 0.0, -period_s)
@@ -116,11 +152,15 @@ def main() -> None:
         print(f"   ({len(results)} settings; default q_output 1000, q_speed 10, r_input 0.08)")
         print("\n2. estimator told the jump instants (oracle) against lgcf's")
         for fidelity in ("drive", "kinematic"):
-            for label, oracle in (("lgcf", False), ("oracle", True)):
+            for label, oracle in (("lgcf", None), ("oracle", "jumps")):
                 mx, rms, floor = worst(pool, args.paths, seeds, fidelity, noise, oracle)
                 print(f"   {fidelity:>9} {label:>6}: {mx:.4f} / {rms:.4f}, floor {floor:.4f}")
+        print("\n3. asymmetric-risk lead, drive fidelity (fraction c of the minimax offset; 0 = lgcf)")
+        for c in LEAD_FRACTIONS:
+            mx, rms, _ = worst(pool, args.paths, seeds, "drive", noise, c)
+            print(f"   c = {c:.2f}: {mx:.4f} / {rms:.4f}")
     p = FacilityParams()
-    print("\n3. detection bound for a 1 m/s^2 step of the rover's acceleration (max dP <= e_max)")
+    print("\n4. detection bound for a 1 m/s^2 step of the rover's acceleration (max dP <= e_max)")
     print(f"   {'axis':>8} {'limit':>5} {'margin':>6} {'sigma':>7} {'e_max':>6} {'tau_max':>8} {'d_prime':>8} "
           f"{'error':>6}")
     for name in ("crane", "trolley"):

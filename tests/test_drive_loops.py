@@ -13,6 +13,7 @@ from scipy.optimize import brentq
 from lgcf.drive.tuning import drive_gains
 from lgcf.params.schema import FacilityParams, with_values
 from lgcf.sim import drive_kernel as dk
+from lgcf.sim.closed_loop import drive_ticks
 from lgcf.sim.drive_run import run_drive, step_profile
 
 QUIET = {"sensors.encoder_speed_noise_radps": 0.0, "sensors.current_noise_a": 0.0,
@@ -257,8 +258,6 @@ def test_torque_scale_models_unequal_sharing():
 def ramp(p, axis, accel_mps2, duration_s):
     """Drive ``axis`` through the closed loop's tick runner along a speed ramp from rest; returns the
     drive arrays and the largest |commanded - true speed| at the ends of the position steps (m/s)."""
-    from lgcf.sim.closed_loop import drive_ticks
-
     drv = dk.build_drive(p, (axis,))
     ms, mp, axs, ap, dl, gs, cfg = drv.kernel_args()
     Ts = p.position_loop.Ts

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from lgcf.params import FacilityParams, ParameterError, load_params, save_params
-from lgcf.params.schema import Params
+from lgcf.params.schema import Params, nested
 from lgcf.paths import DesiredPath, PathWarning, load_path_csv, save_path_csv
 from lgcf.position.registry import make_controller
 
@@ -59,25 +59,13 @@ def value_in_range(m: dict):
     return scalar_in_range(m)
 
 
-def nest(values: dict) -> dict:
-    """{"a.b": 1} -> {"a": {"b": 1}}."""
-    out = {}
-    for path, v in values.items():
-        node = out
-        *head, last = path.split(".")
-        for key in head:
-            node = node.setdefault(key, {})
-        node[last] = v
-    return out
-
-
 @st.composite
 def valid_params(draw):
     """A FacilityParams with up to 12 fields drawn anywhere in their allowed ranges."""
     chosen = draw(st.lists(st.sampled_from(LEAVES), unique_by=lambda leaf: leaf[0], max_size=12))
     values = {path: draw(value_in_range(m)) for path, m in chosen}
     try:
-        return FacilityParams.from_dict(nest(values))
+        return FacilityParams.from_dict(nested(values))
     except ParameterError:  # a cross-field rule (e.g. control horizon <= prediction horizon)
         assume(False)
 
@@ -117,7 +105,7 @@ def test_params_toml_refuses_out_of_range_naming_the_field(case):
     path, value = case
     with tempfile.TemporaryDirectory() as tmp:
         file = Path(tmp) / "p.toml"
-        file.write_text(tomli_w.dumps(nest({path: value})))
+        file.write_text(tomli_w.dumps(nested({path: value})))
         with pytest.raises(ParameterError) as exc:
             load_params(file)
     msg = str(exc.value)
@@ -131,7 +119,7 @@ def test_params_toml_refuses_wrong_types_naming_the_field(leaf, value):
     path, _ = leaf
     with tempfile.TemporaryDirectory() as tmp:
         file = Path(tmp) / "p.toml"
-        file.write_text(tomli_w.dumps(nest({path: value})))
+        file.write_text(tomli_w.dumps(nested({path: value})))
         with pytest.raises(ParameterError, match=f"{path}"):
             load_params(file)
 

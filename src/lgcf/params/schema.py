@@ -464,8 +464,8 @@ def _axis_name(name: str) -> str:
     return name
 
 
-def with_values(params: Params, values: dict):
-    """A copy of ``params`` with dotted-path overrides, e.g. ``{"crane.mass_kg": 14000.0}``; validated."""
+def nested(values: dict) -> dict:
+    """Dotted-path values as nested tables: {"a.b": 1} -> {"a": {"b": 1}}."""
     data = {}
     for path, v in values.items():
         node = data
@@ -473,4 +473,9 @@ def with_values(params: Params, values: dict):
         for key in head:
             node = node.setdefault(key, {})
         node[last] = v
-    return type(params).from_dict(data, base=params)
+    return data
+
+
+def with_values(params: Params, values: dict):
+    """A copy of ``params`` with dotted-path overrides, e.g. ``{"crane.mass_kg": 14000.0}``; validated."""
+    return type(params).from_dict(nested(values), base=params)

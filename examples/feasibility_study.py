@@ -30,7 +30,7 @@ from scipy.stats import norm
 from tracking_study import study_parser  # the sibling script (examples/ is on sys.path when run)
 
 import lgcf.sim.api as api
-from lgcf.analysis.reproduce import estimation_floor_m
+from lgcf.analysis.reproduce import rover_offset_m
 from lgcf.estimation.rover import RoverEstimate, ca_model, jerk_psd_for, predict_to
 from lgcf.params import FacilityParams, with_values
 from lgcf.params.derived import drive_accel_limit_mps2
@@ -111,7 +111,7 @@ def run(job):
     else:
         api.estimate_vision = LGCF_ESTIMATOR
     r = simulate(path, "empc-preview", fidelity, params, seed)
-    return r.metrics["max_error_m"], r.metrics["rms_error_m"], estimation_floor_m(r.signals)
+    return r.metrics["max_error_m"], r.metrics["rms_error_m"], rover_offset_m(r.signals)
 
 
 def worst(pool, paths, seeds, fidelity, overrides, oracle=None):

@@ -13,7 +13,7 @@ Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigm
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 
-from lgcf.analysis.reproduce import estimation_floor_m
+from lgcf.analysis.reproduce import rover_offset_m
 from lgcf.params import FacilityParams, with_values
 from lgcf.sim.api import simulate
 
@@ -33,7 +33,7 @@ BUDGET = {
 def run(job):
     path, controller, fidelity, overrides, seed = job
     r = simulate(path, controller, fidelity, with_values(FacilityParams(), overrides), seed)
-    return (r.metrics["max_error_m"], r.metrics["rms_error_m"], estimation_floor_m(r.signals),
+    return (r.metrics["max_error_m"], r.metrics["rms_error_m"], rover_offset_m(r.signals),
             r.metrics["constraint_violations"])
 
 

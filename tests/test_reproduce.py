@@ -102,8 +102,9 @@ def test_preview_notes_give_the_estimation_floor_and_the_axis_peak():
     """The report's note for the preview: the estimate's own max error and the axis's, from the signals."""
     t = np.linspace(0.0, 1.0, 11)
     signals = {"rover_x_m": t, "rover_y_m": 0 * t, "vision_x_m": t - 0.2, "vision_y_m": 0 * t,
-               "reference_x_m": t + 0.03, "reference_y_m": 0 * t + 0.04, "error_m": 0.12 * t}
-    runs = {(p, "empc-preview"): SimpleNamespace(signals=signals) for p in (1, 2, 3, 4)}
+               "reference_x_m": t + 0.03, "reference_y_m": 0 * t + 0.04}
+    runs = {(p, "empc-preview"): SimpleNamespace(signals=signals, metrics={"max_error_m": 0.12})
+            for p in (1, 2, 3, 4)}
     notes = explanations(runs, FacilityParams(), ("empc-preview",))
     preview = [n for n in notes if n.startswith("empc-preview, path")]
     assert len(preview) == 4

@@ -131,18 +131,13 @@ def plot_regions(params: FacilityParams, out_png: Path, window_m: float | None =
     return out_png
 
 
-def reference_lag_floor_m(signals: dict) -> float:
-    """max_t |rover(t) - reference seen at t| (combined over X, Y): the error of a controller that followed
-    the delayed, held vision reference perfectly, so a floor for every controller the paper compares."""
-    return float(np.max(np.hypot(signals["rover_x_m"] - signals["vision_x_m"],
-                                 signals["rover_y_m"] - signals["vision_y_m"])))
-
-
-def estimation_floor_m(signals: dict) -> float:
-    """max_t |rover(t) - reference(t)| of a preview run, whose reference is the rover estimator's prediction:
-    the error of the estimate itself (the floor of issue 6)."""
-    return float(np.max(np.hypot(signals["rover_x_m"] - signals["reference_x_m"],
-                                 signals["rover_y_m"] - signals["reference_y_m"])))
+def rover_offset_m(signals: dict, seen: str = "reference") -> float:
+    """max_t |rover(t) - what the position loop sees of it at t| (m, combined over X, Y); ``seen`` is "vision"
+    (the delayed, held frame: the error of a controller that followed it perfectly, a floor for every
+    controller the paper compares) or "reference" (of a preview run: the rover estimator's own error, the
+    estimation floor of issue 6)."""
+    return float(np.max(np.hypot(signals["rover_x_m"] - signals[f"{seen}_x_m"],
+                                 signals["rover_y_m"] - signals[f"{seen}_y_m"])))
 
 
 def held_reference_lag_s(controller, speed_mps: float = 1.0) -> float:
@@ -159,7 +154,7 @@ def explanations(runs: dict, params: FacilityParams, controllers) -> list[str]:
     the preview's estimation floor."""
     notes = []
     for p in PATHS:
-        floor = reference_lag_floor_m(runs[(p, controllers[0])].signals)
+        floor = rover_offset_m(runs[(p, controllers[0])].signals, "vision")
         notes.append(f"path {p}: the delayed, held vision reference itself lags the rover by up to {floor:.3f} m "
                      "(a perfect follower of the reference would have this max dP).")
     if "empc" in controllers:
@@ -170,8 +165,8 @@ def explanations(runs: dict, params: FacilityParams, controllers) -> list[str]:
                          "the vision lag; LQI's error integral removes this lag, hence LQI < EMPC here.")
     if "empc-preview" in controllers:
         for p in PATHS:
-            signals = runs[(p, "empc-preview")].signals
-            floor, peak = estimation_floor_m(signals), float(np.max(signals["error_m"]))
+            run = runs[(p, "empc-preview")]
+            floor, peak = rover_offset_m(run.signals), run.metrics["max_error_m"]
             notes.append(f"empc-preview, path {p}: the rover estimator's own error reaches {floor:.3f} m, the axis "
                          f"{peak:.3f} m ({peak / floor:.1f}x): a step of the rover's acceleration shows in the 20 Hz "
                          "vision 0.3-0.4 s late, and the axis must then also undo the speed it followed, at its "

@@ -5,6 +5,7 @@ import pytest
 
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath
+from lgcf.position.feasibility import FS_REGION
 from lgcf.position.registry import make_controller
 from lgcf.sim.api import reference, simulate
 from lgcf.sim.closed_loop import run_closed_loop
@@ -19,29 +20,93 @@ def short_path(duration=4.0):
     return DesiredPath("short", t, p - 38.0, p - 8.0, v, v, a, a)
 
 
-class PythonOnly:
-    """Wraps a controller, hiding its compiled form so that the Python driver runs it."""
+COMPILED = ("pi", "lqi", "empc", "empc-preview")
+
+
+def both_drivers(name, params, faults=(), seed=3):
+    """The same run through the compiled engine and through the Python driver."""
+    t, rover, _, ref, _ = reference(short_path(), params, seed, preview=name.endswith("preview"))
+    runs = []
+    for compiled in (True, False):
+        ctrl = {a: make_controller(name, params, a) for a in ("crane", "trolley")}
+        runs.append(run_closed_loop(params, ctrl, ref, rover[0], seed, faults=faults, compiled=compiled))
+    return runs
+
+
+@pytest.mark.parametrize("name", COMPILED)
+def test_compiled_and_python_drivers_agree_bit_for_bit(name):
+    """Every controller with a step kernel: the compiled engine (kernel as a first-class function) and the
+    Python driver (the controller's ``command``) give identical trajectories, events and counts."""
+    compiled, python = both_drivers(name, FacilityParams())
+    for key in ("pos", "speed", "cmd", "current"):
+        assert np.array_equal(compiled[key], python[key]), key
+    assert compiled["events"] == python["events"]
+    assert compiled["outside_feasible_steps"] == python["outside_feasible_steps"]
+    assert np.ptp(compiled["pos"][:, 0]) > 1.0  # the axes moved
+
+
+def test_drivers_agree_through_the_safe_law_and_a_fault():
+    """A preview range of 2 cm puts the explicit law outside its feasible set often, and a motor failure
+    changes the drives mid-run: both drivers still agree, and they count the same steps."""
+    from lgcf.safety.faults import Fault
+
+    p = with_values(FacilityParams(), {"position_loop.trolley.preview.error_range_m": 0.02,
+                                       "position_loop.crane.preview.error_range_m": 0.02})
+    faults = (Fault("motor_failure", start_s=1.0, axis="crane", motor=1),)
+    compiled, python = both_drivers("empc-preview", p, faults)
+    for key in ("pos", "speed", "cmd", "current"):
+        assert np.array_equal(compiled[key], python[key]), key
+    assert compiled["events"] == python["events"]
+    assert compiled["outside_feasible_steps"] == python["outside_feasible_steps"] > 0
+
+
+class Recorder:
+    """Runs a controller through its Python ``command`` and records every input it was given."""
 
     def __init__(self, inner):
-        self.inner = inner
-        self.preview = inner.preview
+        self.inner, self.inputs = inner, []
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def compiled_form(self):
+        return None
 
     def reset(self):
         self.inner.reset()
+        self.inputs = []
 
-    def step(self, *args):
-        return self.inner.step(*args)
+    def command(self, position_m, speed_prev_mps, reference):
+        self.inputs.append((float(position_m), float(speed_prev_mps), *map(float, reference)))
+        return self.inner.command(position_m, speed_prev_mps, reference)
 
 
-@pytest.mark.parametrize("name", ["pi", "lqi"])
-def test_compiled_and_python_drivers_agree(name):
-    p = FacilityParams()
-    t, rover, _, ref, _ = reference(short_path(), p, 3)
-    compiled = run_closed_loop(p, {a: make_controller(name, p, a) for a in ("crane", "trolley")}, ref, rover[0], 3)
-    python = run_closed_loop(p, {a: PythonOnly(make_controller(name, p, a)) for a in ("crane", "trolley")},
-                             ref, rover[0], 3)
-    for key in ("pos", "speed", "cmd", "current"):
-        assert np.array_equal(compiled[key], python[key])
+@pytest.mark.parametrize("fidelity", ["kinematic", "drive"])
+def test_both_engines_count_the_steps_the_law_does_not_cover(fidelity):
+    """Recount, from the inputs each engine gave the controller, the steps whose theta lies outside the
+    explicit law's regions (the law evaluated on its own, not through the controller): both engines report
+    exactly that count and the first such step as the event time."""
+    from lgcf.position.preview import preview_theta
+    from lgcf.sim.kinematic import run_kinematic
+
+    p = with_values(FacilityParams(), {"position_loop.trolley.preview.error_range_m": 0.02,
+                                       "position_loop.crane.preview.error_range_m": 0.02})
+    t, rover, _, ref, _ = reference(short_path(), p, 5, preview=True)
+    ctrl = {a: Recorder(make_controller("empc-preview", p, a)) for a in ("crane", "trolley")}
+    run = run_kinematic if fidelity == "kinematic" else run_closed_loop
+    logs = run(p, ctrl, ref, rover[0], 5)
+    total = 0
+    for axis, c in ctrl.items():
+        ax = p.axis(axis)
+        outside = [k for k, (x, v, r, vr, ar) in enumerate(c.inputs)
+                   if c.law.evaluate(preview_theta(x, v, np.array([r, vr, ar]), ax.speed_limit_mps,
+                                                   ax.accel_limit_mps2))[1] < 0]
+        assert outside, axis
+        total += len(outside)
+        event = next(e for e in logs["events"] if e.get("axis") == axis and "feasible" in e["event"])
+        assert event["steps"] == len(outside)
+        assert event["t_s"] == pytest.approx(outside[0] * p.position_loop.Ts)
+    assert logs["outside_feasible_steps"] == total
 
 
 def test_drive_fidelity_run_respects_limits_and_reproduces():
@@ -70,7 +135,7 @@ def test_drive_and_kinematic_fidelity_track_alike():
 
 
 def test_explicit_law_in_the_compiled_loop_equals_online_mpc():
-    """Issue 5: explicit MPC (compiled, inside the loop) and online MPC (daqp, Python driver) give the same
+    """Explicit MPC (compiled, inside the loop) and online MPC (daqp, Python driver) give the same
     closed-loop trajectories at full fidelity."""
     a = simulate(short_path(), "empc", "drive", seed=4)
     b = simulate(short_path(), "mpc", "drive", seed=4)
@@ -79,20 +144,29 @@ def test_explicit_law_in_the_compiled_loop_equals_online_mpc():
     assert a.metrics["constraint_violations"] == 0
 
 
-def test_compiled_explicit_step_equals_its_twin():
-    from lgcf.position.registry import make_controller
-    from lgcf.sim.closed_loop import _compiled_form, position_step
-
+@pytest.mark.parametrize("explicit, online, tol_mps2", [("empc", "mpc", 1e-8), ("empc-preview", "mpc-preview", 1e-5)])
+def test_explicit_step_equals_the_online_qp_step(explicit, online, tol_mps2):
+    """At random parameters the explicit controller's step (its compiled kernel) gives the online QP's
+    speed command, and both take the safe law at the same points outside the feasible set, where the
+    command is the braking formula written out here."""
     p = FacilityParams()
+    ax = p.trolley
+    Ts = p.position_loop.Ts
+    a, b = make_controller(explicit, p, "trolley"), make_controller(online, p, "trolley")
     rng = np.random.default_rng(1)
-    for name in ("empc", "empc-preview"):
-        kind, cp, cs, law = _compiled_form(make_controller(name, p, "trolley"))
-        cs_py = cs.copy()
-        for x, v, r, vr, ar in zip(rng.uniform(-10, 10, 300), rng.uniform(-3.5, 3.5, 300), rng.uniform(-10, 10, 300),
-                                   rng.uniform(-3, 3, 300), rng.uniform(-2, 2, 300), strict=True):
-            ref = np.array([r, vr, ar])
-            assert position_step(kind, cp, cs, law, x, v, ref) == position_step.py_func(kind, cp, cs_py, law, x, v, ref)
-            assert np.array_equal(cs, cs_py)
+    n_outside = 0
+    for x, v, r, vr, ar in zip(rng.uniform(-10, 10, 300), rng.uniform(-3.5, 3.5, 300),
+                               rng.uniform(-10, 10, 300), rng.uniform(-3, 3, 300), rng.uniform(-2, 2, 300),
+                               strict=True):
+        r = x + 0.05 * (r / 10) if explicit == "empc-preview" else r
+        va, vb = a.step(x, v, r, vr, ar), b.step(x, v, r, vr, ar)
+        # first moves agree to the QP solutions' accuracy (the preview QP's stiff soft-constraint penalty
+        # leaves daqp's first move ~1e-6 m/s^2 off the exact one)
+        assert abs(va - vb) < tol_mps2 * Ts
+        if a.state[FS_REGION] < 0:
+            n_outside += 1
+            assert va == v - min(max(v / Ts, -ax.accel_limit_mps2), ax.accel_limit_mps2) * Ts
+    assert a.outside_feasible()[0] == b.outside_feasible()[0] == n_outside
 
 
 def test_command_band_keeps_the_command_near_a_saturated_drive():

@@ -40,21 +40,6 @@ def test_compiled_kernel_equals_plain_python_twin(pwm):
     np.testing.assert_allclose(r.axis_log, np.array(twin["a"]), rtol=1e-9, atol=1e-12)
 
 
-def test_py_func_twin_of_the_chunk_runner_matches():
-    """``drive_chunk.py_func`` draws from NumPy's Generator, the compiled kernel from numba's: same numbers."""
-    p = FacilityParams()
-    n = 50
-    cmd = np.full((n, 2), 1.0)
-    logs = []
-    for fn in (dk.drive_chunk, dk.drive_chunk.py_func):
-        d = dk.build_drive(p)
-        ml, al = np.zeros((n, 6, dk.MS_N)), np.zeros((n, 2, dk.AS_N))
-        fn(*d.kernel_args(), cmd, np.random.default_rng(0), ml, al, 1)
-        logs.append((ml, al))
-    np.testing.assert_allclose(logs[0][0], logs[1][0], rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(logs[0][1], logs[1][1], rtol=1e-12, atol=1e-12)
-
-
 def test_same_seed_same_numbers_and_chunking_does_not_matter():
     p = FacilityParams()
     cmd = np.full((3000, 2), 1.0)

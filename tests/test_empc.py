@@ -70,13 +70,21 @@ def test_cache_reuses_build(cache):
     assert explicit_law(form).n_regions == first.n_regions
 
 
-def test_outside_the_feasible_set_is_reported():
-    ctrl = make_controller("empc", FacilityParams(), "trolley")
+def test_outside_the_feasible_set_the_safe_law_brakes_and_counts():
+    p = FacilityParams()
+    ctrl = make_controller("empc", p, "trolley")
+    a, Ts = p.trolley.accel_limit_mps2, p.position_loop.Ts
+    ctrl.step(0.0, 0.0, 0.01)
+    assert ctrl.last_region >= 0 and ctrl.outside_feasible() == (0, -1)
+    assert ctrl.step(0.0, 10.0, 0.0) == 10.0 - a * Ts  # speed beyond the parameter box: brake at a_max
+    assert ctrl.step(0.0, 10.0, 0.0) == 10.0 - a * Ts
+    assert ctrl.last_region == -1 and ctrl.outside_feasible() == (2, 1)
     with pytest.raises(LgcfError, match="outside the feasible set"):
-        ctrl.step(0.0, 10.0, 0.0)  # speed beyond the parameter box
-    assert ctrl.last_region == -1
+        ctrl.first_move(0.0, 10.0, 0.0)
     u, r = ctrl.law.evaluate(np.array([0.0, 10.0, 0.0]))
     assert r == -1 and np.isnan(u)
+    ctrl.reset()
+    assert ctrl.outside_feasible() == (0, -1)
 
 
 @pytest.mark.parametrize("axis", ["crane", "trolley"])
@@ -174,32 +182,3 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "line 1" in err
     assert not (tmp_path / "u.csv").exists()
-
-
-def test_evaluate_law_is_callable_from_another_kernel():
-    """The closed loop calls evaluate_law from its own compiled loop with the arrays of kernel_args()."""
-    import numba
-
-    from lgcf.mpqp.law import DEFAULT_TOL, evaluate_law
-
-    @numba.njit
-    def loop(x0, ref, steps, Ts, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, tol):
-        theta = np.empty(3)
-        x, v = x0, 0.0
-        for _ in range(steps):
-            theta[0], theta[1], theta[2] = x, v, ref
-            u, r = evaluate_law(theta, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, tol)
-            if r < 0:
-                return np.nan
-            v += u * Ts
-            x += v * Ts
-        return x
-
-    params = FacilityParams()
-    ctrl = make_controller("empc", params, "trolley")
-    x_kernel = loop(0.0, 0.05, 400, params.position_loop.Ts, *ctrl.law.kernel_args(), DEFAULT_TOL)
-    x, v = 0.0, 0.0
-    for _ in range(400):
-        v = ctrl.step(x, v, 0.05)
-        x = x + v * params.position_loop.Ts
-    assert x_kernel == x and abs(x - 0.05) < 1e-4

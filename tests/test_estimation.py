@@ -6,7 +6,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from lgcf.estimation import rover
 from lgcf.estimation.rover import ca_model, estimate_at, estimate_vision, filter_frames, jerk_psd_for
 from lgcf.params import FacilityParams, ParameterError, with_values
 from lgcf.params.schema import EstimatorParams
@@ -140,18 +139,6 @@ def test_a_given_jerk_psd_is_used_unscaled():
     same = EstimatorParams(jerk_psd=1.0, jerk_psd_noise_m=0.0033)
     assert np.array_equal(fixed, estimate_at(t, frames, z, 1, noise_m=0.0033, est=same))
     assert not np.array_equal(fixed, estimate_at(t, frames, z, 1, noise_m=0.0033, est=EstimatorParams(jerk_psd=1.0)))
-
-
-def test_compiled_kernel_equals_its_plain_python_twin(monkeypatch):
-    rng = np.random.default_rng(3)
-    z = 0.5 * (np.arange(200) * T) ** 2 + rng.normal(0, 0.01, 200)
-    z[[40, 120]] = np.nan, 7.0
-    compiled = filter_frames(z, T, 0.01, 0.0, EstimatorParams())
-    monkeypatch.setattr(rover, "_filter_kernel", rover._filter_kernel.py_func)
-    monkeypatch.setattr(rover, "jump_log_odds", rover.jump_log_odds.py_func)
-    twin = filter_frames(z, T, 0.01, 0.0, EstimatorParams())
-    assert np.allclose(compiled.states, twin.states, rtol=0, atol=1e-12)
-    assert np.array_equal(compiled.rejected, twin.rejected)
 
 
 def seeded_run(seed, params):

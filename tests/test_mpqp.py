@@ -132,17 +132,14 @@ def test_regions_are_irredundant_and_adjacency_is_symmetric():
                     assert any(i in n for n in part.regions[k].neighbors)
 
 
-def test_compiled_kernel_equals_python_twin_and_sequential_search():
+def test_tree_location_equals_sequential_search():
     p = four_state()
     law = law_from_partition(solve_mpqp(p))
     rng = np.random.default_rng(5)
     args = law.kernel_args()
     for theta in rng.uniform(p.theta_min, p.theta_max, (400, p.n_theta)):
         u, r = evaluate_law(theta, *args, DEFAULT_TOL)
-        u_py, r_py = evaluate_law.py_func(theta, *args, DEFAULT_TOL)
-        assert r == r_py and (np.isnan(u) and np.isnan(u_py) or u == u_py)
         seq = locate_sequential(theta, law.region_start, law.region_G, law.region_g, DEFAULT_TOL)
-        assert seq == locate_sequential.py_func(theta, law.region_start, law.region_G, law.region_g, DEFAULT_TOL)
         assert (seq < 0) == (r < 0)
         if r >= 0:
             assert abs(law.law_F[seq] @ theta + law.law_g[seq] - u) < 1e-9

@@ -78,10 +78,10 @@ def test_outputs_respect_speed_and_accel_limits():
 class WindingPI(PIController):
     """Reference without anti-windup: the integrator always integrates."""
 
-    def step(self, position_m, speed_prev_mps, reference_m):
-        integral = self.cs[0] + (reference_m - position_m) * self.Ts
-        v = super().step(position_m, speed_prev_mps, reference_m)
-        self.cs[0] = integral
+    def command(self, position_m, speed_prev_mps, reference):
+        integral = self.state[0] + (reference[0] - position_m) * self.Ts
+        v = super().command(position_m, speed_prev_mps, reference)
+        self.state[0] = integral
         return v
 
 
@@ -112,19 +112,68 @@ def test_unknown_controller_is_refused():
         make_controller("pid", FacilityParams(), "crane")
 
 
-def test_compiled_steps_equal_their_python_twins():
-    from lgcf.position.lqi import lqi_arrays, lqi_step
-    from lgcf.position.model import limit_speed
-    from lgcf.position.pi import pi_arrays, pi_step
+def clip(x, lo, hi):
+    return min(max(x, lo), hi)
+
+
+def test_pi_and_lqi_steps_follow_their_equations():
+    """The compiled steps against the equations written out here: PI v = kp e + ki I with conditional
+    integration; LQI u = -K [e, v(k-1), s + e] with K from scipy's Riccati solution of Eq. 33-34."""
+    import scipy.linalg
 
     p = FacilityParams()
     rng = np.random.default_rng(0)
-    for step, cp in ((pi_step, pi_arrays(p.crane, Ts, p.loop("crane").pi)),
-                     (lqi_step, lqi_arrays(p.trolley, Ts, p.loop("trolley").lqi))):
-        cs_jit, cs_py = np.zeros(1), np.zeros(1)
-        for x, v, r in rng.uniform(-3, 3, size=(500, 3)):
-            assert step(cp, cs_jit, x, v, r) == step.py_func(cp, cs_py, x, v, r)
-            assert cs_jit[0] == cs_py[0]
-    for v_cmd, v_prev, x in rng.uniform(-6, 6, size=(500, 3)):
-        args = (v_cmd, v_prev, 6.7 * x, 1.558, 5.0, 40.0, Ts)
-        assert limit_speed(*args) == limit_speed.py_func(*args)
+    ax, g = p.crane, p.loop("crane").pi
+    a_ts = ax.accel_limit_mps2 * Ts
+    pi, integral = make_controller("pi", p, "crane"), 0.0
+    for x, v, r in rng.uniform(-3, 3, size=(500, 3)):
+        e = r - x
+        v_free = g.kp_per_s * e + g.ki_per_s2 * (integral + e * Ts)
+        v_ref = clip(clip(v_free, v - a_ts, v + a_ts), -ax.speed_limit_mps, ax.speed_limit_mps)
+        if not (v_ref != v_free and (v_free - v_ref) * e > 0):
+            integral += e * Ts
+        assert pi.step(x, v, r) == pytest.approx(v_ref, rel=1e-12, abs=1e-12)
+        assert pi.state[0] == pytest.approx(integral, rel=1e-12, abs=1e-12)
+    ax, w = p.trolley, p.loop("trolley").lqi
+    A = np.array([[1.0, -Ts, 0.0], [0.0, 1.0, 0.0], [1.0, -Ts, 1.0]])
+    B = np.array([[-Ts * Ts], [Ts], [-Ts * Ts]])
+    P = scipy.linalg.solve_discrete_are(A, B, np.diag(w.q), np.array([[w.r]]))
+    K = np.linalg.solve(w.r + B.T @ P @ B, B.T @ P @ A).ravel()
+    lqi, total = make_controller("lqi", p, "trolley"), 0.0
+    for x, v, r in rng.uniform(-0.3, 0.3, size=(500, 3)):
+        e = r - x
+        u_free = -(K[0] * e + K[1] * v + K[2] * (total + e))
+        v_ref = clip(v + clip(u_free, -ax.accel_limit_mps2, ax.accel_limit_mps2) * Ts, -ax.speed_limit_mps,
+                     ax.speed_limit_mps)
+        v_free = v + u_free * Ts
+        if not (v_ref != v_free and (v_free - v_ref) * e > 0):
+            total += e
+        assert lqi.step(x, v, r) == pytest.approx(v_ref, rel=1e-9, abs=1e-12)
+        assert lqi.state[0] == pytest.approx(total, rel=1e-9, abs=1e-12)
+
+
+def stop_position(x, v, a):
+    """Where a full-deceleration stop ends when the axis at x moves at v for one step and then brakes at a."""
+    pos, speed = x + v * Ts, v
+    while speed != 0.0:
+        speed = np.sign(speed) * max(abs(speed) - a * Ts, 0.0)
+        pos += speed * Ts
+    return pos
+
+
+def test_limit_speed_keeps_every_bound():
+    """From any state that can still stop inside the travel, the limited command keeps |v| <= v_max,
+    |v - v(k-1)| <= a Ts and a stop inside the travel (stepped out here)."""
+    from lgcf.position.model import limit_speed
+
+    a, vmax, travel = 1.558, 5.0, 40.0
+    rng = np.random.default_rng(0)
+    checked = 0
+    for v_cmd, v_prev, x in rng.uniform(-1, 1, size=(2000, 3)) * [6.0, vmax, travel]:
+        if abs(stop_position(x - v_prev * Ts, v_prev, a)) > travel:
+            continue  # already past its braking point
+        v = limit_speed(v_cmd, v_prev, x, a, vmax, travel, Ts)
+        assert abs(v) <= vmax and abs(v - v_prev) <= a * Ts * (1 + 1e-12)
+        assert abs(stop_position(x, v, a)) <= travel + 1e-9
+        checked += 1
+    assert checked > 1000

@@ -2,8 +2,9 @@
 
 Every hot loop is a plain Python function decorated with :func:`kernel`; numba compiles it with
 ``cache=True`` (compiled once per machine, reused by later runs and by CI's second test session).
-The plain-Python twin is ``fn.py_func``; tests hold the two equal. Setting the environment variable
-``NUMBA_DISABLE_JIT=1`` runs everything as plain Python.
+A kernel given a signature (``@kernel(signature)``) is compiled for it eagerly: that is how a position
+controller's step becomes a first-class function the compiled engine can take as an argument.
+Setting the environment variable ``NUMBA_DISABLE_JIT=1`` runs everything as plain Python.
 """
 
 from __future__ import annotations
@@ -11,9 +12,12 @@ from __future__ import annotations
 import numba
 
 
-def kernel(fn=None, **options):
-    """``numba.njit(cache=True, ...)``; usable as ``@kernel`` or ``@kernel(fastmath=False)``."""
+def kernel(fn=None, /, **options):
+    """``numba.njit(cache=True, ...)``; usable as ``@kernel``, ``@kernel(fastmath=False)`` or
+    ``@kernel(signature)`` (a numba signature: compiled eagerly for exactly that signature)."""
     opts = {"cache": True, **options}
     if fn is None:
         return lambda f: numba.njit(**opts)(f)
-    return numba.njit(**opts)(fn)
+    if callable(fn):
+        return numba.njit(**opts)(fn)
+    return lambda f: numba.njit(fn, **opts)(f)

@@ -18,6 +18,7 @@ import json
 from dataclasses import dataclass
 
 import numpy as np
+from numba import types
 
 from ..errors import LgcfError
 from ..fileio import atomic_write
@@ -28,6 +29,10 @@ FILE_VERSION = 1
 ARRAYS = ("node_normal", "node_offset", "node_child", "leaf_start", "leaf_regions", "region_start",
           "region_G", "region_g", "law_F", "law_g", "z_F", "z_g")
 DEFAULT_TOL = 1e-9
+_F1, _F2 = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
+_I1, _I2 = types.Array(types.int64, 1, "C"), types.Array(types.int64, 2, "C")
+LAW_ARRAYS_TYPE = types.Tuple((_F2, _F1, _I2, _I1, _I1, _I1, _F2, _F1, _F2, _F1))
+"""numba type of :meth:`ExplicitLaw.kernel_args` (and of :func:`empty_law`)."""
 
 
 @kernel
@@ -53,6 +58,19 @@ def evaluate_law(theta, node_normal, node_offset, node_child, leaf_start, leaf_r
                 u += law_F[r, j] * theta[j]
             return u, r
     return np.nan, -1
+
+
+@kernel
+def evaluate_law_arrays(theta, law, tol):
+    """:func:`evaluate_law` with the law's arrays as one tuple (:meth:`ExplicitLaw.kernel_args`)."""
+    return evaluate_law(theta, law[0], law[1], law[2], law[3], law[4], law[5], law[6], law[7], law[8], law[9], tol)
+
+
+def empty_law(n_theta: int = 1) -> tuple:
+    """Law arrays of :data:`LAW_ARRAYS_TYPE` with no region (every theta outside): the law argument of a
+    controller that has no explicit law."""
+    f2, i1 = np.zeros((1, n_theta)), np.zeros(1, dtype=np.int64)
+    return f2, np.zeros(1), -np.ones((1, 2), dtype=np.int64), i1, i1, i1, f2, np.zeros(1), f2, np.zeros(1)
 
 
 @kernel
@@ -121,7 +139,7 @@ class ExplicitLaw:
 
     def evaluate(self, theta, tol: float = DEFAULT_TOL):
         """(u0, region) at one theta; (nan, -1) outside the feasible set."""
-        u, r = evaluate_law(np.asarray(theta, dtype=float), *self.kernel_args(), tol)
+        u, r = evaluate_law_arrays(np.asarray(theta, dtype=float), self.kernel_args(), tol)
         return float(u), int(r)
 
     def evaluate_many(self, thetas, tol: float = DEFAULT_TOL):

@@ -109,3 +109,9 @@ class QPSolver:
         if flag != 1:
             return None
         return np.asarray(z), np.asarray(info["lam"])
+
+    def first_move(self, theta) -> tuple[float, int]:
+        """(z[0], 0) at theta, or (nan, -1) where the QP is infeasible: the convention of the explicit law's
+        (u0, region)."""
+        sol = self.solve(theta)
+        return (float(sol[0][0]), 0) if sol is not None else (np.nan, -1)

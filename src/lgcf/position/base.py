@@ -1,36 +1,72 @@
-"""The one interface every position controller implements (PI, LQI, online MPC, explicit MPC).
+"""The one interface every position controller implements (PI, LQI, online and explicit MPC, preview MPC).
 
-A controller runs one axis at the position-loop rate (Ts). Each call of :meth:`PositionController.step`
-gets the measured axis position X_u(k) (m), the previous speed command v(k-1) (m/s) and the reference
-X_ref(k) (m), and returns the new speed command v(k) = v(k-1) + u(k) Ts (m/s, Eq. 13-14); Eq. 12 turns
-it into the motor speed reference.
+A controller runs one axis at the position-loop rate Ts. Each step gets the measured axis position X_u(k)
+(m), the previous speed command v(k-1) (m/s) and the reference row [X_ref (m), speed (m/s), acceleration
+(m/s^2)] (the paper's controllers use only X_ref), and returns the new speed command v(k) = v(k-1) + u(k) Ts
+(m/s, Eq. 13-14); Eq. 12 turns it into the motor speed reference.
+
+A controller is its step kernel and three arrays: ``parameters`` (read only), ``state`` (updated by the
+step) and ``law_arrays`` (explicit-law arrays, :data:`lgcf.mpqp.law.LAW_ARRAYS_TYPE`; an empty law for
+controllers without one). The kernel has the signature :data:`STEP_SIGNATURE`,
+``kernel(parameters, state, law, position_m, speed_prev_mps, reference) -> speed command (m/s)``; the
+Python :meth:`PositionController.command` calls it, and the compiled closed loop takes it as a
+first-class function (:data:`STEP_KERNEL_TYPE`), so both run the same code. A controller whose step cannot
+be compiled (the online MPC calls a QP solver) has ``step_kernel = None`` and overrides ``command``.
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+import numpy as np
+from numba import types
 
+from ..mpqp.law import LAW_ARRAYS_TYPE, empty_law
 from ..params import AxisParams
 
+_F1 = types.Array(types.float64, 1, "C")
+STEP_SIGNATURE = types.float64(_F1, _F1, LAW_ARRAYS_TYPE, types.float64, types.float64, _F1)
+STEP_KERNEL_TYPE = types.FunctionType(STEP_SIGNATURE)
 
-class PositionController(ABC):
-    """Per-axis position controller with state (integrators, previous moves).
 
-    A controller with ``preview = True`` tracks the predicted rover state: its ``step`` also takes the
-    reference speed (m/s) and acceleration (m/s^2), ``step(position_m, speed_prev_mps, reference_m,
-    reference_speed_mps, reference_accel_mps2)``.
+class PositionController:
+    """Per-axis position controller: ``parameters``, ``state`` (reset to ``initial_state``), ``law_arrays``.
+
+    ``preview = True`` marks a controller that tracks the predicted rover state (the reference row's speed
+    and acceleration come from the rover estimator instead of being zero).
     """
 
     preview = False
+    step_kernel = None
+    feasibility_label = ""  # subject of the outside-the-feasible-set event, for controllers that have one
 
-    def __init__(self, axis: AxisParams, Ts: float):
+    def __init__(self, axis: AxisParams, Ts: float, parameters: np.ndarray, initial_state: np.ndarray,
+                 law_arrays: tuple | None = None):
         self.axis = axis
         self.Ts = Ts
+        self.parameters = np.ascontiguousarray(parameters, dtype=float)
+        self.initial_state = np.ascontiguousarray(initial_state, dtype=float)
+        self.state = self.initial_state.copy()
+        self.law_arrays = law_arrays if law_arrays is not None else empty_law()
 
-    @abstractmethod
     def reset(self) -> None:
         """Forget all internal state (call before a new run)."""
+        self.state[:] = self.initial_state
 
-    @abstractmethod
-    def step(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
-        """Speed command v(k) in m/s from X_u(k) (m), v(k-1) (m/s) and X_ref(k) (m)."""
+    def command(self, position_m: float, speed_prev_mps: float, reference: np.ndarray) -> float:
+        """Speed command v(k) (m/s) from X_u(k) (m), v(k-1) (m/s) and the reference row (m, m/s, m/s^2)."""
+        return self.step_kernel(self.parameters, self.state, self.law_arrays, position_m, speed_prev_mps, reference)
+
+    def step(self, position_m: float, speed_prev_mps: float, reference_m: float, reference_speed_mps: float = 0.0,
+             reference_accel_mps2: float = 0.0) -> float:
+        """:meth:`command` with the reference given as position (m), speed (m/s), acceleration (m/s^2)."""
+        reference = np.array([reference_m, reference_speed_mps, reference_accel_mps2])
+        return self.command(float(position_m), float(speed_prev_mps), reference)
+
+    def compiled_form(self):
+        """(step kernel, parameters, state, law arrays) for the compiled engine, or None without a kernel."""
+        if self.step_kernel is None:
+            return None
+        return self.step_kernel, self.parameters, self.state, self.law_arrays
+
+    def outside_feasible(self) -> tuple[int, int]:
+        """(steps outside the feasible set, first such step or -1) since the last reset."""
+        return 0, -1

@@ -15,11 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LgcfError
-from ..mpqp.law import DEFAULT_TOL, ExplicitLaw, evaluate_law, law_from_partition
+from ..jit import kernel
+from ..mpqp.law import DEFAULT_TOL, ExplicitLaw, evaluate_law_arrays, law_from_partition
 from ..mpqp.solver import solve_mpqp
 from ..params import AxisParams
-from .base import PositionController
-from .formulation import Formulation
+from .base import STEP_SIGNATURE
+from .feasibility import FS_REGION, GuardedController, feasibility_state, guarded_command
+from .formulation import Formulation, axis_formulation
 
 SOLVER_VERSION = 1
 
@@ -58,43 +60,49 @@ def explicit_law(formulation: Formulation, use_cache: bool = True) -> ExplicitLa
     return law
 
 
-class ExplicitMPC(PositionController):
-    """Same interface and first moves as :class:`lgcf.position.mpc.OnlineMPC`, from the stored law.
+# parameters = [Ts (s), a_max (m/s^2), point-location tolerance]; state: the counts of .feasibility
+EM_TS, EM_AMAX, EM_TOL = range(3)
 
-    ``law.kernel_args()`` are the arrays a closed-loop numba kernel passes to
-    :func:`lgcf.mpqp.law.evaluate_law` (with ``tol``); ``last_region`` is the region of the last step.
-    """
+
+@kernel(STEP_SIGNATURE, error_model="numpy")
+def explicit_mpc_step(parameters, state, law, position_m, speed_prev_mps, reference):
+    """v(k) = v(k-1) + u0 Ts with u0 the first move of the region holding theta = [X_u, v(k-1), X_ref]
+    (Eq. 27, tree point location); the safe law outside the feasible set (:func:`guarded_command`)."""
+    theta = np.array([position_m, speed_prev_mps, reference[0]])
+    u, region = evaluate_law_arrays(theta, law, parameters[EM_TOL])
+    return guarded_command(state, u, region, speed_prev_mps, parameters[EM_AMAX], parameters[EM_TS])
+
+
+class ExplicitMPC(GuardedController):
+    """Same interface and first moves as :class:`lgcf.position.mpc.OnlineMPC`, from the stored law."""
+
+    step_kernel = staticmethod(explicit_mpc_step)
+    feasibility_label = "explicit law"
 
     def __init__(self, axis: AxisParams, Ts: float, formulation: Formulation, law: ExplicitLaw | None = None,
                  tol: float = DEFAULT_TOL):
-        super().__init__(axis, Ts)
         self.formulation = formulation
         self.law = law if law is not None else explicit_law(formulation)
         self.tol = tol
-        self._args = self.law.kernel_args()
-        self.last_region = -1
+        super().__init__(axis, Ts, np.array([Ts, axis.accel_limit_mps2, tol]), feasibility_state(),
+                         self.law.kernel_args())
 
-    def reset(self) -> None:
-        self.last_region = -1
+    @property
+    def last_region(self) -> int:
+        """Region of the last step (-1: outside the feasible set, or no step yet)."""
+        return int(self.state[FS_REGION])
 
     def first_move(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
         """u0 in m/s^2; raises LgcfError outside the feasible set (never the nearest region's law)."""
-        theta = np.array([position_m, speed_prev_mps, reference_m])
-        u, r = evaluate_law(theta, *self._args, self.tol)
-        self.last_region = int(r)
+        u, r = self.law.evaluate([position_m, speed_prev_mps, reference_m], self.tol)
         if r < 0:
             raise LgcfError(f"explicit MPC: theta = [{position_m}, {speed_prev_mps}, {reference_m}] is outside "
                             "the feasible set of the explicit law")
-        return float(u)
-
-    def step(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
-        return speed_prev_mps + self.first_move(position_m, speed_prev_mps, reference_m) * self.Ts
+        return u
 
 
 def make_explicit_mpc(params, axis: str) -> ExplicitMPC:
     """Registry factory: explicit MPC of axis ``crane`` or ``trolley`` (cached build)."""
-    from .formulation import axis_formulation
-
     return ExplicitMPC(params.axis(axis), params.position_loop.Ts, axis_formulation(params, axis))
 
 

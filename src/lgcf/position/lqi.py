@@ -17,7 +17,7 @@ import scipy.linalg
 
 from ..jit import kernel
 from ..params import AxisParams, LQIParams
-from .base import PositionController
+from .base import STEP_SIGNATURE, PositionController
 
 
 def lqi_model(Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -41,43 +41,32 @@ def lqi_gain(Ts: float, weights: LQIParams) -> np.ndarray:
     return K
 
 
-# compiled form: parameters cp = [k_e, k_v, k_s, Ts (s), a_max (m/s^2), v_max (m/s)], state cs = [sum of e (m)]
+# parameters = [k_e, k_v, k_s, Ts (s), a_max (m/s^2), v_max (m/s)]; state = [sum of e (m)]
 LQI_KE, LQI_KV, LQI_KS, LQI_TS, LQI_AMAX, LQI_VMAX = range(6)
+LQI_SUM = 0
 
 
-@kernel
-def lqi_step(cp, cs, position_m, speed_prev_mps, reference_m):
-    """One LQI step (compiled; ``lqi_step.py_func`` is the twin); updates ``cs``; returns v (m/s)."""
-    Ts, a, vmax = cp[LQI_TS], cp[LQI_AMAX], cp[LQI_VMAX]
-    e = reference_m - position_m
-    u_free = -(cp[LQI_KE] * e + cp[LQI_KV] * speed_prev_mps + cp[LQI_KS] * (cs[0] + e))
+@kernel(STEP_SIGNATURE)
+def lqi_step(parameters, state, law, position_m, speed_prev_mps, reference):
+    """One LQI step on e = reference[0] - position_m; updates ``state``; returns v (m/s). ``law`` unused."""
+    Ts, a, vmax = parameters[LQI_TS], parameters[LQI_AMAX], parameters[LQI_VMAX]
+    e = reference[0] - position_m
+    u_free = -(parameters[LQI_KE] * e + parameters[LQI_KV] * speed_prev_mps
+               + parameters[LQI_KS] * (state[LQI_SUM] + e))
     u = min(max(u_free, -a), a)
     v = min(max(speed_prev_mps + u * Ts, -vmax), vmax)
     v_free = speed_prev_mps + u_free * Ts
     if not (v != v_free and (v_free - v) * e > 0):  # freeze the sum while clipped towards the error
-        cs[0] += e
+        state[LQI_SUM] += e
     return v
-
-
-def lqi_arrays(axis: AxisParams, Ts: float, weights: LQIParams) -> np.ndarray:
-    """Parameter vector ``cp`` of :func:`lqi_step`."""
-    k = lqi_gain(Ts, weights).ravel()
-    return np.array([k[0], k[1], k[2], Ts, axis.accel_limit_mps2, axis.speed_limit_mps])
 
 
 class LQIController(PositionController):
     """u = -K_LQI [e, v(k-1), s]; output v(k) = v(k-1) + u Ts."""
 
-    kind = "lqi"
+    step_kernel = staticmethod(lqi_step)
 
     def __init__(self, axis: AxisParams, Ts: float, weights: LQIParams):
-        super().__init__(axis, Ts)
-        self.cp = lqi_arrays(axis, Ts, weights)
-        self.K = self.cp[:3].copy()
-        self.cs = np.zeros(1)
-
-    def reset(self) -> None:
-        self.cs[:] = 0.0
-
-    def step(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
-        return lqi_step(self.cp, self.cs, position_m, speed_prev_mps, reference_m)
+        k = lqi_gain(Ts, weights).ravel()
+        parameters = [k[0], k[1], k[2], Ts, axis.accel_limit_mps2, axis.speed_limit_mps]
+        super().__init__(axis, Ts, np.array(parameters), np.zeros(1))

@@ -4,37 +4,28 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import LgcfError
 from ..mpqp.problem import QPSolver
 from ..params import AxisParams
-from .base import PositionController
-from .formulation import Formulation
+from .feasibility import GuardedController, feasibility_state, guarded_command
+from .formulation import Formulation, axis_formulation
 
 
-class OnlineMPC(PositionController):
-    """v(k) = v(k-1) + u0 Ts with u0 the first move of the QP at theta = [X_u, v(k-1), X_ref] (Eq. 13-14)."""
+class OnlineMPC(GuardedController):
+    """v(k) = v(k-1) + u0 Ts with u0 the first move of the QP at theta = [X_u, v(k-1), X_ref] (Eq. 13-14);
+    where the QP is infeasible, the safe law of :mod:`lgcf.position.feasibility`. Python only (daqp)."""
+
+    feasibility_label = "online QP"
 
     def __init__(self, axis: AxisParams, Ts: float, formulation: Formulation):
-        super().__init__(axis, Ts)
         self.formulation = formulation
         self.solver = QPSolver(formulation.problem)
+        super().__init__(axis, Ts, np.array([Ts, axis.accel_limit_mps2]), feasibility_state())
 
-    def reset(self) -> None:
-        """Stateless: the QP depends only on theta."""
-
-    def first_move(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
-        """u0 in m/s^2; raises LgcfError if the QP is infeasible at this parameter."""
-        sol = self.solver.solve(np.array([position_m, speed_prev_mps, reference_m]))
-        if sol is None:
-            raise LgcfError(f"online MPC: QP infeasible at theta = [{position_m}, {speed_prev_mps}, {reference_m}]")
-        return float(sol[0][0])
-
-    def step(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
-        return speed_prev_mps + self.first_move(position_m, speed_prev_mps, reference_m) * self.Ts
+    def command(self, position_m: float, speed_prev_mps: float, reference: np.ndarray) -> float:
+        u, region = self.solver.first_move(np.array([position_m, speed_prev_mps, reference[0]]))
+        return guarded_command(self.state, u, region, speed_prev_mps, self.axis.accel_limit_mps2, self.Ts)
 
 
 def make_online_mpc(params, axis: str) -> OnlineMPC:
     """Registry factory: online MPC of axis ``crane`` or ``trolley``."""
-    from .formulation import axis_formulation
-
     return OnlineMPC(params.axis(axis), params.position_loop.Ts, axis_formulation(params, axis))

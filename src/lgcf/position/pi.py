@@ -17,44 +17,32 @@ import numpy as np
 
 from ..jit import kernel
 from ..params import AxisParams, PIParams
-from .base import PositionController
+from .base import STEP_SIGNATURE, PositionController
 
-# compiled form: parameters cp = [kp (1/s), ki (1/s^2), Ts (s), a_max (m/s^2), v_max (m/s)],
-# state cs = [integral of e (m s)]
+# parameters = [kp (1/s), ki (1/s^2), Ts (s), a_max (m/s^2), v_max (m/s)]; state = [integral of e (m s)]
 PI_KP, PI_KI, PI_TS, PI_AMAX, PI_VMAX = range(5)
+PI_INTEGRAL = 0
 
 
-@kernel
-def pi_step(cp, cs, position_m, speed_prev_mps, reference_m):
-    """One PI step (compiled; ``pi_step.py_func`` is the plain-Python twin); updates ``cs``; returns v (m/s)."""
-    Ts, a, vmax = cp[PI_TS], cp[PI_AMAX], cp[PI_VMAX]
-    e = reference_m - position_m
-    integral = cs[0] + e * Ts
-    v_free = cp[PI_KP] * e + cp[PI_KI] * integral
+@kernel(STEP_SIGNATURE)
+def pi_step(parameters, state, law, position_m, speed_prev_mps, reference):
+    """One PI step on e = reference[0] - position_m; updates ``state``; returns v (m/s). ``law`` unused."""
+    Ts, a, vmax = parameters[PI_TS], parameters[PI_AMAX], parameters[PI_VMAX]
+    e = reference[0] - position_m
+    integral = state[PI_INTEGRAL] + e * Ts
+    v_free = parameters[PI_KP] * e + parameters[PI_KI] * integral
     v = min(max(v_free, speed_prev_mps - a * Ts), speed_prev_mps + a * Ts)
     v = min(max(v, -vmax), vmax)
     if not (v != v_free and (v_free - v) * e > 0):  # conditional integration (anti-windup)
-        cs[0] = integral
+        state[PI_INTEGRAL] = integral
     return v
-
-
-def pi_arrays(axis: AxisParams, Ts: float, gains: PIParams) -> np.ndarray:
-    """Parameter vector ``cp`` of :func:`pi_step`."""
-    return np.array([gains.kp_per_s, gains.ki_per_s2, Ts, axis.accel_limit_mps2, axis.speed_limit_mps])
 
 
 class PIController(PositionController):
     """PI on the tracking error; output is the speed command (m/s)."""
 
-    kind = "pi"
+    step_kernel = staticmethod(pi_step)
 
     def __init__(self, axis: AxisParams, Ts: float, gains: PIParams):
-        super().__init__(axis, Ts)
-        self.cp = pi_arrays(axis, Ts, gains)
-        self.cs = np.zeros(1)
-
-    def reset(self) -> None:
-        self.cs[:] = 0.0
-
-    def step(self, position_m: float, speed_prev_mps: float, reference_m: float) -> float:
-        return pi_step(self.cp, self.cs, position_m, speed_prev_mps, reference_m)
+        parameters = [gains.kp_per_s, gains.ki_per_s2, Ts, axis.accel_limit_mps2, axis.speed_limit_mps]
+        super().__init__(axis, Ts, np.array(parameters), np.zeros(1))

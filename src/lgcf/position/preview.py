@@ -28,12 +28,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import LgcfError
-from ..mpqp.law import DEFAULT_TOL, evaluate_law
+from ..jit import kernel
+from ..mpqp.law import DEFAULT_TOL, evaluate_law_arrays
 from ..mpqp.problem import MPQP, QPSolver
 from ..params import AxisParams, FacilityParams, PreviewParams
-from .base import PositionController
+from .base import STEP_SIGNATURE
 from .empc import explicit_law
+from .feasibility import GuardedController, feasibility_state, guarded_command
 from .formulation import Formulation
 from .lqi import dlqr
 from .model import incremental_model
@@ -113,64 +114,59 @@ def preview_formulation(params: FacilityParams, axis: str) -> Formulation:
     return build_preview_formulation(params.axis(axis), params.loop(axis).preview, params.position_loop.Ts)
 
 
-def preview_theta(position_m, speed_prev_mps, reference_m, reference_speed_mps, reference_accel_mps2, v_max, a_max):
-    """theta = [X_u - p, v(k-1), v_r, a_r] of the preview mpQP, the reference speed and acceleration clipped
-    to what the axis can do (|v_r| <= v_max, |a_r| <= a_max): a rover faster than the facility is followed
-    as closely as the axis allows."""
-    return np.array([position_m - reference_m, speed_prev_mps, min(max(reference_speed_mps, -v_max), v_max),
-                     min(max(reference_accel_mps2, -a_max), a_max)])
+# parameters = [Ts (s), a_max (m/s^2), v_max (m/s), point-location tolerance]; state: the counts of .feasibility
+PV_TS, PV_AMAX, PV_VMAX, PV_TOL = range(4)
 
 
-class PreviewMPC(PositionController):
-    """Preview MPC, online (daqp) or explicit (the same mpQP solved offline by :mod:`lgcf.mpqp`).
+@kernel(error_model="numpy")
+def preview_theta(position_m, speed_prev_mps, reference, v_max, a_max):
+    """theta = [X_u - p, v(k-1), v_r, a_r] of the preview mpQP from the reference row [p, v_r, a_r], the
+    reference speed and acceleration clipped to what the axis can do (|v_r| <= v_max, |a_r| <= a_max): a
+    rover faster than the facility is followed as closely as the axis allows."""
+    return np.array([position_m - reference[0], speed_prev_mps, min(max(reference[1], -v_max), v_max),
+                     min(max(reference[2], -a_max), a_max)])
 
-    ``step`` takes the predicted rover state (reference position, speed, acceleration) and returns
-    v(k) = v(k-1) + (a_r + du_0) Ts.
+
+@kernel(STEP_SIGNATURE, error_model="numpy")
+def explicit_preview_step(parameters, state, law, position_m, speed_prev_mps, reference):
+    """v(k) = v(k-1) + (a_r + du_0) Ts with du_0 from the explicit law at :func:`preview_theta`; the safe
+    law outside the feasible set (a tracking error beyond ``error_range_m``)."""
+    theta = preview_theta(position_m, speed_prev_mps, reference, parameters[PV_VMAX], parameters[PV_AMAX])
+    du, region = evaluate_law_arrays(theta, law, parameters[PV_TOL])
+    return guarded_command(state, theta[3] + du, region, speed_prev_mps, parameters[PV_AMAX], parameters[PV_TS])
+
+
+class PreviewMPC(GuardedController):
+    """Preview MPC, explicit (the mpQP solved offline by :mod:`lgcf.mpqp`, compiled step) or online (daqp,
+    the same step with the QP solved at theta).
+
+    Its reference row is the predicted rover state (position, speed, acceleration).
     """
 
     preview = True
 
     def __init__(self, axis: AxisParams, Ts: float, formulation: Formulation, explicit: bool,
                  tol: float = DEFAULT_TOL):
-        super().__init__(axis, Ts)
         self.formulation = formulation
         self.explicit = explicit
-        self.tol = tol
-        self.outside_steps = 0
+        parameters = np.array([Ts, axis.accel_limit_mps2, axis.speed_limit_mps, tol])
         if explicit:
             self.law = explicit_law(formulation)
-            self._args = self.law.kernel_args()
+            self.step_kernel = explicit_preview_step
+            self.feasibility_label = "explicit law"
+            super().__init__(axis, Ts, parameters, feasibility_state(), self.law.kernel_args())
         else:
             self.solver = QPSolver(formulation.problem)
+            self.feasibility_label = "online QP"
+            super().__init__(axis, Ts, parameters, feasibility_state())
 
-    def reset(self) -> None:
-        """The move depends only on theta; only the count of steps outside the feasible set is kept."""
-        self.outside_steps = 0
-
-    def first_move(self, theta: np.ndarray) -> float:
-        """du_0 (m/s^2) at theta; LgcfError outside the feasible set."""
+    def command(self, position_m: float, speed_prev_mps: float, reference: np.ndarray) -> float:
         if self.explicit:
-            du, r = evaluate_law(theta, *self._args, self.tol)
-            ok = r >= 0
-        else:
-            sol = self.solver.solve(theta)
-            ok = sol is not None
-            du = sol[0][0] if ok else np.nan
-        if not ok:
-            raise LgcfError(f"preview MPC: theta = {theta.tolist()} is outside the feasible set")
-        return float(du)
-
-    def step(self, position_m, speed_prev_mps, reference_m, reference_speed_mps=0.0, reference_accel_mps2=0.0):
-        """v(k); outside the feasible set (a tracking error beyond ``error_range_m``) the safe law of the
-        compiled loop: brake towards standstill at the acceleration limit (counted in ``outside_steps``)."""
-        theta = preview_theta(position_m, speed_prev_mps, reference_m, reference_speed_mps, reference_accel_mps2,
-                              self.axis.speed_limit_mps, self.axis.accel_limit_mps2)
-        a = self.axis.accel_limit_mps2
-        try:  # the hard limit |a_r + du| <= a holds to ~1e-7 in the law: clip the rounding
-            return speed_prev_mps + min(max(theta[3] + self.first_move(theta), -a), a) * self.Ts
-        except LgcfError:
-            self.outside_steps += 1
-            return speed_prev_mps - min(max(speed_prev_mps / self.Ts, -a), a) * self.Ts
+            return super().command(position_m, speed_prev_mps, reference)
+        p = self.parameters
+        theta = preview_theta(position_m, speed_prev_mps, reference, p[PV_VMAX], p[PV_AMAX])
+        du, region = self.solver.first_move(theta)
+        return guarded_command(self.state, theta[3] + du, region, speed_prev_mps, p[PV_AMAX], p[PV_TS])
 
 
 def make_preview_mpc(params: FacilityParams, axis: str, explicit: bool = True) -> PreviewMPC:

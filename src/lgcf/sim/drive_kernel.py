@@ -70,6 +70,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import types
 
 from ..drive.foc import (
     current_pi,
@@ -380,6 +381,8 @@ def drive_chunk(ms, mp, axs, ap, dl, gs, cfg, v_cmd, rng, mlog, alog, log_every)
 
 
 PWM_MODES = ("average", "switching")
+_F1, _F2, _F3 = (types.Array(types.float64, n, "C") for n in (1, 2, 3))
+DRIVE_ARRAYS_TYPE = types.Tuple((_F2, _F2, _F2, _F2, _F3, _F1, _F1))
 
 
 @dataclass
@@ -396,6 +399,7 @@ class DriveArrays:
     axes: tuple
 
     def kernel_args(self) -> tuple:
+        """The arrays in kernel order, of numba type :data:`DRIVE_ARRAYS_TYPE`."""
         return self.ms, self.mp, self.axs, self.ap, self.dl, self.gs, self.cfg
 
     @property

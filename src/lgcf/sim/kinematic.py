@@ -17,22 +17,18 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import AXES, FacilityParams
+from ..position.feasibility import feasibility_events
 from ..position.model import lag_step, limit_speed_command
 from ..safety.supervisor import MODE_TRACK, new_supervisor, note_standstill, stop_speed, supervise, supervisor_events
 
 
-def ctrl_step(ctrl, x_meas: float, v_prev: float, ref_row) -> float:
-    """One controller step; preview controllers get the reference's speed and acceleration too."""
-    if ctrl.preview:
-        return ctrl.step(x_meas, v_prev, float(ref_row[0]), float(ref_row[1]), float(ref_row[2]))
-    return ctrl.step(x_meas, v_prev, float(ref_row[0]))
-
-
 def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0: np.ndarray, seed: int) -> dict:
     """Simulate ``ref.shape[0]`` steps (``ref[k, a]`` = reference [position, speed, acceleration] of axis a);
-    logs ``pos``, ``speed``, ``cmd`` (n_steps, n_axes) at t_k."""
+    logs ``pos``, ``speed``, ``cmd`` (n_steps, n_axes) at t_k, the steps outside a controller's feasible
+    set and the time-stamped events."""
     Ts = params.position_loop.Ts
     tau = params.position_loop.speed_loop_tau_s
+    ref = np.ascontiguousarray(ref, dtype=float)
     n = ref.shape[0]
     scale_noise = np.random.default_rng([seed, 0x5343]).normal(0.0, params.sensors.scale_noise_m, size=(2, n))
     logs = {k: np.empty((n, len(AXES))) for k in ("pos", "speed", "cmd")}
@@ -43,20 +39,21 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     x = np.array(x0, dtype=float)
     v, v_prev = np.zeros(len(AXES)), np.zeros(len(AXES))
     x_cmd = x.copy()
-    sp, sv, a_stop = new_supervisor(params, Ts, len(AXES))
+    sup_params, sup_state, stop_decel = new_supervisor(params, Ts, len(AXES))
     for k in range(n):
         logs["pos"][k], logs["speed"][k] = x, v
         x_meas = x + scale_noise[:, k]
-        tracking = supervise(k, sv, sp, x_meas - ref[k, :, 0]) == MODE_TRACK
+        tracking = supervise(k, sup_state, sup_params, x_meas - ref[k, :, 0]) == MODE_TRACK
         for a in range(len(AXES)):
-            u = (ctrl_step(ctrl[a], x_meas[a], v_prev[a], ref[k, a]) if tracking
-                 else stop_speed(v_prev[a], a_stop[a], Ts))
-            v_cmd = limit_speed_command(u, v_prev[a], x_cmd[a], axes[a], Ts)
+            v_request = (ctrl[a].command(x_meas[a], v_prev[a], ref[k, a]) if tracking
+                         else stop_speed(v_prev[a], stop_decel[a], Ts))
+            v_cmd = limit_speed_command(v_request, v_prev[a], x_cmd[a], axes[a], Ts)
             logs["cmd"][k, a] = v_cmd
             x_cmd[a] += v_cmd * Ts
             x[a], v[a] = lag_step(x[a], v[a], v_cmd, Ts, tau)
             v_prev[a] = v_cmd
-        note_standstill(k, sv, logs["cmd"][k])
-    logs["events"] = supervisor_events(sv, Ts, AXES)
+        note_standstill(k, sup_state, logs["cmd"][k])
+    logs["outside_feasible_steps"] = sum(c.outside_feasible()[0] for c in ctrl)
+    events = feasibility_events(ctrl, Ts, AXES) + supervisor_events(sup_state, Ts, AXES)
+    logs["events"] = sorted(events, key=lambda e: e["t_s"])
     return logs
-

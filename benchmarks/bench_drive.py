@@ -11,7 +11,7 @@ Baselines measured in the same run:
 
     python benchmarks/bench_drive.py [--seconds 10] [--json] [--motulator-python PATH]
 
-Issue 4 targets: both axes, average PWM >= 100x real time; switching PWM >= 5x. On a shared machine the
+Targets: both axes, average PWM >= 100x real time; switching PWM >= 5x. On a shared machine the
 CPU-time figure (simulated seconds per CPU second of this process) is what an idle core would give; the
 ratios compare with baselines run in the same conditions.
 """

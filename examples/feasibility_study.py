@@ -1,4 +1,4 @@
-"""Issue 6 feasibility: is the preview MPC's remaining error the controller's, the estimator's or the facility's?
+"""Feasibility: is the preview MPC's remaining error the controller's, the estimator's or the facility's?
 
 Four studies, each worst over paths and seeds (vision noise sigma, drive fidelity unless said):
 

@@ -1,4 +1,4 @@
-"""Issue 6 study: the paper's explicit MPC against the preview MPC on the rover estimator, at drive fidelity.
+"""Tracking study: the paper's explicit MPC against the preview MPC on the rover estimator, at drive fidelity.
 
 For each path and seed: max and RMS dP of both controllers, the estimation floor (max error of the estimator's
 own rover position at the control instants) and the preview's max dP over that floor; then the error budget
@@ -38,7 +38,7 @@ def run(job):
 
 
 def study_parser(description: str) -> argparse.ArgumentParser:
-    """The options both issue-6 studies take: seeds, paths, vision noise, workers."""
+    """The options both tracking studies take: seeds, paths, vision noise, workers."""
     ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--paths", nargs="+", default=["1", "2", "3", "4"])

@@ -1,4 +1,4 @@
-"""Closed inner loops in the compiled kernel against independent references (issue 4 acceptance).
+"""Closed inner loops in the compiled kernel against independent references.
 
 References are closed forms of the dq and drive-train equations computed here from the parameters, never
 numbers taken from the simulation.

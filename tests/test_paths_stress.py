@@ -1,4 +1,4 @@
-"""The project's stress paths (issue 6): figure-eight, slalom, emergency stop, acceleration step.
+"""The project's stress paths: figure-eight, slalom, emergency stop, acceleration step.
 
 Checked from the arrays, not from the generator; the clean profile is the path with the noise 300 dB down.
 """

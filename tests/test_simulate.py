@@ -114,7 +114,7 @@ def test_scenario_object_runs_like_simulate():
 
 @pytest.mark.parametrize("path", [1, 2, 3, 4])
 def test_preview_on_the_estimator_beats_the_papers_explicit_mpc(path):
-    """Beyond the paper (issue 6): the preview MPC on the rover estimator at least halves the paper's error."""
+    """Beyond the paper: the preview MPC on the rover estimator at least halves the paper's error."""
     paper = simulate(path, "empc", "drive", seed=7).metrics
     preview = simulate(path, "empc-preview", "drive", seed=7).metrics
     assert preview["max_error_m"] < 0.5 * paper["max_error_m"]

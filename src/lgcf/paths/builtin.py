@@ -33,7 +33,7 @@ Path 4, start (-40, 0), heading +X (Fig. 7; lane change around an obstacle):
     4 a +0.75 -> 3 m/s (X -34) | 3 cruise 3 | 45 deg left turn R 10 m, 2.618 s | 45 deg right
     turn R 10 m, 2.618 s (X -10.9, Y 5.86) | 10 cruise 3 | 4 a -0.75 stop at (25.1, 5.86) | 2 rest;  28.24 s
 
-Stress paths of the project (issue 6), named rather than numbered, for the rover's limits 4 m/s and 1 m/s^2
+Stress paths of the project, named rather than numbered, for the rover's limits 4 m/s and 1 m/s^2
 (``rover.max_speed_mps``, ``rover.max_accel_mps2`` at their defaults; the plans are fixed, they do not scale
 with the parameters). The clean acceleration, centripetal included, stays <= 1 m/s^2, the clean speed <= 4 m/s
 (the 20 dB noise adds a speed drift of ~0.01 m/s, so a path cruising at 4 m/s peaks at ~4.015 m/s).

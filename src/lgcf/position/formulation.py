@@ -38,7 +38,8 @@ FORMULATION_VERSION = 1
 
 @dataclass(frozen=True)
 class Formulation:
-    """The QP of one axis with what is needed to read it: K, P (error coordinates) and the options."""
+    """The QP of one axis with what is needed to read it: K, P (error coordinates), the options and the
+    names of theta's entries."""
 
     problem: MPQP
     n_moves: int
@@ -46,6 +47,7 @@ class Formulation:
     K: np.ndarray
     P: np.ndarray
     options: dict
+    theta_names: tuple = ("X_u (m)", "v_prev (m/s)", "X_ref (m)")
 
     @property
     def key(self) -> str:
@@ -59,7 +61,7 @@ class Formulation:
         """The export-qp file content: the mpQP keys and a description of z and theta."""
         return {
             "description": "min 1/2 z'Hz + theta'Fz s.t. A z <= b + S theta; u0 = z[0]; "
-                           "theta = [X_u (m), v_prev (m/s), X_ref (m)]",
+                           f"theta = [{', '.join(self.theta_names)}]",
             "options": self.options,
             **self.problem.to_dict(),
         }
@@ -106,34 +108,16 @@ def build_formulation(axis: AxisParams, mpc: MPCParams, Ts: float) -> Formulatio
     if mpc.tail_input_limits != "none":
         for St, Gt in tail_rows:
             rows.append((Gt[0], -St[0], axis.accel_limit_mps2, mpc.tail_input_limits))
-    soft = any(kind == "soft" for *_, kind in rows)
+    A_z, b, S, soft = limit_rows(rows, Nc, 3)
     nz = Nc + soft
-    A_rows, b_rows, S_rows = [], [], []
-    for a_u, s, limit, kind in rows:
-        for sign in (1.0, -1.0):
-            a = np.zeros(nz)
-            a[:Nc] = sign * a_u / limit
-            b = 1.0
-            if kind == "soft":
-                a[Nc] = -1.0
-                b = 0.0
-            A_rows.append(a)
-            b_rows.append(b)
-            S_rows.append(sign * s / limit)
     H = np.zeros((nz, nz))
     H[:Nc, :Nc] = Hu
     F = np.zeros((3, nz))
     F[:, :Nc] = T.T @ Fu
     if soft:
         H[Nc, Nc] = mpc.soft_penalty
-        a = np.zeros(nz)
-        a[Nc] = -1.0
-        A_rows.append(a)
-        b_rows.append(-1.0)
-        S_rows.append(np.zeros(3))
     reach, vmax = axis.travel_m + mpc.theta_margin_m, axis.speed_limit_mps
-    problem = MPQP(H, F, np.array(A_rows), np.array(b_rows), np.array(S_rows),
-                   np.array([-reach, -vmax, -reach]), np.array([reach, vmax, reach]))
+    problem = MPQP(H, F, A_z, b, S, np.array([-reach, -vmax, -reach]), np.array([reach, vmax, reach]))
     options = {"axis_Ts_s": Ts, "prediction_horizon": Np, "control_horizon": Nc, "tail": mpc.tail,
                "state_limits": mpc.state_limits, "tail_state_limits": mpc.tail_state_limits,
                "tail_input_limits": mpc.tail_input_limits,
@@ -141,6 +125,33 @@ def build_formulation(axis: AxisParams, mpc: MPCParams, Ts: float) -> Formulatio
                "q_state": list(mpc.q_state),
                "r_input": R}
     return Formulation(problem, Nc, soft, K, P, options)
+
+
+def limit_rows(rows, n_moves: int, n_theta: int):
+    """(A, b, S, soft) of the constraints A z <= b + S theta from ``rows`` of (a_u, s, limit, kind): the pair
+    +/- a_u u <= limit +/- s theta (u the n_moves moves), divided by its limit; ``kind`` "hard", or "soft":
+    the row's limit scaled by the shared w = 1 + slack (last entry of z, with the row w >= 1 appended)."""
+    soft = any(kind == "soft" for *_, kind in rows)
+    nz = n_moves + soft
+    A_rows, b_rows, S_rows = [], [], []
+    for a_u, s, limit, kind in rows:
+        for sign in (1.0, -1.0):
+            a = np.zeros(nz)
+            a[:n_moves] = sign * a_u / limit
+            b = 1.0
+            if kind == "soft":
+                a[n_moves] = -1.0
+                b = 0.0
+            A_rows.append(a)
+            b_rows.append(b)
+            S_rows.append(sign * s / limit)
+    if soft:
+        a = np.zeros(nz)
+        a[n_moves] = -1.0
+        A_rows.append(a)
+        b_rows.append(-1.0)
+        S_rows.append(np.zeros(n_theta))
+    return np.array(A_rows), np.array(b_rows), np.array(S_rows), soft
 
 
 def axis_formulation(params: FacilityParams, axis: str) -> Formulation:

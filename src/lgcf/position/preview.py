@@ -35,7 +35,7 @@ from ..params import AxisParams, FacilityParams, PreviewParams
 from .base import STEP_SIGNATURE
 from .empc import explicit_law
 from .feasibility import GuardedController, feasibility_state, guarded_command
-from .formulation import Formulation
+from .formulation import Formulation, limit_rows
 from .lqi import dlqr
 from .model import incremental_model
 
@@ -65,37 +65,20 @@ def build_preview_formulation(axis: AxisParams, pv: PreviewParams, Ts: float) ->
             vr = np.array([0.0, 0.0, 1.0, Ts * (i + 0.5)])  # vr_i = v_r + a_r Ts (i + 1/2)
             speed_rows.append((Gam[1], Phi[1] + vr, v_max))  # v_i = Gam[1] du + (Phi[1] + vr) theta
             speed_rows.append((Gam[1], Phi[1], pv.speed_error_limit_mps))  # w_i = Gam[1] du + Phi[1] theta
+    rows = [(np.eye(Nc)[j], np.array([0.0, 0.0, 0.0, -1.0]), a_max, "hard") for j in range(Nc)]  # |du_j + a_r|
+    rows += [(g, -s, limit, "soft") for g, s, limit in speed_rows]  # |v_i| <= v_max w, |w_i| <= w_max w
+    A_z, b, S, _ = limit_rows(rows, Nc, 4)
     nz = Nc + 1  # moves and the soft-constraint variable w >= 1
-    A_rows, b_rows, S_rows = [], [], []
-    for j in range(Nc):  # |du_j + a_r| <= a_max
-        for sign in (1.0, -1.0):
-            row = np.zeros(nz)
-            row[j] = sign / a_max
-            A_rows.append(row)
-            b_rows.append(1.0)
-            S_rows.append(np.array([0.0, 0.0, 0.0, -sign / a_max]))
-    for g, s, limit in speed_rows:  # |v_i| <= v_max w and |w_i| <= w_max w, soft (w = 1 + slack)
-        for sign in (1.0, -1.0):
-            row = np.zeros(nz)
-            row[:Nc] = sign * g / limit
-            row[Nc] = -1.0
-            A_rows.append(row)
-            b_rows.append(0.0)
-            S_rows.append(-sign * s / limit)
-    row = np.zeros(nz)
-    row[Nc] = -1.0
-    A_rows.append(row)
-    b_rows.append(-1.0)
-    S_rows.append(np.zeros(4))
     Hz = np.zeros((nz, nz))
     Hz[:Nc, :Nc] = 0.5 * (H + H.T)
     Hz[Nc, Nc] = pv.soft_penalty
     Fz = np.zeros((4, nz))
     Fz[:, :Nc] = F
     lo = np.array([-pv.error_range_m, -v_max, -v_max, -a_max])
-    problem = MPQP(Hz, Fz, np.array(A_rows), np.array(b_rows), np.array(S_rows), lo, -lo)
+    problem = MPQP(Hz, Fz, A_z, b, S, lo, -lo)
     options = {"kind": "preview", "Ts_s": Ts, **pv.to_dict()}
-    return Formulation(problem, Nc, True, K, P, options)
+    theta_names = ("X_u - p (m)", "v_prev (m/s)", "v_r (m/s)", "a_r (m/s^2)")
+    return Formulation(problem, Nc, True, K, P, options, theta_names)
 
 
 def move_blocks(Np: int, Nc: int) -> np.ndarray:

@@ -22,10 +22,10 @@ from ..params import AXES, drive_accel_limit_mps2
 MODE_TRACK, MODE_STOPPING, MODE_HOLD = 0.0, 1.0, 2.0
 REASON_ERROR, REASON_RATE = 1.0, 2.0
 REASONS = {REASON_ERROR: "tracking error beyond its limit", REASON_RATE: "tracking-error rate beyond its limit"}
-# supervisor state sv: mode, trip step, reason, axis, standstill step, then per axis a ring of 2 windows of errors
+# supervisor state: mode, trip step, reason, axis, standstill step, then per axis a ring of 2 windows of errors
 SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL = range(5)
 SV_N = 5
-# supervisor parameters sp: enabled, error limit, rate limit, window steps, Ts
+# supervisor limits: enabled, error limit (m), rate limit (m/s), window (steps), position period Ts (s)
 SP_ON, SP_ELIM, SP_RLIM, SP_WIN, SP_TS = range(5)
 
 
@@ -94,41 +94,41 @@ def held_frames(frame_t_s: np.ndarray, z: np.ndarray, t_s: np.ndarray, delay_fra
 
 def supervisor_state(n_axes: int, window_steps: int) -> np.ndarray:
     """Fresh supervisor state (tracking, nothing recorded)."""
-    sv = np.zeros(SV_N + n_axes * 2 * window_steps)
-    sv[SV_TRIP] = sv[SV_STILL] = -1.0
-    return sv
+    state = np.zeros(SV_N + n_axes * 2 * window_steps)
+    state[SV_TRIP] = state[SV_STILL] = -1.0
+    return state
 
 
 @kernel
-def supervise(k, sv, sp, errors):
+def supervise(k, state, limits, errors):
     """Update the supervisor at position step k with the axes' tracking errors (m); returns its mode.
 
     The rate test needs |e| to grow over two consecutive windows: a runaway does; a single step of the
     reference (a frame after a frozen camera) does not, nor does the recovery after it.
     """
-    if sp[SP_ON] == 0.0 or sv[SV_MODE] != MODE_TRACK:
-        return sv[SV_MODE]
-    win = int(sp[SP_WIN])
-    span = win * sp[SP_TS]
+    if limits[SP_ON] == 0.0 or state[SV_MODE] != MODE_TRACK:
+        return state[SV_MODE]
+    win = int(limits[SP_WIN])
+    span = win * limits[SP_TS]
     for a in range(errors.shape[0]):
         ring = SV_N + a * 2 * win
-        e_win = sv[ring + (k - win) % (2 * win)]
-        e_2win = sv[ring + k % (2 * win)]
-        sv[ring + k % (2 * win)] = errors[a]
+        e_win = state[ring + (k - win) % (2 * win)]
+        e_2win = state[ring + k % (2 * win)]
+        state[ring + k % (2 * win)] = errors[a]
         reason = 0.0
-        if abs(errors[a]) > sp[SP_ELIM]:
+        if abs(errors[a]) > limits[SP_ELIM]:
             reason = REASON_ERROR
-        elif k >= 2 * win and abs(errors[a]) > 0.25 * sp[SP_ELIM]:
+        elif k >= 2 * win and abs(errors[a]) > 0.25 * limits[SP_ELIM]:
             r1, r2 = (errors[a] - e_win) / span, (e_win - e_2win) / span
-            if r1 * r2 > 0.0 and r1 * errors[a] > 0.0 and min(abs(r1), abs(r2)) > sp[SP_RLIM]:
+            if r1 * r2 > 0.0 and r1 * errors[a] > 0.0 and min(abs(r1), abs(r2)) > limits[SP_RLIM]:
                 reason = REASON_RATE
         if reason != 0.0:
-            sv[SV_MODE] = MODE_STOPPING
-            sv[SV_TRIP] = k
-            sv[SV_REASON] = reason
-            sv[SV_AXIS] = a
-            return sv[SV_MODE]
-    return sv[SV_MODE]
+            state[SV_MODE] = MODE_STOPPING
+            state[SV_TRIP] = k
+            state[SV_REASON] = reason
+            state[SV_AXIS] = a
+            return state[SV_MODE]
+    return state[SV_MODE]
 
 
 @kernel
@@ -143,31 +143,31 @@ def stop_speed(v_prev, a_stop, Ts):
 
 
 @kernel
-def note_standstill(k, sv, v_cmd):
+def note_standstill(k, state, v_cmd):
     """Switch from stopping to holding once every axis's command is zero; record the step."""
-    if sv[SV_MODE] == MODE_STOPPING:
+    if state[SV_MODE] == MODE_STOPPING:
         for a in range(v_cmd.shape[0]):
             if v_cmd[a] != 0.0:
                 return
-        sv[SV_MODE] = MODE_HOLD
-        sv[SV_STILL] = k
+        state[SV_MODE] = MODE_HOLD
+        state[SV_STILL] = k
 
 
-def supervisor_params(params, Ts: float) -> np.ndarray:
-    """Parameter vector sp of :func:`supervise` from ``params.supervisor``."""
+def supervisor_limits(params, Ts: float) -> np.ndarray:
+    """The limits vector of :func:`supervise` from ``params.supervisor``."""
     s = params.supervisor
     win = max(1, round(s.rate_window_s / Ts))
     return np.array([float(s.enabled), s.tracking_error_limit_m, s.error_rate_limit_mps, win, Ts])
 
 
-def supervisor_events(sv: np.ndarray, Ts: float, axes) -> list[dict]:
+def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[dict]:
     """The trip and standstill of a run as time-stamped events."""
     events = []
-    if sv[SV_TRIP] >= 0:
-        events.append({"t_s": sv[SV_TRIP] * Ts, "event": "trip", "axis": axes[int(sv[SV_AXIS])],
-                       "reason": REASONS[float(sv[SV_REASON])]})
-    if sv[SV_STILL] >= 0:
-        events.append({"t_s": sv[SV_STILL] * Ts, "event": "standstill"})
+    if state[SV_TRIP] >= 0:
+        events.append({"t_s": state[SV_TRIP] * Ts, "event": "trip", "axis": axes[int(state[SV_AXIS])],
+                       "reason": REASONS[float(state[SV_REASON])]})
+    if state[SV_STILL] >= 0:
+        events.append({"t_s": state[SV_STILL] * Ts, "event": "standstill"})
     return events
 
 
@@ -180,6 +180,6 @@ def stop_decelerations(params) -> np.ndarray:
 
 
 def new_supervisor(params, Ts: float, n_axes: int):
-    """(parameters sp, fresh state sv, stop decelerations) of a run's supervisor."""
-    sp = supervisor_params(params, Ts)
-    return sp, supervisor_state(n_axes, int(sp[SP_WIN])), stop_decelerations(params)
+    """(limits, fresh state, stop decelerations in m/s^2) of a run's supervisor."""
+    limits = supervisor_limits(params, Ts)
+    return limits, supervisor_state(n_axes, int(limits[SP_WIN])), stop_decelerations(params)

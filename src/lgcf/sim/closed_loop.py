@@ -69,7 +69,7 @@ CHUNK_STEPS = 200
 
 
 @kernel(error_model="numpy")
-def begin_step(k, drive, ref, sup_state, sup_params, logs):
+def begin_step(k, drive, ref, sup_state, sup_limits, logs):
     """Log the state at position step k (axis position and speed, each motor's |i|) and run the supervisor
     on the scale readings; returns True while the axes track."""
     ms, _, axs = drive[0], drive[1], drive[2]
@@ -81,7 +81,7 @@ def begin_step(k, drive, ref, sup_state, sup_params, logs):
         errors[a] = axs[a, AS_POS_MEAS] - ref[k, a, 0]
     for m in range(ms.shape[0]):
         log_current[k, m] = np.hypot(ms[m, MS_ID], ms[m, MS_IQ])
-    return supervise(k, sup_state, sup_params, errors) == MODE_TRACK
+    return supervise(k, sup_state, sup_limits, errors) == MODE_TRACK
 
 
 @kernel(error_model="numpy")
@@ -152,16 +152,16 @@ _CHUNK_SIGNATURE = types.none(
 
 @kernel(_CHUNK_SIGNATURE, error_model="numpy")
 def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, parameters0, state0, law0, step1,
-                      parameters1, state1, law1, cmd_limits, cmd_state, sup_state, sup_params, stop_decel, logs):
+                      parameters1, state1, law1, cmd_limits, cmd_state, sup_state, sup_limits, stop_decel, logs):
     """Position steps k0 .. k0 + n_steps - 1 of the two axes, each followed by ``ticks`` drive ticks (noise
     rows from 0). Axis a's controller is the step kernel ``step<a>`` with its ``parameters<a>``,
-    ``state<a>`` and ``law<a>``; ``sup_state``/``sup_params`` the supervisor's, ``stop_decel`` each axis's
+    ``state<a>`` and ``law<a>``; ``sup_state``/``sup_limits`` the supervisor's, ``stop_decel`` each axis's
     controlled-stop deceleration (m/s^2); ``logs`` = (position, speed, speed command, motor |i|)."""
     axs = drive[2]
     v_request = np.empty(2)
     for k in range(n_steps):
         kk = k0 + k
-        if begin_step(kk, drive, ref, sup_state, sup_params, logs):
+        if begin_step(kk, drive, ref, sup_state, sup_limits, logs):
             v_request[0] = step0(parameters0, state0, law0, axs[0, AS_POS_MEAS], cmd_state[0, CMD_SPEED], ref[kk, 0])
             v_request[1] = step1(parameters1, state1, law1, axs[1, AS_POS_MEAS], cmd_state[1, CMD_SPEED], ref[kk, 1])
         else:
@@ -217,7 +217,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
                             command_travel_m(params.axis(n)), params.position_loop.command_band_mps] for n in AXES])
     cmd_state = np.zeros((n_axes, 2))
     cmd_state[:, CMD_POSITION] = x0
-    sup_params, sup_state, stop_decel = new_supervisor(params, Ts, n_axes)
+    sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, n_axes)
     logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m))
     rng = np.random.default_rng([seed, 0x4452])
     width = noise_width(n_m, n_axes)
@@ -234,10 +234,10 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
         noise = rng.standard_normal((n * ticks, width))
         if compiled:
             closed_loop_chunk(k0, n, ticks, Ts, drive, noise, ref, *forms[0], *forms[1], cmd_limits, cmd_state,
-                              sup_state, sup_params, stop_decel, logs)
+                              sup_state, sup_limits, stop_decel, logs)
             continue
         for k in range(k0, k1):
-            if begin_step(k, drive, ref, sup_state, sup_params, logs):
+            if begin_step(k, drive, ref, sup_state, sup_limits, logs):
                 for a, c in enumerate(ctrl):
                     v_request[a] = c.command(axs[a, AS_POS_MEAS], cmd_state[a, CMD_SPEED], ref[k, a])
             else:

@@ -39,11 +39,11 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     x = np.array(x0, dtype=float)
     v, v_prev = np.zeros(len(AXES)), np.zeros(len(AXES))
     x_cmd = x.copy()
-    sup_params, sup_state, stop_decel = new_supervisor(params, Ts, len(AXES))
+    sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, len(AXES))
     for k in range(n):
         logs["pos"][k], logs["speed"][k] = x, v
         x_meas = x + scale_noise[:, k]
-        tracking = supervise(k, sup_state, sup_params, x_meas - ref[k, :, 0]) == MODE_TRACK
+        tracking = supervise(k, sup_state, sup_limits, x_meas - ref[k, :, 0]) == MODE_TRACK
         for a in range(len(AXES)):
             v_request = (ctrl[a].command(x_meas[a], v_prev[a], ref[k, a]) if tracking
                          else stop_speed(v_prev[a], stop_decel[a], Ts))

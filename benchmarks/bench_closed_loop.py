@@ -21,24 +21,11 @@ from lgcf.sim.api import reference, start_positions  # noqa: E402
 from lgcf.sim.closed_loop import run_closed_loop  # noqa: E402
 
 
-class PythonDriven:
-    """Hides a controller's compiled form so that the Python driver runs it."""
-
-    def __init__(self, inner):
-        self.inner, self.preview = inner, inner.preview
-
-    def reset(self):
-        self.inner.reset()
-
-    def step(self, *args):
-        return self.inner.step(*args)
-
-
-def timed(params, controllers, ref, x0, repeats):
+def timed(params, controllers, ref, x0, repeats, compiled=True):
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
-        run_closed_loop(params, controllers, ref, x0, seed=0)
+        run_closed_loop(params, controllers, ref, x0, seed=0, compiled=compiled)
         best = min(best, time.perf_counter() - t0)
     return best
 
@@ -57,8 +44,7 @@ def main() -> None:
         x0 = start_positions(rover[0], params)
         run_closed_loop(params, ctrl, ref[:400], x0, seed=0)  # compile (or load the numba cache)
         cases[f"{name}, compiled engine"] = timed(params, ctrl, ref, x0, args.repeats)
-        wrapped = {a: PythonDriven(c) for a, c in ctrl.items()}
-        cases[f"{name}, Python driver (baseline)"] = timed(params, wrapped, ref, x0, 1)
+        cases[f"{name}, Python driver (baseline)"] = timed(params, ctrl, ref, x0, 1, compiled=False)
     ctrl = {a: make_controller("mpc", params, a) for a in AXES}
     _, rover, _, ref, _ = reference(desired, params, 0)
     cases["online MPC (daqp), Python driver"] = timed(params, ctrl, ref, start_positions(rover[0], params), 1)

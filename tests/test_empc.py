@@ -87,6 +87,22 @@ def test_outside_the_feasible_set_the_safe_law_brakes_and_counts():
     assert ctrl.outside_feasible() == (0, -1)
 
 
+@pytest.mark.parametrize("name", ["empc", "empc-preview"])
+def test_a_non_finite_measurement_takes_the_safe_law(name):
+    """NaN or inf in theta lies outside every region: the compiled step brakes and counts it, never NaN."""
+    p = FacilityParams()
+    ctrl = make_controller(name, p, "crane")
+    a, Ts = p.crane.accel_limit_mps2, p.position_loop.Ts
+    for k, (x, r) in enumerate([(np.nan, 0.0), (0.0, np.inf), (-np.inf, 0.0)]):
+        assert ctrl.step(x, 1.0, r) == 1.0 - a * Ts
+        assert ctrl.outside_feasible() == (k + 1, 0)
+    for theta in ([0.0, 0.0], np.zeros(ctrl.law.n_theta + 1), np.zeros((2, ctrl.law.n_theta))):
+        with pytest.raises(LgcfError, match="theta has shape"):
+            ctrl.law.evaluate(theta)
+    with pytest.raises(LgcfError, match="theta has shape"):
+        ctrl.law.evaluate_many(np.zeros((3, ctrl.law.n_theta - 1)))
+
+
 @pytest.mark.parametrize("axis", ["crane", "trolley"])
 def test_closed_loop_trajectories_identical(axis):
     """Own kinematic loop (ideal speed loop) on a 1 m/s ramp to 0.5 m with a small wobble: online == explicit.
@@ -121,9 +137,9 @@ def test_simulate_path1_empc_no_worse_than_mpc_and_within_limits():
 
 
 def test_c_export_matches_python(tmp_path):
+    """The exported C law answers as the Python law, non-finite parameters included (outside: -1, NAN)."""
     cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-    if cc is None:
-        pytest.skip("no C compiler (cc, gcc, clang) on PATH")
+    assert cc is not None, "the C export test needs a C compiler (cc, gcc or clang) on PATH"
     form = axis_formulation(FacilityParams(), "crane")
     law = explicit_law(form)
     assert main(["empc", "export-c", "--axis", "crane", "--out", str(tmp_path / "c")]) == 0
@@ -140,12 +156,14 @@ def test_c_export_matches_python(tmp_path):
     rng = np.random.default_rng(12)
     thetas = rng.uniform(p.theta_min * 1.02, p.theta_max * 1.02, (10_000, 3))
     thetas[::2, 2] = thetas[::2, 0] + rng.normal(0, 0.05, 5000)
+    thetas[:6] = [[np.nan, 0, 0], [0, np.nan, 0.01], [0, 0, np.inf], [-np.inf, 0, 0], [0.0, 0.0, 0.01], [0, 0, 0]]
     text = "\n".join(" ".join(f"{x:.17g}" for x in t) for t in thetas)
     out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True).stdout.split()
     regions = np.array(out[0::2], dtype=int)
     u_c = np.array([float(x) for x in out[1::2]])
     u_py, r_py = law.evaluate_many(thetas)
     assert np.array_equal(regions, r_py)
+    assert np.all(regions[:4] == -1) and np.all(regions[4:6] >= 0)
     assert np.any(regions < 0) and np.all(np.isnan(u_c[regions < 0]))
     assert np.max(np.abs(u_c[regions >= 0] - u_py[regions >= 0])) < 1e-12
 

@@ -1,7 +1,8 @@
 """C99 export of an explicit law: a self-contained header and source (tree descent + affine law).
 
 The generated function is ``int <prefix>_eval(const double theta[D], double *u0)``: it returns the region
-index and writes the first move, or returns -1 (and writes NAN) outside the feasible set, exactly as
+index and writes the first move, or returns -1 (and writes NAN) outside the feasible set or for a
+non-finite theta, exactly as
 :func:`lgcf.mpqp.law.evaluate_law`. Constants are printed with 17 significant digits (round-trip exact).
 """
 
@@ -38,7 +39,8 @@ def c_sources(law: ExplicitLaw, prefix: str, tol: float = DEFAULT_TOL) -> tuple[
 #define {P}_N_THETA {d}
 #define {P}_N_REGIONS {law.n_regions}
 
-/* First move u0 at theta; returns the region index, or -1 (u0 = NAN) outside the feasible set. */
+/* First move u0 at theta; returns the region index, or -1 (u0 = NAN) outside the feasible set or for a
+   non-finite entry of theta. */
 int {prefix}_eval(const double theta[{P}_N_THETA], double *u0);
 
 #endif
@@ -62,6 +64,9 @@ int {prefix}_eval(const double theta[{d}], double *u0)
 {{
     long node = 0, leaf, k, row;
     int j;
+    for (j = 0; j < {d}; ++j) {{
+        if (!isfinite(theta[j])) {{ *u0 = NAN; return -1; }}
+    }}
     for (;;) {{
         double s = -node_offset[node];
         long next;

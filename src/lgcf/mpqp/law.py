@@ -38,8 +38,14 @@ LAW_ARRAYS_TYPE = types.Tuple((_F2, _F1, _I2, _I1, _I1, _I1, _F2, _F1, _F2, _F1)
 @kernel
 def evaluate_law(theta, node_normal, node_offset, node_child, leaf_start, leaf_regions, region_start,
                  region_G, region_g, law_F, law_g, tol):
-    """(u0, region index) at theta by tree descent then a membership test; (nan, -1) outside every region."""
+    """(u0, region index) at theta by tree descent then a membership test; (nan, -1) outside every region,
+    for a theta of the wrong length and for a non-finite entry (NaN passes every ``<=`` test as false)."""
     d = theta.shape[0]
+    if d != node_normal.shape[1]:
+        return np.nan, -1
+    for j in range(d):
+        if not np.isfinite(theta[j]):
+            return np.nan, -1
     node = 0
     while True:
         s = -node_offset[node]
@@ -137,13 +143,25 @@ class ExplicitLaw:
         """Arrays in the order evaluate_law takes them after theta (tol not included)."""
         return tuple(getattr(self, k) for k in ARRAYS[:10])
 
+    @property
+    def n_theta(self) -> int:
+        return self.node_normal.shape[1]
+
     def evaluate(self, theta, tol: float = DEFAULT_TOL):
-        """(u0, region) at one theta; (nan, -1) outside the feasible set."""
-        u, r = evaluate_law_arrays(np.asarray(theta, dtype=float), self.kernel_args(), tol)
+        """(u0, region) at one theta; (nan, -1) outside the feasible set or with a non-finite entry."""
+        theta = self._checked(np.asarray(theta, dtype=float), 1)
+        u, r = evaluate_law_arrays(theta, self.kernel_args(), tol)
         return float(u), int(r)
 
     def evaluate_many(self, thetas, tol: float = DEFAULT_TOL):
-        return evaluate_many(np.ascontiguousarray(thetas, dtype=float), *self.kernel_args(), tol)
+        """(u0 array, region array) over the rows of ``thetas``."""
+        thetas = self._checked(np.ascontiguousarray(thetas, dtype=float), 2)
+        return evaluate_many(thetas, *self.kernel_args(), tol)
+
+    def _checked(self, theta: np.ndarray, ndim: int) -> np.ndarray:
+        if theta.ndim != ndim or theta.shape[-1] != self.n_theta:
+            raise LgcfError(f"theta has shape {theta.shape}: the law takes {self.n_theta} entries per parameter")
+        return theta
 
     def save(self, path) -> None:
         """npz with the arrays and ``meta`` as JSON, written atomically (:func:`lgcf.fileio.atomic_write`)."""

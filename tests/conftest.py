@@ -1,0 +1,23 @@
+"""Session set-up: a private explicit-law cache and the ``slow`` marker."""
+
+import os
+
+import pytest
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: one of the slowest tests (still run by default and in CI)")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def law_cache(tmp_path_factory):
+    """Point ``LGCF_CACHE_DIR`` (:func:`lgcf.position.empc.cache_dir`) at a folder of this session, so no test
+    reads or writes ``~/.cache/lgcf``. The xdist workers of one run share one folder (the parent of their
+    base temporaries; the cache writes by atomic rename), and child processes inherit it."""
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folder = root / "lgcf-cache"
+    folder.mkdir(exist_ok=True)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("LGCF_CACHE_DIR", str(folder))
+        yield folder

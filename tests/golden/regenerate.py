@@ -1,0 +1,122 @@
+"""Regenerate the golden runs from the current code: ``python tests/golden/regenerate.py``.
+
+Writes ``runs/<name>.json`` for each case of :data:`CASES` (its description, metrics, events and each signal at
+:data:`POINTS` evenly spaced samples) and ``laws.json`` (region counts and tree depths of the default explicit
+laws). Only public names are used (``simulate``, ``Fault``, the result's ``signals`` and ``metrics``, the
+formulation builders and ``explicit_law``), so the files survive internal refactors; ``tests/test_golden.py``
+reruns them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RUNS = HERE / "runs"
+LAWS = HERE / "laws.json"
+POINTS = 200
+COMMAND = "python tests/golden/regenerate.py"
+
+# name -> the run's description: simulate()'s arguments, faults as Fault fields; default parameters
+CASES = {
+    "path1-lqi-kinematic": {"path": 1, "controller": "lqi", "fidelity": "kinematic", "seed": 1, "faults": []},
+    "path3-empc-kinematic": {"path": 3, "controller": "empc", "fidelity": "kinematic", "seed": 2, "faults": []},
+    "slalom-empc-preview-kinematic": {"path": "slalom", "controller": "empc-preview", "fidelity": "kinematic",
+                                      "seed": 3, "faults": []},
+    "path2-lqi-drive": {"path": 2, "controller": "lqi", "fidelity": "drive", "seed": 1, "faults": []},
+    "path3-empc-preview-drive": {"path": 3, "controller": "empc-preview", "fidelity": "drive", "seed": 1,
+                                 "faults": []},
+    "estop-empc-drive": {"path": "estop", "controller": "empc", "fidelity": "drive", "seed": 4, "faults": []},
+    "path4-empc-preview-drive-vision-dropout": {
+        "path": 4, "controller": "empc-preview", "fidelity": "drive", "seed": 2,
+        "faults": [{"kind": "vision_dropout", "start_s": 8.0, "duration_s": 2.5}]},  # coasting ends: trip, stop
+    "accel-step-lqi-drive-motor-failure": {
+        "path": "accel-step", "controller": "lqi", "fidelity": "drive", "seed": 5,
+        "faults": [{"kind": "motor_failure", "start_s": 6.0, "axis": "crane", "motor": 1}]},
+}
+LAW_KINDS = ("empc", "empc-preview")
+
+
+def jsonable(value):
+    """``value`` as plain JSON data: numpy scalars and arrays to Python numbers and lists, NaN to None."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return None if math.isnan(value) else float(value)
+    return value
+
+
+def sample_indices(n: int, points: int = POINTS) -> list[int]:
+    """``points`` evenly spaced indices from 0 to n - 1 (all of them when n <= points)."""
+    return sorted({int(i) for i in np.linspace(0, n - 1, min(points, n)).round()})
+
+
+def run_case(run: dict, indices: list[int] | None = None) -> dict:
+    """Simulate the described run; its golden record (the signals at ``indices``, default evenly spaced)."""
+    from lgcf.safety.faults import Fault
+    from lgcf.sim.api import simulate
+
+    faults = tuple(Fault(**f) for f in run["faults"])
+    result = simulate(path=run["path"], controller=run["controller"], fidelity=run["fidelity"], seed=run["seed"],
+                      faults=faults)
+    n = len(result.signals["t_s"])
+    indices = sample_indices(n) if indices is None else indices
+    idx = np.asarray([i for i in indices if i < n], dtype=int)
+    return {"run": run, "n_samples": n, "indices": indices, "metrics": jsonable(result.metrics),
+            "signals": {k: jsonable(np.asarray(v)[idx]) for k, v in sorted(result.signals.items())}}
+
+
+def law_sizes() -> dict:
+    """``{kind: {axis: {"n_regions", "tree_depth"}}}`` of the default explicit laws (empc and empc-preview)."""
+    from lgcf.params import FacilityParams
+    from lgcf.position.empc import explicit_law
+    from lgcf.position.formulation import axis_formulation
+    from lgcf.position.preview import preview_formulation
+
+    params = FacilityParams()
+    build = {"empc": axis_formulation, "empc-preview": preview_formulation}
+    sizes = {}
+    for kind in LAW_KINDS:
+        sizes[kind] = {}
+        for axis in ("crane", "trolley"):
+            law = explicit_law(build[kind](params, axis))
+            sizes[kind][axis] = {"n_regions": int(law.n_regions), "tree_depth": int(law.tree_depth)}
+    return sizes
+
+
+def dumps(record: dict) -> str:
+    """JSON with one signal per line (readable diffs)."""
+    head = {k: v for k, v in record.items() if k != "signals"}
+    text = json.dumps(head, indent=1, sort_keys=True, allow_nan=False)
+    if "signals" not in record:
+        return text + "\n"
+    lines = [f"  {json.dumps(k)}: {json.dumps(v, allow_nan=False)}" for k, v in record["signals"].items()]
+    return text[:-2] + ',\n "signals": {\n' + ",\n".join(lines) + "\n }\n}\n"
+
+
+def main() -> int:
+    RUNS.mkdir(exist_ok=True)
+    for old in RUNS.glob("*.json"):
+        if old.stem not in CASES:
+            old.unlink()
+    for name, run in CASES.items():
+        (RUNS / f"{name}.json").write_text(dumps(run_case(run)))
+        print(f"wrote {RUNS.relative_to(HERE.parents[1]) / name}.json")
+    LAWS.write_text(dumps({"laws": law_sizes()}))
+    print(f"wrote {LAWS.relative_to(HERE.parents[1])}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -63,10 +63,20 @@ def test_drive_fidelity_run_respects_limits_and_reproduces():
 
 
 def test_drive_and_kinematic_fidelity_track_alike():
-    """The inner loops add lag, not a different behaviour: errors stay within a factor of each other."""
-    kin = simulate(short_path(), "pi", "kinematic", seed=0).metrics["max_error_m"]
-    drv = simulate(short_path(), "pi", "drive", seed=0).metrics["max_error_m"]
-    assert 0.7 * kin < drv < 1.5 * kin
+    """The inner loops add lag, not a different behaviour. Kinematic fidelity is an ideal speed loop; a speed
+    loop of bandwidth alpha_s (first order) leaves the axis v / alpha_s behind it at speed v, the integral of its
+    speed lag, and the position loop only shrinks that: each axis stays within its peak speed / alpha_s
+    (~3 cm here) of the kinematic run, and the max error within the hypot of those lags."""
+    kin = simulate(short_path(), "pi", "kinematic", seed=0)
+    drv = simulate(short_path(), "pi", "drive", seed=0)
+    alpha_s = FacilityParams().drive.speed_bandwidth_radps
+    lags = []
+    for axis in ("crane", "trolley"):
+        lag = np.max(np.abs(drv.signals[f"{axis}_speed_mps"])) / alpha_s
+        gap = np.max(np.abs(drv.signals[f"{axis}_position_m"] - kin.signals[f"{axis}_position_m"]))
+        assert 0 < gap < lag, axis
+        lags.append(lag)
+    assert abs(drv.metrics["max_error_m"] - kin.metrics["max_error_m"]) < np.hypot(*lags)
 
 
 def test_explicit_law_in_the_compiled_loop_equals_online_mpc():

@@ -433,6 +433,7 @@ def _script(*argv, cwd):
     return subprocess.run([str(script), *map(str, argv)], capture_output=True, text=True, cwd=cwd, timeout=120)
 
 
+@pytest.mark.slow
 def test_console_script_bad_config_and_bad_path(tmp_path):
     cfg = write(tmp_path, "bad.toml", CONFIGS["out_of_range"][0])
     csv_file = write(tmp_path, "p.csv", PATH_CSVS["non_monotonic"][0])

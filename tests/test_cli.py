@@ -85,6 +85,7 @@ def test_bad_config_value_from_cli(tmp_path, capsys):
     assert code == 2 and "position_loop.Ts" in err and err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_console_script_and_module_entry_points():
     script = Path(sys.executable).with_name("lgcf")
     for cmd in ([str(script)], [sys.executable, "-m", "lgcf"]):

@@ -33,6 +33,7 @@ class PythonOnly:
         return self.inner.step(*args)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["pi", "lqi"])
 def test_compiled_and_python_drivers_agree(name):
     p = FacilityParams()

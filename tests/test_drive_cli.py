@@ -63,6 +63,7 @@ def test_bad_csv_profiles_name_the_field(capsys, tmp_path, text, needle):
     assert code == 2 and needle in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_no_output_file_left_half_written(capsys, tmp_path):
     code, *_ = run_cli(capsys, "--axis", "trolley", "--duration", "0.05", "--out", str(tmp_path))
     assert code == 0

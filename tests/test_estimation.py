@@ -32,6 +32,7 @@ def reference_kf(z, q, sigma, p0, start_var):
     return np.array(out), P
 
 
+@pytest.mark.slow
 def test_plain_filter_equals_the_textbook_recursion_with_a_missed_frame():
     rng = np.random.default_rng(1)
     t = np.arange(300) * T

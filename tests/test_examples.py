@@ -40,6 +40,7 @@ def test_compare_controllers_table(tmp_path):
         assert table[path, "lqi"][0] < 0.6 * table[path, "pi"][0]
 
 
+@pytest.mark.slow
 def test_tracking_study_row(tmp_path):
     """The preview MPC beats the paper's explicit MPC, and the printed ratio is max dP over the floor."""
     out = run_example("tracking_study.py", tmp_path)
@@ -50,6 +51,7 @@ def test_tracking_study_row(tmp_path):
     assert 0 < floor and ratio == pytest.approx(pv_max / floor, abs=0.01)
 
 
+@pytest.mark.slow
 def test_feasibility_study_sections(tmp_path):
     out = run_example("feasibility_study.py", tmp_path)
     weights = re.findall(rf"^\s+{NUM} / {NUM}\s+\{{", out, re.M)

@@ -28,6 +28,7 @@ def table():
     return {r["fault"]: r for r in fault_table("lqi", 3, 0)}
 
 
+@pytest.mark.slow
 def test_every_studied_fault_has_its_outcome_and_no_field_crossing(table):
     baseline = table["none"]
     assert baseline["outcome"] == "rode through"

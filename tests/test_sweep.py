@@ -136,6 +136,7 @@ def test_resume_refuses_another_scenario(serial, tmp_path):
         sw.run_sweep(write(tmp_path, SCENARIO), copy, workers=1, resume=True, progress=False)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_equals_serial(serial, tmp_path):
     distributed = pytest.importorskip("distributed")
     f, out, result = serial

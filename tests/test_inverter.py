@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from lgcf.drive.foc import inverse_clarke, limit_voltage
+from lgcf.drive.foc import limit_voltage
+from lgcf.frames import inverse_clarke
 from lgcf.plant.inverter import average_period, average_voltage, high_interval, svpwm_duties, switching_period
 
 UDC = 380.0

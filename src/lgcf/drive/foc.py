@@ -1,9 +1,6 @@
-"""Field-oriented (vector) control at the drive period (Fig. 3): transforms, current and speed PI, limits.
+"""Field-oriented (vector) control at the drive period (Fig. 3): current and speed PI, limits.
 
-* Clarke/Park are amplitude-invariant: a phase-current amplitude I gives |i_alpha + j i_beta| = I, and the
-  power is 1.5 (u_d i_d + u_q i_q). The Park transform and its inverse are the complex rotations
-  i_dq = i_alphabeta e^{-j theta_e} and u_alphabeta = u_dq e^{j theta_e} of the drive kernel
-  (:func:`lgcf.sim.drive_kernel.control_motor`).
+* Clarke/Park transforms: :mod:`lgcf.frames` (amplitude-invariant), shared with the plant.
 * Current PI per axis (d, q) with decoupling feed-forward u_d,ff = -omega_e L i_q,
   u_q,ff = omega_e (L i_d + psi_f), then the voltage limit of Eq. 7, |u| <= U_dc/sqrt(3), with d-axis
   priority (the d-axis keeps the voltage it asks for, the q-axis gets the rest). Anti-windup by
@@ -20,20 +17,6 @@ from __future__ import annotations
 import math
 
 from ..jit import kernel
-
-SQRT3 = math.sqrt(3.0)
-
-
-@kernel(error_model="numpy", inline="always")
-def clarke(a, b, c):
-    """Amplitude-invariant Clarke transform of phase quantities: (alpha, beta)."""
-    return (2.0 * a - b - c) / 3.0, (b - c) / SQRT3
-
-
-@kernel(error_model="numpy", inline="always")
-def inverse_clarke(alpha, beta):
-    """Phase quantities (a, b, c) from (alpha, beta), zero-sequence free."""
-    return alpha, -0.5 * alpha + 0.5 * SQRT3 * beta, -0.5 * alpha - 0.5 * SQRT3 * beta
 
 
 @kernel(error_model="numpy", inline="always")

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from ..drive.foc import clarke, inverse_clarke
+from ..frames import clarke, inverse_clarke
 from ..jit import kernel
 from .motor import current_step
 

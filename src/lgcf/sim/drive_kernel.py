@@ -74,12 +74,12 @@ import numpy as np
 from ..drive.foc import (
     current_pi,
     field_weakening_id,
-    inverse_clarke,
     q_current_limit,
     speed_pi,
 )
 from ..drive.tuning import drive_gains
 from ..errors import LgcfError
+from ..frames import inverse_clarke
 from ..jit import kernel
 from ..params.schema import AXES, FacilityParams
 from ..plant.drivetrain import mechanics_step, rolling_friction_n

@@ -30,12 +30,12 @@ from scipy.stats import norm
 from tracking_study import study_parser  # the sibling script (examples/ is on sys.path when run)
 
 import lgcf.sim.api as api
-from lgcf.analysis.reproduce import rover_offset_m
 from lgcf.estimation.rover import RoverEstimate, ca_model, jerk_psd_for, predict_to
 from lgcf.params import FacilityParams, with_values
 from lgcf.params.derived import drive_accel_limit_mps2
 from lgcf.paths.builtin import PLANS
 from lgcf.sim.api import simulate
+from lgcf.studies.reproduce import rover_offset_m
 
 GRIDS = {"full": {"q_output": (300.0, 1000.0, 3000.0), "q_speed": (0.3, 10.0, 30.0, 100.0),
                   "r_input": (0.01, 0.08, 0.5)},

@@ -13,9 +13,9 @@ Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigm
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 
-from lgcf.analysis.reproduce import rover_offset_m
 from lgcf.params import FacilityParams, with_values
 from lgcf.sim.api import simulate
+from lgcf.studies.reproduce import rover_offset_m
 
 LIMITS_X10 = {f"{a}.{k}": v for a, lim in (("crane", (15.58, 50.0)), ("trolley", (26.08, 35.0)))
               for k, v in zip(("accel_limit_mps2", "speed_limit_mps"), lim, strict=True)}

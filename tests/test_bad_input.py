@@ -18,12 +18,12 @@ import pytest
 
 import lgcf.cli.empc
 import lgcf.cli.mpqp
-from lgcf.analysis.reproduce import reproduce
 from lgcf.cli import build_parser, main
 from lgcf.errors import LgcfError
 from lgcf.mpqp.cexport import export_c
 from lgcf.mpqp.law import ExplicitLaw
 from lgcf.sim.results import SimulationResult, load_result
+from lgcf.studies.reproduce import reproduce
 
 GARBAGE = bytes(range(256)) * 4
 

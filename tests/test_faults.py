@@ -6,8 +6,8 @@ import pytest
 from lgcf.errors import LgcfError
 from lgcf.params import FacilityParams
 from lgcf.safety.faults import Fault, apply_vision_faults, load_faults, parse_fault
-from lgcf.safety.study import STUDY, fault_table
 from lgcf.safety.supervisor import clean_frames, held_frames
+from lgcf.studies.fault_study import STUDY, fault_table
 
 EXPECTED = {  # LQI on path 3 at drive fidelity, seed 0: what the supervisor must do with each fault
     "vision_dropout(start_s=6.0, duration_s=0.2)": "rode through",

@@ -6,10 +6,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from lgcf.analysis.reproduce import explanations
 from lgcf.cli import main
 from lgcf.params import FacilityParams
 from lgcf.sim.api import simulate
+from lgcf.studies.reproduce import explanations
 
 
 @pytest.fixture(scope="module")
@@ -71,11 +71,11 @@ def test_held_reference_lag_of_the_paper_mpc_matches_its_lqr_gain():
     whose steady state at constant speed v has K_e e + K_v v = 0, i.e. a lag of K_v / K_e seconds."""
     import numpy as np
 
-    from lgcf.analysis.reproduce import held_reference_lag_s
     from lgcf.params import FacilityParams
     from lgcf.position.lqi import dlqr
     from lgcf.position.model import incremental_model
     from lgcf.position.registry import make_controller
+    from lgcf.studies.reproduce import held_reference_lag_s
 
     p = FacilityParams()
     A, B, _ = incremental_model(p.position_loop.Ts)
@@ -86,9 +86,9 @@ def test_held_reference_lag_of_the_paper_mpc_matches_its_lqr_gain():
 
 
 def test_fig8_and_region_counts(tmp_path):
-    from lgcf.analysis.reproduce import explicit_law_summary, plot_regions
     from lgcf.params import FacilityParams
     from lgcf.position.registry import make_controller
+    from lgcf.studies.reproduce import explicit_law_summary, plot_regions
 
     p = FacilityParams()
     laws = explicit_law_summary(p)

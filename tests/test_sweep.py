@@ -11,7 +11,8 @@ import pytest
 from lgcf.cli import main
 from lgcf.errors import LgcfError
 from lgcf.params import FacilityParams
-from lgcf.sim import sweep as sw
+from lgcf.studies import sweep as sw
+from lgcf.studies.sweep import execution, summary
 
 SCENARIO = """
 path = "3"
@@ -83,7 +84,7 @@ def test_draws_are_per_run_and_inside_the_distributions(tmp_path):
 def test_serial_run_files_and_summary(serial):
     _, out, result = serial
     s = json.loads((out / "summary.json").read_text())
-    assert s == result.summary and s["format_version"] == sw.SUMMARY_FORMAT_VERSION
+    assert s == result.summary and s["format_version"] == summary.SUMMARY_FORMAT_VERSION
     assert s["runs"] == s["ok"] == 8 and s["failed"] == 0 and result.executed == 8
     maxes = [r["metrics"]["max_error_m"] for r in result.records]
     assert s["metrics"]["max_error_m"]["max"] == max(maxes)
@@ -146,14 +147,14 @@ def test_dask_local_cluster_equals_serial(serial, tmp_path):
 
 
 def test_failed_runs_are_counted_and_listed(tmp_path, monkeypatch):
-    real = sw.simulate
+    real = execution.simulate
 
     def flaky(path, controller, fidelity, params, seed, faults=()):
         if params.sensors.vision_delay_samples == 2:
             raise FloatingPointError("diverged\nsecond line")
         return real(path, controller, fidelity, params, seed, faults)
 
-    monkeypatch.setattr(sw, "simulate", flaky)
+    monkeypatch.setattr(execution, "simulate", flaky)
     result = sw.run_sweep(write(tmp_path, SCENARIO), tmp_path / "out", workers=1, progress=False)
     s = result.summary
     bad = [r["index"] for r in result.records if r["values"]["sensors.vision_delay_samples"] == 2]
@@ -180,7 +181,7 @@ def test_kinds_reach_the_parameters():
                                "distributions": {"crane": {"motor": {"flux_wb": {"kind": "uniform_rel", "low": 0.1,
                                                                                  "high": 0.1}}}}})
     assert s.base.crane.mass_kg == 10000.0
-    jobs = sw._jobs(s)
+    jobs = execution._jobs(s)
     assert jobs[0].params.crane.motor.flux_wb == pytest.approx(FacilityParams().crane.motor.flux_wb * 1.1)
 
 
@@ -272,10 +273,10 @@ def test_events_counted_per_kind():
                    **m, "max_error_m": 2.0, "events": [{"t_s": 6.1, "event": "trip", "axis": "crane"},
                                                        {"t_s": 9.0, "event": "standstill"}]}},
                {"index": 2, "seed": 3, "values": {}, "status": "error", "error": "X: y"}]
-    s = sw.summarize(records, scenario)
+    s = summary.summarize(records, scenario)
     assert s["events"] == {"standstill": {"runs": 1, "indices": [1]}, "trip": {"runs": 1, "indices": [1]}}
     assert s["worst_runs"][0]["index"] == 1 and s["failed_runs"] == [{"index": 2, "seed": 3, "error": "X: y"}]
-    table = sw.runs_table(records, [], sw.scalar_metrics(records)).splitlines()
+    table = summary.runs_table(records, [], summary.scalar_metrics(records)).splitlines()
     assert table[0].endswith(",events,error") and table[2].endswith(",standstill;trip,")
 
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from ..analysis.reproduce import CONTROLLERS, reproduce
 from ..position.registry import CONTROLLERS as KNOWN
 from ..sim.api import FIDELITIES
+from ..studies.reproduce import CONTROLLERS, reproduce
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 

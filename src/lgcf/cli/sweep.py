@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..sim.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
+from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
 from .common import print_json
 
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import AXES, FacilityParams
-from .faults import Fault
+from ..safety.faults import Fault
+from ..sim.api import simulate
 
 # The studied faults: times chosen inside path 3's turn (the rover at 3 m/s on both axes from 4 s on).
 STUDY = (
@@ -47,8 +48,6 @@ def outcome(result, params: FacilityParams) -> dict:
 def fault_table(controller: str = "lqi", path: int = 3, seed: int = 0, params: FacilityParams | None = None,
                 faults=STUDY) -> list[dict]:
     """Run ``path`` at drive fidelity once per fault (and once without) and tabulate the outcomes."""
-    from ..sim.api import simulate
-
     params = params or FacilityParams()
     rows = []
     for fault in (None, *faults):

@@ -19,15 +19,15 @@ from tqdm import tqdm
 
 import lgcf
 
+from ..analysis.figures import plot_runs
 from ..errors import LgcfError
 from ..mpqp.plot import plot_slice
 from ..params import FacilityParams
 from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
-from ..safety.study import fault_table
 from ..sim.api import check_run_args, simulate
-from .figures import plot_runs
+from .fault_study import fault_table
 from .report import claims, results_table, write_report
 
 PATHS = (1, 2, 3, 4)

@@ -1,0 +1,250 @@
+"""Running a sweep's jobs: local processes or an existing Dask cluster, with resume.
+
+Runs go to a local process pool (one worker per core by default) or to an existing Dask cluster
+(``scheduler="tcp://host:8786"``). Each finished run is written atomically to ``OUT/runs/NNNNN.json`` by the
+calling process; ``resume=True`` runs only the missing ones. The summary (:mod:`.summary`) is computed from
+the run records alone, so it is the same serial, parallel, through Dask or resumed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+import lgcf
+
+from ...errors import LgcfError
+from ...fileio import atomic_write_text, json_ready
+from ...params import FacilityParams, ParameterError, with_values
+from ...paths import PathWarning
+from ...sim.api import simulate
+from .scenario import SweepScenario, load_scenario
+from .summary import record_text, summarize, write_outputs
+
+RUN_FORMAT_VERSION = 1
+SWEEP_FORMAT_VERSION = 1
+RUN_FILE = re.compile(r"^(\d{5,})\.json$")
+
+
+@dataclass(frozen=True)
+class RunJob:
+    """Everything one worker needs for run ``index``."""
+
+    index: int
+    seed: int
+    values: dict
+    params: FacilityParams
+    path: str
+    controller: str
+    fidelity: str
+    faults: tuple = ()
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What :func:`run_sweep` produced. ``summary`` is the content of ``summary.json`` (independent of how
+    and where the runs were executed); ``records`` the run records by index; ``files`` absolute paths;
+    ``executed`` the runs simulated by this call (the others were resumed); ``wall_s`` its wall time."""
+
+    summary: dict
+    records: tuple
+    files: dict
+    executed: int
+    wall_s: float
+
+
+def run_one(job: RunJob) -> dict:
+    """Simulate one run; ``{"status": "ok", "metrics": ...}`` or ``{"status": "error", "error": "..."}``."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PathWarning)  # shown once when the scenario was loaded
+            result = simulate(job.path, job.controller, job.fidelity, job.params, job.seed, job.faults)
+        return {"status": "ok", "metrics": json_ready(result.metrics)}
+    except Exception as exc:  # noqa: BLE001 - a robustness study records every failing run and goes on
+        text = f"{type(exc).__name__}: {exc}".strip().splitlines()[0]
+        return {"status": "error", "error": text}
+
+
+def run_file(out: Path, index: int) -> Path:
+    return out / "runs" / f"{index:05d}.json"
+
+
+def _record(job: RunJob, outcome: dict) -> dict:
+    return json_ready({"format_version": RUN_FORMAT_VERSION, "index": job.index, "seed": job.seed,
+                       "values": job.values, **outcome})
+
+
+def _read_versioned(file: Path, what: str, label: str, version: int, hint: str = "") -> dict:
+    """A JSON object written by lgcf with ``format_version`` == ``version``; else one LgcfError line."""
+    try:
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise LgcfError(f"{file}: not an lgcf {what} ({exc}){hint}") from None
+    if not isinstance(data, dict) or data.get("format_version") != version:
+        found = data.get("format_version") if isinstance(data, dict) else None
+        raise LgcfError(f"{file}: {label} format_version = {found!r}, this lgcf reads {version}")
+    return data
+
+
+def _load_record(file: Path, expected: dict) -> dict:
+    """A run file written earlier; it must be whole and hold the draw the scenario gives its index."""
+    record = _read_versioned(file, "sweep run file", "run", RUN_FORMAT_VERSION, "; delete it to run it again")
+    if record.get("status") not in ("ok", "error"):
+        raise LgcfError(f"{file}: status = {record.get('status')!r}: must be ok or error")
+    for key in ("index", "seed", "values"):
+        if record.get(key) != expected[key]:
+            raise LgcfError(f"{file}: {key} = {record.get(key)!r} is not this scenario's draw "
+                            f"({expected[key]!r}); the folder holds a different sweep")
+    return record
+
+
+def _check_folder(out: Path, fingerprint: dict, resume: bool) -> None:
+    """Refuse to overwrite an earlier sweep without ``resume``, or to resume a different scenario."""
+    meta_file = out / "sweep.json"
+    has_runs = (out / "runs").is_dir() and any(RUN_FILE.match(p.name) for p in (out / "runs").iterdir())
+    if not resume:
+        if meta_file.exists() or has_runs:
+            raise LgcfError(f"{out}: already holds a sweep; pass --resume (resume=True) to complete it, "
+                            "or choose another output folder")
+        return
+    if not meta_file.exists():
+        return
+    meta = _read_versioned(meta_file, "sweep file", "sweep", SWEEP_FORMAT_VERSION)
+    old = meta.get("scenario", {})
+    for key, value in fingerprint.items():
+        if old.get(key) != value:
+            raise LgcfError(f"{meta_file}: a sweep of a different scenario ({key} differs); "
+                            "choose another output folder")
+
+
+def _jobs(scenario: SweepScenario) -> list[RunJob]:
+    """Every run's job, built (and so validated) before anything is written."""
+    jobs = []
+    for i in range(scenario.runs):
+        seed, values = scenario.draw(i)
+        try:
+            params = with_values(scenario.base, values)
+        except ParameterError as exc:
+            raise LgcfError(f"run {i} (seed {seed}): drawn parameters are invalid: {exc}") from None
+        jobs.append(RunJob(i, seed, values, params, scenario.path, scenario.controller, scenario.fidelity,
+                           scenario.faults))
+    return jobs
+
+
+def _execute_local(workers: int):
+    """A runner of jobs in a process pool (in this process for one worker): ``execute(jobs, done)`` calls
+    ``done(job, outcome)`` as each run finishes."""
+
+    def execute(jobs: list[RunJob], done) -> None:
+        if min(workers, len(jobs)) <= 1:
+            for job in jobs:
+                done(job, run_one(job))
+            return
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)))
+        try:
+            futures = {pool.submit(run_one, job): job for job in jobs}
+            for future in as_completed(futures):
+                done(futures[future], future.result())
+        except BrokenProcessPool:
+            raise LgcfError("a worker process died; the finished runs are saved, rerun with --resume") from None
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    return execute
+
+
+@contextmanager
+def _executor(workers: int | None, scheduler: str | None):
+    """The runner of jobs: local processes, or the Dask cluster at ``scheduler`` (connected on entry, so
+    an unreachable scheduler fails before anything is written)."""
+    if scheduler is None:
+        yield _execute_local(workers or os.cpu_count() or 1)
+        return
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise LgcfError("scheduler: needs the 'distributed' package (pip install distributed)") from None
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise LgcfError(f"scheduler = {scheduler!r}: cannot connect ({exc})") from None
+
+    def execute(jobs: list[RunJob], done) -> None:
+        futures = client.map(run_one, jobs, pure=False)
+        by_future = dict(zip(futures, jobs, strict=True))
+        for future in dask_completed(futures):
+            done(by_future[future], future.result())
+
+    with client:
+        yield execute
+
+
+def _check_execution(workers, scheduler) -> None:
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise LgcfError(f"workers = {workers!r}: must be an integer >= 1")
+    if scheduler is not None:
+        if not isinstance(scheduler, str) or not scheduler.strip():
+            raise LgcfError(f"scheduler = {scheduler!r}: must be a scheduler address such as tcp://host:8786")
+        if workers is not None:
+            raise LgcfError("workers: not used with a Dask scheduler (the cluster's workers run the sweep)")
+
+
+def run_sweep(
+    scenario: SweepScenario | str | os.PathLike,
+    out_dir: str | os.PathLike,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> SweepSummary:
+    """Run ``scenario`` (a :class:`SweepScenario` or a scenario TOML file) into ``out_dir``.
+
+    ``workers``: local processes (default one per core); ``scheduler``: address of an existing Dask
+    scheduler instead; ``resume``: keep the run files already in ``out_dir`` and run only the missing ones.
+    A run that raises is recorded as failed; the sweep goes on. Returns the :class:`SweepSummary`.
+    """
+    start = time.perf_counter()
+    if not isinstance(scenario, SweepScenario):
+        scenario = load_scenario(scenario)
+    _check_execution(workers, scheduler)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise LgcfError(f"{out}: output folder is a file")
+    fingerprint = scenario.fingerprint()
+    _check_folder(out, fingerprint, resume)
+    jobs = _jobs(scenario)
+    records = {}
+    if resume and (out / "runs").is_dir():
+        for job in jobs:
+            if run_file(out, job.index).exists():
+                expected = json_ready({"index": job.index, "seed": job.seed, "values": job.values})
+                records[job.index] = _load_record(run_file(out, job.index), expected)
+    todo = [job for job in jobs if job.index not in records]
+
+    def done(job: RunJob, outcome: dict) -> None:
+        record = _record(job, outcome)
+        atomic_write_text(run_file(out, job.index), record_text(record))
+        records[job.index] = record
+        bar.update(1)
+
+    with _executor(workers, scheduler) as execute:
+        atomic_write_text(out / "sweep.json", record_text({"format_version": SWEEP_FORMAT_VERSION,
+                                                      "lgcf_version": lgcf.__version__, "scenario": fingerprint}))
+        with tqdm(total=len(jobs), initial=len(records), disable=not progress, unit="run",
+                  desc=f"sweep ({scenario.controller}, {scenario.fidelity})") as bar:
+            execute(todo, done)
+    ordered = tuple(records[i] for i in range(scenario.runs))
+    summary = summarize(ordered, scenario)
+    files = write_outputs(out, ordered, summary, scenario)
+    return SweepSummary(summary, ordered, files, len(todo), time.perf_counter() - start)

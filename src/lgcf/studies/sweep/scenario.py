@@ -1,0 +1,281 @@
+"""Sweep scenarios: validation of the scenario table and each run's draw.
+
+A scenario (TOML, see ``docs/sweep.md``)::
+
+    path = "1"
+    controller = "lqi"
+    fidelity = "kinematic"
+    runs = 1000
+    seed = 7
+    [distributions."crane.mass_kg"]
+    kind = "uniform_rel"      # base value x (1 + U(low, high))
+    low = -0.2
+    high = 0.2
+    [distributions."sensors.vision_delay_samples"]
+    kind = "choice"
+    values = [0, 1, 2]
+
+Run ``i`` draws its seed and its parameter values from ``numpy.random.default_rng([seed, i])``, so it gets
+the same draw whatever the number of runs, workers or machines.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import LgcfError
+from ...fileio import json_ready, read_toml
+from ...params import FacilityParams, ParameterError, load_params, with_values
+from ...params.schema import Params
+from ...paths import STRESS_PATHS, load_path
+from ...position.registry import CONTROLLERS
+from ...safety.faults import Fault, check_fidelity, make_fault
+from ...sim.api import FIDELITIES
+
+DISTRIBUTION_KINDS = ("choice", "uniform", "uniform_rel")
+SCENARIO_KEYS = ("base", "controller", "distributions", "faults", "fidelity", "overrides", "path", "runs",
+                 "seed", "vary_seed")
+MAX_RUNS = 1_000_000
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """How run values of the parameter ``param`` (dotted path) are drawn.
+
+    ``uniform``: U(low, high); ``uniform_rel``: base x (1 + U(low, high)); ``choice``: one of ``values``,
+    each equally likely.
+    """
+
+    param: str
+    kind: str
+    low: float = 0.0
+    high: float = 0.0
+    values: tuple = ()
+
+    def draw(self, rng: np.random.Generator, base_value):
+        """One value; consumes exactly one draw of ``rng``."""
+        if self.kind == "uniform":
+            return float(rng.uniform(self.low, self.high))
+        if self.kind == "uniform_rel":
+            return float(base_value * (1.0 + rng.uniform(self.low, self.high)))
+        return self.values[int(rng.integers(len(self.values)))]
+
+    def extremes(self, base_value) -> tuple:
+        """The values that bound every draw (to check them against the parameter's allowed range)."""
+        if self.kind == "uniform":
+            return (self.low, self.high)
+        if self.kind == "uniform_rel":
+            return (base_value * (1.0 + self.low), base_value * (1.0 + self.high))
+        return self.values
+
+    def to_dict(self) -> dict:
+        if self.kind == "choice":
+            return {"param": self.param, "kind": self.kind, "values": list(self.values)}
+        return {"param": self.param, "kind": self.kind, "low": self.low, "high": self.high}
+
+
+@dataclass(frozen=True)
+class SweepScenario:
+    """A validated sweep scenario; build it with :func:`load_scenario` or :func:`scenario_from_dict`."""
+
+    path: str
+    controller: str
+    fidelity: str
+    runs: int
+    seed: int
+    base: FacilityParams
+    distributions: tuple[Distribution, ...] = ()
+    vary_seed: bool = True
+    faults: tuple[Fault, ...] = ()
+
+    def draw(self, index: int) -> tuple[int, dict]:
+        """(seed, {param: value}) of run ``index``: the run seed first, then the parameters by name."""
+        rng = np.random.default_rng([self.seed, index])
+        run_seed = int(rng.integers(0, 2**31)) if self.vary_seed else self.seed
+        values = {d.param: d.draw(rng, param_value(self.base, d.param)) for d in self.distributions}
+        return run_seed, values
+
+    def fingerprint(self) -> dict:
+        """Everything that decides the runs' results except their number (JSON-normalised)."""
+        return json_ready({
+            "path": self.path, "controller": self.controller, "fidelity": self.fidelity, "seed": self.seed,
+            "vary_seed": self.vary_seed, "distributions": [d.to_dict() for d in self.distributions],
+            "base": self.base.to_dict(), "faults": [f.label() for f in self.faults],
+        })
+
+
+def param_field(params: Params, dotted: str):
+    """(current value, field metadata) of the parameter at ``dotted``; ParameterError if there is none."""
+    node, meta, parts = params, None, dotted.split(".")
+    for i, name in enumerate(parts):
+        where = ".".join(parts[:i]) or "the top level"
+        if not isinstance(node, Params):
+            raise ParameterError(f"{dotted}: unknown parameter ({where} is not a table)")
+        known = {f.name: f for f in fields(node)}
+        if name not in known:
+            raise ParameterError(f"{dotted}: unknown parameter (allowed at {where}: {', '.join(sorted(known))})")
+        meta, node = known[name].metadata, getattr(node, name)
+    if isinstance(node, Params):
+        raise ParameterError(f"{dotted}: is a table of parameters, name one of them")
+    return node, meta
+
+
+def param_value(params: Params, dotted: str):
+    """Current value of the parameter at ``dotted``."""
+    return param_field(params, dotted)[0]
+
+
+def _flatten(table: dict, prefix: str = "", leaf=lambda v: not isinstance(v, dict)) -> dict:
+    """{"a": {"b": 1}} -> {"a.b": 1}; a value for which ``leaf`` holds is not descended into."""
+    out = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if leaf(value):
+            out[name] = value
+        else:
+            out.update(_flatten(value, f"{name}.", leaf))
+    return out
+
+
+def is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_int(where: str, key: str, value, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise LgcfError(f"{where}: {key} = {value!r}: must be an integer in [{lo}, {hi}]")
+    return value
+
+
+def _check_choice(where: str, key: str, value, allowed) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise LgcfError(f"{where}: {key} = {value!r}: must be one of {', '.join(allowed)}")
+    return value
+
+
+def _distribution(where: str, param: str, spec, base: FacilityParams) -> Distribution:
+    """Validate one ``[distributions."param"]`` table against the parameter it names."""
+    name = f'distributions."{param}"'
+    if not isinstance(spec, dict):
+        raise LgcfError(f"{where}: {name} = {spec!r}: must be a table with kind = {' | '.join(DISTRIBUTION_KINDS)}")
+    try:
+        base_value, meta = param_field(base, param)
+    except ParameterError as exc:
+        raise LgcfError(f"{where}: {name}: {exc}") from None
+    kind = _check_choice(where, f"{name}.kind", spec.get("kind"), DISTRIBUTION_KINDS)
+    allowed = ("kind", "values") if kind == "choice" else ("kind", "low", "high")
+    unknown = sorted(set(spec) - set(allowed))
+    if unknown:
+        raise LgcfError(f"{where}: {name}.{unknown[0]}: unknown key for kind = {kind!r} (allowed: "
+                        f"{', '.join(allowed)})")
+    if kind == "choice":
+        values = spec.get("values")
+        if not isinstance(values, list) or not values:
+            raise LgcfError(f"{where}: {name}.values = {values!r}: must be a non-empty list")
+        dist = Distribution(param, kind, values=tuple(values))
+    else:
+        for key in ("low", "high"):
+            if not is_number(spec.get(key)):
+                raise LgcfError(f"{where}: {name}.{key} = {spec.get(key)!r}: must be a finite number")
+        low, high = float(spec["low"]), float(spec["high"])
+        if low > high:
+            raise LgcfError(f"{where}: {name}: low = {low!r} > high = {high!r}, must be low <= high")
+        if "lo" not in meta or meta.get("vector") or meta.get("integer"):
+            what = "an integer" if meta.get("integer") else "not a number"
+            raise LgcfError(f"{where}: {name}: {param} is {what}, kind = {kind!r} draws real numbers; "
+                            "use kind = \"choice\"")
+        dist = Distribution(param, kind, low, high)
+    for value in dist.extremes(base_value):
+        try:
+            with_values(base, {param: value})
+        except ParameterError as exc:
+            raise LgcfError(f"{where}: {name}: {exc}") from None
+    return dist
+
+
+def _base_params(where: str, data: dict, root: Path) -> FacilityParams:
+    """The base parameter file (relative to ``root``) with the ``overrides`` table applied."""
+    base = FacilityParams()
+    if "base" in data:
+        if not isinstance(data["base"], str):
+            raise LgcfError(f"{where}: base = {data['base']!r}: must be the name of a parameter file (TOML)")
+        try:
+            base = load_params(root / data["base"])
+        except ParameterError as exc:
+            raise LgcfError(f"{where}: base: {exc}") from None
+    overrides = data.get("overrides", {})
+    if not isinstance(overrides, dict):
+        raise LgcfError(f"{where}: overrides = {overrides!r}: must be a table of dotted parameter paths")
+    flat = _flatten(overrides)
+    for param in flat:
+        try:
+            param_field(base, param)
+        except ParameterError as exc:
+            raise LgcfError(f"{where}: overrides.{exc}") from None
+    try:
+        return with_values(base, flat)
+    except ParameterError as exc:
+        raise LgcfError(f"{where}: overrides: {exc}") from None
+
+
+def _path_spec(where: str, value, root: Path, base: FacilityParams) -> str:
+    """A built-in path (1-4 or a stress path's name), or a CSV file resolved against ``root``; it must load."""
+    if isinstance(value, bool) or not isinstance(value, int | str):
+        raise LgcfError(f"{where}: path = {value!r}: must be 1, 2, 3, 4, {', '.join(STRESS_PATHS)} "
+                        "or the name of a .csv file")
+    spec = str(value).strip()
+    if spec.lower().endswith(".csv"):
+        spec = str((root / spec).resolve())
+    try:
+        load_path(spec, seed=0, params=base)
+    except LgcfError as exc:
+        raise LgcfError(f"{where}: path: {exc}") from None
+    return spec
+
+
+def scenario_from_dict(data: dict, where: str = "scenario", root: str | os.PathLike = ".") -> SweepScenario:
+    """Validate a scenario table; file names in it are relative to ``root``. Raises LgcfError naming the key."""
+    if not isinstance(data, dict):
+        raise LgcfError(f"{where}: must be a table, got {data!r}")
+    unknown = sorted(set(data) - set(SCENARIO_KEYS))
+    if unknown:
+        raise LgcfError(f"{where}: {unknown[0]}: unknown key (allowed: {', '.join(SCENARIO_KEYS)})")
+    root = Path(root)
+    controller = _check_choice(where, "controller", data.get("controller", "pi"), tuple(CONTROLLERS))
+    fidelity = _check_choice(where, "fidelity", data.get("fidelity", "kinematic"), FIDELITIES)
+    runs = _check_int(where, "runs", data.get("runs", 100), 1, MAX_RUNS)
+    seed = _check_int(where, "seed", data.get("seed", 0), 0, 2**63 - 1)
+    vary_seed = data.get("vary_seed", True)
+    if not isinstance(vary_seed, bool):
+        raise LgcfError(f"{where}: vary_seed = {vary_seed!r}: must be true or false")
+    base = _base_params(where, data, root)
+    path = _path_spec(where, data.get("path", "1"), root, base)
+    tables = data.get("distributions", {})
+    if not isinstance(tables, dict):
+        raise LgcfError(f"{where}: distributions = {tables!r}: must be a table of tables by parameter path")
+    specs = _flatten(tables, leaf=lambda v: not isinstance(v, dict) or "kind" in v)
+    dists = tuple(_distribution(where, p, specs[p], base) for p in sorted(specs))
+    tables = data.get("faults", [])
+    if not isinstance(tables, list):
+        raise LgcfError(f"{where}: faults must be an array of tables ([[faults]])")
+    faults = tuple(make_fault(t, f"{where}: faults[{i}]", base) for i, t in enumerate(tables))
+    check_fidelity(faults, fidelity)
+    return SweepScenario(path, controller, fidelity, runs, seed, base, dists, vary_seed, faults)
+
+
+def load_scenario(file: str | os.PathLike) -> SweepScenario:
+    """Read and validate a sweep scenario TOML file; file names in it are relative to its folder."""
+    p = Path(file)
+    data = read_toml(p)
+    return scenario_from_dict(data, str(p), p.parent)
+
+
+def with_runs(scenario: SweepScenario, runs: int) -> SweepScenario:
+    """``scenario`` with another number of runs (run i keeps its draw)."""
+    _check_int("scenario", "runs", runs, 1, MAX_RUNS)
+    return replace(scenario, runs=runs)

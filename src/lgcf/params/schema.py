@@ -1,7 +1,8 @@
 """Frozen parameter dataclasses with the paper's values as defaults (Table 1, Table 2, Eq. 34, Sec. 2.1, 4.1).
 
-Every numeric field declares its allowed range in its metadata; construction validates type, finiteness and
-range and raises :class:`ParameterError` naming the field, so a bad TOML file never yields a half-built object.
+Every field is declared with :mod:`lgcf.fields` (type, range, unit, allowed values); construction validates
+type, finiteness and range and raises :class:`ParameterError` naming the field, so a bad TOML file never
+yields a half-built object.
 All values are SI (m, s, kg, rad, V, A, N m); the only non-SI field, ``rated_speed_rpm``, is the paper's
 nameplate value and is converted by :attr:`MotorParams.rated_speed_radps`.
 """
@@ -9,95 +10,20 @@ nameplate value and is converted by :attr:`MotorParams.rated_speed_radps`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
-from ..errors import LgcfError
-
-INF = math.inf
+from ..fields import INF, FieldError, build, check_fields, check_keys, choice, num, sub, vec
 
 
-class ParameterError(LgcfError):
+class ParameterError(FieldError):
     """A parameter has the wrong type, is not finite, is out of range, or is unknown."""
-
-
-def num(default, lo=-INF, hi=INF, *, unit="", lo_open=False, hi_open=False, integer=False):
-    """A numeric dataclass field with an allowed range ``lo <= x <= hi`` (open ends where flagged)."""
-    meta = {"lo": lo, "hi": hi, "unit": unit, "lo_open": lo_open, "hi_open": hi_open, "integer": integer}
-    return field(default=default, metadata=meta)
-
-
-def vec(default, lo=-INF, hi=INF, *, unit="", length=None):
-    """A tuple-of-floats field; every entry must lie in ``[lo, hi]``."""
-    meta = {"lo": lo, "hi": hi, "unit": unit, "vector": True, "length": length or len(default)}
-    return field(default=tuple(default), metadata=meta)
-
-
-def choice(default, choices):
-    """A string field restricted to ``choices``."""
-    return field(default=default, metadata={"choices": tuple(choices)})
-
-
-def sub(factory):
-    """A nested parameter block."""
-    return field(default_factory=factory)
-
-
-def _range_text(m) -> str:
-    lo = "-inf" if m["lo"] == -INF else repr(m["lo"])
-    hi = "inf" if m["hi"] == INF else repr(m["hi"])
-    left = "(" if m.get("lo_open") or m["lo"] == -INF else "["
-    right = ")" if m.get("hi_open") or m["hi"] == INF else "]"
-    kind = "an integer" if m.get("integer") else "a number"
-    unit = f" {m['unit']}" if m.get("unit") else ""
-    return f"{kind} in {left}{lo}, {hi}{right}{unit}"
-
-
-def _check_scalar(name: str, value, m):
-    integer = m.get("integer", False)
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ParameterError(f"{name} = {value!r}: wrong type, must be {_range_text(m)}")
-    if integer and not float(value).is_integer():
-        raise ParameterError(f"{name} = {value!r}: must be {_range_text(m)}")
-    value = int(value) if integer else float(value)
-    if not math.isfinite(value):
-        raise ParameterError(f"{name} = {value!r}: not finite, must be {_range_text(m)}")
-    lo, hi = m["lo"], m["hi"]
-    below = value <= lo if m.get("lo_open") else value < lo
-    above = value >= hi if m.get("hi_open") else value > hi
-    if below or above:
-        raise ParameterError(f"{name} = {value!r}: out of range, must be {_range_text(m)}")
-    return value
-
-
-def validate(obj, prefix: str = "") -> None:
-    """Check every field of a parameter dataclass; normalise ints/floats in place (frozen-safe)."""
-    for f in fields(obj):
-        name = f"{prefix}{f.name}"
-        value = getattr(obj, f.name)
-        m = f.metadata
-        if "choices" in m:
-            if value not in m["choices"]:
-                raise ParameterError(f"{name} = {value!r}: must be one of {', '.join(m['choices'])}")
-            continue
-        if "lo" not in m:
-            if not isinstance(value, Params):
-                raise ParameterError(f"{name} = {value!r}: must be a table of parameters")
-            continue
-        if m.get("vector"):
-            if not isinstance(value, list | tuple) or len(value) != m["length"]:
-                raise ParameterError(f"{name} = {value!r}: must be a list of {m['length']} numbers")
-            clean = tuple(_check_scalar(f"{name}[{i}]", v, m) for i, v in enumerate(value))
-        else:
-            clean = _check_scalar(name, value, m)
-        object.__setattr__(obj, f.name, clean)
 
 
 class Params:
     """Mixin: validation on construction, conversion to/from nested dicts with unknown-key checks."""
 
     def __post_init__(self):
-        validate(self)
-        self._post_validate("")
+        check_fields(self, "", ParameterError)
 
     def to_dict(self) -> dict:
         out = {}
@@ -112,30 +38,18 @@ class Params:
         if not isinstance(data, dict):
             raise ParameterError(f"{prefix.rstrip('.') or 'parameters'}: must be a table, got {data!r}")
         base = base if base is not None else cls()
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(known))
-        if unknown:
-            raise ParameterError(
-                f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(known))})"
-            )
-        kwargs = {}
+        known = sorted(f.name for f in fields(cls))
+        check_keys(prefix, data, known, error=ParameterError)
+        values = {}
         for name in known:
             current = getattr(base, name)
             if name not in data:
-                kwargs[name] = current
+                values[name] = current
             elif isinstance(current, Params):
-                kwargs[name] = type(current).from_dict(data[name], f"{prefix}{name}.", current)
+                values[name] = type(current).from_dict(data[name], f"{prefix}{name}.", current)
             else:
-                kwargs[name] = data[name]
-        obj = cls.__new__(cls)
-        for k, v in kwargs.items():
-            object.__setattr__(obj, k, v)
-        validate(obj, prefix)
-        obj._post_validate(prefix)
-        return obj
-
-    def _post_validate(self, prefix: str) -> None:
-        """Cross-field checks; override where fields constrain each other."""
+                values[name] = data[name]
+        return build(cls, values, prefix, ParameterError)
 
 
 @dataclass(frozen=True)
@@ -226,7 +140,7 @@ class MPCParams(Params):
     """Position-loop MPC of Eq. 19 (Table 2). Defaults: crane."""
 
     prediction_horizon: int = num(12, 1, 200, integer=True)
-    control_horizon: int = num(2, 1, 200, integer=True)
+    control_horizon: int = num(2, 1, 200, integer=True, hi_field="prediction_horizon")
     q_state: tuple = vec((1e-5, 1e-5), 0, INF)
     q_output: float = num(10000.0, 0, INF, lo_open=True)
     r_input: float = num(0.08, 0, INF, lo_open=True)
@@ -237,13 +151,6 @@ class MPCParams(Params):
     tail_input_limits: str = choice("none", ("soft", "hard", "none"))
     soft_penalty: float = num(1e9, 0, INF, lo_open=True)
     theta_margin_m: float = num(1.0, 0, INF, unit="m")
-
-    def _post_validate(self, prefix):
-        if self.control_horizon > self.prediction_horizon:
-            raise ParameterError(
-                f"{prefix}control_horizon = {self.control_horizon}: out of range, must be an integer in "
-                f"[1, prediction_horizon = {self.prediction_horizon}]"
-            )
 
 
 @dataclass(frozen=True)
@@ -280,20 +187,13 @@ class PreviewParams(Params):
     """
 
     prediction_horizon: int = num(20, 1, 400, integer=True)
-    control_horizon: int = num(2, 1, 50, integer=True)
+    control_horizon: int = num(2, 1, 50, integer=True, hi_field="prediction_horizon")
     q_output: float = num(1000.0, 0, INF, lo_open=True)
     q_speed: float = num(10.0, 0, INF)
     r_input: float = num(0.08, 0, INF, lo_open=True)
     soft_penalty: float = num(1e9, 0, INF, lo_open=True)
     error_range_m: float = num(2.0, 0, 100, unit="m", lo_open=True)
     speed_error_limit_mps: float = num(0.2, 0, INF, unit="m/s", lo_open=True)
-
-    def _post_validate(self, prefix):
-        if self.control_horizon > self.prediction_horizon:
-            raise ParameterError(
-                f"{prefix}control_horizon = {self.control_horizon}: out of range, must be an integer in "
-                f"[1, prediction_horizon = {self.prediction_horizon}]"
-            )
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,147 @@
+"""Field declarations and the one checker of every input lgcf reads: parameters, sweep scenarios, faults.
+
+A dataclass field is declared with :func:`num` (a number in a range, with its unit; an integer with
+``integer=True``; a bound may name a sibling field, ``hi_field="prediction_horizon"``), :func:`vec` (a list
+of such numbers), :func:`choice` (one of some values), :func:`flag` (true or false) or :func:`sub` (a nested
+table). :func:`check` checks one value against its declaration, :func:`check_fields` every field of an
+instance, :func:`check_keys` the keys of an input table. Every error is one line
+``<field> = <value>: <what is wrong>, must be <what is allowed>``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, field, fields, is_dataclass
+
+from .errors import LgcfError
+
+INF = math.inf
+
+
+class FieldError(LgcfError):
+    """A field has the wrong type, is not finite, is out of range, is not one of its values, or is unknown."""
+
+
+def num(default, lo=-INF, hi=INF, *, unit="", lo_open=False, hi_open=False, integer=False, lo_field=None,
+        hi_field=None):
+    """A numeric field with an allowed range ``lo <= x <= hi`` (open ends where flagged); ``lo_field`` /
+    ``hi_field`` name a sibling field that bounds it too (closed)."""
+    meta = {"lo": lo, "hi": hi, "unit": unit, "lo_open": lo_open, "hi_open": hi_open, "integer": integer,
+            "lo_field": lo_field, "hi_field": hi_field}
+    return field(default=default, metadata=meta)
+
+
+def vec(default, lo=-INF, hi=INF, *, unit="", length=None):
+    """A tuple-of-floats field; every entry must lie in ``[lo, hi]``."""
+    meta = {"lo": lo, "hi": hi, "unit": unit, "vector": True, "length": length or len(default)}
+    return field(default=tuple(default), metadata=meta)
+
+
+def choice(default, choices):
+    """A field restricted to ``choices``; ``default`` may be ``dataclasses.MISSING`` (a required field)."""
+    return field(default=default, metadata={"choices": tuple(choices)})
+
+
+def flag(default: bool):
+    """A true/false field."""
+    return field(default=default, metadata={"flag": True})
+
+
+def sub(factory):
+    """A nested table (a dataclass instance)."""
+    return field(default_factory=factory, metadata={"table": True})
+
+
+def range_text(m, lo_text: str | None = None, hi_text: str | None = None) -> str:
+    """What a numeric declaration allows, e.g. ``a number in (0, inf) m`` (bounds' text replaceable)."""
+    lo = lo_text or ("-inf" if m["lo"] == -INF else repr(m["lo"]))
+    hi = hi_text or ("inf" if m["hi"] == INF else repr(m["hi"]))
+    left = "(" if not lo_text and (m.get("lo_open") or m["lo"] == -INF) else "["
+    right = ")" if not hi_text and (m.get("hi_open") or m["hi"] == INF) else "]"
+    kind = "an integer" if m.get("integer") else "a number"
+    unit = f" {m['unit']}" if m.get("unit") else ""
+    return f"{kind} in {left}{lo}, {hi}{right}{unit}"
+
+
+def _check_scalar(name: str, value, m, error):
+    integer = m.get("integer", False)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise error(f"{name} = {value!r}: wrong type, must be {range_text(m)}")
+    if integer and not float(value).is_integer():
+        raise error(f"{name} = {value!r}: must be {range_text(m)}")
+    value = int(value) if integer else float(value)
+    if not math.isfinite(value):
+        raise error(f"{name} = {value!r}: not finite, must be {range_text(m)}")
+    lo, hi = m["lo"], m["hi"]
+    below = value <= lo if m.get("lo_open") else value < lo
+    above = value >= hi if m.get("hi_open") else value > hi
+    if below or above:
+        raise error(f"{name} = {value!r}: out of range, must be {range_text(m)}")
+    return value
+
+
+def check(name: str, value, m, error=FieldError):
+    """``value`` checked against the declaration ``m`` (a field's metadata) and normalised (ints/floats, tuples);
+    an error names ``name``."""
+    if "choices" in m:
+        if value not in m["choices"]:
+            raise error(f"{name} = {value!r}: must be one of {', '.join(map(str, m['choices']))}")
+        return value
+    if m.get("flag"):
+        if not isinstance(value, bool):
+            raise error(f"{name} = {value!r}: must be true or false")
+        return value
+    if m.get("table"):
+        if not is_dataclass(value) or isinstance(value, type):
+            raise error(f"{name} = {value!r}: must be a table of parameters")
+        return value
+    if m.get("vector"):
+        if not isinstance(value, list | tuple) or len(value) != m["length"]:
+            raise error(f"{name} = {value!r}: must be a list of {m['length']} numbers")
+        return tuple(_check_scalar(f"{name}[{i}]", v, m, error) for i, v in enumerate(value))
+    if "lo" in m:
+        return _check_scalar(name, value, m, error)
+    return value
+
+
+def check_fields(obj, prefix: str = "", error=FieldError) -> None:
+    """Check (and normalise in place, frozen-safe) every declared field of the dataclass instance ``obj``,
+    then the bounds that name sibling fields; errors name ``prefix`` + the field."""
+    declared = [f for f in fields(obj) if f.metadata]
+    for f in declared:
+        object.__setattr__(obj, f.name, check(f"{prefix}{f.name}", getattr(obj, f.name), f.metadata, error))
+    for f in declared:
+        m, value = f.metadata, getattr(obj, f.name)
+        for side in ("lo", "hi"):
+            other = m.get(f"{side}_field")
+            if other is None:
+                continue
+            bound = getattr(obj, other)
+            if (value < bound) if side == "lo" else (value > bound):
+                text = {f"{side}_text": f"{other} = {bound!r}"}
+                raise error(f"{prefix}{f.name} = {value!r}: out of range, must be {range_text(m, **text)}")
+
+
+def build(cls, values: dict, prefix: str = "", error=FieldError):
+    """An instance of the dataclass ``cls`` from ``values`` (other fields keep their defaults), checked by
+    :func:`check_fields` with errors naming ``prefix`` + the field."""
+    obj = cls.__new__(cls)
+    for f in fields(cls):
+        if f.name in values:
+            value = values[f.name]
+        elif f.default is not MISSING:
+            value = f.default
+        elif f.default_factory is not MISSING:
+            value = f.default_factory()
+        else:
+            raise error(f"{prefix}{f.name}: missing")
+        object.__setattr__(obj, f.name, value)
+    check_fields(obj, prefix, error)
+    return obj
+
+
+def check_keys(prefix: str, data: dict, allowed, context: str = "", error=FieldError) -> None:
+    """Refuse the first key of ``data`` (sorted) that is not in ``allowed``, naming ``prefix`` + the key."""
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise error(f"{prefix}{unknown[0]}: unknown key{context} (allowed: {', '.join(allowed)})")

@@ -56,18 +56,34 @@ def test_faults_from_toml_and_cli_text(tmp_path):
 
 
 @pytest.mark.parametrize("text, fragment", [
-    ("smoke:start_s=1", "kind = 'smoke'"),
-    ("motor_failure:axis=bridge", "axis = 'bridge'"),
-    ("motor_failure:axis=trolley,motor=2", "motors 0..1"),
-    ("bus_sag:fraction=1.5", "fraction = 1.5"),
-    ("vision_dropout:start_s=-1", "start_s = -1"),
-    ("vision_dropout:colour=red", "unknown field"),
+    ("smoke:start_s=1", "--fault smoke.kind = 'smoke': must be one of vision_dropout, vision_outlier"),
+    ("motor_failure:axis=bridge", "motor_failure.axis = 'bridge': must be one of crane, trolley"),
+    ("motor_failure:axis=trolley,motor=2", "motor = 2: out of range, must be an integer in [0, trolley.n_motors - 1 = 1]"),
+    ("bus_sag:fraction=1.5", "bus_sag.fraction = 1.5: out of range, must be a number in [0, 0.9]"),
+    ("vision_dropout:start_s=-1", "start_s = -1.0: out of range, must be a number in [0, inf) s"),
+    ("vision_dropout:colour=red", "vision_dropout.colour: unknown key for kind = 'vision_dropout' (allowed: kind, start_s, duration_s)"),
     ("vision_dropout:start_s", "key=value"),
 ])
 def test_bad_fault_specs_are_refused(text, fragment):
     with pytest.raises(LgcfError) as info:
         parse_fault(text)
     assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_faults_are_checked_like_the_parameters(tmp_path):
+    """The same declarations (range, unit) and wording as the parameters, for Fault(...) and fault files."""
+    with pytest.raises(LgcfError, match=r"^fraction = 1.5: out of range, must be a number in \[0, 0.9\]$"):
+        Fault("bus_sag", fraction=1.5)
+    with pytest.raises(LgcfError, match=r"^kind = 'smoke': must be one of vision_dropout, "):
+        Fault("smoke")
+    f = tmp_path / "f.toml"
+    f.write_text('[[faults]]\nkind = "bus_sag"\nfraction = "a"\n')
+    with pytest.raises(LgcfError) as info:
+        load_faults(f)
+    assert str(info.value) == f"{f}: faults[0].fraction = 'a': wrong type, must be a number in [0, 0.9]"
+    f.write_text("faults = 3\n")
+    with pytest.raises(LgcfError, match="faults = 3: must be an array of tables"):
+        load_faults(f)
 
 
 def test_drive_faults_need_drive_fidelity():

@@ -19,17 +19,18 @@ arrays at their times and need ``fidelity = "drive"``.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import LgcfError
+from ..fields import INF, FieldError, build, check, check_fields, check_keys, choice, num
 from ..fileio import read_toml
 from ..params import AXES, FacilityParams
+from ..paths import DesiredPath
 
-KINDS = {
+FAULT_FIELDS = {
     "vision_dropout": ("start_s", "duration_s"),
     "vision_outlier": ("start_s", "magnitude_m", "axis"),
     "vision_freeze": ("start_s", "duration_s"),
@@ -39,26 +40,25 @@ KINDS = {
     "bus_sag": ("start_s", "duration_s", "fraction"),
     "rover_overrun": ("start_s", "duration_s", "accel_mps2", "axis"),
 }
-DRIVE_KINDS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag")
-RANGES = {
-    "start_s": (0.0, math.inf), "duration_s": (0.0, math.inf), "magnitude_m": (-100.0, 100.0),
-    "factor": (1.0, 1e6), "fraction": (0.0, 0.9), "accel_mps2": (-20.0, 20.0), "motor": (0, 15),
-}
+DRIVE_FAULTS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag")
 
 
 @dataclass(frozen=True)
 class Fault:
-    """One injected fault (see the module table); unused fields keep their defaults."""
+    """One injected fault (see the module table); unused fields keep their defaults. Validated on construction."""
 
-    kind: str
-    start_s: float = 0.0
-    duration_s: float = 0.0
-    magnitude_m: float = 0.5
-    axis: str = "crane"
-    motor: int = 0
-    factor: float = 50.0
-    fraction: float = 0.1
-    accel_mps2: float = 2.0
+    kind: str = choice(MISSING, FAULT_FIELDS)
+    start_s: float = num(0.0, 0, INF, unit="s")
+    duration_s: float = num(0.0, 0, INF, unit="s")
+    magnitude_m: float = num(0.5, -100, 100, unit="m")
+    axis: str = choice("crane", AXES)
+    motor: int = num(0, 0, 15, integer=True)
+    factor: float = num(50.0, 1, 1e6)
+    fraction: float = num(0.1, 0, 0.9)
+    accel_mps2: float = num(2.0, -20, 20, unit="m/s^2")
+
+    def __post_init__(self):
+        check_fields(self)
 
     @property
     def end_s(self) -> float:
@@ -66,7 +66,7 @@ class Fault:
 
     def label(self) -> str:
         """Short description for tables and event logs."""
-        parts = [f"{k}={getattr(self, k)}" for k in KINDS[self.kind]]
+        parts = [f"{k}={getattr(self, k)}" for k in FAULT_FIELDS[self.kind]]
         return f"{self.kind}({', '.join(parts)})"
 
 
@@ -74,36 +74,15 @@ def make_fault(data: dict, where: str, params: FacilityParams | None = None) -> 
     """A validated Fault from a dict (a TOML table or parsed CLI text); errors name ``where`` and the field."""
     params = params or FacilityParams()
     if not isinstance(data, dict) or "kind" not in data:
-        raise LgcfError(f"{where}: a fault needs a kind, one of {', '.join(KINDS)}")
-    kind = data["kind"]
-    if kind not in KINDS:
-        raise LgcfError(f"{where}.kind = {kind!r}: must be one of {', '.join(KINDS)}")
-    allowed = ("kind", *KINDS[kind])
-    for key in data:
-        if key not in allowed:
-            raise LgcfError(f"{where}.{key}: unknown field for {kind} (allowed: {', '.join(allowed[1:])})")
-    types = {f.name: f.type for f in fields(Fault)}
-    clean = {"kind": kind}
-    for key in KINDS[kind]:
-        if key not in data:
-            continue
-        value = data[key]
-        if types[key] == "str":
-            if value not in AXES:
-                raise LgcfError(f"{where}.{key} = {value!r}: must be one of {', '.join(AXES)}")
-        else:
-            integer = types[key] == "int"
-            ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-            lo, hi = RANGES[key]
-            if not ok or (integer and not float(value).is_integer()) or not lo <= value <= hi:
-                what = "an integer" if integer else "a number"
-                raise LgcfError(f"{where}.{key} = {value!r}: must be {what} in [{lo:g}, {hi:g}]")
-            value = int(value) if integer else float(value)
-        clean[key] = value
-    fault = Fault(**clean)
+        raise FieldError(f"{where}: a fault needs a kind, one of {', '.join(FAULT_FIELDS)}")
+    declared = {f.name: f.metadata for f in fields(Fault)}
+    kind = check(f"{where}.kind", data["kind"], declared["kind"])
+    check_keys(f"{where}.", data, ("kind", *FAULT_FIELDS[kind]), f" for kind = {kind!r}")
+    fault = build(Fault, data, f"{where}.")
     n_motors = params.axis(fault.axis).n_motors
     if fault.kind in ("encoder_loss", "motor_failure") and fault.motor >= n_motors:
-        raise LgcfError(f"{where}.motor = {fault.motor}: the {fault.axis} has motors 0..{n_motors - 1}")
+        raise FieldError(f"{where}.motor = {fault.motor}: out of range, must be an integer in "
+                         f"[0, {fault.axis}.n_motors - 1 = {n_motors - 1}]")
     return fault
 
 
@@ -127,19 +106,21 @@ def load_faults(path, params: FacilityParams | None = None) -> tuple[Fault, ...]
     """Faults from a TOML file with ``[[faults]]`` tables."""
     p = Path(path)
     data = read_toml(p)
-    unknown = sorted(set(data) - {"faults"})
-    if unknown:
-        raise LgcfError(f"{p}: {unknown[0]}: unknown key (allowed: faults)")
-    tables = data.get("faults", [])
+    check_keys(f"{p}: ", data, ("faults",))
+    return faults_from_tables(data.get("faults", []), str(p), params)
+
+
+def faults_from_tables(tables, where: str, params: FacilityParams | None = None) -> tuple[Fault, ...]:
+    """Faults from an array of tables (``[[faults]]``); errors name ``where`` (the file) and the field."""
     if not isinstance(tables, list):
-        raise LgcfError(f"{p}: faults must be an array of tables ([[faults]])")
-    return tuple(make_fault(t, f"{p}: faults[{i}]", params) for i, t in enumerate(tables))
+        raise FieldError(f"{where}: faults = {tables!r}: must be an array of tables ([[faults]])")
+    return tuple(make_fault(t, f"{where}: faults[{i}]", params) for i, t in enumerate(tables))
 
 
 def check_fidelity(faults, fidelity: str) -> None:
     """Drive faults exist only at drive fidelity."""
     for f in faults:
-        if f.kind in DRIVE_KINDS and fidelity != "drive":
+        if f.kind in DRIVE_FAULTS and fidelity != "drive":
             raise LgcfError(f"fault {f.kind} acts on the drives: it needs --fidelity drive")
 
 
@@ -166,8 +147,6 @@ def apply_rover_faults(path, faults):
     overruns = [f for f in faults if f.kind == "rover_overrun"]
     if not overruns:
         return path
-    from ..paths import DesiredPath
-
     t, dt = path.t_s, path.dt_s
     acc = {"x": path.ax_mps2.copy(), "y": path.ay_mps2.copy()}
     for f in overruns:
@@ -185,7 +164,7 @@ def drive_events(faults) -> list[tuple[float, Fault, bool]]:
     """(time, fault, on) for every drive fault's start and, if it ends, its end; sorted by time."""
     events = []
     for f in faults:
-        if f.kind in DRIVE_KINDS:
+        if f.kind in DRIVE_FAULTS:
             events.append((f.start_s, f, True))
             if f.kind in ("encoder_burst", "bus_sag"):
                 events.append((f.end_s, f, False))

@@ -188,11 +188,12 @@ def test_kinds_reach_the_parameters():
 BAD = [
     ('[distributions."crane.mass_kg"]\nkind = "gauss"\nlow = 0\nhigh = 1\n', 'distributions."crane.mass_kg".kind'),
     ('[distributions."crane.mas_kg"]\nkind = "uniform"\nlow = 0\nhigh = 1\n', "crane.mas_kg: unknown parameter"),
-    ('[distributions."crane.rolling_friction"]\nkind = "uniform"\nlow = 0.08\nhigh = 0.03\n', "low = 0.08 > high"),
+    ('[distributions."crane.rolling_friction"]\nkind = "uniform"\nlow = 0.08\nhigh = 0.03\n', 'distributions."crane.rolling_friction".high = 0.03: out of range, must be a number in [low = 0.08, inf)'),
     ('[distributions."crane.rolling_friction"]\nkind = "uniform"\nlow = 0.5\nhigh = 1.5\n',
      "crane.rolling_friction = 1.5: out of range, must be a number in [0, 1]"),
     ('[distributions."crane.mass_kg"]\nkind = "uniform_rel"\nlow = -1.0\nhigh = 0.2\n', "crane.mass_kg = 0.0: out of range"),
-    ('[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = "a"\nhigh = 1\n', "crane.mass_kg\".low = 'a'"),
+    ('[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = "a"\nhigh = 1\n', "crane.mass_kg\".low = 'a': wrong type, must be a number"),
+    ('[distributions."crane.mass_kg"]\nkind = "uniform"\nhigh = 1\n', 'crane.mass_kg".low: missing, must be a number'),
     ('[distributions."sensors.vision_delay_samples"]\nkind = "uniform"\nlow = 0\nhigh = 2\n', "is an integer"),
     ('[distributions."sensors.vision_delay_samples"]\nkind = "choice"\nvalues = [1, 2.5]\n',
      "sensors.vision_delay_samples = 2.5: must be an integer"),
@@ -200,9 +201,9 @@ BAD = [
     ('[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = 1\nhigh = 2\nmean = 3\n', '"crane.mass_kg".mean: unknown key'),
     ('[distributions."crane"]\nkind = "uniform"\nlow = 1\nhigh = 2\n', "crane: is a table"),
     ('distributions = 3\n', "distributions = 3: must be a table"),
-    ('runs = "8"\n', "runs = '8': must be an integer"),
-    ('runs = 0\n', "runs = 0: must be an integer in [1, "),
-    ('seed = -1\n', "seed = -1"),
+    ('runs = "8"\n', "runs = '8': wrong type, must be an integer in [1, 1000000]"),
+    ('runs = 0\n', "runs = 0: out of range, must be an integer in [1, 1000000]"),
+    ('seed = -1\n', "seed = -1: out of range, must be an integer in [0, 9223372036854775807]"),
     ('controller = "pid"\n', "controller = 'pid': must be one of pi, lqi"),
     ('fidelity = "full"\n', "fidelity = 'full'"),
     ('vary_seed = 1\n', "vary_seed = 1: must be true or false"),
@@ -217,7 +218,7 @@ BAD = [
      "control_horizon = 20: out of range"),
     ('[[faults]]\nkind = "motor_failure"\nstart_s = 1\n', "needs --fidelity drive"),
     ('[[faults]]\nkind = "smoke"\n', "faults[0].kind = 'smoke'"),
-    ('faults = 3\n', "faults must be an array of tables"),
+    ('faults = 3\n', "faults = 3: must be an array of tables"),
 ]
 
 
@@ -231,6 +232,17 @@ def test_bad_scenario_one_line_error_naming_the_field_and_nothing_written(tmp_pa
     assert err.startswith("lgcf: error: ") and err.count("\n") == 1 and "Traceback" not in err
     assert fragment in err
     assert not out.exists()
+
+
+def test_scenario_fields_are_declared_like_the_parameters():
+    """The scenario's own fields are checked on construction too, in the parameters' wording."""
+    s = sw.scenario_from_dict({"runs": 2})
+    with pytest.raises(LgcfError, match=r"^runs = 0: out of range, must be an integer in \[1, 1000000\]$"):
+        sw.with_runs(s, 0)
+    with pytest.raises(LgcfError, match=r"^controller = 'pid': must be one of pi, lqi, "):
+        sw.SweepScenario(controller="pid")
+    with pytest.raises(LgcfError, match=r"^vary_seed = 1: must be true or false$"):
+        sw.SweepScenario(vary_seed=1)
 
 
 def test_binary_scenario_and_bad_arguments(tmp_path, capsys):

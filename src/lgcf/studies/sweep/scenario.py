@@ -21,20 +21,20 @@ the same draw whatever the number of runs, workers or machines.
 
 from __future__ import annotations
 
-import math
 import os
-from dataclasses import dataclass, fields, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from ...errors import LgcfError
+from ...fields import FieldError, build, check, check_fields, check_keys, choice, flag, num, range_text
 from ...fileio import json_ready, read_toml
 from ...params import FacilityParams, ParameterError, load_params, with_values
 from ...params.schema import Params
 from ...paths import STRESS_PATHS, load_path
 from ...position.registry import CONTROLLERS
-from ...safety.faults import Fault, check_fidelity, make_fault
+from ...safety.faults import Fault, check_fidelity, faults_from_tables
 from ...sim.api import FIDELITIES
 
 DISTRIBUTION_KINDS = ("choice", "uniform", "uniform_rel")
@@ -52,10 +52,13 @@ class Distribution:
     """
 
     param: str
-    kind: str
-    low: float = 0.0
-    high: float = 0.0
+    kind: str = choice(MISSING, DISTRIBUTION_KINDS)
+    low: float = num(0.0)
+    high: float = num(0.0, lo_field="low")
     values: tuple = ()
+
+    def __post_init__(self):
+        check_fields(self)
 
     def draw(self, rng: np.random.Generator, base_value):
         """One value; consumes exactly one draw of ``rng``."""
@@ -79,19 +82,26 @@ class Distribution:
         return {"param": self.param, "kind": self.kind, "low": self.low, "high": self.high}
 
 
+DISTRIBUTION_FIELDS = {f.name: f.metadata for f in fields(Distribution)}
+
+
 @dataclass(frozen=True)
 class SweepScenario:
-    """A validated sweep scenario; build it with :func:`load_scenario` or :func:`scenario_from_dict`."""
+    """A validated sweep scenario (the fields and defaults of the scenario file); build it with
+    :func:`load_scenario` or :func:`scenario_from_dict`."""
 
-    path: str
-    controller: str
-    fidelity: str
-    runs: int
-    seed: int
-    base: FacilityParams
+    path: str = "1"
+    controller: str = choice("pi", CONTROLLERS)
+    fidelity: str = choice("kinematic", FIDELITIES)
+    runs: int = num(100, 1, MAX_RUNS, integer=True)
+    seed: int = num(0, 0, 2**63 - 1, integer=True)
+    base: FacilityParams = field(default_factory=FacilityParams)
     distributions: tuple[Distribution, ...] = ()
-    vary_seed: bool = True
+    vary_seed: bool = flag(True)
     faults: tuple[Fault, ...] = ()
+
+    def __post_init__(self):
+        check_fields(self)
 
     def draw(self, index: int) -> tuple[int, dict]:
         """(seed, {param: value}) of run ``index``: the run seed first, then the parameters by name."""
@@ -142,59 +152,37 @@ def _flatten(table: dict, prefix: str = "", leaf=lambda v: not isinstance(v, dic
     return out
 
 
-def is_number(value) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _check_int(where: str, key: str, value, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise LgcfError(f"{where}: {key} = {value!r}: must be an integer in [{lo}, {hi}]")
-    return value
-
-
-def _check_choice(where: str, key: str, value, allowed) -> str:
-    if not isinstance(value, str) or value not in allowed:
-        raise LgcfError(f"{where}: {key} = {value!r}: must be one of {', '.join(allowed)}")
-    return value
-
-
 def _distribution(where: str, param: str, spec, base: FacilityParams) -> Distribution:
     """Validate one ``[distributions."param"]`` table against the parameter it names."""
-    name = f'distributions."{param}"'
+    name = f'{where}: distributions."{param}"'
     if not isinstance(spec, dict):
-        raise LgcfError(f"{where}: {name} = {spec!r}: must be a table with kind = {' | '.join(DISTRIBUTION_KINDS)}")
+        raise FieldError(f"{name} = {spec!r}: must be a table with kind = {' | '.join(DISTRIBUTION_KINDS)}")
     try:
         base_value, meta = param_field(base, param)
     except ParameterError as exc:
-        raise LgcfError(f"{where}: {name}: {exc}") from None
-    kind = _check_choice(where, f"{name}.kind", spec.get("kind"), DISTRIBUTION_KINDS)
+        raise LgcfError(f"{name}: {exc}") from None
+    kind = check(f"{name}.kind", spec.get("kind"), DISTRIBUTION_FIELDS["kind"])
     allowed = ("kind", "values") if kind == "choice" else ("kind", "low", "high")
-    unknown = sorted(set(spec) - set(allowed))
-    if unknown:
-        raise LgcfError(f"{where}: {name}.{unknown[0]}: unknown key for kind = {kind!r} (allowed: "
-                        f"{', '.join(allowed)})")
+    check_keys(f"{name}.", spec, allowed, f" for kind = {kind!r}")
     if kind == "choice":
         values = spec.get("values")
         if not isinstance(values, list) or not values:
-            raise LgcfError(f"{where}: {name}.values = {values!r}: must be a non-empty list")
+            raise FieldError(f"{name}.values = {values!r}: must be a non-empty list")
         dist = Distribution(param, kind, values=tuple(values))
     else:
-        for key in ("low", "high"):
-            if not is_number(spec.get(key)):
-                raise LgcfError(f"{where}: {name}.{key} = {spec.get(key)!r}: must be a finite number")
-        low, high = float(spec["low"]), float(spec["high"])
-        if low > high:
-            raise LgcfError(f"{where}: {name}: low = {low!r} > high = {high!r}, must be low <= high")
+        if "low" not in spec or "high" not in spec:
+            missing = "low" if "low" not in spec else "high"
+            raise FieldError(f"{name}.{missing}: missing, must be {range_text(DISTRIBUTION_FIELDS[missing])}")
         if "lo" not in meta or meta.get("vector") or meta.get("integer"):
             what = "an integer" if meta.get("integer") else "not a number"
-            raise LgcfError(f"{where}: {name}: {param} is {what}, kind = {kind!r} draws real numbers; "
+            raise LgcfError(f"{name}: {param} is {what}, kind = {kind!r} draws real numbers; "
                             "use kind = \"choice\"")
-        dist = Distribution(param, kind, low, high)
+        dist = build(Distribution, {"param": param, **spec}, f"{name}.")
     for value in dist.extremes(base_value):
         try:
             with_values(base, {param: value})
         except ParameterError as exc:
-            raise LgcfError(f"{where}: {name}: {exc}") from None
+            raise LgcfError(f"{name}: {exc}") from None
     return dist
 
 
@@ -241,18 +229,13 @@ def _path_spec(where: str, value, root: Path, base: FacilityParams) -> str:
 def scenario_from_dict(data: dict, where: str = "scenario", root: str | os.PathLike = ".") -> SweepScenario:
     """Validate a scenario table; file names in it are relative to ``root``. Raises LgcfError naming the key."""
     if not isinstance(data, dict):
-        raise LgcfError(f"{where}: must be a table, got {data!r}")
-    unknown = sorted(set(data) - set(SCENARIO_KEYS))
-    if unknown:
-        raise LgcfError(f"{where}: {unknown[0]}: unknown key (allowed: {', '.join(SCENARIO_KEYS)})")
+        raise FieldError(f"{where}: must be a table, got {data!r}")
+    check_keys(f"{where}: ", data, SCENARIO_KEYS)
     root = Path(root)
-    controller = _check_choice(where, "controller", data.get("controller", "pi"), tuple(CONTROLLERS))
-    fidelity = _check_choice(where, "fidelity", data.get("fidelity", "kinematic"), FIDELITIES)
-    runs = _check_int(where, "runs", data.get("runs", 100), 1, MAX_RUNS)
-    seed = _check_int(where, "seed", data.get("seed", 0), 0, 2**63 - 1)
-    vary_seed = data.get("vary_seed", True)
-    if not isinstance(vary_seed, bool):
-        raise LgcfError(f"{where}: vary_seed = {vary_seed!r}: must be true or false")
+    declared = {f.name: f for f in fields(SweepScenario)}
+    controller, fidelity, runs, seed, vary_seed = (
+        check(f"{where}: {key}", data[key], declared[key].metadata) if key in data else declared[key].default
+        for key in ("controller", "fidelity", "runs", "seed", "vary_seed"))
     base = _base_params(where, data, root)
     path = _path_spec(where, data.get("path", "1"), root, base)
     tables = data.get("distributions", {})
@@ -260,10 +243,7 @@ def scenario_from_dict(data: dict, where: str = "scenario", root: str | os.PathL
         raise LgcfError(f"{where}: distributions = {tables!r}: must be a table of tables by parameter path")
     specs = _flatten(tables, leaf=lambda v: not isinstance(v, dict) or "kind" in v)
     dists = tuple(_distribution(where, p, specs[p], base) for p in sorted(specs))
-    tables = data.get("faults", [])
-    if not isinstance(tables, list):
-        raise LgcfError(f"{where}: faults must be an array of tables ([[faults]])")
-    faults = tuple(make_fault(t, f"{where}: faults[{i}]", base) for i, t in enumerate(tables))
+    faults = faults_from_tables(data.get("faults", []), where, base)
     check_fidelity(faults, fidelity)
     return SweepScenario(path, controller, fidelity, runs, seed, base, dists, vary_seed, faults)
 
@@ -277,5 +257,4 @@ def load_scenario(file: str | os.PathLike) -> SweepScenario:
 
 def with_runs(scenario: SweepScenario, runs: int) -> SweepScenario:
     """``scenario`` with another number of runs (run i keeps its draw)."""
-    _check_int("scenario", "runs", runs, 1, MAX_RUNS)
     return replace(scenario, runs=runs)

@@ -12,11 +12,15 @@ import numpy as np
 import lgcf
 
 from ...fileio import atomic_write, atomic_write_text, json_text
-from .scenario import Distribution, SweepScenario, is_number
+from .scenario import Distribution, SweepScenario
 
 SUMMARY_FORMAT_VERSION = 1
 N_WORST = 10
 N_MARKED = 5
+
+
+def is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def record_text(obj) -> str:

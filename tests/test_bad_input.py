@@ -55,22 +55,22 @@ CONFIG_COMMANDS = {
 
 # Bad path files (simulate --path) -------------------------------------------------------------------------
 PATH_CSVS = {
-    "nan": ("t,x,y\n0,0,0\n1,nan,0\n2,0,0\n", "values must be finite"),
+    "nan": ("t,x,y\n0,0,0\n1,nan,0\n2,0,0\n", "line 3: x = nan: not finite, must be a finite number"),
     "non_monotonic": ("t,x,y\n0,0,0\n2,0,0\n1,0,0\n", "does not increase"),
     "outside_field": ("t,x,y\n0,0,0\n1,45,0\n2,0,0\n", "outside the field"),
-    "missing_header": ("0,0,0\n1,0,0\n2,0,0\n", "header"),
+    "missing_header": ("0,0,0\n1,0,0\n2,0,0\n", "line 1 must be the header 't,x,y', got '0,0,0'"),
     "empty": ("", "header"),
     "header_only": ("t,x,y\n", "need at least"),
-    "text_value": ("t,x,y\n0,0,0\n1,a,0\n2,0,0\n", "must be numbers"),
-    "columns": ("t,x,y\n0,0,0\n1,0\n2,0,0\n", "columns"),
+    "text_value": ("t,x,y\n0,0,0\n1,a,0\n2,0,0\n", "line 3: x = 'a': must be a number"),
+    "columns": ("t,x,y\n0,0,0\n1,0\n2,0,0\n", "line 3 has 2 columns, must have 3 (t,x,y)"),
     "binary": (GARBAGE, "not a UTF-8 text file"),
 }
 
 # Bad speed profiles (drive --speed-profile) ---------------------------------------------------------------
 PROFILE_CSVS = {
-    "nan": ("t_s,speed_mps\n0,0\n1,nan\n", "not finite"),
-    "non_monotonic": ("t_s,speed_mps\n0,0\n1,1\n0.5,1\n", "increasing"),
-    "too_fast": ("t_s,speed_mps\n0,0\n1,50\n", "out of range"),
+    "nan": ("t_s,speed_mps\n0,0\n1,nan\n", "line 3: speed_mps = nan: not finite, must be a finite number"),
+    "non_monotonic": ("t_s,speed_mps\n0,0\n1,1\n0.5,1\n", "line 4: t_s = 0.5: must be >= 0 and increasing"),
+    "too_fast": ("t_s,speed_mps\n0,0\n1,50\n", "speed_mps = 50.0: out of range, must be in [-5.0, 5.0] m/s"),
     "missing_header": ("0,0\n1,1\n", "header"),
     "empty": ("", "header"),
     "no_rows": ("t_s,speed_mps\n", "no data rows"),
@@ -95,9 +95,9 @@ MPQP_FILES = {
 
 # Bad empc eval inputs -------------------------------------------------------------------------------------
 EVAL_CSVS = {
-    "text": ("X_u,v_prev,X_ref\n0,0,0\n1,a,0\n", "entries must be numbers"),
-    "columns": ("0,0\n", "3 finite numbers"),
-    "nan": ("0,nan,0\n", "3 finite numbers"),
+    "text": ("X_u,v_prev,X_ref\n0,0,0\n1,a,0\n", "line 3: v_prev = 'a': must be a number"),
+    "columns": ("0,0\n", "line 1 has 2 columns, must have 3 (X_u,v_prev,X_ref)"),
+    "nan": ("0,nan,0\n", "line 1: v_prev = nan: not finite, must be a finite number"),
     "binary": (GARBAGE, "not a UTF-8 text file"),
 }
 

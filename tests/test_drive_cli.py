@@ -50,10 +50,10 @@ def test_bad_arguments_are_one_line_errors(capsys, argv, needle):
 
 
 @pytest.mark.parametrize("text,needle", [
-    ("t,v\n0,1\n", "first line must be the header 't_s,speed_mps'"),
-    ("t_s,speed_mps\n0,1\n0.1,7\n", ":3: speed_mps = 7.0: out of range, must be in [-3.5, 3.5] m/s"),
-    ("t_s,speed_mps\n0,1\n0,2\n", ":3: t_s = 0.0 must be >= 0 and increasing"),
-    ("t_s,speed_mps\n0,abc\n", ":2: speed_mps = 'abc' is not a number"),
+    ("t,v\n0,1\n", "line 1 must be the header 't_s,speed_mps', got 't,v'"),
+    ("t_s,speed_mps\n0,1\n0.1,7\n", ": line 3: speed_mps = 7.0: out of range, must be in [-3.5, 3.5] m/s"),
+    ("t_s,speed_mps\n0,1\n0,2\n", ": line 3: t_s = 0.0: must be >= 0 and increasing"),
+    ("t_s,speed_mps\n0,abc\n", ": line 2: speed_mps = 'abc': must be a number"),
     ("t_s,speed_mps\n", "no data rows"),
 ])
 def test_bad_csv_profiles_name_the_field(capsys, tmp_path, text, needle):

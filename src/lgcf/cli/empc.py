@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import math
 
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write_text, read_text
+from ..fileio import atomic_write_text, read_csv_table
 from ..params import AXES
 from ..position.empc import build_law, cache_dir, explicit_law, verify_law
 from ..position.formulation import axis_formulation
@@ -79,29 +78,10 @@ def run_build(args) -> int:
     return 0
 
 
-def _read_rows(path) -> np.ndarray:
-    rows = []
-    for lineno, line in enumerate(read_text(path, "--input").splitlines(), 1):
-        text = line.strip()
-        if not text or text.startswith("#"):
-            continue
-        fields = [f.strip() for f in text.split(",")]
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            if not rows and lineno == 1:
-                continue  # header
-            raise LgcfError(f"{path}: line {lineno}: entries must be numbers") from None
-        if len(values) != 3 or not all(math.isfinite(v) for v in values):
-            raise LgcfError(f"{path}: line {lineno}: must hold 3 finite numbers X_u, v_prev, X_ref")
-        rows.append(values)
-    return np.array(rows, dtype=float).reshape(-1, 3)
-
-
 def run_eval(args) -> int:
     formulation = _formulation(args)
     output = output_file(args.output, "--output")
-    thetas = _read_rows(args.input)
+    thetas, _ = read_csv_table(args.input, "--input", ("X_u", "v_prev", "X_ref"), header_required=False)
     if args.online:
         from ..mpqp.problem import QPSolver
 

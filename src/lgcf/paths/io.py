@@ -10,7 +10,6 @@ limits give a :class:`~lgcf.paths.core.PathWarning`.
 from __future__ import annotations
 
 import csv
-import io
 import math
 import os
 from pathlib import Path
@@ -18,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write, read_text
+from ..fileio import atomic_write, read_csv_table
 from ..params import FacilityParams
 from .builtin import ALLOWED, PLANS, STRESS_PLANS, builtin_path
 from .core import DesiredPath, warn_if_unfollowable
@@ -27,45 +26,20 @@ HEADER = ("t", "x", "y")
 MIN_ROWS = 3
 
 
-def _read_rows(file: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(data rows t, x, y; their 1-based line numbers), blank lines skipped."""
-    rows = list(csv.reader(io.StringIO(read_text(file, "path file"))))
-    header = ",".join(rows[0]) if rows else ""
-    if not rows or tuple(c.strip().lower() for c in rows[0]) != HEADER:
-        raise LgcfError(f"{file}: row 1 must be the header 't,x,y' (s, m), got {header!r}")
-    data, lines = [], []
-    for i, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != 3:
-            raise LgcfError(f"{file}: row {i} has {len(row)} columns, must have 3 (t, x, y)")
-        try:
-            values = [float(c) for c in row]
-        except ValueError:
-            raise LgcfError(f"{file}: row {i} = {','.join(row)!r}: values must be numbers") from None
-        if not all(math.isfinite(v) for v in values):
-            raise LgcfError(f"{file}: row {i} = {','.join(row)!r}: values must be finite")
-        data.append(values)
-        lines.append(i)
-    if len(data) < MIN_ROWS:
-        raise LgcfError(f"{file}: {len(data)} data rows, need at least {MIN_ROWS}")
-    return np.array(data), np.array(lines)
-
-
 def _check_rows(file: Path, data: np.ndarray, lines: np.ndarray, params: FacilityParams) -> None:
     """Strictly increasing time and every row inside the field, else an error naming the row."""
     bad = np.flatnonzero(np.diff(data[:, 0]) <= 0)
     if bad.size:
         k = bad[0] + 1
         raise LgcfError(
-            f"{file}: row {lines[k]}: t = {data[k, 0]:g} s does not increase (previous {data[k - 1, 0]:g} s)"
+            f"path file {file}: line {lines[k]}: t = {data[k, 0]:g} s does not increase (previous {data[k - 1, 0]:g} s)"
         )
     for col, name, travel in ((1, "x", params.crane.travel_m), (2, "y", params.trolley.travel_m)):
         bad = np.flatnonzero(np.abs(data[:, col]) > travel)
         if bad.size:
             k = bad[0]
             raise LgcfError(
-                f"{file}: row {lines[k]}: {name} = {data[k, col]:g} m is outside the field, "
+                f"path file {file}: line {lines[k]}: {name} = {data[k, col]:g} m is outside the field, "
                 f"allowed [-{travel:g}, {travel:g}] m"
             )
 
@@ -74,11 +48,13 @@ def load_path_csv(file, params: FacilityParams | None = None, dt_s: float = 1e-3
     """Path from a CSV file with header ``t,x,y`` (s, m), resampled to ``dt_s`` from t = 0."""
     params = params or FacilityParams()
     file = Path(file)
-    data, lines = _read_rows(file)
+    data, lines = read_csv_table(file, "path file", HEADER)
+    if len(data) < MIN_ROWS:
+        raise LgcfError(f"path file {file}: {len(data)} data rows, need at least {MIN_ROWS}")
     _check_rows(file, data, lines, params)
     t_raw = data[:, 0] - data[0, 0]
     if t_raw[-1] < dt_s:
-        raise LgcfError(f"{file}: lasts {t_raw[-1]:g} s, must last at least dt_s = {dt_s:g} s")
+        raise LgcfError(f"path file {file}: lasts {t_raw[-1]:g} s, must last at least dt_s = {dt_s:g} s")
     t = np.arange(math.floor(t_raw[-1] / dt_s + 1e-9) + 1) * dt_s
     columns = []
     for p_raw in (data[:, 1], data[:, 2]):

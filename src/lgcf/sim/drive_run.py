@@ -7,8 +7,6 @@ same numbers bit for bit, whatever the chunk size). Speed profiles are axis spee
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import time
 from dataclasses import dataclass
@@ -17,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import read_text
+from ..fileio import read_csv_table
 from ..params.schema import AXES, FacilityParams
 from . import drive_kernel as dk
 
@@ -39,36 +37,17 @@ def csv_profile(path: str | Path, t_s: np.ndarray, speed_limit_mps: float) -> np
 
     Times must be finite, >= 0 and strictly increasing; speeds finite with |v| <= ``speed_limit_mps``.
     """
-    rows = list(csv.reader(io.StringIO(read_text(path, "speed-profile"))))
-    if not rows or [c.strip() for c in rows[0]] != ["t_s", "speed_mps"]:
-        raise LgcfError(f"speed-profile {path}: first line must be the header 't_s,speed_mps'")
-    times, speeds = [], []
-    for line_no, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != 2:
-            raise LgcfError(f"speed-profile {path}:{line_no}: expected 2 columns t_s,speed_mps, got {len(row)}")
-        t, v = (_csv_number(path, line_no, name, c) for name, c in zip(("t_s", "speed_mps"), row, strict=True))
-        if t < 0 or (times and t <= times[-1]):
-            raise LgcfError(f"speed-profile {path}:{line_no}: t_s = {t!r} must be >= 0 and increasing")
-        if abs(v) > speed_limit_mps:
-            raise LgcfError(f"speed-profile {path}:{line_no}: speed_mps = {v!r}: out of range, must be in "
-                            f"[{-speed_limit_mps}, {speed_limit_mps}] m/s")
-        times.append(t)
-        speeds.append(v)
-    if not times:
+    data, lines = read_csv_table(path, "speed-profile", ("t_s", "speed_mps"))
+    if not len(data):
         raise LgcfError(f"speed-profile {path}: no data rows")
+    times, speeds = data[:, 0].tolist(), data[:, 1].tolist()
+    for k, (line, t, v) in enumerate(zip(lines.tolist(), times, speeds, strict=True)):
+        if t < 0 or (k and t <= times[k - 1]):
+            raise LgcfError(f"speed-profile {path}: line {line}: t_s = {t!r}: must be >= 0 and increasing")
+        if abs(v) > speed_limit_mps:
+            raise LgcfError(f"speed-profile {path}: line {line}: speed_mps = {v!r}: out of range, must be in "
+                            f"[{-speed_limit_mps}, {speed_limit_mps}] m/s")
     return np.interp(t_s, times, speeds)
-
-
-def _csv_number(path, line_no, name, text) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise LgcfError(f"speed-profile {path}:{line_no}: {name} = {text.strip()!r} is not a number") from None
-    if not math.isfinite(value):
-        raise LgcfError(f"speed-profile {path}:{line_no}: {name} = {value!r} is not finite")
-    return value
 
 
 @dataclass

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import sys
 from pathlib import Path
 
 from ..errors import LgcfError
+from ..fileio import json_text
 from ..params import FacilityParams, load_params
 
 
@@ -53,22 +52,9 @@ def output_file(path: str | os.PathLike, option: str = "--out") -> Path:
     return path
 
 
-def _clean(obj):
-    """JSON-safe copy: NaN/inf become null, numpy scalars become floats."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, str):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def print_json(obj) -> None:
-    json.dump(_clean(obj), sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    """``obj`` as JSON on stdout (NaN and inf as null)."""
+    sys.stdout.write(json_text(obj) + "\n")
 
 
 def print_summary(out: dict, as_json: bool) -> None:

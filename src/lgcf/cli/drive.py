@@ -8,14 +8,13 @@ the Eq. 7 limits); with ``--out DIR`` writes ``drive.png`` (speed, dq currents, 
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write, atomic_write_text
+from ..fileio import atomic_write, atomic_write_text, json_text
 from ..params.schema import AXES, with_values
 from ..sim import drive_kernel as dk
 from ..sim.drive_run import PROFILES, DriveRun, profile_command, run_drive
@@ -84,7 +83,7 @@ def write_outputs(out: Path, result: DriveRun, summary: dict) -> list[Path]:
         atomic_write(out / "drive_signals.npz", lambda tmp: _save_npz(tmp, signals)),
         atomic_write(out / "drive.png", lambda tmp: _plot(tmp, signals, summary)),
     ]
-    paths.append(atomic_write_text(out / "drive_summary.json", json.dumps(_jsonable(summary), indent=2)))
+    paths.append(atomic_write_text(out / "drive_summary.json", json_text(summary)))
     return paths
 
 
@@ -110,14 +109,6 @@ def drive_signals(result: DriveRun) -> dict[str, np.ndarray]:
 def _save_npz(tmp: str, signals: dict) -> None:
     with open(tmp, "wb") as fh:
         np.savez(fh, **signals)
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def _plot(tmp: str, s: dict, summary: dict) -> None:

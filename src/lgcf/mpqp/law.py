@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write
+from ..fileio import atomic_write, json_text
 from ..jit import kernel
 from .solver import Partition
 
@@ -129,7 +129,7 @@ class ExplicitLaw:
 
     def save(self, path) -> None:
         """npz with the arrays and ``meta`` as JSON, written atomically (:func:`lgcf.fileio.atomic_write`)."""
-        meta = np.array(json.dumps({"file_version": FILE_VERSION, **self.meta}))
+        meta = np.array(json_text({"file_version": FILE_VERSION, **self.meta}, indent=None))
 
         def write(tmp):
             with open(tmp, "wb") as fh:

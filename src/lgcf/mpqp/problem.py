@@ -15,7 +15,7 @@ import daqp
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write_text, read_text
+from ..fileio import atomic_write_text, json_text, read_text
 
 KEYS = ("H", "F", "A", "b", "S", "theta_min", "theta_max")
 _BIG = 1e30
@@ -81,7 +81,7 @@ class MPQP:
 
     def save(self, path, extra: dict | None = None) -> None:
         """Write the JSON file atomically (:func:`lgcf.fileio.atomic_write_text`); ``extra`` adds descriptive keys."""
-        atomic_write_text(path, json.dumps({**(extra or {}), **self.to_dict()}))
+        atomic_write_text(path, json_text({**(extra or {}), **self.to_dict()}, indent=None))
 
     @classmethod
     def load(cls, path) -> MPQP:

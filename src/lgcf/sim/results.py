@@ -29,6 +29,7 @@ class SimulationResult:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write ``path`` (.npz) atomically."""
+        # Not lgcf.fileio.json_text: inside the .npz a NaN metric stays NaN, so load_result gives it back as is.
         payload = {"format_version": FORMAT_VERSION, "meta": self.meta, "metrics": self.metrics}
         arrays = {f"signal__{k}": np.asarray(v) for k, v in self.signals.items()}
 

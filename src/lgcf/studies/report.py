@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 from pathlib import Path
 
-from ..fileio import atomic_write_text
+from ..fileio import atomic_write_text, json_text
 
 # The paper's claims (Sec. 5, Eq. 41-42, Conclusions) that a reproduction can measure.
 PAPER_MAX_ERROR_M = 0.2
@@ -143,7 +142,7 @@ def html_report(rows, checks, meta, figures, notes=()) -> str:
 
 def write_report(out: Path, rows, checks, meta, figures, notes=()) -> dict:
     """Write results.json, report.md and report.html into ``out``; returns their paths."""
-    payload = json.dumps({**meta, "rows": rows, "claims": checks, "notes": list(notes)}, indent=2, default=float)
+    payload = json_text({**meta, "rows": rows, "claims": checks, "notes": list(notes)})
     files = {
         "results": atomic_write_text(out / "results.json", payload),
         "report_md": atomic_write_text(out / "report.md", markdown(rows, checks, meta, figures, notes)),

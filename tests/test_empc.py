@@ -70,6 +70,17 @@ def test_cache_reuses_build(cache):
     assert explicit_law(form).n_regions == first.n_regions
 
 
+def test_cli_build_writes_the_file_the_cache_reads(cache, capsys, monkeypatch):
+    """The file name carries the solver version, whatever it is: a new version is a new cache entry."""
+    import lgcf.position.empc as empc
+
+    monkeypatch.setattr(empc, "SOLVER_VERSION", 99)
+    assert main(["empc", "build", "--axis", "trolley", "--json"]) == 0
+    written = json.loads(capsys.readouterr().out)["file"]
+    assert written == str(cache / f"empc-{axis_formulation(FacilityParams(), 'trolley').key}-s99.npz")
+    assert explicit_law(axis_formulation(FacilityParams(), "trolley")).meta["cached"]
+
+
 def test_outside_the_feasible_set_is_reported():
     ctrl = make_controller("empc", FacilityParams(), "trolley")
     with pytest.raises(LgcfError, match="outside the feasible set"):

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import LgcfError
 from ..fileio import atomic_write_text, read_csv_table
 from ..params import AXES
-from ..position.empc import build_law, cache_dir, explicit_law, verify_law
+from ..position.empc import build_law, explicit_law, law_file, verify_law
 from ..position.formulation import axis_formulation
 from .common import add_config_option, output_dir, output_file, params_from_args, print_summary
 
@@ -67,9 +67,7 @@ def _formulation(args):
 def run_build(args) -> int:
     formulation = _formulation(args)
     law = build_law(formulation)
-    folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    explicit_path = folder / f"empc-{formulation.key}-s1.npz"
+    explicit_path = law_file(formulation)
     law.save(explicit_path)
     out = {"axis": args.axis, "n_regions": law.n_regions, "build_s": law.meta["build_s"],
            "tree_depth": law.tree_depth, "solve_s": law.meta["solve_s"], "n_qp": law.meta["n_qp"],

@@ -29,6 +29,11 @@ def cache_dir() -> Path:
     return Path(os.environ.get("LGCF_CACHE_DIR") or Path.home() / ".cache" / "lgcf")
 
 
+def law_file(formulation: Formulation) -> Path:
+    """Where the explicit law of ``formulation`` is cached: its key and the solver version in the name."""
+    return cache_dir() / f"empc-{formulation.key}-s{SOLVER_VERSION}.npz"
+
+
 def build_law(formulation: Formulation) -> ExplicitLaw:
     """Solve the mpQP and flatten it (no cache); ``meta['build_s']`` is the wall time of both steps."""
     t0 = time.perf_counter()
@@ -41,7 +46,7 @@ def build_law(formulation: Formulation) -> ExplicitLaw:
 
 def explicit_law(formulation: Formulation, use_cache: bool = True) -> ExplicitLaw:
     """The explicit law of ``formulation``, from the cache when a build with the same key exists."""
-    path = cache_dir() / f"empc-{formulation.key}-s{SOLVER_VERSION}.npz"
+    path = law_file(formulation)
     if use_cache and path.exists():
         try:
             law = ExplicitLaw.load(path)

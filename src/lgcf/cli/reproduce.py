@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from ..position.registry import CONTROLLERS as KNOWN
+from ..position.registry import CONTROLLERS
 from ..sim.api import FIDELITIES
-from ..studies.reproduce import CONTROLLERS, reproduce
+from ..studies.reproduce import DEFAULT_CONTROLLERS, reproduce
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 
@@ -14,8 +14,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="reproduction", metavar="DIR", help="output directory (default ./reproduction)")
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES))
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=list(KNOWN),
-                   help=f"controllers to compare (default: {' '.join(CONTROLLERS)})")
+    p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS), choices=list(CONTROLLERS),
+                   help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
     p.add_argument("--workers", type=int, default=None, help="parallel runs (default: one per core)")
     add_config_option(p)
     p.add_argument("--json", action="store_true", help="print the table and the claim checks as JSON")

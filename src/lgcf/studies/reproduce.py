@@ -31,7 +31,7 @@ from .fault_study import fault_table
 from .report import claims, results_table, write_report
 
 PATHS = (1, 2, 3, 4)
-CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
+DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
 RESULTS_FORMAT_VERSION = 1
 
 
@@ -55,7 +55,7 @@ def reproduce(
     fidelity: str = "kinematic",
     seed: int = 0,
     params: FacilityParams | None = None,
-    controllers: tuple[str, ...] = CONTROLLERS,
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS,
     workers: int | None = None,
     progress: bool = True,
 ) -> Reproduction:

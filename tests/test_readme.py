@@ -18,3 +18,25 @@ def test_two_commands_and_ci_runs_the_test_command():
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert commands[1] in ci
     assert "pytest" in commands[1] and "lgcf" in commands[0]
+
+
+def test_every_python_name_the_readme_gives_exists():
+    """Dotted names (``lgcf.studies.sweep.run_sweep``) and the snippet's imports resolve to real objects."""
+    import importlib
+
+    text = (ROOT / "README.md").read_text()
+    names = set(re.findall(r"\blgcf(?:\.[A-Za-z_]+)+", text))
+    for line in re.findall(r"^from (lgcf[\w.]*) import (.+)$", text, re.M):
+        names.update(f"{line[0]}.{n.strip()}" for n in line[1].split(","))
+    assert "lgcf.studies.reproduce.reproduce" in names and "lgcf.sim.api.simulate" in names
+    for name in sorted(names):
+        parts = name.split(".")
+        for i in range(len(parts), 0, -1):  # the longest importable prefix, then attributes
+            try:
+                obj = importlib.import_module(".".join(parts[:i]))
+            except ModuleNotFoundError:
+                continue
+            for attr in parts[i:]:
+                assert hasattr(obj, attr), name
+                obj = getattr(obj, attr)
+            break

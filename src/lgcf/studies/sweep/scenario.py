@@ -237,7 +237,7 @@ def scenario_from_dict(data: dict, where: str = "scenario", root: str | os.PathL
         check(f"{where}: {key}", data[key], declared[key].metadata) if key in data else declared[key].default
         for key in ("controller", "fidelity", "runs", "seed", "vary_seed"))
     base = _base_params(where, data, root)
-    path = _path_spec(where, data.get("path", "1"), root, base)
+    path = _path_spec(where, data.get("path", declared["path"].default), root, base)
     tables = data.get("distributions", {})
     if not isinstance(tables, dict):
         raise LgcfError(f"{where}: distributions = {tables!r}: must be a table of tables by parameter path")

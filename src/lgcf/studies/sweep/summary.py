@@ -19,7 +19,7 @@ N_WORST = 10
 N_MARKED = 5
 
 
-def is_number(value) -> bool:
+def _is_number(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
@@ -33,7 +33,7 @@ def scalar_metrics(records) -> list[str]:
     names = set()
     for r in records:
         if r["status"] == "ok":
-            names.update(k for k, v in r["metrics"].items() if v is None or is_number(v))
+            names.update(k for k, v in r["metrics"].items() if v is None or _is_number(v))
     return sorted(names)
 
 
@@ -175,7 +175,7 @@ def plot_scatter(records, summary: dict, distributions, png: Path) -> None:
         for r, xi, yi in zip(ok, x, y, strict=True):
             if r["index"] in worst:
                 ax.annotate(str(r["index"]), (xi, yi), fontsize=7, xytext=(3, 3), textcoords="offset points")
-        if dist is not None and not all(is_number(v) for v in dist.values or (0,)):
+        if dist is not None and not all(_is_number(v) for v in dist.values or (0,)):
             ax.set_xticks(range(len(dist.values)), [str(v) for v in dist.values])
         ax.set_xlabel("run seed" if dist is None else dist.param)
         ax.set_ylabel("max dP (m)")
@@ -194,5 +194,5 @@ def _abscissa(record: dict, dist: Distribution | None) -> float:
     if dist is None:
         return float(record["seed"])
     value = record["values"][dist.param]
-    return float(value) if is_number(value) else float(dist.values.index(value))
+    return float(value) if _is_number(value) else float(dist.values.index(value))
 

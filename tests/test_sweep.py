@@ -11,7 +11,8 @@ import pytest
 from lgcf.cli import main
 from lgcf.errors import LgcfError
 from lgcf.params import FacilityParams
-from lgcf.sim import sweep as sw
+from lgcf.studies import sweep as sw
+from lgcf.studies.sweep import execution, summary
 
 SCENARIO = """
 path = "3"
@@ -83,7 +84,7 @@ def test_draws_are_per_run_and_inside_the_distributions(tmp_path):
 def test_serial_run_files_and_summary(serial):
     _, out, result = serial
     s = json.loads((out / "summary.json").read_text())
-    assert s == result.summary and s["format_version"] == sw.SUMMARY_FORMAT_VERSION
+    assert s == result.summary and s["format_version"] == summary.SUMMARY_FORMAT_VERSION
     assert s["runs"] == s["ok"] == 8 and s["failed"] == 0 and result.executed == 8
     maxes = [r["metrics"]["max_error_m"] for r in result.records]
     assert s["metrics"]["max_error_m"]["max"] == max(maxes)
@@ -147,14 +148,14 @@ def test_dask_local_cluster_equals_serial(serial, tmp_path):
 
 
 def test_failed_runs_are_counted_and_listed(tmp_path, monkeypatch):
-    real = sw.simulate
+    real = execution.simulate
 
     def flaky(path, controller, fidelity, params, seed, faults=()):
         if params.sensors.vision_delay_samples == 2:
             raise FloatingPointError("diverged\nsecond line")
         return real(path, controller, fidelity, params, seed, faults)
 
-    monkeypatch.setattr(sw, "simulate", flaky)
+    monkeypatch.setattr(execution, "simulate", flaky)
     result = sw.run_sweep(write(tmp_path, SCENARIO), tmp_path / "out", workers=1, progress=False)
     s = result.summary
     bad = [r["index"] for r in result.records if r["values"]["sensors.vision_delay_samples"] == 2]
@@ -181,18 +182,19 @@ def test_kinds_reach_the_parameters():
                                "distributions": {"crane": {"motor": {"flux_wb": {"kind": "uniform_rel", "low": 0.1,
                                                                                  "high": 0.1}}}}})
     assert s.base.crane.mass_kg == 10000.0
-    jobs = sw._jobs(s)
+    jobs = execution._jobs(s)
     assert jobs[0].params.crane.motor.flux_wb == pytest.approx(FacilityParams().crane.motor.flux_wb * 1.1)
 
 
 BAD = [
     ('[distributions."crane.mass_kg"]\nkind = "gauss"\nlow = 0\nhigh = 1\n', 'distributions."crane.mass_kg".kind'),
     ('[distributions."crane.mas_kg"]\nkind = "uniform"\nlow = 0\nhigh = 1\n', "crane.mas_kg: unknown parameter"),
-    ('[distributions."crane.rolling_friction"]\nkind = "uniform"\nlow = 0.08\nhigh = 0.03\n', "low = 0.08 > high"),
+    ('[distributions."crane.rolling_friction"]\nkind = "uniform"\nlow = 0.08\nhigh = 0.03\n', 'distributions."crane.rolling_friction".high = 0.03: out of range, must be a number in [low = 0.08, inf)'),
     ('[distributions."crane.rolling_friction"]\nkind = "uniform"\nlow = 0.5\nhigh = 1.5\n',
      "crane.rolling_friction = 1.5: out of range, must be a number in [0, 1]"),
     ('[distributions."crane.mass_kg"]\nkind = "uniform_rel"\nlow = -1.0\nhigh = 0.2\n', "crane.mass_kg = 0.0: out of range"),
-    ('[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = "a"\nhigh = 1\n', "crane.mass_kg\".low = 'a'"),
+    ('[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = "a"\nhigh = 1\n', "crane.mass_kg\".low = 'a': wrong type, must be a number"),
+    ('[distributions."crane.mass_kg"]\nkind = "uniform"\nhigh = 1\n', 'crane.mass_kg".low: missing, must be a number'),
     ('[distributions."sensors.vision_delay_samples"]\nkind = "uniform"\nlow = 0\nhigh = 2\n', "is an integer"),
     ('[distributions."sensors.vision_delay_samples"]\nkind = "choice"\nvalues = [1, 2.5]\n',
      "sensors.vision_delay_samples = 2.5: must be an integer"),
@@ -200,9 +202,9 @@ BAD = [
     ('[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = 1\nhigh = 2\nmean = 3\n', '"crane.mass_kg".mean: unknown key'),
     ('[distributions."crane"]\nkind = "uniform"\nlow = 1\nhigh = 2\n', "crane: is a table"),
     ('distributions = 3\n', "distributions = 3: must be a table"),
-    ('runs = "8"\n', "runs = '8': must be an integer"),
-    ('runs = 0\n', "runs = 0: must be an integer in [1, "),
-    ('seed = -1\n', "seed = -1"),
+    ('runs = "8"\n', "runs = '8': wrong type, must be an integer in [1, 1000000]"),
+    ('runs = 0\n', "runs = 0: out of range, must be an integer in [1, 1000000]"),
+    ('seed = -1\n', "seed = -1: out of range, must be an integer in [0, 9223372036854775807]"),
     ('controller = "pid"\n', "controller = 'pid': must be one of pi, lqi"),
     ('fidelity = "full"\n', "fidelity = 'full'"),
     ('vary_seed = 1\n', "vary_seed = 1: must be true or false"),
@@ -217,7 +219,7 @@ BAD = [
      "control_horizon = 20: out of range"),
     ('[[faults]]\nkind = "motor_failure"\nstart_s = 1\n', "needs --fidelity drive"),
     ('[[faults]]\nkind = "smoke"\n', "faults[0].kind = 'smoke'"),
-    ('faults = 3\n', "faults must be an array of tables"),
+    ('faults = 3\n', "faults = 3: must be an array of tables"),
 ]
 
 
@@ -231,6 +233,17 @@ def test_bad_scenario_one_line_error_naming_the_field_and_nothing_written(tmp_pa
     assert err.startswith("lgcf: error: ") and err.count("\n") == 1 and "Traceback" not in err
     assert fragment in err
     assert not out.exists()
+
+
+def test_scenario_fields_are_declared_like_the_parameters():
+    """The scenario's own fields are checked on construction too, in the parameters' wording."""
+    s = sw.scenario_from_dict({"runs": 2})
+    with pytest.raises(LgcfError, match=r"^runs = 0: out of range, must be an integer in \[1, 1000000\]$"):
+        sw.with_runs(s, 0)
+    with pytest.raises(LgcfError, match=r"^controller = 'pid': must be one of pi, lqi, "):
+        sw.SweepScenario(controller="pid")
+    with pytest.raises(LgcfError, match=r"^vary_seed = 1: must be true or false$"):
+        sw.SweepScenario(vary_seed=1)
 
 
 def test_binary_scenario_and_bad_arguments(tmp_path, capsys):
@@ -273,10 +286,10 @@ def test_events_counted_per_kind():
                    **m, "max_error_m": 2.0, "events": [{"t_s": 6.1, "event": "trip", "axis": "crane"},
                                                        {"t_s": 9.0, "event": "standstill"}]}},
                {"index": 2, "seed": 3, "values": {}, "status": "error", "error": "X: y"}]
-    s = sw.summarize(records, scenario)
+    s = summary.summarize(records, scenario)
     assert s["events"] == {"standstill": {"runs": 1, "indices": [1]}, "trip": {"runs": 1, "indices": [1]}}
     assert s["worst_runs"][0]["index"] == 1 and s["failed_runs"] == [{"index": 2, "seed": 3, "error": "X: y"}]
-    table = sw.runs_table(records, [], sw.scalar_metrics(records)).splitlines()
+    table = summary.runs_table(records, [], summary.scalar_metrics(records)).splitlines()
     assert table[0].endswith(",events,error") and table[2].endswith(",standstill;trip,")
 
 

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import math
 
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write_text, read_text
+from ..fileio import atomic_write_text, read_csv_table
 from ..params import AXES
-from ..position.empc import build_law, cache_dir, explicit_law, verify_law
+from ..position.empc import build_law, explicit_law, law_file, verify_law
 from ..position.formulation import axis_formulation
 from .common import add_config_option, output_dir, output_file, params_from_args, print_summary
 
@@ -68,9 +67,7 @@ def _formulation(args):
 def run_build(args) -> int:
     formulation = _formulation(args)
     law = build_law(formulation)
-    folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    explicit_path = folder / f"empc-{formulation.key}-s1.npz"
+    explicit_path = law_file(formulation)
     law.save(explicit_path)
     out = {"axis": args.axis, "n_regions": law.n_regions, "build_s": law.meta["build_s"],
            "tree_depth": law.tree_depth, "solve_s": law.meta["solve_s"], "n_qp": law.meta["n_qp"],
@@ -79,29 +76,10 @@ def run_build(args) -> int:
     return 0
 
 
-def _read_rows(path) -> np.ndarray:
-    rows = []
-    for lineno, line in enumerate(read_text(path, "--input").splitlines(), 1):
-        text = line.strip()
-        if not text or text.startswith("#"):
-            continue
-        fields = [f.strip() for f in text.split(",")]
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            if not rows and lineno == 1:
-                continue  # header
-            raise LgcfError(f"{path}: line {lineno}: entries must be numbers") from None
-        if len(values) != 3 or not all(math.isfinite(v) for v in values):
-            raise LgcfError(f"{path}: line {lineno}: must hold 3 finite numbers X_u, v_prev, X_ref")
-        rows.append(values)
-    return np.array(rows, dtype=float).reshape(-1, 3)
-
-
 def run_eval(args) -> int:
     formulation = _formulation(args)
     output = output_file(args.output, "--output")
-    thetas = _read_rows(args.input)
+    thetas, _ = read_csv_table(args.input, "--input", ("X_u", "v_prev", "X_ref"), header_required=False)
     if args.online:
         from ..mpqp.problem import QPSolver
 

@@ -19,19 +19,19 @@ from tqdm import tqdm
 
 import lgcf
 
+from ..analysis.figures import plot_runs
 from ..errors import LgcfError
 from ..mpqp.plot import plot_slice
 from ..params import FacilityParams
 from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
-from ..safety.study import fault_table
 from ..sim.api import check_run_args, simulate
-from .figures import plot_runs
+from .fault_study import fault_table
 from .report import claims, results_table, write_report
 
 PATHS = (1, 2, 3, 4)
-CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
+DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
 RESULTS_FORMAT_VERSION = 1
 
 
@@ -55,7 +55,7 @@ def reproduce(
     fidelity: str = "kinematic",
     seed: int = 0,
     params: FacilityParams | None = None,
-    controllers: tuple[str, ...] = CONTROLLERS,
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS,
     workers: int | None = None,
     progress: bool = True,
 ) -> Reproduction:

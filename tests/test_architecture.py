@@ -170,3 +170,34 @@ def test_the_checker_finds_a_cycle_and_upward_imports(layers, expected_bad):
     assert upward_imports(edges, layers) == expected_bad
     edges["lgcf.low.a"] = set()
     assert cycles(package_graph(edges)) == []
+
+
+# What the engines may know of the position controllers: the interface, the safe law's events, the command
+# limiter and the registry; never a concrete controller, never its type.
+CONTROLLER_INTERFACE = {"lgcf.position.base", "lgcf.position.feasibility", "lgcf.position.model",
+                        "lgcf.position.registry"}
+
+
+def controller_leaks(module: str, source: str) -> list[str]:
+    """Imports of a concrete controller module and ``isinstance`` tests in the source of an engine module."""
+    bad = [f"{module} imports {m}" for m in sorted(imported_modules(module, source, False))
+           if m.startswith("lgcf.position") and m not in CONTROLLER_INTERFACE]
+    bad += [f"{module}:{node.lineno} dispatches on a type" for node in ast.walk(ast.parse(source))
+            if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "isinstance"
+            and any(name in ast.unparse(node.args[1]) for name in ("Controller", "MPC", "PI", "LQI"))]
+    return bad
+
+
+def test_the_engines_know_controllers_only_by_their_interface():
+    """Adding a controller touches its own module and the registry: nothing in sim/ names one."""
+    leaks = []
+    for file in sorted((SRC / "sim").glob("*.py")):
+        leaks += controller_leaks(module_name(file), file.read_text(encoding="utf-8"))
+    assert leaks == []
+
+
+def test_the_controller_check_can_fail():
+    source = ("from ..position.empc import ExplicitMPC\nfrom ..position.base import STEP_SIGNATURE\n"
+              "def f(c):\n    return isinstance(c, ExplicitMPC)\n")
+    assert controller_leaks("lgcf.sim.x", source) == ["lgcf.sim.x imports lgcf.position.empc",
+                                                      "lgcf.sim.x:4 dispatches on a type"]

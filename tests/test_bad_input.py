@@ -1,4 +1,4 @@
-"""Bad input everywhere a user gives it (issue 7, item 3): every CLI command with bad arguments and bad files.
+"""Bad input everywhere a user gives it: every CLI command with bad arguments and bad files.
 
 Each case must end with exit status 2, exactly one line on stderr starting ``lgcf: error:``, no traceback, and
 nothing written into the output folder. Cases run in-process through :func:`lgcf.cli.main` (argparse errors

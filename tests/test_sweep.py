@@ -294,7 +294,7 @@ def test_events_counted_per_kind():
 
 
 def test_faults_are_swept_and_their_events_counted(tmp_path):
-    """Issue 7: a fault in the scenario reaches every run; a failed trolley motor in path 3's turn stops the
+    """A fault in the scenario reaches every run; a failed trolley motor in path 3's turn stops the
     facility in every run, whatever the trolley's mass."""
     f = write(tmp_path, 'path = "3"\ncontroller = "lqi"\nfidelity = "drive"\nruns = 3\nseed = 5\n'
                         '[[faults]]\nkind = "motor_failure"\naxis = "trolley"\nmotor = 0\nstart_s = 6.0\n'

@@ -135,7 +135,7 @@ def rover_offset_m(signals: dict, seen: str = "reference") -> float:
     """max_t |rover(t) - what the position loop sees of it at t| (m, combined over X, Y); ``seen`` is "vision"
     (the delayed, held frame: the error of a controller that followed it perfectly, a floor for every
     controller the paper compares) or "reference" (of a preview run: the rover estimator's own error, the
-    estimation floor of issue 6)."""
+    estimation floor)."""
     return float(np.max(np.hypot(signals["rover_x_m"] - signals[f"{seen}_x_m"],
                                  signals["rover_y_m"] - signals[f"{seen}_y_m"])))
 

@@ -26,14 +26,15 @@ RPM_PER_RADPS = 60 / (2 * math.pi)
 def register(subparsers) -> None:
     p = subparsers.add_parser("drive", help="drive-only run of one axis (PMSM vector control, SVPWM)")
     add_config_option(p)
-    p.add_argument("--axis", choices=AXES, default="crane")
+    p.add_argument("--axis", choices=AXES, default="crane", help="the axis whose drives run (default crane)")
     p.add_argument("--speed-profile", default="step", metavar="{step,ramp,FILE.csv}",
                    help="step or ramp to --speed, or a CSV with header t_s,speed_mps (axis speed)")
     p.add_argument("--speed", type=float, default=None, metavar="MPS",
                    help="target axis speed for step/ramp, m/s (default: the axis's design speed)")
     p.add_argument("--load-torque", type=float, default=0.0, metavar="NM",
                    help="external load torque at each motor shaft, N m (opposes positive speed)")
-    p.add_argument("--pwm", choices=dk.PWM_MODES, default="average")
+    p.add_argument("--pwm", choices=dk.PWM_MODES, default="average",
+                   help="inverter model: period-average voltage or switching SVPWM (default average)")
     p.add_argument("--no-field-weakening", action="store_true", help="keep i_d* = 0 at every speed")
     p.add_argument("--duration", type=float, default=5.0, metavar="S", help="simulated time, s (default 5)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")

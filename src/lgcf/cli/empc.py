@@ -32,8 +32,8 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="empc_command", required=True)
 
     def cmd(name, help_text, func):
-        s = sub.add_parser(name, help=help_text)
-        s.add_argument("--axis", required=True, choices=AXES)
+        s = sub.add_parser(name, help=help_text, description=help_text)
+        s.add_argument("--axis", required=True, choices=AXES, help="the axis whose law is meant")
         add_config_option(s)
         s.set_defaults(func=func)
         return s
@@ -46,15 +46,15 @@ def register(subparsers) -> None:
                    help="one first move u0 (m/s^2) a row, nan if infeasible")
     s.add_argument("--online", action="store_true", help="solve the QP (daqp) instead of the explicit law")
     s = cmd("verify", "explicit vs online first moves at random parameters", run_verify)
-    s.add_argument("--samples", type=_int_at_least(1), default=100000)
-    s.add_argument("--seed", type=_int_at_least(0), default=0)
+    s.add_argument("--samples", type=_int_at_least(1), default=100000, help="random parameters compared (default 100000)")
+    s.add_argument("--seed", type=_int_at_least(0), default=0, help="seed of the random parameters (default 0)")
     s.add_argument("--json", action="store_true", help="print JSON: max_abs_error, uncovered_feasible, ...")
     s = cmd("export-qp", "write the QP matrices (H, F, A, b, S, theta box) as JSON", run_export_qp)
-    s.add_argument("--out", required=True, metavar="F.json")
+    s.add_argument("--out", required=True, metavar="F.json", help="the JSON file to write")
     s = cmd("export-c", "write a C99 header and source evaluating the law", run_export_c)
-    s.add_argument("--out", required=True, metavar="DIR")
+    s.add_argument("--out", required=True, metavar="DIR", help="folder for <prefix>.h and <prefix>.c")
     s = cmd("plot", "critical regions on the slice X_ref = const (Fig. 8)", run_plot)
-    s.add_argument("--out", required=True, metavar="F.png")
+    s.add_argument("--out", required=True, metavar="F.png", help="the PNG figure to write")
     s.add_argument("--reference", type=float, default=0.0, help="X_ref of the slice (m), default 0")
     s.add_argument("--window", type=float, default=None,
                    help="half-width of the X_u range around X_ref (m), default the whole travel")

@@ -12,8 +12,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("reproduce", help="reproduce the paper's comparison: figures, table, report")
     p.description = "Paths 1-4 x PI, LQI, explicit MPC (the paper's Sec. 5) and lgcf's preview MPC."
     p.add_argument("--out", default="reproduction", metavar="DIR", help="output directory (default ./reproduction)")
-    p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES))
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
+                   help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
+    p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
     p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS), choices=list(CONTROLLERS),
                    help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
     p.add_argument("--workers", type=int, default=None, help="parallel runs (default: one per core)")

@@ -15,8 +15,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="simulate the position loop of both axes on a path")
     p.add_argument("--path", default="1", metavar="{1,2,3,4,figure8,slalom,estop,accel-step,FILE.csv}",
                    help="built-in path or CSV (t,x,y)")
-    p.add_argument("--controller", default="pi", choices=list(CONTROLLERS))
-    p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES))
+    p.add_argument("--controller", default="pi", choices=list(CONTROLLERS),
+                   help="position controller of both axes (default pi)")
+    p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
+                   help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
     add_config_option(p)
     p.add_argument("--fault", action="append", default=[], metavar="KIND:KEY=VALUE,...",

@@ -30,7 +30,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
     p.add_argument("--runs", type=_count("--runs", MAX_RUNS), help="number of runs (overrides the scenario's)")
     p.add_argument("--workers", type=_count("--workers", 1024), help="local worker processes (default: one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler (tcp://host:port)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "
+                        "trust: Dask exchanges pickled data, which can run code")
     p.add_argument("--resume", action="store_true", help="keep the runs already in DIR, run only the missing ones")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)

@@ -1,0 +1,48 @@
+"""Every command and option of ``lgcf`` is documented in docs/cli.md, in its command's own section."""
+
+import argparse
+import re
+from pathlib import Path
+
+from lgcf.cli import build_parser
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
+
+
+def commands(parser, prefix=()):
+    """(command words, option strings and positional names) of every leaf command."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield " ".join(prefix), [a.option_strings[0] if a.option_strings else (a.metavar or a.dest)
+                                 for a in parser._actions if not isinstance(a, argparse._HelpAction)]
+    for s in subs:
+        for name, sub in s.choices.items():
+            yield from commands(sub, (*prefix, name))
+
+
+def sections(text: str) -> dict[str, str]:
+    """Section text by command, from the ``## `lgcf ...` `` headings."""
+    parts = re.split(r"^## `lgcf ([^`]+)`$", text, flags=re.M)
+    return dict(zip(parts[1::2], parts[2::2], strict=True))
+
+
+def undocumented(parser, text: str) -> list[str]:
+    found = sections(text)
+    missing = []
+    for command, args in commands(parser):
+        if command not in found:
+            missing.append(f"lgcf {command}")
+            continue
+        missing += [f"lgcf {command} {a}" for a in args if f"`{a}" not in found[command]]
+    return missing
+
+
+def test_every_command_and_option_is_documented():
+    assert undocumented(build_parser(), DOC.read_text(encoding="utf-8")) == []
+
+
+def test_the_check_sees_a_missing_option_and_a_missing_command():
+    text = DOC.read_text(encoding="utf-8")
+    assert undocumented(build_parser(), text.replace("`--online`", "`--offline`")) == ["lgcf empc eval --online"]
+    without_sweep = text[: text.index("## `lgcf sweep`")]
+    assert undocumented(build_parser(), without_sweep) == ["lgcf sweep"]

@@ -46,7 +46,8 @@ def register(subparsers) -> None:
                    help="one first move u0 (m/s^2) a row, nan if infeasible")
     s.add_argument("--online", action="store_true", help="solve the QP (daqp) instead of the explicit law")
     s = cmd("verify", "explicit vs online first moves at random parameters", run_verify)
-    s.add_argument("--samples", type=_int_at_least(1), default=100000, help="random parameters compared (default 100000)")
+    s.add_argument("--samples", type=_int_at_least(1), default=100000,
+                   help="random parameters compared (default 100000)")
     s.add_argument("--seed", type=_int_at_least(0), default=0, help="seed of the random parameters (default 0)")
     s.add_argument("--json", action="store_true", help="print JSON: max_abs_error, uncovered_feasible, ...")
     s = cmd("export-qp", "write the QP matrices (H, F, A, b, S, theta box) as JSON", run_export_qp)

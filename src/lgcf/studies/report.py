@@ -67,7 +67,8 @@ def claims(rows: list[dict], controllers) -> list[dict]:
                     "holds": all(a < b for a, b in zip(errs, errs[1:], strict=False))})
     if "empc-preview" in controllers:
         worst = max(by[(p, "empc-preview")]["max_error_m"] for p in paths)
-        out.append({"claim": f"beyond the paper: empc-preview max dP <= {PREVIEW_TARGET_M} m on every path (the preview design target)",
+        claim = f"beyond the paper: empc-preview max dP <= {PREVIEW_TARGET_M} m on every path (its design target)"
+        out.append({"claim": claim,
                     "paper": "-", "measured": worst, "holds": worst <= PREVIEW_TARGET_M})
     no_viol = sum(r["constraint_violations"] for r in rows)
     out.append({"claim": "no constraint of Eq. 7, 17-18 or the field violated", "paper": 0,

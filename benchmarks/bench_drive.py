@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from lgcf.params.schema import FacilityParams, with_values
+from lgcf.sim.drive_kernel import AS_SPEED
 from lgcf.sim.drive_run import ramp_profile, run_drive
 
 HERE = Path(__file__).resolve().parent
@@ -60,7 +61,7 @@ def measure(case: str, pwm: str, seconds: float) -> dict:
     cpu = time.process_time() - cpu0
     return {"case": case, "pwm": pwm, "simulated_s": r.simulated_s, "wall_s": r.wall_s, "cpu_s": cpu,
             "rtf": r.simulated_s / r.wall_s, "rtf_cpu": r.simulated_s / cpu,
-            "final_speed_mps": [float(v) for v in r.arrays.axs[:, 2]]}
+            "final_speed_mps": [float(v) for v in r.arrays.axis_state[:, AS_SPEED]]}
 
 
 def plain_python_twin(case: str, pwm: str, seconds: float) -> dict:

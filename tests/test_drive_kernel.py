@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 
+import numba
 import numpy as np
 import pytest
 
@@ -22,7 +23,8 @@ from lgcf.sim.drive_run import run_drive
 pwm = sys.argv[1]
 cmd = np.column_stack([np.linspace(0, 2.0, 120), np.linspace(0, -1.0, 120)])
 r = run_drive(FacilityParams(), cmd, pwm=pwm, seed=11, load_torque_nm=(5.0, 2.0))
-json.dump({"m": r.motor_log.tolist(), "a": r.axis_log.tolist()}, sys.stdout)
+json.dump([log.tolist() for log in (r.motor_state_log, r.motor_diag_log, r.axis_state_log, r.axis_diag_log)],
+          sys.stdout)
 """
 
 
@@ -35,9 +37,12 @@ def test_compiled_kernel_equals_plain_python_twin(pwm):
     twin = json.loads(out)
     cmd = np.column_stack([np.linspace(0, 2.0, 120), np.linspace(0, -1.0, 120)])
     r = run_drive(FacilityParams(), cmd, pwm=pwm, seed=11, load_torque_nm=(5.0, 2.0))
-    assert np.abs(r.motor_log[..., dk.MS_IQ]).max() > 5.0  # the run did something
-    np.testing.assert_allclose(r.motor_log, np.array(twin["m"]), rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(r.axis_log, np.array(twin["a"]), rtol=1e-9, atol=1e-12)
+    assert np.abs(r.motor_state_log[..., dk.MS_IQ]).max() > 5.0  # the run did something
+    motor_state, motor_diag, axis_state, axis_diag = (np.array(log) for log in twin)
+    np.testing.assert_allclose(r.motor_state_log, motor_state, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(r.motor_diag_log, motor_diag, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(r.axis_state_log, axis_state, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(r.axis_diag_log, axis_diag, rtol=1e-9, atol=1e-9)
 
 
 def test_same_seed_same_numbers_and_chunking_does_not_matter():
@@ -46,8 +51,9 @@ def test_same_seed_same_numbers_and_chunking_does_not_matter():
     a = run_drive(p, cmd, seed=3, chunk_ticks=3000)
     b = run_drive(p, cmd, seed=3, chunk_ticks=700)
     c = run_drive(p, cmd, seed=4)
-    assert np.array_equal(a.motor_log, b.motor_log) and np.array_equal(a.axis_log, b.axis_log)
-    assert not np.array_equal(a.motor_log, c.motor_log)
+    for name in ("motor_state_log", "motor_diag_log", "axis_state_log", "axis_diag_log"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert not np.array_equal(a.motor_state_log, c.motor_state_log)
 
 
 def test_resuming_from_the_state_arrays_equals_one_run():
@@ -55,18 +61,18 @@ def test_resuming_from_the_state_arrays_equals_one_run():
     p = FacilityParams()
     cmd = np.column_stack([np.linspace(0, 1, 400), np.linspace(0, 0.5, 400)])
     whole = dk.build_drive(p)
-    empty = np.zeros((0, 6, dk.MS_N)), np.zeros((0, 2, dk.AS_N))
-    dk.drive_chunk(*whole.kernel_args(), cmd, np.random.default_rng(5), *empty, 1)
+    empty = np.zeros((0, 6, dk.MS_N)), np.zeros((0, 6, dk.MD_N)), np.zeros((0, 2, dk.AS_N)), np.zeros((0, 2, dk.AD_N))
+    dk.drive_chunk(whole.kernel_args(), cmd, np.random.default_rng(5), empty, 1)
     parts = dk.build_drive(p)
     rng = np.random.default_rng(5)
     for k in range(0, 400, 50):
-        dk.drive_chunk(*parts.kernel_args(), cmd[k:k + 50], rng, *empty, 1)
+        dk.drive_chunk(parts.kernel_args(), cmd[k:k + 50], rng, empty, 1)
     for x, y in zip(whole.kernel_args(), parts.kernel_args(), strict=True):
         assert np.array_equal(x, y)
     ticks = dk.build_drive(p)  # the per-tick entry point with the same noise rows
     rng = np.random.default_rng(5)
     for k in range(400):
-        dk.drive_tick(*ticks.kernel_args(), cmd[k], rng.standard_normal(dk.noise_width(6, 2)))
+        dk.drive_tick(ticks.kernel_args(), cmd[k], rng.standard_normal(dk.noise_width(6, 2)))
     for x, y in zip(whole.kernel_args(), ticks.kernel_args(), strict=True):
         assert np.array_equal(x, y)
 
@@ -81,9 +87,9 @@ def test_encoder_quantisation_and_noise_levels():
     p = FacilityParams()
     n = 20000
     r = run_drive(p, np.zeros((n, 1)), axes=("trolley",), seed=9, log_every=1)
-    pos_error = r.axis(dk.AS_POS_MEAS) - r.axis(dk.AS_POS)
+    pos_error = r.axis_state(dk.AS_POS_MEAS) - r.axis_state(dk.AS_POS)
     assert np.std(pos_error) == pytest.approx(p.sensors.scale_noise_m, rel=0.1)
-    held = np.diff(r.axis(dk.AS_POS_MEAS)) != 0
+    held = np.diff(r.axis_state(dk.AS_POS_MEAS)) != 0
     assert held.sum() == pytest.approx(n / 10, abs=2)  # the scale updates every 1 ms
 
 
@@ -95,17 +101,24 @@ def test_sensor_delay_line_delays_by_the_configured_samples():
         d = dk.build_drive(p, axes=("trolley",))
         speeds = []
         for _ in range(20):
-            dk.drive_tick(*d.kernel_args(), np.array([2.0]), np.zeros(dk.noise_width(2, 1)))
-            speeds.append(d.axs[0, dk.AS_OMEGA])
-        read = (int(d.gs[dk.GS_HEAD]) - 1 - delay) % (delay + 1)
-        assert d.dl[0, read, dk.DL_OMEGA] == speeds[-2 - delay]
+            dk.drive_tick(d.kernel_args(), np.array([2.0]), np.zeros(dk.noise_width(2, 1)))
+            speeds.append(d.axis_state[0, dk.AS_OMEGA])
+        read = (int(d.global_state[dk.GS_HEAD]) - 1 - delay) % (delay + 1)
+        assert d.delay_line[0, read, dk.DL_OMEGA] == speeds[-2 - delay]
 
 
 def test_layout_constants_are_distinct_and_dense():
-    for prefix, n in (("MP_", dk.MP_N), ("MS_", dk.MS_N), ("AP_", dk.AP_N), ("AS_", dk.AS_N),
-                      ("CF_", dk.CF_N), ("DL_", dk.DL_N), ("GS_", dk.GS_N)):
+    layouts = {"MS_": dk.MS_N, "AS_": dk.AS_N, "DL_": dk.DL_N, "GS_": dk.GS_N, "MD_": dk.MD_N, "AD_": dk.AD_N,
+               "MI_": dk.MI_N, "AI_": dk.AI_N, "SC_": dk.SC_N, "MP_": dk.MP_N, "AP_": dk.AP_N, "CF_": dk.CF_N}
+    for prefix, n in layouts.items():
         values = sorted(v for k, v in vars(dk).items() if k.startswith(prefix) and k != f"{prefix}N")
         assert values == list(range(n)), prefix
+    d = dk.build_drive(FacilityParams())
+    widths = [a.shape[-1] for a in d.kernel_args()]
+    assert widths == [dk.MS_N, dk.AS_N, dk.DL_N, dk.GS_N, dk.MD_N, dk.AD_N, dk.MI_N, dk.AI_N, dk.SC_N, dk.MP_N,
+                      dk.AP_N, dk.CF_N]
+    assert all(a.dtype == np.float64 and a.flags.c_contiguous for a in d.kernel_args())
+    assert numba.typeof(d.kernel_args()) == dk.DRIVE_ARRAYS_TYPE
 
 
 def test_bad_pwm_mode_is_a_one_line_error():
@@ -122,8 +135,8 @@ def test_drive_parameters_are_validated_with_their_range():
 
 def test_initial_position_speed_and_load_are_set_per_axis():
     d = dk.build_drive(FacilityParams(), speed0_mps=(1.0, -0.5), position0_m=(-20.0, 3.0), load_torque_nm=(10.0, 2.0))
-    np.testing.assert_array_equal(d.axs[:, dk.AS_POS], [-20.0, 3.0])
-    np.testing.assert_array_equal(d.axs[:, dk.AS_SPEED], [1.0, -0.5])
-    np.testing.assert_array_equal(d.axs[:, dk.AS_OMEGA], [50.0, -25.0])
-    np.testing.assert_array_equal(d.axs[:, dk.AS_LOAD_TORQUE], [40.0, 4.0])
+    np.testing.assert_array_equal(d.axis_state[:, dk.AS_POS], [-20.0, 3.0])
+    np.testing.assert_array_equal(d.axis_state[:, dk.AS_SPEED], [1.0, -0.5])
+    np.testing.assert_array_equal(d.axis_state[:, dk.AS_OMEGA], [50.0, -25.0])
+    np.testing.assert_array_equal(d.axis_input[:, dk.AI_LOAD_TORQUE], [40.0, 4.0])
     assert list(d.motors_of("trolley")) == [4, 5]

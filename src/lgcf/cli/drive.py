@@ -93,17 +93,17 @@ def drive_signals(result: DriveRun) -> dict[str, np.ndarray]:
     return {
         "t_s": result.t_s,
         "speed_command_mps": result.v_cmd_mps[:, 0],
-        "speed_mps": result.axis(dk.AS_SPEED),
-        "motor_speed_rpm": result.axis(dk.AS_OMEGA) * RPM_PER_RADPS,
-        "id_a": result.motor(dk.MS_ID),
-        "iq_a": result.motor(dk.MS_IQ),
-        "id_ref_a": result.axis(dk.AS_ID_REF),
-        "iq_ref_a": result.axis(dk.AS_IQ_REF),
-        "ud_v": result.motor(dk.MS_UD_REF),
-        "uq_v": result.motor(dk.MS_UQ_REF),
-        "torque_nm": result.motor(dk.MS_TORQUE),
-        "traction_force_n": result.axis(dk.AS_F_TRACTION),
-        "slipping": result.axis(dk.AS_SLIP),
+        "speed_mps": result.axis_state(dk.AS_SPEED),
+        "motor_speed_rpm": result.axis_state(dk.AS_OMEGA) * RPM_PER_RADPS,
+        "id_a": result.motor_state(dk.MS_ID),
+        "iq_a": result.motor_state(dk.MS_IQ),
+        "id_ref_a": result.axis_diag(dk.AD_ID_REF),
+        "iq_ref_a": result.axis_diag(dk.AD_IQ_REF),
+        "ud_v": result.motor_diag(dk.MD_UD_REF),
+        "uq_v": result.motor_diag(dk.MD_UQ_REF),
+        "torque_nm": result.motor_diag(dk.MD_TORQUE),
+        "traction_force_n": result.axis_diag(dk.AD_F_TRACTION),
+        "slipping": result.axis_state(dk.AS_SLIP),
     }
 
 

@@ -37,25 +37,25 @@ from ..position.model import command_travel_m, limit_speed
 from ..safety.faults import drive_events
 from ..safety.supervisor import MODE_TRACK, new_supervisor, note_standstill, stop_speed, supervise, supervisor_events
 from .drive_kernel import (
+    AI_ACCEL_REF,
     AP_K,
-    AS_ACCEL_REF,
     AS_OMEGA_FILT,
     AS_POS,
     AS_POS_MEAS,
     AS_SPEED,
     CF_ACCEL_FF,
+    CF_DRIVE_PERIOD_S,
     CF_SIG_OMEGA,
     CF_SIG_THETA,
-    CF_TS,
     DRIVE_ARRAYS_TYPE,
+    MD_I_PEAK,
+    MD_U_PEAK,
+    MI_ENABLE,
+    MI_ENCODER_VALID,
     MP_AXIS,
     MP_UDC,
-    MS_ENABLE,
-    MS_ENC_VALID,
-    MS_I_PEAK,
     MS_ID,
     MS_IQ,
-    MS_U_PEAK,
     build_drive,
     drive_tick,
     noise_width,
@@ -72,7 +72,7 @@ CHUNK_STEPS = 200
 def begin_step(k, drive, ref, sup_state, sup_params, logs):
     """Log the state at position step k (axis position and speed, each motor's |i|) and run the supervisor
     on the scale readings; returns True while the axes track."""
-    ms, _, axs = drive[0], drive[1], drive[2]
+    ms, axs = drive[0], drive[1]
     log_pos, log_speed, _, log_current = logs
     errors = np.empty(axs.shape[0])
     for a in range(axs.shape[0]):
@@ -109,29 +109,31 @@ def limit_and_hold(a, v_request, cmd_limits, cmd_state, Ts, axs, ap):
 
 
 @kernel(error_model="numpy")
-def drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_from, v_cmd, noise, first, count):
-    """Run ``count`` drive ticks towards the speed command ``v_cmd``; tick j uses noise row ``first + j``.
+def drive_ticks(drive, v_from, v_cmd, noise, first, count):
+    """Run ``count`` drive ticks of ``drive`` towards the speed command ``v_cmd``; tick j uses noise row
+    ``first + j``.
 
     With the acceleration feed-forward (CF_ACCEL_FF) the speed reference ramps from ``v_from`` (the last
-    command) to ``v_cmd`` over the ticks, at the acceleration the feed-forward is given; without it the
-    reference steps to ``v_cmd`` and is held (the paper's speed loop).
+    command) to ``v_cmd`` over the ticks, at the acceleration the feed-forward is given (AI_ACCEL_REF);
+    without it the reference steps to ``v_cmd`` and is held (the paper's speed loop).
     """
+    axis_input, cfg = drive[7], drive[11]
     ramp = cfg[CF_ACCEL_FF] != 0.0
     v = v_cmd.copy()
-    for a in range(axs.shape[0]):
-        axs[a, AS_ACCEL_REF] = (v_cmd[a] - v_from[a]) / (count * cfg[CF_TS]) if ramp else 0.0
+    for a in range(axis_input.shape[0]):
+        axis_input[a, AI_ACCEL_REF] = (v_cmd[a] - v_from[a]) / (count * cfg[CF_DRIVE_PERIOD_S]) if ramp else 0.0
     for j in range(count):
         if ramp:
-            for a in range(axs.shape[0]):
+            for a in range(axis_input.shape[0]):
                 v[a] = v_from[a] + (v_cmd[a] - v_from[a]) * (j + 1) / count
-        drive_tick(ms, mp, axs, ap, dl, gs, cfg, v, noise[first + j])
+        drive_tick(drive, v, noise[first + j])
 
 
 @kernel(error_model="numpy")
 def end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, first_tick, ticks, logs):
     """Turn the requests of step k into speed commands (logged), note a standstill, run the step's
     ``ticks`` drive ticks (noise rows from ``first_tick``)."""
-    ms, mp, axs, ap, dl, gs, cfg = drive
+    axs, ap = drive[1], drive[10]
     n_a = axs.shape[0]
     v_from = cmd_state[:, CMD_SPEED].copy()
     v_cmd = np.empty(n_a)
@@ -139,7 +141,7 @@ def end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, f
         v_cmd[a] = limit_and_hold(a, v_request[a], cmd_limits, cmd_state, Ts, axs, ap)
         logs[2][k, a] = v_cmd[a]
     note_standstill(k, sup_state, v_cmd)
-    drive_ticks(ms, mp, axs, ap, dl, gs, cfg, v_from, v_cmd, noise, first_tick, ticks)
+    drive_ticks(drive, v_from, v_cmd, noise, first_tick, ticks)
 
 
 _I8, _F8 = types.int64, types.float64
@@ -157,7 +159,7 @@ def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, paramete
     rows from 0). Axis a's controller is the step kernel ``step<a>`` with its ``parameters<a>``,
     ``state<a>`` and ``law<a>``; ``sup_state``/``sup_params`` the supervisor's, ``stop_decel`` each axis's
     controlled-stop deceleration (m/s^2); ``logs`` = (position, speed, speed command, motor |i|)."""
-    axs = drive[2]
+    axs = drive[1]
     v_request = np.empty(2)
     for k in range(n_steps):
         kk = k0 + k
@@ -171,7 +173,7 @@ def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, paramete
 
 def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
     """Change the drive arrays as ``fault`` starts (``on``) or ends (:mod:`lgcf.safety.faults`)."""
-    ms, mp, _, _, _, _, cfg = drv.kernel_args()
+    mp, cfg = drv.motor_params, drv.config
     s = params.sensors
     if fault.kind == "encoder_burst":
         factor = fault.factor if on else 1.0
@@ -182,7 +184,7 @@ def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
             mp[m, MP_UDC] = params.axis(name).motor.dc_bus_v * ((1.0 - fault.fraction) if on else 1.0)
     else:
         m = drv.motors_of(fault.axis)[fault.motor]
-        ms[m, MS_ENC_VALID if fault.kind == "encoder_loss" else MS_ENABLE] = 0.0
+        drv.motor_input[m, MI_ENCODER_VALID if fault.kind == "encoder_loss" else MI_ENABLE] = 0.0
 
 
 def chunk_starts(n_steps: int, Ts: float, events) -> list[int]:
@@ -203,7 +205,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     ref = np.ascontiguousarray(ref, dtype=float)
     drv = build_drive(params, AXES, pwm=pwm)
     drive = drv.kernel_args()
-    ms, mp, axs = drive[0], drive[1], drive[2]
+    axs = drv.axis_state
     axs[:, AS_POS] = x0
     axs[:, AS_POS_MEAS] = x0
     ticks = round(Ts / params.sensors.drive_period_s)
@@ -247,7 +249,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     out = dict(zip(("pos", "speed", "cmd", "current"), logs, strict=True))
     out["outside_feasible_steps"] = sum(c.outside_feasible()[0] for c in ctrl)
     out["events"] = sorted(fault_log + law_log + supervisor_events(sup_state, Ts, AXES), key=lambda e: e["t_s"])
-    out["motor_current_peak_a"] = ms[:, MS_I_PEAK].copy()
-    out["motor_voltage_peak_v"] = ms[:, MS_U_PEAK].copy()
-    out["motor_axis"] = [drv.axes[int(a)] for a in mp[:, MP_AXIS]]
+    out["motor_current_peak_a"] = drv.motor_diag[:, MD_I_PEAK].copy()
+    out["motor_voltage_peak_v"] = drv.motor_diag[:, MD_U_PEAK].copy()
+    out["motor_axis"] = [drv.axes[int(a)] for a in drv.motor_params[:, MP_AXIS]]
     return out

@@ -75,13 +75,16 @@ def _csv_number(path, line_no, name, text) -> float:
 class DriveRun:
     """A drive-only run: logs sampled every ``log_every`` ticks (layouts of :mod:`lgcf.sim.drive_kernel`).
 
-    ``motor_log[r, m, MS_*]`` and ``axis_log[r, a, AS_*]`` are state snapshots at ``t_s[r]``;
-    ``v_cmd_mps[r, a]`` the command of the tick that ended at ``t_s[r]``; ``arrays`` the final state.
+    ``motor_state_log[r, m, MS_*]``, ``motor_diag_log[r, m, MD_*]``, ``axis_state_log[r, a, AS_*]`` and
+    ``axis_diag_log[r, a, AD_*]`` are snapshots at ``t_s[r]``; ``v_cmd_mps[r, a]`` the command of the tick
+    that ended at ``t_s[r]``; ``arrays`` the final state.
     """
 
     t_s: np.ndarray
-    motor_log: np.ndarray
-    axis_log: np.ndarray
+    motor_state_log: np.ndarray
+    motor_diag_log: np.ndarray
+    axis_state_log: np.ndarray
+    axis_diag_log: np.ndarray
     v_cmd_mps: np.ndarray
     arrays: dk.DriveArrays
     pwm: str
@@ -90,13 +93,19 @@ class DriveRun:
 
     @property
     def simulated_s(self) -> float:
-        return float(self.arrays.gs[dk.GS_TICK] * self.arrays.cfg[dk.CF_TS])
+        return float(self.arrays.global_state[dk.GS_TICK] * self.arrays.config[dk.CF_DRIVE_PERIOD_S])
 
-    def motor(self, column: int, m: int = 0) -> np.ndarray:
-        return self.motor_log[:, m, column]
+    def motor_state(self, column: int, m: int = 0) -> np.ndarray:
+        return self.motor_state_log[:, m, column]
 
-    def axis(self, column: int, a: int = 0) -> np.ndarray:
-        return self.axis_log[:, a, column]
+    def motor_diag(self, column: int, m: int = 0) -> np.ndarray:
+        return self.motor_diag_log[:, m, column]
+
+    def axis_state(self, column: int, a: int = 0) -> np.ndarray:
+        return self.axis_state_log[:, a, column]
+
+    def axis_diag(self, column: int, a: int = 0) -> np.ndarray:
+        return self.axis_diag_log[:, a, column]
 
     def window_mean(self, signal: np.ndarray, window_s: float) -> float:
         """Mean of ``signal`` over the last ``window_s`` seconds of the log."""
@@ -106,28 +115,28 @@ class DriveRun:
         """Final values (means over the last ``window_s``) and Eq. 7 peaks of one axis, SI plus rpm."""
         a = self.arrays.axes.index(axis)
         rows = list(self.arrays.motors_of(axis))
-        ms = self.arrays.ms
+        peaks = self.arrays.motor_diag[rows]
         m0 = rows[0]
-        omega = self.window_mean(self.axis(dk.AS_OMEGA, a), window_s)
+        omega = self.window_mean(self.axis_state(dk.AS_OMEGA, a), window_s)
         return {
             "axis": axis,
             "pwm": self.pwm,
             "seed": self.seed,
             "duration_s": self.simulated_s,
-            "final_speed_mps": self.window_mean(self.axis(dk.AS_SPEED, a), window_s),
+            "final_speed_mps": self.window_mean(self.axis_state(dk.AS_SPEED, a), window_s),
             "final_speed_radps": omega,
             "final_speed_rpm": omega * 60 / (2 * math.pi),
             "speed_command_mps": float(self.v_cmd_mps[-1, a]),
-            "id_a": self.window_mean(self.motor(dk.MS_ID, m0), window_s),
-            "iq_a": self.window_mean(self.motor(dk.MS_IQ, m0), window_s),
-            "torque_nm": self.window_mean(self.motor(dk.MS_TORQUE, m0), window_s),
-            "ud_v": self.window_mean(self.motor(dk.MS_UD_REF, m0), window_s),
-            "uq_v": self.window_mean(self.motor(dk.MS_UQ_REF, m0), window_s),
-            "max_current_a": float(ms[rows, dk.MS_I_PEAK].max()),
-            "max_voltage_v": float(ms[rows, dk.MS_U_PEAK].max()),
-            "current_limit_a": float(self.arrays.mp[m0, dk.MP_IMAX]),
-            "voltage_limit_v": float(self.arrays.mp[m0, dk.MP_UDC] / math.sqrt(3)),
-            "slipped": bool(np.any(self.axis(dk.AS_SLIP, a) > 0)),
+            "id_a": self.window_mean(self.motor_state(dk.MS_ID, m0), window_s),
+            "iq_a": self.window_mean(self.motor_state(dk.MS_IQ, m0), window_s),
+            "torque_nm": self.window_mean(self.motor_diag(dk.MD_TORQUE, m0), window_s),
+            "ud_v": self.window_mean(self.motor_diag(dk.MD_UD_REF, m0), window_s),
+            "uq_v": self.window_mean(self.motor_diag(dk.MD_UQ_REF, m0), window_s),
+            "max_current_a": float(peaks[:, dk.MD_I_PEAK].max()),
+            "max_voltage_v": float(peaks[:, dk.MD_U_PEAK].max()),
+            "current_limit_a": float(self.arrays.motor_params[m0, dk.MP_IMAX]),
+            "voltage_limit_v": float(self.arrays.motor_params[m0, dk.MP_UDC] / math.sqrt(3)),
+            "slipped": bool(np.any(self.axis_state(dk.AS_SLIP, a) > 0)),
             "wall_s": self.wall_s,
             "realtime_factor": self.simulated_s / self.wall_s if self.wall_s > 0 else None,
         }
@@ -145,32 +154,32 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
     if arrays is None:
         arrays = dk.build_drive(params, axes, pwm, speed0_mps, load_torque_nm)
     cmd = np.ascontiguousarray(np.asarray(v_cmd_mps, dtype=float).reshape(len(v_cmd_mps), -1))
-    n_a = arrays.axs.shape[0]
+    n_a = arrays.axis_state.shape[0]
     if cmd.shape[1] != n_a:
         raise LgcfError(f"speed command: {cmd.shape[1]} columns, must be one per axis ({n_a})")
     if log_every < 1:
         raise LgcfError(f"log_every = {log_every}: must be an integer >= 1")
     n = cmd.shape[0]
     rows = n // log_every
-    mlog = np.zeros((rows, arrays.n_motors, dk.MS_N))
-    alog = np.zeros((rows, n_a, dk.AS_N))
+    logs = (np.zeros((rows, arrays.n_motors, dk.MS_N)), np.zeros((rows, arrays.n_motors, dk.MD_N)),
+            np.zeros((rows, n_a, dk.AS_N)), np.zeros((rows, n_a, dk.AD_N)))
     rng = np.random.default_rng(seed)
     chunk = max(log_every, chunk_ticks // log_every * log_every)
-    t0_ticks = int(arrays.gs[dk.GS_TICK])
-    dk.drive_chunk(*arrays.kernel_args(), cmd[:0], rng, mlog, alog, log_every)  # compile or load the cache
+    t0_ticks = int(arrays.global_state[dk.GS_TICK])
+    dk.drive_chunk(arrays.kernel_args(), cmd[:0], rng, logs, log_every)  # compile or load the cache
     start = time.perf_counter()
     for k0 in range(0, n, chunk):
         k1 = min(n, k0 + chunk)
         r0 = k0 // log_every
-        dk.drive_chunk(*arrays.kernel_args(), cmd[k0:k1], rng, mlog[r0:], alog[r0:], log_every)
+        dk.drive_chunk(arrays.kernel_args(), cmd[k0:k1], rng, tuple(log[r0:] for log in logs), log_every)
     wall = time.perf_counter() - start
-    ts = arrays.cfg[dk.CF_TS]
-    t = (t0_ticks + (np.arange(rows) + 1) * log_every) * ts
-    return DriveRun(t, mlog, alog, cmd[log_every - 1::log_every][:rows], arrays, pwm_name(arrays), seed, wall)
+    period_s = arrays.config[dk.CF_DRIVE_PERIOD_S]
+    t = (t0_ticks + (np.arange(rows) + 1) * log_every) * period_s
+    return DriveRun(t, *logs, cmd[log_every - 1::log_every][:rows], arrays, pwm_name(arrays), seed, wall)
 
 
 def pwm_name(arrays: dk.DriveArrays) -> str:
-    return dk.PWM_MODES[int(arrays.cfg[dk.CF_PWM])]
+    return dk.PWM_MODES[int(arrays.config[dk.CF_PWM])]
 
 
 def profile_command(params: FacilityParams, axis: str, profile: str, duration_s: float,

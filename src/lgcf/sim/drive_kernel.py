@@ -40,7 +40,7 @@ Diagnostics (written for logs and metrics, never read to advance the state):
 * ``axis_diag[n_axes, AD_N]``: AD_ID_REF, AD_IQ_REF (current references of the axis's motors, A);
   AD_F_TRACTION (wheel/rail force, N).
 
-Fault and external inputs (set by the caller between calls; the kernel only clears MI_ENABLE):
+Fault and external inputs (set by the caller between calls; the kernel writes only MI_ENABLE, see below):
 
 * ``motor_input[n_motors, MI_N]``: MI_TORQUE_SCALE (multiplies the torque the motor delivers, default 1:
   unequal sharing); MI_ENABLE (1 running, 0 gates off: i = 0, no torque); MI_ENCODER_VALID (1 encoder
@@ -57,8 +57,8 @@ Scratch (rewritten every tick before it is read):
   SC_SIN_ADVANCE (voltage-angle advance); SC_ID_REF, SC_IQ_REF (current references, A); SC_TORQUE (summed
   shaft torque of the axis's motors, N m).
 
-Parameters and configuration (set by :func:`build_drive`; a bus-voltage sag or an encoder-noise burst
-changes MP_UDC or CF_SIG_THETA / CF_SIG_OMEGA):
+Parameters and configuration (set by :func:`build_drive`; the bus-sag and encoder-burst faults of
+:func:`lgcf.sim.closed_loop.apply_drive_fault` change MP_UDC and CF_SIG_THETA, CF_SIG_OMEGA):
 
 * ``motor_params[n_motors, MP_N]``: MP_R (ohm), MP_L (H), MP_PSI (Wb), MP_PN, MP_KT (N m/A), MP_IMAX
   (sqrt(2) I_N, A), MP_UDC (V), MP_KP_I (V/A), MP_KI_I (V/(A s)), MP_AXIS (index of the motor's axis),

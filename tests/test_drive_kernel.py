@@ -62,17 +62,17 @@ def test_resuming_from_the_state_arrays_equals_one_run():
     cmd = np.column_stack([np.linspace(0, 1, 400), np.linspace(0, 0.5, 400)])
     whole = dk.build_drive(p)
     empty = np.zeros((0, 6, dk.MS_N)), np.zeros((0, 6, dk.MD_N)), np.zeros((0, 2, dk.AS_N)), np.zeros((0, 2, dk.AD_N))
-    dk.drive_chunk(whole.kernel_args(), cmd, np.random.default_rng(5), empty, 1)
+    dk.drive_chunk(*whole.kernel_args(), cmd, np.random.default_rng(5), empty, 1)
     parts = dk.build_drive(p)
     rng = np.random.default_rng(5)
     for k in range(0, 400, 50):
-        dk.drive_chunk(parts.kernel_args(), cmd[k:k + 50], rng, empty, 1)
+        dk.drive_chunk(*parts.kernel_args(), cmd[k:k + 50], rng, empty, 1)
     for x, y in zip(whole.kernel_args(), parts.kernel_args(), strict=True):
         assert np.array_equal(x, y)
     ticks = dk.build_drive(p)  # the per-tick entry point with the same noise rows
     rng = np.random.default_rng(5)
     for k in range(400):
-        dk.drive_tick(ticks.kernel_args(), cmd[k], rng.standard_normal(dk.noise_width(6, 2)))
+        dk.drive_tick(*ticks.kernel_args(), cmd[k], rng.standard_normal(dk.noise_width(6, 2)))
     for x, y in zip(whole.kernel_args(), ticks.kernel_args(), strict=True):
         assert np.array_equal(x, y)
 
@@ -101,7 +101,7 @@ def test_sensor_delay_line_delays_by_the_configured_samples():
         d = dk.build_drive(p, axes=("trolley",))
         speeds = []
         for _ in range(20):
-            dk.drive_tick(d.kernel_args(), np.array([2.0]), np.zeros(dk.noise_width(2, 1)))
+            dk.drive_tick(*d.kernel_args(), np.array([2.0]), np.zeros(dk.noise_width(2, 1)))
             speeds.append(d.axis_state[0, dk.AS_OMEGA])
         read = (int(d.global_state[dk.GS_HEAD]) - 1 - delay) % (delay + 1)
         assert d.delay_line[0, read, dk.DL_OMEGA] == speeds[-2 - delay]

@@ -126,7 +126,7 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
         if ramp:
             for a in range(axis_input.shape[0]):
                 v[a] = v_from[a] + (v_cmd[a] - v_from[a]) * (j + 1) / count
-        drive_tick(drive, v, noise[first + j])
+        drive_tick(*drive, v, noise[first + j])
 
 
 @kernel(error_model="numpy")

@@ -151,12 +151,12 @@ def noise_width(n_motors: int, n_axes: int) -> int:
 
 
 @kernel(error_model="numpy", inline="always")
-def start_tick(axis_state, axis_params, scratch, config):
-    """Per-axis scratch of this tick: e^{j theta_e} and e^{j omega_e T_d} of the true shaft state; the
-    torque sum cleared."""
+def start_tick(period_s, axis_state, axis_params, scratch):
+    """Per-axis scratch of this tick (drive period ``period_s``): e^{j theta_e} and e^{j omega_e T_d} of the
+    true shaft state; the torque sum cleared."""
     for a in range(axis_state.shape[0]):
         theta_e = axis_params[a, AP_PN] * axis_state[a, AS_THETA]
-        turn = axis_params[a, AP_PN] * axis_state[a, AS_OMEGA] * config[CF_DRIVE_PERIOD_S]
+        turn = axis_params[a, AP_PN] * axis_state[a, AS_OMEGA] * period_s
         scratch[a, SC_COS_THETA_E] = math.cos(theta_e)
         scratch[a, SC_SIN_THETA_E] = math.sin(theta_e)
         scratch[a, SC_COS_TURN] = math.cos(turn)
@@ -165,18 +165,8 @@ def start_tick(axis_state, axis_params, scratch, config):
 
 
 @kernel(error_model="numpy", inline="always")
-def stator_current(m, motor_state, motor_params, scratch):
-    """True stationary current i_alpha + j i_beta (A) of motor m."""
-    a = int(motor_params[m, MP_AXIS])
-    return (complex(motor_state[m, MS_ID], motor_state[m, MS_IQ])
-            * complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E]))
-
-
-@kernel(error_model="numpy", inline="always")
-def working_encoder(m, a, motor_input, motor_params):
-    """Motor m's own encoder if it works, else the first working encoder of axis a, else -1."""
-    if motor_input[m, MI_ENCODER_VALID] != 0.0:
-        return m
+def working_encoder(a, motor_input, motor_params):
+    """The first motor of axis a whose encoder works, else -1."""
     for j in range(motor_input.shape[0]):
         if int(motor_params[j, MP_AXIS]) == a and motor_input[j, MI_ENCODER_VALID] != 0.0:
             return j
@@ -184,54 +174,52 @@ def working_encoder(m, a, motor_input, motor_params):
 
 
 @kernel(error_model="numpy", inline="always")
-def sample_sensors(motor_state, motor_input, motor_params, axis_state, scratch, delay_line, global_state, config,
-                   noise):
-    """Write this tick's sensor samples into the delay line; return the slot the controller reads."""
-    depth = delay_line.shape[1]
-    head = int(global_state[GS_HEAD])
+def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scratch, delay_line, config, noise):
+    """Write this tick's sensor samples into slot ``head`` of the delay line."""
     for m in range(motor_state.shape[0]):
         a = int(motor_params[m, MP_AXIS])
-        src = working_encoder(m, a, motor_input, motor_params)
-        if src < 0:  # every encoder of the axis lost: its drives trip
-            motor_input[m, MI_ENABLE] = 0.0
-            src = m
+        src = m
+        if motor_input[m, MI_ENCODER_VALID] == 0.0:
+            src = working_encoder(a, motor_input, motor_params)
+            if src < 0:  # every encoder of the axis lost: its drives trip
+                motor_input[m, MI_ENABLE] = 0.0
+                src = m
         theta_e, omega = encoder_sample(axis_state[a, AS_THETA], axis_state[a, AS_OMEGA], motor_params[m, MP_PN],
                                         config[CF_ENC_COUNT], config[CF_SIG_THETA], config[CF_SIG_OMEGA],
                                         noise[4 * src], noise[4 * src + 1])
-        i_s = stator_current(m, motor_state, motor_params, scratch)
+        i_s = (complex(motor_state[m, MS_ID], motor_state[m, MS_IQ])  # true stationary current
+               * complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E]))
         i_alpha, i_beta = current_sample(i_s.real, i_s.imag, config[CF_SIG_I], noise[4 * m + 2], noise[4 * m + 3])
         delay_line[m, head, DL_THETA_E] = theta_e
         delay_line[m, head, DL_OMEGA] = omega
         delay_line[m, head, DL_I_ALPHA] = i_alpha
         delay_line[m, head, DL_I_BETA] = i_beta
-    global_state[GS_HEAD] = (head + 1) % depth
-    return (head + 1) % depth
 
 
 @kernel(error_model="numpy", inline="always")
-def feedforward_current(a, omega_ref, running, motor_params, axis_input, axis_params):
-    """Per-motor i_q (A) that drives axis a along its reference with the nominal drive train: the torque
-    (m + J k^2) a_ref / k + f_r(v_ref) / k + B k v_ref (rolling friction of :mod:`lgcf.plant.drivetrain`,
-    v_ref = omega_ref / k) shared by the ``running`` motors."""
+def feedforward_current(a, omega_ref, accel_ref, running, motor_params, axis_params):
+    """Per-motor i_q (A) that drives axis a along its reference ``omega_ref`` (rad/s), ``accel_ref`` (m/s^2)
+    with the nominal drive train: the torque (m + J k^2) a_ref / k + f_r(v_ref) / k + B k v_ref (rolling
+    friction of :mod:`lgcf.plant.drivetrain`, v_ref = omega_ref / k) shared by the ``running`` motors."""
     k = axis_params[a, AP_K]
     v_ref = omega_ref / k
-    torque = (axis_params[a, AP_FF_INERTIA] * axis_input[a, AI_ACCEL_REF] + axis_params[a, AP_B_TOT] * k * v_ref
+    torque = (axis_params[a, AP_FF_INERTIA] * accel_ref + axis_params[a, AP_B_TOT] * k * v_ref
               + rolling_friction_n(v_ref, axis_params[a, AP_MU], axis_params[a, AP_MASS], axis_params[a, AP_G],
                                    axis_params[a, AP_V_SMOOTH]) / k)
     return torque / (running * motor_params[int(axis_params[a, AP_FIRST]), MP_KT])
 
 
 @kernel(error_model="numpy", inline="always")
-def control_axis(a, read, omega_ref, motor_state, motor_input, motor_params, axis_state, axis_diag, axis_input,
-                 axis_params, scratch, delay_line, config):
+def control_axis(a, read, omega_ref, accel_ref, motor_state, motor_input, motor_params, axis_state, axis_params,
+                 scratch, delay_line, config):
     """Speed loop of axis a towards ``omega_ref`` (rad/s; one speed PI per rigidly coupled axis, its i_q*
-    shared by the motors).
+    shared by the motors); ``accel_ref`` (m/s^2) feeds the feed-forward.
 
     The measured speed is the mean over the axis's running motors' encoders, low-passed (bandwidth
     ``speed_filter_radps``); field weakening uses it with the running motors' mean measured i_q of the
     previous tick (not i_q*, which would make i_d* and i_q* chase each other at the current limit).
-    Writes AS_OMEGA_FILT, AS_INT_W, AS_I_FF, the current references (scratch and diagnostics) and the
-    scratch's filtered turn and voltage-angle advance.
+    Writes AS_OMEGA_FILT, AS_INT_W, AS_I_FF and the scratch's filtered turn, voltage-angle advance and
+    current references.
     """
     first = int(axis_params[a, AP_FIRST])
     omega_sum = i_q_sum = 0.0
@@ -267,59 +255,57 @@ def control_axis(a, read, omega_ref, motor_state, motor_input, motor_params, axi
     i_ff = 0.0
     if config[CF_ACCEL_FF] != 0.0:  # through the measured speed's low-pass, so that it stays in phase with it
         i_ff = axis_state[a, AS_I_FF] + config[CF_SPEED_FILTER] * (
-            feedforward_current(a, omega_ref, running, motor_params, axis_input, axis_params) - axis_state[a, AS_I_FF])
+            feedforward_current(a, omega_ref, accel_ref, running, motor_params, axis_params) - axis_state[a, AS_I_FF])
         axis_state[a, AS_I_FF] = i_ff
     i_q_ref, int_w = speed_pi(omega_ref, omega, axis_state[a, AS_INT_W], axis_params[a, AP_KP_W],
                               axis_params[a, AP_KI_W], q_current_limit(i_d_ref, i_max), period_s, i_ff)
     axis_state[a, AS_INT_W] = int_w
-    scratch[a, SC_ID_REF] = axis_diag[a, AD_ID_REF] = i_d_ref
-    scratch[a, SC_IQ_REF] = axis_diag[a, AD_IQ_REF] = i_q_ref
+    scratch[a, SC_ID_REF] = i_d_ref
+    scratch[a, SC_IQ_REF] = i_q_ref
 
 
 @kernel(error_model="numpy", inline="always")
-def control_motor(m, read, motor_state, motor_diag, motor_params, axis_state, scratch, delay_line, config):
-    """Current loop of motor m from its delayed samples; returns the stationary voltage reference (V).
+def control_motor(m, read, omega_filt, i_d_ref, i_q_ref, turn_filt, advance, motor_state, motor_params, delay_line,
+                  config):
+    """Current loop of motor m from its delayed samples, its axis's filtered speed ``omega_filt`` (rad/s), current
+    references (A), e^{-j omega_e T_d} ``turn_filt`` of the filtered speed and voltage-angle ``advance``
+    (e^{j angle}); returns the stationary voltage reference and the dq voltage after the Eq. 7 limit (V).
 
     Delay compensation: with a delay of one period or more, the sampled current is first carried one period
     forward through the motor model (:func:`lgcf.plant.motor.current_step`) with the voltage reference
     of the last tick and the filtered speed, so the PI acts on an estimate of the present current; any
     further delay and the half period of the zero-order hold are covered by advancing the angle.
     """
-    a = int(motor_params[m, MP_AXIS])
     theta_e = delay_line[m, read, DL_THETA_E]
-    omega_e = motor_params[m, MP_PN] * axis_state[a, AS_OMEGA_FILT]
+    omega_e = motor_params[m, MP_PN] * omega_filt
     frame = complex(math.cos(theta_e), -math.sin(theta_e))
     i_dq = complex(delay_line[m, read, DL_I_ALPHA], delay_line[m, read, DL_I_BETA]) * frame
     if config[CF_DELAY] >= 1.0:
         u_dq0 = complex(motor_state[m, MS_U_ALPHA_REF], motor_state[m, MS_U_BETA_REF]) * frame
-        turn = complex(scratch[a, SC_COS_TURN_FILT], -scratch[a, SC_SIN_TURN_FILT])
-        i_dq = current_step(i_dq, u_dq0, turn, motor_params[m, MP_DECAY], omega_e, motor_params[m, MP_R],
+        i_dq = current_step(i_dq, u_dq0, turn_filt, motor_params[m, MP_DECAY], omega_e, motor_params[m, MP_R],
                             motor_params[m, MP_L], motor_params[m, MP_PSI])
-        frame = frame * turn
+        frame = frame * turn_filt
     u_d, u_q, int_d, int_q = current_pi(
-        scratch[a, SC_ID_REF], scratch[a, SC_IQ_REF], i_dq.real, i_dq.imag, omega_e, motor_state[m, MS_INT_D],
+        i_d_ref, i_q_ref, i_dq.real, i_dq.imag, omega_e, motor_state[m, MS_INT_D],
         motor_state[m, MS_INT_Q], motor_params[m, MP_KP_I], motor_params[m, MP_KI_I], motor_params[m, MP_L],
         motor_params[m, MP_PSI], motor_params[m, MP_UDC] / SQRT3, config[CF_DRIVE_PERIOD_S])
     motor_state[m, MS_INT_D] = int_d
     motor_state[m, MS_INT_Q] = int_q
     motor_state[m, MS_IQ_MEAS] = i_dq.imag
-    motor_diag[m, MD_UD_REF] = u_d
-    motor_diag[m, MD_UQ_REF] = u_q
-    u_s = complex(u_d, u_q) * complex(scratch[a, SC_COS_ADVANCE], scratch[a, SC_SIN_ADVANCE]) * frame.conjugate()
+    u_s = complex(u_d, u_q) * advance * frame.conjugate()
     motor_state[m, MS_U_ALPHA_REF] = u_s.real
     motor_state[m, MS_U_BETA_REF] = u_s.imag
-    return u_s.real, u_s.imag
+    return u_s.real, u_s.imag, u_d, u_q
 
 
 @kernel(error_model="numpy", inline="always")
-def advance_motor(m, u_alpha, u_beta, motor_state, motor_diag, motor_input, motor_params, axis_state, scratch,
+def advance_motor(m, u_alpha, u_beta, rot0, turn, omega_m, torque_scale, motor_state, motor_diag, motor_params,
                   config):
-    """Modulate, switch and integrate motor m's currents over one period; add its torque to the axis's sum,
-    store torque, power and peaks."""
-    a = int(motor_params[m, MP_AXIS])
+    """Modulate, switch and integrate motor m's currents over one period from the true e^{j theta_e}
+    ``rot0``, e^{-j omega_e T_d} ``turn`` and shaft speed ``omega_m`` (rad/s); store voltage, torque, power
+    and peaks; return the shaft torque (N m, times ``torque_scale``)."""
     period_s = config[CF_DRIVE_PERIOD_S]
-    rot0 = complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E])
-    omega_e = motor_params[m, MP_PN] * axis_state[a, AS_OMEGA]
+    omega_e = motor_params[m, MP_PN] * omega_m
     i_dq = complex(motor_state[m, MS_ID], motor_state[m, MS_IQ])
     u_dc = motor_params[m, MP_UDC]
     r, l, psi = motor_params[m, MP_R], motor_params[m, MP_L], motor_params[m, MP_PSI]
@@ -336,12 +322,10 @@ def advance_motor(m, u_alpha, u_beta, motor_state, motor_diag, motor_input, moto
         else:
             u_s = average_voltage(d_a, d_b, d_c, i_a, i_b, i_c, config[CF_DEAD_TIME], period_s, u_dc)
     if config[CF_PWM] == 0.0:
-        turn = complex(scratch[a, SC_COS_TURN], -scratch[a, SC_SIN_TURN])
         i_dq, i_q_mean, p_elec = average_period(i_dq, u_s, rot0, turn, motor_params[m, MP_DECAY], omega_e, r, l, psi)
     motor_state[m, MS_ID] = i_dq.real
     motor_state[m, MS_IQ] = i_dq.imag
-    torque = motor_input[m, MI_TORQUE_SCALE] * motor_params[m, MP_KT] * i_q_mean
-    scratch[a, SC_TORQUE] += torque
+    torque = torque_scale * motor_params[m, MP_KT] * i_q_mean
     motor_diag[m, MD_U_ALPHA] = u_s.real
     motor_diag[m, MD_U_BETA] = u_s.imag
     motor_diag[m, MD_TORQUE] = torque
@@ -352,6 +336,7 @@ def advance_motor(m, u_alpha, u_beta, motor_state, motor_diag, motor_input, moto
     u2 = u_s.real * u_s.real + u_s.imag * u_s.imag
     if u2 > motor_diag[m, MD_U_PEAK] * motor_diag[m, MD_U_PEAK]:
         motor_diag[m, MD_U_PEAK] = math.sqrt(u2)
+    return torque
 
 
 @kernel(error_model="numpy", inline="always")
@@ -364,15 +349,15 @@ def disable_motor(m, motor_state, motor_diag):
 
 
 @kernel(error_model="numpy", inline="always")
-def advance_axis(a, axis_state, axis_diag, axis_input, axis_params, scratch, config):
-    """Advance axis a's drive train by one period under its motors' summed torque."""
+def advance_axis(a, torque, load_torque, axis_state, axis_diag, axis_params, config):
+    """Advance axis a's drive train by one period under its motors' summed ``torque`` and the external
+    ``load_torque`` (N m, at the shafts)."""
     period_s = config[CF_DRIVE_PERIOD_S]
     omega0 = axis_state[a, AS_OMEGA]
     omega, speed, slip, force = mechanics_step(
-        omega0, axis_state[a, AS_SPEED], axis_state[a, AS_SLIP], scratch[a, SC_TORQUE], axis_input[a, AI_LOAD_TORQUE],
-        axis_params[a, AP_J_TOT], axis_params[a, AP_B_TOT], axis_params[a, AP_K], axis_params[a, AP_MASS],
-        axis_params[a, AP_MU], axis_params[a, AP_G], axis_params[a, AP_V_SMOOTH], axis_params[a, AP_ADH_SCALE],
-        period_s)
+        omega0, axis_state[a, AS_SPEED], axis_state[a, AS_SLIP], torque, load_torque, axis_params[a, AP_J_TOT],
+        axis_params[a, AP_B_TOT], axis_params[a, AP_K], axis_params[a, AP_MASS], axis_params[a, AP_MU],
+        axis_params[a, AP_G], axis_params[a, AP_V_SMOOTH], axis_params[a, AP_ADH_SCALE], period_s)
     axis_state[a, AS_THETA] += omega0 * period_s
     axis_state[a, AS_POS] += 0.5 * (axis_state[a, AS_SPEED] + speed) * period_s
     axis_state[a, AS_OMEGA] = omega
@@ -382,36 +367,48 @@ def advance_axis(a, axis_state, axis_diag, axis_input, axis_params, scratch, con
 
 
 @kernel(error_model="numpy")
-def drive_tick(drive, v_cmd_mps, noise):
-    """Advance all motors and axes of ``drive`` (:meth:`DriveArrays.kernel_args`) by one drive period with
-    axis speed commands ``v_cmd_mps`` and the standard normals ``noise``."""
-    (motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input, scratch,
-     motor_params, axis_params, config) = drive
-    start_tick(axis_state, axis_params, scratch, config)
-    read = sample_sensors(motor_state, motor_input, motor_params, axis_state, scratch, delay_line, global_state,
-                          config, noise)
+def drive_tick(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
+               scratch, motor_params, axis_params, config, v_cmd_mps, noise):
+    """Advance all motors and axes by one drive period with axis speed commands ``v_cmd_mps`` and the
+    standard normals ``noise``; the arrays in the order of :meth:`DriveArrays.kernel_args`."""
+    start_tick(config[CF_DRIVE_PERIOD_S], axis_state, axis_params, scratch)
+    head = int(global_state[GS_HEAD])
+    sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scratch, delay_line, config, noise)
+    read = (head + 1) % delay_line.shape[1]  # the controller reads the sample taken CF_DELAY ticks ago
+    global_state[GS_HEAD] = read
     n_m = motor_state.shape[0]
     if int(global_state[GS_TICK]) % int(config[CF_SCALE_EVERY]) == 0:
         for a in range(axis_state.shape[0]):
             axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X], noise[4 * n_m + a])
     for a in range(axis_state.shape[0]):
-        control_axis(a, read, axis_params[a, AP_K] * v_cmd_mps[a], motor_state, motor_input, motor_params,
-                     axis_state, axis_diag, axis_input, axis_params, scratch, delay_line, config)
+        control_axis(a, read, axis_params[a, AP_K] * v_cmd_mps[a], axis_input[a, AI_ACCEL_REF], motor_state,
+                     motor_input, motor_params, axis_state, axis_params, scratch, delay_line, config)
+        axis_diag[a, AD_ID_REF] = scratch[a, SC_ID_REF]
+        axis_diag[a, AD_IQ_REF] = scratch[a, SC_IQ_REF]
     for m in range(n_m):
         if motor_input[m, MI_ENABLE] == 0.0:
             disable_motor(m, motor_state, motor_diag)
             continue
-        u_alpha, u_beta = control_motor(m, read, motor_state, motor_diag, motor_params, axis_state, scratch,
-                                        delay_line, config)
-        advance_motor(m, u_alpha, u_beta, motor_state, motor_diag, motor_input, motor_params, axis_state, scratch,
-                      config)
+        a = int(motor_params[m, MP_AXIS])
+        u_alpha, u_beta, motor_diag[m, MD_UD_REF], motor_diag[m, MD_UQ_REF] = control_motor(
+            m, read, axis_state[a, AS_OMEGA_FILT], scratch[a, SC_ID_REF], scratch[a, SC_IQ_REF],
+            complex(scratch[a, SC_COS_TURN_FILT], -scratch[a, SC_SIN_TURN_FILT]),
+            complex(scratch[a, SC_COS_ADVANCE], scratch[a, SC_SIN_ADVANCE]), motor_state, motor_params, delay_line,
+            config)
+        rot0 = complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E])
+        turn = complex(scratch[a, SC_COS_TURN], -scratch[a, SC_SIN_TURN])
+        scratch[a, SC_TORQUE] += advance_motor(m, u_alpha, u_beta, rot0, turn, axis_state[a, AS_OMEGA],
+                                               motor_input[m, MI_TORQUE_SCALE], motor_state, motor_diag,
+                                               motor_params, config)
     for a in range(axis_state.shape[0]):
-        advance_axis(a, axis_state, axis_diag, axis_input, axis_params, scratch, config)
+        advance_axis(a, scratch[a, SC_TORQUE], axis_input[a, AI_LOAD_TORQUE], axis_state, axis_diag, axis_params,
+                     config)
     global_state[GS_TICK] += 1.0
 
 
 @kernel(error_model="numpy")
-def drive_chunk(drive, v_cmd_mps, rng, logs, log_every):
+def drive_chunk(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
+                scratch, motor_params, axis_params, config, v_cmd_mps, rng, logs, log_every):
     """Run ``v_cmd_mps.shape[0]`` ticks; ``v_cmd_mps[k]`` feeds tick k, whose noise row is drawn from ``rng``.
 
     ``rng`` is a ``numpy.random.Generator`` (numba draws the same numbers as NumPy, and advances its
@@ -419,20 +416,23 @@ def drive_chunk(drive, v_cmd_mps, rng, logs, log_every):
     state, motor diagnostics, axis state and axis diagnostics are copied into row r (r = 0, 1, ...) of the
     four arrays ``logs`` (rows beyond their length are not written).
     """
-    motor_state, axis_state, motor_diag, axis_diag = drive[0], drive[1], drive[4], drive[5]
     motor_state_log, motor_diag_log, axis_state_log, axis_diag_log = logs
     noise = np.empty(4 * motor_state.shape[0] + axis_state.shape[0])
+    to_log, r = log_every, 0
     for k in range(v_cmd_mps.shape[0]):
         for j in range(noise.shape[0]):
             noise[j] = rng.standard_normal()
-        drive_tick(drive, v_cmd_mps[k], noise)
-        if (k + 1) % log_every == 0:
-            r = (k + 1) // log_every - 1
+        drive_tick(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
+                   scratch, motor_params, axis_params, config, v_cmd_mps[k], noise)
+        to_log -= 1
+        if to_log == 0:
+            to_log = log_every
             if r < motor_state_log.shape[0]:
                 motor_state_log[r] = motor_state
                 motor_diag_log[r] = motor_diag
                 axis_state_log[r] = axis_state
                 axis_diag_log[r] = axis_diag
+            r += 1
 
 
 PWM_MODES = ("average", "switching")

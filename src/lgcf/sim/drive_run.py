@@ -166,12 +166,12 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
     rng = np.random.default_rng(seed)
     chunk = max(log_every, chunk_ticks // log_every * log_every)
     t0_ticks = int(arrays.global_state[dk.GS_TICK])
-    dk.drive_chunk(arrays.kernel_args(), cmd[:0], rng, logs, log_every)  # compile or load the cache
+    dk.drive_chunk(*arrays.kernel_args(), cmd[:0], rng, logs, log_every)  # compile or load the cache
     start = time.perf_counter()
     for k0 in range(0, n, chunk):
         k1 = min(n, k0 + chunk)
         r0 = k0 // log_every
-        dk.drive_chunk(arrays.kernel_args(), cmd[k0:k1], rng, tuple(log[r0:] for log in logs), log_every)
+        dk.drive_chunk(*arrays.kernel_args(), cmd[k0:k1], rng, tuple(log[r0:] for log in logs), log_every)
     wall = time.perf_counter() - start
     period_s = arrays.config[dk.CF_DRIVE_PERIOD_S]
     t = (t0_ticks + (np.arange(rows) + 1) * log_every) * period_s

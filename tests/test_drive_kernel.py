@@ -69,11 +69,15 @@ def test_resuming_from_the_state_arrays_equals_one_run():
         dk.drive_chunk(*parts.kernel_args(), cmd[k:k + 50], rng, empty, 1)
     for x, y in zip(whole.kernel_args(), parts.kernel_args(), strict=True):
         assert np.array_equal(x, y)
-    ticks = dk.build_drive(p)  # the per-tick entry point with the same noise rows
+    ticks = dk.build_drive(p)  # one tick per call of the tick runner, with the same noise rows
     rng = np.random.default_rng(5)
     for k in range(400):
-        dk.drive_tick(*ticks.kernel_args(), cmd[k], rng.standard_normal(dk.noise_width(6, 2)))
+        dk.run_ticks(*ticks.kernel_args(), cmd[k:k + 1], rng.standard_normal((1, dk.noise_width(6, 2))))
     for x, y in zip(whole.kernel_args(), ticks.kernel_args(), strict=True):
+        assert np.array_equal(x, y)
+    blocks = dk.build_drive(p)  # noise drawn for blocks of ticks (log_every > 1)
+    dk.drive_chunk(*blocks.kernel_args(), cmd, np.random.default_rng(5), empty, 100)
+    for x, y in zip(whole.kernel_args(), blocks.kernel_args(), strict=True):
         assert np.array_equal(x, y)
 
 
@@ -101,7 +105,7 @@ def test_sensor_delay_line_delays_by_the_configured_samples():
         d = dk.build_drive(p, axes=("trolley",))
         speeds = []
         for _ in range(20):
-            dk.drive_tick(*d.kernel_args(), np.array([2.0]), np.zeros(dk.noise_width(2, 1)))
+            dk.run_ticks(*d.kernel_args(), np.array([[2.0]]), np.zeros((1, dk.noise_width(2, 1))))
             speeds.append(d.axis_state[0, dk.AS_OMEGA])
         read = (int(d.global_state[dk.GS_HEAD]) - 1 - delay) % (delay + 1)
         assert d.delay_line[0, read, dk.DL_OMEGA] == speeds[-2 - delay]

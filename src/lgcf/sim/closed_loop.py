@@ -57,8 +57,8 @@ from .drive_kernel import (
     MS_ID,
     MS_IQ,
     build_drive,
-    drive_tick,
     noise_width,
+    run_ticks,
 )
 
 # command limits per axis: acceleration (m/s^2), speed (m/s), commanded travel (m), command band (m/s)
@@ -119,14 +119,12 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
     """
     axis_input, cfg = drive[7], drive[11]
     ramp = cfg[CF_ACCEL_FF] != 0.0
-    v = v_cmd.copy()
-    for a in range(axis_input.shape[0]):
+    v = np.empty((count, v_cmd.shape[0]))
+    for a in range(v_cmd.shape[0]):
         axis_input[a, AI_ACCEL_REF] = (v_cmd[a] - v_from[a]) / (count * cfg[CF_DRIVE_PERIOD_S]) if ramp else 0.0
-    for j in range(count):
-        if ramp:
-            for a in range(axis_input.shape[0]):
-                v[a] = v_from[a] + (v_cmd[a] - v_from[a]) * (j + 1) / count
-        drive_tick(*drive, v, noise[first + j])
+        for j in range(count):
+            v[j, a] = v_from[a] + (v_cmd[a] - v_from[a]) * (j + 1) / count if ramp else v_cmd[a]
+    run_ticks(*drive, v, noise[first:first + count])
 
 
 @kernel(error_model="numpy")

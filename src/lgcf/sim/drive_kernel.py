@@ -1,6 +1,6 @@
 """Compiled 10 kHz drive kernel: all motors of all simulated axes in one loop (Sec. 2, Fig. 3).
 
-One call of :func:`drive_tick` advances every motor and axis by one drive period T_d (= PWM carrier period;
+Each tick of :func:`run_ticks` advances every motor and axis by one drive period T_d (= PWM carrier period;
 the position loop's period is Ts):
 
 1. sensors sample the true state (encoder, current sensors; noise from pre-drawn standard normals) into a
@@ -13,7 +13,7 @@ the position loop's period is Ts):
 
 :func:`drive_chunk` runs many ticks with a per-tick speed-command array and logs state and diagnostics
 snapshots; the kernel keeps everything it needs in the arrays below, so it can be called in chunks and
-resumed, and a closed-loop kernel can call :func:`drive_tick` directly (e.g. 50 ticks per 5 ms position
+resumed, and a closed-loop kernel can call :func:`run_ticks` directly (e.g. 50 ticks per 5 ms position
 step) with no Python in between.
 
 The arrays, all float64 and C-contiguous, travel as one tuple in this order (:meth:`DriveArrays.kernel_args`,
@@ -75,13 +75,13 @@ Parameters and configuration (set by :func:`build_drive`; the bus-sag and encode
   CF_SPEED_FILTER (speed low-pass coefficient 1 - e^{-omega_f T_d}), CF_ACCEL_FF (1: the speed PI gets the
   feed-forward current of :func:`feedforward_current`).
 
-Per tick, outside the tuple:
+Per tick k, outside the tuple:
 
-* noise row ``noise[N]``, standard normals: motor m uses noise[4m .. 4m + 3] (theta_e, omega_m, i_alpha,
-  i_beta), axis a uses noise[4 n_motors + a] (scale); :func:`noise_width` gives N. :func:`drive_chunk`
-  draws it from a seeded ``numpy.random.Generator`` (numba reproduces NumPy's numbers); a caller of
-  :func:`drive_tick` passes its own row (zeros: noise-free).
-* speed command ``v_cmd_mps[n_axes]``: axis speed reference (m/s), converted with Eq. 12 (omega = k v).
+* noise row ``noise[k, N]``, standard normals: motor m uses columns 4m .. 4m + 3 (theta_e, omega_m, i_alpha,
+  i_beta), axis a column 4 n_motors + a (scale); :func:`noise_width` gives N. :func:`drive_chunk` draws
+  the rows from a seeded ``numpy.random.Generator`` (numba reproduces NumPy's numbers); a caller of
+  :func:`run_ticks` passes its own rows (zeros: noise-free).
+* speed command ``v_cmd_mps[k, n_axes]``: axis speed reference (m/s), converted with Eq. 12 (omega = k v).
 
 Control structure: one speed PI per axis (the shafts are rigidly coupled, so per-motor speed integrators
 would drift apart on their own encoder noise); its i_q* and the field-weakening i_d* go to every running
@@ -174,8 +174,8 @@ def working_encoder(a, motor_input, motor_params):
 
 
 @kernel(error_model="numpy", inline="always")
-def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scratch, delay_line, config, noise):
-    """Write this tick's sensor samples into slot ``head`` of the delay line."""
+def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scratch, delay_line, config, noise, k):
+    """Write this tick's sensor samples (standard normals ``noise[k]``) into slot ``head`` of the delay line."""
     for m in range(motor_state.shape[0]):
         a = int(motor_params[m, MP_AXIS])
         src = m
@@ -186,10 +186,11 @@ def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scr
                 src = m
         theta_e, omega = encoder_sample(axis_state[a, AS_THETA], axis_state[a, AS_OMEGA], motor_params[m, MP_PN],
                                         config[CF_ENC_COUNT], config[CF_SIG_THETA], config[CF_SIG_OMEGA],
-                                        noise[4 * src], noise[4 * src + 1])
+                                        noise[k, 4 * src], noise[k, 4 * src + 1])
         i_s = (complex(motor_state[m, MS_ID], motor_state[m, MS_IQ])  # true stationary current
                * complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E]))
-        i_alpha, i_beta = current_sample(i_s.real, i_s.imag, config[CF_SIG_I], noise[4 * m + 2], noise[4 * m + 3])
+        i_alpha, i_beta = current_sample(i_s.real, i_s.imag, config[CF_SIG_I], noise[k, 4 * m + 2],
+                                          noise[k, 4 * m + 3])
         delay_line[m, head, DL_THETA_E] = theta_e
         delay_line[m, head, DL_OMEGA] = omega
         delay_line[m, head, DL_I_ALPHA] = i_alpha
@@ -367,43 +368,49 @@ def advance_axis(a, torque, load_torque, axis_state, axis_diag, axis_params, con
 
 
 @kernel(error_model="numpy")
-def drive_tick(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
-               scratch, motor_params, axis_params, config, v_cmd_mps, noise):
-    """Advance all motors and axes by one drive period with axis speed commands ``v_cmd_mps`` and the
-    standard normals ``noise``; the arrays in the order of :meth:`DriveArrays.kernel_args`."""
-    start_tick(config[CF_DRIVE_PERIOD_S], axis_state, axis_params, scratch)
-    head = int(global_state[GS_HEAD])
-    sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scratch, delay_line, config, noise)
-    read = (head + 1) % delay_line.shape[1]  # the controller reads the sample taken CF_DELAY ticks ago
-    global_state[GS_HEAD] = read
-    n_m = motor_state.shape[0]
-    if int(global_state[GS_TICK]) % int(config[CF_SCALE_EVERY]) == 0:
-        for a in range(axis_state.shape[0]):
-            axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X], noise[4 * n_m + a])
-    for a in range(axis_state.shape[0]):
-        control_axis(a, read, axis_params[a, AP_K] * v_cmd_mps[a], axis_input[a, AI_ACCEL_REF], motor_state,
-                     motor_input, motor_params, axis_state, axis_params, scratch, delay_line, config)
-        axis_diag[a, AD_ID_REF] = scratch[a, SC_ID_REF]
-        axis_diag[a, AD_IQ_REF] = scratch[a, SC_IQ_REF]
-    for m in range(n_m):
-        if motor_input[m, MI_ENABLE] == 0.0:
-            disable_motor(m, motor_state, motor_diag)
-            continue
-        a = int(motor_params[m, MP_AXIS])
-        u_alpha, u_beta, motor_diag[m, MD_UD_REF], motor_diag[m, MD_UQ_REF] = control_motor(
-            m, read, axis_state[a, AS_OMEGA_FILT], scratch[a, SC_ID_REF], scratch[a, SC_IQ_REF],
-            complex(scratch[a, SC_COS_TURN_FILT], -scratch[a, SC_SIN_TURN_FILT]),
-            complex(scratch[a, SC_COS_ADVANCE], scratch[a, SC_SIN_ADVANCE]), motor_state, motor_params, delay_line,
-            config)
-        rot0 = complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E])
-        turn = complex(scratch[a, SC_COS_TURN], -scratch[a, SC_SIN_TURN])
-        scratch[a, SC_TORQUE] += advance_motor(m, u_alpha, u_beta, rot0, turn, axis_state[a, AS_OMEGA],
-                                               motor_input[m, MI_TORQUE_SCALE], motor_state, motor_diag,
-                                               motor_params, config)
-    for a in range(axis_state.shape[0]):
-        advance_axis(a, scratch[a, SC_TORQUE], axis_input[a, AI_LOAD_TORQUE], axis_state, axis_diag, axis_params,
-                     config)
-    global_state[GS_TICK] += 1.0
+def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
+              scratch, motor_params, axis_params, config, v_cmd_mps, noise):
+    """Advance all motors and axes by ``v_cmd_mps.shape[0]`` drive periods, tick k with the axis speed commands
+    ``v_cmd_mps[k]`` (m/s) and the standard normals ``noise[k]``; the arrays in the order of
+    :meth:`DriveArrays.kernel_args`."""
+    n_m, n_a = motor_state.shape[0], axis_state.shape[0]
+    for k in range(v_cmd_mps.shape[0]):
+        start_tick(config[CF_DRIVE_PERIOD_S], axis_state, axis_params, scratch)
+        head = int(global_state[GS_HEAD])
+        sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scratch, delay_line, config, noise, k)
+        read = (head + 1) % delay_line.shape[1]  # the controller reads the sample taken CF_DELAY ticks ago
+        global_state[GS_HEAD] = read
+        if int(global_state[GS_TICK]) % int(config[CF_SCALE_EVERY]) == 0:
+            for a in range(n_a):
+                axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X],
+                                                          noise[k, 4 * n_m + a])
+        for a in range(n_a):
+            control_axis(a, read, axis_params[a, AP_K] * v_cmd_mps[k, a], axis_input[a, AI_ACCEL_REF], motor_state,
+                         motor_input, motor_params, axis_state, axis_params, scratch, delay_line, config)
+            axis_diag[a, AD_ID_REF] = scratch[a, SC_ID_REF]
+            axis_diag[a, AD_IQ_REF] = scratch[a, SC_IQ_REF]
+        for m in range(n_m):
+            if motor_input[m, MI_ENABLE] == 0.0:
+                disable_motor(m, motor_state, motor_diag)
+                continue
+            a = int(motor_params[m, MP_AXIS])
+            u_alpha, u_beta, motor_diag[m, MD_UD_REF], motor_diag[m, MD_UQ_REF] = control_motor(
+                m, read, axis_state[a, AS_OMEGA_FILT], scratch[a, SC_ID_REF], scratch[a, SC_IQ_REF],
+                complex(scratch[a, SC_COS_TURN_FILT], -scratch[a, SC_SIN_TURN_FILT]),
+                complex(scratch[a, SC_COS_ADVANCE], scratch[a, SC_SIN_ADVANCE]), motor_state, motor_params,
+                delay_line, config)
+            rot0 = complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E])
+            turn = complex(scratch[a, SC_COS_TURN], -scratch[a, SC_SIN_TURN])
+            scratch[a, SC_TORQUE] += advance_motor(m, u_alpha, u_beta, rot0, turn, axis_state[a, AS_OMEGA],
+                                                   motor_input[m, MI_TORQUE_SCALE], motor_state, motor_diag,
+                                                   motor_params, config)
+        for a in range(n_a):
+            advance_axis(a, scratch[a, SC_TORQUE], axis_input[a, AI_LOAD_TORQUE], axis_state, axis_diag, axis_params,
+                         config)
+        global_state[GS_TICK] += 1.0
+
+
+NOISE_BLOCK_TICKS = 64  # ticks whose noise :func:`drive_chunk` draws before running them
 
 
 @kernel(error_model="numpy")
@@ -417,14 +424,18 @@ def drive_chunk(motor_state, axis_state, delay_line, global_state, motor_diag, a
     four arrays ``logs`` (rows beyond their length are not written).
     """
     motor_state_log, motor_diag_log, axis_state_log, axis_diag_log = logs
-    noise = np.empty(4 * motor_state.shape[0] + axis_state.shape[0])
-    to_log, r = log_every, 0
-    for k in range(v_cmd_mps.shape[0]):
-        for j in range(noise.shape[0]):
-            noise[j] = rng.standard_normal()
-        drive_tick(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
-                   scratch, motor_params, axis_params, config, v_cmd_mps[k], noise)
-        to_log -= 1
+    n = v_cmd_mps.shape[0]
+    noise = np.empty((min(log_every, NOISE_BLOCK_TICKS), 4 * motor_state.shape[0] + axis_state.shape[0]))
+    to_log, r, k = log_every, 0, 0
+    while k < n:
+        count = min(noise.shape[0], to_log, n - k)
+        for i in range(count):
+            for j in range(noise.shape[1]):
+                noise[i, j] = rng.standard_normal()
+        run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
+                  scratch, motor_params, axis_params, config, v_cmd_mps[k:k + count], noise[:count])
+        k += count
+        to_log -= count
         if to_log == 0:
             to_log = log_every
             if r < motor_state_log.shape[0]:

@@ -165,6 +165,14 @@ def start_tick(period_s, axis_state, axis_params, scratch):
 
 
 @kernel(error_model="numpy", inline="always")
+def stator_current(m, motor_state, motor_params, scratch):
+    """True stationary current i_alpha + j i_beta (A) of motor m."""
+    a = int(motor_params[m, MP_AXIS])
+    return (complex(motor_state[m, MS_ID], motor_state[m, MS_IQ])
+            * complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E]))
+
+
+@kernel(error_model="numpy", inline="always")
 def working_encoder(a, motor_input, motor_params):
     """The first motor of axis a whose encoder works, else -1."""
     for j in range(motor_input.shape[0]):
@@ -187,8 +195,7 @@ def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scr
         theta_e, omega = encoder_sample(axis_state[a, AS_THETA], axis_state[a, AS_OMEGA], motor_params[m, MP_PN],
                                         config[CF_ENC_COUNT], config[CF_SIG_THETA], config[CF_SIG_OMEGA],
                                         noise[k, 4 * src], noise[k, 4 * src + 1])
-        i_s = (complex(motor_state[m, MS_ID], motor_state[m, MS_IQ])  # true stationary current
-               * complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E]))
+        i_s = stator_current(m, motor_state, motor_params, scratch)
         i_alpha, i_beta = current_sample(i_s.real, i_s.imag, config[CF_SIG_I], noise[k, 4 * m + 2],
                                           noise[k, 4 * m + 3])
         delay_line[m, head, DL_THETA_E] = theta_e

@@ -47,6 +47,11 @@ from .drive_kernel import (
     CF_DRIVE_PERIOD_S,
     CF_SIG_OMEGA,
     CF_SIG_THETA,
+    D_AXIS_INPUT,
+    D_AXIS_PARAMS,
+    D_AXIS_STATE,
+    D_CONFIG,
+    D_MOTOR_STATE,
     DRIVE_ARRAYS_TYPE,
     MD_I_PEAK,
     MD_U_PEAK,
@@ -72,7 +77,7 @@ CHUNK_STEPS = 200
 def begin_step(k, drive, ref, sup_state, sup_limits, logs):
     """Log the state at position step k (axis position and speed, each motor's |i|) and run the supervisor
     on the scale readings; returns True while the axes track."""
-    ms, axs = drive[0], drive[1]
+    ms, axs = drive[D_MOTOR_STATE], drive[D_AXIS_STATE]
     log_pos, log_speed, _, log_current = logs
     errors = np.empty(axs.shape[0])
     for a in range(axs.shape[0]):
@@ -117,7 +122,7 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
     command) to ``v_cmd`` over the ticks, at the acceleration the feed-forward is given (AI_ACCEL_REF);
     without it the reference steps to ``v_cmd`` and is held (the paper's speed loop).
     """
-    axis_input, cfg = drive[7], drive[11]
+    axis_input, cfg = drive[D_AXIS_INPUT], drive[D_CONFIG]
     ramp = cfg[CF_ACCEL_FF] != 0.0
     v = np.empty((count, v_cmd.shape[0]))
     for a in range(v_cmd.shape[0]):
@@ -131,7 +136,7 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
 def end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, first_tick, ticks, logs):
     """Turn the requests of step k into speed commands (logged), note a standstill, run the step's
     ``ticks`` drive ticks (noise rows from ``first_tick``)."""
-    axs, ap = drive[1], drive[10]
+    axs, ap = drive[D_AXIS_STATE], drive[D_AXIS_PARAMS]
     n_a = axs.shape[0]
     v_from = cmd_state[:, CMD_SPEED].copy()
     v_cmd = np.empty(n_a)
@@ -157,7 +162,7 @@ def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, paramete
     rows from 0). Axis a's controller is the step kernel ``step<a>`` with its ``parameters<a>``,
     ``state<a>`` and ``law<a>``; ``sup_state``/``sup_limits`` the supervisor's, ``stop_decel`` each axis's
     controlled-stop deceleration (m/s^2); ``logs`` = (position, speed, speed command, motor |i|)."""
-    axs = drive[1]
+    axs = drive[D_AXIS_STATE]
     v_request = np.empty(2)
     for k in range(n_steps):
         kk = k0 + k

@@ -455,6 +455,9 @@ def drive_chunk(motor_state, axis_state, delay_line, global_state, motor_diag, a
 
 PWM_MODES = ("average", "switching")
 _F1, _F2, _F3 = (types.Array(types.float64, n, "C") for n in (1, 2, 3))
+# positions of the arrays in DriveArrays.kernel_args()
+(D_MOTOR_STATE, D_AXIS_STATE, D_DELAY_LINE, D_GLOBAL_STATE, D_MOTOR_DIAG, D_AXIS_DIAG, D_MOTOR_INPUT, D_AXIS_INPUT,
+ D_SCRATCH, D_MOTOR_PARAMS, D_AXIS_PARAMS, D_CONFIG) = range(12)
 DRIVE_ARRAYS_TYPE = types.Tuple((_F2, _F2, _F3, _F1, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F1))
 
 
@@ -477,7 +480,7 @@ class DriveArrays:
     axes: tuple
 
     def kernel_args(self) -> tuple:
-        """The arrays in kernel order, of numba type :data:`DRIVE_ARRAYS_TYPE`."""
+        """The arrays in kernel order (positions ``D_*``), of numba type :data:`DRIVE_ARRAYS_TYPE`."""
         return (self.motor_state, self.axis_state, self.delay_line, self.global_state, self.motor_diag,
                 self.axis_diag, self.motor_input, self.axis_input, self.scratch, self.motor_params,
                 self.axis_params, self.config)

@@ -125,7 +125,7 @@ def run_verify(args) -> int:
 def run_export_qp(args) -> int:
     formulation = _formulation(args)
     formulation.problem.save(output_file(args.out), {k: v for k, v in formulation.export_dict().items()
-                                        if k in ("description", "options")})
+                                        if k in ("description", "options", "riccati")})
     return 0
 
 

@@ -54,14 +54,23 @@ def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = Non
                                eps_prox=1e-2, primal_tol=1e-10)
     x = np.asarray(x)
     if flag == 1 and np.all(rows @ x <= upper[d + 1:] + 1e-9 * (1.0 + np.abs(upper[d + 1:]))):
-        return x[:d], float(x[-1])
+        return _onto(x[:d], eq), float(x[-1])
     if flag == -1:
         return None, -np.inf
     res = linprog(cost, A_ub=M, b_ub=g, A_eq=None if eq is None else rows[-1:], b_eq=None if eq is None else [c],
                   bounds=[(None, None)] * d + [(None, r_max)], method="highs")
     if res.status != 0:
         return None, -np.inf
-    return res.x[:d], float(res.x[-1])
+    return _onto(res.x[:d], eq), float(res.x[-1])
+
+
+def _onto(x: np.ndarray, eq: tuple | None) -> np.ndarray:
+    """x projected onto the hyperplane n'theta = c of ``eq`` (the LP solvers keep equalities only to their
+    tolerance, and a centre a little off a facet would not be crossed by a step of that size)."""
+    if eq is None:
+        return x
+    n, c = eq
+    return x - (n @ x - c) * n
 
 
 def dedupe(G: np.ndarray, g: np.ndarray, tol: float) -> np.ndarray:

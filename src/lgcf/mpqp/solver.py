@@ -185,13 +185,24 @@ class _Explorer:
         return int(hit[0]) if len(hit) else -1
 
     def _choices(self, strong, cand):
+        """Candidate active sets at a degenerate point: the strongly active set, all zero-slack constraints,
+        the strong set extended by zero-slack ones, then any other subset of them; only sets of at most n_z
+        constraints (more cannot be linearly independent), largest first."""
         yield strong
-        if len(cand) > len(strong):
+        if len(cand) == len(strong):
+            return
+        nz = self.p.n_z
+        if len(cand) <= nz:
             yield cand
-            extra = np.setdiff1d(cand, strong)
-            for k in range(len(extra) - 1, 0, -1):
-                for sub in combinations(extra, k):
-                    yield np.sort(np.r_[strong, sub]).astype(int)
+        extra = np.setdiff1d(cand, strong)
+        for k in range(min(len(extra) - 1, nz - len(strong)), 0, -1):
+            for sub in combinations(extra, k):
+                yield np.sort(np.r_[strong, sub]).astype(int)
+        strong_set = set(int(i) for i in strong)
+        for k in range(min(len(cand), nz), -1, -1):
+            for sub in combinations(cand, k):
+                if not strong_set <= set(int(i) for i in sub):
+                    yield np.array(sub, dtype=int)
 
     # -- exploration --
     def start_point(self):
@@ -234,7 +245,10 @@ class _Explorer:
         tol_v = 1e-7 * self.scale
         verts = R.vertices[np.abs(R.vertices @ n - c0) <= tol_v]
         pieces = [[]]  # each piece: the facet cut by extra rows [(row, rhs), ...]
-        point = verts.mean(axis=0) if len(verts) >= self.p.n_theta else None
+        point = None
+        if len(verts) >= self.p.n_theta:  # the vertices' mean, on the facet's hyperplane
+            point = verts.mean(axis=0)
+            point -= (n @ point - c0) * n
         # keep the stepped point inside the box: box_G (c + step n) <= box_g
         box_g = self.box_g - self.step * (self.box_G @ n)
         found = []

@@ -232,6 +232,9 @@ class MPCParams(Params):
     r_input: float = num(0.08, 0, INF, lo_open=True)
     # Formulation options of the condensed QP (lgcf.position.formulation, docs/empc.md):
     tail: str = choice("lqr", ("lqr", "block"))
+    # weight of the Riccati equation (Eq. 20) giving the terminal P and the tail gain K: the stage weight
+    # Qy C'C + Q ("stage") or Q alone, as Eq. 20 is printed ("q")
+    terminal_weight: str = choice("stage", ("stage", "q"))
     state_limits: str = choice("soft", ("soft", "hard", "none"))
     tail_state_limits: str = choice("none", ("soft", "hard", "none"))
     tail_input_limits: str = choice("none", ("soft", "hard", "none"))

@@ -6,7 +6,8 @@ the parameter theta = [X_u(k), v(k-1), X_ref(k)] (m, m/s, m; the reference held 
     J = sum_{i=0}^{Np-1} [ dx_i' Qbar dx_i + R u_i^2 ] + dx_Np' P dx_Np,   Qbar = C'Qy C + diag(q_state),
 
 where dx_i = x_i - [X_ref, 0] is the predicted state in error coordinates and (K, P) solve the discrete
-Riccati equation of (A, B, Qbar, R) (Eq. 20). The decision is the Nc free moves u_0..u_{Nc-1}
+Riccati equation (Eq. 20) of (A, B, W, R) with W = Qbar (``terminal_weight`` "stage") or W = diag(q_state)
+as Eq. 20 is printed ("q"). The decision is the Nc free moves u_0..u_{Nc-1}
 (|u_i| <= a_max, hard). After Nc the moves follow the tail: ``lqr`` u_i = -K dx_i (Eq. 19) or ``block``
 u_i = u_{Nc-1} (move blocking). The predicted states obey |X| <= travel and |v| <= v_max (Eq. 17-18)
 ``hard``, ``soft`` or not at all (``none``): x_1..x_Nc by ``state_limits``, x_Nc+1..x_Np by
@@ -58,11 +59,14 @@ class Formulation:
         return h.hexdigest()[:24]
 
     def export_dict(self) -> dict:
-        """The export-qp file content: the mpQP keys and a description of z and theta."""
+        """The export-qp file content: the mpQP keys, a description of z and theta, and the Riccati solution
+        (K, P) of Eq. 20 in error coordinates."""
         return {
             "description": "min 1/2 z'Hz + theta'Fz s.t. A z <= b + S theta; u0 = z[0]; "
-                           f"theta = [{', '.join(self.theta_names)}]",
+                           f"theta = [{', '.join(self.theta_names)}]; riccati: K, P of Eq. 20 "
+                           "(tail u = -K dx, terminal cost dx'P dx)",
             "options": self.options,
+            "riccati": {"K": self.K.ravel().tolist(), "P": self.P.tolist()},
             **self.problem.to_dict(),
         }
 
@@ -72,7 +76,8 @@ def build_formulation(axis: AxisParams, mpc: MPCParams, Ts: float) -> Formulatio
     A, B, C = incremental_model(Ts)
     Np, Nc, R = mpc.prediction_horizon, mpc.control_horizon, mpc.r_input
     Qbar = mpc.q_output * C.T @ C + np.diag(mpc.q_state)
-    K, P = dlqr(A, B, Qbar, np.array([[R]]))
+    W = Qbar if mpc.terminal_weight == "stage" else np.diag(mpc.q_state)
+    K, P = dlqr(A, B, W, np.array([[R]]))
     T = np.array([[1.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # dx_0 = T theta
     E = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])  # x_i = dx_i + E theta
     Phi, Gam = np.eye(2), np.zeros((2, Nc))
@@ -119,6 +124,7 @@ def build_formulation(axis: AxisParams, mpc: MPCParams, Ts: float) -> Formulatio
     reach, vmax = axis.travel_m + mpc.theta_margin_m, axis.speed_limit_mps
     problem = MPQP(H, F, A_z, b, S, np.array([-reach, -vmax, -reach]), np.array([reach, vmax, reach]))
     options = {"axis_Ts_s": Ts, "prediction_horizon": Np, "control_horizon": Nc, "tail": mpc.tail,
+               "terminal_weight": mpc.terminal_weight,
                "state_limits": mpc.state_limits, "tail_state_limits": mpc.tail_state_limits,
                "tail_input_limits": mpc.tail_input_limits,
                "soft_penalty": mpc.soft_penalty, "theta_margin_m": mpc.theta_margin_m, "q_output": mpc.q_output,

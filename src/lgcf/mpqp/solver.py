@@ -236,59 +236,119 @@ class _Explorer:
                 if i >= 0 and i != ri and self.regions[i].contains(c, 10 * self.tol):
                     return i
             step *= 0.1
+        theta = c + self.step * normal
+        if np.all(theta <= self.p.theta_max) and np.all(theta >= self.p.theta_min):
+            return self.nearest_region(ri, c, theta)
         return None
 
+    def nearest_region(self, ri, c, theta):
+        """Fallback of :meth:`neighbor` where nearly parallel active rows make the KKT system ill-conditioned
+        (the hard position limits of all predicted states at a travel end at rest): the critical regions'
+        rows are then accurate only to about 1e-9 of the box, so no region may contain theta to ``tol``.
+        Builds the regions of the active sets with slack below 1e-7 and returns the region other than ri
+        nearest to both c and theta if within one step of both (else None); counted in ``n_gap``."""
+        p = self.p
+        self.n_qp += 1
+        sol = self.qp.solve(theta)
+        if sol is None:
+            return -1
+        z, lam = sol
+        rhs = p.b + p.S @ theta
+        cand = np.flatnonzero(rhs - p.A @ z <= 1e-7 * (1.0 + np.abs(rhs)))
+        strong = np.intersect1d(np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(lam, initial=0.0)))), cand)
+        for act in self._choices(strong, cand):
+            key = tuple(int(i) for i in act)
+            if key not in self.by_active:
+                r = self.region(act)
+                if r is not None:
+                    self.regions.append(r)
+                    self.by_active[key] = len(self.regions) - 1
+        gap = [max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g)) if i != ri else np.inf
+               for i, r in enumerate(self.regions)]
+        i = int(np.argmin(gap))
+        if gap[i] > self.step:
+            return None
+        self.n_gap += 1
+        self.max_gap = max(self.max_gap, float(gap[i]))
+        return i
+
     def cover_facet(self, ri: int, j: int):
-        """Find every region across facet j of region ri; record them in the region's neighbor list."""
-        R = self.regions[ri]
+        """Find every region across facet j of region ri; record them in the region's neighbor list.
+
+        The facet is explored piece by piece, each piece a polytope in the facet's hyperplane given by its
+        own rows: the first is the whole facet (stepped across at the mean of its vertices); when the region
+        found across does not cover a piece, the parts of the piece outside it (one reversed row of the
+        neighbour each, among the rows the piece's own vertices violate) become new pieces. Pieces thinner
+        than ``r_min`` are lower-dimensional and dropped.
+        """
+        R, d = self.regions[ri], self.p.n_theta
         n, c0 = R.G[j], R.g[j]
-        tol_v = 1e-7 * self.scale
-        verts = R.vertices[np.abs(R.vertices @ n - c0) <= tol_v]
-        pieces = [[]]  # each piece: the facet cut by extra rows [(row, rhs), ...]
+        origin = c0 * n
+        U = np.linalg.svd(n[None, :])[2][1:].T  # orthonormal basis of the hyperplane, (d, d-1)
+        verts = R.vertices[np.abs(R.vertices @ n - c0) <= 1e-7 * self.scale]
+        others = np.flatnonzero(np.arange(len(R.g)) != j)
+        # the piece's rows in the hyperplane's coordinates y (theta = origin + U y); the box leaves room for
+        # the step across
+        PG = np.r_[R.G[others], self.box_G]
+        Pg = np.r_[R.g[others], self.box_g - self.step * (self.box_G @ n)]
+        pieces = [(PG @ U, Pg - PG @ origin, ())]
         point = None
-        if len(verts) >= self.p.n_theta:  # the vertices' mean, on the facet's hyperplane
+        if len(verts) >= d:
             point = verts.mean(axis=0)
             point -= (n @ point - c0) * n
-        # keep the stepped point inside the box: box_G (c + step n) <= box_g
-        box_g = self.box_g - self.step * (self.box_G @ n)
         found = []
         for _ in range(500):
             if not pieces:
                 break
-            extra = pieces.pop()
-            first = point is not None
-            if first:
-                c, point = point, None
+            Gy, gy, cut_by = pieces.pop()
+            norm = normalize(Gy, gy, 1e-12)
+            if norm is None:
+                continue
+            Gy, gy, _ = norm
+            if d == 1:
+                c, V = origin, origin[None, :]
             else:
-                PG = np.r_[R.G, self.box_G, np.array([e[0] for e in extra]).reshape(-1, self.p.n_theta)]
-                Pg = np.r_[R.g, box_g, np.array([e[1] for e in extra])]
-                c, radius = chebyshev(PG, Pg, self.scale, eq=(n, c0))
-                if c is None or radius < self.r_min:
+                cy, radius = chebyshev(Gy, gy, self.scale)
+                if cy is None or radius < self.r_min:
                     continue
+                rows, vy = irredundant(Gy, gy, cy, self.tol)
+                Gy, gy = Gy[rows], gy[rows]
+                c, V = origin + U @ cy, origin + vy @ U.T
+            first = point is not None
+            if first:  # cheaper than the centre and usually fine; the centre is the fallback
+                c, point = point, None
             self.n_pieces += 1
             k = self.neighbor(ri, c, n)
+            if k is None and first:
+                pieces.append((Gy, gy, cut_by))
+                continue
+            for v in V if k is None else ():  # c on a lower-dimensional intersection: other points
+                k = self.neighbor(ri, 0.5 * (c + v), n)
+                if k is not None:
+                    break
             if k is None:
-                if first:
-                    pieces.append(extra)
-                else:
-                    self.unresolved += 1
+                self.unresolved += 1
+                continue
+            if k in cut_by:
+                self.n_thin += 1
                 continue
             if k not in found:
                 found.append(k)
             if k == -1:
                 break
             N = self.regions[k]
-            # split off the parts of the piece outside N: reverse each row of N that cuts the facet
-            cuts = np.flatnonzero(np.any(verts @ N.G.T > N.g + tol_v, axis=0))
-            for m in cuts:
-                pieces.append(extra + [(-N.G[m], -N.g[m])])
-                extra = extra + [(N.G[m], N.g[m])]
+            NGy, Ngy = N.G @ U, N.g - N.G @ origin
+            for m in np.flatnonzero(np.any(V @ N.G.T > N.g + self.r_min, axis=0)):
+                pieces.append((np.r_[Gy, -NGy[m:m + 1]], np.r_[gy, -Ngy[m]], cut_by + (k,)))
+                Gy, gy = np.r_[Gy, NGy[m:m + 1]], np.r_[gy, Ngy[m]]
         R.neighbors[j] = found
 
     def run(self):
         t0 = time.perf_counter()
         self.unresolved = 0
         self.n_pieces = 0
+        self.n_thin = 0
+        self.n_gap, self.max_gap = 0, 0.0
         i = self.region_at(self.start_point())
         if i is None or i < 0:
             theta = self.start_point() + self.r_min * self.rng.standard_normal(self.p.n_theta)
@@ -315,5 +375,6 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     """
     ex = _Explorer(problem, r_min_rel, step_rel, seed)
     solve_s = ex.run()
-    stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved}
+    stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved,
+             "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
     return Partition(problem, ex.regions, solve_s, stats)

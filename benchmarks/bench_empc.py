@@ -1,7 +1,7 @@
 """Explicit MPC benchmarks (run on demand): build time, compiled and C evaluation time, each with a ratio
 against a baseline measured in the same run.
 
-    .venv/bin/python benchmarks/bench_empc.py [--samples N] [--repeats R]
+    .venv/bin/python benchmarks/bench_empc.py [--samples N] [--repeats R] [--formulation literal]
     .venv/bin/python benchmarks/bench_empc.py --options   # formulation options compared (docs/empc.md)
 
 - build: mpQP solve + tree per axis (no cache), median of R runs; ratio against PPOPT's fastest algorithm
@@ -122,12 +122,14 @@ def ppopt_build_s(problem, repeats):
     return best
 
 
+LITERAL = {"terminal_weight": "q", "state_limits": "hard", "tail_state_limits": "hard", "tail_input_limits": "hard"}
 OPTION_SETS = {
     "default (lqr tail, soft x1..xNc, free tail)": {},
     "lqr tail, soft limits on the tail states too": {"tail_state_limits": "soft"},
     "lqr tail, soft tail states and tail moves": {"tail_state_limits": "soft", "tail_input_limits": "soft"},
-    "paper literal: lqr tail, every limit hard": {"state_limits": "hard", "tail_state_limits": "hard",
-                                                  "tail_input_limits": "hard"},
+    "paper literal: Eq. 20 with Q alone, lqr tail, every limit hard": LITERAL,
+    "every limit hard, Riccati of the stage weight": {"state_limits": "hard", "tail_state_limits": "hard",
+                                                      "tail_input_limits": "hard"},
     "move blocking, soft state limits": {"tail": "block", "tail_state_limits": "soft"},
     "move blocking, hard state limits": {"tail": "block", "state_limits": "hard", "tail_state_limits": "hard"},
 }
@@ -147,7 +149,8 @@ def compare_options(samples: int, seed: int) -> None:
             form = axis_formulation(params, axis)
             law = build_law(form)
             ver = verify_law(form, law, samples, seed)
-            cells.append(f"{axis} {law.n_regions} regions, {law.meta['build_s']:.2f} s, infeasible "
+            cells.append(f"{axis} {law.n_regions} regions, {law.meta['build_s']:.2f} s, "
+                         f"unresolved {law.meta['unresolved_facets']}, infeasible "
                          f"{ver['infeasible_fraction']:.3f}, err {ver['max_abs_error']:.1e}")
         errors = []
         for path in (1, 2, 3, 4):
@@ -165,11 +168,17 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--options", action="store_true", help="compare the formulation options instead")
+    ap.add_argument("--formulation", choices=("default", "literal"), default="default",
+                    help="time the default or the paper-literal formulation (Eq. 20 with Q alone, every limit hard)")
     args = ap.parse_args()
     if args.options:
         compare_options(min(args.samples, 20_000), args.seed)
         return 0
     params = FacilityParams()
+    if args.formulation == "literal":
+        from lgcf.params import with_values
+
+        params = with_values(params, {f"position_loop.{a}.mpc.{k}": v for a in AXES for k, v in LITERAL.items()})
     for axis in AXES:
         form = axis_formulation(params, axis)
         p = form.problem
@@ -178,7 +187,8 @@ def main() -> int:
         solve = statistics.median(b.meta["solve_s"] for b in builds)
         law = builds[0]
         print(f"[{axis}] regions {law.n_regions}, tree depth {law.tree_depth}, build {build:.3f} s, of which "
-              f"mpQP solve {solve:.3f} s (medians of {args.repeats}; target crane <= 2 s)")
+              f"mpQP solve {solve:.3f} s (medians of {args.repeats}; target crane <= 2 s default, <= 10 s literal), "
+              f"unresolved facets {law.meta['unresolved_facets']}")
         ppopt = ppopt_build_s(p, args.repeats)
         if ppopt is None:
             print(f"[{axis}] PPOPT not installed, ratio skipped")

@@ -42,6 +42,53 @@ def test_hard_variant_reports_infeasible_parameters():
     assert out["max_abs_error"] < 1e-8
 
 
+LITERAL = {"terminal_weight": "q", "state_limits": "hard", "tail_state_limits": "hard", "tail_input_limits": "hard"}
+
+
+def literal_params():
+    return with_values(FacilityParams(), {f"position_loop.{a}.mpc.{k}": v for a in ("crane", "trolley")
+                                          for k, v in LITERAL.items()})
+
+
+@pytest.mark.parametrize("axis", ["crane", "trolley"])
+def test_paper_literal_law_is_complete(axis):
+    """Eq. 19-20 as printed (every limit hard over Np): near a travel end at rest the hard position limits of
+    all predicted states are nearly parallel; the partition must still have no unresolved facet and leave
+    no feasible parameter uncovered."""
+    form = axis_formulation(literal_params(), axis)
+    law = explicit_law(form)
+    assert law.meta["unresolved_facets"] == 0
+    out = verify_law(form, law, 20_000, seed=3)
+    assert out["uncovered_feasible"] == 0 and out["answered_infeasible"] == 0
+    assert out["max_abs_error"] < 1e-8
+    assert 0.01 < out["infeasible_fraction"] < 0.2
+    # at the travel end at rest, where the nearly parallel rows meet; quadprog as the reference (daqp's
+    # first move is off by up to 1.1 m/s^2 at some of these points on the crane)
+    p = form.problem
+    travel = p.theta_max[0] - form.options["theta_margin_m"]
+    rng = np.random.default_rng(4)
+    thetas = np.c_[travel + rng.normal(0, 1e-4, 2000), rng.normal(0, 0.02, 2000), travel + rng.normal(0, 0.05, 2000)]
+    u_law, region = law.evaluate_many(thetas)
+    n_feasible = 0
+    for theta, u, r in zip(thetas, u_law, region, strict=True):
+        try:
+            ref = quadprog.solve_qp(p.H, -(p.F.T @ theta), -p.A.T, -(p.b + p.S @ theta), 0)[0][0]
+        except ValueError:  # infeasible
+            assert r < 0, theta
+            continue
+        n_feasible += 1
+        assert r >= 0 and abs(ref - u) < 1e-8, theta
+    assert n_feasible > 500
+
+
+def test_paper_literal_law_outside_its_feasible_set_takes_the_safe_law():
+    p = literal_params()
+    ctrl = make_controller("empc", p, "trolley")
+    a, Ts = p.trolley.accel_limit_mps2, p.position_loop.Ts
+    assert ctrl.step(9.99, 3.0, 9.99) == pytest.approx(3.0 - a * Ts)  # x_1 beyond the travel end, whatever u
+    assert ctrl.last_region == -1 and ctrl.outside_feasible() == (1, 0)
+
+
 def test_explicit_law_matches_quadprog():
     form = axis_formulation(FacilityParams(), "crane")
     p, law = form.problem, explicit_law(form)

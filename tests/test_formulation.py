@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from lgcf.cli import main
 from lgcf.mpqp import MPQP, QPSolver
@@ -15,23 +16,32 @@ VARIANTS = [
     {"tail": "block", "tail_state_limits": "soft"},
     {"tail": "lqr", "tail_state_limits": "hard", "state_limits": "hard", "tail_input_limits": "hard"},
     {"tail": "lqr", "tail_state_limits": "soft", "tail_input_limits": "soft"},
+    {"terminal_weight": "q", "tail_state_limits": "hard", "state_limits": "hard", "tail_input_limits": "hard"},
 ]
+LITERAL = VARIANTS[-1]  # Eq. 19-20 as printed: Riccati of Q alone, every limit hard
 
 
 def params_with(axis, options):
     return with_values(FacilityParams(), {f"position_loop.{axis}.mpc.{k}": v for k, v in options.items()})
 
 
+def riccati_weight(mpc):
+    """The weight of Eq. 20: the stage weight Qy C'C + Q, or Q alone as printed."""
+    if mpc.terminal_weight == "q":
+        return np.diag(mpc.q_state)
+    return np.diag([mpc.q_output + mpc.q_state[0], mpc.q_state[1]])
+
+
 def riccati_by_iteration(params, axis):
     """(K, P) of Eq. 20 by fixed-point iteration of the Riccati map (independent of lgcf's dlqr)."""
     mpc, Ts = params.loop(axis).mpc, params.position_loop.Ts
-    Qbar = np.diag([mpc.q_output + mpc.q_state[0], mpc.q_state[1]])
+    W = riccati_weight(mpc)
     A = np.array([[1.0, Ts], [0.0, 1.0]])
     B = np.array([[Ts * Ts], [Ts]])
-    P = Qbar.copy()
-    for _ in range(20000):
+    P = W.copy()
+    for _ in range(200000 if mpc.terminal_weight == "q" else 20000):
         K = np.linalg.solve(mpc.r_input + B.T @ P @ B, B.T @ P @ A)
-        P = Qbar + A.T @ P @ (A - B @ K)
+        P = W + A.T @ P @ (A - B @ K)
     return K, P
 
 
@@ -41,7 +51,7 @@ def simulate_prediction(params, axis, theta, moves, KP):
     Ts = params.position_loop.Ts
     K, P = KP
     X, v, ref = theta
-    Qbar = np.diag([mpc.q_output + mpc.q_state[0], mpc.q_state[1]])
+    Qbar = np.diag([mpc.q_output + mpc.q_state[0], mpc.q_state[1]])  # the stage weight, for either option
     J, states, us = 0.0, [], []
     for i in range(mpc.prediction_horizon):
         dx = np.array([X - ref, v])
@@ -101,14 +111,40 @@ def test_lqr_gain_in_error_coordinates():
     assert np.allclose(form.K, K_iter, rtol=1e-6) and np.allclose(form.P, P_iter, rtol=1e-6)
 
 
-def test_paper_literal_hard_formulation_is_infeasible_for_centimetre_errors():
-    literal = {"tail": "lqr", "state_limits": "hard", "tail_state_limits": "hard", "tail_input_limits": "hard"}
+def test_every_limit_hard_is_infeasible_for_centimetre_errors_with_the_stage_weighted_tail_only():
+    stage = {k: v for k, v in LITERAL.items() if k != "terminal_weight"}
     for axis in ("crane", "trolley"):
-        qp = QPSolver(axis_formulation(params_with(axis, literal), axis).problem)
+        qp = QPSolver(axis_formulation(params_with(axis, stage), axis).problem)
         assert qp.solve(np.array([0.0, 0.0, 0.0])) is not None
-        assert qp.solve(np.array([0.0, 0.0, 0.05])) is None  # 5 cm tracking error at rest
+        assert qp.solve(np.array([0.0, 0.0, 0.05])) is None  # 5 cm tracking error at rest: tail K = [331, 25]
+        literal = QPSolver(axis_formulation(params_with(axis, LITERAL), axis).problem)
         default = QPSolver(axis_formulation(FacilityParams(), axis).problem)
-        assert default.solve(np.array([0.0, 0.0, 0.05])) is not None
+        for error in (0.05, 0.5, 5.0):
+            assert literal.solve(np.array([0.0, 0.0, error])) is not None  # tail K = [0.011, 0.15]
+            assert default.solve(np.array([0.0, 0.0, error])) is not None
+
+
+@pytest.mark.parametrize("weight", ["stage", "q"])
+def test_export_qp_riccati_matches_scipy(tmp_path, weight):
+    """K and P written by export-qp against scipy's Riccati solver for the weight of Eq. 20."""
+    cfg = tmp_path / "p.toml"
+    cfg.write_text(f'[position_loop.crane.mpc]\nterminal_weight = "{weight}"\n')
+    out = tmp_path / "F.json"
+    assert main(["empc", "export-qp", "--axis", "crane", "--config", str(cfg), "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["options"]["terminal_weight"] == weight
+    mpc, Ts = FacilityParams().loop("crane").mpc, FacilityParams().position_loop.Ts
+    A = np.array([[1.0, Ts], [0.0, 1.0]])
+    B = np.array([[Ts * Ts], [Ts]])
+    W = np.diag(mpc.q_state) if weight == "q" else np.diag([mpc.q_output + mpc.q_state[0], mpc.q_state[1]])
+    P = scipy.linalg.solve_discrete_are(A, B, W, np.array([[mpc.r_input]]))
+    K = np.linalg.solve(mpc.r_input + B.T @ P @ B, B.T @ P @ A)
+    assert np.allclose(data["riccati"]["K"], K.ravel(), rtol=1e-6)
+    assert np.allclose(data["riccati"]["P"], P, rtol=1e-6)
+    assert K.ravel() == pytest.approx([0.01118, 0.1499] if weight == "q" else [330.8, 24.9], rel=2e-3)
+    # the exported QP is the one built from these matrices (the terminal cost enters H)
+    form = axis_formulation(params_with("crane", {"terminal_weight": weight}), "crane")
+    assert np.array_equal(MPQP.from_dict(data).H, form.problem.H)
 
 
 def test_default_is_feasible_on_the_whole_box():

@@ -305,7 +305,10 @@ class _Explorer:
             if norm is None:
                 continue
             Gy, gy, _ = norm
-            if d == 1:
+            first = point is not None
+            if first:  # the whole facet: its vertices are known, their mean is usually fine
+                c, V, point = point, verts, None
+            elif d == 1:
                 c, V = origin, origin[None, :]
             else:
                 cy, radius = chebyshev(Gy, gy, self.scale)
@@ -314,9 +317,6 @@ class _Explorer:
                 rows, vy = irredundant(Gy, gy, cy, self.tol)
                 Gy, gy = Gy[rows], gy[rows]
                 c, V = origin + U @ cy, origin + vy @ U.T
-            first = point is not None
-            if first:  # cheaper than the centre and usually fine; the centre is the fallback
-                c, point = point, None
             self.n_pieces += 1
             k = self.neighbor(ri, c, n)
             if k is None and first:

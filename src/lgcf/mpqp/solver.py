@@ -95,6 +95,7 @@ class _Explorer:
         self.box_g = np.r_[problem.theta_max, -problem.theta_min]
         self.regions: list[Region] = []
         self.by_active: dict = {}
+        self.cache: dict = {}
         self.rng = np.random.default_rng(seed)
         self.n_qp = 0
         self._stack = None
@@ -138,6 +139,13 @@ class _Explorer:
         return Region(tuple(int(a) for a in act), G[rows], g[rows], origin[rows], z_F, z_g, lam_F, lam_g,
                       center, radius, verts)
 
+    def built(self, act) -> Region | None:
+        """:meth:`region` of the active set ``act``, built once (degenerate points try the same sets often)."""
+        key = tuple(int(i) for i in act)
+        if key not in self.cache:
+            self.cache[key] = self.region(act)
+        return self.cache[key]
+
     # -- the region that holds a parameter --
     def region_at(self, theta):
         """(region index or None if infeasible); builds and stores a new region when needed."""
@@ -163,7 +171,7 @@ class _Explorer:
                 if self.regions[self.by_active[key]].contains(theta, self.tol):
                     return self.by_active[key]
                 continue
-            r = self.region(act)
+            r = self.built(act)
             if r is not None and r.contains(theta, self.tol):
                 self.regions.append(r)
                 self.by_active[key] = len(self.regions) - 1
@@ -259,7 +267,7 @@ class _Explorer:
         for act in self._choices(strong, cand):
             key = tuple(int(i) for i in act)
             if key not in self.by_active:
-                r = self.region(act)
+                r = self.built(act)
                 if r is not None:
                     self.regions.append(r)
                     self.by_active[key] = len(self.regions) - 1

@@ -99,16 +99,21 @@ class QPSolver:
     def __init__(self, problem: MPQP):
         self.p = problem
         self._blower = np.full(problem.A.shape[0], -_BIG)
+        # rows scaled to unit norm in z, so that daqp's primal tolerance means the same on every row (a
+        # limit row on x_1 has coefficients Ts^2 / travel = 6e-7)
+        norms = np.linalg.norm(problem.A, axis=1)
+        self._scale = np.where(norms > 0.0, norms, 1.0)
+        self._A = problem.A / self._scale[:, None]
 
     def solve(self, theta):
         p = self.p
         theta = np.asarray(theta, dtype=float)
         f = p.F.T @ theta
-        bu = p.b + p.S @ theta
-        z, _, flag, info = daqp.solve(p.H, f, p.A, bu, self._blower, primal_tol=1e-12, dual_tol=1e-12)
+        bu = (p.b + p.S @ theta) / self._scale
+        z, _, flag, info = daqp.solve(p.H, f, self._A, bu, self._blower, primal_tol=1e-12, dual_tol=1e-12)
         if flag != 1:
             return None
-        return np.asarray(z), np.asarray(info["lam"])
+        return np.asarray(z), np.asarray(info["lam"]) / self._scale
 
     def first_move(self, theta) -> tuple[float, int]:
         """(z[0], 0) at theta, or (nan, -1) where the QP is infeasible: the convention of the explicit law's

@@ -253,8 +253,9 @@ class _Explorer:
         """Fallback of :meth:`neighbor` where nearly parallel active rows make the KKT system ill-conditioned
         (the hard position limits of all predicted states at a travel end at rest): the critical regions'
         rows are then accurate only to about 1e-9 of the box, so no region may contain theta to ``tol``.
-        Builds the regions of the active sets with slack below 1e-7 and returns the region other than ri
-        nearest to both c and theta if within one step of both (else None); counted in ``n_gap``."""
+        Among the stored regions other than ri and the regions of the active sets with slack below 1e-7,
+        returns the one nearest to both c and theta if within one step of both (else None; counted in
+        ``n_gap``)."""
         p = self.p
         self.n_qp += 1
         sol = self.qp.solve(theta)
@@ -264,21 +265,23 @@ class _Explorer:
         rhs = p.b + p.S @ theta
         cand = np.flatnonzero(rhs - p.A @ z <= 1e-7 * (1.0 + np.abs(rhs)))
         strong = np.intersect1d(np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(lam, initial=0.0)))), cand)
+        options = {i: r for i, r in enumerate(self.regions) if i != ri}
         for act in self._choices(strong, cand):
             key = tuple(int(i) for i in act)
-            if key not in self.by_active:
-                r = self.built(act)
-                if r is not None:
-                    self.regions.append(r)
-                    self.by_active[key] = len(self.regions) - 1
-        gap = [max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g)) if i != ri else np.inf
-               for i, r in enumerate(self.regions)]
-        i = int(np.argmin(gap))
-        if gap[i] > self.step:
+            r = self.built(act)
+            if key not in self.by_active and r is not None:
+                options[key] = r
+        gap = {k: max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g)) for k, r in options.items()}
+        best = min(gap, key=gap.get) if gap else None
+        if best is None or gap[best] > self.step:
             return None
         self.n_gap += 1
-        self.max_gap = max(self.max_gap, float(gap[i]))
-        return i
+        self.max_gap = max(self.max_gap, float(gap[best]))
+        if isinstance(best, tuple):  # a region not stored yet: only the one taken is stored
+            self.regions.append(options[best])
+            self.by_active[best] = len(self.regions) - 1
+            return len(self.regions) - 1
+        return best
 
     def cover_facet(self, ri: int, j: int):
         """Find every region across facet j of region ri; record them in the region's neighbor list.

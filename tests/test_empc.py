@@ -62,8 +62,7 @@ def test_paper_literal_law_is_complete(axis):
     assert out["uncovered_feasible"] == 0 and out["answered_infeasible"] == 0
     assert out["max_abs_error"] < 1e-8
     assert 0.01 < out["infeasible_fraction"] < 0.2
-    # at the travel end at rest, where the nearly parallel rows meet; quadprog as the reference (daqp's
-    # first move is off by up to 1.1 m/s^2 at some of these points on the crane)
+    # at the travel end at rest, where the nearly parallel rows meet; quadprog as a second reference
     p = form.problem
     travel = p.theta_max[0] - form.options["theta_margin_m"]
     rng = np.random.default_rng(4)

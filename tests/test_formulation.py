@@ -175,6 +175,9 @@ def test_soft_limits_are_exact_where_the_hard_problem_is_feasible():
 def test_options_are_validated():
     with pytest.raises(ParameterError, match=r"^position_loop.crane.mpc.tail = 'x': must be one of lqr, block$"):
         with_values(FacilityParams(), {"position_loop.crane.mpc.tail": "x"})
+    with pytest.raises(ParameterError, match=r"^position_loop.trolley.mpc.terminal_weight = 'Q': must be one of "
+                                             r"stage, q$"):
+        with_values(FacilityParams(), {"position_loop.trolley.mpc.terminal_weight": "Q"})
     with pytest.raises(ParameterError, match="soft_penalty"):
         with_values(FacilityParams(), {"position_loop.crane.mpc.soft_penalty": 0.0})
 

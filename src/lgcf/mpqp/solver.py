@@ -387,5 +387,5 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     ex = _Explorer(problem, r_min_rel, step_rel, seed)
     solve_s = ex.run()
     stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved,
-             "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
+             "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
     return Partition(problem, ex.regions, solve_s, stats)

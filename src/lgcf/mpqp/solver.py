@@ -95,6 +95,7 @@ class _Explorer:
         self.box_g = np.r_[problem.theta_max, -problem.theta_min]
         self.regions: list[Region] = []
         self.by_active: dict = {}
+        self.cache: dict = {}
         self.rng = np.random.default_rng(seed)
         self.n_qp = 0
         self._stack = None
@@ -138,6 +139,13 @@ class _Explorer:
         return Region(tuple(int(a) for a in act), G[rows], g[rows], origin[rows], z_F, z_g, lam_F, lam_g,
                       center, radius, verts)
 
+    def built(self, act) -> Region | None:
+        """:meth:`region` of the active set ``act``, built once (degenerate points try the same sets often)."""
+        key = tuple(int(i) for i in act)
+        if key not in self.cache:
+            self.cache[key] = self.region(act)
+        return self.cache[key]
+
     # -- the region that holds a parameter --
     def region_at(self, theta):
         """(region index or None if infeasible); builds and stores a new region when needed."""
@@ -163,7 +171,7 @@ class _Explorer:
                 if self.regions[self.by_active[key]].contains(theta, self.tol):
                     return self.by_active[key]
                 continue
-            r = self.region(act)
+            r = self.built(act)
             if r is not None and r.contains(theta, self.tol):
                 self.regions.append(r)
                 self.by_active[key] = len(self.regions) - 1
@@ -185,13 +193,24 @@ class _Explorer:
         return int(hit[0]) if len(hit) else -1
 
     def _choices(self, strong, cand):
+        """Candidate active sets at a degenerate point: the strongly active set, all zero-slack constraints,
+        the strong set extended by zero-slack ones, then any other subset of them; only sets of at most n_z
+        constraints (more cannot be linearly independent), largest first."""
         yield strong
-        if len(cand) > len(strong):
+        if len(cand) == len(strong):
+            return
+        nz = self.p.n_z
+        if len(cand) <= nz:
             yield cand
-            extra = np.setdiff1d(cand, strong)
-            for k in range(len(extra) - 1, 0, -1):
-                for sub in combinations(extra, k):
-                    yield np.sort(np.r_[strong, sub]).astype(int)
+        extra = np.setdiff1d(cand, strong)
+        for k in range(min(len(extra) - 1, nz - len(strong)), 0, -1):
+            for sub in combinations(extra, k):
+                yield np.sort(np.r_[strong, sub]).astype(int)
+        strong_set = set(int(i) for i in strong)
+        for k in range(min(len(cand), nz), -1, -1):
+            for sub in combinations(cand, k):
+                if not strong_set <= set(int(i) for i in sub):
+                    yield np.array(sub, dtype=int)
 
     # -- exploration --
     def start_point(self):
@@ -225,56 +244,122 @@ class _Explorer:
                 if i >= 0 and i != ri and self.regions[i].contains(c, 10 * self.tol):
                     return i
             step *= 0.1
+        theta = c + self.step * normal
+        if np.all(theta <= self.p.theta_max) and np.all(theta >= self.p.theta_min):
+            return self.nearest_region(ri, c, theta)
         return None
 
+    def nearest_region(self, ri, c, theta):
+        """Fallback of :meth:`neighbor` where nearly parallel active rows make the KKT system ill-conditioned
+        (the hard position limits of all predicted states at a travel end at rest): the critical regions'
+        rows are then accurate only to about 1e-9 of the box, so no region may contain theta to ``tol``.
+        Among the stored regions other than ri and the regions of the active sets with slack below 1e-7,
+        returns the one nearest to both c and theta if within one step of both (else None; counted in
+        ``n_gap``)."""
+        p = self.p
+        self.n_qp += 1
+        sol = self.qp.solve(theta)
+        if sol is None:
+            return -1
+        z, lam = sol
+        rhs = p.b + p.S @ theta
+        cand = np.flatnonzero(rhs - p.A @ z <= 1e-7 * (1.0 + np.abs(rhs)))
+        strong = np.intersect1d(np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(lam, initial=0.0)))), cand)
+        options = {i: r for i, r in enumerate(self.regions) if i != ri}
+        for act in self._choices(strong, cand):
+            key = tuple(int(i) for i in act)
+            r = self.built(act)
+            if key not in self.by_active and r is not None:
+                options[key] = r
+        gap = {k: max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g)) for k, r in options.items()}
+        best = min(gap, key=gap.get) if gap else None
+        if best is None or gap[best] > self.step:
+            return None
+        self.n_gap += 1
+        self.max_gap = max(self.max_gap, float(gap[best]))
+        if isinstance(best, tuple):  # a region not stored yet: only the one taken is stored
+            self.regions.append(options[best])
+            self.by_active[best] = len(self.regions) - 1
+            return len(self.regions) - 1
+        return best
+
     def cover_facet(self, ri: int, j: int):
-        """Find every region across facet j of region ri; record them in the region's neighbor list."""
-        R = self.regions[ri]
+        """Find every region across facet j of region ri; record them in the region's neighbor list.
+
+        The facet is explored piece by piece, each piece a polytope in the facet's hyperplane given by its
+        own rows: the first is the whole facet (stepped across at the mean of its vertices); when the region
+        found across does not cover a piece, the parts of the piece outside it (one reversed row of the
+        neighbour each, among the rows the piece's own vertices violate) become new pieces. Pieces thinner
+        than ``r_min`` are lower-dimensional and dropped.
+        """
+        R, d = self.regions[ri], self.p.n_theta
         n, c0 = R.G[j], R.g[j]
-        tol_v = 1e-7 * self.scale
-        verts = R.vertices[np.abs(R.vertices @ n - c0) <= tol_v]
-        pieces = [[]]  # each piece: the facet cut by extra rows [(row, rhs), ...]
-        point = verts.mean(axis=0) if len(verts) >= self.p.n_theta else None
-        # keep the stepped point inside the box: box_G (c + step n) <= box_g
-        box_g = self.box_g - self.step * (self.box_G @ n)
+        origin = c0 * n
+        U = np.linalg.svd(n[None, :])[2][1:].T  # orthonormal basis of the hyperplane, (d, d-1)
+        verts = R.vertices[np.abs(R.vertices @ n - c0) <= 1e-7 * self.scale]
+        others = np.flatnonzero(np.arange(len(R.g)) != j)
+        # the piece's rows in the hyperplane's coordinates y (theta = origin + U y); the box leaves room for
+        # the step across
+        PG = np.r_[R.G[others], self.box_G]
+        Pg = np.r_[R.g[others], self.box_g - self.step * (self.box_G @ n)]
+        pieces = [(PG @ U, Pg - PG @ origin, ())]
+        point = None
+        if len(verts) >= d:
+            point = verts.mean(axis=0)
+            point -= (n @ point - c0) * n
         found = []
         for _ in range(500):
             if not pieces:
                 break
-            extra = pieces.pop()
+            Gy, gy, cut_by = pieces.pop()
+            norm = normalize(Gy, gy, 1e-12)
+            if norm is None:
+                continue
+            Gy, gy, _ = norm
             first = point is not None
-            if first:
-                c, point = point, None
+            if first:  # the whole facet: its vertices are known, their mean is usually fine
+                c, V, point = point, verts, None
+            elif d == 1:
+                c, V = origin, origin[None, :]
             else:
-                PG = np.r_[R.G, self.box_G, np.array([e[0] for e in extra]).reshape(-1, self.p.n_theta)]
-                Pg = np.r_[R.g, box_g, np.array([e[1] for e in extra])]
-                c, radius = chebyshev(PG, Pg, self.scale, eq=(n, c0))
-                if c is None or radius < self.r_min:
+                cy, radius = chebyshev(Gy, gy, self.scale)
+                if cy is None or radius < self.r_min:
                     continue
+                rows, vy = irredundant(Gy, gy, cy, self.tol)
+                Gy, gy = Gy[rows], gy[rows]
+                c, V = origin + U @ cy, origin + vy @ U.T
             self.n_pieces += 1
             k = self.neighbor(ri, c, n)
+            if k is None and first:
+                pieces.append((Gy, gy, cut_by))
+                continue
+            for v in V if k is None else ():  # c on a lower-dimensional intersection: other points
+                k = self.neighbor(ri, 0.5 * (c + v), n)
+                if k is not None:
+                    break
             if k is None:
-                if first:
-                    pieces.append(extra)
-                else:
-                    self.unresolved += 1
+                self.unresolved += 1
+                continue
+            if k in cut_by:
+                self.n_thin += 1
                 continue
             if k not in found:
                 found.append(k)
             if k == -1:
                 break
             N = self.regions[k]
-            # split off the parts of the piece outside N: reverse each row of N that cuts the facet
-            cuts = np.flatnonzero(np.any(verts @ N.G.T > N.g + tol_v, axis=0))
-            for m in cuts:
-                pieces.append(extra + [(-N.G[m], -N.g[m])])
-                extra = extra + [(N.G[m], N.g[m])]
+            NGy, Ngy = N.G @ U, N.g - N.G @ origin
+            for m in np.flatnonzero(np.any(V @ N.G.T > N.g + self.r_min, axis=0)):
+                pieces.append((np.r_[Gy, -NGy[m:m + 1]], np.r_[gy, -Ngy[m]], cut_by + (k,)))
+                Gy, gy = np.r_[Gy, NGy[m:m + 1]], np.r_[gy, Ngy[m]]
         R.neighbors[j] = found
 
     def run(self):
         t0 = time.perf_counter()
         self.unresolved = 0
         self.n_pieces = 0
+        self.n_thin = 0
+        self.n_gap, self.max_gap = 0, 0.0
         i = self.region_at(self.start_point())
         if i is None or i < 0:
             theta = self.start_point() + self.r_min * self.rng.standard_normal(self.p.n_theta)
@@ -301,5 +386,6 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     """
     ex = _Explorer(problem, r_min_rel, step_rel, seed)
     solve_s = ex.run()
-    stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved}
+    stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved,
+             "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
     return Partition(problem, ex.regions, solve_s, stats)

@@ -22,7 +22,8 @@ def test_json_summary_and_files(capsys, tmp_path):
     for key in ("final_speed_rpm", "iq_a", "id_a", "max_current_a", "max_voltage_v"):
         assert isinstance(s[key], float)
     assert s["max_current_a"] <= s["current_limit_a"] and s["max_voltage_v"] <= s["voltage_limit_v"] + 1e-9
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["drive.png", "drive_signals.npz", "drive_summary.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["drive.png", "drive_signals.npz", "drive_summary.json",
+                                                          "lgcf-manifest.json"]
     sig = np.load(tmp_path / "drive_signals.npz")
     assert sig["t_s"].shape == sig["iq_a"].shape and sig["t_s"][-1] == pytest.approx(0.3)
     assert json.loads((tmp_path / "drive_summary.json").read_text())["final_speed_rpm"] == s["final_speed_rpm"]

@@ -1,33 +1,69 @@
-"""File I/O shared by every reader and writer: atomic writes (a file appears whole or not at all), text,
-TOML, CSV tables of numbers, and JSON without NaN (NaN and inf are written as null)."""
+"""File I/O shared by every reader and writer: atomic writes (a file appears whole or not at all), output
+sets (a command's files appear together or not at all, with a manifest), text, TOML, CSV tables of numbers,
+and JSON without NaN (NaN and inf are written as null)."""
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
 import os
+import shutil
+import signal
+import stat
 import tempfile
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from .errors import LgcfError
 
+MANIFEST = "lgcf-manifest.json"
+MANIFEST_FORMAT_VERSION = 1
+STAGING_PREFIX = ".lgcf-staging-"
+NAME_MAX = 255  # bytes in a file name (Linux, macOS, Windows)
+
+
+def check_writable_target(path: str | os.PathLike, what: str = "") -> None:
+    """Refuse (one LgcfError line) an existing ``path`` that is not a regular file (a folder, a device node,
+    a FIFO, a socket or a symlink to one of these), or a missing one whose name is too long to create. A
+    missing path or a dangling symlink passes."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        name = len(os.fsencode(Path(path).name))
+        if name > NAME_MAX:
+            raise LgcfError(f"{f'{what} {path}'.strip()}: file name too long ({name} bytes, at most "
+                            f"{NAME_MAX})") from None
+        return
+    except OSError as exc:
+        raise LgcfError(f"{f'{what} {path}'.strip()}: cannot check ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(mode):
+        raise LgcfError(f"{f'{what} {path}'.strip()}: exists and is not a regular file")
+
 
 def atomic_write(path: str | os.PathLike, write) -> Path:
-    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it onto ``path``."""
+    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it onto ``path``.
+
+    An existing ``path`` that is not a regular file (:func:`check_writable_target`) is refused before and
+    again right before the rename, so a device node or FIFO is never replaced."""
     path = Path(path)
+    check_writable_target(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix or ".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:200]}.", suffix=(path.suffix or ".tmp")[:20])
     os.close(fd)
     try:
         write(tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the mode open() would
+        check_writable_target(path)
         os.replace(tmp, path)
     finally:
-        if os.path.exists(tmp):
+        if os.path.lexists(tmp):
             os.unlink(tmp)
     return path
 
@@ -42,6 +78,149 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+@contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back for the block, then deliver them to the handlers in force before it.
+    Only in the main thread (elsewhere Python cannot set handlers, and the block runs as is)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: h for s, h in previous.items() if h is not None}  # None: a handler not set from Python
+    for s in previous:
+        signal.signal(s, lambda signum, frame: pending.append(signum))
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(pending):
+            signal.raise_signal(s)
+
+
+class OutputSet:
+    """The files of one command, written into the hidden folder :attr:`staging` and moved into :attr:`target`
+    together by :func:`output_set`. Writers write into ``staging`` (any writer, e.g. :func:`atomic_write`);
+    :meth:`final` names where a staged file ends up."""
+
+    def __init__(self, target: Path, staging: Path):
+        self.target = target
+        self.staging = staging
+
+    def final(self, path: str | os.PathLike) -> Path:
+        """The path in :attr:`target` of ``path`` (a file in :attr:`staging`)."""
+        return self.target / Path(path).relative_to(self.staging)
+
+
+def _file_entry(folder: Path, name: str) -> dict:
+    digest = hashlib.sha256()
+    with open(folder / name, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return {"name": name, "size": (folder / name).stat().st_size, "sha256": digest.hexdigest()}
+
+
+def _staged_names(staging: Path) -> list[str]:
+    return sorted(p.relative_to(staging).as_posix() for p in staging.rglob("*") if p.is_file())
+
+
+def _remove_created(staging: Path | None, created: list[Path]) -> None:
+    if staging is not None:
+        shutil.rmtree(staging, ignore_errors=True)
+    for folder in created:  # deepest first
+        try:
+            folder.rmdir()
+        except OSError:
+            break
+
+
+@contextmanager
+def output_set(target: str | os.PathLike, command: str, keep: tuple[str, ...] = ()) -> Iterator[OutputSet]:
+    """A command's output files as one set: they appear in the folder ``target`` together, or not at all.
+
+    Files are written into a hidden staging folder (inside ``target`` if it exists, else beside it). When
+    the block succeeds they are moved into ``target`` (with SIGINT and SIGTERM held back; a new folder is
+    renamed into place whole), then the manifest ``lgcf-manifest.json`` is written last: format version,
+    ``command`` and each file's name, size and SHA-256, including the files ``keep`` (names relative to
+    ``target``) already there. On any exception, SIGINT or SIGTERM the staging folder and any folder created
+    for it are removed; ``target`` keeps its previous content. Files of ``target`` that the set does not
+    name are left as they are."""
+    target = Path(target)
+    if target.exists() and not target.is_dir():
+        raise LgcfError(f"{target}: exists and is not a folder")
+    created: list[Path] = []
+    staging = None
+    try:
+        with signals_deferred():
+            home = target if target.is_dir() else target.parent
+            for folder in (home, *home.parents):
+                if folder.exists():
+                    break
+                created.append(folder)
+            home.mkdir(parents=True, exist_ok=True)
+            prefix = STAGING_PREFIX if home == target else f".{target.name}{STAGING_PREFIX[1:]}"
+            staging = Path(tempfile.mkdtemp(dir=home, prefix=prefix))
+        try:
+            yield OutputSet(target, staging)
+        except OSError as exc:
+            if exc.filename is None or not Path(exc.filename).is_relative_to(staging):
+                raise
+            raise LgcfError(f"{target}: cannot write the output files ({exc.strerror or exc})") from None
+        with signals_deferred():
+            _commit(target, staging, command, keep)
+            staging = None
+            created = []
+    finally:
+        with signals_deferred():
+            _remove_created(staging, created)
+
+
+def _commit(target: Path, staging: Path, command: str, keep: tuple[str, ...]) -> None:
+    """Move the staged files into ``target`` and write the manifest last (signals held back by the caller)."""
+    names = _staged_names(staging)
+    for name in (*names, MANIFEST):
+        check_writable_target(target / name)
+    from . import __version__
+
+    files = [_file_entry(staging, n) for n in names] + [_file_entry(target, n) for n in keep]
+    manifest = json_text({"format_version": MANIFEST_FORMAT_VERSION, "lgcf_version": __version__,
+                          "command": command, "files": sorted(files, key=lambda f: f["name"])})
+    mode = 0o777 & ~_umask()
+    if not target.exists():
+        atomic_write_text(staging / MANIFEST, manifest)
+        os.chmod(staging, mode)  # mkdtemp makes 0700; give the folder the mode mkdir would
+        os.rename(staging, target)
+        return
+    for name in names:
+        (target / name).parent.mkdir(parents=True, exist_ok=True)
+        os.replace(staging / name, target / name)
+    atomic_write_text(target / MANIFEST, manifest)
+    shutil.rmtree(staging)
+
+
+def check_output_set(folder: str | os.PathLike) -> list[str]:
+    """The names of the complete output set in ``folder``: every file its manifest lists is there with the
+    listed size and SHA-256; else one LgcfError line naming the first file that differs."""
+    folder = Path(folder)
+    try:
+        manifest = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+        files = manifest["files"]
+        version = manifest["format_version"]
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
+        raise LgcfError(f"{folder / MANIFEST}: not an lgcf manifest ({exc})") from None
+    if version != MANIFEST_FORMAT_VERSION:
+        raise LgcfError(f"{folder / MANIFEST}: format_version = {version!r}, this lgcf reads "
+                        f"{MANIFEST_FORMAT_VERSION}")
+    for entry in files:
+        name = entry["name"]
+        if not (folder / name).is_file():
+            raise LgcfError(f"{folder}: {name} is missing (listed in {MANIFEST})")
+        if _file_entry(folder, name) != entry:
+            raise LgcfError(f"{folder}: {name} differs from {MANIFEST}")
+    return [entry["name"] for entry in files]
 
 
 def read_text(path: str | os.PathLike, what: str = "") -> str:

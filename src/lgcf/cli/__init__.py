@@ -1,55 +1,110 @@
 """``lgcf`` command line: one module per command group, each with ``register(subparsers)``.
 
-Every command's handler is ``func(args) -> int``. An :class:`~lgcf.errors.LgcfError` (bad parameters,
-files or arguments) is printed as one line ``lgcf: error: ...`` and exits with status 2, never a traceback.
-An unexpected :class:`OSError` (a disk full, a folder without write permission) gets the same treatment,
-``lgcf: error: <file>: <reason>``, as a last line of defence.
+Every command's handler is ``func(args) -> int``. Every failure is one line on stderr, with an exit status
+(docs/reliability.md):
+
+- 0: success (also when stdout is closed early, e.g. piped into ``head``);
+- 2: bad input: ``lgcf: error: ...`` for invalid arguments, an :class:`~lgcf.errors.LgcfError` (bad
+  parameters, files or arguments) or an :class:`OSError` (a full disk, a folder without write permission);
+- 3: an internal error, any other exception: ``lgcf: internal error: <type>: <message>``;
+- 130: interrupted by SIGINT (Ctrl-C); 143: terminated by SIGTERM (``kill``, ``timeout``, CI).
+
+A command's output files appear as a complete set or not at all, also when interrupted. ``--debug`` adds
+the traceback of a failure.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
+import threading
+import traceback
 
-from ..errors import LgcfError
+from ..errors import LgcfError, Terminated
 from . import drive, empc, info, mpqp, reproduce, simulate, sweep
 
 COMMANDS = (info, simulate, reproduce, drive, empc, mpqp, sweep)
+EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_SIGINT, EXIT_SIGTERM = 0, 2, 3, 130, 143
+EPILOG = ("exit status: 0 success, 2 bad input (one line 'lgcf: error: ...'), 3 internal error, "
+          "130 interrupted (SIGINT), 143 terminated (SIGTERM); outputs appear as a complete set or not at all "
+          "(docs/reliability.md)")
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (exit status 2)."""
 
     def error(self, message):
-        self.exit(2, f"lgcf: error: {message} (usage: {self.prog} --help)\n")
+        self.exit(EXIT_BAD_INPUT, f"lgcf: error: {message} (usage: {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="lgcf", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="lgcf", description=__doc__.splitlines()[0], epilog=EPILOG)
     from .. import __version__
 
     parser.add_argument("--version", action="version", version=f"lgcf {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="on a failure, print the traceback before the one-line error")
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for module in COMMANDS:
         module.register(subparsers)
     return parser
 
 
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_raises():
+    """SIGTERM raises :class:`~lgcf.errors.Terminated` in the main thread for the block (so clean-up runs)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line(text: str) -> str:
+    return text.replace("\r", " ").replace("\n", " ")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
-    except LgcfError as exc:
-        print(f"lgcf: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        return 0
-    except OSError as exc:
+        with _sigterm_raises():
+            return int(args.func(args) or 0)
+    except (Exception, KeyboardInterrupt, Terminated) as exc:  # every failure: one line and an exit status
+        code, line = _failure(exc)
+        if args.debug and code != EXIT_OK:
+            traceback.print_exception(exc, file=sys.stderr)
+        if code == EXIT_OK:  # stdout closed early: nothing more can be printed there
+            with contextlib.suppress(OSError):
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        else:
+            print(line, file=sys.stderr)
+        return code
+
+
+def _failure(exc: BaseException) -> tuple[int, str]:
+    """The exit status and the one line for ``exc``."""
+    if isinstance(exc, LgcfError):
+        return EXIT_BAD_INPUT, _one_line(f"lgcf: error: {exc}")
+    if isinstance(exc, BrokenPipeError):
+        return EXIT_OK, ""
+    if isinstance(exc, OSError):
         reason = exc.strerror or str(exc) or type(exc).__name__
         text = f"{exc.filename}: {reason}" if exc.filename is not None else reason
-        print(f"lgcf: error: {text}".replace("\n", " "), file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("lgcf: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_BAD_INPUT, _one_line(f"lgcf: error: {text}")
+    if isinstance(exc, KeyboardInterrupt):
+        return EXIT_SIGINT, "lgcf: interrupted (SIGINT)"
+    if isinstance(exc, Terminated):
+        return EXIT_SIGTERM, "lgcf: terminated (SIGTERM)"
+    return EXIT_INTERNAL, _one_line(f"lgcf: internal error: {type(exc).__name__}: {exc} "
+                                    "(run with --debug for the traceback)")

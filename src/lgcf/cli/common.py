@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import LgcfError
-from ..fileio import json_text
+from ..fileio import MANIFEST, check_writable_target, json_text
 from ..params import FacilityParams, load_params
 
 
@@ -21,34 +21,44 @@ def params_from_args(args) -> FacilityParams:
 
 
 def _check_parents(path: Path, option: str) -> None:
-    """The nearest existing ancestor of ``path`` must be a folder (the rest can be created)."""
+    """The nearest existing ancestor of ``path`` must be a folder this process may write in (the rest can
+    be created)."""
     for parent in path.parents:
         if parent.exists():
             if not parent.is_dir():
                 raise LgcfError(f"{option} {path}: {parent} exists and is not a folder")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise LgcfError(f"{option} {path}: cannot write in the folder {parent}")
             return
 
 
-def output_dir(path: str | os.PathLike, option: str = "--out") -> Path:
+def output_dir(path: str | os.PathLike, option: str = "--out", files: tuple[str, ...] = ()) -> Path:
     """``path`` as an output folder, checked before any work: an existing file (or a file where a parent
-    folder should be) is refused with a one-line LgcfError naming ``option``. Nothing is created here: the
-    folder appears with the first file written into it (:func:`lgcf.fileio.atomic_write` creates it), so a
-    command that fails on bad input leaves no empty folder behind."""
+    folder should be), or an existing entry of ``files`` (the names the command will write into it) that is
+    not a regular file, is refused with a one-line LgcfError naming ``option``. Nothing is created here: the
+    command's files appear together when its work is done (:func:`lgcf.fileio.output_set`), so a command
+    that fails leaves no empty folder behind."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise LgcfError(f"{option} {path}: exists and is not a folder")
+    if path.is_dir() and not os.access(path, os.W_OK | os.X_OK):
+        raise LgcfError(f"{option} {path}: cannot write in the folder")
     _check_parents(path, option)
+    for name in (*files, MANIFEST):
+        check_writable_target(path / name, option)
     return path
 
 
 def output_file(path: str | os.PathLike, option: str = "--out") -> Path:
-    """``path`` as an output file, checked before any work: an existing folder, or a file where a parent
-    folder should be, is refused with a one-line LgcfError naming ``option``. Missing parent folders are
-    created when the file is written (:func:`lgcf.fileio.atomic_write`)."""
+    """``path`` as an output file, checked before any work: an existing folder, device node, FIFO or socket
+    (or a symlink to one), or a file where a parent folder should be, is refused with a one-line LgcfError
+    naming ``option``. Missing parent folders are created when the file is written
+    (:func:`lgcf.fileio.atomic_write`)."""
     path = Path(path)
     if path.is_dir():
         raise LgcfError(f"{option} {path}: is a folder, must name a file")
     _check_parents(path, option)
+    check_writable_target(path, option)
     return path
 
 

@@ -3,7 +3,7 @@
 Prints a summary (JSON with ``--json``) with ``final_speed_rpm``, ``iq_a``, ``id_a`` (motor 1, means over
 the last 20 ms), ``max_current_a`` and ``max_voltage_v`` (peaks over all the axis's motors, to compare with
 the Eq. 7 limits); with ``--out DIR`` writes ``drive.png`` (speed, dq currents, voltages, torque),
-``drive_signals.npz`` and ``drive_summary.json``, each atomically.
+``drive_signals.npz`` and ``drive_summary.json`` as one output set (:func:`lgcf.fileio.output_set`).
 """
 
 from __future__ import annotations
@@ -14,13 +14,14 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write, atomic_write_text, json_text
+from ..fileio import atomic_write, atomic_write_text, json_text, output_set
 from ..params.schema import AXES, with_values
 from ..sim import drive_kernel as dk
 from ..sim.drive_run import PROFILES, DriveRun, profile_command, run_drive
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 RPM_PER_RADPS = 60 / (2 * math.pi)
+OUTPUT_NAMES = ("drive_signals.npz", "drive.png", "drive_summary.json")
 
 
 def register(subparsers) -> None:
@@ -55,7 +56,7 @@ def _check_args(args) -> None:
 def run(args) -> int:
     _check_args(args)
     params = params_from_args(args)
-    out = output_dir(args.out) if args.out else None
+    out = output_dir(args.out, files=OUTPUT_NAMES) if args.out else None
     if args.no_field_weakening:
         params = with_values(params, {"drive.field_weakening": 0})
     cmd = profile_command(params, args.axis, args.speed_profile, args.duration, args.speed)
@@ -78,14 +79,14 @@ def run(args) -> int:
 
 
 def write_outputs(out: Path, result: DriveRun, summary: dict) -> list[Path]:
-    """Figure, signals (npz) and summary (JSON), each written atomically."""
+    """Signals (npz), figure and summary (JSON) as one output set in ``out``; their final paths."""
     signals = drive_signals(result)
-    paths = [
-        atomic_write(out / "drive_signals.npz", lambda tmp: _save_npz(tmp, signals)),
-        atomic_write(out / "drive.png", lambda tmp: _plot(tmp, signals, summary)),
-    ]
-    paths.append(atomic_write_text(out / "drive_summary.json", json_text(summary)))
-    return paths
+    with output_set(out, "lgcf drive") as staged:
+        npz, png, summary_json = (staged.staging / name for name in OUTPUT_NAMES)
+        atomic_write(npz, lambda tmp: _save_npz(tmp, signals))
+        atomic_write(png, lambda tmp: _plot(tmp, signals, summary))
+        atomic_write_text(summary_json, json_text(summary))
+    return [out / name for name in OUTPUT_NAMES]
 
 
 def drive_signals(result: DriveRun) -> dict[str, np.ndarray]:

@@ -112,8 +112,9 @@ def run_export_c(args) -> int:
     from ..mpqp.cexport import export_c
 
     formulation = _formulation(args)
-    folder = output_dir(args.out)
-    header, source = export_c(explicit_law(formulation), folder, f"lgcf_empc_{args.axis}")
+    prefix = f"lgcf_empc_{args.axis}"
+    folder = output_dir(args.out, files=(f"{prefix}.h", f"{prefix}.c"))
+    header, source = export_c(explicit_law(formulation), folder, prefix)
     print(header)
     print(source)
     return 0

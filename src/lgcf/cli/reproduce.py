@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..position.registry import CONTROLLERS
 from ..sim.api import FIDELITIES
-from ..studies.reproduce import DEFAULT_CONTROLLERS, reproduce
+from ..studies.reproduce import DEFAULT_CONTROLLERS, output_names, reproduce
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 
@@ -25,7 +25,8 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     params = params_from_args(args)
-    result = reproduce(output_dir(args.out), args.fidelity, args.seed, params, tuple(args.controllers),
+    out = output_dir(args.out, files=output_names(tuple(args.controllers)))
+    result = reproduce(out, args.fidelity, args.seed, params, tuple(args.controllers),
                        args.workers, progress=not args.json)
     if args.json:
         print_json({"rows": result.rows, "claims": result.claims, "files": result.files})

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..analysis.figures import plot_runs
+from ..fileio import output_set
 from ..position.registry import CONTROLLERS
 from ..safety.faults import load_faults, parse_fault
 from ..sim.api import FIDELITIES, simulate
@@ -38,16 +39,15 @@ def faults_from_args(args, params) -> tuple:
 def run(args) -> int:
     params = params_from_args(args)
     faults = faults_from_args(args, params)
-    out = output_dir(args.out)
-    result = simulate(args.path, args.controller, args.fidelity, params, args.seed, faults)
     path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem
     stem = f"simulate_{path_tag}_{args.controller}_{args.fidelity}_seed{args.seed}"
-    files = {
-        "figure": str(out / f"{stem}.png"),
-        "results": str(out / f"{stem}.npz"),
-    }
-    plot_runs({args.controller: result.signals}, files["figure"], title=f"{result.meta['path']}, {args.controller}")
-    result.save(files["results"])
+    out = output_dir(args.out, files=(f"{stem}.png", f"{stem}.npz"))
+    result = simulate(args.path, args.controller, args.fidelity, params, args.seed, faults)
+    files = {"figure": str(out / f"{stem}.png"), "results": str(out / f"{stem}.npz")}
+    with output_set(out, "lgcf simulate") as staged:
+        plot_runs({args.controller: result.signals}, staged.staging / f"{stem}.png",
+                  title=f"{result.meta['path']}, {args.controller}")
+        result.save(staged.staging / f"{stem}.npz")
     m = result.metrics
     if args.json:
         print_json({**m, "files": files, "path": result.meta["path"], "controller": args.controller})

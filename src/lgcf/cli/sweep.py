@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 
 from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
-from .common import print_json
+from ..studies.sweep.summary import OUTPUT_FILES
+from .common import output_dir, print_json
 
 
 def _count(flag: str, hi: int):
@@ -42,7 +43,7 @@ def run(args) -> int:
     scenario = load_scenario(args.scenario)
     if args.runs is not None:
         scenario = with_runs(scenario, args.runs)
-    out = Path(args.out) if args.out else Path(f"sweep_{Path(args.scenario).stem}")
+    out = output_dir(args.out or f"sweep_{Path(args.scenario).stem}", files=("sweep.json", *OUTPUT_FILES.values()))
     result = run_sweep(scenario, out, args.workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
     if args.json:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write_text
+from ..fileio import atomic_write_text, output_set
 from .law import DEFAULT_TOL, ExplicitLaw
 
 
@@ -98,11 +98,15 @@ int {prefix}_eval(const double theta[{d}], double *u0)
 
 
 def export_c(law: ExplicitLaw, folder, prefix: str) -> tuple[Path, Path]:
-    """Write ``<prefix>.h`` and ``<prefix>.c`` into ``folder`` (created if needed), each atomically.
+    """Write ``<prefix>.h`` and ``<prefix>.c`` into ``folder`` (created if needed) as one output set
+    (:func:`lgcf.fileio.output_set`): both files or neither.
 
     ``folder`` naming an existing file raises LgcfError before anything is written."""
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise LgcfError(f"{folder}: exists and is not a folder")
     header, source = c_sources(law, prefix)
-    return (atomic_write_text(folder / f"{prefix}.h", header), atomic_write_text(folder / f"{prefix}.c", source))
+    with output_set(folder, "lgcf empc export-c") as staged:
+        atomic_write_text(staged.staging / f"{prefix}.h", header)
+        atomic_write_text(staged.staging / f"{prefix}.c", source)
+    return folder / f"{prefix}.h", folder / f"{prefix}.c"

@@ -21,6 +21,7 @@ import lgcf
 
 from ..analysis.figures import plot_runs
 from ..errors import LgcfError
+from ..fileio import check_writable_target, output_set
 from ..mpqp.plot import plot_slice
 from ..params import FacilityParams
 from ..paths import builtin_path, plot_path
@@ -69,17 +70,34 @@ def reproduce(
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise LgcfError(f"out_dir {out}: exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise LgcfError(f"out_dir {out}: cannot create the folder ({exc.strerror})") from None
+    for name in output_names(controllers):
+        check_writable_target(out / name, "out_dir")
     jobs = [(p, c, fidelity, params, seed) for p in PATHS for c in controllers]
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     runs: dict = {}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers)
+    try:
         for path, controller, result in tqdm(pool.map(_run, jobs), total=len(jobs), disable=not progress,
                                              desc=f"reproduce ({fidelity})", unit="run"):
             runs[(path, controller)] = result
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)  # an interrupt does not wait for the runs not started
+    with output_set(out, "lgcf reproduce") as staged:
+        files, rows, checks = _write(staged.staging, runs, fidelity, seed, params, controllers)
+    return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()})
+
+
+def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
+    """The files :func:`reproduce` writes for ``controllers``."""
+    figures = [f"fig{4 + i}_path{p}.png" for i, p in enumerate(PATHS)]
+    figures += [f"fig{9 + i}_path{p}_comparison.png" for i, p in enumerate(PATHS)]
+    if "empc" in controllers:
+        figures += ["fig8_trolley_regions.png", "fig8_trolley_regions_zoom.png"]
+    return (*figures, "results.json", "report.md", "report.html")
+
+
+def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple:
+    """Figures, results.json and the report in ``out``: ({key: path}, table rows, claim checks)."""
     files = {}
     for i, p in enumerate(PATHS):
         desired = builtin_path(p, seed=seed, params=params)
@@ -102,7 +120,7 @@ def reproduce(
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
             "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "params": params.to_dict()}
     files.update(write_report(out, rows, checks, meta, files, notes))
-    return Reproduction(rows, checks, files)
+    return files, rows, checks
 
 
 PAPER_REGIONS = {"crane": 993, "trolley": 685}

@@ -1,9 +1,11 @@
 """Running a sweep's jobs: local processes or an existing Dask cluster, with resume.
 
 Runs go to a local process pool (one worker per core by default) or to an existing Dask cluster
-(``scheduler="tcp://host:8786"``). Each finished run is written atomically to ``OUT/runs/NNNNN.json`` by the
-calling process; ``resume=True`` runs only the missing ones. The summary (:mod:`.summary`) is computed from
-the run records alone, so it is the same serial, parallel, through Dask or resumed.
+(``scheduler="tcp://host:8786"``). ``OUT/sweep.json`` is written first; each finished run is written
+atomically to ``OUT/runs/NNNNN.json`` by the calling process; ``resume=True`` runs only the missing ones, so
+an interrupted sweep is resumable. The summary (:mod:`.summary`) is computed from the run records alone, so it
+is the same serial, parallel, through Dask or resumed; it is written as one output set
+(:func:`lgcf.fileio.output_set`) whose manifest also lists ``sweep.json`` and every run file.
 """
 
 from __future__ import annotations
@@ -24,12 +26,12 @@ from tqdm import tqdm
 import lgcf
 
 from ...errors import LgcfError
-from ...fileio import atomic_write_text, json_ready
+from ...fileio import MANIFEST, atomic_write_text, check_writable_target, json_ready, output_set
 from ...params import FacilityParams, ParameterError, with_values
 from ...paths import PathWarning
 from ...sim.api import simulate
 from .scenario import SweepScenario, load_scenario
-from .summary import record_text, summarize, write_outputs
+from .summary import OUTPUT_FILES, record_text, summarize, write_outputs
 
 RUN_FORMAT_VERSION = 1
 SWEEP_FORMAT_VERSION = 1
@@ -221,6 +223,8 @@ def run_sweep(
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise LgcfError(f"{out}: output folder is a file")
+    for name in ("sweep.json", *OUTPUT_FILES.values(), MANIFEST):
+        check_writable_target(out / name)
     fingerprint = scenario.fingerprint()
     _check_folder(out, fingerprint, resume)
     jobs = _jobs(scenario)
@@ -246,5 +250,8 @@ def run_sweep(
             execute(todo, done)
     ordered = tuple(records[i] for i in range(scenario.runs))
     summary = summarize(ordered, scenario)
-    files = write_outputs(out, ordered, summary, scenario)
+    keep = ("sweep.json", *(run_file(out, i).relative_to(out).as_posix() for i in range(scenario.runs)))
+    with output_set(out, "lgcf sweep", keep) as staged:
+        write_outputs(staged.staging, ordered, summary, scenario)
+    files = {k: str((out / v).resolve()) for k, v in summary["files"].items()}
     return SweepSummary(summary, ordered, files, len(todo), time.perf_counter() - start)

@@ -17,6 +17,8 @@ from .scenario import Distribution, SweepScenario
 SUMMARY_FORMAT_VERSION = 1
 N_WORST = 10
 N_MARKED = 5
+OUTPUT_FILES = {"summary": "summary.json", "table": "runs.csv", "histograms": "sweep_hist.png",
+                "scatter": "sweep_scatter.png"}
 
 
 def _is_number(value) -> bool:
@@ -94,8 +96,7 @@ def summarize(records, scenario: SweepScenario) -> dict:
                        "runs": [r["index"] for r in violating]},
         "events": event_runs(records),
         "worst_runs": worst,
-        "files": {"summary": "summary.json", "table": "runs.csv", "histograms": "sweep_hist.png",
-                  "scatter": "sweep_scatter.png", "runs": "runs/"},
+        "files": {**OUTPUT_FILES, "runs": "runs/"},
     }
 
 
@@ -112,14 +113,13 @@ def runs_table(records, params: list[str], metrics: list[str]) -> str:
     return buf.getvalue()
 
 
-def write_outputs(out: Path, records, summary: dict, scenario: SweepScenario) -> dict:
-    """summary.json, runs.csv and the two figures, each atomically; {name: absolute path}."""
+def write_outputs(out: Path, records, summary: dict, scenario: SweepScenario) -> None:
+    """summary.json, runs.csv and the two figures (:data:`OUTPUT_FILES`) in ``out``, each atomically."""
     params = [d.param for d in scenario.distributions]
-    atomic_write_text(out / "runs.csv", runs_table(records, params, scalar_metrics(records)))
-    plot_histograms(records, summary, out / "sweep_hist.png")
-    plot_scatter(records, summary, scenario.distributions, out / "sweep_scatter.png")
-    atomic_write_text(out / "summary.json", record_text(summary))
-    return {k: str((out / v).resolve()) for k, v in summary["files"].items()}
+    atomic_write_text(out / OUTPUT_FILES["table"], runs_table(records, params, scalar_metrics(records)))
+    plot_histograms(records, summary, out / OUTPUT_FILES["histograms"])
+    plot_scatter(records, summary, scenario.distributions, out / OUTPUT_FILES["scatter"])
+    atomic_write_text(out / OUTPUT_FILES["summary"], record_text(summary))
 
 
 def _title(summary: dict) -> str:

@@ -24,9 +24,7 @@ import threading
 import traceback
 
 from ..errors import LgcfError, Terminated
-from . import drive, empc, info, mpqp, reproduce, simulate, sweep
 
-COMMANDS = (info, simulate, reproduce, drive, empc, mpqp, sweep)
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_SIGINT, EXIT_SIGTERM = 0, 2, 3, 130, 143
 EPILOG = ("exit status: 0 success, 2 bad input (one line 'lgcf: error: ...'), 3 internal error, "
           "130 interrupted (SIGINT), 143 terminated (SIGTERM); outputs appear as a complete set or not at all "
@@ -41,14 +39,17 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="lgcf", description=__doc__.splitlines()[0], epilog=EPILOG)
     from .. import __version__
+    from . import drive, empc, info, mpqp, reproduce, simulate, sweep  # here: an interrupt while importing is
+    # reported by main() like any other
+
+    parser = _Parser(prog="lgcf", description=__doc__.splitlines()[0], epilog=EPILOG)
 
     parser.add_argument("--version", action="version", version=f"lgcf {__version__}")
     parser.add_argument("--debug", action="store_true",
                         help="on a failure, print the traceback before the one-line error")
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for module in COMMANDS:
+    for module in (info, simulate, reproduce, drive, empc, mpqp, sweep):
         module.register(subparsers)
     return parser
 
@@ -75,14 +76,14 @@ def _one_line(text: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = None
     try:
         with _sigterm_raises():
+            args = build_parser().parse_args(argv)
             return int(args.func(args) or 0)
     except (Exception, KeyboardInterrupt, Terminated) as exc:  # every failure: one line and an exit status
         code, line = _failure(exc)
-        if args.debug and code != EXIT_OK:
+        if getattr(args, "debug", False) and code != EXIT_OK:
             traceback.print_exception(exc, file=sys.stderr)
         if code == EXIT_OK:  # stdout closed early: nothing more can be printed there
             with contextlib.suppress(OSError):

@@ -415,6 +415,27 @@ def test_random_signals_to_a_running_simulate(tmp_path):
     assert any(code != 0 for code, _ in outcomes)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize(("sig", "moment"), [(signal.SIGINT, "runs"), (signal.SIGTERM, "writing")])
+def test_a_signal_to_the_process_group_of_reproduce_is_one_line_and_prompt(tmp_path, sig, moment):
+    """Ctrl-C reaches the workers too: they stay quiet, the parent stops them and reports in one line."""
+    p = subprocess.Popen([sys.executable, "-m", "lgcf", "reproduce", "--controllers", "pi", "lqi", "--json",
+                          "--out", str(tmp_path / "d")], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    if moment == "runs":
+        time.sleep(2.5)
+    else:
+        deadline = time.monotonic() + 60
+        while not list(tmp_path.glob(".d.lgcf-staging-*")) and time.monotonic() < deadline and p.poll() is None:
+            time.sleep(0.05)  # until the runs are done and the figures are being written
+    assert p.poll() is None
+    os.killpg(p.pid, sig)
+    t0 = time.monotonic()
+    _, err = p.communicate(timeout=60)
+    assert (p.returncode, err) == EXPECTED[sig] and time.monotonic() - t0 < 10
+    assert list(tmp_path.iterdir()) == []
+
+
 # main(): one line and an exit status for every failure -------------------------------------------------------
 
 

@@ -161,7 +161,7 @@ def output_set(target: str | os.PathLike, command: str, keep: tuple[str, ...] = 
                     break
                 created.append(folder)
             home.mkdir(parents=True, exist_ok=True)
-            prefix = STAGING_PREFIX if home == target else f".{target.name}{STAGING_PREFIX[1:]}"
+            prefix = STAGING_PREFIX if home == target else f".{target.name[:200]}{STAGING_PREFIX}"
             staging = Path(tempfile.mkdtemp(dir=home, prefix=prefix))
         try:
             yield OutputSet(target, staging)

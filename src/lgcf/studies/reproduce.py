@@ -20,7 +20,7 @@ from tqdm import tqdm
 import lgcf
 
 from ..analysis.figures import plot_runs
-from ..errors import LgcfError
+from ..errors import LgcfError, Terminated
 from ..fileio import check_writable_target, output_set
 from ..mpqp.plot import plot_slice
 from ..params import FacilityParams
@@ -30,6 +30,7 @@ from ..position.registry import make_controller
 from ..sim.api import check_run_args, simulate
 from .fault_study import fault_table
 from .report import claims, results_table, write_report
+from .workers import quiet_worker, stop_workers
 
 PATHS = (1, 2, 3, 4)
 DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
@@ -75,13 +76,16 @@ def reproduce(
     jobs = [(p, c, fidelity, params, seed) for p in PATHS for c in controllers]
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     runs: dict = {}
-    pool = ProcessPoolExecutor(max_workers=workers)
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=quiet_worker)
     try:
         for path, controller, result in tqdm(pool.map(_run, jobs), total=len(jobs), disable=not progress,
                                              desc=f"reproduce ({fidelity})", unit="run"):
             runs[(path, controller)] = result
+    except (KeyboardInterrupt, Terminated):
+        stop_workers(pool)
+        raise
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)  # an interrupt does not wait for the runs not started
+        pool.shutdown(wait=True, cancel_futures=True)
     with output_set(out, "lgcf reproduce") as staged:
         files, rows, checks = _write(staged.staging, runs, fidelity, seed, params, controllers)
     return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()})

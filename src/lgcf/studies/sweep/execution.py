@@ -25,11 +25,12 @@ from tqdm import tqdm
 
 import lgcf
 
-from ...errors import LgcfError
+from ...errors import LgcfError, Terminated
 from ...fileio import MANIFEST, atomic_write_text, check_writable_target, json_ready, output_set
 from ...params import FacilityParams, ParameterError, with_values
 from ...paths import PathWarning
 from ...sim.api import simulate
+from ..workers import quiet_worker, stop_workers
 from .scenario import SweepScenario, load_scenario
 from .summary import OUTPUT_FILES, record_text, summarize, write_outputs
 
@@ -152,13 +153,16 @@ def _execute_local(workers: int):
             for job in jobs:
                 done(job, run_one(job))
             return
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)))
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), initializer=quiet_worker)
         try:
             futures = {pool.submit(run_one, job): job for job in jobs}
             for future in as_completed(futures):
                 done(futures[future], future.result())
         except BrokenProcessPool:
             raise LgcfError("a worker process died; the finished runs are saved, rerun with --resume") from None
+        except (KeyboardInterrupt, Terminated):
+            stop_workers(pool)
+            raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
 

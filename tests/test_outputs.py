@@ -408,7 +408,8 @@ def test_random_signals_to_a_running_simulate(tmp_path):
         time.sleep(rng.uniform(imported + 0.1, 1.1 * whole))
         p.send_signal(sig)
         _, err = p.communicate(timeout=60)
-        assert (p.returncode, err) in ((0, ""), EXPECTED[sig]), err
+        # -sig: the signal came while Python was exiting, after main() (its default action is then back)
+        assert (p.returncode, err) in ((0, ""), EXPECTED[sig], (-sig, "")), err
         outcomes.add((p.returncode, (d / MANIFEST).read_text() == previous))
         assert_previous_or_new_set(d, previous, SIMULATE_FILES)
         assert hidden(tmp_path) == []

@@ -55,15 +55,18 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
     path = Path(path)
     check_writable_target(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:200]}.", suffix=(path.suffix or ".tmp")[:20])
-    os.close(fd)
+    tmp = None
     try:
+        with signals_deferred():  # no interrupt between creating the temporary and knowing its name
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:200]}.",
+                                       suffix=(path.suffix or ".tmp")[:20])
+            os.close(fd)
         write(tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the mode open() would
         check_writable_target(path)
         os.replace(tmp, path)
     finally:
-        if os.path.lexists(tmp):
+        if tmp is not None and os.path.lexists(tmp):
             os.unlink(tmp)
     return path
 

@@ -226,6 +226,18 @@ def test_files_of_the_folder_outside_the_set_are_kept_and_keep_files_are_listed(
     assert check_output_set(d) == ["runs/1.json", "x.txt"]
 
 
+def test_a_write_error_in_the_staging_folder_names_the_output_folder(tmp_path):
+    """A full disk while staging: one line naming the output folder, not the hidden temporary."""
+
+    def full(tmp):
+        raise OSError(28, "No space left on device", tmp)
+
+    with pytest.raises(LgcfError, match=r"^\S+/d: cannot write the output files \(No space left on device\)$"), \
+            output_set(tmp_path / "d", "lgcf test") as s:
+        atomic_write(s.staging / "x.bin", full)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_signals_in_the_commit_are_delivered_after_it(tmp_path, monkeypatch):
     """SIGINT arriving while the files are moved into place: the set is completed, then interrupted."""
     commit = lgcf.fileio._commit

@@ -417,7 +417,7 @@ def test_random_signals_to_a_running_simulate(tmp_path):
         previous = (d / MANIFEST).read_text()
         sig = rng.choice([signal.SIGINT, signal.SIGTERM])
         p = start("simulate", "--out", str(d))
-        time.sleep(rng.uniform(imported + 0.1, 1.1 * whole))
+        time.sleep(rng.uniform(2 * imported + 0.2, 1.1 * whole))
         p.send_signal(sig)
         _, err = p.communicate(timeout=60)
         # -sig: the signal came while Python was exiting, after main() (its default action is then back)

@@ -347,49 +347,69 @@ def assert_previous_or_new_set(d: Path, previous: str | None, names: tuple[str, 
         assert listed == sorted(names)
 
 
+class SignalAtLine:
+    """Runs ``main(argv)`` in-process and raises ``sig`` at the ``at``-th line executed in lgcf.fileio (a
+    trace function): an interrupt at a chosen point of the output layer. ``lines`` counts the lines of the
+    last run, ``fired`` tells whether the signal was raised."""
+
+    def __init__(self, capsys):
+        self.capsys, self.lines, self.fired = capsys, 0, False
+
+    def __call__(self, argv, at: int | None = None, sig: int = signal.SIGINT):
+        self.lines, self.fired = 0, False
+
+        def local(frame, event, arg):
+            self.lines += 1
+            if self.lines == at:
+                self.fired = True
+                signal.raise_signal(sig)
+            return local
+
+        sys.settrace(lambda frame, event, arg: local if frame.f_code.co_filename == lgcf.fileio.__file__ else None)
+        try:
+            code, err = run(argv, self.capsys)
+        finally:
+            sys.settrace(None)
+        assert (code, err) == (EXPECTED[sig] if self.fired else (0, "")), err
+        return code
+
+
 def test_random_interrupts_inside_the_output_layer(tmp_path, capsys):
     """SIGINT or SIGTERM raised at a random line of lgcf.fileio during ``lgcf drive --out D`` (seeded)."""
     rng = random.Random(20240613)
     d = tmp_path / "d"
-    fileio = lgcf.fileio.__file__
-    lines, fired = [], []
-
-    def tracer(at: int | None, sig: int):
-        def local(frame, event, arg):
-            lines.append(1)
-            if len(lines) == at:
-                fired.append(sig)
-                signal.raise_signal(sig)
-            return local
-
-        return lambda frame, event, arg: local if frame.f_code.co_filename == fileio else None
-
-    def drive(seed, at=None, sig=signal.SIGINT):
-        lines.clear()
-        fired.clear()
-        sys.settrace(tracer(at, sig))
-        try:
-            return run(["drive", "--duration", "0.01", "--seed", seed, "--out", d], capsys)
-        finally:
-            sys.settrace(None)
-
-    assert drive(0) == (0, "")
-    assert drive(1) == (0, "")  # into an existing folder
-    total = len(lines)
+    traced = SignalAtLine(capsys)
+    drive = ["drive", "--duration", "0.01", "--out", d, "--seed"]
+    traced([*drive, 0])
+    traced([*drive, 1])  # into an existing folder
+    total = traced.lines
     assert total > 100
     codes = []
     for trial in range(10):
         previous = (d / MANIFEST).read_text() if d.exists() else None
-        sig = rng.choice([signal.SIGINT, signal.SIGTERM])
-        code, err = drive(trial + 2, rng.randrange(1, total), sig)
-        if fired:
-            assert (code, err) == EXPECTED[sig], err
-        else:
-            assert (code, err) == (0, ""), err
-        codes.append(code)
+        codes.append(traced([*drive, trial + 2], rng.randrange(1, total), rng.choice(list(EXPECTED))))
         assert_previous_or_new_set(d, previous, DRIVE_FILES)
         assert hidden(tmp_path) == []
     assert {EXIT_SIGINT, EXIT_SIGTERM} <= set(codes) and codes.count(0) <= 2
+
+
+def test_random_interrupts_of_a_single_file_output(tmp_path, capsys):
+    """``lgcf mpqp solve --out law.npz`` interrupted at random lines of lgcf.fileio: the old law or a whole
+    new one, never a temporary."""
+    from lgcf.mpqp.law import ExplicitLaw
+
+    rng = random.Random(5)
+    (tmp_path / "qp.json").write_text(json.dumps(QP))
+    law = tmp_path / "law.npz"
+    solve = ["mpqp", "solve", tmp_path / "qp.json", "--out", law]
+    traced = SignalAtLine(capsys)
+    traced(solve)
+    total, regions = traced.lines, ExplicitLaw.load(law).n_regions
+    for _ in range(10):
+        before = law.read_bytes()
+        traced(solve, rng.randrange(1, total), rng.choice(list(EXPECTED)))
+        assert law.read_bytes() == before or ExplicitLaw.load(law).n_regions == regions
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["law.npz", "qp.json"]
 
 
 @pytest.mark.slow

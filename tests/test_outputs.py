@@ -433,7 +433,7 @@ def test_random_signals_to_a_running_simulate(tmp_path):
     whole = time.perf_counter() - t0
     started = time.monotonic()
     outcomes = set()
-    while time.monotonic() - started < 20 and len(outcomes) < 8:
+    while not outcomes or time.monotonic() - started < 15 - whole:  # with the calibration, < 30 s when loaded
         previous = (d / MANIFEST).read_text()
         sig = rng.choice([signal.SIGINT, signal.SIGTERM])
         p = start("simulate", "--out", str(d))
@@ -445,7 +445,7 @@ def test_random_signals_to_a_running_simulate(tmp_path):
         outcomes.add((p.returncode, (d / MANIFEST).read_text() == previous))
         assert_previous_or_new_set(d, previous, SIMULATE_FILES)
         assert hidden(tmp_path) == []
-    assert any(code != 0 for code, _ in outcomes)
+    assert any(code in (EXIT_SIGINT, EXIT_SIGTERM) for code, _ in outcomes)
 
 
 @pytest.mark.slow

@@ -414,8 +414,8 @@ def test_random_interrupts_of_a_single_file_output(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_random_signals_to_a_running_simulate(tmp_path):
-    """``lgcf simulate --out D`` in a subprocess, SIGINT or SIGTERM after a random delay (seeded): D holds the
-    previous complete set or the new one, stderr one line, no hidden temporary anywhere."""
+    """``lgcf simulate --out D`` in a subprocess, SIGINT or SIGTERM at a random moment (seeded) of the run or
+    of its writing: D holds the previous complete set or the new one, stderr one line, no hidden temporary."""
     rng = random.Random(7)
     d = tmp_path / "d"
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
@@ -432,20 +432,25 @@ def test_random_signals_to_a_running_simulate(tmp_path):
     assert p.wait(60) == 0
     whole = time.perf_counter() - t0
     started = time.monotonic()
-    outcomes = set()
-    while not outcomes or time.monotonic() - started < 15 - whole:  # with the calibration, < 30 s when loaded
+    outcomes = []
+    while len(outcomes) < 2 or (len(outcomes) < 5 and time.monotonic() - started < 12):  # < 30 s when loaded
         previous = (d / MANIFEST).read_text()
         sig = rng.choice([signal.SIGINT, signal.SIGTERM])
         p = start("simulate", "--out", str(d))
-        time.sleep(rng.uniform(2 * imported + 0.2, 1.1 * whole))
+        if rng.random() < 0.5:  # any moment of the run
+            time.sleep(rng.uniform(2 * imported + 0.2, 0.9 * whole))
+        else:  # a moment of the writing: once the staging folder is there
+            while not list(d.glob(".lgcf-staging-*")) and p.poll() is None:
+                time.sleep(0.01)
+            time.sleep(rng.uniform(0, 0.2))
         p.send_signal(sig)
         _, err = p.communicate(timeout=60)
         # -sig: the signal came while Python was exiting, after main() (its default action is then back)
         assert (p.returncode, err) in ((0, ""), EXPECTED[sig], (-sig, "")), err
-        outcomes.add((p.returncode, (d / MANIFEST).read_text() == previous))
+        outcomes.append(p.returncode)
         assert_previous_or_new_set(d, previous, SIMULATE_FILES)
         assert hidden(tmp_path) == []
-    assert any(code in (EXIT_SIGINT, EXIT_SIGTERM) for code, _ in outcomes)
+    assert {EXIT_SIGINT, EXIT_SIGTERM} & set(outcomes), outcomes
 
 
 @pytest.mark.slow

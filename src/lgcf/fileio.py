@@ -1,5 +1,6 @@
 """File I/O shared by every reader and writer: atomic writes (a file appears whole or not at all), text,
-TOML, CSV tables of numbers, and JSON without NaN (NaN and inf are written as null)."""
+TOML, JSON and CSV tables of numbers read within the limits of :mod:`lgcf.limits` (size, nesting, strict
+numbers), and JSON written without NaN (NaN and inf are written as null)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,14 @@ import io
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .errors import LgcfError
+from .limits import MAX_NESTING, max_input_bytes, size_text
 
 
 def atomic_write(path: str | os.PathLike, write) -> Path:
@@ -45,30 +48,98 @@ def _umask() -> int:
 
 
 def read_text(path: str | os.PathLike, what: str = "") -> str:
-    """The text of a UTF-8 file; a missing, unreadable or undecodable file raises one LgcfError line
-    naming ``what`` (e.g. "--input") and the path."""
+    """The text of a UTF-8 file of at most :func:`lgcf.limits.max_input_bytes`; a missing, unreadable,
+    undecodable or larger file raises one LgcfError line naming ``what`` (e.g. "--input") and the path.
+    At most limit + 1 bytes are read, so an endless file (``/dev/zero``) is refused at once."""
     where = f"{what} {path}".strip()
+    limit = max_input_bytes()
     try:
-        return Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as fh:
+            data = fh.read(limit + 1)
     except FileNotFoundError:
         raise LgcfError(f"{where}: no such file") from None
     except IsADirectoryError:
         raise LgcfError(f"{where}: cannot read (a folder, not a file)") from None
     except OSError as exc:
         raise LgcfError(f"{where}: cannot read ({exc.strerror or exc})") from None
+    if len(data) > limit:
+        raise LgcfError(f"{where}: larger than {size_text(limit)}, the limit of an input file "
+                        "(set LGCF_MAX_INPUT_BYTES=<bytes> to allow more)")
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise LgcfError(f"{where}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+    return text.replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as a text-mode read
+
+
+# Strings and comments of TOML and JSON, whose brackets do not nest (matched left to right).
+_TOML_OPAQUE = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*')
+_JSON_OPAQUE = re.compile(r'"(?:[^"\\]|\\.)*"')
+_TOML_DOTTED = re.compile(r"(?:[A-Za-z0-9_-]*[ \t]*\.[ \t]*){%d}" % MAX_NESTING)  # a key of > 64 parts
+_BRACKET_STEP = np.zeros(256, dtype=np.int64)
+_BRACKET_STEP[list(b"[{")], _BRACKET_STEP[list(b"]}")] = 1, -1
+
+
+def _check_nesting(text: str, opaque: re.Pattern, where: str, dotted: re.Pattern | None = None) -> None:
+    """Refuse text whose brackets (outside strings and comments) nest deeper than MAX_NESTING, or (TOML)
+    with a dotted key of more parts, before parsing it: the parsers recurse once per level, and TOML's
+    handling of a dotted key grows with the square of its length."""
+    bare = opaque.sub("", text)
+    codes = np.frombuffer(bare.encode("utf-8"), dtype=np.uint8)
+    if (codes.size and np.cumsum(_BRACKET_STEP[codes]).max() > MAX_NESTING) or (dotted and dotted.search(bare)):
+        raise LgcfError(f"{where}: nested deeper than {MAX_NESTING} levels, the limit of an input file")
+
+
+def _check_depth(data, where: str) -> None:
+    """Refuse parsed data (dicts and lists) nested deeper than MAX_NESTING (dotted TOML keys nest without
+    brackets); iterative, so any depth is measured without recursion."""
+    stack = [(data, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_NESTING:
+            raise LgcfError(f"{where}: nested deeper than {MAX_NESTING} levels, the limit of an input file")
+        if isinstance(node, dict):
+            stack.extend((v, depth + 1) for v in node.values())
+        elif isinstance(node, list):
+            stack.extend((v, depth + 1) for v in node)
 
 
 def read_toml(path: str | os.PathLike, what: str = "") -> dict:
-    """A TOML file as a dict (:func:`read_text`'s errors, and invalid TOML as one LgcfError line)."""
+    """A TOML file as a dict (:func:`read_text`'s errors, and invalid or too deeply nested TOML as one
+    LgcfError line)."""
     import tomllib
 
+    where = f"{what} {path}".strip()
     text = read_text(path, what)
+    _check_nesting(text, _TOML_OPAQUE, where, _TOML_DOTTED)
     try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise LgcfError(f"{f'{what} {path}'.strip()}: not valid TOML ({exc})") from None
+        data = tomllib.loads(text)
+    except ValueError as exc:  # TOMLDecodeError, or an integer of more than 4300 digits
+        raise LgcfError(f"{where}: not valid TOML ({exc})") from None
+    _check_depth(data, where)
+    return data
+
+
+def read_json(path: str | os.PathLike, what: str = ""):
+    """A JSON file's value (:func:`read_text`'s errors; invalid JSON, NaN or Infinity, and nesting deeper
+    than MAX_NESTING as one LgcfError line)."""
+    where = f"{what} {path}".strip()
+    text = read_text(path, what)
+    _check_nesting(text, _JSON_OPAQUE, where)
+
+    def constant(name):
+        raise LgcfError(f"{where}: {name} is not JSON (a number must be finite)")
+
+    try:
+        data = json.loads(text, parse_constant=constant)
+    except json.JSONDecodeError as exc:
+        raise LgcfError(f"{where}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except ValueError as exc:  # an integer of more than 4300 digits
+        if isinstance(exc, LgcfError):
+            raise
+        raise LgcfError(f"{where}: not valid JSON ({exc})") from None
+    _check_depth(data, where)
+    return data
 
 
 def read_csv_table(path: str | os.PathLike, what: str, columns: tuple[str, ...],
@@ -77,8 +148,9 @@ def read_csv_table(path: str | os.PathLike, what: str, columns: tuple[str, ...],
 
     Line 1 is the header naming ``columns`` (case and spaces ignored); without ``header_required`` it may
     also be left out (a line 1 that is not all numbers is taken as the header). Blank lines and lines
-    starting with ``#`` are skipped. Errors are one LgcfError line naming ``what``, the file, the line and
-    the column.
+    starting with ``#`` are skipped. A number is written in decimal (``1``, ``-2.5``, ``3e-4``; no ``1_0``,
+    which Python's float() would read as 10). Errors are one LgcfError line naming ``what``, the file, the
+    line and the column.
     """
     where = f"{what} {path}".strip()
     names = ",".join(columns)
@@ -101,10 +173,9 @@ def read_csv_table(path: str | os.PathLike, what: str, columns: tuple[str, ...],
             raise LgcfError(f"{where}: line {line} has {len(row)} columns, must have {len(columns)} ({names})")
         values = []
         for name, text in zip(columns, row, strict=True):
-            try:
-                value = float(text)
-            except ValueError:
-                raise LgcfError(f"{where}: line {line}: {name} = {text.strip()!r}: must be a number") from None
+            if not _is_number_text(text):
+                raise LgcfError(f"{where}: line {line}: {name} = {text.strip()!r}: must be a number")
+            value = float(text)
             if not math.isfinite(value):
                 raise LgcfError(f"{where}: line {line}: {name} = {value!r}: not finite, must be a finite number")
             values.append(value)
@@ -113,12 +184,13 @@ def read_csv_table(path: str | os.PathLike, what: str, columns: tuple[str, ...],
     return np.array(data, dtype=float).reshape(-1, len(columns)), np.array(lines, dtype=int)
 
 
+_NUMBER = re.compile(r"\s*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)\s*",
+                     re.IGNORECASE)
+
+
 def _is_number_text(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+    """A decimal number (or nan/inf, refused later as not finite): ASCII digits, no underscores."""
+    return _NUMBER.fullmatch(text) is not None
 
 
 def json_ready(obj):

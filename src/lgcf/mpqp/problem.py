@@ -8,16 +8,16 @@ The JSON file holds exactly these keys (lists of lists / lists), so other tools 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 import daqp
 import numpy as np
 
 from ..errors import LgcfError
-from ..fileio import atomic_write_text, json_text, read_text
+from ..fileio import atomic_write_text, json_text, read_json
 
 KEYS = ("H", "F", "A", "b", "S", "theta_min", "theta_max")
+VECTORS = ("b", "theta_min", "theta_max")
 _BIG = 1e30
 
 
@@ -67,17 +67,14 @@ class MPQP:
 
     @classmethod
     def from_dict(cls, data) -> MPQP:
+        """An MPQP from the file's object: every entry a JSON number (not a string, not true/false), the
+        matrices lists of equally long rows."""
         if not isinstance(data, dict):
             raise LgcfError("mpQP file: must be a JSON object with keys " + ", ".join(KEYS))
         missing = [k for k in KEYS if k not in data]
         if missing:
             raise LgcfError(f"{missing[0]}: missing key (required: {', '.join(KEYS)})")
-        try:
-            return cls(**{k: np.asarray(data[k], dtype=float) for k in KEYS})
-        except (TypeError, ValueError) as exc:
-            if isinstance(exc, LgcfError):
-                raise
-            raise LgcfError(f"mpQP file: entries must be numbers in nested lists ({exc})") from None
+        return cls(**{k: _numbers(k, data[k], 1 if k in VECTORS else 2) for k in KEYS})
 
     def save(self, path, extra: dict | None = None) -> None:
         """Write the JSON file atomically (:func:`lgcf.fileio.atomic_write_text`); ``extra`` adds descriptive keys."""
@@ -85,12 +82,29 @@ class MPQP:
 
     @classmethod
     def load(cls, path) -> MPQP:
-        text = read_text(path, "mpQP file")
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise LgcfError(f"mpQP file {path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-        return cls.from_dict(data)
+        """The mpQP of a JSON file (:func:`lgcf.fileio.read_json`'s limits, then :meth:`from_dict`)."""
+        return cls.from_dict(read_json(path, "mpQP file"))
+
+
+def _numbers(key: str, value, ndim: int) -> np.ndarray:
+    """``value`` as a float array of ``ndim`` dimensions: a list of numbers (``ndim`` 1) or a list of equally
+    long lists of numbers (2); anything else is one LgcfError line naming the first bad entry."""
+    rows = value if ndim == 2 else [value]
+    if not isinstance(value, list) or (ndim == 2 and not all(isinstance(r, list) for r in rows)):
+        raise LgcfError(f"mpQP file: entries must be numbers in nested lists ({key} must be a list of "
+                        f"{'lists of numbers' if ndim == 2 else 'numbers'})")
+    width = len(rows[0]) if rows else 0
+    for i, row in enumerate(rows):
+        if len(row) != width:
+            raise LgcfError(f"mpQP file: entries must be numbers in nested lists ({key}: row {i} has "
+                            f"{len(row)} entries, row 0 {len(rows[0])})")
+        for j, x in enumerate(row):
+            if isinstance(x, bool) or not isinstance(x, int | float):
+                at = f"[{i}][{j}]" if ndim == 2 else f"[{j}]"
+                raise LgcfError(f"mpQP file: entries must be numbers in nested lists ({key}{at} = {x!r})")
+            if isinstance(x, int) and not -_BIG < x < _BIG:
+                raise LgcfError(f"{key}: every entry must be a finite number")
+    return np.array(value, dtype=float).reshape(len(value), width) if ndim == 2 else np.array(value, dtype=float)
 
 
 class QPSolver:

@@ -103,7 +103,7 @@ def test_partial_toml_overrides_defaults(tmp_path):
 @pytest.mark.parametrize(
     "text, field, fragment",
     [
-        ("[crane]\nmass_kg = -5\n", "crane.mass_kg", "(0, inf) kg"),
+        ("[crane]\nmass_kg = -5\n", "crane.mass_kg", "out of range, must be a number in [1, 1e+06] kg"),
         ("[crane]\nmass_kg = nan\n", "crane.mass_kg", "not finite"),
         ("[position_loop.crane.mpc]\nprediction_horizon = 0\n", "position_loop.crane.mpc.prediction_horizon", "[1, 200]"),
         ("[position_loop.trolley.mpc]\ncontrol_horizon = 7\n", "position_loop.trolley.mpc.control_horizon", "prediction_horizon = 6"),
@@ -113,6 +113,17 @@ def test_partial_toml_overrides_defaults(tmp_path):
         ("[sensors]\nvision_noise_m = -0.01\n", "sensors.vision_noise_m", "[0, 10] m"),
         ("crane = 3\n", "crane", "table"),
         ("[crane.motor]\nrated_current_a = true\n", "crane.motor.rated_current_a", "wrong type"),
+        # Physical and practical ranges: values that hung, exhausted memory or overflowed
+        ("[position_loop]\nTs = 1e-7\n", "position_loop.Ts", "out of range, must be a number in [0.001, 1] s"),
+        ("[sensors]\ndrive_period_s = 1e-9\n", "sensors.drive_period_s", "must be a number in [1e-05, 0.001] s"),
+        ("[sensors]\ndrive_period_s = 1\n", "sensors.drive_period_s", "must be a number in [1e-05, 0.001] s"),
+        ("[sensors]\nvision_period_s = 1e-9\n", "sensors.vision_period_s", "[0.001, 1] s"),
+        ("[position_loop.crane.mpc]\nprediction_horizon = 200\ncontrol_horizon = 200\n",
+         "position_loop.crane.mpc.control_horizon = 200", "must be an integer in [1, 8]"),
+        ("[position_loop.crane.preview]\ncontrol_horizon = 50\n", "position_loop.crane.preview.control_horizon", "[1, 8]"),
+        ("[trolley]\ngear_ratio = 1e300\n", "trolley.gear_ratio = 1e+300", "must be a number in [0.1, 1000]"),
+        ("[trolley]\ngear_ratio = 1e-300\n", "trolley.gear_ratio = 1e-300", "must be a number in [0.1, 1000]"),
+        ("[crane]\nmass_kg = 1e300\n", "crane.mass_kg", "[1, 1e+06] kg"),
     ],
 )
 def test_bad_values_are_refused_naming_field(tmp_path, text, field, fragment):

@@ -54,13 +54,19 @@ def sub(factory):
 
 def range_text(m, lo_text: str | None = None, hi_text: str | None = None) -> str:
     """What a numeric declaration allows, e.g. ``a number in (0, inf) m`` (bounds' text replaceable)."""
-    lo = lo_text or ("-inf" if m["lo"] == -INF else repr(m["lo"]))
-    hi = hi_text or ("inf" if m["hi"] == INF else repr(m["hi"]))
+    lo = lo_text or _number_text(m["lo"])
+    hi = hi_text or _number_text(m["hi"])
     left = "(" if not lo_text and (m.get("lo_open") or m["lo"] == -INF) else "["
     right = ")" if not hi_text and (m.get("hi_open") or m["hi"] == INF) else "]"
     kind = "an integer" if m.get("integer") else "a number"
     unit = f" {m['unit']}" if m.get("unit") else ""
     return f"{kind} in {left}{lo}, {hi}{right}{unit}"
+
+
+def _number_text(x) -> str:
+    """``x`` as Python writes it, or in %g form where that is shorter and exact (1e+06, not 1000000.0)."""
+    short = f"{x:g}"
+    return short if len(short) < len(repr(x)) and float(short) == x else repr(x)
 
 
 def _check_scalar(name: str, value, m, error):

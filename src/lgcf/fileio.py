@@ -161,7 +161,7 @@ def read_csv_table(path: str | os.PathLike, what: str, columns: tuple[str, ...],
     elif header_required:
         got = ",".join(rows[0]) if rows else ""
         raise LgcfError(f"{where}: line 1 must be the header {names!r}, got {got!r}")
-    elif rows and not all(_is_number_text(c) for c in rows[0]):
+    elif rows and not all(is_number_text(c) for c in rows[0]):
         rows, start = rows[1:], 2  # a header with other names
     else:
         start = 1
@@ -173,7 +173,7 @@ def read_csv_table(path: str | os.PathLike, what: str, columns: tuple[str, ...],
             raise LgcfError(f"{where}: line {line} has {len(row)} columns, must have {len(columns)} ({names})")
         values = []
         for name, text in zip(columns, row, strict=True):
-            if not _is_number_text(text):
+            if not is_number_text(text):
                 raise LgcfError(f"{where}: line {line}: {name} = {text.strip()!r}: must be a number")
             value = float(text)
             if not math.isfinite(value):
@@ -188,8 +188,8 @@ _NUMBER = re.compile(r"\s*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+
                      re.IGNORECASE)
 
 
-def _is_number_text(text: str) -> bool:
-    """A decimal number (or nan/inf, refused later as not finite): ASCII digits, no underscores."""
+def is_number_text(text: str) -> bool:
+    """Whether ``text`` is a decimal number (or nan/inf, refused later as not finite): ASCII digits, no underscores."""
     return _NUMBER.fullmatch(text) is not None
 
 

@@ -2,7 +2,9 @@
 
 Every field is declared with :mod:`lgcf.fields` (type, range, unit, allowed values); construction validates
 type, finiteness and range and raises :class:`ParameterError` naming the field, so a bad TOML file never
-yields a half-built object.
+yields a half-built object. Ranges are physical and practical: what real drives, motors, sensors and
+facilities have, with a wide margin, and no value whose run would not fit a computer (a drive period of
+1e-9 s, an explicit law of hundreds of free moves); docs/limits.md gives each range's reason.
 All values are SI (m, s, kg, rad, V, A, N m); the only non-SI field, ``rated_speed_rpm``, is the paper's
 nameplate value and is converted by :attr:`MotorParams.rated_speed_radps`.
 """
@@ -12,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ..fields import INF, FieldError, build, check_fields, check_keys, choice, num, sub, vec
+from ..fields import FieldError, build, check_fields, check_keys, choice, num, sub, vec
 
 
 class ParameterError(FieldError):
@@ -56,16 +58,16 @@ class Params:
 class MotorParams(Params):
     """One surface-mounted PMSM (Table 1). Defaults: crane motor x."""
 
-    dc_bus_v: float = num(380.0, 0, INF, unit="V", lo_open=True)
-    rated_current_a: float = num(63.0, 0, INF, unit="A", lo_open=True)
-    inductance_h: float = num(0.0083, 0, INF, unit="H", lo_open=True)
-    resistance_ohm: float = num(0.376, 0, INF, unit="ohm", lo_open=True)
-    flux_wb: float = num(0.9720, 0, INF, unit="Wb", lo_open=True)
-    inertia_kgm2: float = num(0.2026, 0, INF, unit="kg m^2", lo_open=True)
+    dc_bus_v: float = num(380.0, 10, 2000, unit="V")
+    rated_current_a: float = num(63.0, 0.1, 2000, unit="A")
+    inductance_h: float = num(0.0083, 1e-6, 1, unit="H")
+    resistance_ohm: float = num(0.376, 1e-4, 100, unit="ohm")
+    flux_wb: float = num(0.9720, 1e-3, 100, unit="Wb")
+    inertia_kgm2: float = num(0.2026, 1e-6, 100, unit="kg m^2")
     pole_pairs: int = num(1, 1, 64, integer=True)
-    damping_nms: float = num(0.00464, 0, INF, unit="N m s/rad")
-    rated_speed_rpm: float = num(2500.0, 0, INF, unit="rpm", lo_open=True)
-    rated_torque_nm: float = num(123.0, 0, INF, unit="N m", lo_open=True)
+    damping_nms: float = num(0.00464, 0, 100, unit="N m s/rad")
+    rated_speed_rpm: float = num(2500.0, 10, 1e5, unit="rpm")
+    rated_torque_nm: float = num(123.0, 0.01, 1e5, unit="N m")
 
     @property
     def rated_speed_radps(self) -> float:
@@ -111,16 +113,16 @@ class AxisParams(Params):
     physical axis, which follows its command with the speed loop's small lag, stays inside +/- travel_m.
     """
 
-    mass_kg: float = num(12000.0, 0, INF, unit="kg", lo_open=True)
+    mass_kg: float = num(12000.0, 1, 1e6, unit="kg")
     n_motors: int = num(4, 1, 16, integer=True)
-    wheel_radius_m: float = num(0.2, 0, INF, unit="m", lo_open=True)
-    gear_ratio: float = num(10.0, 0, INF, lo_open=True)
+    wheel_radius_m: float = num(0.2, 0.01, 5, unit="m")
+    gear_ratio: float = num(10.0, 0.1, 1000)
     rolling_friction: float = num(0.05, 0, 1)
-    design_speed_mps: float = num(5.0, 0, INF, unit="m/s", lo_open=True)
-    travel_m: float = num(40.0, 0, INF, unit="m", lo_open=True)
+    design_speed_mps: float = num(5.0, 0.01, 100, unit="m/s")
+    travel_m: float = num(40.0, 0.1, 1000, unit="m")
     travel_margin_m: float = num(0.01, 0, 1, unit="m")
-    speed_limit_mps: float = num(5.0, 0, INF, unit="m/s", lo_open=True)
-    accel_limit_mps2: float = num(1.558, 0, INF, unit="m/s^2", lo_open=True)
+    speed_limit_mps: float = num(5.0, 0.01, 100, unit="m/s")
+    accel_limit_mps2: float = num(1.558, 0.01, 100, unit="m/s^2")
     motor: MotorParams = sub(crane_motor)
 
 
@@ -140,25 +142,25 @@ class MPCParams(Params):
     """Position-loop MPC of Eq. 19 (Table 2). Defaults: crane."""
 
     prediction_horizon: int = num(12, 1, 200, integer=True)
-    control_horizon: int = num(2, 1, 200, integer=True, hi_field="prediction_horizon")
-    q_state: tuple = vec((1e-5, 1e-5), 0, INF)
-    q_output: float = num(10000.0, 0, INF, lo_open=True)
-    r_input: float = num(0.08, 0, INF, lo_open=True)
+    control_horizon: int = num(2, 1, 8, integer=True, hi_field="prediction_horizon")
+    q_state: tuple = vec((1e-5, 1e-5), 0, 1e12)
+    q_output: float = num(10000.0, 0, 1e12, lo_open=True)
+    r_input: float = num(0.08, 0, 1e12, lo_open=True)
     # Formulation options of the condensed QP (lgcf.position.formulation, docs/empc.md):
     tail: str = choice("lqr", ("lqr", "block"))
     state_limits: str = choice("soft", ("soft", "hard", "none"))
     tail_state_limits: str = choice("none", ("soft", "hard", "none"))
     tail_input_limits: str = choice("none", ("soft", "hard", "none"))
-    soft_penalty: float = num(1e9, 0, INF, lo_open=True)
-    theta_margin_m: float = num(1.0, 0, INF, unit="m")
+    soft_penalty: float = num(1e9, 0, 1e15, lo_open=True)
+    theta_margin_m: float = num(1.0, 0, 100, unit="m")
 
 
 @dataclass(frozen=True)
 class LQIParams(Params):
     """LQI weights of Eq. 34 on [e, v(k-1), integral of e]. Defaults: crane."""
 
-    q: tuple = vec((40000.0, 1e-5, 1.0), 0, INF)
-    r: float = num(0.1, 0, INF, lo_open=True)
+    q: tuple = vec((40000.0, 1e-5, 1.0), 0, 1e12)
+    r: float = num(0.1, 0, 1e12, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -169,8 +171,8 @@ class PIParams(Params):
     integrating axis and the integral corner a decade below it.
     """
 
-    kp_per_s: float = num(4.0, 0, INF, unit="1/s", lo_open=True)
-    ki_per_s2: float = num(0.4, 0, INF, unit="1/s^2")
+    kp_per_s: float = num(4.0, 0, 1000, unit="1/s", lo_open=True)
+    ki_per_s2: float = num(0.4, 0, 1e4, unit="1/s^2")
 
 
 @dataclass(frozen=True)
@@ -187,13 +189,13 @@ class PreviewParams(Params):
     """
 
     prediction_horizon: int = num(20, 1, 400, integer=True)
-    control_horizon: int = num(2, 1, 50, integer=True, hi_field="prediction_horizon")
-    q_output: float = num(1000.0, 0, INF, lo_open=True)
-    q_speed: float = num(10.0, 0, INF)
-    r_input: float = num(0.08, 0, INF, lo_open=True)
-    soft_penalty: float = num(1e9, 0, INF, lo_open=True)
+    control_horizon: int = num(2, 1, 8, integer=True, hi_field="prediction_horizon")
+    q_output: float = num(1000.0, 0, 1e12, lo_open=True)
+    q_speed: float = num(10.0, 0, 1e12)
+    r_input: float = num(0.08, 0, 1e12, lo_open=True)
+    soft_penalty: float = num(1e9, 0, 1e15, lo_open=True)
     error_range_m: float = num(2.0, 0, 100, unit="m", lo_open=True)
-    speed_error_limit_mps: float = num(0.2, 0, INF, unit="m/s", lo_open=True)
+    speed_error_limit_mps: float = num(0.2, 0, 100, unit="m/s", lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -224,9 +226,9 @@ class PositionLoopParams(Params):
     the position loop; 0 = off).
     """
 
-    Ts: float = num(0.005, 0, 1, unit="s", lo_open=True)
+    Ts: float = num(0.005, 1e-3, 1, unit="s")
     speed_loop_tau_s: float = num(0.0, 0, 10, unit="s")
-    command_band_mps: float = num(0.1, 0, INF, unit="m/s")
+    command_band_mps: float = num(0.1, 0, 100, unit="m/s")
     crane: AxisLoopParams = sub(crane_loop)
     trolley: AxisLoopParams = sub(trolley_loop)
 
@@ -235,15 +237,15 @@ class PositionLoopParams(Params):
 class SensorParams(Params):
     """Sensors of Sec. 2.1 and 4.1: noise standard deviations, sampling periods and delays."""
 
-    drive_period_s: float = num(1e-4, 0, 1, unit="s", lo_open=True)
+    drive_period_s: float = num(1e-4, 1e-5, 1e-3, unit="s")
     encoder_bits: int = num(17, 1, 32, integer=True)
     encoder_angle_noise_rad: float = num(math.radians(0.001), 0, 1, unit="rad")
-    encoder_speed_noise_radps: float = num(0.2, 0, INF, unit="rad/s")
-    current_noise_a: float = num(0.2, 0, INF, unit="A")
+    encoder_speed_noise_radps: float = num(0.2, 0, 1000, unit="rad/s")
+    current_noise_a: float = num(0.2, 0, 1000, unit="A")
     drive_delay_samples: int = num(1, 0, 100, integer=True)
-    scale_period_s: float = num(1e-3, 0, 1, unit="s", lo_open=True)
+    scale_period_s: float = num(1e-3, 1e-5, 1, unit="s")
     scale_noise_m: float = num(1e-5, 0, 1, unit="m")
-    vision_period_s: float = num(0.05, 0, 10, unit="s", lo_open=True)
+    vision_period_s: float = num(0.05, 1e-3, 1, unit="s")
     vision_noise_m: float = num(0.01, 0, 10, unit="m")
     vision_delay_samples: int = num(1, 0, 100, integer=True)
 
@@ -260,10 +262,10 @@ class DriveParams(Params):
     the PI alone; the paper's loop).
     """
 
-    current_bandwidth_radps: float = num(2 * math.pi * 300.0, 0, INF, unit="rad/s", lo_open=True)
-    speed_bandwidth_radps: float = num(2 * math.pi * 10.0, 0, INF, unit="rad/s", lo_open=True)
+    current_bandwidth_radps: float = num(2 * math.pi * 300.0, 1, 1e5, unit="rad/s")
+    speed_bandwidth_radps: float = num(2 * math.pi * 10.0, 0.1, 1e4, unit="rad/s")
     speed_integral_ratio: float = num(0.25, 0, 1)
-    speed_filter_radps: float = num(2 * math.pi * 80.0, 0, INF, unit="rad/s", lo_open=True)
+    speed_filter_radps: float = num(2 * math.pi * 80.0, 1, 1e6, unit="rad/s")
     field_weakening: int = num(1, 0, 1, integer=True)
     voltage_margin: float = num(0.95, 0.5, 1)
     current_limit_margin: float = num(0.98, 0.5, 1)
@@ -277,12 +279,12 @@ class DriveParams(Params):
 class RoverParams(Params):
     """The crewed lunar rover and the cable (Sec. 4.1, Eq. 35-40)."""
 
-    max_speed_mps: float = num(4.0, 0, INF, unit="m/s", lo_open=True)
-    max_accel_mps2: float = num(1.0, 0, INF, unit="m/s^2", lo_open=True)
-    accel_snr_db: float = num(20.0, -INF, INF, unit="dB")
-    cable_height_m: float = num(10.0, 0, INF, unit="m", lo_open=True)
+    max_speed_mps: float = num(4.0, 0.01, 100, unit="m/s")
+    max_accel_mps2: float = num(1.0, 0.01, 100, unit="m/s^2")
+    accel_snr_db: float = num(20.0, -100, 200, unit="dB")
+    cable_height_m: float = num(10.0, 0.1, 1000, unit="m")
     compensated_fraction: float = num(5 / 6, 0, 1, lo_open=True)
-    drawbar_pull_factor: float = num(0.8, 0, INF, lo_open=True)
+    drawbar_pull_factor: float = num(0.8, 0, 100, lo_open=True)
     wheel_load_fraction: float = num(1 / 6, 0, 1, lo_open=True)
 
 
@@ -300,15 +302,15 @@ class EstimatorParams(Params):
     ``noise_floor_m``.
     """
 
-    jerk_psd: float = num(0.1, 0, INF, unit="m^2/s^5", lo_open=True)
+    jerk_psd: float = num(0.1, 0, 1e6, unit="m^2/s^5", lo_open=True)
     jerk_psd_noise_m: float = num(0.01, 0, 1, unit="m", lo_open=True)
-    start_accel_sigma_mps2: float = num(1.0, 0, INF, unit="m/s^2")
-    jump_sigma_mps2: float = num(1.0, 0, INF, unit="m/s^2", lo_open=True)
+    start_accel_sigma_mps2: float = num(1.0, 0, 100, unit="m/s^2")
+    jump_sigma_mps2: float = num(1.0, 0, 100, unit="m/s^2", lo_open=True)
     jump_prob: float = num(0.03, 0, 0.5)
     window_frames: int = num(20, 1, 1000, integer=True)
     commit_prob: float = num(0.95, 0, 1, lo_open=True, hi_open=True)
     min_age_frames: int = num(2, 0, 1000, integer=True)
-    gate_sigma: float = num(8.0, 0, INF, lo_open=True)
+    gate_sigma: float = num(8.0, 0, 1e6, lo_open=True)
     max_rejected: int = num(2, 0, 1000, integer=True)
     noise_floor_m: float = num(1e-3, 0, 1, unit="m", lo_open=True)
 
@@ -322,10 +324,10 @@ class SupervisorParams(Params):
     """
 
     enabled: int = num(1, 0, 1, integer=True)
-    tracking_error_limit_m: float = num(2.0, 0, INF, unit="m", lo_open=True)
-    error_rate_limit_mps: float = num(1.5, 0, INF, unit="m/s", lo_open=True)
+    tracking_error_limit_m: float = num(2.0, 0, 1000, unit="m", lo_open=True)
+    error_rate_limit_mps: float = num(1.5, 0, 1000, unit="m/s", lo_open=True)
     rate_window_s: float = num(0.2, 0, 10, unit="s", lo_open=True)
-    outlier_gate_m: float = num(0.1, 0, INF, unit="m", lo_open=True)
+    outlier_gate_m: float = num(0.1, 0, 1000, unit="m", lo_open=True)
     max_rejected: int = num(3, 0, 1000, integer=True)
     fit_frames: int = num(10, 2, 1000, integer=True)
     coast_limit_s: float = num(2.5, 0, 60, unit="s")
@@ -336,7 +338,7 @@ class SupervisorParams(Params):
 class FacilityParams(Params):
     """Everything lgcf needs: both axes, the position loop, the sensors and the rover."""
 
-    gravity_mps2: float = num(9.81, 0, INF, unit="m/s^2", lo_open=True)
+    gravity_mps2: float = num(9.81, 0.1, 100, unit="m/s^2")
     crane: AxisParams = sub(crane_axis)
     trolley: AxisParams = sub(trolley_axis)
     position_loop: PositionLoopParams = sub(PositionLoopParams)

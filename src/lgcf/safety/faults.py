@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import LgcfError
 from ..fields import INF, FieldError, build, check, check_fields, check_keys, choice, num
-from ..fileio import read_toml
+from ..fileio import is_number_text, read_toml
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath
 
@@ -41,6 +41,15 @@ FAULT_FIELDS = {
     "rover_overrun": ("start_s", "duration_s", "accel_mps2", "axis"),
 }
 DRIVE_FAULTS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag")
+# The value of a kind's field at which the fault would do nothing (refused: a fault that never acts is a
+# mistake), and what is allowed instead.
+NO_EFFECT = {
+    "duration_s": (0.0, "a number in (0, inf) s"),
+    "magnitude_m": (0.0, "a nonzero number in [-100, 100] m"),
+    "factor": (1.0, "a number in (1, 1e+06]"),
+    "fraction": (0.0, "a number in (0, 0.9]"),
+    "accel_mps2": (0.0, "a nonzero number in [-20, 20] m/s^2"),
+}
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,10 @@ def make_fault(data: dict, where: str, params: FacilityParams | None = None) -> 
     kind = check(f"{where}.kind", data["kind"], declared["kind"])
     check_keys(f"{where}.", data, ("kind", *FAULT_FIELDS[kind]), f" for kind = {kind!r}")
     fault = build(Fault, data, f"{where}.")
+    for name in FAULT_FIELDS[kind]:
+        if name in NO_EFFECT and getattr(fault, name) == NO_EFFECT[name][0]:
+            what = f" = {data[name]!r}: a {kind} with it" if name in data else f": missing, a {kind} without it"
+            raise FieldError(f"{where}.{name}{what} does nothing, must be {NO_EFFECT[name][1]}")
     n_motors = params.axis(fault.axis).n_motors
     if fault.kind in ("encoder_loss", "motor_failure") and fault.motor >= n_motors:
         raise FieldError(f"{where}.motor = {fault.motor}: out of range, must be an integer in "
@@ -91,14 +104,17 @@ def parse_fault(text: str, params: FacilityParams | None = None) -> Fault:
     kind, _, rest = text.partition(":")
     data: dict = {"kind": kind.strip()}
     for item in filter(None, (p.strip() for p in rest.split(","))):
-        key, sep, value = item.partition("=")
+        key, sep, value = (part.strip() for part in item.partition("="))
         if not sep:
             raise LgcfError(f"--fault {text!r}: expected key=value, got {item!r}")
-        value = value.strip()
-        try:
-            data[key.strip()] = int(value) if value.lstrip("-").isdigit() else float(value)
-        except ValueError:
-            data[key.strip()] = value
+        if key in data:
+            raise LgcfError(f"--fault {text!r}: {key} given twice")
+        if not is_number_text(value):
+            data[key] = value
+        elif value.lstrip("+-").isdigit() and len(value) < 20:
+            data[key] = int(value)
+        else:
+            data[key] = float(value)
     return make_fault(data, f"--fault {kind.strip()}", params)
 
 
@@ -115,6 +131,14 @@ def faults_from_tables(tables, where: str, params: FacilityParams | None = None)
     if not isinstance(tables, list):
         raise FieldError(f"{where}: faults = {tables!r}: must be an array of tables ([[faults]])")
     return tuple(make_fault(t, f"{where}: faults[{i}]", params) for i, t in enumerate(tables))
+
+
+def check_fault_times(faults, path: DesiredPath) -> None:
+    """Refuse a fault that starts at or after the end of ``path``: it would never act."""
+    for f in faults:
+        if f.start_s >= path.duration_s:
+            raise LgcfError(f"fault {f.label()}: start_s = {f.start_s!r}: out of range, must be a number in "
+                            f"[0, {path.duration_s:g}) s (the path {path.name} ends at {path.duration_s:g} s)")
 
 
 def check_fidelity(faults, fidelity: str) -> None:

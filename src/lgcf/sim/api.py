@@ -10,15 +10,17 @@ import lgcf
 
 from ..analysis.metrics import drive_limits_summary, summarize
 from ..errors import LgcfError
+from ..limits import check_budget
 from ..estimation.rover import estimate_vision
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
 from ..position.registry import make_controller
-from ..safety.faults import apply_rover_faults, apply_vision_faults, check_fidelity
+from ..safety.faults import apply_rover_faults, apply_vision_faults, check_fault_times, check_fidelity
 from ..safety.supervisor import clean_frames, drop_frozen, held_frames
 from ..sensors.vision import measure
-from .closed_loop import run_closed_loop
+from .closed_loop import CHUNK_STEPS, run_closed_loop
+from .drive_kernel import noise_width
 from .kinematic import run_kinematic
 from .results import SimulationResult
 
@@ -79,6 +81,34 @@ def start_positions(rover_start, params: FacilityParams) -> np.ndarray:
     return np.clip(rover_start, -limits, limits)
 
 
+STEP_FLOATS = 64  # floats kept per position step: reference, logs, signals and their copies
+
+
+def run_cost(duration_s: float, params: FacilityParams, fidelity: str) -> tuple[float, float]:
+    """(work in simulation steps, memory in bytes) of one run over ``duration_s`` seconds: one step per
+    position step and axis, and at drive fidelity one per drive tick and motor (memory: the per-step arrays
+    and, at drive fidelity, a chunk's sensor noise)."""
+    steps = duration_s / params.position_loop.Ts + 1
+    work, memory = steps * len(AXES), steps * STEP_FLOATS * 8
+    if fidelity == "drive":
+        ticks = round(params.position_loop.Ts / params.sensors.drive_period_s)
+        motors = sum(params.axis(a).n_motors for a in AXES)
+        work += steps * ticks * motors
+        memory += min(steps, CHUNK_STEPS) * ticks * noise_width(motors, len(AXES)) * 8
+    return work, memory
+
+
+def check_path_duration(desired: DesiredPath, params: FacilityParams) -> None:
+    """Refuse a path too short for the position loop to see the rover: it must outlast the vision delay
+    (vision_delay_samples + 1 frame periods)."""
+    s = params.sensors
+    need = (s.vision_delay_samples + 1) * s.vision_period_s
+    if desired.duration_s < need:
+        raise LgcfError(f"path {desired.name}: lasts {desired.duration_s:g} s, must last at least {need:g} s "
+                        f"(sensors.vision_delay_samples + 1 = {s.vision_delay_samples + 1} vision periods of "
+                        f"{s.vision_period_s:g} s)")
+
+
 def check_run_args(fidelity: str, seed) -> None:
     """Refuse an unknown fidelity or a seed that is not an integer >= 0."""
     if fidelity not in FIDELITIES:
@@ -102,6 +132,10 @@ def simulate(
     check_run_args(fidelity, seed)
     check_fidelity(faults, fidelity)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
+    check_budget(f"simulate: path {desired.name}, {fidelity} fidelity, {desired.duration_s:g} s",
+                 *run_cost(desired.duration_s, params, fidelity))
+    check_path_duration(desired, params)
+    check_fault_times(faults, desired)
     desired = apply_rover_faults(desired, faults)
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
     t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults)

@@ -75,7 +75,7 @@ def read_text(path: str | os.PathLike, what: str = "") -> str:
 # Strings and comments of TOML and JSON, whose brackets do not nest (matched left to right).
 _TOML_OPAQUE = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*')
 _JSON_OPAQUE = re.compile(r'"(?:[^"\\]|\\.)*"')
-_TOML_DOTTED = re.compile(r"(?:[A-Za-z0-9_-]*[ \t]*\.[ \t]*){%d}" % MAX_NESTING)  # a key of > 64 parts
+_TOML_DOTTED = re.compile(rf"(?:[A-Za-z0-9_-]*[ \t]*\.[ \t]*){{{MAX_NESTING}}}")  # a key of > 64 parts
 _BRACKET_STEP = np.zeros(256, dtype=np.int64)
 _BRACKET_STEP[list(b"[{")], _BRACKET_STEP[list(b"]}")] = 1, -1
 

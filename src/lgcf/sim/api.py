@@ -10,8 +10,8 @@ import lgcf
 
 from ..analysis.metrics import drive_limits_summary, summarize
 from ..errors import LgcfError
-from ..limits import check_budget
 from ..estimation.rover import estimate_vision
+from ..limits import check_budget
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m

@@ -48,8 +48,22 @@ def _check_args(args) -> None:
         raise LgcfError(f"--duration = {args.duration!r}: out of range, must be in (0, 3600] s")
     if not (math.isfinite(args.load_torque) and abs(args.load_torque) <= 1e4):
         raise LgcfError(f"--load-torque = {args.load_torque!r}: out of range, must be in [-10000, 10000] N m")
+    if args.seed < 0:
+        raise LgcfError(f"--seed = {args.seed}: must be an integer >= 0")
     if args.speed_profile not in PROFILES and not Path(args.speed_profile).suffix.lower() == ".csv":
         raise LgcfError(f"--speed-profile = {args.speed_profile!r}: must be step, ramp or a .csv file")
+
+
+def _check_load(params, axis: str, load_nm: float) -> None:
+    """Refuse a load torque beyond what the axis's drives can hold: the motor's torque at the drive's
+    current limit (k_t x margin x sqrt(2) I_N). A larger load turns the motor backwards with nothing to stop
+    it (millions of rpm, currents far beyond the limit): not a run that tells anything about the drive."""
+    m = params.axis(axis).motor
+    hold = m.torque_constant_nm_per_a * m.current_limit_a * params.drive.current_limit_margin
+    if abs(load_nm) > hold:
+        raise LgcfError(f"--load-torque = {load_nm!r}: out of range, must be a number in [{-hold:.4g}, {hold:.4g}] "
+                        f"N m (the most a {axis} motor holds at its drive's current limit; a larger load overruns "
+                        "the axis)")
 
 
 def run(args) -> int:
@@ -58,6 +72,7 @@ def run(args) -> int:
     out = output_dir(args.out) if args.out else None
     if args.no_field_weakening:
         params = with_values(params, {"drive.field_weakening": 0})
+    _check_load(params, args.axis, args.load_torque)
     cmd = profile_command(params, args.axis, args.speed_profile, args.duration, args.speed)
     log_every = max(1, len(cmd) // 20000)
     result = run_drive(params, cmd[:, None], axes=(args.axis,), pwm=args.pwm, seed=args.seed,

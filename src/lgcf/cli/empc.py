@@ -8,10 +8,13 @@ import numpy as np
 
 from ..errors import LgcfError
 from ..fileio import atomic_write_text, read_csv_table
+from ..limits import QP_SOLVE_STEPS, check_budget
 from ..params import AXES
 from ..position.empc import build_law, explicit_law, law_file, verify_law
 from ..position.formulation import axis_formulation
 from .common import add_config_option, output_dir, output_file, params_from_args, print_summary
+
+VERIFY_BYTES = 80  # per sample: the parameter (3 floats), the law's answer and region, temporaries
 
 
 def _int_at_least(lo: int):
@@ -95,6 +98,7 @@ def run_eval(args) -> int:
 
 
 def run_verify(args) -> int:
+    check_budget(f"empc verify: {args.samples} samples", args.samples * QP_SOLVE_STEPS, args.samples * VERIFY_BYTES)
     formulation = _formulation(args)
     out = {"axis": args.axis, **verify_law(formulation, explicit_law(formulation), args.samples, args.seed)}
     print_summary(out, args.json)

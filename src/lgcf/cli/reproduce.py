@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import sys
+
+from ..limits import worker_count
 from ..position.registry import CONTROLLERS
 from ..sim.api import FIDELITIES
-from ..studies.reproduce import DEFAULT_CONTROLLERS, reproduce
+from ..studies.reproduce import DEFAULT_CONTROLLERS, PATHS, reproduce
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 
@@ -17,7 +21,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
     p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS), choices=list(CONTROLLERS),
                    help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
-    p.add_argument("--workers", type=int, default=None, help="parallel runs (default: one per core)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="parallel runs (default: one per core; at most one per run and one per core)")
     add_config_option(p)
     p.add_argument("--json", action="store_true", help="print the table and the claim checks as JSON")
     p.set_defaults(func=run)
@@ -25,8 +30,15 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     params = params_from_args(args)
+    workers = args.workers
+    if workers is not None and workers >= 1:
+        jobs = len(PATHS) * len(args.controllers)
+        workers = worker_count(workers, jobs)
+        if workers < args.workers:
+            print(f"lgcf: --workers {args.workers} capped to {workers} ({jobs} runs, {os.cpu_count() or 1} cores)",
+                  file=sys.stderr)
     result = reproduce(output_dir(args.out), args.fidelity, args.seed, params, tuple(args.controllers),
-                       args.workers, progress=not args.json)
+                       workers, progress=not args.json)
     if args.json:
         print_json({"rows": result.rows, "claims": result.claims, "files": result.files})
         return 0

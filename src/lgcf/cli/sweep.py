@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from pathlib import Path
 
+from ..limits import check_budget, worker_count
+from ..paths import load_path
+from ..sim.api import run_cost
 from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
 from .common import print_json
 
@@ -29,7 +34,8 @@ def register(subparsers) -> None:
     p.add_argument("scenario", metavar="SCENARIO.toml", help="path, controller, fidelity, runs, distributions")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
     p.add_argument("--runs", type=_count("--runs", MAX_RUNS), help="number of runs (overrides the scenario's)")
-    p.add_argument("--workers", type=_count("--workers", 1024), help="local worker processes (default: one per core)")
+    p.add_argument("--workers", type=_count("--workers", 1024),
+                   help="local worker processes (default: one per core; at most one per run and one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "
                         "trust: Dask exchanges pickled data, which can run code")
@@ -43,7 +49,16 @@ def run(args) -> int:
     if args.runs is not None:
         scenario = with_runs(scenario, args.runs)
     out = Path(args.out) if args.out else Path(f"sweep_{Path(args.scenario).stem}")
-    result = run_sweep(scenario, out, args.workers, args.scheduler, args.resume, progress=not args.json)
+    duration = load_path(scenario.path, params=scenario.base).duration_s
+    work, memory = run_cost(duration, scenario.base, scenario.fidelity)
+    check_budget(f"sweep: {scenario.runs} runs of {work:.3g} simulation steps", scenario.runs * work, memory)
+    workers = args.workers
+    if workers is not None and args.scheduler is None:
+        workers = worker_count(args.workers, scenario.runs)
+        if workers < args.workers:
+            print(f"lgcf: --workers {args.workers} capped to {workers} ({scenario.runs} runs, "
+                  f"{os.cpu_count() or 1} cores)", file=sys.stderr)
+    result = run_sweep(scenario, out, workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
     if args.json:
         print_json({**s, "files": result.files, "executed": result.executed, "wall_s": result.wall_s})

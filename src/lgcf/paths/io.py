@@ -18,9 +18,10 @@ import numpy as np
 
 from ..errors import LgcfError
 from ..fileio import atomic_write, read_csv_table
+from ..limits import check_budget
 from ..params import FacilityParams
 from .builtin import ALLOWED, PLANS, STRESS_PLANS, builtin_path
-from .core import DesiredPath, warn_if_unfollowable
+from .core import ARRAYS, DesiredPath, warn_if_unfollowable
 
 HEADER = ("t", "x", "y")
 MIN_ROWS = 3
@@ -55,7 +56,10 @@ def load_path_csv(file, params: FacilityParams | None = None, dt_s: float = 1e-3
     t_raw = data[:, 0] - data[0, 0]
     if t_raw[-1] < dt_s:
         raise LgcfError(f"path file {file}: lasts {t_raw[-1]:g} s, must last at least dt_s = {dt_s:g} s")
-    t = np.arange(math.floor(t_raw[-1] / dt_s + 1e-9) + 1) * dt_s
+    n = math.floor(t_raw[-1] / dt_s + 1e-9) + 1
+    check_budget(f"path file {file}: lasts {t_raw[-1]:g} s, {n} samples of {dt_s:g} s",
+                 memory_bytes=n * 8 * len(ARRAYS))
+    t = np.arange(n) * dt_s
     columns = []
     for p_raw in (data[:, 1], data[:, 2]):
         v_raw = np.gradient(p_raw, t_raw)

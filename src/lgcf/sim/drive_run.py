@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import LgcfError
 from ..fileio import read_csv_table
+from ..limits import check_budget
 from ..params.schema import AXES, FacilityParams
 from . import drive_kernel as dk
 
@@ -131,6 +132,8 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
         raise LgcfError(f"log_every = {log_every}: must be an integer >= 1")
     n = cmd.shape[0]
     rows = n // log_every
+    check_budget(f"drive run: {n} ticks of {arrays.n_motors} motors", n * arrays.n_motors,
+                 rows * (arrays.n_motors * dk.MS_N + n_a * dk.AS_N) * 8)
     mlog = np.zeros((rows, arrays.n_motors, dk.MS_N))
     alog = np.zeros((rows, n_a, dk.AS_N))
     rng = np.random.default_rng(seed)
@@ -161,9 +164,11 @@ def profile_command(params: FacilityParams, axis: str, profile: str, duration_s:
     """
     ax = params.axis(axis)
     ts = params.sensors.drive_period_s
-    if not (duration_s > 0 and math.isfinite(duration_s)):
-        raise LgcfError(f"duration = {duration_s!r}: must be a number > 0 s")
-    n = max(1, round(duration_s / ts))
+    if not (duration_s >= ts and math.isfinite(duration_s)):
+        raise LgcfError(f"duration = {duration_s!r}: out of range, must be a number in "
+                        f"[sensors.drive_period_s = {ts:g}, inf) s")
+    n = round(duration_s / ts)
+    check_budget(f"drive run: {duration_s:g} s at a drive period of {ts:g} s", n, 3 * n * 8)
     t = np.arange(n) * ts
     target = ax.design_speed_mps if speed_mps is None else speed_mps
     if not (math.isfinite(target) and abs(target) <= ax.speed_limit_mps):

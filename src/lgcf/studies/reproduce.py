@@ -21,6 +21,7 @@ import lgcf
 
 from ..analysis.figures import plot_runs
 from ..errors import LgcfError
+from ..limits import worker_count
 from ..mpqp.plot import plot_slice
 from ..params import FacilityParams
 from ..paths import builtin_path, plot_path
@@ -74,7 +75,7 @@ def reproduce(
     except OSError as exc:
         raise LgcfError(f"out_dir {out}: cannot create the folder ({exc.strerror})") from None
     jobs = [(p, c, fidelity, params, seed) for p in PATHS for c in controllers]
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    workers = worker_count(workers, len(jobs))
     runs: dict = {}
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for path, controller, result in tqdm(pool.map(_run, jobs), total=len(jobs), disable=not progress,

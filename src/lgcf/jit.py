@@ -5,19 +5,47 @@ Every hot loop is a plain Python function decorated with :func:`kernel`; numba c
 A kernel given a signature (``@kernel(signature)``) is compiled for it eagerly: that is how a position
 controller's step becomes a first-class function the compiled engine can take as an argument.
 Setting the environment variable ``NUMBA_DISABLE_JIT=1`` runs everything as plain Python.
+Compiled kernels are cached in ``$NUMBA_CACHE_DIR`` if set, else beside the source (``__pycache__``),
+else in numba's user-wide folder (``~/.cache/numba``); where none of them can be written (a read-only
+installation run with an unwritable HOME) a private temporary folder, removed at exit, is used instead.
 """
 
 from __future__ import annotations
 
+import atexit
+import inspect
+import shutil
+import tempfile
+
 import numba
+from numba.core.caching import InTreeCacheLocator, UserProvidedCacheLocator, UserWideCacheLocator
+
+LOCATORS = (UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator)
 
 
 def kernel(fn=None, /, **options):
     """``numba.njit(cache=True, ...)``; usable as ``@kernel``, ``@kernel(fastmath=False)`` or
     ``@kernel(signature)`` (a numba signature: compiled eagerly for exactly that signature)."""
     opts = {"cache": True, **options}
+
+    def compile_(f, *signature):
+        if opts["cache"]:
+            _ensure_cache_folder(f)
+        return numba.njit(*signature, **opts)(f)
+
     if fn is None:
-        return lambda f: numba.njit(**opts)(f)
+        return compile_
     if callable(fn):
-        return numba.njit(**opts)(fn)
-    return lambda f: numba.njit(fn, **opts)(f)
+        return compile_(fn)
+    return lambda f: compile_(f, fn)
+
+
+def _ensure_cache_folder(fn) -> None:
+    """Give numba a private temporary cache folder if it can write none of its own for ``fn``'s source
+    (it would refuse to compile the kernel at all)."""
+    source = inspect.getfile(fn)
+    if any(locator.from_function(fn, source) is not None for locator in LOCATORS):
+        return
+    folder = tempfile.mkdtemp(prefix="lgcf-numba-")
+    atexit.register(shutil.rmtree, folder, True)
+    numba.config.CACHE_DIR = folder

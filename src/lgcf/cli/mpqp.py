@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from ..errors import LgcfError
 from ..mpqp.law import law_from_partition
 from ..mpqp.problem import MPQP
 from ..mpqp.solver import solve_mpqp
 from .common import output_file, print_summary
+
+MAX_THETA, MAX_Z, MAX_CONSTRAINTS = 8, 20, 100
 
 
 def register(subparsers) -> None:
@@ -15,11 +18,26 @@ def register(subparsers) -> None:
     s.add_argument("problem", metavar="F.json", help="min 1/2 z'Hz + theta'Fz s.t. A z <= b + S theta")
     s.add_argument("--out", metavar="PARTITION", help="write the explicit law (.npz, see docs/empc.md)")
     s.add_argument("--json", action="store_true", help="print JSON: n_regions, solve_s, n_qp, ...")
+    s.add_argument("--allow-large", action="store_true",
+                   help=f"solve beyond {MAX_THETA} parameters, {MAX_Z} variables or {MAX_CONSTRAINTS} constraints "
+                        "(the partition may take hours and much memory)")
     s.set_defaults(func=run)
+
+
+def check_size(problem: MPQP, where: str) -> None:
+    """Refuse an mpQP whose partition is out of practical reach: the number of critical regions grows
+    exponentially with the constraints and the parameters (a 3-parameter law of 8 moves has 2000 regions)."""
+    for what, n, limit in (("parameters", problem.n_theta, MAX_THETA), ("variables", problem.n_z, MAX_Z),
+                           ("constraints", problem.A.shape[0], MAX_CONSTRAINTS)):
+        if n > limit:
+            raise LgcfError(f"{where}: {n} {what}, beyond the {limit} an explicit solution is practical for "
+                            "(pass --allow-large to solve it anyway)")
 
 
 def run(args) -> int:
     problem = MPQP.load(args.problem)
+    if not args.allow_large:
+        check_size(problem, f"mpQP file {args.problem}")
     out = output_file(args.out) if args.out else None  # checked before the (long) solve
     partition = solve_mpqp(problem)
     law = law_from_partition(partition, {"source": str(args.problem)})

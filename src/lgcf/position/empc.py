@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import time
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -55,8 +57,8 @@ def explicit_law(formulation: Formulation, use_cache: bool = True) -> ExplicitLa
             if law.meta.get("key") == formulation.key:
                 law.meta["cached"] = True
                 return law
-        except LgcfError:
-            pass  # unreadable cache entry: rebuild and overwrite
+        except (LgcfError, zipfile.BadZipFile, zlib.error):
+            pass  # unreadable cache entry (truncated, corrupt): rebuild and overwrite
     law = build_law(formulation)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)

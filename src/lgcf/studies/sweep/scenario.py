@@ -34,8 +34,8 @@ from ...params import FacilityParams, ParameterError, load_params, with_values
 from ...params.schema import Params
 from ...paths import STRESS_PATHS, load_path
 from ...position.registry import CONTROLLERS
-from ...safety.faults import Fault, check_fidelity, faults_from_tables
-from ...sim.api import FIDELITIES
+from ...safety.faults import Fault, check_fault_times, check_fidelity, faults_from_tables
+from ...sim.api import FIDELITIES, check_path_duration
 
 DISTRIBUTION_KINDS = ("choice", "uniform", "uniform_rel")
 SCENARIO_KEYS = ("base", "controller", "distributions", "faults", "fidelity", "overrides", "path", "runs",
@@ -211,8 +211,9 @@ def _base_params(where: str, data: dict, root: Path) -> FacilityParams:
         raise LgcfError(f"{where}: overrides: {exc}") from None
 
 
-def _path_spec(where: str, value, root: Path, base: FacilityParams) -> str:
-    """A built-in path (1-4 or a stress path's name), or a CSV file resolved against ``root``; it must load."""
+def _path_spec(where: str, value, root: Path, base: FacilityParams, faults) -> str:
+    """A built-in path (1-4 or a stress path's name), or a CSV file resolved against ``root``; it must load,
+    outlast the vision delay and end after every fault's start."""
     if isinstance(value, bool) or not isinstance(value, int | str):
         raise LgcfError(f"{where}: path = {value!r}: must be 1, 2, 3, 4, {', '.join(STRESS_PATHS)} "
                         "or the name of a .csv file")
@@ -220,7 +221,9 @@ def _path_spec(where: str, value, root: Path, base: FacilityParams) -> str:
     if spec.lower().endswith(".csv"):
         spec = str((root / spec).resolve())
     try:
-        load_path(spec, seed=0, params=base)
+        desired = load_path(spec, seed=0, params=base)
+        check_path_duration(desired, base)
+        check_fault_times(faults, desired)
     except LgcfError as exc:
         raise LgcfError(f"{where}: path: {exc}") from None
     return spec
@@ -237,14 +240,14 @@ def scenario_from_dict(data: dict, where: str = "scenario", root: str | os.PathL
         check(f"{where}: {key}", data[key], declared[key].metadata) if key in data else declared[key].default
         for key in ("controller", "fidelity", "runs", "seed", "vary_seed"))
     base = _base_params(where, data, root)
-    path = _path_spec(where, data.get("path", declared["path"].default), root, base)
+    faults = faults_from_tables(data.get("faults", []), where, base)
+    check_fidelity(faults, fidelity)
+    path = _path_spec(where, data.get("path", declared["path"].default), root, base, faults)
     tables = data.get("distributions", {})
     if not isinstance(tables, dict):
         raise LgcfError(f"{where}: distributions = {tables!r}: must be a table of tables by parameter path")
     specs = _flatten(tables, leaf=lambda v: not isinstance(v, dict) or "kind" in v)
     dists = tuple(_distribution(where, p, specs[p], base) for p in sorted(specs))
-    faults = faults_from_tables(data.get("faults", []), where, base)
-    check_fidelity(faults, fidelity)
     return SweepScenario(path, controller, fidelity, runs, seed, base, dists, vary_seed, faults)
 
 

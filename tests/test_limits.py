@@ -201,9 +201,9 @@ def test_verify_with_a_billion_samples_is_refused(tmp_path, capsys, monkeypatch)
 
 
 def test_a_simulate_run_beyond_the_work_budget_is_refused(tmp_path, capsys, monkeypatch):
-    monkeypatch.setenv("LGCF_MAX_WORK", "1e4")
+    monkeypatch.setenv("LGCF_MAX_WORK", "1e3")
     refused(["simulate", "--path", "3", "--out", tmp_path / "o"], capsys, tmp_path,
-            "simulate: path path 3, kinematic fidelity")
+            "simulate: path 3, kinematic fidelity, 19.472 s: needs about 7.79e+03 simulation steps")
 
 
 def test_a_huge_sweep_is_refused(tmp_path, capsys):
@@ -303,7 +303,7 @@ SILENT = {
     "duplicate": ("vision_dropout:start_s=1,start_s=2,duration_s=1", "start_s given twice"),
     "underscore": ("vision_dropout:start_s=1_0,duration_s=1", "start_s = '1_0': wrong type"),
     "after_the_end": ("vision_dropout:start_s=100,duration_s=1",
-                      "start_s = 100.0: out of range, must be a number in [0, 19.472) s (the path path 3 ends"),
+                      "start_s = 100.0: out of range, must be a number in [0, 19.472) s (path 3 ends"),
 }
 
 

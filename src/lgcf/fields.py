@@ -64,7 +64,10 @@ def range_text(m, lo_text: str | None = None, hi_text: str | None = None) -> str
 
 
 def _number_text(x) -> str:
-    """``x`` as Python writes it, or in %g form where that is shorter and exact (1e+06, not 1000000.0)."""
+    """``x`` as Python writes it, or a float in %g form where that is shorter and exact (1e+06, not
+    1000000.0)."""
+    if isinstance(x, int):
+        return str(x)
     short = f"{x:g}"
     return short if len(short) < len(repr(x)) and float(short) == x else repr(x)
 

@@ -138,7 +138,7 @@ def check_fault_times(faults, path: DesiredPath) -> None:
     for f in faults:
         if f.start_s >= path.duration_s:
             raise LgcfError(f"fault {f.label()}: start_s = {f.start_s!r}: out of range, must be a number in "
-                            f"[0, {path.duration_s:g}) s (the path {path.name} ends at {path.duration_s:g} s)")
+                            f"[0, {path.duration_s:g}) s ({path.name} ends at {path.duration_s:g} s)")
 
 
 def check_fidelity(faults, fidelity: str) -> None:

@@ -132,7 +132,7 @@ def simulate(
     check_run_args(fidelity, seed)
     check_fidelity(faults, fidelity)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
-    check_budget(f"simulate: path {desired.name}, {fidelity} fidelity, {desired.duration_s:g} s",
+    check_budget(f"simulate: {desired.name}, {fidelity} fidelity, {desired.duration_s:g} s",
                  *run_cost(desired.duration_s, params, fidelity))
     check_path_duration(desired, params)
     check_fault_times(faults, desired)

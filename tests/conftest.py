@@ -1,12 +1,21 @@
-"""Session set-up: a private explicit-law cache and the ``slow`` marker."""
+"""Session set-up: a private explicit-law cache, the ``slow`` marker and the ``--fuzz-long`` option."""
 
 import os
 
 import pytest
+from hypothesis import settings
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fuzz-long", action="store_true",
+                     help="fuzz for long (tests/test_fuzz.py): 20000 random cases per input kind, no deadline")
 
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "slow: one of the slowest tests (still run by default and in CI)")
+    if config.getoption("--fuzz-long"):
+        settings.register_profile("fuzz-long", max_examples=20_000, deadline=None, database=None)
+        settings.load_profile("fuzz-long")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -337,3 +337,10 @@ def test_drive_duration_is_never_stretched(tmp_path, capsys):
             "duration = 0.0001: out of range, must be a number in [sensors.drive_period_s = 0.001, inf) s")
     assert main(["drive", "--config", str(f), "--duration", "0.2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["duration_s"] == pytest.approx(0.2)
+
+
+def test_a_position_step_of_no_whole_number_of_drive_ticks_is_refused(tmp_path, capsys):
+    f = tmp_path / "p.toml"
+    f.write_text("[position_loop]\nTs = 0.0015\n[sensors]\ndrive_period_s = 0.001\n")
+    refused(["simulate", "--fidelity", "drive", "--config", f, "--out", tmp_path / "o"], capsys, tmp_path,
+            "position_loop.Ts = 0.0015: must be a whole number of drive periods (sensors.drive_period_s = 0.001 s)")

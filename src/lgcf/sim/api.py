@@ -109,6 +109,15 @@ def check_path_duration(desired: DesiredPath, params: FacilityParams) -> None:
                         f"{s.vision_period_s:g} s)")
 
 
+def check_drive_ticks(params: FacilityParams) -> None:
+    """At drive fidelity each position step runs a whole number of drive ticks: refuse a Ts that is not one
+    (it would run the position loop at another rate than asked, silently)."""
+    Ts, period = params.position_loop.Ts, params.sensors.drive_period_s
+    if abs(Ts / period - round(Ts / period)) > 1e-6 * Ts / period:
+        raise LgcfError(f"position_loop.Ts = {Ts!r}: must be a whole number of drive periods "
+                        f"(sensors.drive_period_s = {period!r} s) at drive fidelity")
+
+
 def check_run_args(fidelity: str, seed) -> None:
     """Refuse an unknown fidelity or a seed that is not an integer >= 0."""
     if fidelity not in FIDELITIES:
@@ -132,6 +141,8 @@ def simulate(
     check_run_args(fidelity, seed)
     check_fidelity(faults, fidelity)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
+    if fidelity == "drive":
+        check_drive_ticks(params)
     check_budget(f"simulate: {desired.name}, {fidelity} fidelity, {desired.duration_s:g} s",
                  *run_cost(desired.duration_s, params, fidelity))
     check_path_duration(desired, params)

@@ -12,6 +12,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "lgcf"
 # "lgcf" is the root __init__ (the version); "lgcf.__main__" is the entry point.
 LAYERS = (
     ("lgcf", "errors"),
+    ("limits",),
     ("fileio", "jit", "fields"),
     ("params",),
     ("frames",),

@@ -103,7 +103,7 @@ def test_partial_toml_overrides_defaults(tmp_path):
 @pytest.mark.parametrize(
     "text, field, fragment",
     [
-        ("[crane]\nmass_kg = -5\n", "crane.mass_kg", "out of range, must be a number in [1, 1e+06] kg"),
+        ("[crane]\nmass_kg = -5\n", "crane.mass_kg", "out of range, must be a number in [1, 1e+10] kg"),
         ("[crane]\nmass_kg = nan\n", "crane.mass_kg", "not finite"),
         ("[position_loop.crane.mpc]\nprediction_horizon = 0\n", "position_loop.crane.mpc.prediction_horizon", "[1, 200]"),
         ("[position_loop.trolley.mpc]\ncontrol_horizon = 7\n", "position_loop.trolley.mpc.control_horizon", "prediction_horizon = 6"),
@@ -123,7 +123,7 @@ def test_partial_toml_overrides_defaults(tmp_path):
         ("[position_loop.crane.preview]\ncontrol_horizon = 50\n", "position_loop.crane.preview.control_horizon", "[1, 8]"),
         ("[trolley]\ngear_ratio = 1e300\n", "trolley.gear_ratio = 1e+300", "must be a number in [0.1, 1000]"),
         ("[trolley]\ngear_ratio = 1e-300\n", "trolley.gear_ratio = 1e-300", "must be a number in [0.1, 1000]"),
-        ("[crane]\nmass_kg = 1e300\n", "crane.mass_kg", "[1, 1e+06] kg"),
+        ("[crane]\nmass_kg = 1e300\n", "crane.mass_kg", "[1, 1e+10] kg"),
     ],
 )
 def test_bad_values_are_refused_naming_field(tmp_path, text, field, fragment):

@@ -113,7 +113,7 @@ class AxisParams(Params):
     physical axis, which follows its command with the speed loop's small lag, stays inside +/- travel_m.
     """
 
-    mass_kg: float = num(12000.0, 1, 1e6, unit="kg")
+    mass_kg: float = num(12000.0, 1, 1e10, unit="kg")
     n_motors: int = num(4, 1, 16, integer=True)
     wheel_radius_m: float = num(0.2, 0.01, 5, unit="m")
     gear_ratio: float = num(10.0, 0.1, 1000)
@@ -281,7 +281,7 @@ class RoverParams(Params):
 
     max_speed_mps: float = num(4.0, 0.01, 100, unit="m/s")
     max_accel_mps2: float = num(1.0, 0.01, 100, unit="m/s^2")
-    accel_snr_db: float = num(20.0, -100, 200, unit="dB")
+    accel_snr_db: float = num(20.0, -100, 1000, unit="dB")
     cable_height_m: float = num(10.0, 0.1, 1000, unit="m")
     compensated_fraction: float = num(5 / 6, 0, 1, lo_open=True)
     drawbar_pull_factor: float = num(0.8, 0, 100, lo_open=True)
@@ -305,7 +305,7 @@ class EstimatorParams(Params):
     jerk_psd: float = num(0.1, 0, 1e6, unit="m^2/s^5", lo_open=True)
     jerk_psd_noise_m: float = num(0.01, 0, 1, unit="m", lo_open=True)
     start_accel_sigma_mps2: float = num(1.0, 0, 100, unit="m/s^2")
-    jump_sigma_mps2: float = num(1.0, 0, 100, unit="m/s^2", lo_open=True)
+    jump_sigma_mps2: float = num(1.0, 0, 1e4, unit="m/s^2", lo_open=True)
     jump_prob: float = num(0.03, 0, 0.5)
     window_frames: int = num(20, 1, 1000, integer=True)
     commit_prob: float = num(0.95, 0, 1, lo_open=True, hi_open=True)

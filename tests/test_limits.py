@@ -344,3 +344,10 @@ def test_a_position_step_of_no_whole_number_of_drive_ticks_is_refused(tmp_path, 
     f.write_text("[position_loop]\nTs = 0.0015\n[sensors]\ndrive_period_s = 0.001\n")
     refused(["simulate", "--fidelity", "drive", "--config", f, "--out", tmp_path / "o"], capsys, tmp_path,
             "position_loop.Ts = 0.0015: must be a whole number of drive periods (sensors.drive_period_s = 0.001 s)")
+
+
+def test_a_path_shorter_than_one_position_step(tmp_path, capsys):
+    (tmp_path / "p.csv").write_text("t,x,y\n0,0,0\n0.25,0.05,0.02\n0.5,0.1,0.05\n")
+    (tmp_path / "ts.toml").write_text("[position_loop]\nTs = 1\n")
+    refused(["simulate", "--path", tmp_path / "p.csv", "--config", tmp_path / "ts.toml", "--out", tmp_path / "o"],
+            capsys, tmp_path, "lasts 0.5 s, must last at least one position step (position_loop.Ts = 1 s)")

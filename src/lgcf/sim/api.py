@@ -100,13 +100,16 @@ def run_cost(duration_s: float, params: FacilityParams, fidelity: str) -> tuple[
 
 def check_path_duration(desired: DesiredPath, params: FacilityParams) -> None:
     """Refuse a path too short for the position loop to see the rover: it must outlast the vision delay
-    (vision_delay_samples + 1 frame periods)."""
-    s = params.sensors
+    (vision_delay_samples + 1 frame periods) and one position step."""
+    s, Ts = params.sensors, params.position_loop.Ts
     need = (s.vision_delay_samples + 1) * s.vision_period_s
     if desired.duration_s < need:
         raise LgcfError(f"path {desired.name}: lasts {desired.duration_s:g} s, must last at least {need:g} s "
                         f"(sensors.vision_delay_samples + 1 = {s.vision_delay_samples + 1} vision periods of "
                         f"{s.vision_period_s:g} s)")
+    if desired.duration_s < Ts:
+        raise LgcfError(f"path {desired.name}: lasts {desired.duration_s:g} s, must last at least one position "
+                        f"step (position_loop.Ts = {Ts:g} s)")
 
 
 def check_drive_ticks(params: FacilityParams) -> None:

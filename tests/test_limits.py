@@ -351,3 +351,9 @@ def test_a_path_shorter_than_one_position_step(tmp_path, capsys):
     (tmp_path / "ts.toml").write_text("[position_loop]\nTs = 1\n")
     refused(["simulate", "--path", tmp_path / "p.csv", "--config", tmp_path / "ts.toml", "--out", tmp_path / "o"],
             capsys, tmp_path, "lasts 0.5 s, must last at least one position step (position_loop.Ts = 1 s)")
+
+
+def test_an_error_quoting_a_newline_stays_on_one_line(tmp_path, capsys):
+    refused(["simulate", "--path", "3", "--fault", "v\nision_dropout:start_s=1", "--out", tmp_path / "o"], capsys,
+            tmp_path, "--fault v\\nision_dropout.kind")
+    refused(["info", "--config", tmp_path / "a\nb.toml"], capsys, tmp_path, "a\\nb.toml: no such file")

@@ -485,7 +485,7 @@ def failing(exc):
 
 
 @pytest.mark.parametrize(("exc", "code", "line"), [
-    (LgcfError("bad\ninput"), 2, "lgcf: error: bad input"),
+    (LgcfError("bad\ninput"), 2, "lgcf: error: bad\\ninput"),
     (OSError(28, "No space left on device", "f.txt"), 2, "lgcf: error: f.txt: No space left on device"),
     (RuntimeError("boom"), EXIT_INTERNAL,
      "lgcf: internal error: RuntimeError: boom (run with --debug for the traceback)"),

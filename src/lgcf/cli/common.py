@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..errors import LgcfError
 from ..fileio import MANIFEST, check_writable_target, json_text
+from ..limits import worker_count
 from ..params import FacilityParams, load_params
 
 
@@ -60,6 +61,18 @@ def output_file(path: str | os.PathLike, option: str = "--out") -> Path:
     _check_parents(path, option)
     check_writable_target(path, option)
     return path
+
+
+def capped_workers(requested: int | None, jobs: int) -> int | None:
+    """``--workers`` capped by the jobs and the cores (:func:`lgcf.limits.worker_count`), with a note on
+    stderr when the cap applies; a missing or invalid request is passed on for the study to check."""
+    if requested is None or requested < 1:
+        return requested
+    workers = worker_count(requested, jobs)
+    if workers < requested:
+        print(f"lgcf: --workers {requested} capped to {workers} ({jobs} runs, {os.cpu_count() or 1} cores)",
+              file=sys.stderr)
+    return workers
 
 
 def print_json(obj) -> None:

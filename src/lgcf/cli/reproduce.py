@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from ..position.registry import CONTROLLERS
 from ..sim.api import FIDELITIES
-from ..studies.reproduce import DEFAULT_CONTROLLERS, output_names, reproduce
-from .common import add_config_option, output_dir, params_from_args, print_json
+from ..studies.reproduce import DEFAULT_CONTROLLERS, PATHS, output_names, reproduce
+from .common import add_config_option, capped_workers, output_dir, params_from_args, print_json
 
 
 def register(subparsers) -> None:
@@ -17,7 +17,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
     p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS), choices=list(CONTROLLERS),
                    help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
-    p.add_argument("--workers", type=int, default=None, help="parallel runs (default: one per core)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="parallel runs (default: one per core; at most one per run and one per core)")
     add_config_option(p)
     p.add_argument("--json", action="store_true", help="print the table and the claim checks as JSON")
     p.set_defaults(func=run)
@@ -25,9 +26,10 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     params = params_from_args(args)
+    workers = capped_workers(args.workers, len(PATHS) * len(args.controllers))
     out = output_dir(args.out, files=output_names(tuple(args.controllers)))
-    result = reproduce(out, args.fidelity, args.seed, params, tuple(args.controllers),
-                       args.workers, progress=not args.json)
+    result = reproduce(out, args.fidelity, args.seed, params, tuple(args.controllers), workers,
+                       progress=not args.json)
     if args.json:
         print_json({"rows": result.rows, "claims": result.claims, "files": result.files})
         return 0

@@ -5,9 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..limits import check_budget
+from ..paths import load_path
+from ..sim.api import run_cost
 from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
 from ..studies.sweep.summary import OUTPUT_FILES
-from .common import output_dir, print_json
+from .common import capped_workers, output_dir, print_json
 
 
 def _count(flag: str, hi: int):
@@ -30,7 +33,8 @@ def register(subparsers) -> None:
     p.add_argument("scenario", metavar="SCENARIO.toml", help="path, controller, fidelity, runs, distributions")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
     p.add_argument("--runs", type=_count("--runs", MAX_RUNS), help="number of runs (overrides the scenario's)")
-    p.add_argument("--workers", type=_count("--workers", 1024), help="local worker processes (default: one per core)")
+    p.add_argument("--workers", type=_count("--workers", 1024),
+                   help="local worker processes (default: one per core; at most one per run and one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "
                         "trust: Dask exchanges pickled data, which can run code")
@@ -44,7 +48,11 @@ def run(args) -> int:
     if args.runs is not None:
         scenario = with_runs(scenario, args.runs)
     out = output_dir(args.out or f"sweep_{Path(args.scenario).stem}", files=("sweep.json", *OUTPUT_FILES.values()))
-    result = run_sweep(scenario, out, args.workers, args.scheduler, args.resume, progress=not args.json)
+    duration = load_path(scenario.path, params=scenario.base).duration_s
+    work, memory = run_cost(duration, scenario.base, scenario.fidelity)
+    check_budget(f"sweep: {scenario.runs} runs of {work:.3g} simulation steps", scenario.runs * work, memory)
+    workers = args.workers if args.scheduler is not None else capped_workers(args.workers, scenario.runs)
+    result = run_sweep(scenario, out, workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
     if args.json:
         print_json({**s, "files": result.files, "executed": result.executed, "wall_s": result.wall_s})

@@ -11,14 +11,16 @@ import lgcf
 from ..analysis.metrics import drive_limits_summary, summarize
 from ..errors import LgcfError
 from ..estimation.rover import estimate_vision
+from ..limits import check_budget
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
 from ..position.registry import make_controller
-from ..safety.faults import apply_rover_faults, apply_vision_faults, check_fidelity
+from ..safety.faults import apply_rover_faults, apply_vision_faults, check_fault_times, check_fidelity
 from ..safety.supervisor import clean_frames, drop_frozen, held_frames
 from ..sensors.vision import measure
-from .closed_loop import run_closed_loop
+from .closed_loop import CHUNK_STEPS, run_closed_loop
+from .drive_kernel import noise_width
 from .kinematic import run_kinematic
 from .results import SimulationResult
 
@@ -79,6 +81,46 @@ def start_positions(rover_start, params: FacilityParams) -> np.ndarray:
     return np.clip(rover_start, -limits, limits)
 
 
+STEP_FLOATS = 64  # floats kept per position step: reference, logs, signals and their copies
+
+
+def run_cost(duration_s: float, params: FacilityParams, fidelity: str) -> tuple[float, float]:
+    """(work in simulation steps, memory in bytes) of one run over ``duration_s`` seconds: one step per
+    position step and axis, and at drive fidelity one per drive tick and motor (memory: the per-step arrays
+    and, at drive fidelity, a chunk's sensor noise)."""
+    steps = duration_s / params.position_loop.Ts + 1
+    work, memory = steps * len(AXES), steps * STEP_FLOATS * 8
+    if fidelity == "drive":
+        ticks = round(params.position_loop.Ts / params.sensors.drive_period_s)
+        motors = sum(params.axis(a).n_motors for a in AXES)
+        work += steps * ticks * motors
+        memory += min(steps, CHUNK_STEPS) * ticks * noise_width(motors, len(AXES)) * 8
+    return work, memory
+
+
+def check_path_duration(desired: DesiredPath, params: FacilityParams) -> None:
+    """Refuse a path too short for the position loop to see the rover: it must outlast the vision delay
+    (vision_delay_samples + 1 frame periods) and one position step."""
+    s, Ts = params.sensors, params.position_loop.Ts
+    need = (s.vision_delay_samples + 1) * s.vision_period_s
+    if desired.duration_s < need:
+        raise LgcfError(f"path {desired.name}: lasts {desired.duration_s:g} s, must last at least {need:g} s "
+                        f"(sensors.vision_delay_samples + 1 = {s.vision_delay_samples + 1} vision periods of "
+                        f"{s.vision_period_s:g} s)")
+    if desired.duration_s < Ts:
+        raise LgcfError(f"path {desired.name}: lasts {desired.duration_s:g} s, must last at least one position "
+                        f"step (position_loop.Ts = {Ts:g} s)")
+
+
+def check_drive_ticks(params: FacilityParams) -> None:
+    """At drive fidelity each position step runs a whole number of drive ticks: refuse a Ts that is not one
+    (it would run the position loop at another rate than asked, silently)."""
+    Ts, period = params.position_loop.Ts, params.sensors.drive_period_s
+    if abs(Ts / period - round(Ts / period)) > 1e-6 * Ts / period:
+        raise LgcfError(f"position_loop.Ts = {Ts!r}: must be a whole number of drive periods "
+                        f"(sensors.drive_period_s = {period!r} s) at drive fidelity")
+
+
 def check_run_args(fidelity: str, seed) -> None:
     """Refuse an unknown fidelity or a seed that is not an integer >= 0."""
     if fidelity not in FIDELITIES:
@@ -102,6 +144,12 @@ def simulate(
     check_run_args(fidelity, seed)
     check_fidelity(faults, fidelity)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
+    if fidelity == "drive":
+        check_drive_ticks(params)
+    check_budget(f"simulate: {desired.name}, {fidelity} fidelity, {desired.duration_s:g} s",
+                 *run_cost(desired.duration_s, params, fidelity))
+    check_path_duration(desired, params)
+    check_fault_times(faults, desired)
     desired = apply_rover_faults(desired, faults)
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
     t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults)

@@ -22,6 +22,7 @@ import lgcf
 from ..analysis.figures import plot_runs
 from ..errors import LgcfError, Terminated
 from ..fileio import check_writable_target, output_set
+from ..limits import worker_count
 from ..mpqp.plot import plot_slice
 from ..params import FacilityParams
 from ..paths import builtin_path, plot_path
@@ -74,7 +75,7 @@ def reproduce(
     for name in output_names(controllers):
         check_writable_target(out / name, "out_dir")
     jobs = [(p, c, fidelity, params, seed) for p in PATHS for c in controllers]
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    workers = worker_count(workers, len(jobs))
     runs: dict = {}
     pool = ProcessPoolExecutor(max_workers=workers, initializer=quiet_worker)
     try:

@@ -9,6 +9,10 @@ dP = sqrt(dP_x^2 + dP_y^2) (Sec. 5). With the lifting point H (10 m) above the r
 with c = 5/6 the compensated fraction, u_DP = 0.8 and w = 1/6 the wheel-load fraction, so eps_h = 0.625 dP.
 The paper's Eq. 41 (eps_h < 0.125 at dP = 0.2 m) follows; its Eq. 42 (eps_v < 0.00045) does not:
 1 - cos(atan(0.02)) = 2.0e-4 (0.00045 would need dP = 0.30 m). lgcf computes Eq. 40 as written.
+
+Actuator duty (docs/duty.md): the fraction of position steps commanded at the acceleration limit, the axes'
+RMS jerk and acceleration excursions at every fidelity; at drive fidelity also each motor's RMS current and
+worst thermal load (:func:`motor_duty`) and each axis's DC-bus figures (:mod:`lgcf.sim.drive_kernel`).
 """
 
 from __future__ import annotations
@@ -57,14 +61,57 @@ def constraint_violations(position_m, speed_mps, speed_cmd_mps, Ts: float, axis:
     }
 
 
+def accel_limit_fraction(speed_cmd_mps, Ts: float, accel_limit_mps2: float, rel_tol: float = 1e-6) -> float:
+    """Fraction of position steps whose commanded acceleration (v(k) - v(k-1)) / Ts (from rest, spaced Ts, s)
+    is at the limit: |a| >= (1 - ``rel_tol``) ``accel_limit_mps2``."""
+    a = np.diff(np.asarray(speed_cmd_mps, dtype=float), prepend=0.0) / Ts
+    return float(np.mean(np.abs(a) >= accel_limit_mps2 * (1.0 - rel_tol)))
+
+
+def axis_accel_mps2(speed_mps, Ts: float) -> np.ndarray:
+    """The axis's own acceleration between position steps (m/s^2): forward differences of its speed."""
+    return np.diff(np.asarray(speed_mps, dtype=float)) / Ts
+
+
+def rms_jerk_mps3(speed_mps, Ts: float) -> float:
+    """RMS of the axis's jerk (m/s^3): second differences of its speed sampled every Ts (s), over Ts^2."""
+    j = np.diff(np.asarray(speed_mps, dtype=float), n=2) / (Ts * Ts)
+    return float(np.sqrt(np.mean(j * j))) if j.size else 0.0
+
+
+THERMAL_WINDOW_S = 60.0  # sliding window of the I^2 t load (s); the run's duration if shorter
+
+
+def motor_duty(i2_int_a2s, Ts: float, rated_current_a: float, window_s: float = THERMAL_WINDOW_S) -> dict:
+    """RMS phase current and worst thermal load of one motor from the running integral of |i_dq|^2 sampled
+    every Ts (s) from the run's start to its end (``i2_int_a2s``, A^2 s, first entry 0).
+
+    |i_dq| is the phase-current amplitude, so the phase RMS current over T is sqrt(int |i_dq|^2 dt / (2 T)).
+    The thermal load is the largest mean of I_rms^2 over a sliding window of ``window_s`` (the run if
+    shorter), over I_N^2 (``rated_current_a``, Table 1): 1 is the rated current's heating.
+    """
+    c = np.asarray(i2_int_a2s, dtype=float)
+    n = c.size - 1
+    w = max(1, min(n, round(window_s / Ts)))
+    window_mean = np.max(c[w:] - c[:-w]) / (2.0 * w * Ts)
+    return {"rms_current_a": float(np.sqrt(c[-1] / (2.0 * n * Ts))),
+            "thermal_load": float(window_mean / rated_current_a**2), "window_s": w * Ts}
+
+
 def summarize(signals: dict, params) -> dict:
     """The paper's error measures of a run: per axis and combined max/RMS dP, eps_h and eps_v at max dP,
-    constraint-violation counts (per axis and kind, and their total ``constraint_violations``)."""
+    constraint-violation counts (per axis and kind, and their total ``constraint_violations``: the limits
+    the position loop must respect, on its command), and per axis the duty figures of every fidelity: the
+    fraction of steps commanded at the acceleration limit, the RMS jerk and ``accel_excursions_axis``, the
+    steps where the axis's own acceleration exceeds the limit (not in the total: Eq. 17-18 bound the
+    command; the drive's braking and the rolling friction decelerate the axis harder)."""
     Ts = float(signals["t_s"][1] - signals["t_s"][0])
     out = {}
     total = 0
     for name in ("crane", "trolley"):
         axis = params.axis(name)
+        tol = 1.0 + 1e-9
+        accel = axis_accel_mps2(signals[f"{name}_speed_mps"], Ts)
         stats = error_stats(signals[f"{name}_error_m"])
         viol = constraint_violations(signals[f"{name}_position_m"], signals[f"{name}_speed_mps"],
                                      signals[f"{name}_speed_cmd_mps"], Ts, axis)
@@ -75,6 +122,9 @@ def summarize(signals: dict, params) -> dict:
             "peak_speed_mps": float(np.max(np.abs(signals[f"{name}_speed_mps"]))),
             "peak_accel_mps2": float(np.max(np.abs(np.diff(signals[f"{name}_speed_mps"]))) / Ts),
             "violations": viol,
+            "accel_limit_fraction": accel_limit_fraction(signals[f"{name}_speed_cmd_mps"], Ts, axis.accel_limit_mps2),
+            "rms_jerk_mps3": rms_jerk_mps3(signals[f"{name}_speed_mps"], Ts),
+            "accel_excursions_axis": int(np.count_nonzero(np.abs(accel) > axis.accel_limit_mps2 * tol)),
         }
     combined = error_stats(signals["error_m"])
     out.update(
@@ -97,3 +147,22 @@ def drive_limits_summary(current_peak_a, voltage_peak_v, motor_axes, params, rel
         over += int(u_pk > motor.voltage_limit_v * (1 + rel_tol))
     return {"peak_motor_current_a": float(np.max(current_peak_a)),
             "peak_motor_voltage_v": float(np.max(voltage_peak_v)), "eq7_violations": over}
+
+
+def drive_duty_summary(i2_int_a2s, bus: dict, motor_axes, Ts: float, params,
+                       window_s: float = THERMAL_WINDOW_S) -> dict:
+    """Per axis: each motor's RMS phase current (A) and thermal load (:func:`motor_duty`) in motor order,
+    the rated current I_N (A) and the axis's DC-bus figures ``bus[axis]`` (energy returned in all and in
+    the longest braking, J; peak regenerated power, W; peak bus current, A); and the window used (s)."""
+    c = np.asarray(i2_int_a2s, dtype=float)
+    out: dict = {name: {"motor_rms_current_a": [], "motor_thermal_load": [],
+                        "rated_current_a": params.axis(name).motor.rated_current_a, **bus[name]}
+                 for name in dict.fromkeys(motor_axes)}
+    window = window_s
+    for m, name in enumerate(motor_axes):
+        duty = motor_duty(c[:, m], Ts, out[name]["rated_current_a"], window_s)
+        out[name]["motor_rms_current_a"].append(duty["rms_current_a"])
+        out[name]["motor_thermal_load"].append(duty["thermal_load"])
+        window = duty["window_s"]
+    out["thermal_window_s"] = window
+    return out

@@ -8,7 +8,7 @@ import numpy as np
 
 import lgcf
 
-from ..analysis.metrics import drive_limits_summary, summarize
+from ..analysis.metrics import drive_duty_summary, drive_limits_summary, summarize
 from ..errors import LgcfError
 from ..estimation.rover import estimate_vision
 from ..params import AXES, FacilityParams
@@ -128,6 +128,11 @@ def simulate(
         drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],
                                      params)
         metrics.update(drive, constraint_violations=metrics["constraint_violations"] + drive["eq7_violations"])
+        duty = drive_duty_summary(logs["motor_i2_int_a2s"], logs["bus"], logs["motor_axis"],
+                                  params.position_loop.Ts, params)
+        metrics["thermal_window_s"] = duty.pop("thermal_window_s")
+        for name, figures in duty.items():
+            metrics[name].update(figures)
     return SimulationResult(signals, meta, metrics)
 
 

@@ -37,6 +37,10 @@ from ..position.model import command_travel_m, limit_speed
 from ..safety.faults import drive_events
 from ..safety.supervisor import MODE_TRACK, new_supervisor, note_standstill, stop_speed, supervise, supervisor_events
 from .drive_kernel import (
+    AD_E_REGEN,
+    AD_E_REGEN_RUN_PEAK,
+    AD_I_BUS_PEAK,
+    AD_P_REGEN_PEAK,
     AI_ACCEL_REF,
     AP_K,
     AS_OMEGA_FILT,
@@ -51,8 +55,10 @@ from .drive_kernel import (
     D_AXIS_PARAMS,
     D_AXIS_STATE,
     D_CONFIG,
+    D_MOTOR_DIAG,
     D_MOTOR_STATE,
     DRIVE_ARRAYS_TYPE,
+    MD_I2_INT,
     MD_I_PEAK,
     MD_U_PEAK,
     MI_ENABLE,
@@ -71,14 +77,17 @@ LIM_ACCEL, LIM_SPEED, LIM_TRAVEL, LIM_BAND = range(4)
 # commanded state per axis: commanded position (m), last speed command v(k-1) (m/s)
 CMD_POSITION, CMD_SPEED = range(2)
 CHUNK_STEPS = 200
+# each axis's DC-bus figures at the end of a run: metrics key -> axis_diag column
+BUS_FIGURES = {"regen_energy_j": AD_E_REGEN, "regen_peak_energy_j": AD_E_REGEN_RUN_PEAK,
+               "regen_peak_power_w": AD_P_REGEN_PEAK, "peak_bus_current_a": AD_I_BUS_PEAK}
 
 
 @kernel(error_model="numpy")
 def begin_step(k, drive, ref, sup_state, sup_limits, logs):
-    """Log the state at position step k (axis position and speed, each motor's |i|) and run the supervisor
-    on the scale readings; returns True while the axes track."""
-    ms, axs = drive[D_MOTOR_STATE], drive[D_AXIS_STATE]
-    log_pos, log_speed, _, log_current = logs
+    """Log the state at position step k (axis position and speed, each motor's |i| and MD_I2_INT) and run the
+    supervisor on the scale readings; returns True while the axes track."""
+    ms, axs, md = drive[D_MOTOR_STATE], drive[D_AXIS_STATE], drive[D_MOTOR_DIAG]
+    log_pos, log_speed, _, log_current, log_i2 = logs
     errors = np.empty(axs.shape[0])
     for a in range(axs.shape[0]):
         log_pos[k, a] = axs[a, AS_POS]
@@ -86,6 +95,7 @@ def begin_step(k, drive, ref, sup_state, sup_limits, logs):
         errors[a] = axs[a, AS_POS_MEAS] - ref[k, a, 0]
     for m in range(ms.shape[0]):
         log_current[k, m] = np.hypot(ms[m, MS_ID], ms[m, MS_IQ])
+        log_i2[k, m] = md[m, MD_I2_INT]
     return supervise(k, sup_state, sup_limits, errors) == MODE_TRACK
 
 
@@ -152,7 +162,7 @@ _F1, _F2, _F3 = (types.Array(types.float64, n, "C") for n in (1, 2, 3))
 _CHUNK_SIGNATURE = types.none(
     _I8, _I8, _I8, _F8, DRIVE_ARRAYS_TYPE, _F2, _F3,
     STEP_KERNEL_TYPE, _F1, _F1, LAW_ARRAYS_TYPE, STEP_KERNEL_TYPE, _F1, _F1, LAW_ARRAYS_TYPE,
-    _F2, _F2, _F1, _F1, _F1, types.UniTuple(_F2, 4))
+    _F2, _F2, _F1, _F1, _F1, types.UniTuple(_F2, 5))
 
 
 @kernel(_CHUNK_SIGNATURE, error_model="numpy")
@@ -161,7 +171,8 @@ def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, paramete
     """Position steps k0 .. k0 + n_steps - 1 of the two axes, each followed by ``ticks`` drive ticks (noise
     rows from 0). Axis a's controller is the step kernel ``step<a>`` with its ``parameters<a>``,
     ``state<a>`` and ``law<a>``; ``sup_state``/``sup_limits`` the supervisor's, ``stop_decel`` each axis's
-    controlled-stop deceleration (m/s^2); ``logs`` = (position, speed, speed command, motor |i|)."""
+    controlled-stop deceleration (m/s^2); ``logs`` = (position, speed, speed command, motor |i|, motor
+    MD_I2_INT)."""
     axs = drive[D_AXIS_STATE]
     v_request = np.empty(2)
     for k in range(n_steps):
@@ -202,8 +213,10 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     """Simulate ``ref.shape[0]`` position steps of both axes; ``ref[k, a]`` is the reference [position (m),
     speed (m/s), acceleration (m/s^2)] of axis a at step k and ``x0`` the initial positions (m); drive
     ``faults`` (:mod:`lgcf.safety.faults`) act at their times. ``compiled=False`` runs the Python driver even
-    for controllers with a step kernel. Returns logs per step, the drive arrays' peaks and the time-stamped
-    events (faults, supervisor trip and standstill, steps outside a controller's feasible set)."""
+    for controllers with a step kernel. Returns logs per step, the drive arrays' peaks, each motor's MD_I2_INT
+    at every step start and at the end (``motor_i2_int_a2s``, (n_steps + 1, n_motors), A^2 s), each axis's
+    DC-bus figures (``bus``, keys of BUS_FIGURES) and the time-stamped events (faults, supervisor trip and
+    standstill, steps outside a controller's feasible set)."""
     Ts = params.position_loop.Ts
     ref = np.ascontiguousarray(ref, dtype=float)
     drv = build_drive(params, AXES, pwm=pwm)
@@ -223,7 +236,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     cmd_state = np.zeros((n_axes, 2))
     cmd_state[:, CMD_POSITION] = x0
     sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, n_axes)
-    logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m))
+    logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m))
     rng = np.random.default_rng([seed, 0x4452])
     width = noise_width(n_m, n_axes)
     events = drive_events(faults)
@@ -249,10 +262,13 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
                 stop_requests(v_request, cmd_state, stop_decel, Ts)
             end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, (k - k0) * ticks, ticks, logs)
     law_log = feasibility_events(ctrl, Ts, AXES)
-    out = dict(zip(("pos", "speed", "cmd", "current"), logs, strict=True))
+    out = dict(zip(("pos", "speed", "cmd", "current"), logs[:4], strict=True))
     out["outside_feasible_steps"] = sum(c.outside_feasible()[0] for c in ctrl)
     out["events"] = sorted(fault_log + law_log + supervisor_events(sup_state, Ts, AXES), key=lambda e: e["t_s"])
     out["motor_current_peak_a"] = drv.motor_diag[:, MD_I_PEAK].copy()
     out["motor_voltage_peak_v"] = drv.motor_diag[:, MD_U_PEAK].copy()
     out["motor_axis"] = [drv.axes[int(a)] for a in drv.motor_params[:, MP_AXIS]]
+    out["motor_i2_int_a2s"] = np.vstack([logs[4], drv.motor_diag[:, MD_I2_INT]])
+    out["bus"] = {name: {key: float(drv.axis_diag[a, col]) for key, col in BUS_FIGURES.items()}
+                  for a, name in enumerate(drv.axes)}
     return out

@@ -36,9 +36,15 @@ Diagnostics (written for logs and metrics, never read to advance the state):
 * ``motor_diag[n_motors, MD_N]``: MD_UD_REF, MD_UQ_REF (controller dq voltage after the Eq. 7 limit, V);
   MD_U_ALPHA, MD_U_BETA (period-mean applied stationary voltage, V); MD_TORQUE (period-mean shaft torque,
   N m); MD_P_ELEC (period-mean electrical input power 1.5 Re(u conj(i)), W); MD_I_PEAK, MD_U_PEAK (largest
-  |i| at a tick end and largest period-mean applied |u| so far, A and V: the Eq. 7 quantities).
+  |i| at a tick end and largest period-mean applied |u| so far, A and V: the Eq. 7 quantities); MD_I2_INT
+  (running integral of |i_dq|^2 at the tick ends, A^2 s: the copper heating; |i_dq| is the phase-current
+  amplitude, so the phase RMS current over a time T is sqrt(MD_I2_INT / (2 T))).
 * ``axis_diag[n_axes, AD_N]``: AD_ID_REF, AD_IQ_REF (current references of the axis's motors, A);
-  AD_F_TRACTION (wheel/rail force, N).
+  AD_F_TRACTION (wheel/rail force, N). The axis's motors share one DC bus, whose power P_bus is the sum of
+  their MD_P_ELEC (W, lossless inverter): AD_E_REGEN (running integral of max(-P_bus, 0), J: the energy
+  returned to the bus), AD_E_REGEN_RUN (the same since the bus last drew power, J), AD_E_REGEN_RUN_PEAK
+  (largest AD_E_REGEN_RUN so far, J: the energy of the longest braking), AD_P_REGEN_PEAK (largest
+  -P_bus, W), AD_I_BUS_PEAK (largest |P_bus| / U_dc, A: the DC-bus current).
 
 Fault and external inputs (set by the caller between calls; the kernel writes only MI_ENABLE, see below):
 
@@ -123,10 +129,11 @@ DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA = range(4)
 DL_N = 4
 GS_TICK, GS_HEAD = range(2)
 GS_N = 2
-MD_UD_REF, MD_UQ_REF, MD_U_ALPHA, MD_U_BETA, MD_TORQUE, MD_P_ELEC, MD_I_PEAK, MD_U_PEAK = range(8)
-MD_N = 8
-AD_ID_REF, AD_IQ_REF, AD_F_TRACTION = range(3)
-AD_N = 3
+MD_UD_REF, MD_UQ_REF, MD_U_ALPHA, MD_U_BETA, MD_TORQUE, MD_P_ELEC, MD_I_PEAK, MD_U_PEAK, MD_I2_INT = range(9)
+MD_N = 9
+(AD_ID_REF, AD_IQ_REF, AD_F_TRACTION, AD_E_REGEN, AD_E_REGEN_RUN, AD_E_REGEN_RUN_PEAK, AD_P_REGEN_PEAK,
+ AD_I_BUS_PEAK) = range(8)
+AD_N = 8
 MI_TORQUE_SCALE, MI_ENABLE, MI_ENCODER_VALID = range(3)
 MI_N = 3
 AI_LOAD_TORQUE, AI_ACCEL_REF = range(2)
@@ -341,6 +348,7 @@ def advance_motor(m, u_alpha, u_beta, rot0, turn, omega_m, torque_scale, motor_s
     i2 = i_dq.real * i_dq.real + i_dq.imag * i_dq.imag
     if i2 > motor_diag[m, MD_I_PEAK] * motor_diag[m, MD_I_PEAK]:
         motor_diag[m, MD_I_PEAK] = math.sqrt(i2)
+    motor_diag[m, MD_I2_INT] += i2 * period_s
     u2 = u_s.real * u_s.real + u_s.imag * u_s.imag
     if u2 > motor_diag[m, MD_U_PEAK] * motor_diag[m, MD_U_PEAK]:
         motor_diag[m, MD_U_PEAK] = math.sqrt(u2)
@@ -349,11 +357,32 @@ def advance_motor(m, u_alpha, u_beta, rot0, turn, omega_m, torque_scale, motor_s
 
 @kernel(error_model="numpy", inline="always")
 def disable_motor(m, motor_state, motor_diag):
-    """Gates off: no current, no torque, integrators cleared (the peaks stay)."""
+    """Gates off: no current, no torque, integrators cleared (the peaks and MD_I2_INT stay)."""
     for c in range(MS_N):
         motor_state[m, c] = 0.0
     for c in (MD_UD_REF, MD_UQ_REF, MD_U_ALPHA, MD_U_BETA, MD_TORQUE, MD_P_ELEC):
         motor_diag[m, c] = 0.0
+
+
+@kernel(error_model="numpy", inline="always")
+def bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, period_s):
+    """Accumulate the DC-bus figures of axis a's shared bus from this tick's motor powers."""
+    first = int(axis_params[a, AP_FIRST])
+    p_bus = 0.0
+    for m in range(first, first + int(axis_params[a, AP_COUNT])):
+        p_bus += motor_diag[m, MD_P_ELEC]
+    i_bus = abs(p_bus) / motor_params[first, MP_UDC]
+    if i_bus > axis_diag[a, AD_I_BUS_PEAK]:
+        axis_diag[a, AD_I_BUS_PEAK] = i_bus
+    if p_bus >= 0.0:
+        axis_diag[a, AD_E_REGEN_RUN] = 0.0
+        return
+    axis_diag[a, AD_E_REGEN] -= p_bus * period_s
+    axis_diag[a, AD_E_REGEN_RUN] -= p_bus * period_s
+    if axis_diag[a, AD_E_REGEN_RUN] > axis_diag[a, AD_E_REGEN_RUN_PEAK]:
+        axis_diag[a, AD_E_REGEN_RUN_PEAK] = axis_diag[a, AD_E_REGEN_RUN]
+    if -p_bus > axis_diag[a, AD_P_REGEN_PEAK]:
+        axis_diag[a, AD_P_REGEN_PEAK] = -p_bus
 
 
 @kernel(error_model="numpy", inline="always")
@@ -412,6 +441,7 @@ def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axi
                                                    motor_input[m, MI_TORQUE_SCALE], motor_state, motor_diag,
                                                    motor_params, config)
         for a in range(n_a):
+            bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, config[CF_DRIVE_PERIOD_S])
             advance_axis(a, scratch[a, SC_TORQUE], axis_input[a, AI_LOAD_TORQUE], axis_state, axis_diag, axis_params,
                          config)
         global_state[GS_TICK] += 1.0

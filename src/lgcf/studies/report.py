@@ -22,8 +22,39 @@ COLUMNS = (
     ("eps_h", "eps_h", "{:.4f}"), ("eps_v", "eps_v", "{:.2e}"),
     ("crane_peak_speed_mps", "peak v_x (m/s)", "{:.3f}"), ("trolley_peak_speed_mps", "peak v_y (m/s)", "{:.3f}"),
     ("crane_peak_accel_mps2", "peak a_x (m/s^2)", "{:.3f}"), ("trolley_peak_accel_mps2", "peak a_y (m/s^2)", "{:.3f}"),
+    ("crane_accel_violations_cmd", "commanded a_x > a_max (steps)", "{}"),
+    ("trolley_accel_violations_cmd", "commanded a_y > a_max (steps)", "{}"),
+    ("crane_accel_excursions_axis", "axis a_x > a_max (steps)", "{}"),
+    ("trolley_accel_excursions_axis", "axis a_y > a_max (steps)", "{}"),
     ("peak_motor_current_a", "peak motor current (A)", "{:.1f}"),
-    ("constraint_violations", "violations", "{}"),
+    ("constraint_violations", "violations (commanded: Eq. 7, 17-18, field)", "{}"),
+)
+
+# the actuator-duty table: one row per run and axis (row keys without the axis prefix)
+DUTY_COLUMNS = (
+    ("max_error_m", "max dP (m)", "{:.4f}"),
+    ("accel_limit_fraction", "steps at a_max (%)", "{:.1%}"), ("rms_jerk_mps3", "RMS jerk (m/s^3)", "{:.1f}"),
+    ("rms_current_max_a", "RMS current, worst motor (A)", "{:.1f}"), ("rated_current_a", "I_N (A)", "{:.0f}"),
+    ("thermal_load_max", "I^2t load, worst motor (x rated)", "{:.2f}"),
+    ("regen_energy_j", "energy returned to bus (kJ)", "{:.1f}", 1e-3),
+    ("regen_peak_energy_j", "largest braking energy (kJ)", "{:.2f}", 1e-3),
+    ("regen_peak_power_w", "peak regenerated power (kW)", "{:.1f}", 1e-3),
+    ("peak_bus_current_a", "peak DC-bus current (A)", "{:.1f}"),
+)
+DUTY_AXIS_KEYS = ("accel_limit_fraction", "rms_jerk_mps3", "accel_excursions_axis", "motor_rms_current_a",
+                  "motor_thermal_load", "rated_current_a", "regen_energy_j", "regen_peak_energy_j",
+                  "regen_peak_power_w", "peak_bus_current_a")
+LIMITS = (
+    ("commanded acceleration a_max (Eq. 17-18)", "the position loop's output: |v(k) - v(k-1)| / Ts <= a_max on every "
+     "step; the MPC's constraint and lgcf's command limiter, counted in 'violations'"),
+    ("axis acceleration", "not bounded by Eq. 17-18: the drive follows the speed command with its own speed "
+     "loop, and the axis brakes harder than the command (drive braking plus rolling friction, the speed loop's "
+     "overshoot and the chatter at the final stop); counted apart as 'axis a > a_max', bounded only by the "
+     "torque limit (Eq. 10) and the adhesion (Eq. 8-9)"),
+    ("motor current sqrt(2) I_N (Eq. 7)", "each motor's stator-current amplitude at every drive tick, counted in "
+     "'violations' (eq7)"),
+    ("rated current I_N (Table 1)", "the motors' heating: the I^2t load is the worst mean of I_rms^2 over the "
+     "window (meta thermal_window_s) over I_N^2; above 1 the motor runs hotter than its rating"),
 )
 
 
@@ -39,6 +70,11 @@ def results_table(runs: dict) -> list[dict]:
         for key in ("max_error_m", "rms_error_m", "eps_h", "eps_v", "constraint_violations"):
             row[key] = m[key]
         row["peak_motor_current_a"] = m.get("peak_motor_current_a")
+        for axis in ("crane", "trolley"):
+            row[f"{axis}_accel_violations_cmd"] = m[axis]["violations"]["accel"]
+            row.update({f"{axis}_{key}": m[axis][key] for key in DUTY_AXIS_KEYS if key in m[axis]})
+        if "thermal_window_s" in m:
+            row["thermal_window_s"] = m["thermal_window_s"]
         row.update({k: v for k, v in m.items() if k.startswith("n_regions")})
         rows.append(row)
     return rows
@@ -76,8 +112,24 @@ def claims(rows: list[dict], controllers) -> list[dict]:
     return out
 
 
-def _fmt(v, spec):
-    return "n/a" if v is None else spec.format(v)
+def _fmt(v, spec, scale=1.0):
+    return "n/a" if v is None else spec.format(v * scale)
+
+
+def duty_rows(rows: list[dict]) -> list[list[str]]:
+    """The actuator-duty table's cells: per run and axis; motor figures n/a at kinematic fidelity."""
+    out = []
+    for r in rows:
+        for axis in ("crane", "trolley"):
+            values = {key: r.get(f"{axis}_{key}") for key, *_ in DUTY_COLUMNS}
+            values["max_error_m"] = r[f"{axis}_max_error_m"]
+            motors = r.get(f"{axis}_motor_rms_current_a")
+            values["rms_current_max_a"] = max(motors) if motors else None
+            loads = r.get(f"{axis}_motor_thermal_load")
+            values["thermal_load_max"] = max(loads) if loads else None
+            out.append([str(r["path"]), r["controller"], axis]
+                       + [_fmt(values[key], spec, *scale) for key, _, spec, *scale in DUTY_COLUMNS])
+    return out
 
 
 def _measured_text(measured) -> str:
@@ -104,6 +156,11 @@ def _sections(rows, checks, meta, notes=()):
                ["axis", "critical regions", "paper", "tree depth", "build (s)"], law_rows),
               ("Why, where a claim fails (measured)", ["note"], [[n] for n in notes]),
               ("Results table", [h for _, h, _ in COLUMNS], table_rows)]
+    window = next((r["thermal_window_s"] for r in rows if "thermal_window_s" in r), None)
+    tables.append(("Actuator duty (docs/duty.md; I^2t window "
+                   + ("n/a: no motors at kinematic fidelity" if window is None else f"{window:g} s") + ")",
+                   ["path", "controller", "axis"] + [h for _, h, *_ in DUTY_COLUMNS], duty_rows(rows)))
+    tables.append(("What each limit constrains", ["limit", "constrains"], [list(x) for x in LIMITS]))
     if fault_rows:
         tables.append((f"Faults: {study['controller']} on path {study['path']}, each fault injected at 6 s "
                        "(supervisor outcome; max dP while tracking)",

@@ -57,6 +57,14 @@ def run(args) -> int:
         a = m[axis]
         print(f"  {axis:8s} max dP {a['max_error_m']:.4f} m  RMS {a['rms_error_m']:.4f} m  "
               f"peak v {a['peak_speed_mps']:.3f} m/s  violations {sum(a['violations'].values())}")
+        duty = (f"    duty: {a['accel_limit_fraction']:.1%} of steps at a_max  "
+                f"RMS jerk {a['rms_jerk_mps3']:.1f} m/s^3  "
+                f"axis a > a_max on {a['accel_excursions_axis']} steps")
+        if "motor_rms_current_a" in a:
+            duty += (f"  RMS current {max(a['motor_rms_current_a']):.1f} A (I_N {a['rated_current_a']:g} A)  "
+                     f"I^2t load {max(a['motor_thermal_load']):.2f} ({m['thermal_window_s']:g} s)  "
+                     f"regen {a['regen_energy_j'] / 1e3:.1f} kJ  peak bus {a['peak_bus_current_a']:.1f} A")
+        print(duty)
     print(f"  combined max dP {m['max_error_m']:.4f} m  RMS {m['rms_error_m']:.4f} m  "
           f"eps_h {m['eps_h']:.4f}  eps_v {m['eps_v']:.2e}  violations {m['constraint_violations']}")
     for e in m["events"]:

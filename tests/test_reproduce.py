@@ -40,6 +40,19 @@ def test_rows_match_an_independent_run(reproduction):
     row = next(r for r in rows if r["path"] == 3 and r["controller"] == "lqi")
     m = simulate(3, "lqi", seed=2).metrics
     assert row["max_error_m"] == m["max_error_m"] and row["trolley_rms_error_m"] == m["trolley"]["rms_error_m"]
+    assert row["crane_accel_limit_fraction"] == m["crane"]["accel_limit_fraction"]
+    assert row["crane_accel_violations_cmd"] == m["crane"]["violations"]["accel"]
+    assert "crane_regen_energy_j" not in row  # no motors at kinematic fidelity
+
+
+def test_report_shows_the_duty_beside_the_tracking_and_names_both_acceleration_counts(reproduction):
+    md = (reproduction / "report.md").read_text()
+    duty = md.split("## Actuator duty", 1)[1].split("\n## ", 1)[0]
+    assert "n/a: no motors at kinematic fidelity" in duty and "max dP (m)" in duty and "steps at a_max (%)" in duty
+    lines = [line for line in duty.splitlines() if line.startswith("| 3 | lqi | crane")]
+    assert len(lines) == 1 and lines[0].count("n/a") == 7  # the motor and bus figures
+    assert "commanded a_x > a_max (steps)" in md and "axis a_x > a_max (steps)" in md
+    assert "## What each limit constrains" in md
 
 
 def test_claims_follow_from_the_rows(reproduction):

@@ -112,8 +112,10 @@ def claims(rows: list[dict], controllers) -> list[dict]:
     return out
 
 
-def _fmt(v, spec, scale=1.0):
-    return "n/a" if v is None else spec.format(v * scale)
+def _fmt(v, spec, scale=None):
+    if v is None:
+        return "n/a"
+    return spec.format(v if scale is None else v * scale)
 
 
 def duty_rows(rows: list[dict]) -> list[list[str]]:

@@ -12,6 +12,7 @@ from lgcf.plant.drivetrain import rolling_friction_n
 from lgcf.sim import drive_kernel as dk
 from lgcf.sim.api import simulate
 from lgcf.sim.drive_run import run_drive
+from lgcf.sim.results import load_result
 
 TS = 0.005
 
@@ -136,3 +137,10 @@ def test_kinematic_run_has_the_kinematic_figures_and_no_motor_figures():
         assert {"accel_limit_fraction", "rms_jerk_mps3", "accel_excursions_axis"} <= set(m[name])
         assert not {"motor_rms_current_a", "motor_thermal_load", "regen_energy_j",
                     "peak_bus_current_a"} & set(m[name])
+
+
+def test_results_file_keeps_the_duty_figures(drive_run, tmp_path):
+    back = load_result(drive_run.save(tmp_path / "r.npz")).metrics
+    assert back["crane"]["motor_thermal_load"] == drive_run.metrics["crane"]["motor_thermal_load"]
+    assert back["trolley"]["regen_energy_j"] == drive_run.metrics["trolley"]["regen_energy_j"]
+    assert back["thermal_window_s"] == drive_run.metrics["thermal_window_s"]

@@ -50,7 +50,7 @@ def test_report_shows_the_duty_beside_the_tracking_and_names_both_acceleration_c
     duty = md.split("## Actuator duty", 1)[1].split("\n## ", 1)[0]
     assert "n/a: no motors at kinematic fidelity" in duty and "max dP (m)" in duty and "steps at a_max (%)" in duty
     lines = [line for line in duty.splitlines() if line.startswith("| 3 | lqi | crane")]
-    assert len(lines) == 1 and lines[0].count("n/a") == 7  # the motor and bus figures
+    assert len(lines) == 1 and lines[0].count("n/a") == 8  # the motor and bus figures
     assert "commanded a_x > a_max (steps)" in md and "axis a_x > a_max (steps)" in md
     assert "## What each limit constrains" in md
 

@@ -6,6 +6,7 @@ import base64
 import html
 from pathlib import Path
 
+from ..analysis.metrics import THERMAL_WINDOW_S
 from ..fileio import atomic_write_text, json_text
 
 # The paper's claims (Sec. 5, Eq. 41-42, Conclusions) that a reproduction can measure.
@@ -35,7 +36,7 @@ DUTY_COLUMNS = (
     ("max_error_m", "max dP (m)", "{:.4f}"),
     ("accel_limit_fraction", "steps at a_max (%)", "{:.1%}"), ("rms_jerk_mps3", "RMS jerk (m/s^3)", "{:.1f}"),
     ("rms_current_max_a", "RMS current, worst motor (A)", "{:.1f}"), ("rated_current_a", "I_N (A)", "{:.0f}"),
-    ("thermal_load_max", "I^2t load, worst motor (x rated)", "{:.2f}"),
+    ("thermal_load_max", "I^2t load, worst motor (x rated)", "{:.2f}"), ("thermal_window_s", "window (s)", "{:.2f}"),
     ("regen_energy_j", "energy returned to bus (kJ)", "{:.1f}", 1e-3),
     ("regen_peak_energy_j", "largest braking energy (kJ)", "{:.2f}", 1e-3),
     ("regen_peak_power_w", "peak regenerated power (kW)", "{:.1f}", 1e-3),
@@ -45,8 +46,8 @@ DUTY_AXIS_KEYS = ("accel_limit_fraction", "rms_jerk_mps3", "accel_excursions_axi
                   "motor_thermal_load", "rated_current_a", "regen_energy_j", "regen_peak_energy_j",
                   "regen_peak_power_w", "peak_bus_current_a")
 LIMITS = (
-    ("commanded acceleration a_max (Eq. 17-18)", "the position loop's output: |v(k) - v(k-1)| / Ts <= a_max on every "
-     "step; the MPC's constraint and lgcf's command limiter, counted in 'violations'"),
+    ("commanded acceleration a_max (Eq. 17-18)", "the position loop's output: abs(v(k) - v(k-1)) / Ts <= a_max "
+     "on every step; the MPC's constraint and lgcf's command limiter, counted in 'violations'"),
     ("axis acceleration", "not bounded by Eq. 17-18: the drive follows the speed command with its own speed "
      "loop, and the axis brakes harder than the command (drive braking plus rolling friction, the speed loop's "
      "overshoot and the chatter at the final stop); counted apart as 'axis a > a_max', bounded only by the "
@@ -125,6 +126,7 @@ def duty_rows(rows: list[dict]) -> list[list[str]]:
         for axis in ("crane", "trolley"):
             values = {key: r.get(f"{axis}_{key}") for key, *_ in DUTY_COLUMNS}
             values["max_error_m"] = r[f"{axis}_max_error_m"]
+            values["thermal_window_s"] = r.get("thermal_window_s")
             motors = r.get(f"{axis}_motor_rms_current_a")
             values["rms_current_max_a"] = max(motors) if motors else None
             loads = r.get(f"{axis}_motor_thermal_load")
@@ -158,9 +160,10 @@ def _sections(rows, checks, meta, notes=()):
                ["axis", "critical regions", "paper", "tree depth", "build (s)"], law_rows),
               ("Why, where a claim fails (measured)", ["note"], [[n] for n in notes]),
               ("Results table", [h for _, h, _ in COLUMNS], table_rows)]
-    window = next((r["thermal_window_s"] for r in rows if "thermal_window_s" in r), None)
-    tables.append(("Actuator duty (docs/duty.md; I^2t window "
-                   + ("n/a: no motors at kinematic fidelity" if window is None else f"{window:g} s") + ")",
+    drive = any("thermal_window_s" in r for r in rows)
+    tables.append(("Actuator duty (docs/duty.md): " + (f"I^2t over a sliding {THERMAL_WINDOW_S:g} s window, or the "
+                                                      "run if shorter" if drive else "n/a: no motors at kinematic "
+                                                      "fidelity"),
                    ["path", "controller", "axis"] + [h for _, h, *_ in DUTY_COLUMNS], duty_rows(rows)))
     tables.append(("What each limit constrains", ["limit", "constrains"], [list(x) for x in LIMITS]))
     if fault_rows:

@@ -52,6 +52,12 @@ def available_torque_nm(axis: AxisParams, gravity_mps2: float = 9.81) -> float:
     return min(axis.motor.rated_torque_nm, traction_torque_nm(axis, gravity_mps2))
 
 
+def torque_current_limit_a(axis: AxisParams, gravity_mps2: float = 9.81) -> float:
+    """The i_q (A) at which a motor gives T_out = min(T_e, T_j) of Eq. 10: T_out / k_t (84.36 A, 123 N m for
+    the crane motor, below the Eq. 7 current limit's 89.10 A, 129.9 N m)."""
+    return available_torque_nm(axis, gravity_mps2) / axis.motor.torque_constant_nm_per_a
+
+
 def max_accel_mps2(axis: AxisParams, gravity_mps2: float = 9.81, torque_nm: float | None = None) -> float:
     """Maximum axis acceleration from T_out (Eq. 10) through the gearbox minus rolling friction (m/s^2)."""
     torque = available_torque_nm(axis, gravity_mps2) if torque_nm is None else torque_nm

@@ -257,7 +257,9 @@ class DriveParams(Params):
     or 0 (off: i_d* = 0 at every speed). ``adhesion_scale`` multiplies mu_j of Eq. 8 (1 = dry rail).
     ``accel_feedforward`` is 1 (on: in the closed loop the speed reference ramps over each position step and
     the speed PI gets the current Newton's law asks for along it) or 0 (off: the reference steps and is held,
-    the PI alone; the paper's loop).
+    the PI alone; the paper's loop). ``torque_limit`` caps the speed PI's i_q* at T_out / k_t with T_out =
+    min(T_e, T_j) of Eq. 10 (``eq10``, the paper: 123 N m for the crane motor) or only at the Eq. 7 current
+    limit times ``current_limit_margin`` (``current``: 127.3 N m).
     """
 
     current_bandwidth_radps: float = num(2 * math.pi * 300.0, 0, INF, unit="rad/s", lo_open=True)
@@ -271,6 +273,7 @@ class DriveParams(Params):
     friction_smoothing_mps: float = num(0.01, 0, 1, unit="m/s", lo_open=True)
     adhesion_scale: float = num(1.0, 0, 10, lo_open=True)
     accel_feedforward: int = num(1, 0, 1, integer=True)
+    torque_limit: str = choice("eq10", ("eq10", "current"))
 
 
 @dataclass(frozen=True)
@@ -345,6 +348,16 @@ class FacilityParams(Params):
     rover: RoverParams = sub(RoverParams)
     estimator: EstimatorParams = sub(EstimatorParams)
     supervisor: SupervisorParams = sub(SupervisorParams)
+    plant: tuple = ()  # the true plant's departures from the nominal: sorted (dotted key, value) pairs
+
+    def __post_init__(self):
+        super().__post_init__()
+        pairs = tuple(sorted((str(k), v) for k, v in dict(self.plant).items()))
+        for key, _ in pairs:
+            check_plant_key(key)
+        object.__setattr__(self, "plant", pairs)
+        if pairs:
+            self.plant_params()  # validates the values
 
     def axis(self, name: str) -> AxisParams:
         """The axis called ``crane`` or ``trolley``."""
@@ -354,8 +367,66 @@ class FacilityParams(Params):
         """Controller tuning of the axis called ``crane`` or ``trolley``."""
         return getattr(self.position_loop, _axis_name(name))
 
+    def plant_params(self) -> FacilityParams:
+        """The true plant: these (nominal) parameters with the ``plant`` overrides applied. The controllers
+        (inner loops, feed-forward, position loop, estimator) read the nominal set, the simulated plant
+        this one; with no overrides the two are equal."""
+        if not self.plant:
+            return self
+        base = FacilityParams(**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "plant"})
+        try:
+            return with_values(base, dict(self.plant))
+        except ParameterError as exc:
+            raise ParameterError(f"plant.{exc}") from None
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        out["plant"] = nested(dict(self.plant))
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict, prefix: str = "", base=None):
+        """As :meth:`Params.from_dict`; a ``plant`` table holds the true plant's overrides with the nominal's
+        keys (e.g. ``[plant.crane] mass_kg = 14000``), merged into those of ``base``."""
+        if not isinstance(data, dict) or "plant" not in data:
+            return super().from_dict(data, prefix, base)
+        data = dict(data)
+        plant_table = data.pop("plant")
+        if not isinstance(plant_table, dict):
+            raise ParameterError(f"{prefix}plant: must be a table, got {plant_table!r}")
+        params = super().from_dict(data, prefix, base)
+        pairs = {**dict(params.plant), **flat_keys(plant_table)}
+        return FacilityParams(**{f.name: getattr(params, f.name) for f in fields(params) if f.name != "plant"},
+                              plant=tuple(pairs.items()))
+
 
 AXES = ("crane", "trolley")
+
+
+# what the ``plant`` overrides may set: the physical quantities of the axes, their motors and the kinematic
+# speed-loop lag; not the motor count (the arrays' structure) nor the controllers' limits and tuning
+PLANT_AXIS_KEYS = ("mass_kg", "wheel_radius_m", "gear_ratio", "rolling_friction", "travel_m")
+PLANT_MOTOR_KEYS = ("dc_bus_v", "inductance_h", "resistance_ohm", "flux_wb", "inertia_kgm2", "damping_nms")
+PLANT_KEYS = (tuple(f"{a}.{k}" for a in ("crane", "trolley") for k in PLANT_AXIS_KEYS)
+              + tuple(f"{a}.motor.{k}" for a in ("crane", "trolley") for k in PLANT_MOTOR_KEYS)
+              + ("gravity_mps2", "drive.adhesion_scale", "position_loop.speed_loop_tau_s"))
+
+
+def check_plant_key(key: str) -> None:
+    """Refuse a ``plant`` override that is not a physical quantity of the plant (:data:`PLANT_KEYS`)."""
+    if key not in PLANT_KEYS:
+        raise ParameterError(f"plant.{key}: not a plant quantity (allowed: {', '.join(PLANT_KEYS)})")
+
+
+def flat_keys(data: dict, prefix: str = "") -> dict:
+    """Nested tables as dotted-path values: {"a": {"b": 1}} -> {"a.b": 1} (the inverse of :func:`nested`)."""
+    out = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            out.update(flat_keys(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def _axis_name(name: str) -> str:

@@ -48,7 +48,7 @@ from .drive_kernel import (
     CF_SIG_OMEGA,
     CF_SIG_THETA,
     D_AXIS_INPUT,
-    D_AXIS_PARAMS,
+    D_AXIS_NOMINAL,
     D_AXIS_STATE,
     D_CONFIG,
     D_MOTOR_STATE,
@@ -99,7 +99,7 @@ def stop_requests(v_request, cmd_state, stop_decel, Ts):
 @kernel(error_model="numpy")
 def limit_and_hold(a, v_request, cmd_limits, cmd_state, Ts, axs, ap):
     """Speed command (m/s) of axis a from its request: within LIM_BAND (> 0) of the drive's measured speed
-    (position-loop anti-windup: a saturated drive does not let the command run away), then clipped with the
+    (converted with the nominal ``ap``; position-loop anti-windup: a saturated drive does not let the command run away), then clipped with the
     axis's limits on the commanded position; advances the commanded state."""
     v = v_request
     band = cmd_limits[a, LIM_BAND]
@@ -136,7 +136,7 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
 def end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, first_tick, ticks, logs):
     """Turn the requests of step k into speed commands (logged), note a standstill, run the step's
     ``ticks`` drive ticks (noise rows from ``first_tick``)."""
-    axs, ap = drive[D_AXIS_STATE], drive[D_AXIS_PARAMS]
+    axs, ap = drive[D_AXIS_STATE], drive[D_AXIS_NOMINAL]
     n_a = axs.shape[0]
     v_from = cmd_state[:, CMD_SPEED].copy()
     v_cmd = np.empty(n_a)

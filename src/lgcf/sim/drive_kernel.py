@@ -57,18 +57,26 @@ Scratch (rewritten every tick before it is read):
   SC_SIN_ADVANCE (voltage-angle advance); SC_ID_REF, SC_IQ_REF (current references, A); SC_TORQUE (summed
   shaft torque of the axis's motors, N m).
 
-Parameters and configuration (set by :func:`build_drive`; the bus-sag and encoder-burst faults of
+Parameters and configuration (set by :func:`build_drive`; the true plant's in ``motor_params`` and
+``axis_params``, the controllers' in the nominal arrays; the bus-sag and encoder-burst faults of
 :func:`lgcf.sim.closed_loop.apply_drive_fault` change MP_UDC and CF_SIG_THETA, CF_SIG_OMEGA):
 
 * ``motor_params[n_motors, MP_N]``: MP_R (ohm), MP_L (H), MP_PSI (Wb), MP_PN, MP_KT (N m/A), MP_IMAX
   (sqrt(2) I_N, A), MP_UDC (V), MP_KP_I (V/A), MP_KI_I (V/(A s)), MP_AXIS (index of the motor's axis),
-  MP_DECAY (e^{-R T_d / L}).
+  MP_DECAY (e^{-R T_d / L}), MP_IQ_MAX (the speed PI's i_q* limit, A: T_out / k_t of Eq. 10 with
+  ``drive.torque_limit = "eq10"``, CF_I_MARGIN MP_IMAX with ``"current"``).
 * ``axis_params[n_axes, AP_N]``: AP_MASS (kg), AP_K (r_g / r_w, rad/m), AP_MU (rolling friction), AP_G
   (m/s^2), AP_V_SMOOTH (m/s), AP_ADH_SCALE, AP_J_TOT (kg m^2, summed rotors), AP_B_TOT (N m s/rad),
   AP_FIRST, AP_COUNT (the axis's motors are rows AP_FIRST .. AP_FIRST + AP_COUNT - 1 of the motor arrays),
   AP_PN (pole pairs, common to the axis's motors since their shafts are coupled), AP_KP_W (A s/rad),
   AP_KI_W (A/rad) of the axis's speed PI, AP_FF_INERTIA ((m + J_tot k^2) / k, N m per m/s^2: the summed
   shaft torque that accelerates the axis).
+* ``motor_nominal[n_motors, MP_N]``, ``axis_nominal[n_axes, AP_N]``: the same layouts with the controllers'
+  nominal values (:meth:`lgcf.params.FacilityParams.plant_params` gives the plant its own). The control
+  code (speed and current PI, current predictor, decoupling, field weakening, feed-forward, Eq. 12's
+  omega_ref = k v) reads only these, and of the plant arrays only MP_UDC (the drive measures its bus); the
+  plant code (motors, inverter, drive train, sensors) reads only ``motor_params`` and ``axis_params``. The
+  controller columns (gains, limits, AP_FF_INERTIA) are the nominal's in both.
 * ``config[CF_N]``: CF_DRIVE_PERIOD_S (T_d, s), CF_PWM (0 average, 1 switching), CF_DEAD_TIME (s), CF_FW
   (1 field weakening on), CF_U_MARGIN, CF_I_MARGIN, CF_ENC_COUNT (rad per encoder count), CF_SIG_THETA
   (rad), CF_SIG_OMEGA (rad/s), CF_SIG_I (A), CF_SIG_X (m), CF_SCALE_EVERY (ticks), CF_DELAY (ticks),
@@ -107,6 +115,7 @@ from ..drive.tuning import drive_gains
 from ..errors import LgcfError
 from ..frames import inverse_clarke
 from ..jit import kernel
+from ..params.derived import torque_current_limit_a
 from ..params.schema import AXES, FacilityParams
 from ..plant.drivetrain import mechanics_step, rolling_friction_n
 from ..plant.inverter import average_period, average_voltage, svpwm_duties, switching_period
@@ -134,8 +143,8 @@ AI_N = 2
 (SC_COS_THETA_E, SC_SIN_THETA_E, SC_COS_TURN, SC_SIN_TURN, SC_COS_TURN_FILT, SC_SIN_TURN_FILT, SC_COS_ADVANCE,
  SC_SIN_ADVANCE, SC_ID_REF, SC_IQ_REF, SC_TORQUE) = range(11)
 SC_N = 11
-(MP_R, MP_L, MP_PSI, MP_PN, MP_KT, MP_IMAX, MP_UDC, MP_KP_I, MP_KI_I, MP_AXIS, MP_DECAY) = range(11)
-MP_N = 11
+(MP_R, MP_L, MP_PSI, MP_PN, MP_KT, MP_IMAX, MP_UDC, MP_KP_I, MP_KI_I, MP_AXIS, MP_DECAY, MP_IQ_MAX) = range(12)
+MP_N = 12
 (AP_MASS, AP_K, AP_MU, AP_G, AP_V_SMOOTH, AP_ADH_SCALE, AP_J_TOT, AP_B_TOT, AP_FIRST, AP_COUNT,
  AP_PN, AP_KP_W, AP_KI_W, AP_FF_INERTIA) = range(14)
 AP_N = 14
@@ -205,34 +214,36 @@ def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scr
 
 
 @kernel(error_model="numpy", inline="always")
-def feedforward_current(a, omega_ref, accel_ref, running, motor_params, axis_params):
+def feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_nominal):
     """Per-motor i_q (A) that drives axis a along its reference ``omega_ref`` (rad/s), ``accel_ref`` (m/s^2)
     with the nominal drive train: the torque (m + J k^2) a_ref / k + f_r(v_ref) / k + B k v_ref (rolling
     friction of :mod:`lgcf.plant.drivetrain`, v_ref = omega_ref / k) shared by the ``running`` motors."""
-    k = axis_params[a, AP_K]
+    k = axis_nominal[a, AP_K]
     v_ref = omega_ref / k
-    torque = (axis_params[a, AP_FF_INERTIA] * accel_ref + axis_params[a, AP_B_TOT] * k * v_ref
-              + rolling_friction_n(v_ref, axis_params[a, AP_MU], axis_params[a, AP_MASS], axis_params[a, AP_G],
-                                   axis_params[a, AP_V_SMOOTH]) / k)
-    return torque / (running * motor_params[int(axis_params[a, AP_FIRST]), MP_KT])
+    torque = (axis_nominal[a, AP_FF_INERTIA] * accel_ref + axis_nominal[a, AP_B_TOT] * k * v_ref
+              + rolling_friction_n(v_ref, axis_nominal[a, AP_MU], axis_nominal[a, AP_MASS], axis_nominal[a, AP_G],
+                                   axis_nominal[a, AP_V_SMOOTH]) / k)
+    return torque / (running * motor_nominal[int(axis_nominal[a, AP_FIRST]), MP_KT])
 
 
 @kernel(error_model="numpy", inline="always")
-def control_axis(a, read, omega_ref, accel_ref, motor_state, motor_input, motor_params, axis_state, axis_params,
-                 scratch, delay_line, config):
+def control_axis(a, read, omega_ref, accel_ref, motor_state, motor_input, motor_params, motor_nominal, axis_state,
+                 axis_nominal, scratch, delay_line, config):
     """Speed loop of axis a towards ``omega_ref`` (rad/s; one speed PI per rigidly coupled axis, its i_q*
     shared by the motors); ``accel_ref`` (m/s^2) feeds the feed-forward.
 
     The measured speed is the mean over the axis's running motors' encoders, low-passed (bandwidth
     ``speed_filter_radps``); field weakening uses it with the running motors' mean measured i_q of the
     previous tick (not i_q*, which would make i_d* and i_q* chase each other at the current limit).
+    The controller's models and gains are the nominal ones (``motor_nominal``, ``axis_nominal``); of the plant
+    arrays it reads only the DC-bus voltage, which the drive measures.
     Writes AS_OMEGA_FILT, AS_INT_W, AS_I_FF and the scratch's filtered turn, voltage-angle advance and
     current references.
     """
-    first = int(axis_params[a, AP_FIRST])
+    first = int(axis_nominal[a, AP_FIRST])
     omega_sum = i_q_sum = 0.0
     running = 0
-    for m in range(first, first + int(axis_params[a, AP_COUNT])):
+    for m in range(first, first + int(axis_nominal[a, AP_COUNT])):
         if motor_input[m, MI_ENABLE] != 0.0:
             omega_sum += delay_line[m, read, DL_OMEGA]
             i_q_sum += motor_state[m, MS_IQ_MEAS]
@@ -243,7 +254,7 @@ def control_axis(a, read, omega_ref, accel_ref, motor_state, motor_input, motor_
     omega_filt = axis_state[a, AS_OMEGA_FILT]
     omega = omega_filt + config[CF_SPEED_FILTER] * (omega_sum / running - omega_filt)
     axis_state[a, AS_OMEGA_FILT] = omega
-    turn = axis_params[a, AP_PN] * omega * period_s
+    turn = axis_nominal[a, AP_PN] * omega * period_s
     scratch[a, SC_COS_TURN_FILT] = math.cos(turn)
     scratch[a, SC_SIN_TURN_FILT] = math.sin(turn)
     if config[CF_DELAY] == 1.0:  # advance by half a period: half-angle of the rotation just computed
@@ -254,30 +265,34 @@ def control_axis(a, read, omega_ref, accel_ref, motor_state, motor_input, motor_
         advance = turn * (config[CF_DELAY] + 0.5 - (1.0 if config[CF_DELAY] > 1.0 else 0.0))
         scratch[a, SC_COS_ADVANCE] = math.cos(advance)
         scratch[a, SC_SIN_ADVANCE] = math.sin(advance)
-    i_max = config[CF_I_MARGIN] * motor_params[first, MP_IMAX]
+    i_max = config[CF_I_MARGIN] * motor_nominal[first, MP_IMAX]
     i_d_ref = 0.0
     if config[CF_FW] != 0.0:
-        i_d_ref = field_weakening_id(axis_params[a, AP_PN] * omega, i_q_sum / running, motor_params[first, MP_R],
-                                     motor_params[first, MP_L], motor_params[first, MP_PSI],
+        i_d_ref = field_weakening_id(axis_nominal[a, AP_PN] * omega, i_q_sum / running, motor_nominal[first, MP_R],
+                                     motor_nominal[first, MP_L], motor_nominal[first, MP_PSI],
                                      config[CF_U_MARGIN] * motor_params[first, MP_UDC] / SQRT3, i_max)
     i_ff = 0.0
     if config[CF_ACCEL_FF] != 0.0:  # through the measured speed's low-pass, so that it stays in phase with it
         i_ff = axis_state[a, AS_I_FF] + config[CF_SPEED_FILTER] * (
-            feedforward_current(a, omega_ref, accel_ref, running, motor_params, axis_params) - axis_state[a, AS_I_FF])
+            feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_nominal) - axis_state[a, AS_I_FF])
         axis_state[a, AS_I_FF] = i_ff
-    i_q_ref, int_w = speed_pi(omega_ref, omega, axis_state[a, AS_INT_W], axis_params[a, AP_KP_W],
-                              axis_params[a, AP_KI_W], q_current_limit(i_d_ref, i_max), period_s, i_ff)
+    i_q_max = min(q_current_limit(i_d_ref, i_max), motor_nominal[first, MP_IQ_MAX])
+    i_q_ref, int_w = speed_pi(omega_ref, omega, axis_state[a, AS_INT_W], axis_nominal[a, AP_KP_W],
+                              axis_nominal[a, AP_KI_W], i_q_max, period_s, i_ff)
     axis_state[a, AS_INT_W] = int_w
     scratch[a, SC_ID_REF] = i_d_ref
     scratch[a, SC_IQ_REF] = i_q_ref
 
 
 @kernel(error_model="numpy", inline="always")
-def control_motor(m, read, omega_filt, i_d_ref, i_q_ref, turn_filt, advance, motor_state, motor_params, delay_line,
-                  config):
+def control_motor(m, read, omega_filt, i_d_ref, i_q_ref, turn_filt, advance, motor_state, motor_params,
+                  motor_nominal, delay_line, config):
     """Current loop of motor m from its delayed samples, its axis's filtered speed ``omega_filt`` (rad/s), current
     references (A), e^{-j omega_e T_d} ``turn_filt`` of the filtered speed and voltage-angle ``advance``
     (e^{j angle}); returns the stationary voltage reference and the dq voltage after the Eq. 7 limit (V).
+
+    The predictor, decoupling and gains use the nominal motor (``motor_nominal``); the voltage limit the
+    measured DC bus of the plant's ``motor_params``.
 
     Delay compensation: with a delay of one period or more, the sampled current is first carried one period
     forward through the motor model (:func:`lgcf.plant.motor.current_step`) with the voltage reference
@@ -285,18 +300,18 @@ def control_motor(m, read, omega_filt, i_d_ref, i_q_ref, turn_filt, advance, mot
     further delay and the half period of the zero-order hold are covered by advancing the angle.
     """
     theta_e = delay_line[m, read, DL_THETA_E]
-    omega_e = motor_params[m, MP_PN] * omega_filt
+    omega_e = motor_nominal[m, MP_PN] * omega_filt
     frame = complex(math.cos(theta_e), -math.sin(theta_e))
     i_dq = complex(delay_line[m, read, DL_I_ALPHA], delay_line[m, read, DL_I_BETA]) * frame
     if config[CF_DELAY] >= 1.0:
         u_dq0 = complex(motor_state[m, MS_U_ALPHA_REF], motor_state[m, MS_U_BETA_REF]) * frame
-        i_dq = current_step(i_dq, u_dq0, turn_filt, motor_params[m, MP_DECAY], omega_e, motor_params[m, MP_R],
-                            motor_params[m, MP_L], motor_params[m, MP_PSI])
+        i_dq = current_step(i_dq, u_dq0, turn_filt, motor_nominal[m, MP_DECAY], omega_e, motor_nominal[m, MP_R],
+                            motor_nominal[m, MP_L], motor_nominal[m, MP_PSI])
         frame = frame * turn_filt
     u_d, u_q, int_d, int_q = current_pi(
         i_d_ref, i_q_ref, i_dq.real, i_dq.imag, omega_e, motor_state[m, MS_INT_D],
-        motor_state[m, MS_INT_Q], motor_params[m, MP_KP_I], motor_params[m, MP_KI_I], motor_params[m, MP_L],
-        motor_params[m, MP_PSI], motor_params[m, MP_UDC] / SQRT3, config[CF_DRIVE_PERIOD_S])
+        motor_state[m, MS_INT_Q], motor_nominal[m, MP_KP_I], motor_nominal[m, MP_KI_I], motor_nominal[m, MP_L],
+        motor_nominal[m, MP_PSI], motor_params[m, MP_UDC] / SQRT3, config[CF_DRIVE_PERIOD_S])
     motor_state[m, MS_INT_D] = int_d
     motor_state[m, MS_INT_Q] = int_q
     motor_state[m, MS_IQ_MEAS] = i_dq.imag
@@ -376,7 +391,7 @@ def advance_axis(a, torque, load_torque, axis_state, axis_diag, axis_params, con
 
 @kernel(error_model="numpy")
 def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
-              scratch, motor_params, axis_params, config, v_cmd_mps, noise):
+              scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, v_cmd_mps, noise):
     """Advance all motors and axes by ``v_cmd_mps.shape[0]`` drive periods, tick k with the axis speed commands
     ``v_cmd_mps[k]`` (m/s) and the standard normals ``noise[k]``; the arrays in the order of
     :meth:`DriveArrays.kernel_args`."""
@@ -392,8 +407,9 @@ def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axi
                 axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X],
                                                           noise[k, 4 * n_m + a])
         for a in range(n_a):
-            control_axis(a, read, axis_params[a, AP_K] * v_cmd_mps[k, a], axis_input[a, AI_ACCEL_REF], motor_state,
-                         motor_input, motor_params, axis_state, axis_params, scratch, delay_line, config)
+            control_axis(a, read, axis_nominal[a, AP_K] * v_cmd_mps[k, a], axis_input[a, AI_ACCEL_REF], motor_state,
+                         motor_input, motor_params, motor_nominal, axis_state, axis_nominal, scratch, delay_line,
+                         config)
             axis_diag[a, AD_ID_REF] = scratch[a, SC_ID_REF]
             axis_diag[a, AD_IQ_REF] = scratch[a, SC_IQ_REF]
         for m in range(n_m):
@@ -405,7 +421,7 @@ def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axi
                 m, read, axis_state[a, AS_OMEGA_FILT], scratch[a, SC_ID_REF], scratch[a, SC_IQ_REF],
                 complex(scratch[a, SC_COS_TURN_FILT], -scratch[a, SC_SIN_TURN_FILT]),
                 complex(scratch[a, SC_COS_ADVANCE], scratch[a, SC_SIN_ADVANCE]), motor_state, motor_params,
-                delay_line, config)
+                motor_nominal, delay_line, config)
             rot0 = complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E])
             turn = complex(scratch[a, SC_COS_TURN], -scratch[a, SC_SIN_TURN])
             scratch[a, SC_TORQUE] += advance_motor(m, u_alpha, u_beta, rot0, turn, axis_state[a, AS_OMEGA],
@@ -422,7 +438,8 @@ NOISE_BLOCK_TICKS = 64  # ticks whose noise :func:`drive_chunk` draws before run
 
 @kernel(error_model="numpy")
 def drive_chunk(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
-                scratch, motor_params, axis_params, config, v_cmd_mps, rng, logs, log_every):
+                scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, v_cmd_mps, rng, logs,
+                log_every):
     """Run ``v_cmd_mps.shape[0]`` ticks; ``v_cmd_mps[k]`` feeds tick k, whose noise row is drawn from ``rng``.
 
     ``rng`` is a ``numpy.random.Generator`` (numba draws the same numbers as NumPy, and advances its
@@ -440,7 +457,8 @@ def drive_chunk(motor_state, axis_state, delay_line, global_state, motor_diag, a
             for j in range(noise.shape[1]):
                 noise[i, j] = rng.standard_normal()
         run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
-                  scratch, motor_params, axis_params, config, v_cmd_mps[k:k + count], noise[:count])
+                  scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, v_cmd_mps[k:k + count],
+                  noise[:count])
         k += count
         to_log -= count
         if to_log == 0:
@@ -457,8 +475,8 @@ PWM_MODES = ("average", "switching")
 _F1, _F2, _F3 = (types.Array(types.float64, n, "C") for n in (1, 2, 3))
 # positions of the arrays in DriveArrays.kernel_args()
 (D_MOTOR_STATE, D_AXIS_STATE, D_DELAY_LINE, D_GLOBAL_STATE, D_MOTOR_DIAG, D_AXIS_DIAG, D_MOTOR_INPUT, D_AXIS_INPUT,
- D_SCRATCH, D_MOTOR_PARAMS, D_AXIS_PARAMS, D_CONFIG) = range(12)
-DRIVE_ARRAYS_TYPE = types.Tuple((_F2, _F2, _F3, _F1, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F1))
+ D_SCRATCH, D_MOTOR_PARAMS, D_AXIS_PARAMS, D_MOTOR_NOMINAL, D_AXIS_NOMINAL, D_CONFIG) = range(14)
+DRIVE_ARRAYS_TYPE = types.Tuple((_F2, _F2, _F3, _F1, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F1))
 
 
 @dataclass
@@ -476,6 +494,8 @@ class DriveArrays:
     scratch: np.ndarray
     motor_params: np.ndarray
     axis_params: np.ndarray
+    motor_nominal: np.ndarray
+    axis_nominal: np.ndarray
     config: np.ndarray
     axes: tuple
 
@@ -483,7 +503,7 @@ class DriveArrays:
         """The arrays in kernel order (positions ``D_*``), of numba type :data:`DRIVE_ARRAYS_TYPE`."""
         return (self.motor_state, self.axis_state, self.delay_line, self.global_state, self.motor_diag,
                 self.axis_diag, self.motor_input, self.axis_input, self.scratch, self.motor_params,
-                self.axis_params, self.config)
+                self.axis_params, self.motor_nominal, self.axis_nominal, self.config)
 
     @property
     def n_motors(self) -> int:
@@ -496,39 +516,29 @@ class DriveArrays:
         return range(first, first + int(self.axis_params[a, AP_COUNT]))
 
 
-def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_mps=None,
-                load_torque_nm=0.0, position0_m=0.0) -> DriveArrays:
-    """Kernel arrays for ``axes`` (crane motors first) at ``position0_m``, at rest or at ``speed0_mps``.
-
-    ``load_torque_nm`` is the external load torque at each motor shaft (N m per motor, one value or one per
-    axis). Gains come from :func:`lgcf.drive.tuning.drive_gains`.
-    """
-    if pwm not in PWM_MODES:
-        raise LgcfError(f"pwm = {pwm!r}: must be one of {', '.join(PWM_MODES)}")
-    axes = tuple(axes)
-    n_a = len(axes)
-    speed0 = np.zeros(n_a) if speed0_mps is None else np.broadcast_to(np.asarray(speed0_mps, float), (n_a,))
-    load = np.broadcast_to(np.asarray(load_torque_nm, float), (n_a,))
-    position0 = np.broadcast_to(np.asarray(position0_m, float), (n_a,))
-    s, d = params.sensors, params.drive
+def parameter_arrays(params: FacilityParams, nominal: FacilityParams, axes) -> tuple:
+    """``(motor_params, axis_params)`` rows of ``axes`` (layouts MP_*, AP_*) with the physical values of
+    ``params``; the controller's columns (MP_KP_I, MP_KI_I, MP_IMAX, AP_KP_W, AP_KI_W, AP_FF_INERTIA) come
+    from ``nominal`` (:func:`lgcf.drive.tuning.drive_gains`), so that the plant and the nominal arrays
+    differ only where the plant departs from the nominal."""
+    s, d = nominal.sensors, nominal.drive
     counts = [params.axis(name).n_motors for name in axes]
-    n_m = sum(counts)
-    mp = np.zeros((n_m, MP_N))
-    ap = np.zeros((n_a, AP_N))
-    axs = np.zeros((n_a, AS_N))
-    ai = np.zeros((n_a, AI_N))
+    mp = np.zeros((sum(counts), MP_N))
+    ap = np.zeros((len(axes), AP_N))
     first = 0
     for a, name in enumerate(axes):
-        ax = params.axis(name)
+        ax, ax_nom = params.axis(name), nominal.axis(name)
         mot = ax.motor
-        g = drive_gains(ax, d, s.drive_period_s)
+        g = drive_gains(ax_nom, d, s.drive_period_s)
         rows = slice(first, first + ax.n_motors)
         mp[rows, MP_R] = mot.resistance_ohm
         mp[rows, MP_L] = mot.inductance_h
         mp[rows, MP_PSI] = mot.flux_wb
         mp[rows, MP_PN] = mot.pole_pairs
         mp[rows, MP_KT] = mot.torque_constant_nm_per_a
-        mp[rows, MP_IMAX] = mot.current_limit_a
+        mp[rows, MP_IMAX] = ax_nom.motor.current_limit_a
+        mp[rows, MP_IQ_MAX] = (torque_current_limit_a(ax_nom, nominal.gravity_mps2) if d.torque_limit == "eq10"
+                               else d.current_limit_margin * ax_nom.motor.current_limit_a)
         mp[rows, MP_UDC] = mot.dc_bus_v
         mp[rows, MP_KP_I] = g.kp_current_v_per_a
         mp[rows, MP_KI_I] = g.ki_current_v_per_as
@@ -540,7 +550,7 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
         ap[a, AP_MU] = ax.rolling_friction
         ap[a, AP_G] = params.gravity_mps2
         ap[a, AP_V_SMOOTH] = d.friction_smoothing_mps
-        ap[a, AP_ADH_SCALE] = d.adhesion_scale
+        ap[a, AP_ADH_SCALE] = params.drive.adhesion_scale
         ap[a, AP_J_TOT] = ax.n_motors * mot.inertia_kgm2
         ap[a, AP_B_TOT] = ax.n_motors * mot.damping_nms
         ap[a, AP_FIRST] = first
@@ -548,14 +558,43 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
         ap[a, AP_PN] = mot.pole_pairs
         ap[a, AP_KP_W] = g.kp_speed_a_per_radps
         ap[a, AP_KI_W] = g.ki_speed_a_per_rad
-        ap[a, AP_FF_INERTIA] = (ax.mass_kg + ap[a, AP_J_TOT] * k * k) / k
+        k_nom = ax_nom.gear_ratio / ax_nom.wheel_radius_m
+        ap[a, AP_FF_INERTIA] = (ax_nom.mass_kg + ax_nom.n_motors * ax_nom.motor.inertia_kgm2 * k_nom**2) / k_nom
+        first += ax.n_motors
+    return mp, ap
+
+
+def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_mps=None,
+                load_torque_nm=0.0, position0_m=0.0) -> DriveArrays:
+    """Kernel arrays for ``axes`` (crane motors first) at ``position0_m``, at rest or at ``speed0_mps``.
+
+    ``params`` is the nominal set the controllers read (``motor_nominal``, ``axis_nominal``); the plant
+    arrays (``motor_params``, ``axis_params``) hold its true plant, :meth:`FacilityParams.plant_params`.
+    ``load_torque_nm`` is the external load torque at each motor shaft (N m per motor, one value or one per
+    axis). Gains come from :func:`lgcf.drive.tuning.drive_gains` with the nominal parameters.
+    """
+    if pwm not in PWM_MODES:
+        raise LgcfError(f"pwm = {pwm!r}: must be one of {', '.join(PWM_MODES)}")
+    axes = tuple(axes)
+    n_a = len(axes)
+    speed0 = np.zeros(n_a) if speed0_mps is None else np.broadcast_to(np.asarray(speed0_mps, float), (n_a,))
+    load = np.broadcast_to(np.asarray(load_torque_nm, float), (n_a,))
+    position0 = np.broadcast_to(np.asarray(position0_m, float), (n_a,))
+    s, d = params.sensors, params.drive
+    plant = params.plant_params()
+    mp, ap = parameter_arrays(plant, params, axes)
+    mp_nom, ap_nom = parameter_arrays(params, params, axes)
+    n_m = mp.shape[0]
+    axs = np.zeros((n_a, AS_N))
+    ai = np.zeros((n_a, AI_N))
+    for a, name in enumerate(axes):
+        k = ap[a, AP_K]
         axs[a, AS_SPEED] = speed0[a]
         axs[a, AS_POS] = position0[a]
         axs[a, AS_POS_MEAS] = position0[a]
         axs[a, AS_OMEGA] = k * speed0[a]
         axs[a, AS_OMEGA_FILT] = k * speed0[a]
-        ai[a, AI_LOAD_TORQUE] = ax.n_motors * load[a]
-        first += ax.n_motors
+        ai[a, AI_LOAD_TORQUE] = params.axis(name).n_motors * load[a]
     mi = np.zeros((n_m, MI_N))
     mi[:, MI_TORQUE_SCALE] = 1.0
     mi[:, MI_ENABLE] = 1.0
@@ -579,4 +618,4 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     dl = np.zeros((n_m, s.drive_delay_samples + 1, DL_N))
     dl[:, :, DL_OMEGA] = axs[mp[:, MP_AXIS].astype(int), AS_OMEGA][:, None]
     return DriveArrays(np.zeros((n_m, MS_N)), axs, dl, np.zeros(GS_N), np.zeros((n_m, MD_N)), np.zeros((n_a, AD_N)),
-                       mi, ai, np.zeros((n_a, SC_N)), mp, ap, cfg, axes)
+                       mi, ai, np.zeros((n_a, SC_N)), mp, ap, mp_nom, ap_nom, cfg, axes)

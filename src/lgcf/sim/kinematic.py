@@ -27,7 +27,7 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     logs ``pos``, ``speed``, ``cmd`` (n_steps, n_axes) at t_k, the steps outside a controller's feasible
     set and the time-stamped events."""
     Ts = params.position_loop.Ts
-    tau = params.position_loop.speed_loop_tau_s
+    tau = params.plant_params().position_loop.speed_loop_tau_s  # the plant's lag; the controllers are nominal
     ref = np.ascontiguousarray(ref, dtype=float)
     n = ref.shape[0]
     scale_noise = np.random.default_rng([seed, 0x5343]).normal(0.0, params.sensors.scale_noise_m, size=(2, n))

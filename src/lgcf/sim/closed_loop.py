@@ -99,8 +99,8 @@ def stop_requests(v_request, cmd_state, stop_decel, Ts):
 @kernel(error_model="numpy")
 def limit_and_hold(a, v_request, cmd_limits, cmd_state, Ts, axs, ap):
     """Speed command (m/s) of axis a from its request: within LIM_BAND (> 0) of the drive's measured speed
-    (converted with the nominal ``ap``; position-loop anti-windup: a saturated drive does not let the command run away), then clipped with the
-    axis's limits on the commanded position; advances the commanded state."""
+    (converted with the nominal ``ap``; position-loop anti-windup: a saturated drive does not let the command
+    run away), then clipped with the axis's limits on the commanded position; advances the commanded state."""
     v = v_request
     band = cmd_limits[a, LIM_BAND]
     if band > 0.0:

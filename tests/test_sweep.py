@@ -182,8 +182,10 @@ def test_kinds_reach_the_parameters():
                                "distributions": {"crane": {"motor": {"flux_wb": {"kind": "uniform_rel", "low": 0.1,
                                                                                  "high": 0.1}}}}})
     assert s.base.crane.mass_kg == 10000.0
-    jobs = execution._jobs(s)
-    assert jobs[0].params.crane.motor.flux_wb == pytest.approx(FacilityParams().crane.motor.flux_wb * 1.1)
+    jobs = execution._jobs(s)  # a plant quantity: the draw reaches the plant, the nominal keeps Table 1's
+    assert jobs[0].params.plant_params().crane.motor.flux_wb == pytest.approx(
+        FacilityParams().crane.motor.flux_wb * 1.1)
+    assert jobs[0].params.crane.motor.flux_wb == FacilityParams().crane.motor.flux_wb
 
 
 BAD = [

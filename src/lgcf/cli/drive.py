@@ -1,9 +1,9 @@
 """``lgcf drive``: a drive-only run of one axis for tuning the inner loops (speed, dq currents, voltages).
 
-Prints a summary (JSON with ``--json``) with ``final_speed_rpm``, ``iq_a``, ``id_a`` (motor 1, means over
-the last 20 ms), ``max_current_a`` and ``max_voltage_v`` (peaks over all the axis's motors, to compare with
-the Eq. 7 limits); with ``--out DIR`` writes ``drive.png`` (speed, dq currents, voltages, torque),
-``drive_signals.npz`` and ``drive_summary.json``, each atomically.
+Prints a summary (JSON with ``--json``) with ``final_speed_rpm``, ``iq_a``, ``id_a`` (per motor: means over
+the last ``--window`` seconds and over all the axis's motors), ``max_current_a`` and ``max_voltage_v``
+(peaks over all the axis's motors, to compare with the Eq. 7 limits); with ``--out DIR`` writes ``drive.png``
+(speed, dq currents, voltages, torque), ``drive_signals.npz`` and ``drive_summary.json``, each atomically.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from ..errors import LgcfError
 from ..fileio import atomic_write, atomic_write_text, json_text
 from ..params.schema import AXES, with_values
 from ..sim import drive_kernel as dk
-from ..sim.drive_run import PROFILES, DriveRun, profile_command, run_drive
+from ..sim.drive_run import PROFILES, SUMMARY_WINDOW_S, DriveRun, profile_command, run_drive
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 RPM_PER_RADPS = 60 / (2 * math.pi)
@@ -38,6 +38,8 @@ def register(subparsers) -> None:
     p.add_argument("--no-field-weakening", action="store_true", help="keep i_d* = 0 at every speed")
     p.add_argument("--duration", type=float, default=5.0, metavar="S", help="simulated time, s (default 5)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--window", type=float, default=SUMMARY_WINDOW_S, metavar="S",
+                   help="the summary's means are over the last S seconds and all the axis's motors (default 1)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--out", metavar="DIR", help="write figure, signals and summary here")
     p.set_defaults(func=run)
@@ -48,6 +50,8 @@ def _check_args(args) -> None:
         raise LgcfError(f"--duration = {args.duration!r}: out of range, must be in (0, 3600] s")
     if not (math.isfinite(args.load_torque) and abs(args.load_torque) <= 1e4):
         raise LgcfError(f"--load-torque = {args.load_torque!r}: out of range, must be in [-10000, 10000] N m")
+    if not (math.isfinite(args.window) and 0 < args.window <= 3600):
+        raise LgcfError(f"--window = {args.window!r}: out of range, must be in (0, 3600] s")
     if args.speed_profile not in PROFILES and not Path(args.speed_profile).suffix.lower() == ".csv":
         raise LgcfError(f"--speed-profile = {args.speed_profile!r}: must be step, ramp or a .csv file")
 
@@ -62,7 +66,7 @@ def run(args) -> int:
     log_every = max(1, len(cmd) // 20000)
     result = run_drive(params, cmd[:, None], axes=(args.axis,), pwm=args.pwm, seed=args.seed,
                        load_torque_nm=args.load_torque, log_every=log_every)
-    summary = result.summary(args.axis)
+    summary = result.summary(args.axis, args.window)
     summary["field_weakening"] = bool(params.drive.field_weakening)
     summary["load_torque_nm"] = args.load_torque
     summary["speed_profile"] = args.speed_profile
@@ -71,6 +75,7 @@ def run(args) -> int:
     if args.json:
         print_json(summary)
     else:
+        print(f"means over the last {summary['window_s']:.6g} s and all {args.axis} motors")
         for key in ("final_speed_rpm", "final_speed_mps", "iq_a", "id_a", "max_current_a", "current_limit_a",
                     "max_voltage_v", "voltage_limit_v", "realtime_factor"):
             print(f"{key:20s} {summary[key]:.6g}")

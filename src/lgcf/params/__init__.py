@@ -32,6 +32,7 @@ from .schema import (
     crane_motor,
     trolley_axis,
     trolley_motor,
+    with_plant_values,
     with_values,
 )
 
@@ -41,5 +42,5 @@ __all__ = [
     "SupervisorParams", "adhesion_coefficient", "available_torque_nm", "axis_speed_mps", "back_emf_v",
     "crane_axis", "crane_motor", "derived_quantities", "drive_accel_limit_mps2", "load_params",
     "max_accel_mps2", "motor_speed_radps", "motor_speed_rpm", "save_params", "traction_torque_nm",
-    "trolley_axis", "trolley_motor", "with_values",
+    "trolley_axis", "trolley_motor", "with_plant_values", "with_values",
 ]

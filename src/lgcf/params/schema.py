@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ..fields import INF, FieldError, build, check_fields, check_keys, choice, num, sub, vec
+from ..fields import INF, FieldError, build, check_fields, check_keys, choice, flag, num, sub, vec
 
 
 class ParameterError(FieldError):
@@ -163,7 +163,7 @@ class LQIParams(Params):
 
 @dataclass(frozen=True)
 class PIParams(Params):
-    """Position-loop PI: v_cmd = v_ff + kp e + ki integral(e) with clamping anti-windup.
+    """Position-loop PI: v_cmd = kp e + ki integral(e) with conditional-integration anti-windup (no feed-forward).
 
     Defaults are from a documented rule (see :mod:`lgcf.position.pi`): a crossover of ``kp`` rad/s on the
     integrating axis and the integral corner a decade below it.
@@ -221,11 +221,14 @@ class PositionLoopParams(Params):
     ``speed_loop_tau_s`` is the first-order lag used for the speed loop at kinematic fidelity; 0 means ideal
     (the axis speed equals the command of Eq. 13-14 at once). At drive fidelity the speed command is kept
     within ``command_band_mps`` of the drive's measured speed before the limits of Eq. 17-18 (anti-windup of
-    the position loop; 0 = off).
+    the position loop; 0 = off). ``command_delay_steps`` d: the speed command v(k) computed at t_k becomes the
+    drives' speed reference at t_k+d (0: at once, as Eq. 15-16's X(k+1) = X(k) + v(k) Ts model it; 1: one step
+    later, Eq. 12's n_ref(k+1) = k v(k) read as a delay), at both fidelities.
     """
 
     Ts: float = num(0.005, 0, 1, unit="s", lo_open=True)
     speed_loop_tau_s: float = num(0.0, 0, 10, unit="s")
+    command_delay_steps: int = num(0, 0, 10, integer=True)
     command_band_mps: float = num(0.1, 0, INF, unit="m/s")
     crane: AxisLoopParams = sub(crane_loop)
     trolley: AxisLoopParams = sub(trolley_loop)
@@ -233,7 +236,10 @@ class PositionLoopParams(Params):
 
 @dataclass(frozen=True)
 class SensorParams(Params):
-    """Sensors of Sec. 2.1 and 4.1: noise standard deviations, sampling periods and delays."""
+    """Sensors of Sec. 2.1 and 4.1: noise standard deviations, sampling periods and delays.
+
+    ``drive_delay_samples`` delays theta_e, i_d and i_q (Sec. 2.1: one sampling period); the encoder speed
+    reaches the speed loop at once (``encoder_speed_delayed = false``, the paper's list) or as late as they."""
 
     drive_period_s: float = num(1e-4, 0, 1, unit="s", lo_open=True)
     encoder_bits: int = num(17, 1, 32, integer=True)
@@ -241,6 +247,7 @@ class SensorParams(Params):
     encoder_speed_noise_radps: float = num(0.2, 0, INF, unit="rad/s")
     current_noise_a: float = num(0.2, 0, INF, unit="A")
     drive_delay_samples: int = num(1, 0, 100, integer=True)
+    encoder_speed_delayed: bool = flag(False)
     scale_period_s: float = num(1e-3, 0, 1, unit="s", lo_open=True)
     scale_noise_m: float = num(1e-5, 0, 1, unit="m")
     vision_period_s: float = num(0.05, 0, 10, unit="s", lo_open=True)
@@ -450,3 +457,9 @@ def nested(values: dict) -> dict:
 def with_values(params: Params, values: dict):
     """A copy of ``params`` with dotted-path overrides, e.g. ``{"crane.mass_kg": 14000.0}``; validated."""
     return type(params).from_dict(nested(values), base=params)
+
+
+def with_plant_values(params: FacilityParams, values: dict) -> FacilityParams:
+    """A copy of ``params`` whose true plant departs from the nominal by the dotted-path ``values`` (merged
+    into its ``plant`` overrides; keys of :data:`PLANT_KEYS`); the nominal is unchanged. Validated."""
+    return FacilityParams.from_dict({"plant": nested(values)}, base=params)

@@ -68,7 +68,8 @@ from .drive_kernel import (
 
 # command limits per axis: acceleration (m/s^2), speed (m/s), commanded travel (m), command band (m/s)
 LIM_ACCEL, LIM_SPEED, LIM_TRAVEL, LIM_BAND = range(4)
-# commanded state per axis: commanded position (m), last speed command v(k-1) (m/s)
+# commanded state per axis: commanded position (m), last speed command v(k-1) (m/s), then (with a command
+# delay of d position steps, position_loop.command_delay_steps) v(k-2) .. v(k-1-d)
 CMD_POSITION, CMD_SPEED = range(2)
 CHUNK_STEPS = 200
 
@@ -134,17 +135,21 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
 
 @kernel(error_model="numpy")
 def end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, first_tick, ticks, logs):
-    """Turn the requests of step k into speed commands (logged), note a standstill, run the step's
-    ``ticks`` drive ticks (noise rows from ``first_tick``)."""
+    """Turn the requests of step k into speed commands v(k) (logged), note a standstill, run the step's
+    ``ticks`` drive ticks (noise rows from ``first_tick``) towards v(k - d), d = the command delay (the
+    columns of ``cmd_state`` beyond CMD_SPEED), from v(k - 1 - d)."""
     axs, ap = drive[D_AXIS_STATE], drive[D_AXIS_NOMINAL]
     n_a = axs.shape[0]
-    v_from = cmd_state[:, CMD_SPEED].copy()
+    d = cmd_state.shape[1] - 2
+    v_from = cmd_state[:, CMD_SPEED + d].copy()
     v_cmd = np.empty(n_a)
     for a in range(n_a):
+        for j in range(d, 0, -1):
+            cmd_state[a, CMD_SPEED + j] = cmd_state[a, CMD_SPEED + j - 1]
         v_cmd[a] = limit_and_hold(a, v_request[a], cmd_limits, cmd_state, Ts, axs, ap)
         logs[2][k, a] = v_cmd[a]
     note_standstill(k, sup_state, v_cmd)
-    drive_ticks(drive, v_from, v_cmd, noise, first_tick, ticks)
+    drive_ticks(drive, v_from, cmd_state[:, CMD_SPEED + d].copy(), noise, first_tick, ticks)
 
 
 _I8, _F8 = types.int64, types.float64
@@ -220,7 +225,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     compiled = compiled and all(f is not None for f in forms)
     cmd_limits = np.array([[params.axis(n).accel_limit_mps2, params.axis(n).speed_limit_mps,
                             command_travel_m(params.axis(n)), params.position_loop.command_band_mps] for n in AXES])
-    cmd_state = np.zeros((n_axes, 2))
+    cmd_state = np.zeros((n_axes, 2 + params.position_loop.command_delay_steps))
     cmd_state[:, CMD_POSITION] = x0
     sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, n_axes)
     logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m))

@@ -81,7 +81,9 @@ Parameters and configuration (set by :func:`build_drive`; the true plant's in ``
   (1 field weakening on), CF_U_MARGIN, CF_I_MARGIN, CF_ENC_COUNT (rad per encoder count), CF_SIG_THETA
   (rad), CF_SIG_OMEGA (rad/s), CF_SIG_I (A), CF_SIG_X (m), CF_SCALE_EVERY (ticks), CF_DELAY (ticks),
   CF_SPEED_FILTER (speed low-pass coefficient 1 - e^{-omega_f T_d}), CF_ACCEL_FF (1: the speed PI gets the
-  feed-forward current of :func:`feedforward_current`).
+  feed-forward current of :func:`feedforward_current`), CF_SPEED_DELAYED (1: the speed loop reads the
+  encoder speed CF_DELAY ticks late like theta_e and the currents; 0: this tick's sample, the paper's Sec.
+  2.1, which delays only theta_e, i_d and i_q).
 
 Per tick k, outside the tuple:
 
@@ -149,8 +151,9 @@ MP_N = 12
  AP_PN, AP_KP_W, AP_KI_W, AP_FF_INERTIA) = range(14)
 AP_N = 14
 (CF_DRIVE_PERIOD_S, CF_PWM, CF_DEAD_TIME, CF_FW, CF_U_MARGIN, CF_I_MARGIN, CF_ENC_COUNT, CF_SIG_THETA,
- CF_SIG_OMEGA, CF_SIG_I, CF_SIG_X, CF_SCALE_EVERY, CF_DELAY, CF_SPEED_FILTER, CF_ACCEL_FF) = range(15)
-CF_N = 15
+ CF_SIG_OMEGA, CF_SIG_I, CF_SIG_X, CF_SCALE_EVERY, CF_DELAY, CF_SPEED_FILTER, CF_ACCEL_FF,
+ CF_SPEED_DELAYED) = range(16)
+CF_N = 16
 SQRT3 = math.sqrt(3.0)
 
 
@@ -227,10 +230,11 @@ def feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_no
 
 
 @kernel(error_model="numpy", inline="always")
-def control_axis(a, read, omega_ref, accel_ref, motor_state, motor_input, motor_params, motor_nominal, axis_state,
+def control_axis(a, head, read, omega_ref, accel_ref, motor_state, motor_input, motor_params, motor_nominal, axis_state,
                  axis_nominal, scratch, delay_line, config):
     """Speed loop of axis a towards ``omega_ref`` (rad/s; one speed PI per rigidly coupled axis, its i_q*
-    shared by the motors); ``accel_ref`` (m/s^2) feeds the feed-forward.
+    shared by the motors); ``accel_ref`` (m/s^2) feeds the feed-forward. The speed samples come from
+    delay-line slot ``read`` (CF_DELAY ticks old) with CF_SPEED_DELAYED, else from ``head`` (this tick's).
 
     The measured speed is the mean over the axis's running motors' encoders, low-passed (bandwidth
     ``speed_filter_radps``); field weakening uses it with the running motors' mean measured i_q of the
@@ -243,9 +247,10 @@ def control_axis(a, read, omega_ref, accel_ref, motor_state, motor_input, motor_
     first = int(axis_nominal[a, AP_FIRST])
     omega_sum = i_q_sum = 0.0
     running = 0
+    slot = read if config[CF_SPEED_DELAYED] != 0.0 else head
     for m in range(first, first + int(axis_nominal[a, AP_COUNT])):
         if motor_input[m, MI_ENABLE] != 0.0:
-            omega_sum += delay_line[m, read, DL_OMEGA]
+            omega_sum += delay_line[m, slot, DL_OMEGA]
             i_q_sum += motor_state[m, MS_IQ_MEAS]
             running += 1
     if running == 0:
@@ -407,9 +412,9 @@ def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axi
                 axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X],
                                                           noise[k, 4 * n_m + a])
         for a in range(n_a):
-            control_axis(a, read, axis_nominal[a, AP_K] * v_cmd_mps[k, a], axis_input[a, AI_ACCEL_REF], motor_state,
-                         motor_input, motor_params, motor_nominal, axis_state, axis_nominal, scratch, delay_line,
-                         config)
+            control_axis(a, head, read, axis_nominal[a, AP_K] * v_cmd_mps[k, a], axis_input[a, AI_ACCEL_REF],
+                         motor_state, motor_input, motor_params, motor_nominal, axis_state, axis_nominal, scratch,
+                         delay_line, config)
             axis_diag[a, AD_ID_REF] = scratch[a, SC_ID_REF]
             axis_diag[a, AD_IQ_REF] = scratch[a, SC_IQ_REF]
         for m in range(n_m):
@@ -615,6 +620,7 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     cfg[CF_DELAY] = s.drive_delay_samples
     cfg[CF_SPEED_FILTER] = 1.0 - math.exp(-d.speed_filter_radps * s.drive_period_s)
     cfg[CF_ACCEL_FF] = d.accel_feedforward
+    cfg[CF_SPEED_DELAYED] = s.encoder_speed_delayed
     dl = np.zeros((n_m, s.drive_delay_samples + 1, DL_N))
     dl[:, :, DL_OMEGA] = axs[mp[:, MP_AXIS].astype(int), AS_OMEGA][:, None]
     return DriveArrays(np.zeros((n_m, MS_N)), axs, dl, np.zeros(GS_N), np.zeros((n_m, MD_N)), np.zeros((n_a, AD_N)),

@@ -20,6 +20,7 @@ from ..params.schema import AXES, FacilityParams
 from . import drive_kernel as dk
 
 PROFILES = ("step", "ramp")
+SUMMARY_WINDOW_S = 1.0  # the summary's means: over the last second, all motors of the axis
 
 
 def step_profile(t_s: np.ndarray, speed_mps: float, t_step_s: float = 0.0) -> np.ndarray:
@@ -87,30 +88,34 @@ class DriveRun:
         return self.axis_diag_log[:, a, column]
 
     def window_mean(self, signal: np.ndarray, window_s: float) -> float:
-        """Mean of ``signal`` over the last ``window_s`` seconds of the log."""
+        """Mean of ``signal`` (time along its first axis; all its columns alike) over the last ``window_s``
+        seconds of the log."""
         return float(np.mean(signal[self.t_s >= self.t_s[-1] - window_s]))
 
-    def summary(self, axis: str, window_s: float = 0.02) -> dict:
-        """Final values (means over the last ``window_s``) and Eq. 7 peaks of one axis, SI plus rpm."""
+    def summary(self, axis: str, window_s: float = SUMMARY_WINDOW_S) -> dict:
+        """Final values of one axis, means over the last ``window_s`` (the whole run if shorter) and over all
+        the axis's motors (i_q, i_d, torque, u_d, u_q per motor), and the Eq. 7 peaks; SI plus rpm."""
         a = self.arrays.axes.index(axis)
         rows = list(self.arrays.motors_of(axis))
         peaks = self.arrays.motor_diag[rows]
         m0 = rows[0]
+        window_s = min(window_s, self.simulated_s)
         omega = self.window_mean(self.axis_state(dk.AS_OMEGA, a), window_s)
         return {
             "axis": axis,
             "pwm": self.pwm,
             "seed": self.seed,
             "duration_s": self.simulated_s,
+            "window_s": window_s,
             "final_speed_mps": self.window_mean(self.axis_state(dk.AS_SPEED, a), window_s),
             "final_speed_radps": omega,
             "final_speed_rpm": omega * 60 / (2 * math.pi),
             "speed_command_mps": float(self.v_cmd_mps[-1, a]),
-            "id_a": self.window_mean(self.motor_state(dk.MS_ID, m0), window_s),
-            "iq_a": self.window_mean(self.motor_state(dk.MS_IQ, m0), window_s),
-            "torque_nm": self.window_mean(self.motor_diag(dk.MD_TORQUE, m0), window_s),
-            "ud_v": self.window_mean(self.motor_diag(dk.MD_UD_REF, m0), window_s),
-            "uq_v": self.window_mean(self.motor_diag(dk.MD_UQ_REF, m0), window_s),
+            "id_a": self.window_mean(self.motor_state_log[:, rows, dk.MS_ID], window_s),
+            "iq_a": self.window_mean(self.motor_state_log[:, rows, dk.MS_IQ], window_s),
+            "torque_nm": self.window_mean(self.motor_diag_log[:, rows, dk.MD_TORQUE], window_s),
+            "ud_v": self.window_mean(self.motor_diag_log[:, rows, dk.MD_UD_REF], window_s),
+            "uq_v": self.window_mean(self.motor_diag_log[:, rows, dk.MD_UQ_REF], window_s),
             "max_current_a": float(peaks[:, dk.MD_I_PEAK].max()),
             "max_voltage_v": float(peaks[:, dk.MD_U_PEAK].max()),
             "current_limit_a": float(self.arrays.motor_params[m0, dk.MP_IMAX]),

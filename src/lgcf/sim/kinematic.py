@@ -4,7 +4,9 @@ Per step k (t = k Ts): the controller of each axis reads the axis position from 
 (Gaussian noise ``scale_noise_m``) and the reference ``ref[k]`` (:func:`lgcf.sim.api.reference`), returns
 v(k) (Eq. 13-14);
 :func:`limit_speed` clips it (acceleration, speed, braking distance to the end of travel; Eq. 17-18) and the
-axis advances through the speed loop (ideal, or a first-order lag ``speed_loop_tau_s``; :func:`lag_step`).
+axis advances through the speed loop (ideal, or a first-order lag ``speed_loop_tau_s``; :func:`lag_step`)
+towards v(k - d), d = ``command_delay_steps`` (0: v(k) acts over [t_k, t_k+1), Eq. 15-16; 1: from t_k+1,
+Eq. 12's n_ref(k+1) read literally).
 The safety supervisor (:mod:`lgcf.safety.supervisor`) watches the tracking errors and, once tripped,
 replaces the controllers by the controlled stop.
 The braking bound is evaluated on the commanded position (the running sum of v Ts from the start), not on
@@ -39,6 +41,8 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     x = np.array(x0, dtype=float)
     v, v_prev = np.zeros(len(AXES)), np.zeros(len(AXES))
     x_cmd = x.copy()
+    delay = params.position_loop.command_delay_steps
+    applied = np.zeros((delay + 1, len(AXES)))  # v(k - delay) .. v(k) at step k, Eq. 12
     sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, len(AXES))
     for k in range(n):
         logs["pos"][k], logs["speed"][k] = x, v
@@ -50,7 +54,9 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
             v_cmd = limit_speed_command(v_request, v_prev[a], x_cmd[a], axes[a], Ts)
             logs["cmd"][k, a] = v_cmd
             x_cmd[a] += v_cmd * Ts
-            x[a], v[a] = lag_step(x[a], v[a], v_cmd, Ts, tau)
+            applied[:, a] = np.roll(applied[:, a], -1)
+            applied[-1, a] = v_cmd
+            x[a], v[a] = lag_step(x[a], v[a], applied[0, a], Ts, tau)
             v_prev[a] = v_cmd
         note_standstill(k, sup_state, logs["cmd"][k])
     logs["outside_feasible_steps"] = sum(c.outside_feasible()[0] for c in ctrl)

@@ -25,7 +25,7 @@ import lgcf
 
 from ...errors import LgcfError
 from ...fileio import atomic_write_text, json_ready
-from ...params import FacilityParams, ParameterError, with_values
+from ...params import FacilityParams, ParameterError
 from ...paths import PathWarning
 from ...sim.api import simulate
 from .scenario import SweepScenario, load_scenario
@@ -133,7 +133,7 @@ def _jobs(scenario: SweepScenario) -> list[RunJob]:
     for i in range(scenario.runs):
         seed, values = scenario.draw(i)
         try:
-            params = with_values(scenario.base, values)
+            params = scenario.run_params(values)
         except ParameterError as exc:
             raise LgcfError(f"run {i} (seed {seed}): drawn parameters are invalid: {exc}") from None
         jobs.append(RunJob(i, seed, values, params, scenario.path, scenario.controller, scenario.fidelity,

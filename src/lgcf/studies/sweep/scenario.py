@@ -15,6 +15,11 @@ A scenario (TOML, see ``docs/sweep.md``)::
     kind = "choice"
     values = [0, 1, 2]
 
+A distribution of a plant quantity (:data:`lgcf.params.schema.PLANT_KEYS`: masses, friction, motor R, L,
+psi_f, ...) acts on the true plant only (``target = "plant"``, the default: the controllers keep the nominal
+value, so the run measures their robustness) or on plant and nominal alike (``target = "both"``); any other
+parameter (sensors, tuning) is the same for both and takes ``target = "both"``.
+
 Run ``i`` draws its seed and its parameter values from ``numpy.random.default_rng([seed, i])``, so it gets
 the same draw whatever the number of runs, workers or machines.
 """
@@ -30,14 +35,15 @@ import numpy as np
 from ...errors import LgcfError
 from ...fields import FieldError, build, check, check_fields, check_keys, choice, flag, num, range_text
 from ...fileio import json_ready, read_toml
-from ...params import FacilityParams, ParameterError, load_params, with_values
-from ...params.schema import Params
+from ...params import FacilityParams, ParameterError, load_params, with_plant_values, with_values
+from ...params.schema import PLANT_KEYS, Params
 from ...paths import STRESS_PATHS, load_path
 from ...position.registry import CONTROLLERS
 from ...safety.faults import Fault, check_fidelity, faults_from_tables
 from ...sim.api import FIDELITIES
 
 DISTRIBUTION_KINDS = ("choice", "uniform", "uniform_rel")
+DISTRIBUTION_TARGETS = ("plant", "both")
 SCENARIO_KEYS = ("base", "controller", "distributions", "faults", "fidelity", "overrides", "path", "runs",
                  "seed", "vary_seed")
 MAX_RUNS = 1_000_000
@@ -48,7 +54,7 @@ class Distribution:
     """How run values of the parameter ``param`` (dotted path) are drawn.
 
     ``uniform``: U(low, high); ``uniform_rel``: base x (1 + U(low, high)); ``choice``: one of ``values``,
-    each equally likely.
+    each equally likely. ``target``: ``plant`` (the true plant only) or ``both`` (plant and nominal).
     """
 
     param: str
@@ -56,6 +62,7 @@ class Distribution:
     low: float = num(0.0)
     high: float = num(0.0, lo_field="low")
     values: tuple = ()
+    target: str = choice("plant", DISTRIBUTION_TARGETS)
 
     def __post_init__(self):
         check_fields(self)
@@ -78,8 +85,8 @@ class Distribution:
 
     def to_dict(self) -> dict:
         if self.kind == "choice":
-            return {"param": self.param, "kind": self.kind, "values": list(self.values)}
-        return {"param": self.param, "kind": self.kind, "low": self.low, "high": self.high}
+            return {"param": self.param, "kind": self.kind, "values": list(self.values), "target": self.target}
+        return {"param": self.param, "kind": self.kind, "low": self.low, "high": self.high, "target": self.target}
 
 
 DISTRIBUTION_FIELDS = {f.name: f.metadata for f in fields(Distribution)}
@@ -107,8 +114,13 @@ class SweepScenario:
         """(seed, {param: value}) of run ``index``: the run seed first, then the parameters by name."""
         rng = np.random.default_rng([self.seed, index])
         run_seed = int(rng.integers(0, 2**31)) if self.vary_seed else self.seed
-        values = {d.param: d.draw(rng, param_value(self.base, d.param)) for d in self.distributions}
+        values = {d.param: d.draw(rng, target_value(self.base, d)) for d in self.distributions}
         return run_seed, values
+
+    def run_params(self, values: dict) -> FacilityParams:
+        """The parameters of a run with the drawn ``values``: each applied to the plant only or to plant and
+        nominal, as its distribution's ``target`` says."""
+        return apply_draw(self.base, self.distributions, values)
 
     def fingerprint(self) -> dict:
         """Everything that decides the runs' results except their number (JSON-normalised)."""
@@ -140,6 +152,22 @@ def param_value(params: Params, dotted: str):
     return param_field(params, dotted)[0]
 
 
+def target_value(params: FacilityParams, dist: Distribution):
+    """The value ``dist`` varies: the true plant's (``target = "plant"``) or the nominal's."""
+    return param_value(params.plant_params() if dist.target == "plant" else params, dist.param)
+
+
+def apply_draw(base: FacilityParams, distributions, values: dict) -> FacilityParams:
+    """``base`` with the drawn ``values`` (by parameter): those of ``target = "both"`` distributions set the
+    nominal (and drop any plant override of the same key), the others the plant's overrides."""
+    both = {d.param: values[d.param] for d in distributions if d.target == "both"}
+    plant_only = {d.param: values[d.param] for d in distributions if d.target == "plant"}
+    params = with_values(base, both)
+    if both and params.plant:
+        params = replace(params, plant=tuple((k, v) for k, v in params.plant if k not in both))
+    return with_plant_values(params, plant_only) if plant_only else params
+
+
 def _flatten(table: dict, prefix: str = "", leaf=lambda v: not isinstance(v, dict)) -> dict:
     """{"a": {"b": 1}} -> {"a.b": 1}; a value for which ``leaf`` holds is not descended into."""
     out = {}
@@ -158,17 +186,22 @@ def _distribution(where: str, param: str, spec, base: FacilityParams) -> Distrib
     if not isinstance(spec, dict):
         raise FieldError(f"{name} = {spec!r}: must be a table with kind = {' | '.join(DISTRIBUTION_KINDS)}")
     try:
-        base_value, meta = param_field(base, param)
+        _, meta = param_field(base, param)
     except ParameterError as exc:
         raise LgcfError(f"{name}: {exc}") from None
     kind = check(f"{name}.kind", spec.get("kind"), DISTRIBUTION_FIELDS["kind"])
-    allowed = ("kind", "values") if kind == "choice" else ("kind", "low", "high")
+    default_target = "plant" if param in PLANT_KEYS else "both"
+    target = check(f"{name}.target", spec.get("target", default_target), DISTRIBUTION_FIELDS["target"])
+    if target == "plant" and param not in PLANT_KEYS:
+        raise LgcfError(f'{name}.target = "plant": {param} is not a plant quantity (those are: '
+                        f'{", ".join(PLANT_KEYS)}); use target = "both"')
+    allowed = ("kind", "target", "values") if kind == "choice" else ("kind", "target", "low", "high")
     check_keys(f"{name}.", spec, allowed, f" for kind = {kind!r}")
     if kind == "choice":
         values = spec.get("values")
         if not isinstance(values, list) or not values:
             raise FieldError(f"{name}.values = {values!r}: must be a non-empty list")
-        dist = Distribution(param, kind, values=tuple(values))
+        dist = Distribution(param, kind, values=tuple(values), target=target)
     else:
         if "low" not in spec or "high" not in spec:
             missing = "low" if "low" not in spec else "high"
@@ -177,17 +210,18 @@ def _distribution(where: str, param: str, spec, base: FacilityParams) -> Distrib
             what = "an integer" if meta.get("integer") else "not a number"
             raise LgcfError(f"{name}: {param} is {what}, kind = {kind!r} draws real numbers; "
                             "use kind = \"choice\"")
-        dist = build(Distribution, {"param": param, **spec}, f"{name}.")
-    for value in dist.extremes(base_value):
+        dist = build(Distribution, {"param": param, **spec, "target": target}, f"{name}.")
+    for value in dist.extremes(target_value(base, dist)):
         try:
-            with_values(base, {param: value})
+            apply_draw(base, (dist,), {param: value})
         except ParameterError as exc:
             raise LgcfError(f"{name}: {exc}") from None
     return dist
 
 
 def _base_params(where: str, data: dict, root: Path) -> FacilityParams:
-    """The base parameter file (relative to ``root``) with the ``overrides`` table applied."""
+    """The base parameter file (relative to ``root``) with the ``overrides`` table applied (its ``plant.*``
+    keys to the true plant only)."""
     base = FacilityParams()
     if "base" in data:
         if not isinstance(data["base"], str):
@@ -200,13 +234,15 @@ def _base_params(where: str, data: dict, root: Path) -> FacilityParams:
     if not isinstance(overrides, dict):
         raise LgcfError(f"{where}: overrides = {overrides!r}: must be a table of dotted parameter paths")
     flat = _flatten(overrides)
-    for param in flat:
+    plant = {k.removeprefix("plant."): v for k, v in flat.items() if k.startswith("plant.")}
+    nominal = {k: v for k, v in flat.items() if not k.startswith("plant.")}
+    for param in nominal:
         try:
             param_field(base, param)
         except ParameterError as exc:
             raise LgcfError(f"{where}: overrides.{exc}") from None
     try:
-        return with_values(base, flat)
+        return with_plant_values(with_values(base, nominal), plant)
     except ParameterError as exc:
         raise LgcfError(f"{where}: overrides: {exc}") from None
 

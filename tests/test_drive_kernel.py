@@ -120,7 +120,7 @@ def test_layout_constants_are_distinct_and_dense():
     d = dk.build_drive(FacilityParams())
     widths = [a.shape[-1] for a in d.kernel_args()]
     assert widths == [dk.MS_N, dk.AS_N, dk.DL_N, dk.GS_N, dk.MD_N, dk.AD_N, dk.MI_N, dk.AI_N, dk.SC_N, dk.MP_N,
-                      dk.AP_N, dk.CF_N]
+                      dk.AP_N, dk.MP_N, dk.AP_N, dk.CF_N]
     assert all(a.dtype == np.float64 and a.flags.c_contiguous for a in d.kernel_args())
     assert numba.typeof(d.kernel_args()) == dk.DRIVE_ARRAYS_TYPE
 

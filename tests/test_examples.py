@@ -12,7 +12,8 @@ import pytest
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.py"))
 ARGS = {"compare_controllers.py": ["--controllers", "pi", "lqi"],
         "tracking_study.py": ["--seeds", "1", "--paths", "3", "--workers", "1", "--no-budget"],
-        "feasibility_study.py": ["--seeds", "1", "--paths", "3", "--workers", "1", "--grid", "small"]}
+        "feasibility_study.py": ["--seeds", "1", "--paths", "3", "--workers", "1", "--grid", "small"],
+        "mismatch_study.py": ["--paths", "3", "--controllers", "lqi", "--cases", "mass+20", "--workers", "1"]}
 NUM = r"(-?\d+\.\d+)"
 
 
@@ -77,3 +78,15 @@ def test_feasibility_study_sections(tmp_path):
         for lim in ("paper", "drive"):
             rows = sorted((float(s), float(err)) for a, li, _, s, _, _, _, err in bound if (a, li) == (axis, lim))
             assert [e for _, e in rows] == sorted(e for _, e in rows)  # less vision noise, no larger error
+
+
+def test_mismatch_study_rows(tmp_path):
+    """Path 3, LQI at drive fidelity: the matched row and a plant 20 % heavier than the controllers' nominal;
+    the heavier plant tracks differently, and the change column is the ratio of the printed max dP."""
+    rows = re.findall(rf"^\s*3\s+lqi\s+(nominal|mass\+20)\s+{NUM}\s+{NUM}\s+([+-]\d+\.\d)%\s+(\d+)$",
+                      run_example("mismatch_study.py", tmp_path), re.M)
+    table = {case: (float(mx), float(rms), float(change), int(v)) for case, mx, rms, change, v in rows}
+    assert sorted(table) == ["mass+20", "nominal"]
+    (mx0, rms0, change0, _), (mx1, rms1, change1, _) = table["nominal"], table["mass+20"]
+    assert change0 == 0.0 and 0 < rms0 <= mx0 and 0 < rms1 <= mx1
+    assert mx1 != mx0 and change1 == pytest.approx(100 * (mx1 / mx0 - 1), abs=0.15)

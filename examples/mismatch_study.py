@@ -2,17 +2,18 @@
 
 Each case sets the true plant apart from the nominal (``[plant]`` overrides: the controllers, their gains,
 feed-forward and models keep Table 1's values) on both axes: mass +/-20 %, rolling friction 0.03 or 0.08
-(nominal 0.05), and the motors' R, L and psi_f together +/-10 %. Prints max dP per path, controller and case
-and its change from the matched plant.
+(nominal 0.05), and the motors' R, L and psi_f together +/-10 %. The option cases set a drive or timing
+option on plant and controllers alike (the readings of docs/mismatch.md). Prints max dP per path,
+controller and case and its change from the default run.
 
 Run: python examples/mismatch_study.py [--paths 1 2 3 4] [--controllers lqi empc empc-preview]
-     [--cases nominal mass-20 ...] [--seed 0] [--workers 2]
+     [--cases nominal mass-20 ... torque=current ...] [--seed 0] [--workers 2]
 """
 
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 
-from lgcf.params import FacilityParams, with_plant_values
+from lgcf.params import FacilityParams, with_plant_values, with_values
 from lgcf.sim.api import simulate
 
 AXES = ("crane", "trolley")
@@ -35,9 +36,18 @@ CASES = {
 }
 
 
+# options of the drive and the command timing, set for everything (not a mismatch)
+OPTIONS = {
+    "torque=current": {"drive.torque_limit": "current"},
+    "speed-delayed": {"sensors.encoder_speed_delayed": True},
+    "cmd-delay-1": {"position_loop.command_delay_steps": 1},
+}
+
+
 def run(job):
     path, controller, case, seed = job
-    params = with_plant_values(FacilityParams(), CASES[case])
+    params = (with_values(FacilityParams(), OPTIONS[case]) if case in OPTIONS
+              else with_plant_values(FacilityParams(), CASES[case]))
     m = simulate(path, controller, "drive", params, seed).metrics
     return job, m["max_error_m"], m["rms_error_m"], m["constraint_violations"]
 
@@ -46,7 +56,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--paths", nargs="+", type=int, default=[1, 2, 3, 4])
     ap.add_argument("--controllers", nargs="+", default=["lqi", "empc", "empc-preview"])
-    ap.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    ap.add_argument("--cases", nargs="+", choices=[*CASES, *OPTIONS], default=list(CASES))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()

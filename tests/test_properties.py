@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from lgcf.params import FacilityParams, ParameterError, load_params, save_params
-from lgcf.params.schema import Params, nested
+from lgcf.params.schema import PLANT_KEYS, Params, nested
 from lgcf.paths import DesiredPath, PathWarning, load_path_csv, save_path_csv
 from lgcf.position.registry import make_controller
 
@@ -32,12 +32,13 @@ def leaves(obj: Params, prefix: str = "") -> list[tuple[str, dict]]:
         value = getattr(obj, f.name)
         if isinstance(value, Params):
             out.extend(leaves(value, f"{prefix}{f.name}."))
-        else:
+        elif f.metadata:  # the undeclared ``plant`` overrides are drawn from PLANT_LEAVES
             out.append((f"{prefix}{f.name}", f.metadata))
     return out
 
 
 LEAVES = leaves(FacilityParams())
+PLANT_LEAVES = [(p, m) for p, m in LEAVES if p in PLANT_KEYS]
 
 
 def scalar_in_range(m: dict):
@@ -54,6 +55,8 @@ def scalar_in_range(m: dict):
 def value_in_range(m: dict):
     if "choices" in m:
         return st.sampled_from(m["choices"])
+    if m.get("flag"):
+        return st.booleans()
     if m.get("vector"):
         return st.lists(scalar_in_range(m), min_size=m["length"], max_size=m["length"])
     return scalar_in_range(m)
@@ -61,9 +64,11 @@ def value_in_range(m: dict):
 
 @st.composite
 def valid_params(draw):
-    """A FacilityParams with up to 12 fields drawn anywhere in their allowed ranges."""
+    """A FacilityParams with up to 12 fields and up to 3 plant overrides drawn anywhere in their allowed ranges."""
     chosen = draw(st.lists(st.sampled_from(LEAVES), unique_by=lambda leaf: leaf[0], max_size=12))
     values = {path: draw(value_in_range(m)) for path, m in chosen}
+    plant = draw(st.lists(st.sampled_from(PLANT_LEAVES), unique_by=lambda leaf: leaf[0], max_size=3))
+    values.update({f"plant.{path}": draw(value_in_range(m)) for path, m in plant})
     try:
         return FacilityParams.from_dict(nested(values))
     except ParameterError:  # a cross-field rule (e.g. control horizon <= prediction horizon)

@@ -68,3 +68,17 @@ def test_no_output_file_left_half_written(capsys, tmp_path):
     code, *_ = run_cli(capsys, "--axis", "trolley", "--duration", "0.05", "--out", str(tmp_path))
     assert code == 0
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_summary_means_all_motors_over_the_stated_window(capsys):
+    """Crane, step to its 5 m/s design speed, 6 s: the summary's i_q is the mean over the last second and
+    the four motors, and equals Newton's law at 5 m/s: (mu m g r_w / (r_g q) + B omega) / k_t."""
+    code, out, err = run_cli(capsys, "--duration", "6", "--json")
+    assert code == 0, err
+    s = json.loads(out)
+    omega = 10 * 5.0 / 0.2
+    newton = (0.05 * 12000 * 9.81 * np.tanh(5.0 / 0.01) * 0.2 / (10 * 4) + 0.00464 * omega) / (1.5 * 0.972)
+    assert s["window_s"] == 1.0
+    assert s["iq_a"] == pytest.approx(newton, rel=1e-3)
+    code, _, err = run_cli(capsys, "--window", "0")
+    assert code == 2 and "--window = 0.0: out of range" in err

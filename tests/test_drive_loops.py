@@ -291,3 +291,33 @@ def test_acceleration_feedforward_supplies_newtons_current_on_a_ramp(axis):
     assert ms[:, dk.MS_IQ] == pytest.approx(i_q, rel=0.01)
     assert lag[1] < 0.005
     assert lag[0] > 3 * lag[1]
+
+
+@pytest.mark.parametrize("limit", ["eq10", "current"])
+def test_crane_torque_capped_by_eq10(limit):
+    """Crane step from rest to 3 m/s: the speed PI sits at its i_q cap while accelerating; the cap is
+    T_out / k_t = 123 N m / (1.5 psi_f) of Eq. 10 (T_out = min(T_e, T_j), T_j at the design speed) or the Eq. 7
+    current limit times its margin, 0.98 sqrt(2) I_N."""
+    p = quiet(drive__torque_limit=limit)
+    m = p.crane.motor
+    n = round(0.5 / p.sensors.drive_period_s)
+    r = run_drive(p, np.full((n, 1), 3.0), axes=("crane",), log_every=10)
+    cap = 123.0 / (1.5 * m.flux_wb) if limit == "eq10" else 0.98 * math.sqrt(2) * 63.0
+    i_q_ref = r.axis_diag(dk.AD_IQ_REF)
+    assert i_q_ref.max() == pytest.approx(cap, rel=1e-12)
+    assert np.mean(i_q_ref[r.t_s > 0.1] == i_q_ref.max()) > 0.9  # at the cap for the whole acceleration
+    assert r.motor_state(dk.MS_IQ)[r.t_s > 0.1].max() <= cap * 1.01
+
+
+def test_speed_loop_reads_the_encoder_speed_of_this_period_unless_delayed():
+    """Sec. 2.1 delays theta_e, i_d and i_q by one period, not the speed: on a noise-free speed step the
+    undelayed speed loop answers the first tick's friction deceleration one tick earlier than with
+    ``sensors.encoder_speed_delayed`` (noise-free, started at the commanded speed with no current)."""
+    first_move = {}
+    for delayed in (False, True):
+        p = with_values(quiet(), {"sensors.encoder_speed_delayed": delayed, "drive.accel_feedforward": 0})
+        d = dk.build_drive(p, axes=("trolley",), speed0_mps=1.0)
+        r = run_drive(p, np.full((5, 1), 1.0), arrays=d)
+        i_ref = r.axis_diag(dk.AD_IQ_REF)
+        first_move[delayed] = int(np.argmax(i_ref != 0.0))
+    assert first_move == {False: 1, True: 2}

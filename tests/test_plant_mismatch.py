@@ -122,3 +122,16 @@ def test_sweep_distributions_act_on_the_plant_unless_told():
     with pytest.raises(Exception, match='target = "plant": sensors.vision_noise_m is not a plant quantity'):
         scenario_from_dict({"distributions": {"sensors.vision_noise_m": {"kind": "uniform", "low": 0.0,
                                                                           "high": 0.1, "target": "plant"}}})
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_command_delay_shifts_the_applied_speed(delay):
+    """Kinematic, ideal speed loop: the axis moves with v(k - d) over [t_k, t_k+1) (Eq. 12 read with a delay
+    of d steps; d = 0 is Eq. 15-16's X(k+1) = X(k) + v(k) Ts)."""
+    p = with_values(FacilityParams(), {"position_loop.command_delay_steps": delay})
+    s = simulate(3, "pi", "kinematic", p, 0).signals
+    cmd, speed, pos = s["crane_speed_cmd_mps"], s["crane_speed_mps"], s["crane_position_m"]
+    Ts = p.position_loop.Ts
+    applied = np.concatenate([np.zeros(delay), cmd[:len(cmd) - delay]])
+    assert np.array_equal(speed[1:], applied[:-1])
+    assert np.allclose(np.diff(pos), applied[:-1] * Ts, rtol=0, atol=1e-12)

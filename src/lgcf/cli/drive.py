@@ -36,7 +36,7 @@ def register(subparsers) -> None:
     p.add_argument("--pwm", choices=dk.PWM_MODES, default="average",
                    help="inverter model: period-average voltage or switching SVPWM (default average)")
     p.add_argument("--no-field-weakening", action="store_true", help="keep i_d* = 0 at every speed")
-    p.add_argument("--duration", type=float, default=5.0, metavar="S", help="simulated time, s (default 5)")
+    p.add_argument("--duration", type=float, default=6.0, metavar="S", help="simulated time, s (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     p.add_argument("--window", type=float, default=SUMMARY_WINDOW_S, metavar="S",
                    help="the summary's means are over the last S seconds and all the axis's motors (default 1)")

@@ -4,8 +4,9 @@ Each tick of :func:`run_ticks` advances every motor and axis by one drive period
 the position loop's period is Ts):
 
 1. sensors sample the true state (encoder, current sensors; noise from pre-drawn standard normals) into a
-   delay line; the controller reads the sample taken ``delay`` ticks ago (Sec. 2.1: one period);
-   the magnetic scale is sampled every ``scale_period / T_d`` ticks;
+   delay line; the controller reads theta_e and the currents sampled ``delay`` ticks ago (Sec. 2.1: one
+   period) and the speed of this tick (or as late, CF_SPEED_DELAYED); the magnetic scale is sampled every
+   ``scale_period / T_d`` ticks;
 2. per axis: field weakening -> speed PI; per motor: current PI with decoupling, Eq. 7 limits -> inverse Park
    with the angle advanced by (delay + 1/2) T_d -> SVPWM -> inverter (average or switching) -> exact
    current integration (:mod:`lgcf.plant.motor`);

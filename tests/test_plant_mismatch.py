@@ -135,3 +135,12 @@ def test_command_delay_shifts_the_applied_speed(delay):
     applied = np.concatenate([np.zeros(delay), cmd[:len(cmd) - delay]])
     assert np.array_equal(speed[1:], applied[:-1])
     assert np.allclose(np.diff(pos), applied[:-1] * Ts, rtol=0, atol=1e-12)
+
+
+def test_travel_violations_count_against_the_plants_travel():
+    """Path 1 starts on the crane's field edge: a plant whose rails end 1 m short of the nominal travel is
+    left by the axis (the controllers, planning with the nominal, command up to 39.99 m); the matched plant
+    is not."""
+    short = with_plant_values(FacilityParams(), {"crane.travel_m": 39.0})
+    assert simulate(1, "pi", "kinematic", short, 0).metrics["crane"]["violations"]["position"] > 0
+    assert simulate(1, "pi", "kinematic", FacilityParams(), 0).metrics["crane"]["violations"]["position"] == 0

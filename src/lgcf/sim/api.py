@@ -121,7 +121,7 @@ def simulate(
         "faults": [f.label() for f in faults],
         "formulation_keys": {a: c.formulation.key for a, c in controllers.items() if hasattr(c, "formulation")},
     }
-    metrics = summarize(signals, params)
+    metrics = summarize(signals, params.plant_params())  # physical excursions: the true plant's travel
     metrics.update(events=logs["events"], vision_frames_rejected=rejected,
                    outside_feasible_steps=logs.get("outside_feasible_steps", 0))
     if fidelity == "drive":

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ..fields import FieldError, build, check_fields, check_keys, choice, num, sub, vec
+from ..fields import FieldError, build, check_fields, check_keys, choice, flag, num, sub, vec
 
 
 class ParameterError(FieldError):
@@ -168,7 +168,7 @@ class LQIParams(Params):
 
 @dataclass(frozen=True)
 class PIParams(Params):
-    """Position-loop PI: v_cmd = v_ff + kp e + ki integral(e) with clamping anti-windup.
+    """Position-loop PI: v_cmd = kp e + ki integral(e) with conditional-integration anti-windup (no feed-forward).
 
     Defaults are from a documented rule (see :mod:`lgcf.position.pi`): a crossover of ``kp`` rad/s on the
     integrating axis and the integral corner a decade below it.
@@ -226,11 +226,14 @@ class PositionLoopParams(Params):
     ``speed_loop_tau_s`` is the first-order lag used for the speed loop at kinematic fidelity; 0 means ideal
     (the axis speed equals the command of Eq. 13-14 at once). At drive fidelity the speed command is kept
     within ``command_band_mps`` of the drive's measured speed before the limits of Eq. 17-18 (anti-windup of
-    the position loop; 0 = off).
+    the position loop; 0 = off). ``command_delay_steps`` d: the speed command v(k) computed at t_k becomes the
+    drives' speed reference at t_k+d (0: at once, as Eq. 15-16's X(k+1) = X(k) + v(k) Ts model it; 1: one step
+    later, Eq. 12's n_ref(k+1) = k v(k) read as a delay), at both fidelities.
     """
 
     Ts: float = num(0.005, 1e-3, 1, unit="s")
     speed_loop_tau_s: float = num(0.0, 0, 10, unit="s")
+    command_delay_steps: int = num(0, 0, 10, integer=True)
     command_band_mps: float = num(0.1, 0, 100, unit="m/s")
     crane: AxisLoopParams = sub(crane_loop)
     trolley: AxisLoopParams = sub(trolley_loop)
@@ -238,7 +241,10 @@ class PositionLoopParams(Params):
 
 @dataclass(frozen=True)
 class SensorParams(Params):
-    """Sensors of Sec. 2.1 and 4.1: noise standard deviations, sampling periods and delays."""
+    """Sensors of Sec. 2.1 and 4.1: noise standard deviations, sampling periods and delays.
+
+    ``drive_delay_samples`` delays theta_e, i_d and i_q (Sec. 2.1: one sampling period); the encoder speed
+    reaches the speed loop at once (``encoder_speed_delayed = false``, the paper's list) or as late as they."""
 
     drive_period_s: float = num(1e-4, 1e-5, 1e-3, unit="s")
     encoder_bits: int = num(17, 1, 32, integer=True)
@@ -246,6 +252,7 @@ class SensorParams(Params):
     encoder_speed_noise_radps: float = num(0.2, 0, 1000, unit="rad/s")
     current_noise_a: float = num(0.2, 0, 1000, unit="A")
     drive_delay_samples: int = num(1, 0, 100, integer=True)
+    encoder_speed_delayed: bool = flag(False)
     scale_period_s: float = num(1e-3, 1e-5, 1, unit="s")
     scale_noise_m: float = num(1e-5, 0, 1, unit="m")
     vision_period_s: float = num(0.05, 1e-3, 1, unit="s")
@@ -262,7 +269,9 @@ class DriveParams(Params):
     or 0 (off: i_d* = 0 at every speed). ``adhesion_scale`` multiplies mu_j of Eq. 8 (1 = dry rail).
     ``accel_feedforward`` is 1 (on: in the closed loop the speed reference ramps over each position step and
     the speed PI gets the current Newton's law asks for along it) or 0 (off: the reference steps and is held,
-    the PI alone; the paper's loop).
+    the PI alone; the paper's loop). ``torque_limit`` caps the speed PI's i_q* at T_out / k_t with T_out =
+    min(T_e, T_j) of Eq. 10 (``eq10``, the paper: 123 N m for the crane motor) or only at the Eq. 7 current
+    limit times ``current_limit_margin`` (``current``: 127.3 N m).
     """
 
     current_bandwidth_radps: float = num(2 * math.pi * 300.0, 1, 1e5, unit="rad/s")
@@ -276,6 +285,7 @@ class DriveParams(Params):
     friction_smoothing_mps: float = num(0.01, 0, 1, unit="m/s", lo_open=True)
     adhesion_scale: float = num(1.0, 0, 10, lo_open=True)
     accel_feedforward: int = num(1, 0, 1, integer=True)
+    torque_limit: str = choice("eq10", ("eq10", "current"))
 
 
 @dataclass(frozen=True)
@@ -350,6 +360,16 @@ class FacilityParams(Params):
     rover: RoverParams = sub(RoverParams)
     estimator: EstimatorParams = sub(EstimatorParams)
     supervisor: SupervisorParams = sub(SupervisorParams)
+    plant: tuple = ()  # the true plant's departures from the nominal: sorted (dotted key, value) pairs
+
+    def __post_init__(self):
+        super().__post_init__()
+        pairs = tuple(sorted((str(k), v) for k, v in dict(self.plant).items()))
+        for key, _ in pairs:
+            check_plant_key(key)
+        object.__setattr__(self, "plant", pairs)
+        if pairs:
+            self.plant_params()  # validates the values
 
     def axis(self, name: str) -> AxisParams:
         """The axis called ``crane`` or ``trolley``."""
@@ -359,8 +379,66 @@ class FacilityParams(Params):
         """Controller tuning of the axis called ``crane`` or ``trolley``."""
         return getattr(self.position_loop, _axis_name(name))
 
+    def plant_params(self) -> FacilityParams:
+        """The true plant: these (nominal) parameters with the ``plant`` overrides applied. The controllers
+        (inner loops, feed-forward, position loop, estimator) read the nominal set, the simulated plant
+        this one; with no overrides the two are equal."""
+        if not self.plant:
+            return self
+        base = FacilityParams(**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "plant"})
+        try:
+            return with_values(base, dict(self.plant))
+        except ParameterError as exc:
+            raise ParameterError(f"plant.{exc}") from None
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        out["plant"] = nested(dict(self.plant))
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict, prefix: str = "", base=None):
+        """As :meth:`Params.from_dict`; a ``plant`` table holds the true plant's overrides with the nominal's
+        keys (e.g. ``[plant.crane] mass_kg = 14000``), merged into those of ``base``."""
+        if not isinstance(data, dict) or "plant" not in data:
+            return super().from_dict(data, prefix, base)
+        data = dict(data)
+        plant_table = data.pop("plant")
+        if not isinstance(plant_table, dict):
+            raise ParameterError(f"{prefix}plant: must be a table, got {plant_table!r}")
+        params = super().from_dict(data, prefix, base)
+        pairs = {**dict(params.plant), **flat_keys(plant_table)}
+        return FacilityParams(**{f.name: getattr(params, f.name) for f in fields(params) if f.name != "plant"},
+                              plant=tuple(pairs.items()))
+
 
 AXES = ("crane", "trolley")
+
+
+# what the ``plant`` overrides may set: the physical quantities of the axes, their motors and the kinematic
+# speed-loop lag; not the motor count (the arrays' structure) nor the controllers' limits and tuning
+PLANT_AXIS_KEYS = ("mass_kg", "wheel_radius_m", "gear_ratio", "rolling_friction", "travel_m")
+PLANT_MOTOR_KEYS = ("dc_bus_v", "inductance_h", "resistance_ohm", "flux_wb", "inertia_kgm2", "damping_nms")
+PLANT_KEYS = (tuple(f"{a}.{k}" for a in ("crane", "trolley") for k in PLANT_AXIS_KEYS)
+              + tuple(f"{a}.motor.{k}" for a in ("crane", "trolley") for k in PLANT_MOTOR_KEYS)
+              + ("gravity_mps2", "drive.adhesion_scale", "position_loop.speed_loop_tau_s"))
+
+
+def check_plant_key(key: str) -> None:
+    """Refuse a ``plant`` override that is not a physical quantity of the plant (:data:`PLANT_KEYS`)."""
+    if key not in PLANT_KEYS:
+        raise ParameterError(f"plant.{key}: not a plant quantity (allowed: {', '.join(PLANT_KEYS)})")
+
+
+def flat_keys(data: dict, prefix: str = "") -> dict:
+    """Nested tables as dotted-path values: {"a": {"b": 1}} -> {"a.b": 1} (the inverse of :func:`nested`)."""
+    out = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            out.update(flat_keys(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def _axis_name(name: str) -> str:
@@ -384,3 +462,9 @@ def nested(values: dict) -> dict:
 def with_values(params: Params, values: dict):
     """A copy of ``params`` with dotted-path overrides, e.g. ``{"crane.mass_kg": 14000.0}``; validated."""
     return type(params).from_dict(nested(values), base=params)
+
+
+def with_plant_values(params: FacilityParams, values: dict) -> FacilityParams:
+    """A copy of ``params`` whose true plant departs from the nominal by the dotted-path ``values`` (merged
+    into its ``plant`` overrides; keys of :data:`PLANT_KEYS`); the nominal is unchanged. Validated."""
+    return FacilityParams.from_dict({"plant": nested(values)}, base=params)

@@ -27,7 +27,7 @@ import lgcf
 
 from ...errors import LgcfError, Terminated
 from ...fileio import MANIFEST, atomic_write_text, check_writable_target, json_ready, output_set
-from ...params import FacilityParams, ParameterError, with_values
+from ...params import FacilityParams, ParameterError
 from ...paths import PathWarning
 from ...sim.api import simulate
 from ..workers import quiet_worker, stop_workers
@@ -136,7 +136,7 @@ def _jobs(scenario: SweepScenario) -> list[RunJob]:
     for i in range(scenario.runs):
         seed, values = scenario.draw(i)
         try:
-            params = with_values(scenario.base, values)
+            params = scenario.run_params(values)
         except ParameterError as exc:
             raise LgcfError(f"run {i} (seed {seed}): drawn parameters are invalid: {exc}") from None
         jobs.append(RunJob(i, seed, values, params, scenario.path, scenario.controller, scenario.fidelity,

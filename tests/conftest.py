@@ -8,14 +8,17 @@ from hypothesis import settings
 
 def pytest_addoption(parser):
     parser.addoption("--fuzz-long", action="store_true",
-                     help="fuzz for long (tests/test_fuzz.py): 20000 random cases per input kind, no deadline")
+                     help="fuzz for long (tests/test_fuzz.py): 20000 random cases per input kind (LGCF_FUZZ_EXAMPLES "
+                          "sets another count), no deadline")
 
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "slow: one of the slowest tests (still run by default and in CI)")
     if config.getoption("--fuzz-long"):
-        settings.register_profile("fuzz-long", max_examples=20_000, deadline=None, database=None)
+        examples = int(os.environ.get("LGCF_FUZZ_EXAMPLES", "20000"))
+        settings.register_profile("fuzz-long", max_examples=examples, deadline=None, database=None)
         settings.load_profile("fuzz-long")
+        os.environ["LGCF_FUZZ_LONG"] = "1"  # read by tests/test_fuzz.py when it is imported
 
 
 @pytest.fixture(scope="session", autouse=True)

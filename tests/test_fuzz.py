@@ -10,6 +10,7 @@ Seeded (``derandomize``) and bounded: about 200 cases, under a minute. ``pytest 
 """
 
 import json
+import os
 import re
 import tempfile
 from pathlib import Path
@@ -20,7 +21,7 @@ from hypothesis import strategies as st
 
 from lgcf.cli import main
 
-LONG = settings.default.max_examples >= 10_000  # the fuzz-long profile of tests/conftest.py
+LONG = os.environ.get("LGCF_FUZZ_LONG") == "1"  # the fuzz-long profile of tests/conftest.py is loaded
 
 
 def fuzz(examples: int):

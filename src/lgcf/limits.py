@@ -5,7 +5,9 @@ Input files larger than :func:`max_input_bytes` (64 MiB; ``LGCF_MAX_INPUT_BYTES`
 step of one axis, one drive tick of one motor, a fiftieth of one QP solve) and the memory of its arrays are
 estimated; beyond :func:`max_work` (``LGCF_MAX_WORK``, 1e10 steps, a few hours on one core) or
 :func:`max_memory` (``LGCF_MAX_MEMORY``, 8 GiB) it is refused with a line saying how to allow it. Worker
-counts are capped by the number of jobs and of cores (:func:`worker_count`).
+counts are capped by the number of jobs and of cores (:func:`worker_count`). An mpQP solve stops with one
+line beyond :func:`mpqp_max_regions` regions (``LGCF_MPQP_MAX_REGIONS``, 20000: with the regions' rows and
+affine laws, well under the memory limit) or :func:`mpqp_max_seconds` (``LGCF_MPQP_MAX_SECONDS``, 900 s).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ import os
 from .errors import LgcfError
 
 MAX_NESTING = 64
-DEFAULTS = {"LGCF_MAX_INPUT_BYTES": 64 * 2**20, "LGCF_MAX_WORK": 1e10, "LGCF_MAX_MEMORY": 8 * 2**30}
+DEFAULTS = {"LGCF_MAX_INPUT_BYTES": 64 * 2**20, "LGCF_MAX_WORK": 1e10, "LGCF_MAX_MEMORY": 8 * 2**30,
+            "LGCF_MPQP_MAX_REGIONS": 20_000, "LGCF_MPQP_MAX_SECONDS": 900}
 QP_SOLVE_STEPS = 50  # one daqp solve of an axis's QP costs about as much as 50 simulation steps
 
 
@@ -47,6 +50,16 @@ def max_work() -> float:
 def max_memory() -> float:
     """Largest memory of one run's arrays, bytes."""
     return _limit("LGCF_MAX_MEMORY")
+
+
+def mpqp_max_regions() -> int:
+    """Most critical regions an mpQP solve may find before it stops."""
+    return int(_limit("LGCF_MPQP_MAX_REGIONS"))
+
+
+def mpqp_max_seconds() -> float:
+    """Longest an mpQP solve may run before it stops, s."""
+    return _limit("LGCF_MPQP_MAX_SECONDS")
 
 
 def size_text(n_bytes: float) -> str:

@@ -75,6 +75,19 @@ def capped_workers(requested: int | None, jobs: int) -> int | None:
     return workers
 
 
+def region_progress(label: str, every: int = 200):
+    """A progress callback for :func:`lgcf.mpqp.solver.solve_mpqp`: a stderr line every ``every`` regions,
+    only on a terminal (scripts and logs see no progress lines); None elsewhere."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: int, found: int) -> None:
+        if done and done % every == 0:
+            print(f"{label}: {done} regions explored, {found} found", file=sys.stderr)
+
+    return show
+
+
 def print_json(obj) -> None:
     """``obj`` as JSON on stdout (NaN and inf as null)."""
     sys.stdout.write(json_text(obj) + "\n")

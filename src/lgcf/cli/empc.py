@@ -12,7 +12,7 @@ from ..limits import QP_SOLVE_STEPS, check_budget
 from ..params import AXES
 from ..position.empc import build_law, explicit_law, law_file, verify_law
 from ..position.formulation import axis_formulation
-from .common import add_config_option, output_dir, output_file, params_from_args, print_summary
+from .common import add_config_option, output_dir, output_file, params_from_args, print_summary, region_progress
 
 VERIFY_BYTES = 80  # per sample: the parameter (3 floats), the law's answer and region, temporaries
 
@@ -70,7 +70,7 @@ def _formulation(args):
 
 def run_build(args) -> int:
     formulation = _formulation(args)
-    law = build_law(formulation)
+    law = build_law(formulation, progress=region_progress(f"empc build {args.axis}"))
     explicit_path = law_file(formulation)
     law.save(explicit_path)
     out = {"axis": args.axis, "n_regions": law.n_regions, "build_s": law.meta["build_s"],

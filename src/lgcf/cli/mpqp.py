@@ -6,7 +6,7 @@ from ..errors import LgcfError
 from ..mpqp.law import law_from_partition
 from ..mpqp.problem import MPQP
 from ..mpqp.solver import solve_mpqp
-from .common import output_file, print_summary
+from .common import output_file, print_summary, region_progress
 
 MAX_THETA, MAX_Z, MAX_CONSTRAINTS = 8, 20, 100
 
@@ -39,7 +39,7 @@ def run(args) -> int:
     if not args.allow_large:
         check_size(problem, f"mpQP file {args.problem}")
     out = output_file(args.out) if args.out else None  # checked before the (long) solve
-    partition = solve_mpqp(problem)
+    partition = solve_mpqp(problem, progress=region_progress("mpQP"))
     law = law_from_partition(partition, {"source": str(args.problem)})
     if out is not None:
         law.save(out)

@@ -28,6 +28,7 @@ from itertools import combinations
 import numpy as np
 
 from ..errors import LgcfError
+from ..limits import mpqp_max_regions, mpqp_max_seconds
 from .geometry import chebyshev, dedupe, irredundant, normalize
 from .problem import MPQP, QPSolver
 
@@ -81,7 +82,7 @@ class Partition:
 
 
 class _Explorer:
-    def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int):
+    def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None):
         self.p = problem
         self.qp = QPSolver(problem)
         self.scale = float(np.max(problem.theta_max - problem.theta_min))
@@ -99,6 +100,7 @@ class _Explorer:
         self.rng = np.random.default_rng(seed)
         self.n_qp = 0
         self._stack = None
+        self.progress = progress
 
     # -- one critical region (Eq. 26-30) --
     def region(self, active) -> Region | None:
@@ -367,7 +369,16 @@ class _Explorer:
             if i is None or i < 0:
                 raise LgcfError("mpQP: no full-dimensional critical region at the start point")
         done = 0
+        max_regions, max_s = mpqp_max_regions(), mpqp_max_seconds()
         while done < len(self.regions):
+            if len(self.regions) > max_regions:
+                raise LgcfError(f"mpQP solve stopped: more than {max_regions} critical regions (set "
+                                "LGCF_MPQP_MAX_REGIONS=<count> to allow more)")
+            if time.perf_counter() - t0 > max_s:
+                raise LgcfError(f"mpQP solve stopped after {max_s:g} s with {len(self.regions)} regions found "
+                                "(set LGCF_MPQP_MAX_SECONDS=<s> to allow longer)")
+            if self.progress is not None:
+                self.progress(done, len(self.regions))
             R = self.regions[done]
             R.neighbors = [[] for _ in range(len(R.g))]
             for j in range(len(R.g)):
@@ -377,14 +388,19 @@ class _Explorer:
         return time.perf_counter() - t0
 
 
-def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0) -> Partition:
+def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0,
+               progress=None) -> Partition:
     """Partition the feasible parameter set of ``problem`` into critical regions (exact, complete).
+
+    The solve stops with an LgcfError beyond the limits of :mod:`lgcf.limits` (regions, seconds); each
+    region's work is short, so Ctrl-C stops it promptly. ``progress(done, found)`` is called before each
+    region's facets are explored.
 
     ``r_min_rel`` (times the largest box side) is the smallest Chebyshev radius a region may have; thinner
     (lower-dimensional) regions are dropped. ``step_rel`` is the step across a facet. ``seed`` drives the
     perturbation used when the start point lies on a region boundary.
     """
-    ex = _Explorer(problem, r_min_rel, step_rel, seed)
+    ex = _Explorer(problem, r_min_rel, step_rel, seed, progress)
     solve_s = ex.run()
     stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved,
              "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}

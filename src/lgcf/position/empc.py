@@ -38,10 +38,10 @@ def law_file(formulation: Formulation) -> Path:
     return cache_dir() / f"empc-{formulation.key}-s{SOLVER_VERSION}.npz"
 
 
-def build_law(formulation: Formulation) -> ExplicitLaw:
+def build_law(formulation: Formulation, progress=None) -> ExplicitLaw:
     """Solve the mpQP and flatten it (no cache); ``meta['build_s']`` is the wall time of both steps."""
     t0 = time.perf_counter()
-    partition = solve_mpqp(formulation.problem)
+    partition = solve_mpqp(formulation.problem, progress=progress)
     law = law_from_partition(partition, {"key": formulation.key, "options": formulation.options})
     law.meta["build_s"] = time.perf_counter() - t0
     law.meta["tree_depth"] = law.tree_depth

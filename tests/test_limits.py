@@ -246,7 +246,7 @@ def test_a_path_shorter_than_the_vision_delay(tmp_path, capsys):
 
 
 def test_drive_with_a_negative_seed(tmp_path, capsys):
-    refused(["drive", "--seed", "-5", "--duration", "0.01"], capsys, tmp_path, "--seed = -5: must be an integer >= 0")
+    refused(["drive", "--seed", "-5", "--duration", "0.01"], capsys, tmp_path, "--seed = -5: must be an integer in [0, 9223372036854775807]")
 
 
 @pytest.mark.parametrize("kind", ['["x"]', "{a = 1}", "3"])
@@ -357,3 +357,10 @@ def test_an_error_quoting_a_newline_stays_on_one_line(tmp_path, capsys):
     refused(["simulate", "--path", "3", "--fault", "v\nision_dropout:start_s=1", "--out", tmp_path / "o"], capsys,
             tmp_path, "--fault v\\nision_dropout.kind")
     refused(["info", "--config", tmp_path / "a\nb.toml"], capsys, tmp_path, "a\\nb.toml: no such file")
+
+
+@pytest.mark.parametrize("argv", [["simulate"], ["reproduce", "--controllers", "pi"], ["drive", "--duration", "0.01"]])
+def test_a_seed_beyond_the_range_is_refused_before_anything_is_written(argv, capsys, tmp_path):
+    huge = str(10**400)
+    refused([*argv, "--seed", huge, "--out", str(tmp_path / "o")], capsys, tmp_path,
+            "--seed = 10000000000000000000... (401 characters): must be an integer in [0, 9223372036854775807]")

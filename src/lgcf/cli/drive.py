@@ -18,6 +18,7 @@ from ..errors import LgcfError
 from ..fileio import atomic_write, atomic_write_text, json_text, output_set
 from ..params.schema import AXES, with_values
 from ..sim import drive_kernel as dk
+from ..sim.api import check_seed
 from ..sim.drive_run import PROFILES, SUMMARY_WINDOW_S, DriveRun, profile_command, run_drive
 from .common import add_config_option, output_dir, params_from_args, print_json
 
@@ -52,8 +53,7 @@ def _check_args(args) -> None:
         raise LgcfError(f"--duration = {args.duration!r}: out of range, must be in (0, 3600] s")
     if not (math.isfinite(args.load_torque) and abs(args.load_torque) <= 1e4):
         raise LgcfError(f"--load-torque = {args.load_torque!r}: out of range, must be in [-10000, 10000] N m")
-    if args.seed < 0:
-        raise LgcfError(f"--seed = {args.seed}: must be an integer >= 0")
+    check_seed(args.seed, "--seed")
     if not (math.isfinite(args.window) and 0 < args.window <= 3600):
         raise LgcfError(f"--window = {args.window!r}: out of range, must be in (0, 3600] s")
     if args.speed_profile not in PROFILES and not Path(args.speed_profile).suffix.lower() == ".csv":

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..position.registry import CONTROLLERS
-from ..sim.api import FIDELITIES
+from ..sim.api import FIDELITIES, check_seed
 from ..studies.reproduce import DEFAULT_CONTROLLERS, PATHS, output_names, reproduce
 from .common import add_config_option, capped_workers, output_dir, params_from_args, print_json
 
@@ -25,6 +25,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    check_seed(args.seed, "--seed")
     params = params_from_args(args)
     workers = capped_workers(args.workers, len(PATHS) * len(args.controllers))
     out = output_dir(args.out, files=output_names(tuple(args.controllers)))

@@ -8,7 +8,7 @@ from ..analysis.figures import plot_runs
 from ..fileio import output_set
 from ..position.registry import CONTROLLERS
 from ..safety.faults import load_faults, parse_fault
-from ..sim.api import FIDELITIES, simulate
+from ..sim.api import FIDELITIES, check_seed, simulate
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 
@@ -37,6 +37,7 @@ def faults_from_args(args, params) -> tuple:
 
 
 def run(args) -> int:
+    check_seed(args.seed, "--seed")
     params = params_from_args(args)
     faults = faults_from_args(args, params)
     path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem

@@ -121,12 +121,21 @@ def check_drive_ticks(params: FacilityParams) -> None:
                         f"(sensors.drive_period_s = {period!r} s) at drive fidelity")
 
 
+MAX_SEED = 2**63 - 1
+
+
+def check_seed(seed, name: str = "seed") -> None:
+    """Refuse a seed that is not an integer in [0, MAX_SEED] (the sweeps' range; file names carry it)."""
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= MAX_SEED:
+        shown = repr(seed) if len(repr(seed)) <= 40 else f"{repr(seed)[:20]}... ({len(repr(seed))} characters)"
+        raise LgcfError(f"{name} = {shown}: must be an integer in [0, {MAX_SEED}]")
+
+
 def check_run_args(fidelity: str, seed) -> None:
-    """Refuse an unknown fidelity or a seed that is not an integer >= 0."""
+    """Refuse an unknown fidelity or a seed out of :func:`check_seed`'s range."""
     if fidelity not in FIDELITIES:
         raise LgcfError(f"fidelity = {fidelity!r}: must be one of {', '.join(FIDELITIES)}")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise LgcfError(f"seed = {seed!r}: must be an integer >= 0")
+    check_seed(seed)
 
 
 def simulate(

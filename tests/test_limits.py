@@ -103,7 +103,7 @@ def test_deep_files_through_the_cli(tmp_path, capsys):
     refused(["mpqp", "solve", tmp_path / "deep.json"], capsys, tmp_path, "nested deeper")
 
 
-@pytest.mark.parametrize("text", ["1_0", "１０", "0x10", "1e", "--1", ""])
+@pytest.mark.parametrize("text", ["1_0", "１０", "0x10", "1e", "--1", "", "\x1f0", "0\x0b", "\x1c1"])
 def test_csv_numbers_are_strict(tmp_path, text):
     f = tmp_path / "p.csv"
     f.write_text(f"t,x,y\n0,0,0\n1,{text},0\n2,0,0\n")

@@ -366,12 +366,14 @@ def read_csv_table(path: str | os.PathLike, what: str, columns: tuple[str, ...],
     return np.array(data, dtype=float).reshape(-1, len(columns)), np.array(lines, dtype=int)
 
 
-_NUMBER = re.compile(r"\s*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)\s*",
+_NUMBER = re.compile(r"[ \t]*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)[ \t]*",
                      re.IGNORECASE)
 
 
 def is_number_text(text: str) -> bool:
-    """Whether ``text`` is a decimal number (or nan/inf, refused later as not finite): ASCII digits, no underscores."""
+    """Whether ``text`` is a decimal number (or nan/inf, refused later as not finite): ASCII digits, no
+    underscores, only spaces and tabs around it (control characters that Python counts as white space, such
+    as the unit separator U+001F, are not)."""
     return _NUMBER.fullmatch(text) is not None
 
 

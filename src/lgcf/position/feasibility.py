@@ -6,7 +6,7 @@ hard input limit (the law holds it to its rounding, ~1e-7 m/s^2 with soft constr
 law brakes towards standstill at the acceleration limit, and the controller's state counts the step. The
 count and the first such step become the run's time-stamped event (:func:`feasibility_events`).
 
-State layout (the first ``FS_N`` entries of such a controller's ``state``): FS_REGION (region of the last
+State layout (the first four entries of such a controller's ``state``): FS_REGION (region of the last
 step, -1 outside), FS_OUTSIDE (steps outside), FS_FIRST (first step outside, -1 none), FS_STEP (steps done).
 """
 
@@ -18,7 +18,6 @@ from ..jit import kernel
 from .base import PositionController
 
 FS_REGION, FS_OUTSIDE, FS_FIRST, FS_STEP = range(4)
-FS_N = 4
 
 
 def feasibility_state() -> np.ndarray:

@@ -28,7 +28,7 @@ from lgcf.mpqp.cexport import export_c
 from lgcf.mpqp.law import DEFAULT_TOL, evaluate_many
 from lgcf.params import AXES, FacilityParams
 from lgcf.position.empc import build_law
-from lgcf.position.formulation import axis_formulation
+from lgcf.position.formulation import PAPER_LITERAL, axis_formulation, paper_literal
 
 
 def compiled_eval_s(law, thetas, batch=10_000):
@@ -122,12 +122,11 @@ def ppopt_build_s(problem, repeats):
     return best
 
 
-LITERAL = {"terminal_weight": "q", "state_limits": "hard", "tail_state_limits": "hard", "tail_input_limits": "hard"}
 OPTION_SETS = {
     "default (lqr tail, soft x1..xNc, free tail)": {},
     "lqr tail, soft limits on the tail states too": {"tail_state_limits": "soft"},
     "lqr tail, soft tail states and tail moves": {"tail_state_limits": "soft", "tail_input_limits": "soft"},
-    "paper literal: Eq. 20 with Q alone, lqr tail, every limit hard": LITERAL,
+    "paper literal: Eq. 20 with Q alone, lqr tail, every limit hard": PAPER_LITERAL,
     "every limit hard, Riccati of the stage weight": {"state_limits": "hard", "tail_state_limits": "hard",
                                                       "tail_input_limits": "hard"},
     "move blocking, soft state limits": {"tail": "block", "tail_state_limits": "soft"},
@@ -176,9 +175,7 @@ def main() -> int:
         return 0
     params = FacilityParams()
     if args.formulation == "literal":
-        from lgcf.params import with_values
-
-        params = with_values(params, {f"position_loop.{a}.mpc.{k}": v for a in AXES for k, v in LITERAL.items()})
+        params = paper_literal(params)
     for axis in AXES:
         form = axis_formulation(params, axis)
         p = form.problem

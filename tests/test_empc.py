@@ -12,7 +12,7 @@ from lgcf.cli import main
 from lgcf.errors import LgcfError
 from lgcf.params import FacilityParams, with_values
 from lgcf.position.empc import ExplicitMPC, explicit_law, verify_law
-from lgcf.position.formulation import axis_formulation
+from lgcf.position.formulation import axis_formulation, paper_literal
 from lgcf.position.model import lag_step
 from lgcf.position.mpc import OnlineMPC
 from lgcf.position.registry import make_controller
@@ -42,12 +42,8 @@ def test_hard_variant_reports_infeasible_parameters():
     assert out["max_abs_error"] < 1e-8
 
 
-LITERAL = {"terminal_weight": "q", "state_limits": "hard", "tail_state_limits": "hard", "tail_input_limits": "hard"}
-
-
 def literal_params():
-    return with_values(FacilityParams(), {f"position_loop.{a}.mpc.{k}": v for a in ("crane", "trolley")
-                                          for k, v in LITERAL.items()})
+    return paper_literal(FacilityParams())
 
 
 @pytest.mark.parametrize("axis", ["crane", "trolley"])

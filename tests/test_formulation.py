@@ -9,16 +9,16 @@ import scipy.linalg
 from lgcf.cli import main
 from lgcf.mpqp import MPQP, QPSolver
 from lgcf.params import FacilityParams, ParameterError, with_values
-from lgcf.position.formulation import axis_formulation
+from lgcf.position.formulation import PAPER_LITERAL, axis_formulation
 
 VARIANTS = [
     {},
     {"tail": "block", "tail_state_limits": "soft"},
     {"tail": "lqr", "tail_state_limits": "hard", "state_limits": "hard", "tail_input_limits": "hard"},
     {"tail": "lqr", "tail_state_limits": "soft", "tail_input_limits": "soft"},
-    {"terminal_weight": "q", "tail_state_limits": "hard", "state_limits": "hard", "tail_input_limits": "hard"},
+    PAPER_LITERAL,
 ]
-LITERAL = VARIANTS[-1]  # Eq. 19-20 as printed: Riccati of Q alone, every limit hard
+LITERAL = VARIANTS[-1]
 
 
 def params_with(axis, options):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from lgcf.cli import main
+from lgcf.errors import LgcfError
 from lgcf.params import FacilityParams
 from lgcf.sim.api import simulate
 from lgcf.studies.reproduce import explanations
@@ -22,7 +23,7 @@ def reproduction(tmp_path_factory):
 
 def test_files_and_table(reproduction):
     data = json.loads((reproduction / "results.json").read_text())
-    assert data["format_version"] == 1 and data["seed"] == 2 and data["fidelity"] == "kinematic"
+    assert data["format_version"] == 2 and data["seed"] == 2 and data["fidelity"] == "kinematic"
     assert len(data["rows"]) == 8
     for n in range(4, 8):
         assert (reproduction / f"fig{n}_path{n - 3}.png").stat().st_size > 10_000
@@ -65,6 +66,50 @@ def test_claims_follow_from_the_rows(reproduction):
         if "max dP <" in claim["claim"] and "every path" in claim["claim"]:
             worst = max(by[(p, "lqi")]["max_error_m"] for p in (1, 2, 3, 4))
             assert claim["measured"] == worst and claim["holds"] == (worst < 0.2)
+
+
+def test_assumption_cells_are_the_runs_of_their_conditions(reproduction):
+    """Each condition's cell equals an independent run with that one assumption changed, and its verdict the
+    paper's bound applied to it."""
+    from lgcf.params import with_values
+
+    table = json.loads((reproduction / "results.json").read_text())["assumptions"]
+    keys = [c["key"] for c in table["conditions"]]
+    assert keys == ["default", "eq20-literal", "no-vision-delay", "vision-control-rate", "perfect-vision",
+                    "known-path", "ideal-drives"]
+    by = {c["claim"]: c for c in table["claims"]}
+    worst = by["lqi max dP < 0.2 m on every path"]["cells"]
+    no_delay = with_values(FacilityParams(), {"sensors.vision_delay_samples": 0})
+    fast = with_values(FacilityParams(), {"sensors.vision_period_s": 0.005, "sensors.vision_delay_samples": 10})
+    expected = {"default": {}, "no-vision-delay": {"params": no_delay}, "vision-control-rate": {"params": fast},
+                "perfect-vision": {"reference_source": "path"}}
+    for key, kwargs in expected.items():
+        m = max(simulate(p, "lqi", seed=2, **kwargs).metrics["max_error_m"] for p in (1, 2, 3, 4))
+        assert worst[key]["measured"] == m and worst[key]["holds"] == (m < 0.2)
+    assert worst["eq20-literal"] == worst["default"] == worst["ideal-drives"]  # no MPC; kinematic already
+    ranking = by["path 3: max dP lqi < pi"]["cells"]["no-vision-delay"]
+    pi = simulate(3, "pi", seed=2, params=no_delay).metrics["max_error_m"]
+    assert ranking["measured"]["pi"] == pi and ranking["holds"] == (ranking["measured"]["lqi"] < pi)
+    md = (reproduction / "report.md").read_text()
+    assert "## Which assumption each claim depends on" in md and "| vision-control-rate |" in md
+
+
+def test_known_path_reference_is_the_rovers_own_path():
+    """source "path": the reference is the rover's position (and, for the preview, its speed and acceleration)
+    at t_k, whatever the vision saw."""
+    from lgcf.paths import builtin_path
+    from lgcf.sim.api import reference
+
+    params = FacilityParams()
+    path = builtin_path(2, seed=1, params=params)
+    t, rover, held, ref, _ = reference(path, params, 1, preview=True, source="path")
+    assert np.array_equal(ref[:, :, 0], rover) and np.abs(held - rover).max() > 0.05
+    assert np.allclose(ref[:, 0, 1], np.interp(t, path.t_s, path.vx_mps))
+    assert np.allclose(ref[:, 1, 2], np.interp(t, path.t_s, path.ay_mps2))
+    _, _, _, ref_paper, _ = reference(path, params, 1, preview=False, source="path")
+    assert np.array_equal(ref_paper[:, :, 0], rover) and not ref_paper[:, :, 1:].any()
+    with pytest.raises(LgcfError, match="reference_source = 'oracle': must be one of vision, path"):
+        simulate(2, "pi", reference_source="oracle")
 
 
 @pytest.mark.parametrize("argv", [["--seed", "-1"], ["--workers", "0"], ["--fidelity", "exact"],

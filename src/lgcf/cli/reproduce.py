@@ -10,7 +10,8 @@ from .common import add_config_option, capped_workers, output_dir, params_from_a
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("reproduce", help="reproduce the paper's comparison: figures, table, report")
-    p.description = "Paths 1-4 x PI, LQI, explicit MPC (the paper's Sec. 5) and lgcf's preview MPC."
+    p.description = ("Paths 1-4 x PI, LQI, explicit MPC (the paper's Sec. 5) and lgcf's preview MPC, and the paper's "
+                     "claims measured again with one assumption changed at a time (docs/assumptions.md).")
     p.add_argument("--out", default="reproduction", metavar="DIR", help="output directory (default ./reproduction)")
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
@@ -20,7 +21,7 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="parallel runs (default: one per core; at most one per run and one per core)")
     add_config_option(p)
-    p.add_argument("--json", action="store_true", help="print the table and the claim checks as JSON")
+    p.add_argument("--json", action="store_true", help="print the table, the claim checks and the assumptions table as JSON")
     p.set_defaults(func=run)
 
 
@@ -32,7 +33,8 @@ def run(args) -> int:
     result = reproduce(out, args.fidelity, args.seed, params, tuple(args.controllers), workers,
                        progress=not args.json)
     if args.json:
-        print_json({"rows": result.rows, "claims": result.claims, "files": result.files})
+        print_json({"rows": result.rows, "claims": result.claims, "assumptions": result.assumptions,
+                    "files": result.files})
         return 0
     for c in result.claims:
         print(f"  [{'holds' if c['holds'] else 'FAILS'}] {c['claim']}")

@@ -30,11 +30,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..mpqp.problem import MPQP
-from ..params import AxisParams, FacilityParams, MPCParams
+from ..params import AXES, AxisParams, FacilityParams, MPCParams, with_values
 from .lqi import dlqr
 from .model import incremental_model
 
 FORMULATION_VERSION = 1
+# Eq. 19-20 as printed: the Riccati equation of Q alone and every limit of Eq. 19 hard over Np
+PAPER_LITERAL = {"terminal_weight": "q", "state_limits": "hard", "tail_state_limits": "hard",
+                 "tail_input_limits": "hard"}
+
+
+def paper_literal(params: FacilityParams) -> FacilityParams:
+    """``params`` with both axes' MPC formulated as the paper prints it (:data:`PAPER_LITERAL`)."""
+    return with_values(params, {f"position_loop.{a}.mpc.{k}": v for a in AXES for k, v in PAPER_LITERAL.items()})
 
 
 @dataclass(frozen=True)

@@ -25,16 +25,21 @@ from .kinematic import run_kinematic
 from .results import SimulationResult
 
 FIDELITIES = ("kinematic", "drive")
+# what the controllers' reference comes from: the vision (the facility's sensor, Sec. 4.1) or, as a
+# counterfactual of the reproduction's assumptions study only, the rover's own path
+REFERENCE_SOURCES = ("vision", "path")
 
 
-def reference(desired, params: FacilityParams, seed: int, preview: bool = False, faults=()):
+def reference(desired, params: FacilityParams, seed: int, preview: bool = False, faults=(), source: str = "vision"):
     """What the position loop sees of the rover at each t_k = k Ts over the path.
 
     Returns t (n,), the rover's true (X, Y) (n, 2), the newest usable delayed vision frame held (n, 2)
     (Sec. 4.1; vision faults applied, outliers gated and dropouts coasted through by the supervisor), the
     controllers' reference (n, 2, 3) = [position, speed, acceleration] per axis (the held frame with zero
     speed and acceleration for the paper's controllers or, with ``preview``, the rover estimator's
-    prediction to t_k, :mod:`lgcf.estimation.rover`) and the number of vision frames rejected."""
+    prediction to t_k, :mod:`lgcf.estimation.rover`) and the number of vision frames rejected.
+    With ``source = "path"`` the reference is the rover's own path at t_k instead (position; with
+    ``preview`` also its speed and acceleration): a controller told the rover's future, no real one."""
     Ts = params.position_loop.Ts
     s, sup = params.sensors, params.supervisor
     t = np.arange(int(np.floor(desired.duration_s / Ts + 1e-9)) + 1) * Ts
@@ -50,6 +55,12 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
         held[:, a] = held_frames(vision.t_s, z, t, s.vision_delay_samples, rover[0, a])
         gated += int(mask.sum())
     ref = np.zeros((len(t), 2, 3))
+    if source == "path":
+        ref[:, :, 0] = rover
+        if preview:
+            ref[:, :, 1] = np.column_stack(desired.at(t)[2:])
+            ref[:, :, 2] = np.column_stack([np.interp(t, desired.t_s, a) for a in (desired.ax_mps2, desired.ay_mps2)])
+        return t, rover, held, ref, gated
     if not preview:
         ref[:, :, 0] = held
         return t, rover, held, ref, gated
@@ -131,10 +142,12 @@ def check_seed(seed, name: str = "seed") -> None:
         raise LgcfError(f"{name} = {shown}: must be an integer in [0, {MAX_SEED}]")
 
 
-def check_run_args(fidelity: str, seed) -> None:
-    """Refuse an unknown fidelity or a seed out of :func:`check_seed`'s range."""
+def check_run_args(fidelity: str, seed, reference_source: str = "vision") -> None:
+    """Refuse an unknown fidelity or reference source, or a seed out of :func:`check_seed`'s range."""
     if fidelity not in FIDELITIES:
         raise LgcfError(f"fidelity = {fidelity!r}: must be one of {', '.join(FIDELITIES)}")
+    if reference_source not in REFERENCE_SOURCES:
+        raise LgcfError(f"reference_source = {reference_source!r}: must be one of {', '.join(REFERENCE_SOURCES)}")
     check_seed(seed)
 
 
@@ -145,12 +158,14 @@ def simulate(
     params: FacilityParams | None = None,
     seed: int = 0,
     faults=(),
+    reference_source: str = "vision",
 ) -> SimulationResult:
     """Simulate both axes following ``path`` (1-4, a CSV file name, or a DesiredPath) with the named
     position controller on every axis; ``seed`` drives the path noise and every sensor; ``faults``
-    (:class:`lgcf.safety.faults.Fault`) are injected at their times."""
+    (:class:`lgcf.safety.faults.Fault`) are injected at their times; ``reference_source`` is one of
+    :data:`REFERENCE_SOURCES` (:func:`reference`)."""
     params = params or FacilityParams()
-    check_run_args(fidelity, seed)
+    check_run_args(fidelity, seed, reference_source)
     check_fidelity(faults, fidelity)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
     if fidelity == "drive":
@@ -161,7 +176,8 @@ def simulate(
     check_fault_times(faults, desired)
     desired = apply_rover_faults(desired, faults)
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
-    t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults)
+    t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults,
+                                              reference_source)
     x0 = start_positions(rover[0], params)
     if fidelity == "kinematic":
         logs = run_kinematic(params, controllers, ref, x0, seed)
@@ -176,6 +192,7 @@ def simulate(
         "lgcf_version": lgcf.__version__,
         "params": params.to_dict(),
         "faults": [f.label() for f in faults],
+        "reference_source": reference_source,
         "formulation_keys": {a: c.formulation.key for a, c in controllers.items() if hasattr(c, "formulation")},
     }
     metrics = summarize(signals, params.plant_params())  # physical excursions: the true plant's travel
@@ -203,7 +220,9 @@ class Scenario:
     seed: int = 0
     params: FacilityParams = field(default_factory=FacilityParams)
     faults: tuple = ()
+    reference_source: str = "vision"
 
     def run(self) -> SimulationResult:
         """Simulate the scenario (:func:`simulate`)."""
-        return simulate(self.path, self.controller, self.fidelity, self.params, self.seed, self.faults)
+        return simulate(self.path, self.controller, self.fidelity, self.params, self.seed, self.faults,
+                        self.reference_source)

@@ -14,6 +14,7 @@ PAPER_MAX_ERROR_M = 0.2
 PAPER_EPS_H = 0.125
 PAPER_EPS_V = 0.00045
 PREVIEW_TARGET_M = 0.10
+PAPER_CONTROLLERS = ("empc", "lqi", "pi")  # the paper's ranking, best first
 
 COLUMNS = (
     ("path", "path", "{}"), ("controller", "controller", "{}"),
@@ -81,27 +82,30 @@ def results_table(runs: dict) -> list[dict]:
     return rows
 
 
-def claims(rows: list[dict], controllers) -> list[dict]:
-    """Each checkable claim of the paper: what it says, what was measured, whether it holds."""
-    by = {(r["path"], r["controller"]): r for r in rows}
-    paths = sorted({r["path"] for r in rows})
-    best = "empc" if "empc" in controllers else controllers[-1]
+def paper_claims(by: dict, paths, best: str, order) -> list[dict]:
+    """The paper's claims on the rows ``by[(path, controller)]``: ``best``'s max dP, eps_h and eps_v against the
+    paper's bounds and, per path, the ranking ``order`` (best first). Each: claim, paper, measured, holds."""
     out = []
-    worst = max(by[(p, best)]["max_error_m"] for p in paths)
-    out.append({"claim": f"{best} max dP < {PAPER_MAX_ERROR_M} m on every path", "paper": PAPER_MAX_ERROR_M,
-                "measured": worst, "holds": worst < PAPER_MAX_ERROR_M})
-    eh = max(by[(p, best)]["eps_h"] for p in paths)
-    out.append({"claim": f"{best} eps_h < {PAPER_EPS_H} (Eq. 41)", "paper": PAPER_EPS_H, "measured": eh,
-                "holds": eh < PAPER_EPS_H})
-    ev = max(by[(p, best)]["eps_v"] for p in paths)
-    out.append({"claim": f"{best} eps_v < {PAPER_EPS_V} (Eq. 42)", "paper": PAPER_EPS_V, "measured": ev,
-                "holds": ev < PAPER_EPS_V})
-    order = [c for c in ("empc", "lqi", "pi") if c in controllers]
+    for key, bound, text in (("max_error_m", PAPER_MAX_ERROR_M, "max dP < {} m on every path"),
+                             ("eps_h", PAPER_EPS_H, "eps_h < {} (Eq. 41)"),
+                             ("eps_v", PAPER_EPS_V, "eps_v < {} (Eq. 42)")):
+        worst = max(by[(p, best)][key] for p in paths)
+        out.append({"claim": f"{best} " + text.format(bound), "paper": bound, "measured": worst,
+                    "holds": worst < bound})
     for p in paths:
         errs = [by[(p, c)]["max_error_m"] for c in order]
         out.append({"claim": f"path {p}: max dP " + " < ".join(order), "paper": "ranking",
                     "measured": dict(zip(order, errs, strict=True)),
                     "holds": all(a < b for a, b in zip(errs, errs[1:], strict=False))})
+    return out
+
+
+def claims(rows: list[dict], controllers) -> list[dict]:
+    """Each checkable claim of the paper: what it says, what was measured, whether it holds."""
+    by = {(r["path"], r["controller"]): r for r in rows}
+    paths = sorted({r["path"] for r in rows})
+    best = "empc" if "empc" in controllers else controllers[-1]
+    out = paper_claims(by, paths, best, [c for c in PAPER_CONTROLLERS if c in controllers])
     if "empc-preview" in controllers:
         worst = max(by[(p, "empc-preview")]["max_error_m"] for p in paths)
         claim = f"beyond the paper: empc-preview max dP <= {PREVIEW_TARGET_M} m on every path (its design target)"
@@ -142,6 +146,28 @@ def _measured_text(measured) -> str:
     return f"{measured:.4g}" if isinstance(measured, float) else str(measured)
 
 
+def _cell(cell: dict) -> str:
+    """One cell of the assumptions table: verdict and measured value(s)."""
+    m = cell["measured"]
+    value = "/".join(f"{v:.3g}" for v in m.values()) if isinstance(m, dict) else f"{m:.4g}"
+    return f"{'holds' if cell['holds'] else 'FAILS'} ({value})"
+
+
+def assumption_sections(assumptions: dict, fidelity: str) -> list:
+    """The assumptions table and its legend as report sections (none without the table)."""
+    if not assumptions:
+        return []
+    keys = [c["key"] for c in assumptions["conditions"]]
+    body = [[c["claim"], str(c["paper"])] + [_cell(c["cells"][k]) for k in keys] for c in assumptions["claims"]]
+    legend = [[c["key"], c["label"]] for c in assumptions["conditions"]]
+    if fidelity == "kinematic":
+        legend[-1][1] += " (the default at this fidelity: the same runs)"
+    return [("Which assumption each claim depends on (measured; rankings give max dP in m, best first)",
+             ["claim", "paper"] + keys, body),
+            (f"The conditions: each changes one assumption of the default reading ({fidelity} fidelity, same "
+             "seed)", ["condition", "what changes"], legend)]
+
+
 def _sections(rows, checks, meta, notes=()):
     """(title, intro, [(heading, header, body rows)]) shared by the Markdown and HTML writers."""
     title = f"lgcf reproduction of the paper's Section 5 ({meta['fidelity']} fidelity, seed {meta['seed']})"
@@ -156,6 +182,7 @@ def _sections(rows, checks, meta, notes=()):
                    _fmt(r.get("stop_duration_s"), "{:.3f}"), str(r["vision_frames_rejected"]),
                    "YES" if r["field_crossed"] else "no"] for r in study.get("rows", [])]
     tables = [("The paper's claims, as measured", ["claim", "paper", "measured", "holds"], claim_rows),
+              *assumption_sections(meta.get("assumptions", {}), meta["fidelity"]),
               ("Explicit laws (see docs/empc.md for the formulation choices behind the counts)",
                ["axis", "critical regions", "paper", "tree depth", "build (s)"], law_rows),
               ("Why, where a claim fails (measured)", ["note"], [[n] for n in notes]),

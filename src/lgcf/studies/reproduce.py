@@ -3,7 +3,9 @@ preview MPC on the rover estimator (beyond the paper) beside them.
 
 :func:`reproduce` runs every (path, controller) pair (in parallel on the local cores), writes the paper's
 figures (Fig. 4-7 paths, Fig. 9-12 comparisons), the results table ``results.json`` and a report
-(``report.md``, ``report.html``) that sets each number beside the paper's claim.
+(``report.md``, ``report.html``) that sets each number beside the paper's claim. In the same process pool it
+measures the paper's claims again under the conditions of :mod:`lgcf.studies.assumptions` (one assumption of
+the default reading changed at a time).
 """
 
 from __future__ import annotations
@@ -29,28 +31,40 @@ from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
 from ..sim.api import check_run_args, simulate
+from .assumptions import CONDITIONS, assumption_table, condition_job
 from .fault_study import fault_table
-from .report import claims, results_table, write_report
+from .report import PAPER_CONTROLLERS, claims, results_table, write_report
 from .workers import quiet_worker, stop_workers
 
 PATHS = (1, 2, 3, 4)
 DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
-RESULTS_FORMAT_VERSION = 1
+RESULTS_FORMAT_VERSION = 2  # 2: the assumptions table
 
 
 @dataclass(frozen=True)
 class Reproduction:
-    """What :func:`reproduce` produced: the table rows, the paper-claim checks and the files written."""
+    """What :func:`reproduce` produced: the table rows, the paper-claim checks, the files written and the
+    assumptions table (:func:`lgcf.studies.assumptions.assumption_table`)."""
 
     rows: list
     claims: list
     files: dict = field(default_factory=dict)
+    assumptions: dict = field(default_factory=dict)
 
 
 def _run(job):
-    path, controller, fidelity, params, seed = job
-    result = simulate(path, controller, fidelity, params, seed)
-    return path, controller, result
+    path, controller, fidelity, params, seed, source = job
+    return job, simulate(path, controller, fidelity, params, seed, reference_source=source)
+
+
+def study_jobs(fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple[dict, dict]:
+    """The runs of a reproduction: ({(path, controller): job} of the main table, {condition: {(path,
+    paper controller): job}} of the assumptions table (empty without a paper controller))."""
+    main = {(p, c): (p, c, fidelity, params, seed, "vision") for p in PATHS for c in controllers}
+    paper = [c for c in PAPER_CONTROLLERS if c in controllers]
+    conditions = {key: {(p, c): condition_job(key, p, c, fidelity, params, seed) for p in PATHS for c in paper}
+                  for key, _ in CONDITIONS} if paper else {}
+    return main, conditions
 
 
 def reproduce(
@@ -74,22 +88,29 @@ def reproduce(
         raise LgcfError(f"out_dir {out}: exists and is not a folder")
     for name in output_names(controllers):
         check_writable_target(out / name, "out_dir")
-    jobs = [(p, c, fidelity, params, seed) for p in PATHS for c in controllers]
+    main, conditions = study_jobs(fidelity, seed, params, controllers)
+    jobs = list(dict.fromkeys([*main.values(), *(j for c in conditions.values() for j in c.values())]))
     workers = worker_count(workers, len(jobs))
-    runs: dict = {}
+    results: dict = {}
     pool = ProcessPoolExecutor(max_workers=workers, initializer=quiet_worker)
     try:
-        for path, controller, result in tqdm(pool.map(_run, jobs), total=len(jobs), disable=not progress,
-                                             desc=f"reproduce ({fidelity})", unit="run"):
-            runs[(path, controller)] = result
+        for job, result in tqdm(pool.map(_run, jobs), total=len(jobs), disable=not progress,
+                                desc=f"reproduce ({fidelity})", unit="run"):
+            results[job] = result
     except (KeyboardInterrupt, Terminated):
         stop_workers(pool)
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+    runs = {key: results[job] for key, job in main.items()}
+    assumptions = {}
+    if conditions:
+        rows_of = {key: {(r["path"], r["controller"]): r for r in results_table(
+            {pc: results[job] for pc, job in jobs_of.items()})} for key, jobs_of in conditions.items()}
+        assumptions = assumption_table(rows_of, PATHS, controllers)
     with output_set(out, "lgcf reproduce") as staged:
-        files, rows, checks = _write(staged.staging, runs, fidelity, seed, params, controllers)
-    return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()})
+        files, rows, checks = _write(staged.staging, runs, fidelity, seed, params, controllers, assumptions)
+    return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()}, assumptions)
 
 
 def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
@@ -101,7 +122,8 @@ def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
     return (*figures, "results.json", "report.md", "report.html")
 
 
-def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple:
+def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers,
+           assumptions: dict) -> tuple:
     """Figures, results.json and the report in ``out``: ({key: path}, table rows, claim checks)."""
     files = {}
     for i, p in enumerate(PATHS):
@@ -123,7 +145,8 @@ def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityPara
     notes = explanations(runs, params, controllers)
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
-            "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "params": params.to_dict()}
+            "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "assumptions": assumptions,
+            "params": params.to_dict()}
     files.update(write_report(out, rows, checks, meta, files, notes))
     return files, rows, checks
 

@@ -85,7 +85,7 @@ def peak_after_step(step_mps2, margin_mps2, tau_s=LEAD_TAU_S):
 
 def leading_estimator(fraction, params):
     """lgcf's estimator with the reference led along the rover's motion (module docstring, 3)."""
-    forward = [drive_accel_limit_mps2(params.axis(n), params.gravity_mps2) - params.rover.max_accel_mps2
+    forward = [drive_accel_limit_mps2(params.axis(n), params.drive, params.gravity_mps2) - params.rover.max_accel_mps2
                for n in ("crane", "trolley")]
 
     def estimate(t_s, vision, start_m, p):
@@ -165,7 +165,8 @@ def main() -> None:
           f"{'error':>6}")
     for name in ("crane", "trolley"):
         ax = p.axis(name)
-        for label, a_axis in (("paper", ax.accel_limit_mps2), ("drive", drive_accel_limit_mps2(ax, p.gravity_mps2))):
+        drive = drive_accel_limit_mps2(ax, p.drive, p.gravity_mps2)
+        for label, a_axis in (("paper", ax.accel_limit_mps2), ("drive", drive)):
             margin = a_axis - p.rover.max_accel_mps2
             for sigma, e_max in ((0.01, 0.10), (0.0033, 0.05)):
                 tau, d, err = detection_bound(e_max, 1.0, margin, sigma)

@@ -309,6 +309,23 @@ def test_crane_torque_capped_by_eq10(limit):
     assert r.motor_state(dk.MS_IQ)[r.t_s > 0.1].max() <= cap * 1.01
 
 
+@pytest.mark.parametrize("axis,limit", [("crane", "eq10"), ("crane", "current"), ("trolley", "eq10")])
+def test_drive_acceleration_limit_is_what_the_drives_deliver(axis, limit):
+    """A step from rest to half the speed limit: while the speed PI sits at its i_q cap the axis accelerates at
+    drive_accel_limit_mps2, which the supervisor's controlled stop plans with (Newton's law with the rotors'
+    inertia; the measured slope over the middle of the acceleration)."""
+    from lgcf.params import drive_accel_limit_mps2
+
+    p = quiet(drive__torque_limit=limit)
+    ax = p.axis(axis)
+    n = round(1.5 / p.sensors.drive_period_s)
+    r = run_drive(p, np.full((n, 1), 0.5 * ax.speed_limit_mps), axes=(axis,), log_every=10)
+    v = r.axis_state(dk.AS_SPEED)
+    mid = (v > 0.2 * v.max()) & (v < 0.7 * v.max())
+    slope = np.polyfit(r.t_s[mid], v[mid], 1)[0]
+    assert slope == pytest.approx(drive_accel_limit_mps2(ax, p.drive, p.gravity_mps2), rel=0.01)
+
+
 def test_speed_loop_reads_the_encoder_speed_of_this_period_unless_delayed():
     """Sec. 2.1 delays theta_e, i_d and i_q by one period, not the speed: on a noise-free speed step the
     undelayed speed loop answers the first tick's friction deceleration one tick earlier than with

@@ -21,7 +21,8 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="parallel runs (default: one per core; at most one per run and one per core)")
     add_config_option(p)
-    p.add_argument("--json", action="store_true", help="print the table, the claim checks and the assumptions table as JSON")
+    p.add_argument("--json", action="store_true",
+                   help="print the table, the claim checks and the assumptions table as JSON")
     p.set_defaults(func=run)
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from .schema import AxisParams, FacilityParams
+from .schema import AxisParams, DriveParams, FacilityParams
 
 KMH_PER_MPS = 3.6
 
@@ -65,14 +65,22 @@ def max_accel_mps2(axis: AxisParams, gravity_mps2: float = 9.81, torque_nm: floa
     return (drive_force - axis.rolling_friction * axis.mass_kg * gravity_mps2) / axis.mass_kg
 
 
-def drive_accel_limit_mps2(axis: AxisParams, gravity_mps2: float = 9.81) -> float:
-    """Largest acceleration the drives can give the axis (m/s^2): every motor at the Eq. 7 current limit
-    (torque 1.5 P_n psi_f sqrt(2) I_N), minus rolling friction, over the axis mass plus the rotor inertias
-    reflected through the gearbox (q J (r_g / r_w)^2). Unlike Eq. 10 it counts the rotors: crane 1.43,
-    trolley 1.32 m/s^2, both below the paper's limits of 1.558 and 2.608 m/s^2."""
+def iq_limit_a(axis: AxisParams, drive: DriveParams, gravity_mps2: float = 9.81) -> float:
+    """The speed PI's i_q* cap at i_d = 0 (A): the Eq. 7 current limit times ``drive.current_limit_margin``,
+    and with ``drive.torque_limit = "eq10"`` also T_out / k_t of Eq. 10 (the crane's 84.4 A binds; the
+    trolley's current limit is the smaller)."""
+    current = drive.current_limit_margin * axis.motor.current_limit_a
+    return min(current, torque_current_limit_a(axis, gravity_mps2)) if drive.torque_limit == "eq10" else current
+
+
+def drive_accel_limit_mps2(axis: AxisParams, drive: DriveParams, gravity_mps2: float = 9.81) -> float:
+    """Largest acceleration the drives can give the axis (m/s^2): every motor at the i_q cap
+    (:func:`iq_limit_a`), minus rolling friction, over the axis mass plus the rotor inertias reflected through
+    the gearbox (q J (r_g / r_w)^2). Unlike Eq. 10 it counts the rotors: crane 1.33, trolley 1.28 m/s^2 by
+    default (crane 1.40 with ``torque_limit = "current"``), below the paper's 1.558 and 2.608 m/s^2."""
     m = axis.motor
     k = axis.gear_ratio / axis.wheel_radius_m
-    force = axis.n_motors * m.torque_constant_nm_per_a * m.current_limit_a * k
+    force = axis.n_motors * m.torque_constant_nm_per_a * iq_limit_a(axis, drive, gravity_mps2) * k
     inertia = axis.mass_kg + axis.n_motors * m.inertia_kgm2 * k * k
     return (force - axis.rolling_friction * axis.mass_kg * gravity_mps2) / inertia
 
@@ -97,7 +105,7 @@ def derived_quantities(params: FacilityParams) -> dict:
             "available_torque_nm": available_torque_nm(ax, g),
             "a_max_mps2": max_accel_mps2(ax, g),
             "a_limit_mps2": ax.accel_limit_mps2,
-            "a_drive_max_mps2": drive_accel_limit_mps2(ax, g),
+            "a_drive_max_mps2": drive_accel_limit_mps2(ax, params.drive, g),
             "current_limit_a": m.current_limit_a,
             "voltage_limit_v": m.voltage_limit_v,
             "back_emf_at_design_v": back_emf_v(ax.design_speed_mps, ax),

@@ -186,7 +186,7 @@ class PreviewParams(Params):
     (s^4/m^2); ``control_horizon`` free moves, the last held to ``prediction_horizon``; ``error_range_m``
     bounds the tracking error the explicit law covers (beyond it the safe law takes over).
     The acceleration limit is the axis's ``accel_limit_mps2`` (the paper's 1.558 / 2.608 m/s^2), although the
-    drives deliver only 1.43 / 1.32 m/s^2 (:func:`lgcf.params.derived.drive_accel_limit_mps2`): planning with
+    drives deliver only 1.33 / 1.28 m/s^2 (:func:`lgcf.params.derived.drive_accel_limit_mps2`): planning with
     the drives' limit tracked worse (max dP 0.60 m against 0.18 m on path 2 at drive fidelity, measured),
     since a saturated speed loop keeps pushing while a plan capped below it gives up acceleration.
     """

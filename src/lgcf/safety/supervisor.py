@@ -172,10 +172,10 @@ def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[dict]:
 
 
 def stop_decelerations(params) -> np.ndarray:
-    """Controlled-stop deceleration of each axis (m/s^2): within its limit and what its drives deliver."""
-    f = params.supervisor.stop_accel_fraction
-    return np.array([min(params.axis(n).accel_limit_mps2, f * drive_accel_limit_mps2(params.axis(n),
-                                                                                    params.gravity_mps2))
+    """Controlled-stop deceleration of each axis (m/s^2): within its limit and what its drives deliver (the
+    nominal parameters: the supervisor is on the controller side)."""
+    f, g = params.supervisor.stop_accel_fraction, params.gravity_mps2
+    return np.array([min(params.axis(n).accel_limit_mps2, f * drive_accel_limit_mps2(params.axis(n), params.drive, g))
                      for n in AXES])
 
 

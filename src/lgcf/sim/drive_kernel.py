@@ -124,7 +124,7 @@ from ..drive.tuning import drive_gains
 from ..errors import LgcfError
 from ..frames import inverse_clarke
 from ..jit import kernel
-from ..params.derived import torque_current_limit_a
+from ..params.derived import iq_limit_a
 from ..params.schema import AXES, FacilityParams
 from ..plant.drivetrain import mechanics_step, rolling_friction_n
 from ..plant.inverter import average_period, average_voltage, svpwm_duties, switching_period
@@ -573,8 +573,7 @@ def parameter_arrays(params: FacilityParams, nominal: FacilityParams, axes) -> t
         mp[rows, MP_PN] = mot.pole_pairs
         mp[rows, MP_KT] = mot.torque_constant_nm_per_a
         mp[rows, MP_IMAX] = ax_nom.motor.current_limit_a
-        mp[rows, MP_IQ_MAX] = (torque_current_limit_a(ax_nom, nominal.gravity_mps2) if d.torque_limit == "eq10"
-                               else d.current_limit_margin * ax_nom.motor.current_limit_a)
+        mp[rows, MP_IQ_MAX] = iq_limit_a(ax_nom, d, nominal.gravity_mps2)
         mp[rows, MP_UDC] = mot.dc_bus_v
         mp[rows, MP_KP_I] = g.kp_current_v_per_a
         mp[rows, MP_KI_I] = g.ki_current_v_per_as

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from pathlib import Path
@@ -101,3 +102,18 @@ def print_summary(out: dict, as_json: bool) -> None:
     width = max(map(len, out), default=0) + 2
     for key, value in out.items():
         print(f"{key:{width}s}{value}")
+
+
+def count_arg(flag: str, hi: int):
+    """argparse type: an integer in [1, hi], else a one-line error naming ``flag``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = 0
+        if not 1 <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: must be an integer in [1, {hi}]")
+        return value
+
+    return parse

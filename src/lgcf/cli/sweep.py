@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 from ..limits import check_budget
@@ -10,30 +9,15 @@ from ..paths import load_path
 from ..sim.api import run_cost
 from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
 from ..studies.sweep.summary import OUTPUT_FILES
-from .common import capped_workers, output_dir, print_json
-
-
-def _count(flag: str, hi: int):
-    """argparse type: an integer in [1, hi], else a one-line error naming ``flag``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = 0
-        if not 1 <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: must be an integer in [1, {hi}]")
-        return value
-
-    return parse
+from .common import capped_workers, count_arg, output_dir, print_json
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("sweep", help="robustness study: one scenario over distributions of parameters")
     p.add_argument("scenario", metavar="SCENARIO.toml", help="path, controller, fidelity, runs, distributions")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
-    p.add_argument("--runs", type=_count("--runs", MAX_RUNS), help="number of runs (overrides the scenario's)")
-    p.add_argument("--workers", type=_count("--workers", 1024),
+    p.add_argument("--runs", type=count_arg("--runs", MAX_RUNS), help="number of runs (overrides the scenario's)")
+    p.add_argument("--workers", type=count_arg("--workers", 1024),
                    help="local worker processes (default: one per core; at most one per run and one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "

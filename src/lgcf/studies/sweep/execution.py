@@ -144,37 +144,43 @@ def _jobs(scenario: SweepScenario) -> list[RunJob]:
     return jobs
 
 
-def _execute_local(workers: int):
-    """A runner of jobs in a process pool (in this process for one worker): ``execute(jobs, done)`` calls
-    ``done(job, outcome)`` as each run finishes."""
+def _serial(jobs: list[RunJob], done) -> None:
+    for job in jobs:
+        done(job, run_one(job))
+
+
+def _in_pool(pool: ProcessPoolExecutor):
+    """A runner of jobs in ``pool``: ``execute(jobs, done)`` calls ``done(job, outcome)`` as each run finishes."""
 
     def execute(jobs: list[RunJob], done) -> None:
-        if min(workers, len(jobs)) <= 1:
-            for job in jobs:
-                done(job, run_one(job))
-            return
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), initializer=quiet_worker)
         try:
             futures = {pool.submit(run_one, job): job for job in jobs}
             for future in as_completed(futures):
                 done(futures[future], future.result())
         except BrokenProcessPool:
             raise LgcfError("a worker process died; the finished runs are saved, rerun with --resume") from None
-        except (KeyboardInterrupt, Terminated):
-            stop_workers(pool)
-            raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
 
     return execute
 
 
 @contextmanager
-def _executor(workers: int | None, scheduler: str | None):
-    """The runner of jobs: local processes, or the Dask cluster at ``scheduler`` (connected on entry, so
+def executor(workers: int | None, scheduler: str | None):
+    """The runner of jobs, ``execute(jobs, done)``, for the context: in this process (one worker), in one
+    local process pool kept for every call, or on the Dask cluster at ``scheduler`` (connected on entry, so
     an unreachable scheduler fails before anything is written)."""
     if scheduler is None:
-        yield _execute_local(workers or os.cpu_count() or 1)
+        n = workers or os.cpu_count() or 1
+        if n <= 1:
+            yield _serial
+            return
+        pool = ProcessPoolExecutor(max_workers=n, initializer=quiet_worker)
+        try:
+            yield _in_pool(pool)
+        except (KeyboardInterrupt, Terminated):
+            stop_workers(pool)
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
         return
     try:
         from distributed import Client
@@ -196,7 +202,7 @@ def _executor(workers: int | None, scheduler: str | None):
         yield execute
 
 
-def _check_execution(workers, scheduler) -> None:
+def check_execution(workers, scheduler) -> None:
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise LgcfError(f"workers = {workers!r}: must be an integer >= 1")
     if scheduler is not None:
@@ -223,7 +229,7 @@ def run_sweep(
     start = time.perf_counter()
     if not isinstance(scenario, SweepScenario):
         scenario = load_scenario(scenario)
-    _check_execution(workers, scheduler)
+    check_execution(workers, scheduler)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise LgcfError(f"{out}: output folder is a file")
@@ -246,7 +252,7 @@ def run_sweep(
         records[job.index] = record
         bar.update(1)
 
-    with _executor(workers, scheduler) as execute:
+    with executor(workers, scheduler) as execute:
         atomic_write_text(out / "sweep.json", record_text({"format_version": SWEEP_FORMAT_VERSION,
                                                       "lgcf_version": lgcf.__version__, "scenario": fingerprint}))
         with tqdm(total=len(jobs), initial=len(records), disable=not progress, unit="run",

@@ -1,0 +1,67 @@
+"""``lgcf design SPEC.toml``: from a tracking specification to the design that meets it (docs/design.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..limits import check_budget
+from ..paths import load_path
+from ..sim.api import run_cost
+from ..studies.design import load_spec, run_design, with_search
+from ..studies.design.outputs import OUTPUT_FILES
+from ..studies.design.spec import SEARCHES
+from .common import capped_workers, count_arg, output_dir, print_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("design", help="design study: the cheapest design that meets a tracking specification")
+    p.description = ("Requirements, design variables with candidates and costs in SPEC.toml; every design's worst "
+                     "case over the spec's paths and seeds; the recommended design as a parameter file, with "
+                     "Pareto fronts, maps, sensitivity and a report.")
+    p.add_argument("spec", metavar="SPEC.toml", help="requirements, variables, costs, paths, seeds, fidelity")
+    p.add_argument("--out", metavar="DIR", help="output folder (default ./design_<spec name>)")
+    p.add_argument("--search", choices=list(SEARCHES),
+                   help="grid (every design) or cheapest (cost order, each design stopped at its first miss); "
+                        "default: the spec's, else cheapest")
+    p.add_argument("--workers", type=count_arg("--workers", 1024),
+                   help="local worker processes (default: one per core; at most one per run and one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "
+                        "trust: Dask exchanges pickled data, which can run code")
+    p.add_argument("--resume", action="store_true", help="keep the runs already in DIR, run only the missing ones")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    spec = load_spec(args.spec)
+    if args.search is not None:
+        spec = with_search(spec, args.search)
+    out = output_dir(args.out or f"design_{Path(args.spec).stem}", files=("spec.json", *OUTPUT_FILES.values()))
+    n_runs = len(spec.designs()) * len(spec.pairs())
+    duration = max(load_path(p, params=spec.base).duration_s for p in spec.paths)
+    work, memory = run_cost(duration, spec.base, spec.fidelity)
+    check_budget(f"design: up to {n_runs} runs of {work:.3g} simulation steps", n_runs * work, memory)
+    workers = args.workers if args.scheduler is not None else capped_workers(args.workers, n_runs)
+    result = run_design(spec, out, workers, args.scheduler, args.resume, progress=not args.json)
+    s = result.summary
+    if args.json:
+        print_json({**s, "files": result.files})
+        return 0
+    print(f"design study ({s['search']}): {s['n_designs']} designs, {s['search_runs']} runs for the answer "
+          f"({s['search_runs'] / s['grid_runs']:.0%} of the grid's {s['grid_runs']}), {s['sensitivity_runs']} for "
+          f"the sensitivity, {s['wall_s']:.1f} s")
+    rec = s["recommended"]
+    if rec:
+        print(f"  recommended: design {rec['index']} (cost {rec['cost']:.4g}): "
+              + ", ".join(f"{k} = {v}" for k, v in rec["values"].items()))
+        print("  worst case: " + ", ".join(f"{k} {rec['figures'][k]:.4g}" for k in s["requirements"]))
+        print(f"  parameters: {result.files['recommended']} (lgcf simulate --config it --controller "
+              f"{rec['controller']})")
+    else:
+        print("  no design meets the spec; closest:")
+        for c in s["closest"]:
+            print(f"    design {c['index']} (cost {c['cost']:.4g}) misses " +
+                  ", ".join(f"{k} by {v:.4g}" for k, v in c["misses"].items()))
+    print(f"  report: {result.files['report_md']} and {result.files['report_html']}")
+    return 0

@@ -1,0 +1,153 @@
+"""Evaluating designs and searching them: the full grid, or the cheapest design that meets the requirements.
+
+A design's figures are the worst case over its runs (every path x seed of the spec). Run ``k`` of design ``d``
+has the index ``d * len(pairs) + k`` and its record is written to ``OUT/runs/NNNNN.json`` as it finishes, so a
+search is resumable and its figures are the same whatever the workers, the order or the cluster.
+
+``cheapest``: designs in order of cost (then grid index), in batches of :data:`BATCH`; each batch runs one
+(path, seed) pair per round for the designs still standing, pairs that failed designs so far first, and a
+design falls at its first run that misses a requirement. The first batch with a design that meets every
+requirement ends the search: all cheaper designs have fallen, so its cheapest meeting design is the grid's.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+from tqdm import tqdm
+
+from ...fileio import json_ready
+from ..sweep.execution import RunJob
+from .spec import Design, DesignSpec
+
+BATCH = 4
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """A design's worst-case figures over the runs done (``complete``: all of them), whether each
+    requirement holds, and the run that made it fall (if one did)."""
+
+    design: Design
+    figures: dict
+    complete: bool
+    meets: bool
+    failed_at: tuple | None
+    runs: int
+
+
+def run_figures(record: dict) -> dict:
+    """The requirement figures of one run record (None for a failed run)."""
+    if record["status"] != "ok":
+        return {}
+    m = record["metrics"]
+    out = {k: m[k] for k in ("max_error_m", "rms_error_m", "eps_h", "eps_v", "constraint_violations")}
+    loads = [x for a in ("crane", "trolley") for x in m[a].get("motor_thermal_load", [])]
+    if loads:
+        out["thermal_load"] = max(loads)
+    return out
+
+
+def misses(figures: dict, requirements: dict) -> dict:
+    """By how much each requirement is missed (figure minus bound, > 0), over the figures given."""
+    out = {}
+    for key, bound in requirements.items():
+        value = figures.get(key)
+        if value is None or value > bound:
+            out[key] = float("inf") if value is None else value - bound
+    return out
+
+
+class Evaluator:
+    """Runs designs' (path, seed) pairs through ``execute`` (:func:`lgcf.studies.sweep.execution.executor`),
+    keeping every run record (``records``, by run index; pre-filled from a resumed folder) and calling
+    ``save(index, record)`` for each new one."""
+
+    def __init__(self, spec: DesignSpec, execute, records: dict, save, progress: bool):
+        self.spec, self.execute, self.records, self.save = spec, execute, records, save
+        self.pairs = spec.pairs()
+        self.executed = 0
+        self.bar = tqdm(desc=f"design ({spec.search}, {spec.fidelity})", unit="run", disable=not progress)
+
+    def job(self, design: Design, k: int) -> RunJob:
+        path, seed = self.pairs[k]
+        return RunJob(design.index * len(self.pairs) + k, seed, json_ready(design.values), design.params, path,
+                      design.controller, self.spec.fidelity)
+
+    def run(self, wanted: list[tuple[Design, int]]) -> None:
+        """Run the (design, pair index) runs not yet recorded."""
+        jobs = [self.job(d, k) for d, k in wanted if self.job(d, k).index not in self.records]
+
+        def done(job: RunJob, outcome: dict) -> None:
+            record = json_ready({"index": job.index, "seed": job.seed, "values": job.values, **outcome})
+            self.records[job.index] = record
+            self.save(job.index, record)
+            self.executed += 1
+            self.bar.update(1)
+
+        if jobs:
+            self.execute(jobs, done)
+
+    def complete(self, designs: list[Design]) -> list[Evaluation]:
+        """Every run of ``designs``, then their evaluations over all runs (figures of every run)."""
+        self.run([(d, k) for d in designs for k in range(len(self.pairs))])
+        return [self.full(d) for d in designs]
+
+    def full(self, design: Design) -> Evaluation:
+        """The worst case over every run of a completely run design."""
+        figures: dict = {}
+        first_miss = None
+        for k in range(len(self.pairs)):
+            one = run_figures(self.records[design.index * len(self.pairs) + k])
+            if first_miss is None and misses(one, self.spec.requirements):
+                first_miss = self.pairs[k]
+            for key, value in one.items():
+                figures[key] = max(figures.get(key, value), value)
+        return Evaluation(design, figures, True, first_miss is None and not misses(figures, self.spec.requirements),
+                          first_miss, len(self.pairs))
+
+
+def grid(evaluator: Evaluator, designs: list[Design]) -> list[Evaluation]:
+    """Every run of every design."""
+    return evaluator.complete(designs)
+
+
+def cheapest(evaluator: Evaluator, designs: list[Design]) -> list[Evaluation]:
+    """The cost-ordered search of the module docstring; the evaluations of every design it touched."""
+    order = sorted(designs, key=lambda d: (d.cost, d.index))
+    n_pairs = len(evaluator.pairs)
+    failures: Counter = Counter()
+    touched: list[Evaluation] = []
+    for start in range(0, len(order), BATCH):
+        standing = order[start:start + BATCH]
+        done_pairs: dict[int, set] = {d.index: set() for d in standing}
+        fallen: dict[int, tuple] = {}
+        while True:
+            alive = [d for d in standing if d.index not in fallen and len(done_pairs[d.index]) < n_pairs]
+            if not alive:
+                break
+            rank = sorted(range(n_pairs), key=lambda k: (-failures[k], k))
+            wanted = [(d, next(k for k in rank if k not in done_pairs[d.index])) for d in alive]
+            evaluator.run(wanted)
+            for d, k in wanted:
+                done_pairs[d.index].add(k)
+                record = evaluator.records[d.index * n_pairs + k]
+                if misses(run_figures(record), evaluator.spec.requirements):
+                    fallen[d.index] = evaluator.pairs[k]
+                    failures[k] += 1
+        batch = []
+        for d in standing:
+            figures: dict = {}
+            for k in done_pairs[d.index]:
+                for key, value in run_figures(evaluator.records[d.index * n_pairs + k]).items():
+                    figures[key] = max(figures.get(key, value), value)
+            ok = d.index not in fallen
+            batch.append(Evaluation(d, figures, ok, ok, fallen.get(d.index), len(done_pairs[d.index])))
+        touched += batch
+        if any(e.meets for e in batch):
+            break
+    return touched
+
+
+SEARCH = {"grid": grid, "cheapest": cheapest}

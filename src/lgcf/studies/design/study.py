@@ -1,0 +1,138 @@
+"""``run_design``: a spec in, the recommended design and the study's files out (docs/design.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import lgcf
+
+from ...errors import LgcfError
+from ...fileio import MANIFEST, atomic_write_text, check_writable_target, json_ready, json_text, output_set
+from ...params import AXES
+from ...position.registry import make_controller
+from ..sweep.execution import check_execution, executor
+from .outputs import FORMAT_VERSION, OUTPUT_FILES, closest, write_outputs
+from .search import SEARCH, Evaluator
+from .spec import DesignSpec, load_spec
+
+EXPLICIT = ("empc", "empc-preview")
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """What :func:`run_design` produced: the summary (``design.json``), the answer's row and the files."""
+
+    summary: dict
+    files: dict
+
+
+def _check_folder(out: Path, fingerprint: dict, resume: bool) -> dict:
+    """The run records already in ``out`` (with ``resume``); refuse an earlier study without it, or another
+    spec's folder."""
+    runs = out / "runs"
+    has_runs = runs.is_dir() and any(runs.iterdir())
+    if not resume:
+        if has_runs or (out / "spec.json").exists():
+            raise LgcfError(f"{out}: already holds a design study; pass --resume to complete it, or choose "
+                            "another output folder")
+        return {}
+    if (out / "spec.json").exists():
+        try:
+            old = json.loads((out / "spec.json").read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise LgcfError(f"{out / 'spec.json'}: not an lgcf design spec record ({exc})") from None
+        if old != fingerprint:
+            raise LgcfError(f"{out / 'spec.json'}: a study of a different spec; choose another output folder")
+    records = {}
+    if runs.is_dir():
+        for f in sorted(runs.glob("*.json")):
+            try:
+                record = json.loads(f.read_text(encoding="utf-8"))
+                records[int(record["index"])] = record
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                raise LgcfError(f"{f}: not an lgcf design run record ({exc}); delete it to run it again") from None
+    return records
+
+
+def build_laws(designs) -> None:
+    """Build (into the law cache) each distinct explicit law the designs need, once, before the runs."""
+    seen = set()
+    for d in designs:
+        if d.controller in EXPLICIT:
+            for axis in AXES:
+                key = (d.controller, axis, d.params.axis(axis), d.params.loop(axis), d.params.position_loop.Ts)
+                if key not in seen:
+                    seen.add(key)
+                    make_controller(d.controller, d.params, axis)
+
+
+def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike, workers: int | None = None,
+               scheduler: str | None = None, resume: bool = False, progress: bool = True) -> DesignResult:
+    """Search ``spec`` (a :class:`DesignSpec` or a spec file) and write the study into ``out_dir``."""
+    start = time.perf_counter()
+    if not isinstance(spec, DesignSpec):
+        spec = load_spec(spec)
+    check_execution(workers, scheduler)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise LgcfError(f"{out}: output folder is a file")
+    for name in ("spec.json", *OUTPUT_FILES.values(), MANIFEST):
+        check_writable_target(out / name)
+    fingerprint = json_ready({"format_version": FORMAT_VERSION, "lgcf_version": lgcf.__version__,
+                              "spec": spec.source, "base": spec.base.to_dict()})
+    records = _check_folder(out, fingerprint, resume)
+    designs = spec.designs()
+    build_laws(designs)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "spec.json", json_text(fingerprint))
+
+    def save(index: int, record: dict) -> None:
+        atomic_write_text(out / "runs" / f"{index:06d}.json", json_text(record))
+
+    with executor(workers, scheduler) as execute:
+        evaluator = Evaluator(spec, execute, records, save, progress)
+        evaluations = SEARCH[spec.search](evaluator, designs)
+        search_runs = sum(e.runs for e in evaluations)
+        searched = {e.design.index: e.runs for e in evaluations}
+        complete = {e.design.index: e for e in evaluations if e.complete}
+        meeting = sorted((e for e in complete.values() if e.meets), key=lambda e: (e.design.cost, e.design.index))
+        answer = meeting[0] if meeting else None
+        near = closest(evaluations, spec.requirements)
+        centre = answer or (near[0][0] if near else None)
+        sensitivity = []
+        if centre is not None:
+            for v in spec.variables:
+                others = [d for d in designs if d.values[v.name] != centre.design.values[v.name]
+                          and all(d.values[n] == centre.design.values[n] for n in d.values if n != v.name)]
+                for e in evaluator.complete(others):
+                    complete[e.design.index] = e
+                    sensitivity.append({"variable": v.name, "value": e.design.values[v.name], "index": e.design.index,
+                                        "cost": e.design.cost, **{k: e.figures.get(k) for k in spec.requirements},
+                                        "meets": e.meets})
+        evaluator.bar.close()
+    touched = {e.design.index: e for e in evaluations} | complete
+    all_evals = sorted(touched.values(), key=lambda e: e.design.index)
+    summary = {
+        "format_version": FORMAT_VERSION, "lgcf_version": lgcf.__version__, "search": spec.search,
+        "fidelity": spec.fidelity, "paths": list(spec.paths), "seeds": list(spec.seeds),
+        "requirements": spec.requirements, "n_designs": len(designs), "grid_runs": len(designs) * len(spec.pairs()),
+        "search_runs": search_runs,
+        "sensitivity_runs": sum(len(spec.pairs()) - searched.get(r["index"], 0) for r in sensitivity),
+        "executed": evaluator.executed, "evaluated_designs": len(all_evals),
+        "meeting_designs": sum(e.meets for e in all_evals), "wall_s": time.perf_counter() - start,
+        "recommended": None if answer is None else {
+            "index": answer.design.index, "values": answer.design.values, "controller": answer.design.controller,
+            "cost": answer.design.cost, "figures": answer.figures},
+        "closest": [{"index": e.design.index, "values": e.design.values, "cost": e.design.cost, "figures": e.figures,
+                     "misses": m} for e, m in near] if answer is None else [],
+        "closest_evals": near,
+    }
+    keep = ("spec.json", *(p.relative_to(out).as_posix() for p in sorted((out / "runs").glob("*.json"))))
+    with output_set(out, "lgcf design", keep) as staged:
+        files = write_outputs(staged.staging, spec, summary, all_evals, sensitivity, answer)
+    return DesignResult({k: v for k, v in summary.items() if k != "closest_evals"},
+                        {k: str(staged.final(v)) for k, v in files.items()})

@@ -101,7 +101,11 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
         complete = {e.design.index: e for e in evaluations if e.complete}
         meeting = sorted((e for e in complete.values() if e.meets), key=lambda e: (e.design.cost, e.design.index))
         answer = meeting[0] if meeting else None
-        near = closest(evaluations, spec.requirements)
+        near = []
+        if answer is None:  # the closest designs, over all their runs
+            done = evaluator.complete([e.design for e, _ in closest(evaluations, spec.requirements)])
+            complete.update({e.design.index: e for e in done})
+            near = closest(done, spec.requirements)
         centre = answer or (near[0][0] if near else None)
         sensitivity = []
         if centre is not None:

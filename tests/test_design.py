@@ -1,0 +1,219 @@
+"""``lgcf design``: specs refused before any run, the search against the grid and against independent runs,
+determinism, resume, Dask, a spec no design meets, and the HTML report in a real browser."""
+
+import csv
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from lgcf.cli import main
+from lgcf.params import FacilityParams, load_params
+from lgcf.params.derived import max_accel_mps2
+from lgcf.sim.api import simulate
+from lgcf.studies.design import run_design, spec_from_dict
+from lgcf.studies.design.outputs import pareto_front
+from lgcf.studies.design.spec import design_params
+
+SPEC = """
+fidelity = "kinematic"
+paths = ["3", "2"]
+seeds = [0, 1]
+search = "{search}"
+[requirements]
+max_error_m = 0.45
+rms_error_m = 0.2
+[variables]
+controller = ["pi", "lqi"]
+"sensors.vision_delay_samples" = [0, 1, 2]
+"crane.motor_scale" = [1.0, 1.5]
+[costs]
+controller = [0, 10]
+"sensors.vision_delay_samples" = [30, 5, 0]
+"""
+
+
+def write_spec(folder, search="cheapest", text=SPEC):
+    f = folder / f"spec_{search}.toml"
+    f.write_text(text.format(search=search))
+    return f
+
+
+@pytest.fixture(scope="module")
+def studies(tmp_path_factory):
+    root = tmp_path_factory.mktemp("design")
+    return {s: (root / s, run_design(write_spec(root, s), root / s, workers=2, progress=False))
+            for s in ("grid", "cheapest")}
+
+
+def rows(folder):
+    with open(folder / "designs.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_search_finds_the_grids_answer_with_fewer_runs(studies):
+    (_, grid), (_, cheap) = studies["grid"], studies["cheapest"]
+    assert grid.summary["search_runs"] == grid.summary["grid_runs"] == 12 * 4
+    assert cheap.summary["recommended"]["index"] == grid.summary["recommended"]["index"]
+    assert cheap.summary["search_runs"] < grid.summary["search_runs"]
+
+
+def test_the_answer_is_the_cheapest_meeting_design_of_independent_runs(studies):
+    """Recomputed from simulate() on every design of the grid: worst case over paths x seeds, the bound,
+    the cost (installed motor power in kW plus the candidates' costs)."""
+    folder, grid = studies["grid"]
+    spec = spec_from_dict({"fidelity": "kinematic", "paths": ["3", "2"], "seeds": [0, 1],
+                           "requirements": {"max_error_m": 0.45},
+                           "variables": {"controller": ["pi"], "crane.motor_scale": [1.0, 1.5]}})
+    d = spec.designs()[1]
+    kw = sum(ax.n_motors * ax.motor.rated_torque_nm * ax.motor.rated_speed_rpm * 2 * math.pi / 60
+             for ax in (d.params.crane, d.params.trolley)) / 1000
+    assert d.cost == pytest.approx(kw) and d.params.crane.motor.rated_current_a == pytest.approx(1.5 * 63.0)
+    rec = grid.summary["recommended"]
+    params = load_params(folder / "recommended.toml")
+    worst = {"max_error_m": 0.0, "rms_error_m": 0.0}
+    for path in ("3", "2"):
+        for seed in (0, 1):
+            m = simulate(path, rec["controller"], "kinematic", params, seed).metrics
+            worst = {k: max(v, m[k]) for k, v in worst.items()}
+    assert worst == {k: rec["figures"][k] for k in worst}
+    assert worst["max_error_m"] <= 0.45 and worst["rms_error_m"] <= 0.2
+    table = rows(folder)
+    assert len(table) == 12
+    cheaper = [r for r in table if float(r["cost"]) < rec["cost"]]
+    assert cheaper and all(r["meets"] == "False" for r in cheaper)
+    assert all((float(r["max_error_m"]) <= 0.45 and float(r["rms_error_m"]) <= 0.2) == (r["meets"] == "True")
+               for r in table)
+
+
+def test_pareto_front_is_the_non_dominated_set(studies):
+    folder, _ = studies["grid"]
+    table = [(int(r["index"]), float(r["cost"]), float(r["max_error_m"])) for r in rows(folder)]
+    brute = {i for i, c, v in table if not any((c2 <= c and v2 < v) or (c2 < c and v2 <= v) for _, c2, v2 in table)}
+    with open(folder / "pareto.csv", newline="") as fh:
+        front = {int(r["index"]) for r in csv.DictReader(fh) if r["requirement"] == "max_error_m"}
+    assert front == brute
+    assert pareto_front([], "max_error_m") == []
+
+
+def test_sensitivity_changes_one_variable_at_a_time(studies):
+    folder, grid = studies["grid"]
+    rec = grid.summary["recommended"]["values"]
+    with open(folder / "sensitivity.csv", newline="") as fh:
+        sens = list(csv.DictReader(fh))
+    assert len(sens) == (2 - 1) + (3 - 1) + (2 - 1)
+    table = {r["index"]: r for r in rows(folder)}
+    for s in sens:
+        r = table[s["index"]]
+        changed = [k for k in rec if str(rec[k]) != r[k]]
+        assert changed == [s["variable"]] and s["max_error_m"] == r["max_error_m"]
+
+
+def test_same_figures_whatever_the_workers(studies, tmp_path):
+    folder, _ = studies["cheapest"]
+    serial = run_design(write_spec(tmp_path), tmp_path / "one", workers=1, progress=False)
+    assert (tmp_path / "one" / "designs.csv").read_bytes() == (folder / "designs.csv").read_bytes()
+    assert serial.summary["search_runs"] == studies["cheapest"][1].summary["search_runs"]
+
+
+def test_resume_runs_only_the_missing_runs(studies, tmp_path):
+    folder, first = studies["cheapest"]
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    runs = sorted((copy / "runs").glob("*.json"))
+    for f in runs[:3]:
+        f.unlink()
+    again = run_design(write_spec(tmp_path), copy, workers=2, resume=True, progress=False)
+    assert again.summary["executed"] == 3
+    assert (copy / "designs.csv").read_bytes() == (folder / "designs.csv").read_bytes()
+    assert main(["design", str(write_spec(tmp_path)), "--out", str(copy)]) == 2  # without --resume
+
+
+def test_dask_local_cluster_gives_the_same_study(studies, tmp_path):
+    import distributed
+
+    folder, _ = studies["cheapest"]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        run_design(write_spec(tmp_path), tmp_path / "dask", scheduler=c.scheduler_address, progress=False)
+    assert (tmp_path / "dask" / "designs.csv").read_bytes() == (folder / "designs.csv").read_bytes()
+
+
+def test_a_spec_no_design_meets_ends_with_the_closest(tmp_path, capsys):
+    text = SPEC.replace("max_error_m = 0.45", "max_error_m = 0.05").replace("rms_error_m = 0.2", "")
+    code = main(["design", str(write_spec(tmp_path, "cheapest", text)), "--out", str(tmp_path / "o"), "--json"])
+    assert code == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["recommended"] is None and s["meeting_designs"] == 0
+    assert s["search_runs"] == s["n_designs"]  # every design falls at its first run
+    best = s["closest"][0]
+    worst = max(simulate(p, best["values"]["controller"], "kinematic", design_params(FacilityParams(), best["values"]),
+                         seed).metrics["max_error_m"] for p in ("3", "2") for seed in (0, 1))
+    assert best["figures"]["max_error_m"] == worst  # the closest designs are judged over all their runs
+    assert best["misses"]["max_error_m"] == pytest.approx(best["figures"]["max_error_m"] - 0.05)
+    assert all(c["figures"]["max_error_m"] >= best["figures"]["max_error_m"] for c in s["closest"])
+    assert "No design meets every requirement" in (tmp_path / "o" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("change, message", [
+    (("[variables]", "[variables]\n\"crane.no_such_thing\" = [1]"), "variables.crane.no_such_thing: unknown variable"),
+    (("controller = [\"pi\", \"lqi\"]", "controller = []"), "variables.controller: the candidate list is empty"),
+    (("rms_error_m = 0.2", "rms_error_m = 0.9"), "rms_error_m = 0.9 contradicts max_error_m = 0.45"),
+    (("rms_error_m = 0.2", "thermal_load = 1.0"), "requirements.thermal_load: contradicts fidelity = 'kinematic'"),
+    (("rms_error_m = 0.2", "eps_h = 0"), "requirements.eps_h = 0: no design can meet it"),
+    (("controller = [\"pi\", \"lqi\"]", "controller = [\"pid\"]"), "variables.controller: 'pid' is not a controller"),
+    (("\"crane.motor_scale\" = [1.0, 1.5]", "\"crane.motor_scale\" = [1.0, 50]"), "must be a number in [0.1, 10]"),
+    (("[costs]", "[costs]\nspeed = [1]"), "costs.speed: costs are given per design variable"),
+    (("seeds = [0, 1]", "seeds = [0, 0]"), "seeds: must be a non-empty list of distinct integers"),
+])
+def test_bad_specs_get_one_line_and_nothing_written(tmp_path, capsys, change, message):
+    f = write_spec(tmp_path, "grid", SPEC.replace(*change))
+    out = tmp_path / "o"
+    assert main(["design", str(f), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and not out.exists()
+
+
+def test_motor_scale_recomputes_the_position_loop_limits():
+    """Eq. 10: T_out = min(T_e, T_j) scales with the rated torque until adhesion binds; the Eq. 17-18
+    acceleration limit follows the ratio of the Eq. 10 accelerations, the speed limit the gear ratio."""
+    base = FacilityParams()
+    p = design_params(base, {"crane.motor_scale": 1.2, "trolley.gear_ratio": 5.0})
+    ratio = max_accel_mps2(p.crane) / max_accel_mps2(base.crane)
+    assert p.crane.accel_limit_mps2 == pytest.approx(1.558 * ratio) and ratio > 1.0
+    assert p.trolley.speed_limit_mps == pytest.approx(base.trolley.speed_limit_mps * base.trolley.gear_ratio / 5.0)
+    assert design_params(base, {"crane.motor_scale": 1.0}) == base
+
+
+def test_report_renders_in_a_browser(studies, tmp_path):
+    """Headless Chromium loads report.html: no console error, every plot rendered with its traces, a
+    screenshot that is not blank."""
+    from playwright.sync_api import sync_playwright
+
+    folder, _ = studies["grid"]
+    html = (folder / "report.html").read_text()
+    assert "http://" not in html.split("<script>")[0] and "<script src=" not in html  # nothing fetched
+    errors, shot = [], tmp_path / "shot.png"
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=shutil.which("chromium"), args=[
+            "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+            "--disable-sync", "--no-first-run"])
+        page = browser.new_page(viewport={"width": 1200, "height": 900})
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto((folder / "report.html").as_uri())
+        page.wait_for_function("document.querySelectorAll('.plot .js-plotly-plot').length > 0")
+        traces = page.evaluate("Array.from(document.querySelectorAll('.js-plotly-plot')).map(p => [p.id, "
+                               "p.data.length, p.querySelectorAll('.trace, .hm').length])")
+        page.screenshot(path=str(shot), full_page=False)
+        browser.close()
+    assert errors == []
+    by_id = {i: (n, drawn) for i, n, drawn in traces}
+    assert by_id["pareto-max_error_m"][0] == 2 and by_id["map-0"][0] == 1
+    assert all(drawn >= 1 for _, drawn in by_id.values())
+    assert len(by_id) == 2 + 3  # two requirements' fronts, three pairs of variables
+    import matplotlib.image
+
+    pixels = matplotlib.image.imread(shot)
+    assert np.std(pixels[..., :3]) > 0.05  # text, tables and plots, not a blank page

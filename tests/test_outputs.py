@@ -129,7 +129,7 @@ OUTPUT_FOLDER_OPTIONS = {
 def test_files_inside_output_folders_that_are_not_regular_are_refused_before_any_work(tmp_path, capsys,
                                                                                        monkeypatch, case):
     for module, name in ((lgcf.cli.simulate, "simulate"), (lgcf.studies.reproduce, "ProcessPoolExecutor"),
-                         (lgcf.studies.sweep.execution, "_executor")):
+                         (lgcf.studies.sweep.execution, "executor")):
         monkeypatch.setattr(module, name, lambda *a, **k: pytest.fail("work started before checking --out"))
     scenario = tmp_path / "s.toml"
     scenario.write_text("path = 3\nruns = 2\n")

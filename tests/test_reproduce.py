@@ -33,7 +33,8 @@ def test_files_and_table(reproduction):
     for name in ("fig4_path1.png", "fig12_path4_comparison.png"):
         assert f"({name})" in md
     html = (reproduction / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 8 and "<table>" in html
+    assert html.count("<img ") == 8 and "<table>" in html
+    assert all(f"id=\"dp-{i}\"" in html for i in range(4))  # the interactive dP(t) of each path
 
 
 def test_rows_match_an_independent_run(reproduction):
@@ -48,12 +49,12 @@ def test_rows_match_an_independent_run(reproduction):
 
 def test_report_shows_the_duty_beside_the_tracking_and_names_both_acceleration_counts(reproduction):
     md = (reproduction / "report.md").read_text()
-    duty = md.split("## Actuator duty", 1)[1].split("\n## ", 1)[0]
+    duty = md.split(". Actuator duty", 1)[1].split("\n## ", 1)[0]
     assert "n/a: no motors at kinematic fidelity" in duty and "max dP (m)" in duty and "steps at a_max (%)" in duty
     lines = [line for line in duty.splitlines() if line.startswith("| 3 | lqi | crane")]
     assert len(lines) == 1 and lines[0].count("n/a") == 8  # the motor and bus figures
     assert "commanded a_x > a_max (steps)" in md and "axis a_x > a_max (steps)" in md
-    assert "## What each limit constrains" in md
+    assert "**What each limit constrains**" in duty
 
 
 def test_claims_follow_from_the_rows(reproduction):
@@ -91,7 +92,7 @@ def test_assumption_cells_are_the_runs_of_their_conditions(reproduction):
     pi = simulate(3, "pi", seed=2, params=no_delay).metrics["max_error_m"]
     assert ranking["measured"]["pi"] == pi and ranking["holds"] == (ranking["measured"]["lqi"] < pi)
     md = (reproduction / "report.md").read_text()
-    assert "## Which assumption each claim depends on" in md and "| vision-control-rate |" in md
+    assert ". Which assumption each claim depends on" in md and "| vision-control-rate |" in md
 
 
 def test_known_path_reference_is_the_rovers_own_path():

@@ -54,21 +54,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _terminate(signum, frame):
+_received: list[int] = []  # the signals this main() was sent, in order
+
+
+def _on_signal(signum, frame):
+    _received.append(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
     raise Terminated()
 
 
 @contextlib.contextmanager
-def _sigterm_raises():
-    """SIGTERM raises :class:`~lgcf.errors.Terminated` in the main thread for the block (so clean-up runs)."""
+def _signals_raise():
+    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`~lgcf.errors.Terminated` in the main thread for the
+    block (so clean-up runs), and each is recorded: an extension module that turns the exception into another
+    one (matplotlib's C++ layer does) still ends the command as interrupted."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def _one_line(text: str) -> str:
@@ -77,12 +86,13 @@ def _one_line(text: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = None
+    _received.clear()
     try:
-        with _sigterm_raises():
+        with _signals_raise():
             args = build_parser().parse_args(argv)
             return int(args.func(args) or 0)
     except (Exception, KeyboardInterrupt, Terminated) as exc:  # every failure: one line and an exit status
-        code, line = _failure(exc)
+        code, line = _failure(_signal_cause(exc))
         if getattr(args, "debug", False) and code != EXIT_OK:
             traceback.print_exception(exc, file=sys.stderr)
         if code == EXIT_OK:  # stdout closed early: nothing more can be printed there
@@ -91,6 +101,13 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(line, file=sys.stderr)
         return code
+
+
+def _signal_cause(exc: BaseException) -> BaseException:
+    """``exc``, or the interrupt it stands for when a signal came in first (whatever it was turned into)."""
+    if _received and not isinstance(exc, KeyboardInterrupt | Terminated):
+        return KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated()
+    return exc
 
 
 def _failure(exc: BaseException) -> tuple[int, str]:

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import base64
-import html
 from pathlib import Path
 
+from ..analysis.document import Document, Image, Plot, Section, Table, html_page, markdown
 from ..analysis.metrics import THERMAL_WINDOW_S
 from ..fileio import atomic_write_text, json_text
 
@@ -153,8 +152,8 @@ def _cell(cell: dict) -> str:
     return f"{'holds' if cell['holds'] else 'FAILS'} ({value})"
 
 
-def assumption_sections(assumptions: dict, fidelity: str) -> list:
-    """The assumptions table and its legend as report sections (none without the table)."""
+def assumption_items(assumptions: dict, fidelity: str) -> list:
+    """The assumptions table and its legend (nothing without the table)."""
     if not assumptions:
         return []
     keys = [c["key"] for c in assumptions["conditions"]]
@@ -162,80 +161,84 @@ def assumption_sections(assumptions: dict, fidelity: str) -> list:
     legend = [[c["key"], c["label"]] for c in assumptions["conditions"]]
     if fidelity == "kinematic":
         legend[-1][1] += " (the default at this fidelity: the same runs)"
-    return [("Which assumption each claim depends on (measured; rankings give max dP in m, best first)",
-             ["claim", "paper"] + keys, body),
-            (f"The conditions: each changes one assumption of the default reading ({fidelity} fidelity, same "
-             "seed)", ["condition", "what changes"], legend)]
+    return ["Each column changes one assumption of lgcf's default reading and measures the claims again (same "
+            "seed and paths; docs/assumptions.md). Rankings give the max dP in m, best first.",
+            Table("The claims under each condition", ["claim", "paper"] + keys, body),
+            Table(f"The conditions ({fidelity} fidelity)", ["condition", "what changes"], legend)]
 
 
-def _sections(rows, checks, meta, notes=()):
-    """(title, intro, [(heading, header, body rows)]) shared by the Markdown and HTML writers."""
-    title = f"lgcf reproduction of the paper's Section 5 ({meta['fidelity']} fidelity, seed {meta['seed']})"
-    intro = f"lgcf {meta['lgcf_version']}; controllers: {', '.join(meta['controllers'])}."
+FIGURE_CAPTIONS = {"fig4": "Fig. 4: path 1, the rover's desired path", "fig5": "Fig. 5: path 2",
+                   "fig6": "Fig. 6: path 3", "fig7": "Fig. 7: path 4",
+                   "fig8": "Fig. 8: the trolley's critical regions at X_ref = 0 m",
+                   "fig8_zoom": "Fig. 8 (zoom): the unsaturated regions near X_u = 0",
+                   "fig9": "Fig. 9: path 1, the controllers compared", "fig10": "Fig. 10: path 2, compared",
+                   "fig11": "Fig. 11: path 3, compared", "fig12": "Fig. 12: path 4, compared"}
+
+
+def error_plot(path, series: dict, plot_id: str):
+    """Interactive dP(t) of each controller on one path: ``series`` {controller: (t_s, dP_m)}."""
+    import plotly.graph_objects as go
+
+    fig = go.Figure([go.Scattergl(x=t, y=e, mode="lines", name=c) for c, (t, e) in series.items()])
+    fig.update_layout(xaxis_title="t (s)", yaxis_title="dP (m)", height=340, margin={"t": 30},
+                      hovermode="x unified", title=f"path {path}")
+    return Plot(f"Path {path}: the following error dP(t) of each controller (zoom, hover for values)", fig, plot_id)
+
+
+def reproduction_document(rows, checks, meta, figures, notes=(), series=None) -> Document:
+    """The reproduction report as a document (Markdown and HTML from the same sections)."""
+    title = f"Reproduction of the paper's Section 5 ({meta['fidelity']} fidelity, seed {meta['seed']})"
+    intro = (f"lgcf {meta['lgcf_version']}; controllers: {', '.join(meta['controllers'])}; paths 1-4 (Sec. 4.1). "
+             "Lengths in m, speeds in m/s, accelerations in m/s^2, currents in A.")
     claim_rows = [[c["claim"], str(c["paper"]), _measured_text(c["measured"]), "yes" if c["holds"] else "NO"]
                   for c in checks]
-    table_rows = [[_fmt(r.get(k), spec) for k, _, spec in COLUMNS] for r in rows]
     law_rows = [[axis, str(v["n_regions"]), str(v["paper_n_regions"]), str(v["tree_depth"]),
                  _fmt(v["build_s"], "{:.2f}")] for axis, v in meta.get("explicit_laws", {}).items()]
     study = meta.get("fault_study", {})
     fault_rows = [[r["fault"], r["outcome"], f"{r['max_error_m']:.3f}", _fmt(r.get("trip_t_s"), "{:.3f}"),
                    _fmt(r.get("stop_duration_s"), "{:.3f}"), str(r["vision_frames_rejected"]),
                    "YES" if r["field_crossed"] else "no"] for r in study.get("rows", [])]
-    tables = [("The paper's claims, as measured", ["claim", "paper", "measured", "holds"], claim_rows),
-              *assumption_sections(meta.get("assumptions", {}), meta["fidelity"]),
-              ("Explicit laws (see docs/empc.md for the formulation choices behind the counts)",
-               ["axis", "critical regions", "paper", "tree depth", "build (s)"], law_rows),
-              ("Why, where a claim fails (measured)", ["note"], [[n] for n in notes]),
-              ("Results table", [h for _, h, _ in COLUMNS], table_rows)]
     drive = any("thermal_window_s" in r for r in rows)
-    tables.append(("Actuator duty (docs/duty.md): " + (f"I^2t over a sliding {THERMAL_WINDOW_S:g} s window, or the "
-                                                      "run if shorter" if drive else "n/a: no motors at kinematic "
-                                                      "fidelity"),
-                   ["path", "controller", "axis"] + [h for _, h, *_ in DUTY_COLUMNS], duty_rows(rows)))
-    tables.append(("What each limit constrains", ["limit", "constrains"], [list(x) for x in LIMITS]))
+    sections = [
+        Section("The paper's claims, as measured", [
+            Table("Each checkable claim of Sec. 5 and the Conclusions against this run",
+                  ["claim", "paper", "measured", "holds"], claim_rows)]),
+        Section("Which assumption each claim depends on", assumption_items(meta.get("assumptions", {}),
+                                                                            meta["fidelity"])),
+        Section("Why, where a claim fails", list(notes) or ["Every claim holds."]),
+        Section("Results", [
+            Table("Per path and controller: tracking, peaks and the constraint counts", [h for _, h, _ in COLUMNS],
+                  [[_fmt(r.get(k), spec) for k, _, spec in COLUMNS] for r in rows]),
+            *(error_plot(p, s, f"dp-{i}") for i, (p, s) in enumerate((series or {}).items()))]),
+        Section("Actuator duty", [
+            "What sizes the hardware (docs/duty.md): " + (f"I^2t over a sliding {THERMAL_WINDOW_S:g} s window, or "
+                                                          "the run if shorter." if drive else
+                                                          "n/a: no motors at kinematic fidelity."),
+            Table("Per run and axis", ["path", "controller", "axis"] + [h for _, h, *_ in DUTY_COLUMNS],
+                  duty_rows(rows)),
+            Table("What each limit constrains", ["limit", "constrains"], [list(x) for x in LIMITS])]),
+    ]
+    if law_rows:
+        sections.append(Section("Explicit laws", [
+            Table("Critical regions beside the paper's (docs/empc.md: the formulation choices behind the counts)",
+                  ["axis", "critical regions", "paper", "tree depth", "build (s)"], law_rows)]))
     if fault_rows:
-        tables.append((f"Faults: {study['controller']} on path {study['path']}, each fault injected at 6 s "
-                       "(supervisor outcome; max dP while tracking)",
-                       ["fault", "outcome", "max dP (m)", "trip at (s)", "stop took (s)", "frames rejected",
-                        "field crossed"], fault_rows))
-    return title, intro, tables
+        sections.append(Section("Faults", [
+            Table(f"{study['controller']} on path {study['path']}, each fault injected at 6 s (supervisor outcome; "
+                  "max dP while tracking)", ["fault", "outcome", "max dP (m)", "trip at (s)", "stop took (s)",
+                                             "frames rejected", "field crossed"], fault_rows)]))
+    sections.append(Section("Figures", [Image(FIGURE_CAPTIONS.get(k, k), f) for k, f in figures.items()]))
+    return Document(title, intro, sections)
 
 
-def markdown(rows, checks, meta, figures, notes=()) -> str:
-    """The report as Markdown; figures are referenced by file name (they sit beside it)."""
-    title, intro, tables = _sections(rows, checks, meta, notes)
-    lines = [f"# {title}", "", intro, ""]
-    for heading, header, body in tables:
-        lines += [f"## {heading}", "", "| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
-        lines += ["| " + " | ".join(r) + " |" for r in body] + [""]
-    lines += ["## Figures", ""] + [f"### {k}\n\n![{k}]({Path(f).name})\n" for k, f in figures.items()]
-    return "\n".join(lines) + "\n"
-
-
-def html_report(rows, checks, meta, figures, notes=()) -> str:
-    """The report as one self-contained HTML page (figures inlined as base64 PNG)."""
-    title, intro, tables = _sections(rows, checks, meta, notes)
-    e = html.escape
-    parts = [f"<h1>{e(title)}</h1>", f"<p>{e(intro)}</p>"]
-    for heading, header, body in tables:
-        parts.append(f"<h2>{e(heading)}</h2><table><tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>")
-        parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in body]
-        parts.append("</table>")
-    parts.append("<h2>Figures</h2>")
-    for key, f in figures.items():
-        data = base64.b64encode(Path(f).read_bytes()).decode()
-        parts.append(f'<h3>{e(key)}</h3><img alt="{e(key)}" src="data:image/png;base64,{data}" style="max-width:100%">')
-    style = "body{font-family:sans-serif;max-width:1400px;margin:auto}td,th{border:1px solid #ccc;padding:2px 6px}"
-    return (f"<!doctype html><html><head><meta charset='utf-8'><title>{e(title)}</title><style>{style}</style>"
-            f"</head><body>{''.join(parts)}</body></html>")
-
-
-def write_report(out: Path, rows, checks, meta, figures, notes=()) -> dict:
-    """Write results.json, report.md and report.html into ``out``; returns their paths."""
+def write_report(out: Path, rows, checks, meta, figures, notes=(), series=None) -> dict:
+    """Write results.json, report.md and report.html into ``out``; returns their paths. ``series``: {path:
+    {controller: (t_s, dP_m)}}, the interactive time series."""
     payload = json_text({**meta, "rows": rows, "claims": checks, "notes": list(notes)})
+    doc = reproduction_document(rows, checks, meta, figures, notes, series)
     files = {
         "results": atomic_write_text(out / "results.json", payload),
-        "report_md": atomic_write_text(out / "report.md", markdown(rows, checks, meta, figures, notes)),
-        "report_html": atomic_write_text(out / "report.html", html_report(rows, checks, meta, figures, notes)),
+        "report_md": atomic_write_text(out / "report.md", markdown(doc, "report.html")),
+        "report_html": atomic_write_text(out / "report.html", html_page(doc)),
     }
     return {k: str(v) for k, v in files.items()}

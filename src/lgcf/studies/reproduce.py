@@ -147,8 +147,18 @@ def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityPara
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
             "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "assumptions": assumptions,
             "params": params.to_dict()}
-    files.update(write_report(out, rows, checks, meta, files, notes))
+    series = {p: {c: _thinned(runs[(p, c)].signals) for c in controllers} for p in PATHS}
+    files.update(write_report(out, rows, checks, meta, files, notes, series))
     return files, rows, checks
+
+
+def _thinned(signals: dict, points: int = 2000) -> tuple:
+    """(t_s, dP_m) of a run at about ``points`` samples, each the largest |dP| of its stretch (peaks kept)."""
+    t, e = signals["t_s"], signals["error_m"]
+    step = max(1, len(t) // points)
+    n = len(t) // step * step
+    idx = np.arange(0, n, step) + np.argmax(np.abs(e[:n]).reshape(-1, step), axis=1)
+    return [round(float(x), 4) for x in t[idx]], [round(float(x), 5) for x in e[idx]]
 
 
 PAPER_REGIONS = {"crane": 993, "trolley": 685}

@@ -75,9 +75,12 @@ def _onto(x: np.ndarray, eq: tuple | None) -> np.ndarray:
 
 def dedupe(G: np.ndarray, g: np.ndarray, tol: float) -> np.ndarray:
     """Indices of the first of each group of (numerically) identical unit-norm rows."""
-    key = np.round(np.c_[G, g] / tol) * tol
-    _, first = np.unique(key, axis=0, return_index=True)
-    return np.sort(first)
+    key = np.round(np.column_stack((G, g)) / tol)
+    order = np.lexsort(key.T[::-1])  # stable: the first of equal keys comes first
+    k = key[order]
+    first = np.ones(len(k), dtype=bool)
+    first[1:] = np.any(k[1:] != k[:-1], axis=1)
+    return np.sort(order[first])
 
 
 def irredundant(G: np.ndarray, g: np.ndarray, center: np.ndarray, tol: float):
@@ -106,12 +109,14 @@ def facet_rows(G, g, verts, tol) -> np.ndarray:
     """Rows whose hyperplane holds d affinely independent vertices (a facet, not a touching plane)."""
     d = G.shape[1]
     on = np.abs(verts @ G.T - g) <= tol
+    count = on.sum(axis=0)
     rows = []
-    for j in np.flatnonzero(on.sum(axis=0) >= d):
-        v = verts[on[:, j]]
-        if np.linalg.matrix_rank(v[1:] - v[0], tol=tol) >= d - 1:
-            rows.append(j)
-    return np.array(rows, dtype=int)
+    for n_on in np.unique(count[count >= d]):  # one stacked SVD per number of vertices on the row
+        js = np.flatnonzero(count == n_on)
+        v = np.stack([verts[on[:, j]] for j in js])
+        sv = np.linalg.svd(v[:, 1:] - v[:, :1], compute_uv=False)
+        rows.extend(js[np.sum(sv > tol, axis=1) >= d - 1])
+    return np.sort(np.array(rows, dtype=int))
 
 
 def _irredundant_lp(G, g, tol):

@@ -8,11 +8,13 @@ an LP per candidate set; see docs/empc.md):
    hold at z(theta); both affine in theta. Rows are normalised, duplicates and redundant rows removed
    (qhull), and the region is kept only if its Chebyshev ball has radius >= ``r_min`` (lower-dimensional
    regions are dropped).
-3. For each facet, step a little past a point of the facet, solve the QP there and take (or build) the
-   region that contains the point. If that neighbour does not cover the whole facet (non-facet-to-facet
-   partitions), the uncovered pieces of the facet are split off and explored in turn, so the partition
-   is complete. An infeasible step point means the facet lies on the boundary of the feasible set, which
-   is convex, so the whole facet does.
+3. For each facet, step a little past a point of the facet and take the stored region that contains the
+   point, else solve the QP there and take (or build) the region that contains it. If that neighbour
+   does not cover the whole facet (non-facet-to-facet partitions), the uncovered pieces of the facet are
+   split off and explored in turn, so the partition is complete. An infeasible step point means the facet
+   lies on the boundary of the feasible set, which is convex, so the whole facet does. A facet of a region
+   found across another region's facet is skipped when it lies inside that region (it is covered from
+   the other side already).
 
 Degeneracy: the active set at a point is the set of strongly active constraints (lambda > tol); if
 that fails (LICQ violated or the region does not contain the point), the candidates with zero slack
@@ -99,6 +101,7 @@ class _Explorer:
         self.cache: dict = {}
         self.rng = np.random.default_rng(seed)
         self.n_qp = 0
+        self.covered: dict = {}  # region index -> {row: neighbours}: facets known to be covered from the other side
         self._stack = None
         self.progress = progress
 
@@ -108,7 +111,7 @@ class _Explorer:
         nz, d = p.n_z, p.n_theta
         if len(act):
             Aa = p.A[act]
-            if np.linalg.matrix_rank(Aa) < len(act):
+            if not np.any(Aa) or (len(act) > 1 and np.linalg.matrix_rank(Aa) < len(act)):
                 return None
             HiA = self.Hinv @ Aa.T
             Minv = np.linalg.inv(Aa @ HiA)
@@ -119,14 +122,15 @@ class _Explorer:
         else:
             lam_F, lam_g = np.zeros((0, d)), np.zeros(0)
             z_F, z_g = -self.HinvF, np.zeros(nz)
-        inact = np.setdiff1d(np.arange(p.A.shape[0]), act)
-        G = np.r_[self.box_G, -lam_F, p.A[inact] @ z_F - p.S[inact]]
-        g = np.r_[self.box_g, lam_g, p.b[inact] - p.A[inact] @ z_g]
-        origin = np.r_[
-            np.c_[np.full(2 * d, ROW_BOX), np.r_[np.arange(d), np.arange(d)]],
-            np.c_[np.full(len(act), ROW_MULTIPLIER), act],
-            np.c_[np.full(len(inact), ROW_INACTIVE), inact],
-        ].astype(np.int64)
+        inact = np.ones(p.A.shape[0], dtype=bool)
+        inact[act] = False
+        inact = np.flatnonzero(inact)
+        G = np.concatenate((self.box_G, -lam_F, p.A[inact] @ z_F - p.S[inact]))
+        g = np.concatenate((self.box_g, lam_g, p.b[inact] - p.A[inact] @ z_g))
+        origin = np.empty((len(g), 2), dtype=np.int64)
+        origin[:2 * d, 0], origin[:2 * d, 1] = ROW_BOX, np.tile(np.arange(d), 2)
+        origin[2 * d:2 * d + len(act), 0], origin[2 * d:2 * d + len(act), 1] = ROW_MULTIPLIER, act
+        origin[2 * d + len(act):, 0], origin[2 * d + len(act):, 1] = ROW_INACTIVE, inact
         norm = normalize(G, g, 1e-12)
         if norm is None:
             return None
@@ -207,7 +211,7 @@ class _Explorer:
         extra = np.setdiff1d(cand, strong)
         for k in range(min(len(extra) - 1, nz - len(strong)), 0, -1):
             for sub in combinations(extra, k):
-                yield np.sort(np.r_[strong, sub]).astype(int)
+                yield np.sort(np.concatenate((strong, sub))).astype(int)
         strong_set = set(int(i) for i in strong)
         for k in range(min(len(cand), nz), -1, -1):
             for sub in combinations(cand, k):
@@ -240,7 +244,9 @@ class _Explorer:
         while step >= 10 * self.tol:
             theta = c + step * normal
             if np.all(theta <= self.p.theta_max) and np.all(theta >= self.p.theta_min):
-                i = self.region_at(theta)
+                i = self.search(theta)
+                if i < 0 or i == ri or not self.regions[i].contains(c, 10 * self.tol):
+                    i = self.region_at(theta)
                 if i is None:
                     return -1
                 if i >= 0 and i != ri and self.regions[i].contains(c, 10 * self.tol):
@@ -267,20 +273,22 @@ class _Explorer:
         rhs = p.b + p.S @ theta
         cand = np.flatnonzero(rhs - p.A @ z <= 1e-7 * (1.0 + np.abs(rhs)))
         strong = np.intersect1d(np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(lam, initial=0.0)))), cand)
-        options = {i: r for i, r in enumerate(self.regions) if i != ri}
+        self.search(theta)  # brings the stacked rows up to date
+        G, g, starts, _ = self._stack
+        stored = np.maximum(np.maximum.reduceat(G @ theta - g, starts), np.maximum.reduceat(G @ c - g, starts))
+        gap = {i: float(x) for i, x in enumerate(stored) if i != ri}
         for act in self._choices(strong, cand):
             key = tuple(int(i) for i in act)
             r = self.built(act)
             if key not in self.by_active and r is not None:
-                options[key] = r
-        gap = {k: max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g)) for k, r in options.items()}
+                gap[key] = max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g))
         best = min(gap, key=gap.get) if gap else None
         if best is None or gap[best] > self.step:
             return None
         self.n_gap += 1
         self.max_gap = max(self.max_gap, float(gap[best]))
         if isinstance(best, tuple):  # a region not stored yet: only the one taken is stored
-            self.regions.append(options[best])
+            self.regions.append(self.cache[best])
             self.by_active[best] = len(self.regions) - 1
             return len(self.regions) - 1
         return best
@@ -302,8 +310,8 @@ class _Explorer:
         others = np.flatnonzero(np.arange(len(R.g)) != j)
         # the piece's rows in the hyperplane's coordinates y (theta = origin + U y); the box leaves room for
         # the step across
-        PG = np.r_[R.G[others], self.box_G]
-        Pg = np.r_[R.g[others], self.box_g - self.step * (self.box_G @ n)]
+        PG = np.vstack((R.G[others], self.box_G))
+        Pg = np.concatenate((R.g[others], self.box_g - self.step * (self.box_G @ n)))
         pieces = [(PG @ U, Pg - PG @ origin, ())]
         point = None
         if len(verts) >= d:
@@ -347,14 +355,27 @@ class _Explorer:
                 continue
             if k not in found:
                 found.append(k)
+                if k > ri:
+                    self.cover_back(ri, j, k)
             if k == -1:
                 break
             N = self.regions[k]
             NGy, Ngy = N.G @ U, N.g - N.G @ origin
             for m in np.flatnonzero(np.any(V @ N.G.T > N.g + self.r_min, axis=0)):
-                pieces.append((np.r_[Gy, -NGy[m:m + 1]], np.r_[gy, -Ngy[m]], cut_by + (k,)))
-                Gy, gy = np.r_[Gy, NGy[m:m + 1]], np.r_[gy, Ngy[m]]
+                pieces.append((np.vstack((Gy, -NGy[m])), np.append(gy, -Ngy[m]), cut_by + (k,)))
+                Gy, gy = np.vstack((Gy, NGy[m])), np.append(gy, Ngy[m])
         R.neighbors[j] = found
+
+    def cover_back(self, ri: int, j: int, k: int):
+        """Record each facet of region k opposite facet j of region ri (normals antiparallel to 1e-6) as
+        covered by ri alone when all its vertices lie in ri (to ``r_min``, the criterion of
+        :meth:`cover_facet`), so that k's exploration skips it."""
+        R, N = self.regions[ri], self.regions[k]
+        covered = self.covered.setdefault(k, {})
+        for m in np.flatnonzero(N.G @ R.G[j] < -1.0 + 1e-6):
+            verts = N.vertices[np.abs(N.vertices @ N.G[m] - N.g[m]) <= 1e-7 * self.scale]
+            if len(verts) >= self.p.n_theta and np.all(verts @ R.G.T <= R.g + self.r_min):
+                covered.setdefault(int(m), [ri])
 
     def run(self):
         t0 = time.perf_counter()
@@ -381,8 +402,11 @@ class _Explorer:
                 self.progress(done, len(self.regions))
             R = self.regions[done]
             R.neighbors = [[] for _ in range(len(R.g))]
+            covered = self.covered.pop(done, {})
             for j in range(len(R.g)):
-                if R.origin[j, 0] != ROW_BOX:
+                if j in covered:
+                    R.neighbors[j] = covered[j]
+                elif R.origin[j, 0] != ROW_BOX:
                     self.cover_facet(done, j)
             done += 1
         return time.perf_counter() - t0

@@ -7,6 +7,8 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.spatial import HalfspaceIntersection, QhullError
 
+from ..jit import kernel
+
 _BIG = 1e30
 
 
@@ -106,17 +108,68 @@ def irredundant(G: np.ndarray, g: np.ndarray, center: np.ndarray, tol: float):
 
 
 def facet_rows(G, g, verts, tol) -> np.ndarray:
-    """Rows whose hyperplane holds d affinely independent vertices (a facet, not a touching plane)."""
+    """Rows whose hyperplane holds d affinely independent vertices (a facet, not a touching plane): the
+    differences of the vertices within ``tol`` of the row have d - 1 singular values above ``tol``.
+
+    A pivoted Gram-Schmidt pass decides almost every row (its pivots bound the singular values both ways);
+    an SVD decides the rest."""
+    G, g, verts = (np.ascontiguousarray(a, dtype=float) for a in (G, g, verts))
     d = G.shape[1]
-    on = np.abs(verts @ G.T - g) <= tol
-    count = on.sum(axis=0)
-    rows = []
-    for n_on in np.unique(count[count >= d]):  # one stacked SVD per number of vertices on the row
-        js = np.flatnonzero(count == n_on)
-        v = np.stack([verts[on[:, j]] for j in js])
-        sv = np.linalg.svd(v[:, 1:] - v[:, :1], compute_uv=False)
-        rows.extend(js[np.sum(sv > tol, axis=1) >= d - 1])
-    return np.sort(np.array(rows, dtype=int))
+    state = _facet_state(G, g, verts, float(tol))
+    for j in np.flatnonzero(state == 2):
+        v = verts[np.abs(verts @ G[j] - g[j]) <= tol]
+        state[j] = np.linalg.matrix_rank(v[1:] - v[0], tol=tol) >= d - 1
+    return np.flatnonzero(state)
+
+
+@kernel
+def _facet_state(G, g, verts, tol):
+    """Per row 1 (facet), 0 (not a facet) or 2 (undecided). With pivots r_1 >= r_2 >= ... of m difference
+    vectors, sigma_k <= sqrt(m) r_k, and sigma_k >= r_k / 2^k (Faddeev-Kahan)."""
+    n, d = G.shape
+    nv = verts.shape[0]
+    state = np.zeros(n, dtype=np.int64)
+    on = np.empty(nv, dtype=np.int64)
+    res = np.empty((nv, d))
+    for j in range(n):
+        m = 0
+        for i in range(nv):
+            s = -g[j]
+            for c in range(d):
+                s += G[j, c] * verts[i, c]
+            if abs(s) <= tol:
+                on[m] = i
+                m += 1
+        if m < d:
+            continue
+        m -= 1
+        for i in range(m):
+            for c in range(d):
+                res[i, c] = verts[on[i + 1], c] - verts[on[0], c]
+        state[j] = 1
+        for k in range(1, d):  # pivot k: the longest residual, projected out of the others
+            best, r2 = 0, -1.0
+            for i in range(m):
+                q = 0.0
+                for c in range(d):
+                    q += res[i, c] * res[i, c]
+                if q > r2:
+                    best, r2 = i, q
+            r = np.sqrt(r2)
+            if np.sqrt(m) * r <= tol:
+                state[j] = 0
+                break
+            if r <= 2.0 ** (k + 1) * tol:
+                state[j] = 2
+                break
+            u = res[best] / r
+            for i in range(m):
+                q = 0.0
+                for c in range(d):
+                    q += res[i, c] * u[c]
+                for c in range(d):
+                    res[i, c] -= q * u[c]
+    return state
 
 
 def _irredundant_lp(G, g, tol):

@@ -145,11 +145,11 @@ class _Explorer:
         return Region(tuple(int(a) for a in act), G[rows], g[rows], origin[rows], z_F, z_g, lam_F, lam_g,
                       center, radius, verts)
 
-    def built(self, act) -> Region | None:
-        """:meth:`region` of the active set ``act``, built once (degenerate points try the same sets often)."""
-        key = tuple(int(i) for i in act)
+    def built(self, key: tuple) -> Region | None:
+        """:meth:`region` of the active set ``key`` (sorted tuple), built once (degenerate points try the same
+        sets often)."""
         if key not in self.cache:
-            self.cache[key] = self.region(act)
+            self.cache[key] = self.region(key)
         return self.cache[key]
 
     # -- the region that holds a parameter --
@@ -165,19 +165,16 @@ class _Explorer:
         cand = np.flatnonzero(rhs - p.A @ z <= 1e-9 * (1.0 + np.abs(rhs)))
         strong = np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(np.abs(lam), initial=0.0))))
         strong = np.intersect1d(strong, cand)
-        key = tuple(int(i) for i in strong)
+        key = tuple(strong.tolist())
         if key in self.by_active and self.regions[self.by_active[key]].contains(theta, self.tol):
             return self.by_active[key]
         i = self.search(theta)
         if i >= 0:
             return i
-        for act in self._choices(strong, cand):
-            key = tuple(int(i) for i in act)
-            if key in self.by_active:
-                if self.regions[self.by_active[key]].contains(theta, self.tol):
-                    return self.by_active[key]
+        for key in self._choices(strong, cand):
+            if key in self.by_active:  # stored, so it does not contain theta (search above)
                 continue
-            r = self.built(act)
+            r = self.built(key)
             if r is not None and r.contains(theta, self.tol):
                 self.regions.append(r)
                 self.by_active[key] = len(self.regions) - 1
@@ -199,24 +196,25 @@ class _Explorer:
         return int(hit[0]) if len(hit) else -1
 
     def _choices(self, strong, cand):
-        """Candidate active sets at a degenerate point: the strongly active set, all zero-slack constraints,
-        the strong set extended by zero-slack ones, then any other subset of them; only sets of at most n_z
-        constraints (more cannot be linearly independent), largest first."""
+        """Candidate active sets (sorted tuples) at a degenerate point: the strongly active set, all zero-slack
+        constraints, the strong set extended by zero-slack ones, then any other subset of them; only sets of
+        at most n_z constraints (more cannot be linearly independent), largest first."""
+        strong, cand = tuple(strong.tolist()), tuple(cand.tolist())
         yield strong
         if len(cand) == len(strong):
             return
         nz = self.p.n_z
         if len(cand) <= nz:
             yield cand
-        extra = np.setdiff1d(cand, strong)
+        strong_set = set(strong)
+        extra = tuple(i for i in cand if i not in strong_set)
         for k in range(min(len(extra) - 1, nz - len(strong)), 0, -1):
             for sub in combinations(extra, k):
-                yield np.sort(np.concatenate((strong, sub))).astype(int)
-        strong_set = set(int(i) for i in strong)
+                yield tuple(sorted(strong + sub))
         for k in range(min(len(cand), nz), -1, -1):
             for sub in combinations(cand, k):
-                if not strong_set <= set(int(i) for i in sub):
-                    yield np.array(sub, dtype=int)
+                if not strong_set <= set(sub):
+                    yield sub
 
     # -- exploration --
     def start_point(self):
@@ -277,9 +275,8 @@ class _Explorer:
         G, g, starts, _ = self._stack
         stored = np.maximum(np.maximum.reduceat(G @ theta - g, starts), np.maximum.reduceat(G @ c - g, starts))
         gap = {i: float(x) for i, x in enumerate(stored) if i != ri}
-        for act in self._choices(strong, cand):
-            key = tuple(int(i) for i in act)
-            r = self.built(act)
+        for key in self._choices(strong, cand):
+            r = self.built(key)
             if key not in self.by_active and r is not None:
                 gap[key] = max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g))
         best = min(gap, key=gap.get) if gap else None

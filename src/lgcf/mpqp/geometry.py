@@ -14,11 +14,12 @@ _BIG = 1e30
 
 def normalize(G: np.ndarray, g: np.ndarray, tol: float):
     """Unit-norm rows; rows with zero normal are dropped, or ``None`` if one of them reads 0 <= g < 0."""
-    norms = np.linalg.norm(G, axis=1)
-    zero = norms <= tol
-    if np.any(g[zero] < -tol):
+    norms = np.sqrt(np.add.reduce(G * G, axis=1))
+    keep = norms > tol
+    if keep.all():
+        return G / norms[:, None], g / norms, keep
+    if np.any(g[~keep] < -tol):
         return None
-    keep = ~zero
     return G[keep] / norms[keep, None], g[keep] / norms[keep], keep
 
 

@@ -99,6 +99,7 @@ class _Explorer:
         self.regions: list[Region] = []
         self.by_active: dict = {}
         self.cache: dict = {}
+        self.options: dict = {}
         self.rng = np.random.default_rng(seed)
         self.n_qp = 0
         self.covered: dict = {}  # region index -> {row: neighbours}: facets known to be covered from the other side
@@ -186,10 +187,7 @@ class _Explorer:
         if not self.regions:
             return -1
         if self._stack is None or self._stack[3] != len(self.regions):
-            G = np.concatenate([r.G for r in self.regions])
-            g = np.concatenate([r.g for r in self.regions])
-            starts = np.r_[0, np.cumsum([len(r.g) for r in self.regions])[:-1]]
-            self._stack = (G, g, starts, len(self.regions))
+            self._stack = (*_stacked(self.regions), len(self.regions))
         G, g, starts, _ = self._stack
         inside = np.maximum.reduceat(G @ theta - g, starts) <= self.tol
         hit = np.flatnonzero(inside)
@@ -275,10 +273,11 @@ class _Explorer:
         G, g, starts, _ = self._stack
         stored = np.maximum(np.maximum.reduceat(G @ theta - g, starts), np.maximum.reduceat(G @ c - g, starts))
         gap = {i: float(x) for i, x in enumerate(stored) if i != ri}
-        for key in self._choices(strong, cand):
-            r = self.built(key)
-            if key not in self.by_active and r is not None:
-                gap[key] = max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g))
+        keys, KG, Kg, Kstarts = self._options(strong, cand)
+        if keys:
+            built = np.maximum(np.maximum.reduceat(KG @ theta - Kg, Kstarts),
+                               np.maximum.reduceat(KG @ c - Kg, Kstarts))
+            gap.update((key, float(x)) for key, x in zip(keys, built, strict=True) if key not in self.by_active)
         best = min(gap, key=gap.get) if gap else None
         if best is None or gap[best] > self.step:
             return None
@@ -289,6 +288,16 @@ class _Explorer:
             self.by_active[best] = len(self.regions) - 1
             return len(self.regions) - 1
         return best
+
+    def _options(self, strong, cand):
+        """The full-dimensional regions of :meth:`_choices` (keys in order, then their rows stacked as in
+        :meth:`search`), built once per (strong, cand)."""
+        pattern = (tuple(strong.tolist()), tuple(cand.tolist()))
+        if pattern not in self.options:
+            keys = [key for key in dict.fromkeys(self._choices(strong, cand)) if self.built(key) is not None]
+            rs = [self.cache[key] for key in keys]
+            self.options[pattern] = (keys, *_stacked(rs)) if rs else (keys, None, None, None)
+        return self.options[pattern]
 
     def cover_facet(self, ri: int, j: int):
         """Find every region across facet j of region ri; record them in the region's neighbor list.
@@ -407,6 +416,14 @@ class _Explorer:
                     self.cover_facet(done, j)
             done += 1
         return time.perf_counter() - t0
+
+
+def _stacked(regions):
+    """(G, g, first row of each region) of ``regions``' rows stacked, for a max per region by reduceat."""
+    G = np.concatenate([r.G for r in regions])
+    g = np.concatenate([r.g for r in regions])
+    starts = np.cumsum([0] + [len(r.g) for r in regions[:-1]])
+    return G, g, starts
 
 
 def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0,

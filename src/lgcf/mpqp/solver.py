@@ -83,6 +83,31 @@ class Partition:
         return r.z_F @ theta + r.z_g, i
 
 
+class _Candidates:
+    """The candidate active sets of one (strong, zero-slack) pattern, walked lazily in the order of
+    :meth:`_Explorer._choices`: ``keys`` are those seen so far with a full-dimensional region."""
+
+    def __init__(self, choices):
+        self.choices, self.keys, self.seen, self._stack = choices, [], set(), None
+
+    def more(self, built):
+        """The next key with a full-dimensional region (``built(key)``), appended to ``keys``; None at the end."""
+        for key in self.choices:
+            if key not in self.seen:
+                self.seen.add(key)
+                if built(key) is not None:
+                    self.keys.append(key)
+                    self._stack = None
+                    return key
+        return None
+
+    def stacked(self, cache):
+        """The rows of the regions of ``keys``, stacked as by :func:`_stacked`."""
+        if self._stack is None:
+            self._stack = _stacked([cache[key] for key in self.keys])
+        return self._stack
+
+
 class _Explorer:
     def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None):
         self.p = problem
@@ -172,15 +197,29 @@ class _Explorer:
         i = self.search(theta)
         if i >= 0:
             return i
-        for key in self._choices(strong, cand):
-            if key in self.by_active:  # stored, so it does not contain theta (search above)
-                continue
-            r = self.built(key)
-            if r is not None and r.contains(theta, self.tol):
-                self.regions.append(r)
-                self.by_active[key] = len(self.regions) - 1
-                return len(self.regions) - 1
+        # the first candidate in the order of _choices whose region holds theta; stored ones do not (search)
+        entry = self._candidates(strong, cand)
+        keys = entry.keys
+        if keys:
+            G, g, starts = entry.stacked(self.cache)
+            for m in np.flatnonzero(np.maximum.reduceat(G @ theta - g, starts) <= self.tol):
+                if keys[m] not in self.by_active:
+                    return self._store(keys[m])
+        while (key := entry.more(self.built)) is not None:
+            if key not in self.by_active and self.cache[key].contains(theta, self.tol):
+                return self._store(key)
         return -2  # feasible, but only lower-dimensional regions hold it
+
+    def _store(self, key: tuple) -> int:
+        self.regions.append(self.cache[key])
+        self.by_active[key] = len(self.regions) - 1
+        return len(self.regions) - 1
+
+    def _candidates(self, strong, cand) -> _Candidates:
+        pattern = (tuple(strong.tolist()), tuple(cand.tolist()))
+        if pattern not in self.options:
+            self.options[pattern] = _Candidates(self._choices(strong, cand))
+        return self.options[pattern]
 
     def search(self, theta) -> int:
         """First stored region containing theta (one vectorised pass over all their rows), or -1."""
@@ -273,8 +312,12 @@ class _Explorer:
         G, g, starts, _ = self._stack
         stored = np.maximum(np.maximum.reduceat(G @ theta - g, starts), np.maximum.reduceat(G @ c - g, starts))
         gap = {i: float(x) for i, x in enumerate(stored) if i != ri}
-        keys, KG, Kg, Kstarts = self._options(strong, cand)
+        entry = self._candidates(strong, cand)
+        while entry.more(self.built) is not None:
+            pass
+        keys = entry.keys
         if keys:
+            KG, Kg, Kstarts = entry.stacked(self.cache)
             built = np.maximum(np.maximum.reduceat(KG @ theta - Kg, Kstarts),
                                np.maximum.reduceat(KG @ c - Kg, Kstarts))
             gap.update((key, float(x)) for key, x in zip(keys, built, strict=True) if key not in self.by_active)
@@ -284,20 +327,8 @@ class _Explorer:
         self.n_gap += 1
         self.max_gap = max(self.max_gap, float(gap[best]))
         if isinstance(best, tuple):  # a region not stored yet: only the one taken is stored
-            self.regions.append(self.cache[best])
-            self.by_active[best] = len(self.regions) - 1
-            return len(self.regions) - 1
+            return self._store(best)
         return best
-
-    def _options(self, strong, cand):
-        """The full-dimensional regions of :meth:`_choices` (keys in order, then their rows stacked as in
-        :meth:`search`), built once per (strong, cand)."""
-        pattern = (tuple(strong.tolist()), tuple(cand.tolist()))
-        if pattern not in self.options:
-            keys = [key for key in dict.fromkeys(self._choices(strong, cand)) if self.built(key) is not None]
-            rs = [self.cache[key] for key in keys]
-            self.options[pattern] = (keys, *_stacked(rs)) if rs else (keys, None, None, None)
-        return self.options[pattern]
 
     def cover_facet(self, ri: int, j: int):
         """Find every region across facet j of region ri; record them in the region's neighbor list.

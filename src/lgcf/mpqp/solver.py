@@ -342,7 +342,7 @@ class _Explorer:
         R, d = self.regions[ri], self.p.n_theta
         n, c0 = R.G[j], R.g[j]
         origin = c0 * n
-        U = np.linalg.svd(n[None, :])[2][1:].T  # orthonormal basis of the hyperplane, (d, d-1)
+        U = _hyperplane_basis(n)
         verts = R.vertices[np.abs(R.vertices @ n - c0) <= 1e-7 * self.scale]
         others = np.flatnonzero(np.arange(len(R.g)) != j)
         # the piece's rows in the hyperplane's coordinates y (theta = origin + U y); the box leaves room for
@@ -447,6 +447,14 @@ class _Explorer:
                     self.cover_facet(done, j)
             done += 1
         return time.perf_counter() - t0
+
+
+def _hyperplane_basis(n):
+    """Orthonormal basis (d, d-1) of the hyperplane normal to the unit vector n: the last d-1 columns of the
+    Householder reflection that maps n onto -sign(n_1) e_1 (the basis an SVD of the row n returns)."""
+    w = n.copy()
+    w[0] += 1.0 if n[0] >= 0 else -1.0
+    return np.eye(len(n))[:, 1:] - np.outer(w, w[1:]) * (2.0 / (w @ w))
 
 
 def _stacked(regions):

@@ -206,3 +206,30 @@ def test_feasible_set_smaller_than_the_box():
     assert law.evaluate(np.array([0.4]))[1] == -1
     u, r = law.evaluate(np.array([0.75]))
     assert r >= 0 and u == 0.0
+
+
+@pytest.mark.parametrize("d", [2, 3, 4])
+def test_facet_rows_match_the_svd_rank_test(d):
+    """The compiled facet test equals its definition (d - 1 singular values of the vertex differences above
+    tol), on polytopes with touching planes through a vertex and rows a hair off a facet."""
+    from scipy.spatial import HalfspaceIntersection
+
+    from lgcf.mpqp.geometry import facet_rows
+
+    rng = np.random.default_rng(d)
+    cube = np.r_[np.eye(d), -np.eye(d)]  # degenerate: qhull repeats its vertices, ridges hold >= d of them
+    for i in range(100):
+        G = cube if i == 0 else rng.standard_normal((12, d))
+        G = G / np.linalg.norm(G, axis=1)[:, None]
+        g = np.ones(len(G))
+        V = HalfspaceIntersection(np.c_[G, -g], np.zeros(d)).intersections
+        n = np.r_[1.0, 1.0, np.zeros(d - 2)] / np.sqrt(2) if i == 0 else rng.standard_normal(d)
+        n /= np.linalg.norm(n)
+        off = rng.uniform(0.5e-10, 4e-10)  # near the tol below: the undecided branch too
+        G2 = np.r_[G, n[None], G[:1]]
+        g2 = np.r_[g, np.max(V @ n), g[0] + off]
+        for tol in (1e-10, 1e-9):
+            want = [j for j in range(len(g2))
+                    if np.count_nonzero(on := np.abs(V @ G2[j] - g2[j]) <= tol) >= d
+                    and np.linalg.matrix_rank(V[on][1:] - V[on][0], tol=tol) >= d - 1]
+            assert facet_rows(G2, g2, V, tol).tolist() == want

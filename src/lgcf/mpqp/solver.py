@@ -8,11 +8,13 @@ an LP per candidate set; see docs/empc.md):
    hold at z(theta); both affine in theta. Rows are normalised, duplicates and redundant rows removed
    (qhull), and the region is kept only if its Chebyshev ball has radius >= ``r_min`` (lower-dimensional
    regions are dropped).
-3. For each facet, step a little past a point of the facet, solve the QP there and take (or build) the
-   region that contains the point. If that neighbour does not cover the whole facet (non-facet-to-facet
-   partitions), the uncovered pieces of the facet are split off and explored in turn, so the partition
-   is complete. An infeasible step point means the facet lies on the boundary of the feasible set, which
-   is convex, so the whole facet does.
+3. For each facet, step a little past a point of the facet and take the stored region that contains the
+   point, else solve the QP there and take (or build) the region that contains it. If that neighbour
+   does not cover the whole facet (non-facet-to-facet partitions), the uncovered pieces of the facet are
+   split off and explored in turn, so the partition is complete. An infeasible step point means the facet
+   lies on the boundary of the feasible set, which is convex, so the whole facet does. A facet of a region
+   found across another region's facet is skipped when it lies inside that region (it is covered from
+   the other side already).
 
 Degeneracy: the active set at a point is the set of strongly active constraints (lambda > tol); if
 that fails (LICQ violated or the region does not contain the point), the candidates with zero slack
@@ -81,6 +83,31 @@ class Partition:
         return r.z_F @ theta + r.z_g, i
 
 
+class _Candidates:
+    """The candidate active sets of one (strong, zero-slack) pattern, walked lazily in the order of
+    :meth:`_Explorer._choices`: ``keys`` are those seen so far with a full-dimensional region."""
+
+    def __init__(self, choices):
+        self.choices, self.keys, self.seen, self._stack = choices, [], set(), None
+
+    def more(self, built):
+        """The next key with a full-dimensional region (``built(key)``), appended to ``keys``; None at the end."""
+        for key in self.choices:
+            if key not in self.seen:
+                self.seen.add(key)
+                if built(key) is not None:
+                    self.keys.append(key)
+                    self._stack = None
+                    return key
+        return None
+
+    def stacked(self, cache):
+        """The rows of the regions of ``keys``, stacked as by :func:`_stacked`."""
+        if self._stack is None:
+            self._stack = _stacked([cache[key] for key in self.keys])
+        return self._stack
+
+
 class _Explorer:
     def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None):
         self.p = problem
@@ -97,8 +124,10 @@ class _Explorer:
         self.regions: list[Region] = []
         self.by_active: dict = {}
         self.cache: dict = {}
+        self.options: dict = {}
         self.rng = np.random.default_rng(seed)
         self.n_qp = 0
+        self.covered: dict = {}  # region index -> {row: neighbours}: facets known to be covered from the other side
         self._stack = None
         self.progress = progress
 
@@ -108,7 +137,7 @@ class _Explorer:
         nz, d = p.n_z, p.n_theta
         if len(act):
             Aa = p.A[act]
-            if np.linalg.matrix_rank(Aa) < len(act):
+            if not np.any(Aa) or (len(act) > 1 and np.linalg.matrix_rank(Aa) < len(act)):
                 return None
             HiA = self.Hinv @ Aa.T
             Minv = np.linalg.inv(Aa @ HiA)
@@ -119,14 +148,15 @@ class _Explorer:
         else:
             lam_F, lam_g = np.zeros((0, d)), np.zeros(0)
             z_F, z_g = -self.HinvF, np.zeros(nz)
-        inact = np.setdiff1d(np.arange(p.A.shape[0]), act)
-        G = np.r_[self.box_G, -lam_F, p.A[inact] @ z_F - p.S[inact]]
-        g = np.r_[self.box_g, lam_g, p.b[inact] - p.A[inact] @ z_g]
-        origin = np.r_[
-            np.c_[np.full(2 * d, ROW_BOX), np.r_[np.arange(d), np.arange(d)]],
-            np.c_[np.full(len(act), ROW_MULTIPLIER), act],
-            np.c_[np.full(len(inact), ROW_INACTIVE), inact],
-        ].astype(np.int64)
+        inact = np.ones(p.A.shape[0], dtype=bool)
+        inact[act] = False
+        inact = np.flatnonzero(inact)
+        G = np.concatenate((self.box_G, -lam_F, p.A[inact] @ z_F - p.S[inact]))
+        g = np.concatenate((self.box_g, lam_g, p.b[inact] - p.A[inact] @ z_g))
+        origin = np.empty((len(g), 2), dtype=np.int64)
+        origin[:2 * d, 0], origin[:2 * d, 1] = ROW_BOX, np.tile(np.arange(d), 2)
+        origin[2 * d:2 * d + len(act), 0], origin[2 * d:2 * d + len(act), 1] = ROW_MULTIPLIER, act
+        origin[2 * d + len(act):, 0], origin[2 * d + len(act):, 1] = ROW_INACTIVE, inact
         norm = normalize(G, g, 1e-12)
         if norm is None:
             return None
@@ -141,11 +171,11 @@ class _Explorer:
         return Region(tuple(int(a) for a in act), G[rows], g[rows], origin[rows], z_F, z_g, lam_F, lam_g,
                       center, radius, verts)
 
-    def built(self, act) -> Region | None:
-        """:meth:`region` of the active set ``act``, built once (degenerate points try the same sets often)."""
-        key = tuple(int(i) for i in act)
+    def built(self, key: tuple) -> Region | None:
+        """:meth:`region` of the active set ``key`` (sorted tuple), built once (degenerate points try the same
+        sets often)."""
         if key not in self.cache:
-            self.cache[key] = self.region(act)
+            self.cache[key] = self.region(key)
         return self.cache[key]
 
     # -- the region that holds a parameter --
@@ -161,58 +191,67 @@ class _Explorer:
         cand = np.flatnonzero(rhs - p.A @ z <= 1e-9 * (1.0 + np.abs(rhs)))
         strong = np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(np.abs(lam), initial=0.0))))
         strong = np.intersect1d(strong, cand)
-        key = tuple(int(i) for i in strong)
+        key = tuple(strong.tolist())
         if key in self.by_active and self.regions[self.by_active[key]].contains(theta, self.tol):
             return self.by_active[key]
         i = self.search(theta)
         if i >= 0:
             return i
-        for act in self._choices(strong, cand):
-            key = tuple(int(i) for i in act)
-            if key in self.by_active:
-                if self.regions[self.by_active[key]].contains(theta, self.tol):
-                    return self.by_active[key]
-                continue
-            r = self.built(act)
-            if r is not None and r.contains(theta, self.tol):
-                self.regions.append(r)
-                self.by_active[key] = len(self.regions) - 1
-                return len(self.regions) - 1
+        # the first candidate in the order of _choices whose region holds theta; stored ones do not (search)
+        entry = self._candidates(strong, cand)
+        keys = entry.keys
+        if keys:
+            G, g, starts = entry.stacked(self.cache)
+            for m in np.flatnonzero(np.maximum.reduceat(G @ theta - g, starts) <= self.tol):
+                if keys[m] not in self.by_active:
+                    return self._store(keys[m])
+        while (key := entry.more(self.built)) is not None:
+            if key not in self.by_active and self.cache[key].contains(theta, self.tol):
+                return self._store(key)
         return -2  # feasible, but only lower-dimensional regions hold it
+
+    def _store(self, key: tuple) -> int:
+        self.regions.append(self.cache[key])
+        self.by_active[key] = len(self.regions) - 1
+        return len(self.regions) - 1
+
+    def _candidates(self, strong, cand) -> _Candidates:
+        pattern = (tuple(strong.tolist()), tuple(cand.tolist()))
+        if pattern not in self.options:
+            self.options[pattern] = _Candidates(self._choices(strong, cand))
+        return self.options[pattern]
 
     def search(self, theta) -> int:
         """First stored region containing theta (one vectorised pass over all their rows), or -1."""
         if not self.regions:
             return -1
         if self._stack is None or self._stack[3] != len(self.regions):
-            G = np.concatenate([r.G for r in self.regions])
-            g = np.concatenate([r.g for r in self.regions])
-            starts = np.r_[0, np.cumsum([len(r.g) for r in self.regions])[:-1]]
-            self._stack = (G, g, starts, len(self.regions))
+            self._stack = (*_stacked(self.regions), len(self.regions))
         G, g, starts, _ = self._stack
         inside = np.maximum.reduceat(G @ theta - g, starts) <= self.tol
         hit = np.flatnonzero(inside)
         return int(hit[0]) if len(hit) else -1
 
     def _choices(self, strong, cand):
-        """Candidate active sets at a degenerate point: the strongly active set, all zero-slack constraints,
-        the strong set extended by zero-slack ones, then any other subset of them; only sets of at most n_z
-        constraints (more cannot be linearly independent), largest first."""
+        """Candidate active sets (sorted tuples) at a degenerate point: the strongly active set, all zero-slack
+        constraints, the strong set extended by zero-slack ones, then any other subset of them; only sets of
+        at most n_z constraints (more cannot be linearly independent), largest first."""
+        strong, cand = tuple(strong.tolist()), tuple(cand.tolist())
         yield strong
         if len(cand) == len(strong):
             return
         nz = self.p.n_z
         if len(cand) <= nz:
             yield cand
-        extra = np.setdiff1d(cand, strong)
+        strong_set = set(strong)
+        extra = tuple(i for i in cand if i not in strong_set)
         for k in range(min(len(extra) - 1, nz - len(strong)), 0, -1):
             for sub in combinations(extra, k):
-                yield np.sort(np.r_[strong, sub]).astype(int)
-        strong_set = set(int(i) for i in strong)
+                yield tuple(sorted(strong + sub))
         for k in range(min(len(cand), nz), -1, -1):
             for sub in combinations(cand, k):
-                if not strong_set <= set(int(i) for i in sub):
-                    yield np.array(sub, dtype=int)
+                if not strong_set <= set(sub):
+                    yield sub
 
     # -- exploration --
     def start_point(self):
@@ -240,7 +279,9 @@ class _Explorer:
         while step >= 10 * self.tol:
             theta = c + step * normal
             if np.all(theta <= self.p.theta_max) and np.all(theta >= self.p.theta_min):
-                i = self.region_at(theta)
+                i = self.search(theta)
+                if i < 0 or i == ri or not self.regions[i].contains(c, 10 * self.tol):
+                    i = self.region_at(theta)
                 if i is None:
                     return -1
                 if i >= 0 and i != ri and self.regions[i].contains(c, 10 * self.tol):
@@ -267,22 +308,26 @@ class _Explorer:
         rhs = p.b + p.S @ theta
         cand = np.flatnonzero(rhs - p.A @ z <= 1e-7 * (1.0 + np.abs(rhs)))
         strong = np.intersect1d(np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(lam, initial=0.0)))), cand)
-        options = {i: r for i, r in enumerate(self.regions) if i != ri}
-        for act in self._choices(strong, cand):
-            key = tuple(int(i) for i in act)
-            r = self.built(act)
-            if key not in self.by_active and r is not None:
-                options[key] = r
-        gap = {k: max(np.max(r.G @ theta - r.g), np.max(r.G @ c - r.g)) for k, r in options.items()}
+        self.search(theta)  # brings the stacked rows up to date
+        G, g, starts, _ = self._stack
+        stored = np.maximum(np.maximum.reduceat(G @ theta - g, starts), np.maximum.reduceat(G @ c - g, starts))
+        gap = {i: float(x) for i, x in enumerate(stored) if i != ri}
+        entry = self._candidates(strong, cand)
+        while entry.more(self.built) is not None:
+            pass
+        keys = entry.keys
+        if keys:
+            KG, Kg, Kstarts = entry.stacked(self.cache)
+            built = np.maximum(np.maximum.reduceat(KG @ theta - Kg, Kstarts),
+                               np.maximum.reduceat(KG @ c - Kg, Kstarts))
+            gap.update((key, float(x)) for key, x in zip(keys, built, strict=True) if key not in self.by_active)
         best = min(gap, key=gap.get) if gap else None
         if best is None or gap[best] > self.step:
             return None
         self.n_gap += 1
         self.max_gap = max(self.max_gap, float(gap[best]))
         if isinstance(best, tuple):  # a region not stored yet: only the one taken is stored
-            self.regions.append(options[best])
-            self.by_active[best] = len(self.regions) - 1
-            return len(self.regions) - 1
+            return self._store(best)
         return best
 
     def cover_facet(self, ri: int, j: int):
@@ -297,13 +342,13 @@ class _Explorer:
         R, d = self.regions[ri], self.p.n_theta
         n, c0 = R.G[j], R.g[j]
         origin = c0 * n
-        U = np.linalg.svd(n[None, :])[2][1:].T  # orthonormal basis of the hyperplane, (d, d-1)
+        U = _hyperplane_basis(n)
         verts = R.vertices[np.abs(R.vertices @ n - c0) <= 1e-7 * self.scale]
         others = np.flatnonzero(np.arange(len(R.g)) != j)
         # the piece's rows in the hyperplane's coordinates y (theta = origin + U y); the box leaves room for
         # the step across
-        PG = np.r_[R.G[others], self.box_G]
-        Pg = np.r_[R.g[others], self.box_g - self.step * (self.box_G @ n)]
+        PG = np.vstack((R.G[others], self.box_G))
+        Pg = np.concatenate((R.g[others], self.box_g - self.step * (self.box_G @ n)))
         pieces = [(PG @ U, Pg - PG @ origin, ())]
         point = None
         if len(verts) >= d:
@@ -347,14 +392,27 @@ class _Explorer:
                 continue
             if k not in found:
                 found.append(k)
+                if k > ri:
+                    self.cover_back(ri, j, k)
             if k == -1:
                 break
             N = self.regions[k]
             NGy, Ngy = N.G @ U, N.g - N.G @ origin
             for m in np.flatnonzero(np.any(V @ N.G.T > N.g + self.r_min, axis=0)):
-                pieces.append((np.r_[Gy, -NGy[m:m + 1]], np.r_[gy, -Ngy[m]], cut_by + (k,)))
-                Gy, gy = np.r_[Gy, NGy[m:m + 1]], np.r_[gy, Ngy[m]]
+                pieces.append((np.vstack((Gy, -NGy[m])), np.append(gy, -Ngy[m]), cut_by + (k,)))
+                Gy, gy = np.vstack((Gy, NGy[m])), np.append(gy, Ngy[m])
         R.neighbors[j] = found
+
+    def cover_back(self, ri: int, j: int, k: int):
+        """Record each facet of region k opposite facet j of region ri (normals antiparallel to 1e-6) as
+        covered by ri alone when all its vertices lie in ri (to ``r_min``, the criterion of
+        :meth:`cover_facet`), so that k's exploration skips it."""
+        R, N = self.regions[ri], self.regions[k]
+        covered = self.covered.setdefault(k, {})
+        for m in np.flatnonzero(N.G @ R.G[j] < -1.0 + 1e-6):
+            verts = N.vertices[np.abs(N.vertices @ N.G[m] - N.g[m]) <= 1e-7 * self.scale]
+            if len(verts) >= self.p.n_theta and np.all(verts @ R.G.T <= R.g + self.r_min):
+                covered.setdefault(int(m), [ri])
 
     def run(self):
         t0 = time.perf_counter()
@@ -381,11 +439,30 @@ class _Explorer:
                 self.progress(done, len(self.regions))
             R = self.regions[done]
             R.neighbors = [[] for _ in range(len(R.g))]
+            covered = self.covered.pop(done, {})
             for j in range(len(R.g)):
-                if R.origin[j, 0] != ROW_BOX:
+                if j in covered:
+                    R.neighbors[j] = covered[j]
+                elif R.origin[j, 0] != ROW_BOX:
                     self.cover_facet(done, j)
             done += 1
         return time.perf_counter() - t0
+
+
+def _hyperplane_basis(n):
+    """Orthonormal basis (d, d-1) of the hyperplane normal to the unit vector n: the last d-1 columns of the
+    Householder reflection that maps n onto -sign(n_1) e_1 (the basis an SVD of the row n returns)."""
+    w = n.copy()
+    w[0] += 1.0 if n[0] >= 0 else -1.0
+    return np.eye(len(n))[:, 1:] - np.outer(w, w[1:]) * (2.0 / (w @ w))
+
+
+def _stacked(regions):
+    """(G, g, first row of each region) of ``regions``' rows stacked, for a max per region by reduceat."""
+    G = np.concatenate([r.G for r in regions])
+    g = np.concatenate([r.g for r in regions])
+    starts = np.cumsum([0] + [len(r.g) for r in regions[:-1]])
+    return G, g, starts
 
 
 def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0,

@@ -217,3 +217,24 @@ def test_report_renders_in_a_browser(studies, tmp_path):
 
     pixels = matplotlib.image.imread(shot)
     assert np.std(pixels[..., :3]) > 0.05  # text, tables and plots, not a blank page
+
+
+@pytest.mark.parametrize("name", ["paper_facility", "eps_h_5pc", "vision_only", "vision_only_drives"])
+def test_example_specs_run_small(name, tmp_path):
+    """The shipped specs (docs/design.md runs them in full) on path 3, seed 0, two candidates per variable."""
+    from pathlib import Path
+
+    from lgcf.fileio import read_toml
+
+    data = read_toml(Path(__file__).resolve().parents[1] / "examples" / "design" / f"{name}.toml")
+    data.update(paths=["3"], seeds=[0])
+    data["variables"] = {k: v[:2] for k, v in data["variables"].items()}
+    data["costs"] = {k: v[:2] for k, v in data.get("costs", {}).items()}
+    result = run_design(spec_from_dict(data), tmp_path / "o", workers=2, progress=False)
+    s = result.summary
+    assert s["n_designs"] == math.prod(len(v) for v in data["variables"].values())
+    assert (s["recommended"] is None) == (s["meeting_designs"] == 0)
+    if s["recommended"]:
+        params = load_params(tmp_path / "o" / "recommended.toml")
+        m = simulate("3", s["recommended"]["controller"], data["fidelity"], params, 0).metrics
+        assert m["max_error_m"] == s["recommended"]["figures"]["max_error_m"]

@@ -117,3 +117,14 @@ def count_arg(flag: str, hi: int):
         return value
 
     return parse
+
+
+def add_study_options(p) -> None:
+    """The options of a study of many runs: --workers, --scheduler, --resume, --json."""
+    p.add_argument("--workers", type=count_arg("--workers", 1024),
+                   help="local worker processes (default: one per core; at most one per run and one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "
+                        "trust: Dask exchanges pickled data, which can run code")
+    p.add_argument("--resume", action="store_true", help="keep the runs already in DIR, run only the missing ones")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -10,7 +10,7 @@ from ..sim.api import run_cost
 from ..studies.design import load_spec, run_design, with_search
 from ..studies.design.outputs import OUTPUT_FILES
 from ..studies.design.spec import SEARCHES
-from .common import capped_workers, count_arg, output_dir, print_json
+from .common import add_study_options, capped_workers, output_dir, print_json
 
 
 def register(subparsers) -> None:
@@ -23,13 +23,7 @@ def register(subparsers) -> None:
     p.add_argument("--search", choices=list(SEARCHES),
                    help="grid (every design) or cheapest (cost order, each design stopped at its first miss); "
                         "default: the spec's, else cheapest")
-    p.add_argument("--workers", type=count_arg("--workers", 1024),
-                   help="local worker processes (default: one per core; at most one per run and one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "
-                        "trust: Dask exchanges pickled data, which can run code")
-    p.add_argument("--resume", action="store_true", help="keep the runs already in DIR, run only the missing ones")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_study_options(p)
     p.set_defaults(func=run)
 
 

@@ -9,7 +9,7 @@ from ..paths import load_path
 from ..sim.api import run_cost
 from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
 from ..studies.sweep.summary import OUTPUT_FILES
-from .common import capped_workers, count_arg, output_dir, print_json
+from .common import add_study_options, capped_workers, count_arg, output_dir, print_json
 
 
 def register(subparsers) -> None:
@@ -17,13 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("scenario", metavar="SCENARIO.toml", help="path, controller, fidelity, runs, distributions")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
     p.add_argument("--runs", type=count_arg("--runs", MAX_RUNS), help="number of runs (overrides the scenario's)")
-    p.add_argument("--workers", type=count_arg("--workers", 1024),
-                   help="local worker processes (default: one per core; at most one per run and one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "
-                        "trust: Dask exchanges pickled data, which can run code")
-    p.add_argument("--resume", action="store_true", help="keep the runs already in DIR, run only the missing ones")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_study_options(p)
     p.set_defaults(func=run)
 
 

@@ -1,4 +1,5 @@
-"""Fuzzing the CLI with mutated inputs: CSV paths, parameter files, fault specs, sweep scenarios, mpQP files.
+"""Fuzzing the CLI with mutated inputs: CSV paths, parameter files, fault specs, sweep scenarios, design specs,
+mpQP files.
 
 Each mutated input is fed to :func:`lgcf.cli.main` in-process. Whatever it is, the command must end with
 status 0 or 2, never print a traceback or an exception's type, print exactly one line on stderr when it
@@ -129,6 +130,19 @@ def test_fuzz_sweep_scenarios(capsys, budget, text):
     f, out, tmp = _folder(text, "scenario.toml")
     with tmp:
         run_cli(["sweep", f, "--runs", "2", "--workers", "1", "--json", "--out", out], capsys, out)
+
+
+DESIGN = ('paths = ["p.csv"]\nseeds = [0]\nsearch = "grid"\n[requirements]\nmax_error_m = 0.5\n[variables]\n'
+          'controller = ["pi", "lqi"]\n"sensors.vision_delay_samples" = [0, 1]\n[costs]\ncontroller = [0, 1]\n')
+
+
+@pytest.mark.slow
+@fuzz(12)
+@given(text=mutated(DESIGN))
+def test_fuzz_design_specs(capsys, budget, text):
+    f, out, tmp = _folder(text, "spec.toml")
+    with tmp:
+        run_cli(["design", f, "--workers", "1", "--json", "--out", out], capsys, out)
 
 
 QP = json.dumps({"H": [[2.0, 0.0], [0.0, 1.0]], "F": [[1.0, 0.0]], "A": [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]],

@@ -6,9 +6,9 @@ import json
 import math
 import shutil
 
-import numpy as np
 import pytest
 
+import browser
 from lgcf.cli import main
 from lgcf.params import FacilityParams, load_params
 from lgcf.params.derived import max_accel_mps2
@@ -189,34 +189,15 @@ def test_motor_scale_recomputes_the_position_loop_limits():
 def test_report_renders_in_a_browser(studies, tmp_path):
     """Headless Chromium loads report.html: no console error, every plot rendered with its traces, a
     screenshot that is not blank."""
-    from playwright.sync_api import sync_playwright
-
     folder, _ = studies["grid"]
     html = (folder / "report.html").read_text()
     assert "http://" not in html.split("<script>")[0] and "<script src=" not in html  # nothing fetched
-    errors, shot = [], tmp_path / "shot.png"
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=shutil.which("chromium"), args=[
-            "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-            "--disable-sync", "--no-first-run"])
-        page = browser.new_page(viewport={"width": 1200, "height": 900})
-        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto((folder / "report.html").as_uri())
-        page.wait_for_function("document.querySelectorAll('.plot .js-plotly-plot').length > 0")
-        traces = page.evaluate("Array.from(document.querySelectorAll('.js-plotly-plot')).map(p => [p.id, "
-                               "p.data.length, p.querySelectorAll('.trace, .hm').length])")
-        page.screenshot(path=str(shot), full_page=False)
-        browser.close()
+    errors, plots, contrast = browser.load(folder / "report.html", tmp_path / "shot.png")
     assert errors == []
-    by_id = {i: (n, drawn) for i, n, drawn in traces}
-    assert by_id["pareto-max_error_m"][0] == 2 and by_id["map-0"][0] == 1
-    assert all(drawn >= 1 for _, drawn in by_id.values())
-    assert len(by_id) == 2 + 3  # two requirements' fronts, three pairs of variables
-    import matplotlib.image
-
-    pixels = matplotlib.image.imread(shot)
-    assert np.std(pixels[..., :3]) > 0.05  # text, tables and plots, not a blank page
+    assert plots["pareto-max_error_m"][0] == 2 and plots["map-0"][0] == 1
+    assert all(drawn >= 1 for _, drawn in plots.values())
+    assert len(plots) == 2 + 3  # two requirements' fronts, three pairs of variables
+    assert contrast > 0.05  # text, tables and plots, not a blank page
 
 
 @pytest.mark.parametrize("name", ["paper_facility", "eps_h_5pc", "vision_only", "vision_only_drives"])

@@ -37,6 +37,17 @@ def test_files_and_table(reproduction):
     assert all(f"id=\"dp-{i}\"" in html for i in range(4))  # the interactive dP(t) of each path
 
 
+def test_report_renders_in_a_browser(reproduction, tmp_path):
+    """Headless Chromium loads report.html: no console error, each path's dP(t) drawn with one trace per
+    controller, a screenshot that is not blank."""
+    import browser
+
+    errors, plots, contrast = browser.load(reproduction / "report.html", tmp_path / "shot.png")
+    assert errors == [] and contrast > 0.05
+    assert {i: n for i, (n, _) in plots.items()} == {f"dp-{i}": 2 for i in range(4)}
+    assert all(drawn == 2 for _, drawn in plots.values())
+
+
 def test_rows_match_an_independent_run(reproduction):
     rows = json.loads((reproduction / "results.json").read_text())["rows"]
     row = next(r for r in rows if r["path"] == 3 and r["controller"] == "lqi")

@@ -179,7 +179,7 @@ def error_plot(path, series: dict, plot_id: str):
     """Interactive dP(t) of each controller on one path: ``series`` {controller: (t_s, dP_m)}."""
     import plotly.graph_objects as go
 
-    fig = go.Figure([go.Scattergl(x=t, y=e, mode="lines", name=c) for c, (t, e) in series.items()])
+    fig = go.Figure([go.Scatter(x=t, y=e, mode="lines", name=c) for c, (t, e) in series.items()])
     fig.update_layout(xaxis_title="t (s)", yaxis_title="dP (m)", height=340, margin={"t": 30},
                       hovermode="x unified", title=f"path {path}")
     return Plot(f"Path {path}: the following error dP(t) of each controller (zoom, hover for values)", fig, plot_id)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..analysis.figures import plot_runs
+from ..estimation.fusion import SENSORS
 from ..fileio import output_set
 from ..position.registry import CONTROLLERS
 from ..safety.faults import load_faults, parse_fault
@@ -21,6 +22,9 @@ def register(subparsers) -> None:
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
+    p.add_argument("--sensors", default="vision", metavar=",".join(SENSORS),
+                   help="the rover's sensors, any of them comma-separated (default vision, the paper's; "
+                        "others need a preview controller; docs/sensors.md)")
     add_config_option(p)
     p.add_argument("--fault", action="append", default=[], metavar="KIND:KEY=VALUE,...",
                    help="inject a fault, e.g. vision_dropout:start_s=5,duration_s=1 (repeatable)")
@@ -43,7 +47,8 @@ def run(args) -> int:
     path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem
     stem = f"simulate_{path_tag}_{args.controller}_{args.fidelity}_seed{args.seed}"
     out = output_dir(args.out, files=(f"{stem}.png", f"{stem}.npz"))
-    result = simulate(args.path, args.controller, args.fidelity, params, args.seed, faults)
+    sensors = tuple(filter(None, (n.strip() for n in args.sensors.split(","))))
+    result = simulate(args.path, args.controller, args.fidelity, params, args.seed, faults, sensors)
     files = {"figure": str(out / f"{stem}.png"), "results": str(out / f"{stem}.npz")}
     with output_set(out, "lgcf simulate") as staged:
         plot_runs({args.controller: result.signals}, staged.staging / f"{stem}.png",
@@ -51,9 +56,11 @@ def run(args) -> int:
         result.save(staged.staging / f"{stem}.npz")
     m = result.metrics
     if args.json:
-        print_json({**m, "files": files, "path": result.meta["path"], "controller": args.controller})
+        print_json({**m, "files": files, "path": result.meta["path"], "controller": args.controller,
+                    "sensors": result.meta["sensor_stats"]})
         return 0
-    print(f"path {result.meta['path']}, controller {args.controller}, fidelity {args.fidelity}, seed {args.seed}")
+    print(f"path {result.meta['path']}, controller {args.controller}, fidelity {args.fidelity}, seed {args.seed}, "
+          f"sensors {','.join(result.meta['sensors'])}")
     for axis in ("crane", "trolley"):
         a = m[axis]
         print(f"  {axis:8s} max dP {a['max_error_m']:.4f} m  RMS {a['rms_error_m']:.4f} m  "

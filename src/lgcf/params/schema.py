@@ -296,6 +296,9 @@ class RoverParams(Params):
     max_accel_mps2: float = num(1.0, 0.01, 100, unit="m/s^2")
     accel_snr_db: float = num(20.0, -100, 1000, unit="dB")
     cable_height_m: float = num(10.0, 0.1, 1000, unit="m")
+    mass_kg: float = num(700.0, 1, 1e5, unit="kg")
+    cable_mass_kgpm: float = num(0.4, 0, 100, unit="kg/m")
+    cable_damping_ratio: float = num(0.02, 0, 1, lo_open=True)
     compensated_fraction: float = num(5 / 6, 0, 1, lo_open=True)
     drawbar_pull_factor: float = num(0.8, 0, 100, lo_open=True)
     wheel_load_fraction: float = num(1 / 6, 0, 1, lo_open=True)
@@ -329,6 +332,64 @@ class EstimatorParams(Params):
 
 
 @dataclass(frozen=True)
+class CableAngleParams(Params):
+    """Two-axis cable-angle sensor at the upper lifting point (beyond the paper; :mod:`lgcf.sensors.cable_angle`,
+    docs/sensors.md): a sample every ``period_s`` reaching the loop ``latency_s`` later, white noise
+    ``noise_rad`` (1 sigma), quantisation step ``quantisation_rad``, a bias drawn with ``bias_rad`` (1 sigma)
+    that drifts as a random walk of ``bias_walk_rad_rts`` rad/sqrt(s)."""
+
+    period_s: float = num(0.002, 1e-4, 1, unit="s")
+    latency_s: float = num(0.002, 0, 0.05, unit="s")
+    noise_rad: float = num(math.radians(0.02), 0, 0.1, unit="rad")
+    quantisation_rad: float = num(math.radians(0.005), 0, 0.01, unit="rad")
+    bias_rad: float = num(math.radians(0.05), 0, 0.1, unit="rad")
+    bias_walk_rad_rts: float = num(math.radians(0.001), 0, 0.01, unit="rad/s^0.5")
+
+
+@dataclass(frozen=True)
+class TelemetryParams(Params):
+    """Rover telemetry over radio (beyond the paper; :mod:`lgcf.sensors.telemetry`, docs/sensors.md): the
+    rover's field-frame acceleration and speed every ``period_s``, time-stamped at sampling, each with white
+    noise, a bias drawn at the start (1 sigma) and a random-walk drift (per sqrt(s)); each packet arrives
+    after a latency uniform in [``latency_min_s``, ``latency_max_s``] or is lost with ``loss_prob``."""
+
+    period_s: float = num(0.01, 1e-3, 1, unit="s")
+    accel_noise_mps2: float = num(0.05, 0, 10, unit="m/s^2")
+    accel_bias_mps2: float = num(0.01, 0, 10, unit="m/s^2")
+    accel_bias_walk_mps2_rts: float = num(0.001, 0, 1, unit="m/s^2/s^0.5")
+    speed_noise_mps: float = num(0.01, 0, 10, unit="m/s")
+    speed_bias_mps: float = num(0.01, 0, 10, unit="m/s")
+    speed_bias_walk_mps_rts: float = num(0.001, 0, 1, unit="m/s/s^0.5")
+    latency_min_s: float = num(0.01, 0, 1, unit="s")
+    latency_max_s: float = num(0.03, 0, 1, unit="s", lo_field="latency_min_s")
+    loss_prob: float = num(0.02, 0, 0.9)
+
+
+@dataclass(frozen=True)
+class FusionParams(Params):
+    """Multi-rate, delay-aware fusion of vision, cable angle and telemetry (beyond the paper;
+    :mod:`lgcf.estimation.fusion`, docs/sensors.md).
+
+    Constant-acceleration rover with white jerk of PSD ``jerk_psd`` (m^2/s^5) and bias states; every sample
+    is processed at its sampling instant among those that have arrived; one older than ``max_age_s`` on
+    arrival is discarded. A sample beyond ``gate_sigma`` standard deviations is rejected; a sensor rejected
+    for ``reject_s`` in a row, an angle reading repeated ``stuck_samples`` times, or a sensor whose removal
+    moves the estimate by more than ``separation_sigma`` standard deviations (and the floors) for
+    ``separation_s`` is excluded for the rest of the run."""
+
+    jerk_psd: float = num(2.0, 0, 1e6, unit="m^2/s^5", lo_open=True)
+    max_age_s: float = num(0.06, 0.001, 1, unit="s")
+    gate_sigma: float = num(6.0, 0, 1e6, lo_open=True)
+    reject_s: float = num(0.1, 0, 10, unit="s", lo_open=True)
+    stuck_samples: int = num(25, 2, 10000, integer=True)
+    separation_sigma: float = num(6.0, 0, 1e6, lo_open=True)
+    separation_floor_m: float = num(0.005, 0, 10, unit="m")
+    separation_floor_mps: float = num(0.03, 0, 10, unit="m/s")
+    separation_floor_mps2: float = num(0.3, 0, 100, unit="m/s^2")
+    separation_s: float = num(0.05, 0, 10, unit="s", lo_open=True)
+
+
+@dataclass(frozen=True)
 class SupervisorParams(Params):
     """Safety supervisor (:mod:`lgcf.safety.supervisor`): vision gating, loss-of-tracking limits, stop.
 
@@ -359,6 +420,9 @@ class FacilityParams(Params):
     drive: DriveParams = sub(DriveParams)
     rover: RoverParams = sub(RoverParams)
     estimator: EstimatorParams = sub(EstimatorParams)
+    cable_angle: CableAngleParams = sub(CableAngleParams)
+    telemetry: TelemetryParams = sub(TelemetryParams)
+    fusion: FusionParams = sub(FusionParams)
     supervisor: SupervisorParams = sub(SupervisorParams)
     plant: tuple = ()  # the true plant's departures from the nominal: sorted (dotted key, value) pairs
 

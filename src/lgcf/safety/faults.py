@@ -12,8 +12,18 @@ A fault is a kind, a start time and the kind's own fields (SI units):
 | ``motor_failure`` | start_s, axis, motor | that motor delivers zero torque from start_s on |
 | ``bus_sag`` | start_s, duration_s, fraction | dc-bus voltage of every drive lowered by fraction (0.1) |
 | ``rover_overrun`` | start_s, duration_s, accel_mps2, axis | the rover adds accel_mps2 to its acceleration |
+| ``angle_dropout`` | start_s, duration_s | no cable-angle samples in the window |
+| ``angle_stuck`` | start_s, duration_s | every cable-angle reading in the window repeats the last one before it |
+| ``angle_bias`` | start_s, angle_rad, axis | the cable-angle reading of that axis offset by angle_rad from start_s on |
+| ``telemetry_loss`` | start_s, duration_s | no telemetry packets sampled in the window arrive |
+| ``telemetry_latency`` | start_s, duration_s, latency_s | packets sampled in the window arrive latency_s later |
+| ``telemetry_bias`` | start_s, accel_mps2, axis | that axis's telemetry acceleration + accel_mps2 from start_s on |
 
-Vision and rover faults act on the inputs before a run; drive faults (encoder, motor, bus) change the drive
+A ``telemetry_bias`` offsets the speed by the acceleration offset's integral too (an inertial solution
+integrates its own acceleration).
+
+Vision, cable-angle, telemetry and rover faults act on the inputs before a run (the angle and telemetry
+faults need their sensor in the run's sensors); drive faults (encoder, motor, bus) change the drive
 arrays at their times and need ``fidelity = "drive"``.
 """
 
@@ -39,7 +49,15 @@ FAULT_FIELDS = {
     "motor_failure": ("start_s", "axis", "motor"),
     "bus_sag": ("start_s", "duration_s", "fraction"),
     "rover_overrun": ("start_s", "duration_s", "accel_mps2", "axis"),
+    "angle_dropout": ("start_s", "duration_s"),
+    "angle_stuck": ("start_s", "duration_s"),
+    "angle_bias": ("start_s", "angle_rad", "axis"),
+    "telemetry_loss": ("start_s", "duration_s"),
+    "telemetry_latency": ("start_s", "duration_s", "latency_s"),
+    "telemetry_bias": ("start_s", "accel_mps2", "axis"),
 }
+SENSOR_OF_FAULT = {"angle_dropout": "cable-angle", "angle_stuck": "cable-angle", "angle_bias": "cable-angle",
+                   "telemetry_loss": "telemetry", "telemetry_latency": "telemetry", "telemetry_bias": "telemetry"}
 DRIVE_FAULTS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag")
 # The value of a kind's field at which the fault would do nothing (refused: a fault that never acts is a
 # mistake), and what is allowed instead.
@@ -49,6 +67,8 @@ NO_EFFECT = {
     "factor": (1.0, "a number in (1, 1e+06]"),
     "fraction": (0.0, "a number in (0, 0.9]"),
     "accel_mps2": (0.0, "a nonzero number in [-20, 20] m/s^2"),
+    "angle_rad": (0.0, "a nonzero number in [-0.5, 0.5] rad"),
+    "latency_s": (0.0, "a number in (0, 10] s"),
 }
 
 
@@ -65,6 +85,8 @@ class Fault:
     factor: float = num(50.0, 1, 1e6)
     fraction: float = num(0.1, 0, 0.9)
     accel_mps2: float = num(2.0, -20, 20, unit="m/s^2")
+    angle_rad: float = num(0.01, -0.5, 0.5, unit="rad")
+    latency_s: float = num(0.2, 0, 10, unit="s")
 
     def __post_init__(self):
         check_fields(self)
@@ -164,6 +186,49 @@ def apply_vision_faults(frame_t_s: np.ndarray, z: np.ndarray, axis_index: int, f
             if j < len(z):
                 z[j] += f.magnitude_m
     return z
+
+
+def check_sensor_faults(faults, sensors) -> None:
+    """A cable-angle or telemetry fault needs that sensor among the run's ``sensors``."""
+    for f in faults:
+        need = SENSOR_OF_FAULT.get(f.kind)
+        if need and need not in sensors:
+            raise LgcfError(f"fault {f.kind} acts on the {need} sensor: it needs --sensors with {need}")
+
+
+def apply_angle_faults(stream, faults):
+    """A :class:`lgcf.sensors.cable_angle.AngleStream` with the cable-angle faults applied (NaN = no sample)."""
+    dep = np.array(stream.departure_rad, dtype=float)
+    t = stream.t_s
+    for f in faults:
+        window = (t >= f.start_s) & (t < f.end_s)
+        if f.kind == "angle_dropout":
+            dep[window] = np.nan
+        elif f.kind == "angle_stuck":
+            before = np.flatnonzero(t < f.start_s)
+            if before.size:
+                dep[window] = dep[before[-1]]
+        elif f.kind == "angle_bias":
+            dep[t >= f.start_s, AXES.index(f.axis)] += f.angle_rad
+    return stream._replace(departure_rad=dep)
+
+
+def apply_telemetry_faults(stream, faults):
+    """A :class:`lgcf.sensors.telemetry.TelemetryStream` with the telemetry faults applied (arrival inf =
+    lost)."""
+    arrival, accel, speed = (np.array(a, dtype=float) for a in (stream.arrival_s, stream.accel_mps2, stream.speed_mps))
+    t = stream.t_s
+    for f in faults:
+        window = (t >= f.start_s) & (t < f.end_s)
+        if f.kind == "telemetry_loss":
+            arrival[window] = np.inf
+        elif f.kind == "telemetry_latency":
+            arrival[window] += f.latency_s
+        elif f.kind == "telemetry_bias":
+            after, a = t >= f.start_s, AXES.index(f.axis)
+            accel[after, a] += f.accel_mps2
+            speed[after, a] += f.accel_mps2 * (t[after] - f.start_s)
+    return stream._replace(arrival_s=arrival, accel_mps2=accel, speed_mps=speed)
 
 
 def apply_rover_faults(path, faults):

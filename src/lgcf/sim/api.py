@@ -10,14 +10,25 @@ import lgcf
 
 from ..analysis.metrics import drive_duty_summary, drive_limits_summary, summarize
 from ..errors import LgcfError
+from ..estimation.fusion import SENSORS, fuse
 from ..estimation.rover import estimate_vision
 from ..limits import check_budget
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
 from ..position.registry import make_controller
-from ..safety.faults import apply_rover_faults, apply_vision_faults, check_fault_times, check_fidelity
+from ..safety.faults import (
+    apply_angle_faults,
+    apply_rover_faults,
+    apply_telemetry_faults,
+    apply_vision_faults,
+    check_fault_times,
+    check_fidelity,
+    check_sensor_faults,
+)
 from ..safety.supervisor import clean_frames, drop_frozen, held_frames
+from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps, measure_angle, rover_from_angle
+from ..sensors.telemetry import measure_telemetry
 from ..sensors.vision import measure
 from .closed_loop import CHUNK_STEPS, run_closed_loop
 from .drive_kernel import noise_width
@@ -56,6 +67,45 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     unfrozen = replace(vision, x_m=drop_frozen(frames[0]), y_m=drop_frozen(frames[1]))
     estimate = estimate_vision(t, unfrozen, tuple(rover[0]), params)
     return t, rover, held, estimate.state, int(estimate.rejected.sum())
+
+
+DEFAULT_SENSORS = ("vision",)
+
+
+def check_sensors(sensors, preview: bool) -> tuple:
+    """The sensor names as a tuple in :data:`SENSORS` order; refused: an unknown or repeated name, none, or
+    sensors beyond the vision for a controller that does not take the rover estimate (only the preview
+    controllers use the fused estimate)."""
+    names = tuple(sensors)
+    for name in names:
+        if name not in SENSORS:
+            raise LgcfError(f"sensors: {name!r} is not a sensor, must be among {', '.join(SENSORS)}")
+    if not names or len(set(names)) != len(names):
+        raise LgcfError(f"sensors = {','.join(names)!r}: must name one or more of {', '.join(SENSORS)}, each once")
+    ordered = tuple(n for n in SENSORS if n in names)
+    if ordered != DEFAULT_SENSORS and not preview:
+        raise LgcfError(f"sensors = {','.join(ordered)!r}: only a preview controller (empc-preview, "
+                        f"mpc-preview) uses sensors beyond the vision")
+    return ordered
+
+
+def sensor_reference(desired, params: FacilityParams, seed: int, sensors: tuple, faults=()):
+    """As :func:`reference` with ``preview``, the reference from the fusion estimator
+    (:mod:`lgcf.estimation.fusion`) on ``sensors``: (t, rover, held, ref, sensor statistics, events)."""
+    t, rover, held, _, _ = reference(desired, params, seed, False, faults)
+    vision = measure(desired, params.sensors, seed)
+    frames = [drop_frozen(apply_vision_faults(vision.t_s, z, a, faults)) for a, z in enumerate((vision.x_m,
+                                                                                                vision.y_m))]
+    vision = replace(vision, x_m=frames[0], y_m=frames[1])
+    angle = angle_rover = telemetry = None
+    if "cable-angle" in sensors:
+        angle = apply_angle_faults(measure_angle(desired, params, seed), faults)
+        angle_rover = rover_from_angle(desired, angle, params)
+    if "telemetry" in sensors:
+        telemetry = apply_telemetry_faults(measure_telemetry(desired, params, seed), faults)
+    cable = (bow_gain_rad_per_mps2(params), first_mode_radps(params))
+    est = fuse(t, sensors, tuple(rover[0]), params, cable, vision, angle, angle_rover, telemetry)
+    return t, rover, held, est.state, est.stats, est.events
 
 
 def to_signals(t, rover, held, ref, logs) -> dict:
@@ -145,10 +195,12 @@ def simulate(
     params: FacilityParams | None = None,
     seed: int = 0,
     faults=(),
+    sensors=DEFAULT_SENSORS,
 ) -> SimulationResult:
     """Simulate both axes following ``path`` (1-4, a CSV file name, or a DesiredPath) with the named
     position controller on every axis; ``seed`` drives the path noise and every sensor; ``faults``
-    (:class:`lgcf.safety.faults.Fault`) are injected at their times."""
+    (:class:`lgcf.safety.faults.Fault`) are injected at their times; ``sensors`` (of
+    :data:`lgcf.estimation.fusion.SENSORS`) are the rover's sensors (default the paper's vision)."""
     params = params or FacilityParams()
     check_run_args(fidelity, seed)
     check_fidelity(faults, fidelity)
@@ -161,7 +213,16 @@ def simulate(
     check_fault_times(faults, desired)
     desired = apply_rover_faults(desired, faults)
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
-    t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults)
+    sensors = check_sensors(sensors, controllers["crane"].preview)
+    check_sensor_faults(faults, sensors)
+    estimator_events = []
+    if sensors == DEFAULT_SENSORS:
+        t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults)
+        sensor_stats = {"vision": {"rejected": rejected}}
+    else:
+        t, rover, held, ref, sensor_stats, estimator_events = sensor_reference(desired, params, seed, sensors,
+                                                                               faults)
+        rejected = sensor_stats.get("vision", {}).get("rejected", 0)
     x0 = start_positions(rover[0], params)
     if fidelity == "kinematic":
         logs = run_kinematic(params, controllers, ref, x0, seed)
@@ -177,9 +238,12 @@ def simulate(
         "params": params.to_dict(),
         "faults": [f.label() for f in faults],
         "formulation_keys": {a: c.formulation.key for a, c in controllers.items() if hasattr(c, "formulation")},
+        "sensors": list(sensors),
+        "sensor_stats": sensor_stats,
     }
     metrics = summarize(signals, params.plant_params())  # physical excursions: the true plant's travel
-    metrics.update(events=logs["events"], vision_frames_rejected=rejected,
+    events = sorted(logs["events"] + estimator_events, key=lambda e: e["t_s"])
+    metrics.update(events=events, vision_frames_rejected=rejected,
                    outside_feasible_steps=logs.get("outside_feasible_steps", 0))
     if fidelity == "drive":
         drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],
@@ -203,7 +267,9 @@ class Scenario:
     seed: int = 0
     params: FacilityParams = field(default_factory=FacilityParams)
     faults: tuple = ()
+    sensors: tuple = DEFAULT_SENSORS
 
     def run(self) -> SimulationResult:
         """Simulate the scenario (:func:`simulate`)."""
-        return simulate(self.path, self.controller, self.fidelity, self.params, self.seed, self.faults)
+        return simulate(self.path, self.controller, self.fidelity, self.params, self.seed, self.faults,
+                        self.sensors)

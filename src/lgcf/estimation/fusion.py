@@ -1,0 +1,325 @@
+"""Multi-rate, delay-aware fusion of vision, cable angle and rover telemetry (beyond the paper; docs/sensors.md).
+
+Per axis, a Kalman filter of the rover with state s = [p, v, a, b_angle, b_accel, b_speed, y, y']: a
+constant-acceleration rover driven by white jerk (PSD ``fusion.jerk_psd``), three biases as random walks
+(the cable-angle bias in metres, b_angle = -L beta, and the telemetry's acceleration and speed biases) and
+the cable's first mode y (its bow, driven by a: y'' + 2 zeta omega_1 y' + omega_1^2 (y - a) = 0), with
+
+    vision       z = p + n                    (sigma_v, every 50 ms, one frame late)
+    cable angle  z = p - L k_bow y + b_angle + n   (scale reading - L theta; k_bow the cable's bow per m/s^2)
+    telemetry    z = a + b_accel + n,  z = v + b_speed + n   (time-stamped, 10-30 ms late, lossy)
+
+Exact latency: every sample is processed at its sampling instant, in that order, among the samples that
+have arrived. A committed filter runs ``max_age_s`` behind the control instant (every sample sampled before
+then has arrived or is discarded as too old); at each control instant t_k a copy of it replays the samples
+of the last ``max_age_s`` that have arrived by t_k (out-of-sequence arrivals included) and predicts to t_k.
+
+Outliers: a sample whose innovation exceeds ``gate_sigma`` standard deviations is rejected. Disagreeing
+sensors are excluded for the rest of the run (and reported), on three tests made on the committed filter:
+a sensor rejected for ``reject_s`` in a row (a position sensor that is the only one left re-acquires
+instead, as the vision-only estimator does), an angle reading repeated ``stuck_samples`` times (real
+readings differ by their noise), and solution separation (:func:`fuse`): the estimate without a sensor
+departs from the full one by more than ``separation_sigma`` sqrt(P_without - P_full) and the floors in
+position, speed or acceleration for ``separation_s``; the output then continues on the filter without it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..jit import kernel
+from ..params.schema import FacilityParams
+
+SENSORS = ("vision", "cable-angle", "telemetry")
+CH_VISION, CH_ANGLE, CH_ACCEL, CH_SPEED = range(4)
+SENSOR_OF_CHANNEL = np.array([0, 1, 2, 2])
+N_STATE = 8
+EPS_S = 1e-9
+
+
+class FusionEstimate(NamedTuple):
+    """Both axes at the control instants: [p, v, a] (n, 2, 3); per-sensor statistics (dict) and the
+    exclusion events (list of dicts with t_s, event, reason)."""
+
+    state: np.ndarray
+    stats: dict
+    events: list
+
+
+@kernel
+def _predict(s, P, dt, q, qb, mode):
+    """s, P over dt: constant-acceleration block with jerk PSD q, biases as random walks of PSDs qb (3,),
+    the cable mode [y, y'] driven by a (held over dt; ``mode`` = [omega, zeta] of the cable's first mode)."""
+    if dt <= 0.0:
+        return
+    w, z = mode[0], mode[1]
+    wd = w * math.sqrt(1.0 - z * z)
+    e, c, sn = math.exp(-z * w * dt), math.cos(wd * dt), math.sin(wd * dt)
+    f11, f12 = e * (c + z * w / wd * sn), e * sn / wd
+    f21, f22 = -e * w * w / wd * sn, e * (c - z * w / wd * sn)
+    g1, g2 = 1.0 - f11, -f21
+    h2 = dt * dt / 2
+    y = f11 * s[6] + f12 * s[7] + g1 * s[2]
+    s[7] = f21 * s[6] + f22 * s[7] + g2 * s[2]
+    s[6] = y
+    s[0] += dt * s[1] + h2 * s[2]
+    s[1] += dt * s[2]
+    for j in range(N_STATE):  # rows: F P
+        y = f11 * P[6, j] + f12 * P[7, j] + g1 * P[2, j]
+        P[7, j] = f21 * P[6, j] + f22 * P[7, j] + g2 * P[2, j]
+        P[6, j] = y
+        P[0, j] += dt * P[1, j] + h2 * P[2, j]
+        P[1, j] += dt * P[2, j]
+    for i in range(N_STATE):  # columns: (F P) F'
+        y = f11 * P[i, 6] + f12 * P[i, 7] + g1 * P[i, 2]
+        P[i, 7] = f21 * P[i, 6] + f22 * P[i, 7] + g2 * P[i, 2]
+        P[i, 6] = y
+        P[i, 0] += dt * P[i, 1] + h2 * P[i, 2]
+        P[i, 1] += dt * P[i, 2]
+    P[0, 0] += q * dt**5 / 20
+    P[0, 1] += q * dt**4 / 8
+    P[1, 0] += q * dt**4 / 8
+    P[0, 2] += q * dt**3 / 6
+    P[2, 0] += q * dt**3 / 6
+    P[1, 1] += q * dt**3 / 3
+    P[1, 2] += q * dt**2 / 2
+    P[2, 1] += q * dt**2 / 2
+    P[2, 2] += q * dt
+    for b in range(3):
+        P[3 + b, 3 + b] += qb[b] * dt
+
+
+@kernel
+def _innovation(s, P, h, z, R):
+    """(r, S) of a scalar measurement z = h s + n, var(n) = R."""
+    r = z
+    for i in range(N_STATE):
+        r -= h[i] * s[i]
+    S = R
+    for i in range(N_STATE):
+        for j in range(N_STATE):
+            S += h[i] * P[i, j] * h[j]
+    return r, S
+
+
+@kernel
+def _update(s, P, h, r, S):
+    """Kalman update with innovation r of variance S."""
+    Ph = P @ h
+    K = Ph / S
+    for i in range(N_STATE):
+        s[i] += K[i] * r
+    for i in range(N_STATE):
+        for j in range(N_STATE):
+            P[i, j] -= K[i] * Ph[j]
+
+
+@kernel
+def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mode, max_age, gate, reject_n,
+                  stuck_n):
+    """The filter of the module docstring for one axis. Samples (sorted by sampling time ``mt``) arrive at
+    ``marr``, on channel ``mch`` (H[ch] s + noise of variance R[ch]), value ``mz`` (NaN: none), raw angle
+    reading ``mraw``; ``use`` (3,) the sensors on. Returns the state [p, v, a] at the control instants
+    (n, 3), its variances (n, 3), per sensor the time of exclusion (inf: none) and the reason (1 rejected,
+    2 stuck), and per sensor the samples used, rejected, discarded as too old and lost (3, 4)."""
+    n, m = len(t_ctrl), len(mt)
+    out, var = np.empty((n, 3)), np.empty((n, 3))
+    s, P = s0.copy(), P0.copy()
+    tc = 0.0
+    active = use.copy()
+    excluded_t = np.full(3, np.inf)
+    reason = np.zeros(3, dtype=np.int64)
+    counts = np.zeros((3, 4), dtype=np.int64)
+    in_a_row = np.zeros(4, dtype=np.int64)
+    same, last_raw = 0, np.nan
+    ic = 0
+    for k in range(n):
+        tk = t_ctrl[k]
+        while ic < m and mt[ic] <= tk - max_age + EPS_S:
+            ch = mch[ic]
+            sen = SENSOR_OF_CHANNEL[ch]
+            j = ic
+            ic += 1
+            if not active[sen] or not np.isfinite(mz[j]):
+                continue
+            if marr[j] - mt[j] > max_age + EPS_S:
+                counts[sen, 2 if np.isfinite(marr[j]) else 3] += 1
+                continue
+            if ch == CH_ANGLE:
+                same = same + 1 if mraw[j] == last_raw else 0
+                last_raw = mraw[j]
+                if same >= stuck_n - 1:
+                    active[sen] = False
+                    excluded_t[sen], reason[sen] = marr[j], 2
+                    continue
+            _predict(s, P, mt[j] - tc, q, qb, mode)
+            tc = mt[j]
+            r, S = _innovation(s, P, H[ch], mz[j], R[ch])
+            if r * r > gate * gate * S:
+                in_a_row[ch] += 1
+                counts[sen, 1] += 1
+                if in_a_row[ch] < reject_n[ch]:
+                    continue
+                other = active[1 - sen] if sen < 2 else False
+                if sen < 2 and not other:  # the only position sensor: the rover is not where predicted
+                    P[0, 0] += r * r
+                    S += r * r
+                else:
+                    active[sen] = False
+                    excluded_t[sen], reason[sen] = marr[j], 1
+                    continue
+            in_a_row[ch] = 0
+            counts[sen, 0] += 1
+            _update(s, P, H[ch], r, S)
+        st, Pt, tt = s.copy(), P.copy(), tc
+        for j in range(ic, m):
+            if mt[j] > tk + EPS_S:
+                break
+            sen = SENSOR_OF_CHANNEL[mch[j]]
+            if not active[sen] or not np.isfinite(mz[j]) or marr[j] > tk + EPS_S:
+                continue
+            _predict(st, Pt, mt[j] - tt, q, qb, mode)
+            tt = mt[j]
+            r, S = _innovation(st, Pt, H[mch[j]], mz[j], R[mch[j]])
+            if r * r <= gate * gate * S:
+                _update(st, Pt, H[mch[j]], r, S)
+        _predict(st, Pt, tk - tt, q, qb, mode)
+        for i in range(3):
+            out[k, i] = st[i]
+            var[k, i] = Pt[i, i]
+    return out, var, excluded_t, reason, counts
+
+
+class AxisSamples(NamedTuple):
+    """One axis's samples for :func:`fusion_kernel`, sorted by sampling time."""
+
+    t_s: np.ndarray
+    arrival_s: np.ndarray
+    channel: np.ndarray
+    z: np.ndarray
+    raw: np.ndarray
+
+
+def axis_samples(axis: int, vision=None, angle=None, angle_rover_m=None, telemetry=None) -> AxisSamples:
+    """Merge the streams present (vision: :class:`lgcf.sensors.vision.VisionStream` with the frames to use;
+    angle: an :class:`lgcf.sensors.cable_angle.AngleStream` and the rover positions formed from it;
+    telemetry: a :class:`lgcf.sensors.telemetry.TelemetryStream`) into one axis's samples."""
+    parts = []
+    if vision is not None:
+        z = (vision.x_m, vision.y_m)[axis]
+        t = vision.t_s
+        parts.append((t, t + vision.delay_samples * vision.period_s, CH_VISION, z, np.full(len(t), np.nan)))
+    if angle is not None:
+        parts.append((angle.t_s, angle.arrival_s, CH_ANGLE, angle_rover_m[:, axis], angle.departure_rad[:, axis]))
+    if telemetry is not None:
+        nan = np.full(len(telemetry.t_s), np.nan)
+        parts.append((telemetry.t_s, telemetry.arrival_s, CH_ACCEL, telemetry.accel_mps2[:, axis], nan))
+        parts.append((telemetry.t_s, telemetry.arrival_s, CH_SPEED, telemetry.speed_mps[:, axis], nan))
+    t = np.concatenate([p[0] for p in parts])
+    order = np.argsort(t, kind="stable")
+    cat = [np.concatenate([p[i] if i != 2 else np.full(len(p[0]), p[2]) for p in parts])[order] for i in range(5)]
+    return AxisSamples(cat[0].astype(float), cat[1].astype(float), cat[2].astype(np.int64), cat[3].astype(float),
+                       cat[4].astype(float))
+
+
+def model_arrays(params: FacilityParams, bow_gain_rad_per_mps2: float):
+    """(H (4, 8), R (4,), P0 (8, 8), q, qb (3,)) from the sensors' parameters: the filter's model of each
+    sensor is the sensor's own specification."""
+    L = params.rover.cable_height_m
+    c, tl, f = params.cable_angle, params.telemetry, params.fusion
+    H = np.zeros((4, N_STATE))
+    H[CH_VISION, 0] = 1.0
+    H[CH_ANGLE, 0], H[CH_ANGLE, 6], H[CH_ANGLE, 3] = 1.0, -L * bow_gain_rad_per_mps2, 1.0
+    H[CH_ACCEL, 2], H[CH_ACCEL, 4] = 1.0, 1.0
+    H[CH_SPEED, 1], H[CH_SPEED, 5] = 1.0, 1.0
+    sigma_v = max(params.sensors.vision_noise_m, params.estimator.noise_floor_m)
+    R = np.array([sigma_v**2,
+                  (L * c.noise_rad) ** 2 + (L * c.quantisation_rad) ** 2 / 12 + params.sensors.scale_noise_m**2
+                  + 1e-12,
+                  max(tl.accel_noise_mps2, 1e-4) ** 2, max(tl.speed_noise_mps, 1e-5) ** 2])
+    P0 = np.zeros((N_STATE, N_STATE))
+    P0[2, 2] = params.estimator.start_accel_sigma_mps2**2
+    P0[3, 3] = (L * c.bias_rad) ** 2 + 1e-12
+    P0[4, 4] = tl.accel_bias_mps2**2 + 1e-12
+    P0[5, 5] = tl.speed_bias_mps**2 + 1e-12
+    qb = np.array([(L * c.bias_walk_rad_rts) ** 2, tl.accel_bias_walk_mps2_rts**2, tl.speed_bias_walk_mps_rts**2])
+    return H, R, P0, f.jerk_psd, qb
+
+
+def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityParams, cable):
+    """:func:`fusion_kernel` on one axis with the sensors ``use`` (3 bools) on; ``cable`` = (bow gain
+    (rad s^2/m), first mode (rad/s))."""
+    H, R, P0, q, qb = model_arrays(params, cable[0])
+    omega = cable[1] if math.isfinite(cable[1]) else 1e3  # no bow: the mode's states are not observed
+    f = params.fusion
+    periods = (params.sensors.vision_period_s, params.cable_angle.period_s, params.telemetry.period_s,
+               params.telemetry.period_s)
+    reject_n = np.array([max(1, round(f.reject_s / p)) for p in periods], dtype=np.int64)
+    s0 = np.zeros(N_STATE)
+    s0[0] = p0_m
+    return fusion_kernel(np.asarray(t_ctrl, dtype=float), samples.t_s, samples.arrival_s, samples.channel,
+                         samples.z, samples.raw, H, R, np.array(use, dtype=np.bool_), s0, P0, q, qb,
+                         np.array([omega, params.rover.cable_damping_ratio]), f.max_age_s,
+                         f.gate_sigma, reject_n, f.stuck_samples)
+
+
+def separation_alarm(full, full_var, sub, sub_var, params: FacilityParams, Ts: float) -> int:
+    """First control step at which the estimate without a sensor (``sub``) has departed from the full one
+    beyond the separation test for ``separation_s`` in a row (-1: never)."""
+    f = params.fusion
+    floors = np.array([f.separation_floor_m, f.separation_floor_mps, f.separation_floor_mps2])
+    limit = f.separation_sigma * np.sqrt(np.maximum(sub_var - full_var, 0.0)) + floors
+    beyond = np.any(np.abs(sub - full) > limit, axis=1)
+    need = max(1, round(f.separation_s / Ts))
+    run = np.convolve(beyond.astype(np.int64), np.ones(need, dtype=np.int64))[: len(beyond)]
+    hits = np.flatnonzero(run >= need)
+    return int(hits[0]) if hits.size else -1
+
+
+REASONS = {1: "rejected", 2: "stuck reading", 3: "solution separation"}
+
+
+def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, cable, vision=None,
+         angle=None, angle_rover_m=None, telemetry=None) -> FusionEstimate:
+    """Both axes at the control instants from the sensors named in ``sensors`` (of :data:`SENSORS`), with
+    solution separation against the filter without each non-vision sensor when another sensor remains;
+    ``cable`` = (bow gain (rad s^2/m), first mode (rad/s)) of :mod:`lgcf.sensors.cable_angle`."""
+    use = tuple(name in sensors for name in SENSORS)
+    Ts = float(t_ctrl[1] - t_ctrl[0]) if len(t_ctrl) > 1 else 1.0
+    state = np.empty((len(t_ctrl), 2, 3))
+    stats = {name: {"used": 0, "rejected": 0, "too_old": 0, "lost": 0, "excluded": []} for name, on in zip(SENSORS, use,
+                                                                                               strict=True) if on}
+    events = []
+    for axis in range(2):
+        samples = axis_samples(axis, vision if use[0] else None, angle if use[1] else None, angle_rover_m,
+                               telemetry if use[2] else None)
+        full, full_var, excl_t, reason, counts = run_filter(t_ctrl, samples, use, start_m[axis], params, cable)
+        out = full.copy()
+        for sen in (1, 2):
+            if not use[sen] or sum(use) < 2:
+                continue
+            without = tuple(u and i != sen for i, u in enumerate(use))
+            sub, sub_var, sub_t, _, _ = run_filter(t_ctrl, samples, without, start_m[axis], params, cable)
+            k = separation_alarm(full, full_var, sub, sub_var, params, Ts)
+            if k >= 0 and t_ctrl[k] < excl_t[sen]:
+                out[k:] = sub[k:]
+                excl_t[sen], reason[sen] = t_ctrl[k], 3
+                break
+        state[:, axis] = out
+        for sen, name in enumerate(SENSORS):
+            if not use[sen]:
+                continue
+            st = stats[name]
+            st["used"] += int(counts[sen, 0])
+            st["rejected"] += int(counts[sen, 1])
+            st["too_old"] += int(counts[sen, 2])
+            st["lost"] += int(counts[sen, 3])
+            if np.isfinite(excl_t[sen]):
+                axis_name = ("crane", "trolley")[axis]
+                st["excluded"].append({"axis": axis_name, "t_s": float(excl_t[sen]), "reason": REASONS[reason[sen]]})
+                events.append({"t_s": float(excl_t[sen]), "event": "sensor excluded",
+                               "reason": f"{name} ({axis_name}): {REASONS[reason[sen]]}"})
+    return FusionEstimate(state, stats, sorted(events, key=lambda e: e["t_s"]))

@@ -37,7 +37,7 @@ SENSORS = ("vision", "cable-angle", "telemetry")
 CH_VISION, CH_ANGLE, CH_ACCEL, CH_SPEED = range(4)
 SENSOR_OF_CHANNEL = np.array([0, 1, 2, 2])
 N_STATE = 8
-CONSISTENCY_S = 0.5  # averaging time of the filters' consistency (s), by which solution separation isolates
+REFEREE_S = 0.5  # the vision's refereeing of solution separation compares the filters over this time (s)
 EPS_S = 1e-9
 
 
@@ -120,17 +120,14 @@ def _update(s, P, h, r, S):
 
 @kernel
 def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mode, max_age, gate, reject_n,
-                  stuck_n, nis_alpha):
+                  stuck_n):
     """The filter of the module docstring for one axis. Samples (sorted by sampling time ``mt``) arrive at
     ``marr``, on channel ``mch`` (H[ch] s + noise of variance R[ch]), value ``mz`` (NaN: none), raw angle
     reading ``mraw``; ``use`` (3,) the sensors on. Returns the state [p, v, a] at the control instants
-    (n, 3), its variances (n, 3), its consistency (n,) (the committed samples' mean normalised squared
-    innovation, averaged over control steps with weight ``nis_alpha``), per sensor the time of exclusion
-    (inf: none) and the reason (1 rejected, 2 stuck), and per sensor the samples used, rejected, discarded
-    as too old and lost (3, 4)."""
+    (n, 3), its variances (n, 3), per sensor the time of exclusion (inf: none) and the reason (1 rejected,
+    2 stuck), and per sensor the samples used, rejected, discarded as too old and lost (3, 4)."""
     n, m = len(t_ctrl), len(mt)
-    out, var, consistency = np.empty((n, 3)), np.empty((n, 3)), np.empty(n)
-    nis, nis_sum, nis_count = 1.0, 0.0, 0
+    out, var = np.empty((n, 3)), np.empty((n, 3))
     s, P = s0.copy(), P0.copy()
     tc = 0.0
     active = use.copy()
@@ -177,13 +174,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
                     continue
             in_a_row[ch] = 0
             counts[sen, 0] += 1
-            nis_sum += r * r / S
-            nis_count += 1
             _update(s, P, H[ch], r, S)
-        if nis_count > 0:
-            nis += nis_alpha * (nis_sum / nis_count - nis)
-            nis_sum, nis_count = 0.0, 0
-        consistency[k] = nis
         st, Pt, tt = s.copy(), P.copy(), tc
         for j in range(ic, m):
             if mt[j] > tk + EPS_S:
@@ -200,7 +191,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
         for i in range(3):
             out[k, i] = st[i]
             var[k, i] = Pt[i, i]
-    return out, var, consistency, excluded_t, reason, counts
+    return out, var, excluded_t, reason, counts
 
 
 class AxisSamples(NamedTuple):
@@ -273,7 +264,7 @@ def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityP
     return fusion_kernel(np.asarray(t_ctrl, dtype=float), samples.t_s, samples.arrival_s, samples.channel,
                          samples.z, samples.raw, H, R, np.array(use, dtype=np.bool_), s0, P0, q, qb,
                          np.array([omega, params.rover.cable_damping_ratio]), f.max_age_s,
-                         f.gate_sigma, reject_n, f.stuck_samples, min(1.0, params.position_loop.Ts / CONSISTENCY_S))
+                         f.gate_sigma, reject_n, f.stuck_samples)
 
 
 def separation_alarm(full, full_var, sub, sub_var, params: FacilityParams, Ts: float) -> int:
@@ -290,9 +281,9 @@ def separation_alarm(full, full_var, sub, sub_var, params: FacilityParams, Ts: f
 
 
 def normalised_distance(est, est_var, ref, ref_var, k: int, Ts: float) -> float:
-    """Mean over the last ``CONSISTENCY_S`` before step k of the largest component of |est - ref| /
+    """Mean over the last ``REFEREE_S`` before step k of the largest component of |est - ref| /
     sqrt(var_ref - var_est): how far a filter is from a reference filter using a subset of its sensors."""
-    k0 = max(0, k - round(CONSISTENCY_S / Ts))
+    k0 = max(0, k - round(REFEREE_S / Ts))
     d = np.abs(est[k0:k + 1] - ref[k0:k + 1]) / np.sqrt(np.maximum(ref_var[k0:k + 1] - est_var[k0:k + 1], 1e-12))
     return float(d.max(axis=1).mean())
 
@@ -314,7 +305,7 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
     for axis in range(2):
         samples = axis_samples(axis, vision if use[0] else None, angle if use[1] else None, angle_rover_m,
                                telemetry if use[2] else None)
-        full, full_var, _, excl_t, reason, counts = run_filter(t_ctrl, samples, use, start_m[axis], params, cable)
+        full, full_var, excl_t, reason, counts = run_filter(t_ctrl, samples, use, start_m[axis], params, cable)
         out = full.copy()
         subs, alarm = {}, None  # sensor -> the filter without it; (first alarm step, sensor)
         for sen in (1, 2):
@@ -329,7 +320,7 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
             if len(subs) > 1 and use[0]:  # the vision referees: removing the faulty sensor leaves the filter
                 ref, ref_var = run_filter(t_ctrl, samples, (True, False, False), start_m[axis], params, cable)[:2]
                 sen = min(subs, key=lambda c: normalised_distance(subs[c][0], subs[c][1], ref, ref_var, k, Ts))
-            sub, _, _, sub_t, sub_reason, _ = subs[sen]
+            sub, _, sub_t, sub_reason, _ = subs[sen]
             out[k:] = sub[k:]
             later = excl_t > t_ctrl[k]
             excl_t[later], reason[later] = sub_t[later], sub_reason[later]

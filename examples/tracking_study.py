@@ -7,7 +7,14 @@ fidelity: ideal speed loop), the drives' saturation (the motors' rated currents,
 limits, threefold: the drives then deliver the controller's 1.558 / 2.608 m/s^2) and, at kinematic fidelity,
 the acceleration and speed limits (tenfold): what the estimator alone leaves.
 
+With ``--sensors CONFIG ...`` (each a comma-separated set of vision, cable-angle, telemetry) the preview MPC runs
+on the fusion estimator of each configuration instead (docs/sensors.md): max and RMS dP, the estimation floor,
+max / floor, violations and sensors excluded (none should be in runs without faults); ``--sensor-budget``
+adds each configuration's error budget, switching off in turn each sensor's noise, latency, rate limit (its
+period made 0.5 ms, or the control period for vision), the cable's bow and the biases, and the drive.
+
 Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigma 0.01] [--workers W]
+         [--sensors vision,cable-angle ...] [--sensor-budget]
 """
 
 import argparse
@@ -30,11 +37,60 @@ BUDGET = {
 }
 
 
+# per sensor: what its budget switches off (label -> overrides)
+SENSOR_BUDGET = {
+    "vision": {"vision noise": {"sensors.vision_noise_m": 0.0}, "vision delay": {"sensors.vision_delay_samples": 0},
+               "vision rate (200 Hz)": {"sensors.vision_period_s": 0.005}},
+    "cable-angle": {"angle noise": {"cable_angle.noise_rad": 0.0, "cable_angle.quantisation_rad": 0.0},
+                    "angle latency": {"cable_angle.latency_s": 0.0},
+                    "angle rate (2 kHz)": {"cable_angle.period_s": 0.0005},
+                    "angle bias": {"cable_angle.bias_rad": 0.0, "cable_angle.bias_walk_rad_rts": 0.0},
+                    "cable bow (massless cable)": {"rover.cable_mass_kgpm": 0.0}},
+    "telemetry": {"telemetry noise": {"telemetry.accel_noise_mps2": 0.0, "telemetry.speed_noise_mps": 0.0},
+                  "telemetry latency and loss": {"telemetry.latency_min_s": 0.0, "telemetry.latency_max_s": 0.0,
+                                                 "telemetry.loss_prob": 0.0},
+                  "telemetry rate (2 kHz)": {"telemetry.period_s": 0.0005},
+                  "telemetry bias": {"telemetry.accel_bias_mps2": 0.0, "telemetry.accel_bias_walk_mps2_rts": 0.0,
+                                     "telemetry.speed_bias_mps": 0.0, "telemetry.speed_bias_walk_mps_rts": 0.0}},
+}
+
+
 def run(job):
-    path, controller, fidelity, overrides, seed = job
-    r = simulate(path, controller, fidelity, with_values(FacilityParams(), overrides), seed)
+    path, controller, fidelity, overrides, seed, *sensors = job
+    r = simulate(path, controller, fidelity, with_values(FacilityParams(), overrides), seed,
+                 sensors=tuple(sensors[0].split(",")) if sensors else ("vision",))
+    excluded = sum(e["event"] == "sensor excluded" for e in r.metrics["events"])
     return (r.metrics["max_error_m"], r.metrics["rms_error_m"], rover_offset_m(r.signals),
-            r.metrics["constraint_violations"])
+            r.metrics["constraint_violations"], excluded)
+
+
+def sensor_study(pool, args, noise) -> None:
+    """The preview MPC on each sensor configuration of ``args.sensors``: the table and, with
+    ``args.sensor_budget``, the error budgets."""
+    seeds = range(args.seeds)
+    print(f"preview MPC on the fusion estimator, drive fidelity, seeds 0..{args.seeds - 1} (worst over seeds)")
+    print(f"{'sensors':>28} {'path':>10} | {'max':>7} {'rms':>7} {'floor':>7} {'ratio':>6} {'viol':>4} {'excl':>4}")
+    for config in args.sensors:
+        for path in args.paths:
+            res = list(pool.map(run, [(path, "empc-preview", "drive", noise, s, config) for s in seeds]))
+            worst, floor = max(r[0] for r in res), max(r[2] for r in res)
+            print(f"{config:>28} {path:>10} | {worst:7.4f} {max(r[1] for r in res):7.4f} {floor:7.4f} "
+                  f"{worst / floor:6.2f} {sum(r[3] for r in res):4d} {sum(r[4] for r in res):4d}", flush=True)
+    if not args.sensor_budget:
+        return
+    for config in args.sensors:
+        print(f"\nerror budget, {config}, worst over paths {' '.join(args.paths)} and seeds: max / RMS dP, "
+              "estimation floor, max / floor")
+        budget = {"as is": ({}, "drive")}
+        for sensor in config.split(","):
+            budget.update({f"no {label}": (o, "drive") for label, o in SENSOR_BUDGET[sensor].items()})
+        budget["no drive lag (kinematic)"] = ({}, "kinematic")
+        for label, (overrides, fidelity) in budget.items():
+            jobs = [(p, "empc-preview", fidelity, {**noise, **overrides}, s, config) for p in args.paths for s in seeds]
+            res = list(pool.map(run, jobs))
+            worst, floor = max(r[0] for r in res), max(r[2] for r in res)
+            print(f"{label:>36}: {worst:.4f} / {max(r[1] for r in res):.4f}, {floor:.4f}, {worst / floor:.2f}",
+                  flush=True)
 
 
 def study_parser(description: str) -> argparse.ArgumentParser:
@@ -50,10 +106,15 @@ def study_parser(description: str) -> argparse.ArgumentParser:
 def main() -> None:
     ap = study_parser(__doc__.splitlines()[0])
     ap.add_argument("--no-budget", action="store_true")
+    ap.add_argument("--sensors", nargs="+", metavar="CONFIG", help="sensor configurations (comma-separated sets)")
+    ap.add_argument("--sensor-budget", action="store_true", help="the error budget of each sensor configuration")
     args = ap.parse_args()
     noise = {"sensors.vision_noise_m": args.sigma}
     seeds = range(args.seeds)
     with ProcessPoolExecutor(args.workers) as pool:
+        if args.sensors:
+            sensor_study(pool, args, noise)
+            return
         print(f"sigma = {args.sigma} m, drive fidelity, seeds 0..{args.seeds - 1} (worst over seeds)")
         print(f"{'path':>10} | {'empc max':>8} {'rms':>7} | {'preview max':>11} {'rms':>7} {'floor':>7} "
               f"{'ratio':>6} {'viol':>4}")

@@ -11,7 +11,7 @@ With ``--sensors CONFIG ...`` (each a comma-separated set of vision, cable-angle
 on the fusion estimator of each configuration instead (docs/sensors.md): max and RMS dP, the estimation floor,
 max / floor, violations and sensors excluded (none should be in runs without faults); ``--sensor-budget``
 adds each configuration's error budget, switching off in turn each sensor's noise, latency, rate limit (its
-period made 0.5 ms, or the control period for vision), the cable's bow and the biases, and the drive.
+period made 0.5 ms (telemetry 1 ms, vision the control period)), the cable's bow and the biases, and the drive.
 
 Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigma 0.01] [--workers W]
          [--sensors vision,cable-angle ...] [--sensor-budget]
@@ -49,7 +49,7 @@ SENSOR_BUDGET = {
     "telemetry": {"telemetry noise": {"telemetry.accel_noise_mps2": 0.0, "telemetry.speed_noise_mps": 0.0},
                   "telemetry latency and loss": {"telemetry.latency_min_s": 0.0, "telemetry.latency_max_s": 0.0,
                                                  "telemetry.loss_prob": 0.0},
-                  "telemetry rate (2 kHz)": {"telemetry.period_s": 0.0005},
+                  "telemetry rate (1 kHz)": {"telemetry.period_s": 0.001},
                   "telemetry bias": {"telemetry.accel_bias_mps2": 0.0, "telemetry.accel_bias_walk_mps2_rts": 0.0,
                                      "telemetry.speed_bias_mps": 0.0, "telemetry.speed_bias_walk_mps_rts": 0.0}},
 }

@@ -37,6 +37,8 @@ SENSORS = ("vision", "cable-angle", "telemetry")
 CH_VISION, CH_ANGLE, CH_ACCEL, CH_SPEED = range(4)
 SENSOR_OF_CHANNEL = np.array([0, 1, 2, 2])
 N_STATE = 8
+# the telemetry noise the filter assumes at least (a noiseless stream is still quantised and rounded)
+ACCEL_NOISE_FLOOR_MPS2, SPEED_NOISE_FLOOR_MPS = 0.01, 0.002
 REFEREE_S = 0.5  # the vision's refereeing of solution separation compares the filters over this time (s)
 EPS_S = 1e-9
 
@@ -240,7 +242,8 @@ def model_arrays(params: FacilityParams, bow_gain_rad_per_mps2: float):
     R = np.array([sigma_v**2,
                   (L * c.noise_rad) ** 2 + (L * c.quantisation_rad) ** 2 / 12 + params.sensors.scale_noise_m**2
                   + 1e-12,
-                  max(tl.accel_noise_mps2, 1e-4) ** 2, max(tl.speed_noise_mps, 1e-5) ** 2])
+                  max(tl.accel_noise_mps2, ACCEL_NOISE_FLOOR_MPS2) ** 2,
+                  max(tl.speed_noise_mps, SPEED_NOISE_FLOOR_MPS) ** 2])
     P0 = np.zeros((N_STATE, N_STATE))
     P0[2, 2] = params.estimator.start_accel_sigma_mps2**2
     P0[3, 3] = (L * c.bias_rad) ** 2 + 1e-12

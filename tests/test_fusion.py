@@ -11,10 +11,11 @@ from lgcf.cli import main
 from lgcf.estimation.fusion import CH_ACCEL, CH_ANGLE, CH_SPEED, CH_VISION, fusion_kernel, model_arrays
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath, load_path
-from lgcf.safety.faults import parse_fault
+from lgcf.safety.faults import SENSOR_OF_FAULT, parse_fault
 from lgcf.sensors.cable_angle import measure_angle
 from lgcf.sensors.telemetry import measure_telemetry
 from lgcf.sim.api import sensor_reference, simulate
+from lgcf.studies.fault_study import SENSOR_STUDY
 
 FULL = ("vision", "cable-angle", "telemetry")
 
@@ -188,3 +189,7 @@ def test_bad_sensor_input_is_one_line_and_status_2(tmp_path, capsys, argv, confi
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("lgcf: error:")
     assert not (tmp_path / "o").exists()
+
+
+def test_every_sensor_fault_kind_is_studied():
+    assert {f.kind for f in SENSOR_STUDY} == set(SENSOR_OF_FAULT)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import AXES, FacilityParams
-from ..safety.faults import Fault
+from ..safety.faults import SENSOR_OF_FAULT, Fault
 from ..sim.api import simulate
 
 # The studied faults: times chosen inside path 3's turn (the rover at 3 m/s on both axes from 4 s on).
@@ -26,6 +26,17 @@ STUDY = (
     Fault("bus_sag", start_s=6.0, duration_s=3.0, fraction=0.1),
     Fault("rover_overrun", start_s=6.0, duration_s=2.0, accel_mps2=2.0, axis="crane"),
 )
+# The faults of the sensors beyond the vision (docs/sensors.md), for runs with those sensors.
+SENSOR_STUDY = (
+    Fault("angle_dropout", start_s=6.0, duration_s=2.0),
+    Fault("angle_stuck", start_s=6.0, duration_s=10.0),
+    Fault("angle_bias", start_s=6.0, angle_rad=0.01, axis="crane"),
+    Fault("angle_bias", start_s=6.0, angle_rad=0.001, axis="trolley"),
+    Fault("telemetry_loss", start_s=6.0, duration_s=2.0),
+    Fault("telemetry_latency", start_s=6.0, duration_s=2.0, latency_s=0.2),
+    Fault("telemetry_bias", start_s=6.0, accel_mps2=0.5, axis="crane"),
+    Fault("telemetry_bias", start_s=6.0, accel_mps2=0.1, axis="trolley"),
+)
 
 
 def outcome(result, params: FacilityParams) -> dict:
@@ -38,7 +49,9 @@ def outcome(result, params: FacilityParams) -> dict:
     row = {"outcome": "controlled stop" if trip else "rode through",
            "max_error_m": float(np.max(result.signals["error_m"][tracking])),
            "field_crossed": bool(crossed), "constraint_violations": result.metrics["constraint_violations"],
-           "vision_frames_rejected": result.metrics["vision_frames_rejected"]}
+           "vision_frames_rejected": result.metrics["vision_frames_rejected"],
+           "sensors_excluded": [f"{e['reason']} at {e['t_s']:.3f} s" for e in events
+                                if e["event"] == "sensor excluded"]}
     if trip:
         row.update(trip_t_s=trip["t_s"], trip_reason=trip["reason"],
                    stop_duration_s=(still["t_s"] - trip["t_s"]) if still else None)
@@ -46,23 +59,29 @@ def outcome(result, params: FacilityParams) -> dict:
 
 
 def fault_table(controller: str = "lqi", path: int = 3, seed: int = 0, params: FacilityParams | None = None,
-                faults=STUDY) -> list[dict]:
-    """Run ``path`` at drive fidelity once per fault (and once without) and tabulate the outcomes."""
+                faults=STUDY, sensors=("vision",)) -> list[dict]:
+    """Run ``path`` at drive fidelity with ``sensors`` once per fault (and once without) and tabulate the
+    outcomes; a fault of a sensor not among ``sensors`` is left out."""
     params = params or FacilityParams()
     rows = []
     for fault in (None, *faults):
-        result = simulate(path, controller, "drive", params, seed, faults=() if fault is None else (fault,))
+        if fault is not None and SENSOR_OF_FAULT.get(fault.kind, "vision") not in sensors:
+            continue
+        result = simulate(path, controller, "drive", params, seed, faults=() if fault is None else (fault,),
+                          sensors=sensors)
         rows.append({"fault": "none" if fault is None else fault.label(), **outcome(result, params)})
     return rows
 
 
-def markdown_table(rows: list[dict]) -> str:
-    """The fault table as Markdown."""
-    lines = ["| fault | outcome | max dP (m) | trip at (s) | stop took (s) | frames rejected | field crossed |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+def markdown_table(rows: list[dict], excluded: bool = False) -> str:
+    """The fault table as Markdown; with ``excluded`` a column of the sensors the estimator excluded."""
+    lines = ["| fault | outcome | max dP (m) | trip at (s) | stop took (s) | frames rejected | field crossed |"
+             + (" sensors excluded |" if excluded else ""),
+             "| --- | --- | --- | --- | --- | --- | --- |" + (" --- |" if excluded else "")]
     for r in rows:
         trip = f"{r['trip_t_s']:.3f}" if "trip_t_s" in r else "-"
         stop = f"{r['stop_duration_s']:.3f}" if r.get("stop_duration_s") is not None else "-"
         lines.append(f"| {r['fault']} | {r['outcome']} | {r['max_error_m']:.3f} | {trip} | {stop} | "
-                     f"{r['vision_frames_rejected']} | {'YES' if r['field_crossed'] else 'no'} |")
+                     f"{r['vision_frames_rejected']} | {'YES' if r['field_crossed'] else 'no'} |"
+                     + (f" {'; '.join(r['sensors_excluded']) or '-'} |" if excluded else ""))
     return "\n".join(lines) + "\n"

@@ -4,6 +4,9 @@ the explicit law evaluated inside the compiled engine, in simulated seconds per 
 Baseline measured in the same run: the same loop driven from Python, one position step at a time (the
 controller called from Python every 5 ms around compiled blocks of 50 drive ticks), with the same
 explicit law; and the online MPC (daqp) in that Python driver. The ratio compiled / baseline is printed.
+Beside the vision-only preview, the preview on the fusion estimator with all sensors (vision, cable angle,
+telemetry; docs/sensors.md): the compiled engine on its reference and the engine plus the estimator (which
+runs before the loop: the rover's sensors do not depend on the crane).
 
 Run: python benchmarks/bench_closed_loop.py [--path 3] [--repeats 3]
 """
@@ -17,7 +20,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 from lgcf.params import AXES, FacilityParams  # noqa: E402
 from lgcf.paths import load_path  # noqa: E402
 from lgcf.position.registry import make_controller  # noqa: E402
-from lgcf.sim.api import reference, start_positions  # noqa: E402
+from lgcf.sim.api import reference, sensor_reference, start_positions  # noqa: E402
 from lgcf.sim.closed_loop import run_closed_loop  # noqa: E402
 
 
@@ -45,13 +48,22 @@ def main() -> None:
         run_closed_loop(params, ctrl, ref[:400], x0, seed=0)  # compile (or load the numba cache)
         cases[f"{name}, compiled engine"] = timed(params, ctrl, ref, x0, args.repeats)
         cases[f"{name}, Python driver (baseline)"] = timed(params, ctrl, ref, x0, 1, compiled=False)
+    ctrl = {a: make_controller("empc-preview", params, a) for a in AXES}
+    full = ("vision", "cable-angle", "telemetry")
+    sensor_reference(desired, params, 0, full)  # compile (or load the numba cache)
+    t0 = time.perf_counter()
+    _, rover, _, ref, _, _ = sensor_reference(desired, params, 0, full)
+    estimator_s = time.perf_counter() - t0
+    engine_s = timed(params, ctrl, ref, start_positions(rover[0], params), args.repeats)
+    cases["empc-preview on all sensors, compiled engine"] = engine_s
+    cases["empc-preview on all sensors, fusion estimator + engine"] = engine_s + estimator_s
     ctrl = {a: make_controller("mpc", params, a) for a in AXES}
     _, rover, _, ref, _ = reference(desired, params, 0)
     cases["online MPC (daqp), Python driver"] = timed(params, ctrl, ref, start_positions(rover[0], params), 1)
     sim_s = desired.duration_s
     print(f"path {args.path}: {sim_s:.2f} s simulated, both axes, 6 motors, 10 kHz, average PWM, one thread")
     for label, wall in cases.items():
-        print(f"  {label:45s} {wall:7.3f} s wall  {sim_s / wall:7.1f}x real time")
+        print(f"  {label:55s} {wall:7.3f} s wall  {sim_s / wall:7.1f}x real time")
     for name in ("empc", "empc-preview"):
         ratio = cases[f"{name}, Python driver (baseline)"] / cases[f"{name}, compiled engine"]
         print(f"  ratio compiled / Python driver ({name}): {ratio:.1f}x")

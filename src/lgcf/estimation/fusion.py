@@ -20,7 +20,10 @@ a sensor rejected for ``reject_s`` in a row (a position sensor that is the only 
 instead, as the vision-only estimator does), an angle reading repeated ``stuck_samples`` times (real
 readings differ by their noise), and solution separation (:func:`fuse`): the estimate without a sensor
 departs from the full one by more than ``separation_sigma`` sqrt(P_without - P_full) and the floors in
-position, speed or acceleration for ``separation_s``; the output then continues on the filter without it.
+position, speed or acceleration for ``separation_s`` (compared on the committed filters, predicted to the
+control instants); the output then continues on the filter without it. With two candidates (angle and
+telemetry both on) the vision referees: the sensor excluded is the one whose removal leaves the filter
+nearest the vision-only one.
 """
 
 from __future__ import annotations
@@ -103,15 +106,20 @@ def _innovation(s, P, h, z, R):
         r -= h[i] * s[i]
     S = R
     for i in range(N_STATE):
-        for j in range(N_STATE):
-            S += h[i] * P[i, j] * h[j]
+        if h[i] != 0.0:
+            for j in range(N_STATE):
+                S += h[i] * P[i, j] * h[j]
     return r, S
 
 
 @kernel
 def _update(s, P, h, r, S):
     """Kalman update with innovation r of variance S."""
-    Ph = P @ h
+    Ph = np.zeros(N_STATE)
+    for j in range(N_STATE):
+        if h[j] != 0.0:
+            for i in range(N_STATE):
+                Ph[i] += P[i, j] * h[j]
     K = Ph / S
     for i in range(N_STATE):
         s[i] += K[i] * r
@@ -122,14 +130,16 @@ def _update(s, P, h, r, S):
 
 @kernel
 def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mode, max_age, gate, reject_n,
-                  stuck_n):
+                  stuck_n, replay):
     """The filter of the module docstring for one axis. Samples (sorted by sampling time ``mt``) arrive at
     ``marr``, on channel ``mch`` (H[ch] s + noise of variance R[ch]), value ``mz`` (NaN: none), raw angle
     reading ``mraw``; ``use`` (3,) the sensors on. Returns the state [p, v, a] at the control instants
-    (n, 3), its variances (n, 3), per sensor the time of exclusion (inf: none) and the reason (1 rejected,
-    2 stuck), and per sensor the samples used, rejected, discarded as too old and lost (3, 4)."""
+    (n, 3) and its variances (n, 3) (with ``replay`` False: the committed filter's, predicted to them), the
+    committed filter's predicted to them (n, 3) and its variances (n, 3), per sensor the time of exclusion
+    (inf: none) and the reason (1 rejected, 2 stuck), and per sensor the samples used, rejected, discarded as
+    too old and lost (3, 4)."""
     n, m = len(t_ctrl), len(mt)
-    out, var = np.empty((n, 3)), np.empty((n, 3))
+    out, var, cout, cvar = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     s, P = s0.copy(), P0.copy()
     tc = 0.0
     active = use.copy()
@@ -178,6 +188,13 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
             counts[sen, 0] += 1
             _update(s, P, H[ch], r, S)
         st, Pt, tt = s.copy(), P.copy(), tc
+        _predict(st, Pt, tk - tt, q, qb, mode)
+        for i in range(3):
+            cout[k, i] = st[i]
+            cvar[k, i] = Pt[i, i]
+        if not replay:
+            continue
+        st, Pt, tt = s.copy(), P.copy(), tc
         for j in range(ic, m):
             if mt[j] > tk + EPS_S:
                 break
@@ -193,7 +210,9 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
         for i in range(3):
             out[k, i] = st[i]
             var[k, i] = Pt[i, i]
-    return out, var, excluded_t, reason, counts
+    if not replay:
+        out, var = cout, cvar
+    return out, var, cout, cvar, excluded_t, reason, counts
 
 
 class AxisSamples(NamedTuple):
@@ -253,7 +272,7 @@ def model_arrays(params: FacilityParams, bow_gain_rad_per_mps2: float):
     return H, R, P0, f.jerk_psd, qb
 
 
-def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityParams, cable):
+def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityParams, cable, replay=True):
     """:func:`fusion_kernel` on one axis with the sensors ``use`` (3 bools) on; ``cable`` = (bow gain
     (rad s^2/m), first mode (rad/s))."""
     H, R, P0, q, qb = model_arrays(params, cable[0])
@@ -267,7 +286,7 @@ def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityP
     return fusion_kernel(np.asarray(t_ctrl, dtype=float), samples.t_s, samples.arrival_s, samples.channel,
                          samples.z, samples.raw, H, R, np.array(use, dtype=np.bool_), s0, P0, q, qb,
                          np.array([omega, params.rover.cable_damping_ratio]), f.max_age_s,
-                         f.gate_sigma, reject_n, f.stuck_samples)
+                         f.gate_sigma, reject_n, f.stuck_samples, replay)
 
 
 def separation_alarm(full, full_var, sub, sub_var, params: FacilityParams, Ts: float) -> int:
@@ -302,29 +321,32 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
     use = tuple(name in sensors for name in SENSORS)
     Ts = float(t_ctrl[1] - t_ctrl[0]) if len(t_ctrl) > 1 else 1.0
     state = np.empty((len(t_ctrl), 2, 3))
-    stats = {name: {"used": 0, "rejected": 0, "too_old": 0, "lost": 0, "excluded": []} for name, on in zip(SENSORS, use,
-                                                                                               strict=True) if on}
+    stats = {name: {"used": 0, "rejected": 0, "too_old": 0, "lost": 0, "excluded": []}
+             for name, on in zip(SENSORS, use, strict=True) if on}
     events = []
     for axis in range(2):
         samples = axis_samples(axis, vision if use[0] else None, angle if use[1] else None, angle_rover_m,
                                telemetry if use[2] else None)
-        full, full_var, excl_t, reason, counts = run_filter(t_ctrl, samples, use, start_m[axis], params, cable)
-        out = full.copy()
-        subs, alarm = {}, None  # sensor -> the filter without it; (first alarm step, sensor)
+        out, _, full, full_var, excl_t, reason, counts = run_filter(t_ctrl, samples, use, start_m[axis], params,
+                                                                     cable)
+        out = out.copy()
+        # solution separation on the committed filters (the subsets' replays run only for the one switched to)
+        subs, alarm = {}, None  # sensor -> the committed filter without it; (first alarm step, sensor)
         for sen in (1, 2):
             if use[sen] and sum(use) >= 2:
                 without = tuple(u and i != sen for i, u in enumerate(use))
-                subs[sen] = run_filter(t_ctrl, samples, without, start_m[axis], params, cable)
-                k = separation_alarm(full, full_var, subs[sen][0], subs[sen][1], params, Ts)
+                subs[sen] = (without, *run_filter(t_ctrl, samples, without, start_m[axis], params, cable, False)[2:])
+                k = separation_alarm(full, full_var, subs[sen][1], subs[sen][2], params, Ts)
                 if k >= 0 and t_ctrl[k] < excl_t[sen] and (alarm is None or k < alarm[0]):
                     alarm = (k, sen)
         if alarm:
             k, sen = alarm
             if len(subs) > 1 and use[0]:  # the vision referees: removing the faulty sensor leaves the filter
-                ref, ref_var = run_filter(t_ctrl, samples, (True, False, False), start_m[axis], params, cable)[:2]
-                sen = min(subs, key=lambda c: normalised_distance(subs[c][0], subs[c][1], ref, ref_var, k, Ts))
-            sub, _, sub_t, sub_reason, _ = subs[sen]
-            out[k:] = sub[k:]
+                ref, ref_var = run_filter(t_ctrl, samples, (True, False, False), start_m[axis], params, cable,
+                                          False)[2:4]
+                sen = min(subs, key=lambda c: normalised_distance(subs[c][1], subs[c][2], ref, ref_var, k, Ts))
+            without, _, _, sub_t, sub_reason, _ = subs[sen]
+            out[k:] = run_filter(t_ctrl, samples, without, start_m[axis], params, cable)[0][k:]
             later = excl_t > t_ctrl[k]
             excl_t[later], reason[later] = sub_t[later], sub_reason[later]
             excl_t[sen], reason[sen] = t_ctrl[k], 3

@@ -123,3 +123,19 @@ def test_preview_notes_give_the_estimation_floor_and_the_axis_peak():
     assert len(preview) == 4
     assert "reaches 0.050 m, the axis 0.120 m (2.4x)" in preview[0]
     assert notes[0].startswith("path 1: the delayed, held vision reference itself lags the rover by up to 0.200 m")
+
+
+def test_beyond_the_paper_table_from_the_sensor_runs(tmp_path):
+    from lgcf.studies.report import markdown
+    from lgcf.studies.reproduce import SENSOR_CONFIGS, _run, sensor_rows
+
+    path, key, result = _run((3, "empc-preview", "kinematic", FacilityParams(), 1, SENSOR_CONFIGS[2]))
+    assert key == "vision,telemetry"
+    direct = simulate(3, "empc-preview", seed=1, sensors=SENSOR_CONFIGS[2]).metrics
+    rows = sensor_rows({(path, key): result})
+    assert len(rows) == 1 and rows[0]["max_error_m"] == direct["max_error_m"]
+    assert rows[0]["estimation_floor_m"] > 0 and rows[0]["sensors_excluded"] == 0
+    meta = {"fidelity": "kinematic", "seed": 1, "lgcf_version": "x", "controllers": ["empc-preview"],
+            "beyond_the_paper": rows}
+    md = markdown([], [], meta, {})
+    assert "## Beyond the paper" in md and f"| vision,telemetry | 3 | {rows[0]['max_error_m']:.4f} |" in md

@@ -14,7 +14,9 @@ have arrived. A committed filter runs ``max_age_s`` behind the control instant (
 then has arrived or is discarded as too old); at each control instant t_k a copy of it replays the samples
 of the last ``max_age_s`` that have arrived by t_k (out-of-sequence arrivals included) and predicts to t_k.
 
-Outliers: a sample whose innovation exceeds ``gate_sigma`` standard deviations is rejected. Disagreeing
+Outliers: a sample whose innovation exceeds ``gate_sigma`` standard deviations is rejected (the telemetry
+acceleration's gate is widened by the rover's largest acceleration change, 2 ``rover.max_accel_mps2``: a
+step the rover makes is not an outlier). Disagreeing
 sensors are excluded for the rest of the run (and reported), on three tests made on the committed filter:
 a sensor rejected for ``reject_s`` in a row (a position sensor that is the only one left re-acquires
 instead, as the vision-only estimator does), an angle reading repeated ``stuck_samples`` times (real
@@ -130,14 +132,15 @@ def _update(s, P, h, r, S):
 
 @kernel
 def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mode, max_age, gate, reject_n,
-                  stuck_n, replay):
+                  stuck_n, replay, gate_var):
     """The filter of the module docstring for one axis. Samples (sorted by sampling time ``mt``) arrive at
     ``marr``, on channel ``mch`` (H[ch] s + noise of variance R[ch]), value ``mz`` (NaN: none), raw angle
-    reading ``mraw``; ``use`` (3,) the sensors on. Returns the state [p, v, a] at the control instants
-    (n, 3) and its variances (n, 3) (with ``replay`` False: the committed filter's, predicted to them), the
-    committed filter's predicted to them (n, 3) and its variances (n, 3), per sensor the time of exclusion
-    (inf: none) and the reason (1 rejected, 2 stuck), and per sensor the samples used, rejected, discarded as
-    too old and lost (3, 4)."""
+    reading ``mraw``; ``use`` (3,) the sensors on; ``gate_var`` (4,) the variance each channel's gate admits
+    beyond the innovation's (the telemetry acceleration may jump by the rover's largest change). Returns the
+    state [p, v, a] at the control instants (n, 3) and its variances (n, 3) (with ``replay`` False: the
+    committed filter's), the committed filter's predicted to them (n, 3) and its variances (n, 3), per sensor
+    the time of exclusion (inf: none) and the reason (1 rejected, 2 stuck), and per sensor the samples used,
+    rejected, discarded as too old and lost (3, 4)."""
     n, m = len(t_ctrl), len(mt)
     out, var, cout, cvar = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     s, P = s0.copy(), P0.copy()
@@ -171,7 +174,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
             _predict(s, P, mt[j] - tc, q, qb, mode)
             tc = mt[j]
             r, S = _innovation(s, P, H[ch], mz[j], R[ch])
-            if r * r > gate * gate * S:
+            if r * r > gate * gate * (S + gate_var[ch]):
                 in_a_row[ch] += 1
                 counts[sen, 1] += 1
                 if in_a_row[ch] < reject_n[ch]:
@@ -204,7 +207,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
             _predict(st, Pt, mt[j] - tt, q, qb, mode)
             tt = mt[j]
             r, S = _innovation(st, Pt, H[mch[j]], mz[j], R[mch[j]])
-            if r * r <= gate * gate * S:
+            if r * r <= gate * gate * (S + gate_var[mch[j]]):
                 _update(st, Pt, H[mch[j]], r, S)
         _predict(st, Pt, tk - tt, q, qb, mode)
         for i in range(3):
@@ -286,7 +289,8 @@ def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityP
     return fusion_kernel(np.asarray(t_ctrl, dtype=float), samples.t_s, samples.arrival_s, samples.channel,
                          samples.z, samples.raw, H, R, np.array(use, dtype=np.bool_), s0, P0, q, qb,
                          np.array([omega, params.rover.cable_damping_ratio]), f.max_age_s,
-                         f.gate_sigma, reject_n, f.stuck_samples, replay)
+                         f.gate_sigma, reject_n, f.stuck_samples, replay,
+                         np.array([0.0, 0.0, (2 * params.rover.max_accel_mps2 / f.gate_sigma) ** 2, 0.0]))
 
 
 def separation_alarm(full, full_var, sub, sub_var, params: FacilityParams, Ts: float) -> int:

@@ -166,6 +166,14 @@ def _sections(rows, checks, meta, notes=()):
                                                       "fidelity"),
                    ["path", "controller", "axis"] + [h for _, h, *_ in DUTY_COLUMNS], duty_rows(rows)))
     tables.append(("What each limit constrains", ["limit", "constrains"], [list(x) for x in LIMITS]))
+    sensor_rows = [[r["sensors"], str(r["path"]), f"{r['max_error_m']:.4f}", f"{r['rms_error_m']:.4f}",
+                    f"{r['estimation_floor_m']:.4f}", str(r["sensors_excluded"])]
+                   for r in meta.get("beyond_the_paper", [])]
+    if sensor_rows:
+        tables.append(("Beyond the paper: empc-preview on the fusion estimator with cable-angle sensing and rover "
+                       "telemetry (docs/sensors.md)",
+                       ["sensors", "path", "max dP (m)", "RMS dP (m)", "estimation floor (m)", "sensors excluded"],
+                       sensor_rows))
     if fault_rows:
         tables.append((f"Faults: {study['controller']} on path {study['path']}, each fault injected at 6 s "
                        "(supervisor outcome; max dP while tracking)",

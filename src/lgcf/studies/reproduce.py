@@ -35,6 +35,9 @@ from .workers import quiet_worker, stop_workers
 
 PATHS = (1, 2, 3, 4)
 DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
+# beyond the paper: the preview MPC on the fusion estimator with these sensors (docs/sensors.md), one run per path
+SENSOR_CONFIGS = (("vision", "cable-angle"), ("vision", "cable-angle", "telemetry"), ("vision", "telemetry"))
+SENSOR_CONTROLLER = "empc-preview"
 RESULTS_FORMAT_VERSION = 1
 
 
@@ -48,9 +51,9 @@ class Reproduction:
 
 
 def _run(job):
-    path, controller, fidelity, params, seed = job
-    result = simulate(path, controller, fidelity, params, seed)
-    return path, controller, result
+    path, controller, fidelity, params, seed, sensors = job
+    result = simulate(path, controller, fidelity, params, seed, sensors=sensors)
+    return path, (controller if sensors == ("vision",) else ",".join(sensors)), result
 
 
 def reproduce(
@@ -74,7 +77,9 @@ def reproduce(
         raise LgcfError(f"out_dir {out}: exists and is not a folder")
     for name in output_names(controllers):
         check_writable_target(out / name, "out_dir")
-    jobs = [(p, c, fidelity, params, seed) for p in PATHS for c in controllers]
+    jobs = [(p, c, fidelity, params, seed, ("vision",)) for p in PATHS for c in controllers]
+    if SENSOR_CONTROLLER in controllers:
+        jobs += [(p, SENSOR_CONTROLLER, fidelity, params, seed, s) for s in SENSOR_CONFIGS for p in PATHS]
     workers = worker_count(workers, len(jobs))
     runs: dict = {}
     pool = ProcessPoolExecutor(max_workers=workers, initializer=quiet_worker)
@@ -118,14 +123,29 @@ def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityPara
     faults = []
     if fidelity == "drive":  # drive faults exist only at drive fidelity
         faults = fault_table(controllers[-1], 3, seed, params)
-    rows = results_table(runs)
+    rows = results_table({k: v for k, v in runs.items() if k[1] in controllers})
     checks = claims(rows, controllers)
     notes = explanations(runs, params, controllers)
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
-            "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "params": params.to_dict()}
+            "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "params": params.to_dict(),
+            "beyond_the_paper": sensor_rows(runs)}
     files.update(write_report(out, rows, checks, meta, files, notes))
     return files, rows, checks
+
+
+def sensor_rows(runs: dict) -> list[dict]:
+    """Per sensor configuration and path: max and RMS dP, the estimator's own max error and the sensors
+    excluded, of the preview MPC on the fusion estimator (empty without those runs)."""
+    rows = []
+    for config in SENSOR_CONFIGS:
+        for p in PATHS:
+            r = runs.get((p, ",".join(config)))
+            if r is not None:
+                rows.append({"sensors": ",".join(config), "path": p, "max_error_m": r.metrics["max_error_m"],
+                             "rms_error_m": r.metrics["rms_error_m"], "estimation_floor_m": rover_offset_m(r.signals),
+                             "sensors_excluded": sum(e["event"] == "sensor excluded" for e in r.metrics["events"])})
+    return rows
 
 
 PAPER_REGIONS = {"crane": 993, "trolley": 685}

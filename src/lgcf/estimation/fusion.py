@@ -24,8 +24,9 @@ readings differ by their noise), and solution separation (:func:`fuse`): the est
 departs from the full one by more than ``separation_sigma`` sqrt(P_without - P_full) and the floors in
 position, speed or acceleration for ``separation_s`` (compared on the committed filters, predicted to the
 control instants); the output then continues on the filter without it. With two candidates (angle and
-telemetry both on) the vision referees: the sensor excluded is the one whose removal leaves the filter
-nearest the vision-only one.
+telemetry both on) the vision referees, for a separation alarm and for a sensor the full filter rejected:
+the sensor excluded is the one whose removal leaves the filter nearest the vision-only one; the statistics
+are then those of the filter the output continues on.
 """
 
 from __future__ import annotations
@@ -335,25 +336,29 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
                                                                      cable)
         out = out.copy()
         # solution separation on the committed filters (the subsets' replays run only for the one switched to)
-        subs, alarm = {}, None  # sensor -> the committed filter without it; (first alarm step, sensor)
+        subs, alarms = {}, []  # sensor -> the committed filter without it; (alarm step, sensor, reason)
         for sen in (1, 2):
             if use[sen] and sum(use) >= 2:
                 without = tuple(u and i != sen for i, u in enumerate(use))
                 subs[sen] = (without, *run_filter(t_ctrl, samples, without, start_m[axis], params, cable, False)[2:])
                 k = separation_alarm(full, full_var, subs[sen][1], subs[sen][2], params, Ts)
-                if k >= 0 and t_ctrl[k] < excl_t[sen] and (alarm is None or k < alarm[0]):
-                    alarm = (k, sen)
-        if alarm:
-            k, sen = alarm
+                if k >= 0 and t_ctrl[k] < excl_t[sen]:
+                    alarms.append((k, sen, 3))
+        if len(subs) > 1:  # with two candidates a rejection is an alarm too: which sensor disagrees is refereed
+            alarms += [(int(np.searchsorted(t_ctrl, excl_t[c])), c, 1) for c in subs
+                       if reason[c] == 1 and excl_t[c] <= t_ctrl[-1]]
+        if alarms:
+            k, sen, why = min(alarms)
             if len(subs) > 1 and use[0]:  # the vision referees: removing the faulty sensor leaves the filter
                 ref, ref_var = run_filter(t_ctrl, samples, (True, False, False), start_m[axis], params, cable,
                                           False)[2:4]
-                sen = min(subs, key=lambda c: normalised_distance(subs[c][1], subs[c][2], ref, ref_var, k, Ts))
-            without, _, _, sub_t, sub_reason, _ = subs[sen]
+                chosen = min(subs, key=lambda c: normalised_distance(subs[c][1], subs[c][2], ref, ref_var, k, Ts))
+                why, sen = (why if chosen == sen else 3), chosen
+            without, _, _, sub_t, sub_reason, counts = subs[sen]
             out[k:] = run_filter(t_ctrl, samples, without, start_m[axis], params, cable)[0][k:]
-            later = excl_t > t_ctrl[k]
+            later = excl_t > (t_ctrl[k - 1] if k > 0 else -np.inf)  # from t_k on: the filter without the sensor
             excl_t[later], reason[later] = sub_t[later], sub_reason[later]
-            excl_t[sen], reason[sen] = t_ctrl[k], 3
+            excl_t[sen], reason[sen] = t_ctrl[k], why
         state[:, axis] = out
         for sen, name in enumerate(SENSORS):
             if not use[sen]:

@@ -133,7 +133,7 @@ def _update(s, P, h, r, S):
 
 @kernel
 def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mode, max_age, gate, reject_n,
-                  stuck_n, replay, gate_var):
+                  stuck_n, replay, gate_var, capacity):
     """The filter of the module docstring for one axis. Samples (sorted by sampling time ``mt``) arrive at
     ``marr``, on channel ``mch`` (H[ch] s + noise of variance R[ch]), value ``mz`` (NaN: none), raw angle
     reading ``mraw``; ``use`` (3,) the sensors on; ``gate_var`` (4,) the variance each channel's gate admits
@@ -141,8 +141,18 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
     state [p, v, a] at the control instants (n, 3) and its variances (n, 3) (with ``replay`` False: the
     committed filter's), the committed filter's predicted to them (n, 3) and its variances (n, 3), per sensor
     the time of exclusion (inf: none) and the reason (1 rejected, 2 stuck), and per sensor the samples used,
-    rejected, discarded as too old and lost (3, 4)."""
+    rejected, discarded as too old and lost (3, 4).
+
+    The replay is kept between control instants as a chain of checkpoints (the state after each replayed
+    sample, at most ``capacity`` of them): a sample arriving out of sequence restarts it from the checkpoint
+    before that sample, a decision of the committed filter (an exclusion, a re-acquisition) from the committed
+    state; every other instant only extends it. The arithmetic is the same as replaying from the committed
+    state at every instant."""
     n, m = len(t_ctrl), len(mt)
+    ck_j = np.zeros(capacity, dtype=np.int64)  # checkpoint ring: sample index, state, covariance
+    ck_s, ck_P = np.zeros((capacity, N_STATE)), np.zeros((capacity, N_STATE, N_STATE))
+    base, top, jc = 0, 0, 0  # chain entries [base, top); samples before jc scanned
+    t_prev = -np.inf
     out, var, cout, cvar = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     s, P = s0.copy(), P0.copy()
     tc = 0.0
@@ -155,6 +165,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
     ic = 0
     for k in range(n):
         tk = t_ctrl[k]
+        ic_old, restart = ic, False
         while ic < m and mt[ic] <= tk - max_age + EPS_S:
             ch = mch[ic]
             sen = SENSOR_OF_CHANNEL[ch]
@@ -171,6 +182,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
                 if same >= stuck_n - 1:
                     active[sen] = False
                     excluded_t[sen], reason[sen] = marr[j], 2
+                    restart = True  # a decision the replay did not make
                     continue
             _predict(s, P, mt[j] - tc, q, qb, mode)
             tc = mt[j]
@@ -181,6 +193,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
                 if in_a_row[ch] < reject_n[ch]:
                     continue
                 other = active[1 - sen] if sen < 2 else False
+                restart = True  # a decision the replay did not make
                 if sen < 2 and not other:  # the only position sensor: the rover is not where predicted
                     P[0, 0] += r * r
                     S += r * r
@@ -198,10 +211,27 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
             cvar[k, i] = Pt[i, i]
         if not replay:
             continue
-        st, Pt, tt = s.copy(), P.copy(), tc
-        for j in range(ic, m):
-            if mt[j] > tk + EPS_S:
+        for j in range(ic_old, jc):  # a sample scanned before that has arrived since: restart before it
+            if (t_prev < marr[j] <= tk + EPS_S and marr[j] - mt[j] <= max_age + EPS_S and np.isfinite(mz[j])
+                    and active[SENSOR_OF_CHANNEL[mch[j]]]):
+                if j < ic:
+                    restart = True
+                while base < top and ck_j[(top - 1) % capacity] >= j:
+                    top -= 1
+                jc = j
                 break
+        if restart or jc < ic:
+            base, top, jc = 0, 0, ic
+        while base < top and ck_j[base % capacity] < ic:  # entries the committed filter has passed
+            base += 1
+        if base < top:
+            e = (top - 1) % capacity
+            st, Pt, tt = ck_s[e].copy(), ck_P[e].copy(), mt[ck_j[e]]
+        else:
+            st, Pt, tt = s.copy(), P.copy(), tc
+        while jc < m and mt[jc] <= tk + EPS_S:
+            j = jc
+            jc += 1
             sen = SENSOR_OF_CHANNEL[mch[j]]
             if not active[sen] or not np.isfinite(mz[j]) or marr[j] > tk + EPS_S:
                 continue
@@ -210,6 +240,12 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
             r, S = _innovation(st, Pt, H[mch[j]], mz[j], R[mch[j]])
             if r * r <= gate * gate * (S + gate_var[mch[j]]):
                 _update(st, Pt, H[mch[j]], r, S)
+            e = top % capacity
+            ck_j[e] = j
+            ck_s[e, :] = st
+            ck_P[e, :, :] = Pt
+            top += 1
+        t_prev = tk
         _predict(st, Pt, tk - tt, q, qb, mode)
         for i in range(3):
             out[k, i] = st[i]
@@ -291,7 +327,15 @@ def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityP
                          samples.z, samples.raw, H, R, np.array(use, dtype=np.bool_), s0, P0, q, qb,
                          np.array([omega, params.rover.cable_damping_ratio]), f.max_age_s,
                          f.gate_sigma, reject_n, f.stuck_samples, replay,
-                         np.array([0.0, 0.0, (2 * params.rover.max_accel_mps2 / f.gate_sigma) ** 2, 0.0]))
+                         np.array([0.0, 0.0, (2 * params.rover.max_accel_mps2 / f.gate_sigma) ** 2, 0.0]),
+                         replay_capacity(samples.t_s, f.max_age_s))
+
+
+def replay_capacity(t_s: np.ndarray, max_age_s: float) -> int:
+    """Checkpoints the replay may hold: the most samples sampled within any ``max_age_s`` (and one)."""
+    if len(t_s) == 0:
+        return 1
+    return int(np.max(np.searchsorted(t_s, t_s + max_age_s + 1e-6, side="right") - np.arange(len(t_s)))) + 1
 
 
 def separation_alarm(full, full_var, sub, sub_var, params: FacilityParams, Ts: float) -> int:

@@ -125,7 +125,7 @@ def test_delay_aware_filter_equals_batch_conditioning_on_the_arrived_samples():
     out, var, _, _, excluded, _, counts = fusion_kernel(
         t_ctrl, mt, marr, mch, mz, np.full(len(mt), np.nan), H, R, np.ones(3, dtype=np.bool_), s0, P0, q, qb,
         np.array([1e3, 0.02]), 0.06, 1e6, np.full(4, 10**6, dtype=np.int64), 25, True,
-        np.zeros(4))
+        np.zeros(4), 512)
     assert np.all(np.isinf(excluded))
     assert counts[2, 2] == 2 and counts[2, 3] == 2  # the too-old and the lost packet, both channels
     for k in (3, 17, 30, 44, 59):

@@ -24,13 +24,18 @@ from lgcf.sim.api import reference, sensor_reference, start_positions  # noqa: E
 from lgcf.sim.closed_loop import run_closed_loop  # noqa: E402
 
 
-def timed(params, controllers, ref, x0, repeats, compiled=True):
-    best = float("inf")
+def timed(fn, repeats):
+    """Best (wall, CPU) seconds of ``fn()`` over ``repeats`` calls."""
+    best = (float("inf"), float("inf"))
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        run_closed_loop(params, controllers, ref, x0, seed=0, compiled=compiled)
-        best = min(best, time.perf_counter() - t0)
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        best = min(best, (time.perf_counter() - t0, time.process_time() - c0))
     return best
+
+
+def loop(params, controllers, ref, x0, compiled=True):
+    return lambda: run_closed_loop(params, controllers, ref, x0, seed=0, compiled=compiled)
 
 
 def main() -> None:
@@ -46,26 +51,25 @@ def main() -> None:
         _, rover, _, ref, _ = reference(desired, params, 0, ctrl["crane"].preview)
         x0 = start_positions(rover[0], params)
         run_closed_loop(params, ctrl, ref[:400], x0, seed=0)  # compile (or load the numba cache)
-        cases[f"{name}, compiled engine"] = timed(params, ctrl, ref, x0, args.repeats)
-        cases[f"{name}, Python driver (baseline)"] = timed(params, ctrl, ref, x0, 1, compiled=False)
+        cases[f"{name}, compiled engine"] = timed(loop(params, ctrl, ref, x0), args.repeats)
+        cases[f"{name}, Python driver (baseline)"] = timed(loop(params, ctrl, ref, x0, compiled=False), 1)
     ctrl = {a: make_controller("empc-preview", params, a) for a in AXES}
     full = ("vision", "cable-angle", "telemetry")
-    sensor_reference(desired, params, 0, full)  # compile (or load the numba cache)
-    t0 = time.perf_counter()
-    _, rover, _, ref, _, _ = sensor_reference(desired, params, 0, full)
-    estimator_s = time.perf_counter() - t0
-    engine_s = timed(params, ctrl, ref, start_positions(rover[0], params), args.repeats)
-    cases["empc-preview on all sensors, compiled engine"] = engine_s
-    cases["empc-preview on all sensors, fusion estimator + engine"] = engine_s + estimator_s
+    _, rover, _, ref, _, _ = sensor_reference(desired, params, 0, full)  # compiles (or loads the numba cache)
+    estimator = timed(lambda: sensor_reference(desired, params, 0, full), args.repeats)
+    engine = timed(loop(params, ctrl, ref, start_positions(rover[0], params)), args.repeats)
+    cases["empc-preview on all sensors, compiled engine"] = engine
+    cases["empc-preview on all sensors, fusion estimator + engine"] = (engine[0] + estimator[0],
+                                                                       engine[1] + estimator[1])
     ctrl = {a: make_controller("mpc", params, a) for a in AXES}
     _, rover, _, ref, _ = reference(desired, params, 0)
-    cases["online MPC (daqp), Python driver"] = timed(params, ctrl, ref, start_positions(rover[0], params), 1)
+    cases["online MPC (daqp), Python driver"] = timed(loop(params, ctrl, ref, start_positions(rover[0], params)), 1)
     sim_s = desired.duration_s
     print(f"path {args.path}: {sim_s:.2f} s simulated, both axes, 6 motors, 10 kHz, average PWM, one thread")
-    for label, wall in cases.items():
-        print(f"  {label:55s} {wall:7.3f} s wall  {sim_s / wall:7.1f}x real time")
+    for label, (wall, cpu) in cases.items():
+        print(f"  {label:55s} {wall:7.3f} s wall  {sim_s / wall:7.1f}x real time  ({sim_s / cpu:7.1f}x per CPU s)")
     for name in ("empc", "empc-preview"):
-        ratio = cases[f"{name}, Python driver (baseline)"] / cases[f"{name}, compiled engine"]
+        ratio = cases[f"{name}, Python driver (baseline)"][0] / cases[f"{name}, compiled engine"][0]
         print(f"  ratio compiled / Python driver ({name}): {ratio:.1f}x")
 
 

@@ -14,7 +14,7 @@ adds each configuration's error budget, switching off in turn each sensor's nois
 period made 0.5 ms (telemetry 1 ms, vision the control period)), the cable's bow and the biases, and the drive.
 
 Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigma 0.01] [--workers W]
-         [--sensors vision,cable-angle ...] [--sensor-budget]
+         [--sensors vision,cable-angle ...] [--sensor-budget] [--set KEY=VALUE ...]
 """
 
 import argparse
@@ -108,8 +108,11 @@ def main() -> None:
     ap.add_argument("--no-budget", action="store_true")
     ap.add_argument("--sensors", nargs="+", metavar="CONFIG", help="sensor configurations (comma-separated sets)")
     ap.add_argument("--sensor-budget", action="store_true", help="the error budget of each sensor configuration")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a parameter override, e.g. rover.cable_mass_kgpm=0.065 (repeatable)")
     args = ap.parse_args()
     noise = {"sensors.vision_noise_m": args.sigma}
+    noise.update({k.strip(): float(v) for k, _, v in (item.partition("=") for item in args.set)})
     seeds = range(args.seeds)
     with ProcessPoolExecutor(args.workers) as pool:
         if args.sensors:

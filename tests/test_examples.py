@@ -90,3 +90,17 @@ def test_mismatch_study_rows(tmp_path):
     (mx0, rms0, change0, _), (mx1, rms1, change1, _) = table["nominal"], table["mass+20"]
     assert change0 == 0.0 and 0 < rms0 <= mx0 and 0 < rms1 <= mx1
     assert mx1 != mx0 and change1 == pytest.approx(100 * (mx1 / mx0 - 1), abs=0.15)
+
+
+@pytest.mark.slow
+def test_tracking_study_sensor_row(tmp_path):
+    """With telemetry beside the vision the preview MPC tracks to centimetres; the ratio is max over floor."""
+    script = next(p for p in EXAMPLES if p.name == "tracking_study.py")
+    out = subprocess.run([sys.executable, str(script), "--seeds", "1", "--paths", "3", "--workers", "1",
+                          "--sensors", "vision,telemetry"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    (row,) = re.findall(rf"^\s*vision,telemetry\s+3 \|\s+{NUM}\s+{NUM}\s+{NUM}\s+{NUM}\s+(\d+)\s+(\d+)$",
+                        out.stdout, re.M)
+    mx, rms, floor, ratio = map(float, row[:4])
+    assert 0 < rms <= mx < 0.05 and row[4] == row[5] == "0"
+    assert 0 < floor and ratio == pytest.approx(mx / floor, abs=0.01)

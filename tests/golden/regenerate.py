@@ -22,7 +22,8 @@ LAWS = HERE / "laws.json"
 POINTS = 200
 COMMAND = "python tests/golden/regenerate.py"
 
-# name -> the run's description: simulate()'s arguments, faults as Fault fields; default parameters
+# name -> the run's description: simulate()'s arguments, faults as Fault fields, sensors (default: the
+# vision); default parameters
 CASES = {
     "path1-lqi-kinematic": {"path": 1, "controller": "lqi", "fidelity": "kinematic", "seed": 1, "faults": []},
     "path3-empc-kinematic": {"path": 3, "controller": "empc", "fidelity": "kinematic", "seed": 2, "faults": []},
@@ -38,6 +39,10 @@ CASES = {
     "accel-step-lqi-drive-motor-failure": {
         "path": "accel-step", "controller": "lqi", "fidelity": "drive", "seed": 5,
         "faults": [{"kind": "motor_failure", "start_s": 6.0, "axis": "crane", "motor": 1}]},
+    "path3-empc-preview-drive-all-sensors-telemetry-bias": {  # the fusion estimator excludes the telemetry
+        "path": 3, "controller": "empc-preview", "fidelity": "drive", "seed": 1,
+        "faults": [{"kind": "telemetry_bias", "start_s": 6.0, "accel_mps2": 0.5, "axis": "crane"}],
+        "sensors": ["vision", "cable-angle", "telemetry"]},
 }
 LAW_KINDS = ("empc", "empc-preview")
 
@@ -69,7 +74,7 @@ def run_case(run: dict, indices: list[int] | None = None) -> dict:
 
     faults = tuple(Fault(**f) for f in run["faults"])
     result = simulate(path=run["path"], controller=run["controller"], fidelity=run["fidelity"], seed=run["seed"],
-                      faults=faults)
+                      faults=faults, sensors=tuple(run.get("sensors", ("vision",))))
     n = len(result.signals["t_s"])
     indices = sample_indices(n) if indices is None else indices
     idx = np.asarray([i for i in indices if i < n], dtype=int)

@@ -222,6 +222,14 @@ def reproduction_document(rows, checks, meta, figures, notes=(), series=None) ->
         sections.append(Section("Explicit laws", [
             Table("Critical regions beside the paper's (docs/empc.md: the formulation choices behind the counts)",
                   ["axis", "critical regions", "paper", "tree depth", "build (s)"], law_rows)]))
+    sensor_rows = [[r["sensors"], str(r["path"]), f"{r['max_error_m']:.4f}", f"{r['rms_error_m']:.4f}",
+                    f"{r['estimation_floor_m']:.4f}", str(r["sensors_excluded"])]
+                   for r in meta.get("beyond_the_paper", [])]
+    if sensor_rows:
+        sections.append(Section("Beyond the paper: cable-angle sensing and rover telemetry", [
+            Table("empc-preview on the fusion estimator with each sensor configuration (docs/sensors.md)",
+                  ["sensors", "path", "max dP (m)", "RMS dP (m)", "estimation floor (m)", "sensors excluded"],
+                  sensor_rows)]))
     if fault_rows:
         sections.append(Section("Faults", [
             Table(f"{study['controller']} on path {study['path']}, each fault injected at 6 s (supervisor outcome; "

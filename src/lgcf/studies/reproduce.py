@@ -30,7 +30,7 @@ from ..params import FacilityParams
 from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
-from ..sim.api import check_run_args, simulate
+from ..sim.api import DEFAULT_SENSORS, check_run_args, simulate
 from .assumptions import CONDITIONS, assumption_table, condition_job
 from .fault_study import fault_table
 from .report import PAPER_CONTROLLERS, claims, results_table, write_report
@@ -38,6 +38,9 @@ from .workers import quiet_worker, stop_workers
 
 PATHS = (1, 2, 3, 4)
 DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
+# beyond the paper: the preview MPC on the fusion estimator with these sensors (docs/sensors.md), one run per path
+SENSOR_CONFIGS = (("vision", "cable-angle"), ("vision", "cable-angle", "telemetry"), ("vision", "telemetry"))
+SENSOR_CONTROLLER = "empc-preview"
 RESULTS_FORMAT_VERSION = 2  # 2: the assumptions table
 
 
@@ -53,18 +56,21 @@ class Reproduction:
 
 
 def _run(job):
-    path, controller, fidelity, params, seed, source = job
-    return job, simulate(path, controller, fidelity, params, seed, reference_source=source)
+    path, controller, fidelity, params, seed, source, sensors = job
+    return job, simulate(path, controller, fidelity, params, seed, sensors=sensors, reference_source=source)
 
 
-def study_jobs(fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple[dict, dict]:
+def study_jobs(fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple[dict, dict, dict]:
     """The runs of a reproduction: ({(path, controller): job} of the main table, {condition: {(path,
-    paper controller): job}} of the assumptions table (empty without a paper controller))."""
-    main = {(p, c): (p, c, fidelity, params, seed, "vision") for p in PATHS for c in controllers}
+    paper controller): job}} of the assumptions table (empty without a paper controller), {(path, sensors):
+    job} of the sensor configurations (empty without the preview MPC))."""
+    main = {(p, c): (p, c, fidelity, params, seed, "vision", DEFAULT_SENSORS) for p in PATHS for c in controllers}
     paper = [c for c in PAPER_CONTROLLERS if c in controllers]
-    conditions = {key: {(p, c): condition_job(key, p, c, fidelity, params, seed) for p in PATHS for c in paper}
-                  for key, _ in CONDITIONS} if paper else {}
-    return main, conditions
+    conditions = {key: {(p, c): (*condition_job(key, p, c, fidelity, params, seed), DEFAULT_SENSORS)
+                        for p in PATHS for c in paper} for key, _ in CONDITIONS} if paper else {}
+    sensors = {(p, ",".join(s)): (p, SENSOR_CONTROLLER, fidelity, params, seed, "vision", s)
+               for s in SENSOR_CONFIGS for p in PATHS} if SENSOR_CONTROLLER in controllers else {}
+    return main, conditions, sensors
 
 
 def reproduce(
@@ -88,8 +94,9 @@ def reproduce(
         raise LgcfError(f"out_dir {out}: exists and is not a folder")
     for name in output_names(controllers):
         check_writable_target(out / name, "out_dir")
-    main, conditions = study_jobs(fidelity, seed, params, controllers)
-    jobs = list(dict.fromkeys([*main.values(), *(j for c in conditions.values() for j in c.values())]))
+    main, conditions, sensor_jobs = study_jobs(fidelity, seed, params, controllers)
+    jobs = list(dict.fromkeys([*main.values(), *(j for c in conditions.values() for j in c.values()),
+                               *sensor_jobs.values()]))
     workers = worker_count(workers, len(jobs))
     results: dict = {}
     pool = ProcessPoolExecutor(max_workers=workers, initializer=quiet_worker)
@@ -103,13 +110,15 @@ def reproduce(
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
     runs = {key: results[job] for key, job in main.items()}
+    sensor_runs = {key: results[job] for key, job in sensor_jobs.items()}
     assumptions = {}
     if conditions:
         rows_of = {key: {(r["path"], r["controller"]): r for r in results_table(
             {pc: results[job] for pc, job in jobs_of.items()})} for key, jobs_of in conditions.items()}
         assumptions = assumption_table(rows_of, PATHS, controllers)
     with output_set(out, "lgcf reproduce") as staged:
-        files, rows, checks = _write(staged.staging, runs, fidelity, seed, params, controllers, assumptions)
+        files, rows, checks = _write(staged.staging, runs, sensor_runs, fidelity, seed, params, controllers,
+                                     assumptions)
     return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()}, assumptions)
 
 
@@ -122,7 +131,7 @@ def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
     return (*figures, "results.json", "report.md", "report.html")
 
 
-def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers,
+def _write(out: Path, runs: dict, sensor_runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers,
            assumptions: dict) -> tuple:
     """Figures, results.json and the report in ``out``: ({key: path}, table rows, claim checks)."""
     files = {}
@@ -140,13 +149,13 @@ def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityPara
     faults = []
     if fidelity == "drive":  # drive faults exist only at drive fidelity
         faults = fault_table(controllers[-1], 3, seed, params)
-    rows = results_table(runs)
+    rows = results_table({k: v for k, v in runs.items() if k[1] in controllers})
     checks = claims(rows, controllers)
     notes = explanations(runs, params, controllers)
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
             "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "assumptions": assumptions,
-            "params": params.to_dict()}
+            "params": params.to_dict(), "beyond_the_paper": sensor_rows(sensor_runs)}
     series = {p: {c: _thinned(runs[(p, c)].signals) for c in controllers} for p in PATHS}
     files.update(write_report(out, rows, checks, meta, files, notes, series))
     return files, rows, checks
@@ -159,6 +168,20 @@ def _thinned(signals: dict, points: int = 2000) -> tuple:
     n = len(t) // step * step
     idx = np.arange(0, n, step) + np.argmax(np.abs(e[:n]).reshape(-1, step), axis=1)
     return [round(float(x), 4) for x in t[idx]], [round(float(x), 5) for x in e[idx]]
+
+
+def sensor_rows(runs: dict) -> list[dict]:
+    """Per sensor configuration and path: max and RMS dP, the estimator's own max error and the sensors
+    excluded, of the preview MPC on the fusion estimator (``runs`` by (path, "sensor,sensor"))."""
+    rows = []
+    for config in SENSOR_CONFIGS:
+        for p in PATHS:
+            r = runs.get((p, ",".join(config)))
+            if r is not None:
+                rows.append({"sensors": ",".join(config), "path": p, "max_error_m": r.metrics["max_error_m"],
+                             "rms_error_m": r.metrics["rms_error_m"], "estimation_floor_m": rover_offset_m(r.signals),
+                             "sensors_excluded": sum(e["event"] == "sensor excluded" for e in r.metrics["events"])})
+    return rows
 
 
 PAPER_REGIONS = {"crane": 993, "trolley": 685}

@@ -183,16 +183,17 @@ def test_preview_notes_give_the_estimation_floor_and_the_axis_peak():
 
 
 def test_beyond_the_paper_table_from_the_sensor_runs(tmp_path):
-    from lgcf.studies.report import markdown
+    from lgcf.analysis.document import markdown
+    from lgcf.studies.report import reproduction_document
     from lgcf.studies.reproduce import SENSOR_CONFIGS, _run, sensor_rows
 
-    path, key, result = _run((3, "empc-preview", "kinematic", FacilityParams(), 1, SENSOR_CONFIGS[2]))
-    assert key == "vision,telemetry"
+    job = (3, "empc-preview", "kinematic", FacilityParams(), 1, "vision", SENSOR_CONFIGS[2])
+    _, result = _run(job)
     direct = simulate(3, "empc-preview", seed=1, sensors=SENSOR_CONFIGS[2]).metrics
-    rows = sensor_rows({(path, key): result})
+    rows = sensor_rows({(3, "vision,telemetry"): result})
     assert len(rows) == 1 and rows[0]["max_error_m"] == direct["max_error_m"]
     assert rows[0]["estimation_floor_m"] > 0 and rows[0]["sensors_excluded"] == 0
     meta = {"fidelity": "kinematic", "seed": 1, "lgcf_version": "x", "controllers": ["empc-preview"],
             "beyond_the_paper": rows}
-    md = markdown([], [], meta, {})
-    assert "## Beyond the paper" in md and f"| vision,telemetry | 3 | {rows[0]['max_error_m']:.4f} |" in md
+    md = markdown(reproduction_document([], [], meta, {}), "report.html")
+    assert ". Beyond the paper" in md and f"| vision,telemetry | 3 | {rows[0]['max_error_m']:.4f} |" in md

@@ -166,6 +166,9 @@ def test_a_spec_no_design_meets_ends_with_the_closest(tmp_path, capsys):
     (("\"crane.motor_scale\" = [1.0, 1.5]", "\"crane.motor_scale\" = [1.0, 50]"), "must be a number in [0.1, 10]"),
     (("[costs]", "[costs]\nspeed = [1]"), "costs.speed: costs are given per design variable"),
     (("seeds = [0, 1]", "seeds = [0, 0]"), "seeds: must be a non-empty list of distinct integers"),
+    (("[costs]", "sensors = [\"vision,sonar\"]\n[costs]"), "variables.sensors: 'sonar' is not a sensor"),
+    (("[costs]", "sensors = [\"vision,telemetry\"]\n[costs]"), "no design: sensors beyond the vision need a "
+                                                                     "preview controller"),
 ])
 def test_bad_specs_get_one_line_and_nothing_written(tmp_path, capsys, change, message):
     f = write_spec(tmp_path, "grid", SPEC.replace(*change))
@@ -173,6 +176,26 @@ def test_bad_specs_get_one_line_and_nothing_written(tmp_path, capsys, change, me
     assert main(["design", str(f), "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and not out.exists()
+
+
+def test_sensor_suites_go_with_the_preview_controllers_only(tmp_path):
+    """Sensors beyond the vision feed the rover estimate, which only the preview MPC takes: those combinations
+    are not designs; each sensor adds its grade to the cost; the runs use the design's sensors."""
+    spec = spec_from_dict({"paths": ["3"], "requirements": {"max_error_m": 0.05},
+                           "variables": {"controller": ["lqi", "empc-preview"],
+                                         "sensors": ["vision", "vision,cable-angle", "telemetry,vision"]}})
+    designs = spec.designs()
+    assert [(d.controller, d.sensors) for d in designs] == [
+        ("lqi", ("vision",)), ("empc-preview", ("vision",)), ("empc-preview", ("vision", "cable-angle")),
+        ("empc-preview", ("vision", "telemetry"))]
+    base = designs[1].cost
+    assert designs[2].cost == base + 10.0 and designs[3].cost == base + 5.0
+    result = run_design(spec, tmp_path / "o", workers=1, progress=False)
+    table = {int(r["index"]): r for r in rows(tmp_path / "o")}
+    m = simulate(3, "empc-preview", params=FacilityParams(), sensors=("vision", "telemetry")).metrics
+    assert float(table[designs[3].index]["max_error_m"]) == m["max_error_m"]
+    rec = result.summary["recommended"]
+    assert "--sensors" in (tmp_path / "o" / "recommended.toml").read_text() or rec["sensors"] == ["vision"]
 
 
 def test_motor_scale_recomputes_the_position_loop_limits():
@@ -211,11 +234,16 @@ def test_example_specs_run_small(name, tmp_path):
     data.update(paths=["3"], seeds=[0])
     data["variables"] = {k: v[:2] for k, v in data["variables"].items()}
     data["costs"] = {k: v[:2] for k, v in data.get("costs", {}).items()}
-    result = run_design(spec_from_dict(data), tmp_path / "o", workers=2, progress=False)
+    spec = spec_from_dict(data)
+    result = run_design(spec, tmp_path / "o", workers=2, progress=False)
     s = result.summary
-    assert s["n_designs"] == math.prod(len(v) for v in data["variables"].values())
+    combos = math.prod(len(v) for v in data["variables"].values())
+    fused = [d for d in spec.designs() if d.sensors != ("vision",)]
+    assert s["n_designs"] == len(spec.designs()) <= combos
+    assert all(d.controller.endswith("preview") for d in fused)
     assert (s["recommended"] is None) == (s["meeting_designs"] == 0)
     if s["recommended"]:
         params = load_params(tmp_path / "o" / "recommended.toml")
-        m = simulate("3", s["recommended"]["controller"], data["fidelity"], params, 0).metrics
+        m = simulate("3", s["recommended"]["controller"], data["fidelity"], params, 0,
+                     sensors=tuple(s["recommended"]["sensors"])).metrics
         assert m["max_error_m"] == s["recommended"]["figures"]["max_error_m"]

@@ -50,8 +50,9 @@ def run(args) -> int:
         print(f"  recommended: design {rec['index']} (cost {rec['cost']:.4g}): "
               + ", ".join(f"{k} = {v}" for k, v in rec["values"].items()))
         print("  worst case: " + ", ".join(f"{k} {rec['figures'][k]:.4g}" for k in s["requirements"]))
+        sensors = "" if rec["sensors"] == ["vision"] else f" --sensors {','.join(rec['sensors'])}"
         print(f"  parameters: {result.files['recommended']} (lgcf simulate --config it --controller "
-              f"{rec['controller']})")
+              f"{rec['controller']}{sensors})")
     else:
         print("  no design meets the spec; closest:")
         for c in s["closest"]:

@@ -78,11 +78,17 @@ def design_map(evaluations: list[Evaluation], spec: DesignSpec, a: str, b: str) 
     return [str(x) for x in xs], [str(y) for y in ys], z
 
 
+def simulate_options(design) -> str:
+    """The ``lgcf simulate`` options that complete the parameter file: the controller and the sensors."""
+    sensors = "" if design.sensors == ("vision",) else f" --sensors {','.join(design.sensors)}"
+    return f"--controller {design.controller}{sensors}"
+
+
 def recommended_toml(e: Evaluation) -> str:
     """The recommended design's parameters, for ``lgcf simulate --config`` (the controller in the header)."""
     head = (f"# lgcf {lgcf.__version__} design {e.design.index}: "
             + ", ".join(f"{k} = {v}" for k, v in e.design.values.items())
-            + f"\n# simulate it: lgcf simulate --config recommended.toml --controller {e.design.controller}\n")
+            + f"\n# simulate it: lgcf simulate --config recommended.toml {simulate_options(e.design)}\n")
     return head + tomli_w.dumps(e.design.params.to_dict())
 
 
@@ -112,7 +118,7 @@ def document(spec: DesignSpec, summary: dict, evaluations, sensitivity, answer: 
     if answer is not None:
         items = [f"The cheapest design that meets every requirement: design {answer.design.index}, cost "
                  f"{answer.design.cost:.4g}. Its parameters are in recommended.toml: lgcf simulate --config "
-                 f"recommended.toml --controller {answer.design.controller} --path P --seed S reproduces each run.",
+                 f"recommended.toml {simulate_options(answer.design)} --path P --seed S reproduces each run.",
                  Table("Recommended design", ["variable", "value"],
                        [[k, str(v)] for k, v in answer.design.values.items()]),
                  Table("Its worst case against the requirements", ["requirement", "worst case", "bound", "margin"],

@@ -73,7 +73,7 @@ class Evaluator:
     def job(self, design: Design, k: int) -> RunJob:
         path, seed = self.pairs[k]
         return RunJob(design.index * len(self.pairs) + k, seed, json_ready(design.values), design.params, path,
-                      design.controller, self.spec.fidelity)
+                      design.controller, self.spec.fidelity, sensors=design.sensors)
 
     def run(self, wanted: list[tuple[Design, int]]) -> None:
         """Run the (design, pair index) runs not yet recorded."""

@@ -14,6 +14,7 @@ A spec (TOML, docs/design.md)::
 
     [variables]                          # candidates (a list) or a range {low, high, steps}
     controller = ["lqi", "empc-preview"]
+    sensors = ["vision", "vision,cable-angle"]   # the rover's sensors (preview controllers only)
     "crane.motor_scale" = [1.0, 1.5]
     "crane.gear_ratio" = {low = 8, high = 12, steps = 3}
 
@@ -40,7 +41,7 @@ from ...params import AXES, FacilityParams, ParameterError, load_params, with_va
 from ...params.derived import max_accel_mps2
 from ...paths import STRESS_PATHS, load_path
 from ...position.registry import CONTROLLERS
-from ...sim.api import FIDELITIES, check_drive_ticks, check_path_duration, check_seed
+from ...sim.api import DEFAULT_SENSORS, FIDELITIES, check_drive_ticks, check_path_duration, check_seed, check_sensors
 
 SPEC_KEYS = ("base", "costs", "fidelity", "paths", "requirements", "search", "seeds", "variables")
 SEARCHES = ("grid", "cheapest")
@@ -54,6 +55,9 @@ REQUIREMENTS = {
     "thermal_load": ("motor I^2t load, worst motor", "x rated", ("drive",)),
 }
 MOTOR_SCALE = "motor_scale"  # "<axis>.motor_scale": rated current and torque of Table 1 times this factor
+# the default grade of each rover sensor in the cost proxy's units (docs/design.md); the spec's costs add to it
+SENSOR_COSTS = {"vision": 0.0, "cable-angle": 10.0, "telemetry": 5.0}
+SPECIAL = ("controller", "sensors")  # variables that are not parameters
 MAX_DESIGNS = 100_000
 MAX_RANGE_STEPS = 1000
 
@@ -71,13 +75,14 @@ class Variable:
 @dataclass(frozen=True)
 class Design:
     """One combination of candidates: ``index`` in the grid, the values by variable name, the controller,
-    the parameters (derived limits recomputed) and the cost."""
+    the rover's sensors, the parameters (derived limits recomputed) and the cost."""
 
     index: int
     values: dict
     controller: str
     params: FacilityParams
     cost: float
+    sensors: tuple = DEFAULT_SENSORS
 
 
 @dataclass(frozen=True)
@@ -94,14 +99,20 @@ class DesignSpec:
     source: dict
 
     def designs(self) -> list[Design]:
-        """Every design of the grid, in grid order (the last variable varying fastest)."""
+        """Every design of the grid, in grid order (the last variable varying fastest), without the
+        combinations of sensors beyond the vision with a controller that cannot use them (only the preview
+        controllers take the fused rover estimate)."""
         out = []
         for index, combo in enumerate(itertools.product(*(range(len(v.candidates)) for v in self.variables))):
             values = {v.name: v.candidates[i] for v, i in zip(self.variables, combo, strict=True)}
+            controller = values.get("controller", "pi")
+            sensors = sensor_tuple(values.get("sensors", "vision"))
+            if sensors != DEFAULT_SENSORS and not controller.endswith("preview"):
+                continue
             extra = sum(v.costs[i] for v, i in zip(self.variables, combo, strict=True))
             params = design_params(self.base, values)
-            out.append(Design(index, values, values.get("controller", "pi"), params,
-                              cost_proxy(params) + extra))
+            out.append(Design(index, values, controller, params,
+                              cost_proxy(params) + sum(SENSOR_COSTS[s] for s in sensors) + extra, sensors))
         return out
 
     def pairs(self) -> list[tuple[str, int]]:
@@ -120,6 +131,11 @@ def cost_proxy(params: FacilityParams) -> float:
     return motor_power_kw(params)
 
 
+def sensor_tuple(text: str) -> tuple:
+    """A sensors candidate ("vision,cable-angle") as the simulator's sensor tuple."""
+    return check_sensors(tuple(n.strip() for n in text.split(",")), preview=True)
+
+
 def _max_speed_mps(axis) -> float:
     """The axis speed at the motor's rated speed (Eq. 4-6), m/s."""
     return axis.motor.rated_speed_radps * axis.wheel_radius_m / axis.gear_ratio
@@ -131,7 +147,7 @@ def design_params(base: FacilityParams, values: dict) -> FacilityParams:
     what the change does to the Eq. 10 acceleration and the Eq. 4-6 speed, unless a value sets them."""
     overrides, scales = {}, {}
     for name, value in values.items():
-        if name == "controller":
+        if name in SPECIAL:
             continue
         axis, _, leaf = name.partition(".")
         if leaf == MOTOR_SCALE:
@@ -183,6 +199,14 @@ def _variable(name: str, raw, costs, base: FacilityParams) -> Variable:
         bad = [c for c in candidates if c not in CONTROLLERS]
         if bad:
             raise LgcfError(f"variables.controller: {bad[0]!r} is not a controller; allowed: {', '.join(CONTROLLERS)}")
+    elif name == "sensors":
+        for c in candidates:
+            if not isinstance(c, str):
+                raise LgcfError(f"variables.sensors: candidate {c!r} must be a string such as \"vision,cable-angle\"")
+            try:
+                sensor_tuple(c)
+            except LgcfError as exc:
+                raise LgcfError(f"variables.{exc}") from None
     else:
         axis, _, leaf = name.partition(".")
         for value in candidates:
@@ -287,6 +311,9 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
         designs = spec.designs()  # every design's parameters valid before any run
     except ParameterError as exc:
         raise LgcfError(f"variables: a combination of candidates gives invalid parameters: {exc}") from None
+    if not designs:
+        raise LgcfError("variables: no design: sensors beyond the vision need a preview controller "
+                        "(empc-preview or mpc-preview) among the controller candidates")
     if fidelity == "drive":
         for d in designs:
             check_drive_ticks(d.params)

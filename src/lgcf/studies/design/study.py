@@ -130,6 +130,7 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
         "meeting_designs": sum(e.meets for e in all_evals), "wall_s": time.perf_counter() - start,
         "recommended": None if answer is None else {
             "index": answer.design.index, "values": answer.design.values, "controller": answer.design.controller,
+            "sensors": list(answer.design.sensors),
             "cost": answer.design.cost, "figures": answer.figures},
         "closest": [{"index": e.design.index, "values": e.design.values, "cost": e.design.cost, "figures": e.figures,
                      "misses": m} for e, m in near] if answer is None else [],

@@ -29,7 +29,7 @@ from ...errors import LgcfError, Terminated
 from ...fileio import MANIFEST, atomic_write_text, check_writable_target, json_ready, output_set
 from ...params import FacilityParams, ParameterError
 from ...paths import PathWarning
-from ...sim.api import simulate
+from ...sim.api import DEFAULT_SENSORS, simulate
 from ..workers import quiet_worker, stop_workers
 from .scenario import SweepScenario, load_scenario
 from .summary import OUTPUT_FILES, record_text, summarize, write_outputs
@@ -51,6 +51,7 @@ class RunJob:
     controller: str
     fidelity: str
     faults: tuple = ()
+    sensors: tuple = DEFAULT_SENSORS
 
 
 @dataclass(frozen=True)
@@ -71,7 +72,7 @@ def run_one(job: RunJob) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", PathWarning)  # shown once when the scenario was loaded
-            result = simulate(job.path, job.controller, job.fidelity, job.params, job.seed, job.faults)
+            result = simulate(job.path, job.controller, job.fidelity, job.params, job.seed, job.faults, job.sensors)
         return {"status": "ok", "metrics": json_ready(result.metrics)}
     except Exception as exc:  # noqa: BLE001 - a robustness study records every failing run and goes on
         text = f"{type(exc).__name__}: {exc}".strip().splitlines()[0]

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from lgcf.params.schema import FacilityParams, with_values
+from lgcf.plant import bridge as br
 from lgcf.sensors.encoder import count_angle_rad, quantise_angle
 from lgcf.sim import drive_kernel as dk
 from lgcf.sim.drive_run import run_drive
@@ -113,16 +114,20 @@ def test_sensor_delay_line_delays_by_the_configured_samples():
 
 def test_layout_constants_are_distinct_and_dense():
     layouts = {"MS_": dk.MS_N, "AS_": dk.AS_N, "DL_": dk.DL_N, "GS_": dk.GS_N, "MD_": dk.MD_N, "AD_": dk.AD_N,
-               "MI_": dk.MI_N, "AI_": dk.AI_N, "SC_": dk.SC_N, "MP_": dk.MP_N, "AP_": dk.AP_N, "CF_": dk.CF_N}
-    for prefix, n in layouts.items():
-        values = sorted(v for k, v in vars(dk).items() if k.startswith(prefix) and k != f"{prefix}N")
-        assert values == list(range(n)), prefix
-    d = dk.build_drive(FacilityParams())
-    widths = [a.shape[-1] for a in d.kernel_args()]
-    assert widths == [dk.MS_N, dk.AS_N, dk.DL_N, dk.GS_N, dk.MD_N, dk.AD_N, dk.MI_N, dk.AI_N, dk.SC_N, dk.MP_N,
-                      dk.AP_N, dk.MP_N, dk.AP_N, dk.CF_N]
-    assert all(a.dtype == np.float64 and a.flags.c_contiguous for a in d.kernel_args())
-    assert numba.typeof(d.kernel_args()) == dk.DRIVE_ARRAYS_TYPE
+               "MI_": dk.MI_N, "AI_": dk.AI_N, "SC_": dk.SC_N, "MC_": dk.MC_N, "MP_": dk.MP_N, "AP_": dk.AP_N,
+               "CF_": dk.CF_N}
+    bridge_layouts = {"WH_": br.WH_N, "SD_": br.SD_N, "BR_": br.BR_N, "BS_": br.BS_N}
+    for module, table in ((dk, layouts), (br, bridge_layouts)):
+        for prefix, n in table.items():
+            values = sorted(v for k, v in vars(module).items() if k.startswith(prefix) and k != f"{prefix}N")
+            assert values == list(range(n)), prefix
+    for model in ("rigid", "planar"):
+        d = dk.build_drive(with_values(FacilityParams(), {"bridge.model": model}))
+        widths = [a.shape[-1] for a in d.kernel_args()]
+        assert widths == [dk.MS_N, dk.AS_N, dk.DL_N, dk.GS_N, dk.MD_N, dk.AD_N, dk.MI_N, dk.AI_N, dk.SC_N, dk.MP_N,
+                          dk.AP_N, dk.MP_N, dk.AP_N, dk.CF_N, dk.MC_N, br.WH_N, br.SD_N, br.BR_N, br.BS_N]
+        assert all(a.dtype == np.float64 and a.flags.c_contiguous for a in d.kernel_args())
+        assert numba.typeof(d.kernel_args()) == dk.DRIVE_ARRAYS_TYPE
 
 
 def test_bad_pwm_mode_is_a_one_line_error():

@@ -271,7 +271,10 @@ class DriveParams(Params):
     the speed PI gets the current Newton's law asks for along it) or 0 (off: the reference steps and is held,
     the PI alone; the paper's loop). ``torque_limit`` caps the speed PI's i_q* at T_out / k_t with T_out =
     min(T_e, T_j) of Eq. 10 (``eq10``, the paper: 123 N m for the crane motor) or only at the Eq. 7 current
-    limit times ``current_limit_margin`` (``current``: 127.3 N m).
+    limit times ``current_limit_margin`` (``current``: 127.3 N m). ``disturbance_observer`` is 1 (on: the
+    speed loop adds the load-torque deviation a disturbance observer of bandwidth ``observer_bandwidth_radps``
+    estimates from the nominal drive train, :func:`lgcf.drive.sync.observer_step`) or 0 (off: the PI alone,
+    the paper's loop).
     """
 
     current_bandwidth_radps: float = num(2 * math.pi * 300.0, 1, 1e5, unit="rad/s")
@@ -286,6 +289,8 @@ class DriveParams(Params):
     adhesion_scale: float = num(1.0, 0, 10, lo_open=True)
     accel_feedforward: int = num(1, 0, 1, integer=True)
     torque_limit: str = choice("eq10", ("eq10", "current"))
+    disturbance_observer: int = num(0, 0, 1, integer=True)
+    observer_bandwidth_radps: float = num(2 * math.pi * 40.0, 1, 1e4, unit="rad/s")
 
 
 @dataclass(frozen=True)
@@ -345,6 +350,65 @@ class SupervisorParams(Params):
     fit_frames: int = num(10, 2, 1000, integer=True)
     coast_limit_s: float = num(2.5, 0, 60, unit="s")
     stop_accel_fraction: float = num(0.9, 0, 1, lo_open=True)
+    skew_warning_m: float = num(0.02, 0, 10, unit="m", lo_open=True)
+    skew_stop_m: float = num(0.05, 0, 10, unit="m", lo_open=True, lo_field="skew_warning_m")
+
+
+SYNC_SCHEMES = ("independent", "master-slave", "cross-coupled")
+RAILS = ("left", "right")
+
+
+@dataclass(frozen=True)
+class BridgeParams(Params):
+    """The crane bridge as a planar rigid body on two rails (beyond the paper; :mod:`lgcf.plant.bridge`,
+    docs/skew.md).
+
+    ``model``: ``rigid`` (the paper: one body, its motors' shafts coupled, equal loads) or ``planar`` (two
+    end trucks at x_left, x_right on rails ``2 trolley.travel_m + span_clearance_m`` apart, each with half
+    the crane's motors, every motor on its own wheel; the trolley one body on two wheels of its own). The
+    crane axis's ``mass_kg`` is everything its motors move (the paper's gross load): the bridge's own mass
+    is that minus the trolley's, its yaw inertia about the vertical ``yaw_inertia_kgm2``. ``cable_force_n``
+    is the cable's pull on the trolley (the compensated part of the rover's weight). Guide flanges touch
+    the rail when an end truck's yaw, over its ``wheelbase_m``, closes ``flange_clearance_m``: a stiff,
+    dissipative lateral contact (``flange_stiffness_n_per_m``, ``flange_damping_ns_per_m``).
+
+    True plant only (the controllers assume nominal wheels and dry rails): the wheels' diameter offsets
+    from 2 wheel_radius_m (crane: left truck's two motors, then the right's; defaults at a +/-0.5 mm
+    tolerance on 400 mm, the worst sign pattern), each rail's adhesion and rolling-friction scale, and a
+    patch on one rail (``patch_rail``) from ``patch_from_m`` to ``patch_to_m`` in X whose adhesion and
+    rolling friction are scaled (a wet or dusty patch).
+
+    ``sync`` chooses the crane's synchronisation: per-truck speed loops on one reference
+    (``independent``, the paper's assumption), ``master-slave`` (the right truck's motors take the left
+    truck's current reference: torque following) or ``cross-coupled`` (the skew measured by the two
+    scales is fed back to both trucks' speed references through a PI of gain ``skew_gain_per_s`` and
+    integral gain ``skew_integral_ratio`` skew_gain_per_s^2).
+    """
+
+    model: str = choice("rigid", ("rigid", "planar"))
+    sync: str = choice("cross-coupled", SYNC_SCHEMES)
+    span_clearance_m: float = num(2.0, 0, 100, unit="m")
+    yaw_inertia_kgm2: float = num(4.0e5, 1, 1e12, unit="kg m^2")
+    wheelbase_m: float = num(4.0, 0.1, 100, unit="m")
+    flange_clearance_m: float = num(0.01, 1e-4, 0.5, unit="m")
+    flange_stiffness_n_per_m: float = num(1e8, 1e3, 1e10, unit="N/m")
+    flange_damping_ns_per_m: float = num(1e6, 0, 1e9, unit="N s/m")
+    cable_force_n: float = num(8000.0, 0, 1e7, unit="N")
+    crane_wheel_diameter_offsets_m: tuple = vec((5e-4, 5e-4, -5e-4, -5e-4), -0.02, 0.02, unit="m")
+    trolley_wheel_diameter_offsets_m: tuple = vec((5e-4, -5e-4), -0.02, 0.02, unit="m")
+    rail_adhesion_scales: tuple = vec((1.0, 1.0), 1e-3, 10)
+    rail_friction_scales: tuple = vec((1.0, 1.0), 0, 10)
+    patch_rail: str = choice("none", ("none", *RAILS))
+    patch_from_m: float = num(-5.0, -1000, 1000, unit="m")
+    patch_to_m: float = num(5.0, -1000, 1000, unit="m", lo_field="patch_from_m")
+    patch_adhesion_scale: float = num(0.3, 1e-3, 10)
+    patch_friction_scale: float = num(1.5, 0, 10)
+    skew_gain_per_s: float = num(10.0, 0, 1000, unit="1/s")
+    skew_integral_ratio: float = num(0.25, 0, 10)
+
+    @property
+    def planar(self) -> bool:
+        return self.model == "planar"
 
 
 @dataclass(frozen=True)
@@ -360,6 +424,7 @@ class FacilityParams(Params):
     rover: RoverParams = sub(RoverParams)
     estimator: EstimatorParams = sub(EstimatorParams)
     supervisor: SupervisorParams = sub(SupervisorParams)
+    bridge: BridgeParams = sub(BridgeParams)
     plant: tuple = ()  # the true plant's departures from the nominal: sorted (dotted key, value) pairs
 
     def __post_init__(self):

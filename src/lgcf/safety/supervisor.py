@@ -7,6 +7,9 @@
 * Loss of tracking (:func:`supervise`, every position step): the tracking error e = X_u - reference of an
   axis beyond ``tracking_error_limit_m``, or its rate beyond ``error_rate_limit_mps`` over two consecutive
   windows of ``rate_window_s`` while |e| exceeds a quarter of the limit, trips the supervisor.
+* Bridge skew (:func:`supervise_skew`, every position step with the planar bridge): the skew x_left -
+  x_right the two scales measure beyond ``skew_warning_m`` is a time-stamped warning (once), beyond
+  ``skew_stop_m`` it trips the supervisor; with a scale lost the skew is not observed and not checked.
 * Controlled stop (:func:`stop_speed`): once tripped, every axis ramps its speed command to zero at
   ``stop_accel_mps2`` (within the axis's limits) and then holds it; the command limiter's braking bound keeps
   the field limits on the way. The trip and the standstill are time-stamped in the run's events.
@@ -20,13 +23,16 @@ from ..jit import kernel
 from ..params import AXES, drive_accel_limit_mps2
 
 MODE_TRACK, MODE_STOPPING, MODE_HOLD = 0.0, 1.0, 2.0
-REASON_ERROR, REASON_RATE = 1.0, 2.0
-REASONS = {REASON_ERROR: "tracking error beyond its limit", REASON_RATE: "tracking-error rate beyond its limit"}
-# supervisor state: mode, trip step, reason, axis, standstill step, then per axis a ring of 2 windows of errors
-SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL = range(5)
-SV_N = 5
-# supervisor limits: enabled, error limit (m), rate limit (m/s), window (steps), position period Ts (s)
-SP_ON, SP_ELIM, SP_RLIM, SP_WIN, SP_TS = range(5)
+REASON_ERROR, REASON_RATE, REASON_SKEW = 1.0, 2.0, 3.0
+REASONS = {REASON_ERROR: "tracking error beyond its limit", REASON_RATE: "tracking-error rate beyond its limit",
+           REASON_SKEW: "bridge skew beyond its limit"}
+# supervisor state: mode, trip step, reason, axis, standstill step, first skew-warning step, then per axis a
+# ring of 2 windows of errors
+SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL, SV_WARN = range(6)
+SV_N = 6
+# supervisor limits: enabled, error limit (m), rate limit (m/s), window (steps), position period Ts (s), skew
+# warning and stop limits (m)
+SP_ON, SP_ELIM, SP_RLIM, SP_WIN, SP_TS, SP_SKEW_WARN, SP_SKEW_STOP = range(7)
 
 
 def clean_frames(z: np.ndarray, gate_m: float, max_rejected: int, fit_frames: int, coast_frames: int):
@@ -95,7 +101,7 @@ def held_frames(frame_t_s: np.ndarray, z: np.ndarray, t_s: np.ndarray, delay_fra
 def supervisor_state(n_axes: int, window_steps: int) -> np.ndarray:
     """Fresh supervisor state (tracking, nothing recorded)."""
     state = np.zeros(SV_N + n_axes * 2 * window_steps)
-    state[SV_TRIP] = state[SV_STILL] = -1.0
+    state[SV_TRIP] = state[SV_STILL] = state[SV_WARN] = -1.0
     return state
 
 
@@ -132,6 +138,22 @@ def supervise(k, state, limits, errors):
 
 
 @kernel
+def supervise_skew(k, state, limits, skew_m):
+    """Check the measured bridge skew (m) at position step k: a warning past SP_SKEW_WARN (recorded once), a
+    trip past SP_SKEW_STOP; returns the mode."""
+    if limits[SP_ON] == 0.0 or state[SV_MODE] != MODE_TRACK:
+        return state[SV_MODE]
+    if state[SV_WARN] < 0.0 and abs(skew_m) > limits[SP_SKEW_WARN]:
+        state[SV_WARN] = k
+    if abs(skew_m) > limits[SP_SKEW_STOP]:
+        state[SV_MODE] = MODE_STOPPING
+        state[SV_TRIP] = k
+        state[SV_REASON] = REASON_SKEW
+        state[SV_AXIS] = 0.0
+    return state[SV_MODE]
+
+
+@kernel
 def stop_speed(v_prev, a_stop, Ts):
     """Speed command one step closer to standstill at deceleration a_stop (m/s^2)."""
     step = a_stop * Ts
@@ -157,12 +179,15 @@ def supervisor_limits(params, Ts: float) -> np.ndarray:
     """The limits vector of :func:`supervise` from ``params.supervisor``."""
     s = params.supervisor
     win = max(1, round(s.rate_window_s / Ts))
-    return np.array([float(s.enabled), s.tracking_error_limit_m, s.error_rate_limit_mps, win, Ts])
+    return np.array([float(s.enabled), s.tracking_error_limit_m, s.error_rate_limit_mps, win, Ts, s.skew_warning_m,
+                     s.skew_stop_m])
 
 
 def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[dict]:
     """The trip and standstill of a run as time-stamped events."""
     events = []
+    if state[SV_WARN] >= 0:
+        events.append({"t_s": state[SV_WARN] * Ts, "event": "skew warning"})
     if state[SV_TRIP] >= 0:
         events.append({"t_s": state[SV_TRIP] * Ts, "event": "trip", "axis": axes[int(state[SV_AXIS])],
                        "reason": REASONS[float(state[SV_REASON])]})

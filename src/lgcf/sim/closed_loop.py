@@ -31,18 +31,29 @@ from numba import types
 from ..jit import kernel
 from ..mpqp.law import LAW_ARRAYS_TYPE
 from ..params import AXES, FacilityParams
+from ..plant import bridge as br
 from ..position.base import STEP_KERNEL_TYPE
 from ..position.feasibility import feasibility_events
 from ..position.model import command_travel_m, limit_speed
 from ..safety.faults import drive_events
-from ..safety.supervisor import MODE_TRACK, new_supervisor, note_standstill, stop_speed, supervise, supervisor_events
+from ..safety.supervisor import (
+    MODE_TRACK,
+    new_supervisor,
+    note_standstill,
+    stop_speed,
+    supervise,
+    supervise_skew,
+    supervisor_events,
+)
 from .drive_kernel import (
     AD_E_REGEN,
     AD_E_REGEN_RUN_PEAK,
     AD_I_BUS_PEAK,
     AD_P_REGEN_PEAK,
     AI_ACCEL_REF,
+    AI_SCALE_VALID,
     AP_K,
+    AP_POSITION_AXIS,
     AS_OMEGA_FILT,
     AS_POS,
     AS_POS_MEAS,
@@ -53,20 +64,22 @@ from .drive_kernel import (
     CF_SIG_THETA,
     D_AXIS_INPUT,
     D_AXIS_NOMINAL,
+    D_AXIS_PARAMS,
     D_AXIS_STATE,
     D_CONFIG,
     D_MOTOR_DIAG,
     D_MOTOR_STATE,
+    D_WHEELS,
     DRIVE_ARRAYS_TYPE,
     MD_I2_INT,
     MD_I_PEAK,
     MD_U_PEAK,
     MI_ENABLE,
     MI_ENCODER_VALID,
-    MP_AXIS,
     MP_UDC,
     MS_ID,
     MS_IQ,
+    axis_mean,
     build_drive,
     noise_width,
     run_ticks,
@@ -84,20 +97,30 @@ BUS_FIGURES = {"regen_energy_j": AD_E_REGEN, "regen_peak_energy_j": AD_E_REGEN_R
 
 
 @kernel(error_model="numpy")
-def begin_step(k, drive, ref, sup_state, sup_limits, logs):
-    """Log the state at position step k (axis position and speed, each motor's |i| and MD_I2_INT) and run the
-    supervisor on the scale readings; returns True while the axes track."""
+def begin_step(k, drive, ref, sup_state, sup_limits, logs, meas):
+    """Log the state at position step k (axis position and speed, each motor's |i| and MD_I2_INT; with the
+    planar bridge its true and measured skew x_left - x_right), write each axis's measured position into
+    ``meas`` (its scale; a planar bridge's mean of its end trucks' working scales) and run the supervisor
+    on the scale readings; returns True while the axes track."""
     ms, axs, md = drive[D_MOTOR_STATE], drive[D_AXIS_STATE], drive[D_MOTOR_DIAG]
-    log_pos, log_speed, _, log_current, log_i2 = logs
-    errors = np.empty(axs.shape[0])
-    for a in range(axs.shape[0]):
-        log_pos[k, a] = axs[a, AS_POS]
-        log_speed[k, a] = axs[a, AS_SPEED]
-        errors[a] = axs[a, AS_POS_MEAS] - ref[k, a, 0]
+    ap, ai = drive[D_AXIS_PARAMS], drive[D_AXIS_INPUT]
+    log_pos, log_speed, _, log_current, log_i2, log_skew = logs
+    errors = np.empty(meas.shape[0])
+    for a in range(meas.shape[0]):
+        log_pos[k, a] = axis_mean(axs, ap, ai, a, AS_POS, False)
+        log_speed[k, a] = axis_mean(axs, ap, ai, a, AS_SPEED, False)
+        meas[a] = axis_mean(axs, ap, ai, a, AS_POS_MEAS, True)
+        errors[a] = meas[a] - ref[k, a, 0]
     for m in range(ms.shape[0]):
         log_current[k, m] = np.hypot(ms[m, MS_ID], ms[m, MS_IQ])
         log_i2[k, m] = md[m, MD_I2_INT]
-    return supervise(k, sup_state, sup_limits, errors) == MODE_TRACK
+    mode = supervise(k, sup_state, sup_limits, errors)
+    if drive[D_WHEELS].shape[0] > 0 and axs.shape[0] > meas.shape[0]:  # the bridge's end trucks: kernel axes 0, 1
+        log_skew[k, 0] = axs[0, AS_POS] - axs[1, AS_POS]
+        log_skew[k, 1] = axs[0, AS_POS_MEAS] - axs[1, AS_POS_MEAS]
+        if ai[0, AI_SCALE_VALID] != 0.0 and ai[1, AI_SCALE_VALID] != 0.0:
+            mode = supervise_skew(k, sup_state, sup_limits, log_skew[k, 1])
+    return mode == MODE_TRACK
 
 
 @kernel(error_model="numpy")
@@ -108,14 +131,18 @@ def stop_requests(v_request, cmd_state, stop_decel, Ts):
 
 
 @kernel(error_model="numpy")
-def limit_and_hold(a, v_request, cmd_limits, cmd_state, Ts, axs, ap):
+def limit_and_hold(a, v_request, cmd_limits, cmd_state, Ts, axs, ap, ai):
     """Speed command (m/s) of axis a from its request: within LIM_BAND (> 0) of the drive's measured speed
-    (converted with the nominal ``ap``; position-loop anti-windup: a saturated drive does not let the command
-    run away), then clipped with the axis's limits on the commanded position; advances the commanded state."""
+    (the mean over its kernel axes, converted with the nominal ``ap``; position-loop anti-windup: a
+    saturated drive does not let the command run away), then clipped with the axis's limits on the
+    commanded position; advances the commanded state."""
     v = v_request
     band = cmd_limits[a, LIM_BAND]
     if band > 0.0:
-        v_meas = axs[a, AS_OMEGA_FILT] / ap[a, AP_K]
+        first = 0
+        while int(ap[first, AP_POSITION_AXIS]) != a:
+            first += 1
+        v_meas = axis_mean(axs, ap, ai, a, AS_OMEGA_FILT, False) / ap[first, AP_K]
         v = min(max(v, v_meas - band), v_meas + band)
     v = limit_speed(v, cmd_state[a, CMD_SPEED], cmd_state[a, CMD_POSITION], cmd_limits[a, LIM_ACCEL],
                     cmd_limits[a, LIM_SPEED], cmd_limits[a, LIM_TRAVEL], Ts)
@@ -133,13 +160,14 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
     command) to ``v_cmd`` over the ticks, at the acceleration the feed-forward is given (AI_ACCEL_REF);
     without it the reference steps to ``v_cmd`` and is held (the paper's speed loop).
     """
-    axis_input, cfg = drive[D_AXIS_INPUT], drive[D_CONFIG]
+    axis_input, cfg, ap = drive[D_AXIS_INPUT], drive[D_CONFIG], drive[D_AXIS_PARAMS]
     ramp = cfg[CF_ACCEL_FF] != 0.0
-    v = np.empty((count, v_cmd.shape[0]))
-    for a in range(v_cmd.shape[0]):
-        axis_input[a, AI_ACCEL_REF] = (v_cmd[a] - v_from[a]) / (count * cfg[CF_DRIVE_PERIOD_S]) if ramp else 0.0
+    v = np.empty((count, axis_input.shape[0]))
+    for g in range(axis_input.shape[0]):  # every kernel axis (a planar bridge's end trucks) follows its axis
+        a = int(ap[g, AP_POSITION_AXIS])
+        axis_input[g, AI_ACCEL_REF] = (v_cmd[a] - v_from[a]) / (count * cfg[CF_DRIVE_PERIOD_S]) if ramp else 0.0
         for j in range(count):
-            v[j, a] = v_from[a] + (v_cmd[a] - v_from[a]) * (j + 1) / count if ramp else v_cmd[a]
+            v[j, g] = v_from[a] + (v_cmd[a] - v_from[a]) * (j + 1) / count if ramp else v_cmd[a]
     run_ticks(*drive, v, noise[first:first + count])
 
 
@@ -148,15 +176,15 @@ def end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, f
     """Turn the requests of step k into speed commands v(k) (logged), note a standstill, run the step's
     ``ticks`` drive ticks (noise rows from ``first_tick``) towards v(k - d), d = the command delay (the
     columns of ``cmd_state`` beyond CMD_SPEED), from v(k - 1 - d)."""
-    axs, ap = drive[D_AXIS_STATE], drive[D_AXIS_NOMINAL]
-    n_a = axs.shape[0]
+    axs, ap, ai = drive[D_AXIS_STATE], drive[D_AXIS_NOMINAL], drive[D_AXIS_INPUT]
+    n_a = cmd_state.shape[0]
     d = cmd_state.shape[1] - 2
     v_from = cmd_state[:, CMD_SPEED + d].copy()
     v_cmd = np.empty(n_a)
     for a in range(n_a):
         for j in range(d, 0, -1):
             cmd_state[a, CMD_SPEED + j] = cmd_state[a, CMD_SPEED + j - 1]
-        v_cmd[a] = limit_and_hold(a, v_request[a], cmd_limits, cmd_state, Ts, axs, ap)
+        v_cmd[a] = limit_and_hold(a, v_request[a], cmd_limits, cmd_state, Ts, axs, ap, ai)
         logs[2][k, a] = v_cmd[a]
     note_standstill(k, sup_state, v_cmd)
     drive_ticks(drive, v_from, cmd_state[:, CMD_SPEED + d].copy(), noise, first_tick, ticks)
@@ -167,24 +195,23 @@ _F1, _F2, _F3 = (types.Array(types.float64, n, "C") for n in (1, 2, 3))
 _CHUNK_SIGNATURE = types.none(
     _I8, _I8, _I8, _F8, DRIVE_ARRAYS_TYPE, _F2, _F3,
     STEP_KERNEL_TYPE, _F1, _F1, LAW_ARRAYS_TYPE, STEP_KERNEL_TYPE, _F1, _F1, LAW_ARRAYS_TYPE,
-    _F2, _F2, _F1, _F1, _F1, types.UniTuple(_F2, 5))
+    _F2, _F2, _F1, _F1, _F1, types.UniTuple(_F2, 6), _F1)
 
 
 @kernel(_CHUNK_SIGNATURE, error_model="numpy")
 def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, parameters0, state0, law0, step1,
-                      parameters1, state1, law1, cmd_limits, cmd_state, sup_state, sup_limits, stop_decel, logs):
+                      parameters1, state1, law1, cmd_limits, cmd_state, sup_state, sup_limits, stop_decel, logs, meas):
     """Position steps k0 .. k0 + n_steps - 1 of the two axes, each followed by ``ticks`` drive ticks (noise
     rows from 0). Axis a's controller is the step kernel ``step<a>`` with its ``parameters<a>``,
     ``state<a>`` and ``law<a>``; ``sup_state``/``sup_limits`` the supervisor's, ``stop_decel`` each axis's
     controlled-stop deceleration (m/s^2); ``logs`` = (position, speed, speed command, motor |i|, motor
-    MD_I2_INT)."""
-    axs = drive[D_AXIS_STATE]
+    MD_I2_INT, skew true and measured); ``meas`` receives the axes' measured positions."""
     v_request = np.empty(2)
     for k in range(n_steps):
         kk = k0 + k
-        if begin_step(kk, drive, ref, sup_state, sup_limits, logs):
-            v_request[0] = step0(parameters0, state0, law0, axs[0, AS_POS_MEAS], cmd_state[0, CMD_SPEED], ref[kk, 0])
-            v_request[1] = step1(parameters1, state1, law1, axs[1, AS_POS_MEAS], cmd_state[1, CMD_SPEED], ref[kk, 1])
+        if begin_step(kk, drive, ref, sup_state, sup_limits, logs, meas):
+            v_request[0] = step0(parameters0, state0, law0, meas[0], cmd_state[0, CMD_SPEED], ref[kk, 0])
+            v_request[1] = step1(parameters1, state1, law1, meas[1], cmd_state[1, CMD_SPEED], ref[kk, 1])
         else:
             stop_requests(v_request, cmd_state, stop_decel, Ts)
         end_step(kk, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, k * ticks, ticks, logs)
@@ -199,7 +226,7 @@ def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
         cfg[CF_SIG_THETA] = s.encoder_angle_noise_rad * factor
         cfg[CF_SIG_OMEGA] = s.encoder_speed_noise_radps * factor
     elif fault.kind == "bus_sag":
-        for m, name in enumerate(drv.axes[int(a)] for a in mp[:, MP_AXIS]):
+        for m, name in enumerate(drv.motor_axis_names()):
             mp[m, MP_UDC] = params.axis(name).motor.dc_bus_v * ((1.0 - fault.fraction) if on else 1.0)
     else:
         m = drv.motors_of(fault.axis)[fault.motor]
@@ -224,11 +251,8 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     standstill, steps outside a controller's feasible set)."""
     Ts = params.position_loop.Ts
     ref = np.ascontiguousarray(ref, dtype=float)
-    drv = build_drive(params, AXES, pwm=pwm)
+    drv = build_drive(params, AXES, pwm=pwm, position0_m=x0)
     drive = drv.kernel_args()
-    axs = drv.axis_state
-    axs[:, AS_POS] = x0
-    axs[:, AS_POS_MEAS] = x0
     ticks = round(Ts / params.sensors.drive_period_s)
     n_steps, n_axes, n_m = ref.shape[0], len(AXES), drv.n_motors
     ctrl = [controllers[name] for name in AXES]
@@ -241,9 +265,10 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     cmd_state = np.zeros((n_axes, 2 + params.position_loop.command_delay_steps))
     cmd_state[:, CMD_POSITION] = x0
     sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, n_axes)
-    logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m))
+    logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m, 2))
+    meas = np.zeros(n_axes)
     rng = np.random.default_rng([seed, 0x4452])
-    width = noise_width(n_m, n_axes)
+    width = noise_width(n_m, drv.axis_state.shape[0])
     events = drive_events(faults)
     starts = chunk_starts(n_steps, Ts, events)
     fault_log = []
@@ -257,12 +282,12 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
         noise = rng.standard_normal((n * ticks, width))
         if compiled:
             closed_loop_chunk(k0, n, ticks, Ts, drive, noise, ref, *forms[0], *forms[1], cmd_limits, cmd_state,
-                              sup_state, sup_limits, stop_decel, logs)
+                              sup_state, sup_limits, stop_decel, logs, meas)
             continue
         for k in range(k0, k1):
-            if begin_step(k, drive, ref, sup_state, sup_limits, logs):
+            if begin_step(k, drive, ref, sup_state, sup_limits, logs, meas):
                 for a, c in enumerate(ctrl):
-                    v_request[a] = c.command(axs[a, AS_POS_MEAS], cmd_state[a, CMD_SPEED], ref[k, a])
+                    v_request[a] = c.command(meas[a], cmd_state[a, CMD_SPEED], ref[k, a])
             else:
                 stop_requests(v_request, cmd_state, stop_decel, Ts)
             end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, (k - k0) * ticks, ticks, logs)
@@ -272,8 +297,26 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     out["events"] = sorted(fault_log + law_log + supervisor_events(sup_state, Ts, AXES), key=lambda e: e["t_s"])
     out["motor_current_peak_a"] = drv.motor_diag[:, MD_I_PEAK].copy()
     out["motor_voltage_peak_v"] = drv.motor_diag[:, MD_U_PEAK].copy()
-    out["motor_axis"] = [drv.axes[int(a)] for a in drv.motor_params[:, MP_AXIS]]
+    out["motor_axis"] = drv.motor_axis_names()
     out["motor_i2_int_a2s"] = np.vstack([logs[4], drv.motor_diag[:, MD_I2_INT]])
-    out["bus"] = {name: {key: float(drv.axis_diag[a, col]) for key, col in BUS_FIGURES.items()}
-                  for a, name in enumerate(drv.axes)}
+    out["bus"] = {name: {key: float(drv.axis_diag[drv.groups_of(name)[0], col]) for key, col in BUS_FIGURES.items()}
+                  for name in drv.axes}
+    if drv.planar:
+        out["skew_m"] = logs[5][:, 0].copy()
+        out["skew_measured_m"] = logs[5][:, 1].copy()
+        out["bridge"] = bridge_figures(drv)
     return out
+
+
+def bridge_figures(drv) -> dict:
+    """The planar bridge's figures at the end of a run: skew peak, flange contacts, per-wheel slip."""
+    bs, wh = drv.bridge_state, drv.wheels
+    names = drv.motor_axis_names()
+    wheels = []
+    for m in range(drv.n_motors):
+        index = m - drv.motors_of(names[m]).start
+        wheels.append({"axis": names[m], "motor": index, "slip_time_s": float(wh[m, br.WH_SLIP_TIME_S]),
+                       "slip_peak_mps": float(wh[m, br.WH_SLIP_PEAK_MPS])})
+    return {"max_skew_m": float(bs[br.BS_SKEW_PEAK_M]), "flange_contacts": int(bs[br.BS_CONTACTS]),
+            "flange_contact_time_s": float(bs[br.BS_CONTACT_TIME_S]),
+            "flange_force_peak_n": float(bs[br.BS_FLANGE_FORCE_PEAK_N]), "wheels": wheels}

@@ -120,12 +120,14 @@ from ..drive.foc import (
     q_current_limit,
     speed_pi,
 )
+from ..drive.sync import SYNC_CROSS_COUPLED, SYNC_MASTER_SLAVE, observer_step, skew_correction_mps
 from ..drive.tuning import drive_gains
 from ..errors import LgcfError
 from ..frames import inverse_clarke
 from ..jit import kernel
 from ..params.derived import torque_current_limit_a
-from ..params.schema import AXES, FacilityParams
+from ..params.schema import AXES, RAILS, SYNC_SCHEMES, FacilityParams
+from ..plant import bridge as br
 from ..plant.drivetrain import mechanics_step, rolling_friction_n
 from ..plant.inverter import average_period, average_voltage, svpwm_duties, switching_period
 from ..plant.motor import current_step
@@ -135,12 +137,13 @@ from ..sensors.scale import scale_sample
 
 MS_ID, MS_IQ, MS_INT_D, MS_INT_Q, MS_IQ_MEAS, MS_U_ALPHA_REF, MS_U_BETA_REF = range(7)
 MS_N = 7
-(AS_OMEGA, AS_THETA, AS_SPEED, AS_POS, AS_SLIP, AS_POS_MEAS, AS_OMEGA_FILT, AS_INT_W, AS_I_FF) = range(9)
-AS_N = 9
+(AS_OMEGA, AS_THETA, AS_SPEED, AS_POS, AS_SLIP, AS_POS_MEAS, AS_OMEGA_FILT, AS_INT_W, AS_I_FF,
+ AS_DOB) = range(10)
+AS_N = 10
 DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA = range(4)
 DL_N = 4
-GS_TICK, GS_HEAD = range(2)
-GS_N = 2
+GS_TICK, GS_HEAD, GS_SKEW_INT, GS_SKEW_CORR = range(4)
+GS_N = 4
 MD_UD_REF, MD_UQ_REF, MD_U_ALPHA, MD_U_BETA, MD_TORQUE, MD_P_ELEC, MD_I_PEAK, MD_U_PEAK, MD_I2_INT = range(9)
 MD_N = 9
 (AD_ID_REF, AD_IQ_REF, AD_F_TRACTION, AD_E_REGEN, AD_E_REGEN_RUN, AD_E_REGEN_RUN_PEAK, AD_P_REGEN_PEAK,
@@ -148,48 +151,67 @@ MD_N = 9
 AD_N = 8
 MI_TORQUE_SCALE, MI_ENABLE, MI_ENCODER_VALID = range(3)
 MI_N = 3
-AI_LOAD_TORQUE, AI_ACCEL_REF = range(2)
-AI_N = 2
+AI_LOAD_TORQUE, AI_ACCEL_REF, AI_SCALE_VALID = range(3)
+AI_N = 3
 (SC_COS_THETA_E, SC_SIN_THETA_E, SC_COS_TURN, SC_SIN_TURN, SC_COS_TURN_FILT, SC_SIN_TURN_FILT, SC_COS_ADVANCE,
  SC_SIN_ADVANCE, SC_ID_REF, SC_IQ_REF, SC_TORQUE) = range(11)
 SC_N = 11
+MC_COS_THETA_E, MC_SIN_THETA_E, MC_COS_TURN, MC_SIN_TURN = range(4)
+MC_N = 4
 (MP_R, MP_L, MP_PSI, MP_PN, MP_KT, MP_IMAX, MP_UDC, MP_KP_I, MP_KI_I, MP_AXIS, MP_DECAY, MP_IQ_MAX) = range(12)
 MP_N = 12
 (AP_MASS, AP_K, AP_MU, AP_G, AP_V_SMOOTH, AP_ADH_SCALE, AP_J_TOT, AP_B_TOT, AP_FIRST, AP_COUNT,
- AP_PN, AP_KP_W, AP_KI_W, AP_FF_INERTIA) = range(14)
-AP_N = 14
+ AP_PN, AP_KP_W, AP_KI_W, AP_FF_INERTIA, AP_POSITION_AXIS, AP_BUS_COUNT) = range(16)
+AP_N = 16
 (CF_DRIVE_PERIOD_S, CF_PWM, CF_DEAD_TIME, CF_FW, CF_U_MARGIN, CF_I_MARGIN, CF_ENC_COUNT, CF_SIG_THETA,
  CF_SIG_OMEGA, CF_SIG_I, CF_SIG_X, CF_SCALE_EVERY, CF_DELAY, CF_SPEED_FILTER, CF_ACCEL_FF,
- CF_SPEED_DELAYED) = range(16)
-CF_N = 16
+ CF_SPEED_DELAYED, CF_PLANAR, CF_SYNC, CF_KP_SKEW, CF_KI_SKEW, CF_DOB, CF_DOB_BW, CF_DOB_GAIN) = range(23)
+CF_N = 23
 SQRT3 = math.sqrt(3.0)
 
 
 def noise_width(n_motors: int, n_axes: int) -> int:
-    """Standard normals needed per tick."""
+    """Standard normals needed per tick (``n_axes`` counts the kernel's axes: with the planar bridge the
+    crane's two end trucks are two)."""
     return 4 * n_motors + n_axes
 
 
 @kernel(error_model="numpy", inline="always")
-def start_tick(period_s, axis_state, axis_params, scratch):
-    """Per-axis scratch of this tick (drive period ``period_s``): e^{j theta_e} and e^{j omega_e T_d} of the
-    true shaft state; the torque sum cleared."""
+def start_tick(period_s, axis_state, axis_params, scratch, motor_params, motor_scratch, wheels):
+    """Scratch of this tick (drive period ``period_s``): e^{j theta_e} and e^{j omega_e T_d} of the true shaft
+    state, per axis (rigidly coupled shafts) and per motor (its axis's, or with per-wheel shafts, ``wheels``
+    not empty, its own); the torque sum cleared."""
     for a in range(axis_state.shape[0]):
+        scratch[a, SC_TORQUE] = 0.0
+        if wheels.shape[0] > 0:
+            continue
         theta_e = axis_params[a, AP_PN] * axis_state[a, AS_THETA]
         turn = axis_params[a, AP_PN] * axis_state[a, AS_OMEGA] * period_s
         scratch[a, SC_COS_THETA_E] = math.cos(theta_e)
         scratch[a, SC_SIN_THETA_E] = math.sin(theta_e)
         scratch[a, SC_COS_TURN] = math.cos(turn)
         scratch[a, SC_SIN_TURN] = math.sin(turn)
-        scratch[a, SC_TORQUE] = 0.0
+    for m in range(motor_scratch.shape[0]):
+        if wheels.shape[0] > 0:
+            theta_e = motor_params[m, MP_PN] * wheels[m, br.WH_THETA]
+            turn = motor_params[m, MP_PN] * wheels[m, br.WH_OMEGA] * period_s
+            motor_scratch[m, MC_COS_THETA_E] = math.cos(theta_e)
+            motor_scratch[m, MC_SIN_THETA_E] = math.sin(theta_e)
+            motor_scratch[m, MC_COS_TURN] = math.cos(turn)
+            motor_scratch[m, MC_SIN_TURN] = math.sin(turn)
+        else:
+            a = int(motor_params[m, MP_AXIS])
+            motor_scratch[m, MC_COS_THETA_E] = scratch[a, SC_COS_THETA_E]
+            motor_scratch[m, MC_SIN_THETA_E] = scratch[a, SC_SIN_THETA_E]
+            motor_scratch[m, MC_COS_TURN] = scratch[a, SC_COS_TURN]
+            motor_scratch[m, MC_SIN_TURN] = scratch[a, SC_SIN_TURN]
 
 
 @kernel(error_model="numpy", inline="always")
-def stator_current(m, motor_state, motor_params, scratch):
+def stator_current(m, motor_state, motor_scratch):
     """True stationary current i_alpha + j i_beta (A) of motor m."""
-    a = int(motor_params[m, MP_AXIS])
     return (complex(motor_state[m, MS_ID], motor_state[m, MS_IQ])
-            * complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E]))
+            * complex(motor_scratch[m, MC_COS_THETA_E], motor_scratch[m, MC_SIN_THETA_E]))
 
 
 @kernel(error_model="numpy", inline="always")
@@ -202,8 +224,10 @@ def working_encoder(a, motor_input, motor_params):
 
 
 @kernel(error_model="numpy", inline="always")
-def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scratch, delay_line, config, noise, k):
-    """Write this tick's sensor samples (standard normals ``noise[k]``) into slot ``head`` of the delay line."""
+def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, motor_scratch, wheels, delay_line,
+                   config, noise, k):
+    """Write this tick's sensor samples (standard normals ``noise[k]``) into slot ``head`` of the delay line; an
+    encoder reads its axis's shaft, or with per-wheel shafts (``wheels`` not empty) its own motor's."""
     for m in range(motor_state.shape[0]):
         a = int(motor_params[m, MP_AXIS])
         src = m
@@ -212,10 +236,14 @@ def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scr
             if src < 0:  # every encoder of the axis lost: its drives trip
                 motor_input[m, MI_ENABLE] = 0.0
                 src = m
-        theta_e, omega = encoder_sample(axis_state[a, AS_THETA], axis_state[a, AS_OMEGA], motor_params[m, MP_PN],
-                                        config[CF_ENC_COUNT], config[CF_SIG_THETA], config[CF_SIG_OMEGA],
-                                        noise[k, 4 * src], noise[k, 4 * src + 1])
-        i_s = stator_current(m, motor_state, motor_params, scratch)
+        if wheels.shape[0] > 0:
+            theta, omega_m = wheels[src, br.WH_THETA], wheels[src, br.WH_OMEGA]
+        else:
+            theta, omega_m = axis_state[a, AS_THETA], axis_state[a, AS_OMEGA]
+        theta_e, omega = encoder_sample(theta, omega_m, motor_params[m, MP_PN], config[CF_ENC_COUNT],
+                                        config[CF_SIG_THETA], config[CF_SIG_OMEGA], noise[k, 4 * src],
+                                        noise[k, 4 * src + 1])
+        i_s = stator_current(m, motor_state, motor_scratch)
         i_alpha, i_beta = current_sample(i_s.real, i_s.imag, config[CF_SIG_I], noise[k, 4 * m + 2],
                                           noise[k, 4 * m + 3])
         delay_line[m, head, DL_THETA_E] = theta_e
@@ -235,6 +263,22 @@ def feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_no
               + rolling_friction_n(v_ref, axis_nominal[a, AP_MU], axis_nominal[a, AP_MASS], axis_nominal[a, AP_G],
                                    axis_nominal[a, AP_V_SMOOTH]) / k)
     return torque / (running * motor_nominal[int(axis_nominal[a, AP_FIRST]), MP_KT])
+
+
+@kernel(error_model="numpy", inline="always")
+def observed_load_current(a, omega_ref, running, axis_state, motor_nominal, axis_nominal, config):
+    """Per-motor i_q (A) of axis a's disturbance observer (:func:`lgcf.drive.sync.observer_step`): its
+    estimated load torque less the nominal friction torque the feed-forward supplies (with CF_ACCEL_FF),
+    shared by the ``running`` motors."""
+    k = axis_nominal[a, AP_K]
+    lead = axis_nominal[a, AP_FF_INERTIA] / k * config[CF_DOB_BW] * axis_state[a, AS_OMEGA_FILT]
+    d_hat = axis_state[a, AS_DOB] - lead
+    if config[CF_ACCEL_FF] != 0.0:
+        v_ref = omega_ref / k
+        d_hat -= (axis_nominal[a, AP_B_TOT] * k * v_ref
+                  + rolling_friction_n(v_ref, axis_nominal[a, AP_MU], axis_nominal[a, AP_MASS], axis_nominal[a, AP_G],
+                                       axis_nominal[a, AP_V_SMOOTH]) / k)
+    return d_hat / (running * motor_nominal[int(axis_nominal[a, AP_FIRST]), MP_KT])
 
 
 @kernel(error_model="numpy", inline="always")
@@ -290,9 +334,16 @@ def control_axis(a, head, read, omega_ref, accel_ref, motor_state, motor_input, 
             feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_nominal) - axis_state[a, AS_I_FF])
         axis_state[a, AS_I_FF] = i_ff
     i_q_max = min(q_current_limit(i_d_ref, i_max), motor_nominal[first, MP_IQ_MAX])
+    i_dob = 0.0
+    if config[CF_DOB] != 0.0:
+        i_dob = observed_load_current(a, omega_ref, running, axis_state, motor_nominal, axis_nominal, config)
     i_q_ref, int_w = speed_pi(omega_ref, omega, axis_state[a, AS_INT_W], axis_nominal[a, AP_KP_W],
-                              axis_nominal[a, AP_KI_W], i_q_max, period_s, i_ff)
+                              axis_nominal[a, AP_KI_W], i_q_max, period_s, i_ff + i_dob)
     axis_state[a, AS_INT_W] = int_w
+    if config[CF_DOB] != 0.0:
+        axis_state[a, AS_DOB] = observer_step(
+            axis_state[a, AS_DOB], running * motor_nominal[first, MP_KT] * i_q_ref, omega,
+            axis_nominal[a, AP_FF_INERTIA] / axis_nominal[a, AP_K], config[CF_DOB_BW], config[CF_DOB_GAIN])[0]
     scratch[a, SC_ID_REF] = i_d_ref
     scratch[a, SC_IQ_REF] = i_q_ref
 
@@ -387,10 +438,11 @@ def disable_motor(m, motor_state, motor_diag):
 
 @kernel(error_model="numpy", inline="always")
 def bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, period_s):
-    """Accumulate the DC-bus figures of axis a's shared bus from this tick's motor powers."""
+    """Accumulate the DC-bus figures of the bus on which axis a's motors (and the AP_BUS_COUNT motors from
+    its first on: both end trucks of a planar bridge) share, from this tick's motor powers."""
     first = int(axis_params[a, AP_FIRST])
     p_bus = 0.0
-    for m in range(first, first + int(axis_params[a, AP_COUNT])):
+    for m in range(first, first + int(axis_params[a, AP_BUS_COUNT])):
         p_bus += motor_diag[m, MD_P_ELEC]
     i_bus = abs(p_bus) / motor_params[first, MP_UDC]
     if i_bus > axis_diag[a, AD_I_BUS_PEAK]:
@@ -424,27 +476,87 @@ def advance_axis(a, torque, load_torque, axis_state, axis_diag, axis_params, con
     axis_diag[a, AD_F_TRACTION] = force
 
 
+@kernel(error_model="numpy", inline="always")
+def skew_correction(global_state, axis_state, axis_input, config):
+    """Cross-coupled scheme: the speed correction dv (m/s) of the crane's end trucks (kernel axes 0, 1) from
+    the skew their scales measure; with a scale lost the skew is not observed and dv is held."""
+    if axis_input[0, AI_SCALE_VALID] == 0.0 or axis_input[1, AI_SCALE_VALID] == 0.0:
+        return global_state[GS_SKEW_CORR]
+    dv, global_state[GS_SKEW_INT] = skew_correction_mps(
+        axis_state[0, AS_POS_MEAS] - axis_state[1, AS_POS_MEAS], global_state[GS_SKEW_INT], config[CF_KP_SKEW],
+        config[CF_KI_SKEW], config[CF_DRIVE_PERIOD_S])
+    global_state[GS_SKEW_CORR] = dv
+    return dv
+
+
+@kernel(error_model="numpy", inline="always")
+def advance_wheels(motor_diag, axis_state, axis_diag, axis_input, axis_params, wheels, sides, bridge, bridge_state,
+                   period_s):
+    """Per-wheel drive trains and the planar bridge (:mod:`lgcf.plant.bridge`): each side (kernel axis) of a
+    body advanced under its motors' torques; the axis state follows its side."""
+    n_a = axis_state.shape[0]
+    trolley_y = 0.0
+    for a in range(n_a):
+        if sides[a, br.SD_RAIL] < 0.0 and axis_params[a, AP_POSITION_AXIS] == 1.0:
+            trolley_y = sides[a, br.SD_POS]
+    for m in range(wheels.shape[0]):
+        a = int(wheels[m, br.WH_SIDE])
+        wheels[m, br.WH_TORQUE] = motor_diag[m, MD_TORQUE]
+        wheels[m, br.WH_LOAD_TORQUE] = axis_input[a, AI_LOAD_TORQUE] / axis_params[a, AP_COUNT]
+    br.wheel_limits(wheels, sides, bridge, trolley_y)
+    a = 0
+    while a < n_a:
+        if sides[a, br.SD_RAIL] == 0.0:  # a left end truck; the next side is its bridge's right one
+            br.bridge_step(wheels, sides, bridge, bridge_state, a, trolley_y, period_s)
+            a += 2
+        else:
+            br.wheels_step(wheels, sides, a, 1, axis_params[a, AP_MASS], 0.0, 1.0, 0.0, 0.0, period_s)
+            a += 1
+    for a in range(n_a):
+        axis_state[a, AS_POS] = sides[a, br.SD_POS]
+        axis_state[a, AS_SPEED] = sides[a, br.SD_SPEED]
+        axis_state[a, AS_SLIP] = 0.0
+        axis_diag[a, AD_F_TRACTION] = 0.0
+    for m in range(wheels.shape[0]):
+        a = int(wheels[m, br.WH_SIDE])
+        axis_state[a, AS_SLIP] = max(axis_state[a, AS_SLIP], wheels[m, br.WH_SLIP])
+        axis_diag[a, AD_F_TRACTION] += wheels[m, br.WH_FORCE]
+
+
 @kernel(error_model="numpy")
 def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
-              scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, v_cmd_mps, noise):
+              scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, motor_scratch, wheels, sides,
+              bridge, bridge_state, v_cmd_mps, noise):
     """Advance all motors and axes by ``v_cmd_mps.shape[0]`` drive periods, tick k with the axis speed commands
     ``v_cmd_mps[k]`` (m/s) and the standard normals ``noise[k]``; the arrays in the order of
     :meth:`DriveArrays.kernel_args`."""
     n_m, n_a = motor_state.shape[0], axis_state.shape[0]
+    planar = wheels.shape[0] > 0
     for k in range(v_cmd_mps.shape[0]):
-        start_tick(config[CF_DRIVE_PERIOD_S], axis_state, axis_params, scratch)
+        start_tick(config[CF_DRIVE_PERIOD_S], axis_state, axis_params, scratch, motor_params, motor_scratch, wheels)
         head = int(global_state[GS_HEAD])
-        sample_sensors(head, motor_state, motor_input, motor_params, axis_state, scratch, delay_line, config, noise, k)
+        sample_sensors(head, motor_state, motor_input, motor_params, axis_state, motor_scratch, wheels, delay_line,
+                       config, noise, k)
         read = (head + 1) % delay_line.shape[1]  # the controller reads the sample taken CF_DELAY ticks ago
         global_state[GS_HEAD] = read
         if int(global_state[GS_TICK]) % int(config[CF_SCALE_EVERY]) == 0:
             for a in range(n_a):
-                axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X],
-                                                          noise[k, 4 * n_m + a])
+                if axis_input[a, AI_SCALE_VALID] != 0.0:  # a lost scale keeps its last reading
+                    axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X],
+                                                              noise[k, 4 * n_m + a])
+        dv = 0.0
+        if planar and config[CF_SYNC] == SYNC_CROSS_COUPLED and n_a > 1 and sides[0, br.SD_RAIL] == 0.0:
+            dv = skew_correction(global_state, axis_state, axis_input, config)
         for a in range(n_a):
-            control_axis(a, head, read, axis_nominal[a, AP_K] * v_cmd_mps[k, a], axis_input[a, AI_ACCEL_REF],
+            v_ref = v_cmd_mps[k, a]
+            if dv != 0.0 and a < 2:
+                v_ref += -0.5 * dv if a == 0 else 0.5 * dv
+            control_axis(a, head, read, axis_nominal[a, AP_K] * v_ref, axis_input[a, AI_ACCEL_REF],
                          motor_state, motor_input, motor_params, motor_nominal, axis_state, axis_nominal, scratch,
                          delay_line, config)
+        if planar and config[CF_SYNC] == SYNC_MASTER_SLAVE and n_a > 1 and sides[0, br.SD_RAIL] == 0.0:
+            scratch[1, SC_IQ_REF] = scratch[0, SC_IQ_REF]  # torque following: the right truck takes the left's
+        for a in range(n_a):
             axis_diag[a, AD_ID_REF] = scratch[a, SC_ID_REF]
             axis_diag[a, AD_IQ_REF] = scratch[a, SC_IQ_REF]
         for m in range(n_m):
@@ -457,16 +569,41 @@ def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axi
                 complex(scratch[a, SC_COS_TURN_FILT], -scratch[a, SC_SIN_TURN_FILT]),
                 complex(scratch[a, SC_COS_ADVANCE], scratch[a, SC_SIN_ADVANCE]), motor_state, motor_params,
                 motor_nominal, delay_line, config)
-            rot0 = complex(scratch[a, SC_COS_THETA_E], scratch[a, SC_SIN_THETA_E])
-            turn = complex(scratch[a, SC_COS_TURN], -scratch[a, SC_SIN_TURN])
-            scratch[a, SC_TORQUE] += advance_motor(m, u_alpha, u_beta, rot0, turn, axis_state[a, AS_OMEGA],
+            rot0 = complex(motor_scratch[m, MC_COS_THETA_E], motor_scratch[m, MC_SIN_THETA_E])
+            turn = complex(motor_scratch[m, MC_COS_TURN], -motor_scratch[m, MC_SIN_TURN])
+            omega_m = wheels[m, br.WH_OMEGA] if planar else axis_state[a, AS_OMEGA]
+            scratch[a, SC_TORQUE] += advance_motor(m, u_alpha, u_beta, rot0, turn, omega_m,
                                                    motor_input[m, MI_TORQUE_SCALE], motor_state, motor_diag,
                                                    motor_params, config)
         for a in range(n_a):
-            bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, config[CF_DRIVE_PERIOD_S])
-            advance_axis(a, scratch[a, SC_TORQUE], axis_input[a, AI_LOAD_TORQUE], axis_state, axis_diag, axis_params,
-                         config)
+            if axis_params[a, AP_BUS_COUNT] > 0.0:
+                bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, config[CF_DRIVE_PERIOD_S])
+        if planar:
+            advance_wheels(motor_diag, axis_state, axis_diag, axis_input, axis_params, wheels, sides, bridge,
+                           bridge_state, config[CF_DRIVE_PERIOD_S])
+        else:
+            for a in range(n_a):
+                advance_axis(a, scratch[a, SC_TORQUE], axis_input[a, AI_LOAD_TORQUE], axis_state, axis_diag,
+                             axis_params, config)
         global_state[GS_TICK] += 1.0
+
+
+@kernel(error_model="numpy", inline="always")
+def axis_mean(axis_state, axis_params, axis_input, p, column, valid_scales):
+    """Mean of ``axis_state[:, column]`` over the kernel axes of position axis p (an axis, or a planar
+    bridge's end trucks); with ``valid_scales`` over those whose scale works (all if none does)."""
+    total, count = 0.0, 0
+    for pass_ in range(2):
+        for g in range(axis_state.shape[0]):
+            if int(axis_params[g, AP_POSITION_AXIS]) != p:
+                continue
+            if pass_ == 0 and valid_scales and axis_input[g, AI_SCALE_VALID] == 0.0:
+                continue
+            total = axis_state[g, column] if count == 0 else total + axis_state[g, column]
+            count += 1
+        if count > 0:
+            break
+    return total / count
 
 
 NOISE_BLOCK_TICKS = 64  # ticks whose noise :func:`drive_chunk` draws before running them
@@ -474,8 +611,8 @@ NOISE_BLOCK_TICKS = 64  # ticks whose noise :func:`drive_chunk` draws before run
 
 @kernel(error_model="numpy")
 def drive_chunk(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
-                scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, v_cmd_mps, rng, logs,
-                log_every):
+                scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, motor_scratch, wheels, sides,
+                bridge, bridge_state, v_cmd_mps, rng, logs, log_every):
     """Run ``v_cmd_mps.shape[0]`` ticks; ``v_cmd_mps[k]`` feeds tick k, whose noise row is drawn from ``rng``.
 
     ``rng`` is a ``numpy.random.Generator`` (numba draws the same numbers as NumPy, and advances its
@@ -493,8 +630,8 @@ def drive_chunk(motor_state, axis_state, delay_line, global_state, motor_diag, a
             for j in range(noise.shape[1]):
                 noise[i, j] = rng.standard_normal()
         run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
-                  scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, v_cmd_mps[k:k + count],
-                  noise[:count])
+                  scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, motor_scratch, wheels,
+                  sides, bridge, bridge_state, v_cmd_mps[k:k + count], noise[:count])
         k += count
         to_log -= count
         if to_log == 0:
@@ -511,8 +648,10 @@ PWM_MODES = ("average", "switching")
 _F1, _F2, _F3 = (types.Array(types.float64, n, "C") for n in (1, 2, 3))
 # positions of the arrays in DriveArrays.kernel_args()
 (D_MOTOR_STATE, D_AXIS_STATE, D_DELAY_LINE, D_GLOBAL_STATE, D_MOTOR_DIAG, D_AXIS_DIAG, D_MOTOR_INPUT, D_AXIS_INPUT,
- D_SCRATCH, D_MOTOR_PARAMS, D_AXIS_PARAMS, D_MOTOR_NOMINAL, D_AXIS_NOMINAL, D_CONFIG) = range(14)
-DRIVE_ARRAYS_TYPE = types.Tuple((_F2, _F2, _F3, _F1, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F1))
+ D_SCRATCH, D_MOTOR_PARAMS, D_AXIS_PARAMS, D_MOTOR_NOMINAL, D_AXIS_NOMINAL, D_CONFIG, D_MOTOR_SCRATCH, D_WHEELS,
+ D_SIDES, D_BRIDGE, D_BRIDGE_STATE) = range(19)
+DRIVE_ARRAYS_TYPE = types.Tuple((_F2, _F2, _F3, _F1, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F2, _F1, _F2, _F2, _F2,
+                                 _F1, _F1))
 
 
 @dataclass
@@ -533,40 +672,77 @@ class DriveArrays:
     motor_nominal: np.ndarray
     axis_nominal: np.ndarray
     config: np.ndarray
+    motor_scratch: np.ndarray
+    wheels: np.ndarray
+    sides: np.ndarray
+    bridge: np.ndarray
+    bridge_state: np.ndarray
     axes: tuple
 
     def kernel_args(self) -> tuple:
         """The arrays in kernel order (positions ``D_*``), of numba type :data:`DRIVE_ARRAYS_TYPE`."""
         return (self.motor_state, self.axis_state, self.delay_line, self.global_state, self.motor_diag,
                 self.axis_diag, self.motor_input, self.axis_input, self.scratch, self.motor_params,
-                self.axis_params, self.motor_nominal, self.axis_nominal, self.config)
+                self.axis_params, self.motor_nominal, self.axis_nominal, self.config, self.motor_scratch,
+                self.wheels, self.sides, self.bridge, self.bridge_state)
 
     @property
     def n_motors(self) -> int:
         return self.motor_state.shape[0]
 
+    @property
+    def planar(self) -> bool:
+        """True with per-wheel shafts and the planar bridge (the crane's end trucks two kernel axes)."""
+        return self.wheels.shape[0] > 0
+
+    def groups_of(self, axis: str) -> list[int]:
+        """Kernel axes (rows of the axis arrays) of ``axis``: itself, or a planar bridge's two end trucks."""
+        p = self.axes.index(axis)
+        return [g for g in range(self.axis_state.shape[0]) if int(self.axis_params[g, AP_POSITION_AXIS]) == p]
+
     def motors_of(self, axis: str) -> range:
         """Rows of the motor arrays that belong to ``axis``."""
-        a = self.axes.index(axis)
-        first = int(self.axis_params[a, AP_FIRST])
-        return range(first, first + int(self.axis_params[a, AP_COUNT]))
+        groups = self.groups_of(axis)
+        first = int(self.axis_params[groups[0], AP_FIRST])
+        return range(first, first + sum(int(self.axis_params[g, AP_COUNT]) for g in groups))
+
+    def motor_axis_names(self) -> list[str]:
+        """The axis name of every motor row."""
+        return [self.axes[int(self.axis_params[int(g), AP_POSITION_AXIS])] for g in self.motor_params[:, MP_AXIS]]
+
+
+def kernel_groups(params: FacilityParams, axes) -> list[tuple[int, int, int]]:
+    """The kernel's axes as (axis index in ``axes``, motor count, rail: 0 left, 1 right, -1 none): one per
+    axis, or with the planar bridge (``bridge.model = "planar"``) the crane's two end trucks, each with half
+    its motors."""
+    groups = []
+    for p, name in enumerate(axes):
+        n = params.axis(name).n_motors
+        if params.bridge.planar and name == "crane":
+            groups += [(p, n // 2, 0), (p, n // 2, 1)]
+        else:
+            groups.append((p, n, -1))
+    return groups
 
 
 def parameter_arrays(params: FacilityParams, nominal: FacilityParams, axes) -> tuple:
-    """``(motor_params, axis_params)`` rows of ``axes`` (layouts MP_*, AP_*) with the physical values of
-    ``params``; the controller's columns (MP_KP_I, MP_KI_I, MP_IMAX, AP_KP_W, AP_KI_W, AP_FF_INERTIA) come
-    from ``nominal`` (:func:`lgcf.drive.tuning.drive_gains`), so that the plant and the nominal arrays
-    differ only where the plant departs from the nominal."""
+    """``(motor_params, axis_params)`` rows of ``axes``' kernel axes (:func:`kernel_groups`; layouts MP_*,
+    AP_*) with the physical values of ``params``; the controller's columns (MP_KP_I, MP_KI_I, MP_IMAX,
+    AP_KP_W, AP_KI_W, AP_FF_INERTIA) come from ``nominal`` (:func:`lgcf.drive.tuning.drive_gains`), so that
+    the plant and the nominal arrays differ only where the plant departs from the nominal. An end truck's
+    row carries its share of the axis (mass, rotors) for the feed-forward and the friction it expects."""
     s, d = nominal.sensors, nominal.drive
-    counts = [params.axis(name).n_motors for name in axes]
-    mp = np.zeros((sum(counts), MP_N))
-    ap = np.zeros((len(axes), AP_N))
+    groups = kernel_groups(params, axes)
+    mp = np.zeros((sum(n for _, n, _ in groups), MP_N))
+    ap = np.zeros((len(groups), AP_N))
     first = 0
-    for a, name in enumerate(axes):
+    for a, (p, count, rail) in enumerate(groups):
+        name = axes[p]
         ax, ax_nom = params.axis(name), nominal.axis(name)
+        share = count / ax.n_motors
         mot = ax.motor
         g = drive_gains(ax_nom, d, s.drive_period_s)
-        rows = slice(first, first + ax.n_motors)
+        rows = slice(first, first + count)
         mp[rows, MP_R] = mot.resistance_ohm
         mp[rows, MP_L] = mot.inductance_h
         mp[rows, MP_PSI] = mot.flux_wb
@@ -581,23 +757,89 @@ def parameter_arrays(params: FacilityParams, nominal: FacilityParams, axes) -> t
         mp[rows, MP_AXIS] = a
         mp[rows, MP_DECAY] = math.exp(-mot.resistance_ohm * s.drive_period_s / mot.inductance_h)
         k = ax.gear_ratio / ax.wheel_radius_m
-        ap[a, AP_MASS] = ax.mass_kg
+        ap[a, AP_MASS] = ax.mass_kg * share
         ap[a, AP_K] = k
         ap[a, AP_MU] = ax.rolling_friction
         ap[a, AP_G] = params.gravity_mps2
         ap[a, AP_V_SMOOTH] = d.friction_smoothing_mps
         ap[a, AP_ADH_SCALE] = params.drive.adhesion_scale
-        ap[a, AP_J_TOT] = ax.n_motors * mot.inertia_kgm2
-        ap[a, AP_B_TOT] = ax.n_motors * mot.damping_nms
+        ap[a, AP_J_TOT] = count * mot.inertia_kgm2
+        ap[a, AP_B_TOT] = count * mot.damping_nms
         ap[a, AP_FIRST] = first
-        ap[a, AP_COUNT] = ax.n_motors
+        ap[a, AP_COUNT] = count
+        ap[a, AP_POSITION_AXIS] = p
+        ap[a, AP_BUS_COUNT] = ax.n_motors if rail <= 0 else 0
         ap[a, AP_PN] = mot.pole_pairs
         ap[a, AP_KP_W] = g.kp_speed_a_per_radps
         ap[a, AP_KI_W] = g.ki_speed_a_per_rad
         k_nom = ax_nom.gear_ratio / ax_nom.wheel_radius_m
-        ap[a, AP_FF_INERTIA] = (ax_nom.mass_kg + ax_nom.n_motors * ax_nom.motor.inertia_kgm2 * k_nom**2) / k_nom
-        first += ax.n_motors
+        ap[a, AP_FF_INERTIA] = (ax_nom.mass_kg * share + count * ax_nom.motor.inertia_kgm2 * k_nom**2) / k_nom
+        first += count
     return mp, ap
+
+
+def bridge_arrays(plant: FacilityParams, axes, mp: np.ndarray, ap: np.ndarray, speed0: np.ndarray,
+                  position0: np.ndarray) -> tuple:
+    """``(wheels, sides, bridge, bridge_state)`` of :mod:`lgcf.plant.bridge` for the planar bridge with the true
+    plant ``plant`` (empty rows for the rigid model)."""
+    b = plant.bridge
+    bridge = np.zeros(br.BR_N)
+    bridge_state = np.zeros(br.BS_N)
+    if not b.planar:
+        return np.zeros((0, br.WH_N)), np.zeros((0, br.SD_N)), bridge, bridge_state
+    crane, trolley = plant.crane, plant.trolley
+    if crane.n_motors % 2 or len(b.crane_wheel_diameter_offsets_m) != crane.n_motors \
+            or len(b.trolley_wheel_diameter_offsets_m) != trolley.n_motors:
+        raise LgcfError(f"bridge.model = 'planar': needs an even crane.n_motors and one wheel-diameter offset per "
+                        f"motor (crane {crane.n_motors}: {len(b.crane_wheel_diameter_offsets_m)} given; trolley "
+                        f"{trolley.n_motors}: {len(b.trolley_wheel_diameter_offsets_m)} given)")
+    bridge[br.BR_SPAN] = br.rail_span_m(plant)
+    bridge[br.BR_MASS] = crane.mass_kg - trolley.mass_kg
+    if bridge[br.BR_MASS] <= 0.0:
+        raise LgcfError(f"bridge.model = 'planar': crane.mass_kg = {crane.mass_kg:g} must exceed trolley.mass_kg "
+                        f"= {trolley.mass_kg:g} (the crane's mass is everything its motors move)")
+    bridge[br.BR_YAW_INERTIA] = b.yaw_inertia_kgm2
+    bridge[br.BR_TROLLEY_MASS] = trolley.mass_kg
+    bridge[br.BR_CABLE] = b.cable_force_n
+    bridge[br.BR_G] = plant.gravity_mps2
+    bridge[br.BR_WHEELBASE] = b.wheelbase_m
+    bridge[br.BR_CLEARANCE] = b.flange_clearance_m
+    bridge[br.BR_K_FLANGE] = b.flange_stiffness_n_per_m
+    bridge[br.BR_C_FLANGE] = b.flange_damping_ns_per_m
+    bridge[br.BR_PATCH_RAIL] = RAILS.index(b.patch_rail) if b.patch_rail in RAILS else -1
+    bridge[br.BR_PATCH_FROM] = b.patch_from_m
+    bridge[br.BR_PATCH_TO] = b.patch_to_m
+    bridge[br.BR_PATCH_ADH] = b.patch_adhesion_scale
+    bridge[br.BR_PATCH_MU] = b.patch_friction_scale
+    bridge[br.BR_V_SMOOTH] = plant.drive.friction_smoothing_mps
+    bridge[br.BR_ADH_SCALE] = plant.drive.adhesion_scale
+    bridge[br.BR_ADH_LEFT], bridge[br.BR_ADH_RIGHT] = b.rail_adhesion_scales
+    bridge[br.BR_MU_LEFT], bridge[br.BR_MU_RIGHT] = b.rail_friction_scales
+    bridge[br.BR_MU] = crane.rolling_friction
+    bridge[br.BR_MU_TROLLEY] = trolley.rolling_friction
+    groups = kernel_groups(plant, axes)
+    sides = np.zeros((len(groups), br.SD_N))
+    wheels = np.zeros((mp.shape[0], br.WH_N))
+    for g, (p, count, rail) in enumerate(groups):
+        sides[g, br.SD_POS] = position0[p]
+        sides[g, br.SD_SPEED] = speed0[p]
+        sides[g, br.SD_AXIS] = p
+        sides[g, br.SD_RAIL] = rail
+        ax = plant.axis(axes[p])
+        offsets = b.crane_wheel_diameter_offsets_m if axes[p] == "crane" else b.trolley_wheel_diameter_offsets_m
+        first = int(ap[g, AP_FIRST])
+        for j, m in enumerate(range(first, first + count)):
+            offset = offsets[j + (count if rail == 1 else 0)]
+            k = ax.gear_ratio / (ax.wheel_radius_m + 0.5 * offset)
+            wheels[m, br.WH_K] = k
+            wheels[m, br.WH_J] = ax.motor.inertia_kgm2
+            wheels[m, br.WH_B] = ax.motor.damping_nms
+            wheels[m, br.WH_SIDE] = g
+            wheels[m, br.WH_RAIL] = rail
+            wheels[m, br.WH_LOAD_SHARE] = 1.0 / count
+            wheels[m, br.WH_OMEGA] = k * speed0[p]
+            wheels[m, br.WH_ADH_SCALE] = 1.0
+    return wheels, sides, bridge, bridge_state
 
 
 def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_mps=None,
@@ -620,17 +862,19 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     plant = params.plant_params()
     mp, ap = parameter_arrays(plant, params, axes)
     mp_nom, ap_nom = parameter_arrays(params, params, axes)
-    n_m = mp.shape[0]
-    axs = np.zeros((n_a, AS_N))
-    ai = np.zeros((n_a, AI_N))
-    for a, name in enumerate(axes):
+    n_m, n_g = mp.shape[0], ap.shape[0]
+    axs = np.zeros((n_g, AS_N))
+    ai = np.zeros((n_g, AI_N))
+    for a, (p, count, _) in enumerate(kernel_groups(params, axes)):
         k = ap[a, AP_K]
-        axs[a, AS_SPEED] = speed0[a]
-        axs[a, AS_POS] = position0[a]
-        axs[a, AS_POS_MEAS] = position0[a]
-        axs[a, AS_OMEGA] = k * speed0[a]
-        axs[a, AS_OMEGA_FILT] = k * speed0[a]
-        ai[a, AI_LOAD_TORQUE] = params.axis(name).n_motors * load[a]
+        axs[a, AS_SPEED] = speed0[p]
+        axs[a, AS_POS] = position0[p]
+        axs[a, AS_POS_MEAS] = position0[p]
+        axs[a, AS_OMEGA] = k * speed0[p]
+        axs[a, AS_OMEGA_FILT] = k * speed0[p]
+        ai[a, AI_LOAD_TORQUE] = count * load[p]
+        ai[a, AI_SCALE_VALID] = 1.0
+    wheels, sides, bridge, bridge_state = bridge_arrays(plant, axes, mp, ap, speed0, position0)
     mi = np.zeros((n_m, MI_N))
     mi[:, MI_TORQUE_SCALE] = 1.0
     mi[:, MI_ENABLE] = 1.0
@@ -652,7 +896,15 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     cfg[CF_SPEED_FILTER] = 1.0 - math.exp(-d.speed_filter_radps * s.drive_period_s)
     cfg[CF_ACCEL_FF] = d.accel_feedforward
     cfg[CF_SPEED_DELAYED] = s.encoder_speed_delayed
+    cfg[CF_PLANAR] = params.bridge.planar
+    cfg[CF_SYNC] = SYNC_SCHEMES.index(params.bridge.sync)
+    cfg[CF_KP_SKEW] = params.bridge.skew_gain_per_s
+    cfg[CF_KI_SKEW] = params.bridge.skew_integral_ratio * params.bridge.skew_gain_per_s**2
+    cfg[CF_DOB] = d.disturbance_observer
+    cfg[CF_DOB_BW] = d.observer_bandwidth_radps
+    cfg[CF_DOB_GAIN] = 1.0 - math.exp(-d.observer_bandwidth_radps * s.drive_period_s)
     dl = np.zeros((n_m, s.drive_delay_samples + 1, DL_N))
     dl[:, :, DL_OMEGA] = axs[mp[:, MP_AXIS].astype(int), AS_OMEGA][:, None]
-    return DriveArrays(np.zeros((n_m, MS_N)), axs, dl, np.zeros(GS_N), np.zeros((n_m, MD_N)), np.zeros((n_a, AD_N)),
-                       mi, ai, np.zeros((n_a, SC_N)), mp, ap, mp_nom, ap_nom, cfg, axes)
+    return DriveArrays(np.zeros((n_m, MS_N)), axs, dl, np.zeros(GS_N), np.zeros((n_m, MD_N)), np.zeros((n_g, AD_N)),
+                       mi, ai, np.zeros((n_g, SC_N)), mp, ap, mp_nom, ap_nom, cfg, np.zeros((n_m, MC_N)), wheels, sides,
+                       bridge, bridge_state, axes)

@@ -24,6 +24,27 @@ def moving_axes(signals: dict, tol_m: float = 1e-6) -> list[str]:
     return out or ["crane"]
 
 
+def plot_skew(signals: dict, bridge: dict, out_png, title: str = "") -> None:
+    """The planar bridge's skew x_left - x_right (true and as the scales measure it, mm) and the trolley's
+    place across the span over a run; ``bridge`` the run's bridge metrics (peak, flange contacts)."""
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    t = signals["t_s"]
+    ax[0].plot(t, 1e3 * signals["skew_m"], lw=1, label="true")
+    ax[0].plot(t, 1e3 * signals["skew_measured_m"], lw=0.8, alpha=0.7, label="measured (scales)")
+    ax[0].set_ylabel("skew (mm)")
+    ax[0].set_title(f"{title}: max |skew| {bridge['max_skew_m'] * 1e3:.2f} mm, "
+                    f"flange contacts {bridge['flange_contacts']}", fontsize=9)
+    ax[0].legend(fontsize=7)
+    ax[1].plot(t, signals["trolley_position_m"], lw=1, label="trolley Y")
+    ax[1].plot(t, signals["crane_position_m"], lw=1, label="crane X")
+    ax[1].set_ylabel("position (m)")
+    ax[1].set_xlabel("t (s)")
+    ax[1].legend(fontsize=7)
+    fig.tight_layout()
+    atomic_write(out_png, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+
+
 def plot_runs(runs: dict, out_png, title: str = "") -> None:
     """``runs``: {label: signals}; writes a PNG comparing them (position, error, speed per moving axis)."""
     first = next(iter(runs.values()))

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..analysis.figures import plot_runs
+from ..analysis.figures import plot_runs, plot_skew
 from ..fileio import output_set
+from ..params.schema import SYNC_SCHEMES, with_values
 from ..position.registry import CONTROLLERS
 from ..safety.faults import load_faults, parse_fault
 from ..sim.api import FIDELITIES, check_seed, simulate
@@ -22,6 +23,9 @@ def register(subparsers) -> None:
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
     add_config_option(p)
+    p.add_argument("--sync", choices=SYNC_SCHEMES,
+                   help="the crane as a planar bridge (two end trucks, per-wheel drive trains; needs --fidelity "
+                        "drive) synchronised by this scheme; default: bridge.model of the parameters (rigid)")
     p.add_argument("--fault", action="append", default=[], metavar="KIND:KEY=VALUE,...",
                    help="inject a fault, e.g. vision_dropout:start_s=5,duration_s=1 (repeatable)")
     p.add_argument("--faults", metavar="FILE.toml", help="faults from a TOML file ([[faults]] tables)")
@@ -39,19 +43,32 @@ def faults_from_args(args, params) -> tuple:
 def run(args) -> int:
     check_seed(args.seed, "--seed")
     params = params_from_args(args)
+    if args.sync:
+        params = with_values(params, {"bridge.model": "planar", "bridge.sync": args.sync})
     faults = faults_from_args(args, params)
     path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem
     stem = f"simulate_{path_tag}_{args.controller}_{args.fidelity}_seed{args.seed}"
-    out = output_dir(args.out, files=(f"{stem}.png", f"{stem}.npz"))
+    if params.bridge.planar:
+        stem += f"_{params.bridge.sync}"
+    names = {"figure": f"{stem}.png", "results": f"{stem}.npz"}
+    if params.bridge.planar:
+        names["skew_figure"] = f"{stem}_skew.png"
+    out = output_dir(args.out, files=tuple(names.values()))
     result = simulate(args.path, args.controller, args.fidelity, params, args.seed, faults)
-    files = {"figure": str(out / f"{stem}.png"), "results": str(out / f"{stem}.npz")}
+    files = {key: str(out / name) for key, name in names.items()}
     with output_set(out, "lgcf simulate") as staged:
-        plot_runs({args.controller: result.signals}, staged.staging / f"{stem}.png",
+        plot_runs({args.controller: result.signals}, staged.staging / names["figure"],
                   title=f"{result.meta['path']}, {args.controller}")
-        result.save(staged.staging / f"{stem}.npz")
+        if "skew_figure" in names:
+            plot_skew(result.signals, result.metrics["bridge"], staged.staging / names["skew_figure"],
+                      title=f"{result.meta['path']}, {args.controller}, {params.bridge.sync}")
+        result.save(staged.staging / names["results"])
     m = result.metrics
+    bridge = m.get("bridge", {})
+    skew = {"max_skew_m": bridge.get("max_skew_m"), "flange_contacts": bridge.get("flange_contacts"),
+            "wheel_slip": bridge.get("wheels"), "sync": bridge.get("sync")}
     if args.json:
-        print_json({**m, "files": files, "path": result.meta["path"], "controller": args.controller})
+        print_json({**m, **skew, "files": files, "path": result.meta["path"], "controller": args.controller})
         return 0
     print(f"path {result.meta['path']}, controller {args.controller}, fidelity {args.fidelity}, seed {args.seed}")
     for axis in ("crane", "trolley"):
@@ -68,7 +85,13 @@ def run(args) -> int:
         print(duty)
     print(f"  combined max dP {m['max_error_m']:.4f} m  RMS {m['rms_error_m']:.4f} m  "
           f"eps_h {m['eps_h']:.4f}  eps_v {m['eps_v']:.2e}  violations {m['constraint_violations']}")
+    if bridge:
+        slipping = [f"{w['axis']} {w['motor']}" for w in bridge["wheels"] if w["slip_time_s"] > 0]
+        print(f"  bridge ({bridge['sync']}): max skew {bridge['max_skew_m'] * 1e3:.2f} mm  flange contacts "
+              f"{bridge['flange_contacts']}  slipping wheels: {', '.join(slipping) or 'none'}")
+    else:
+        print("  bridge: rigid (one body, no skew)")
     for e in m["events"]:
         print(f"  event at {e['t_s']:.3f} s: {e['event']} {e.get('fault', '')}{e.get('reason', '')}")
-    print(f"  wrote {files['figure']} and {files['results']}")
+    print(f"  wrote {', '.join(files.values())}")
     return 0

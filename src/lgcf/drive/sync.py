@@ -9,10 +9,17 @@ Schemes (``bridge.sync``; the compiled kernel's CF_SYNC):
   current reference (torque following);
 * ``cross-coupled`` (SYNC_CROSS_COUPLED): the skew e = x_left - x_right measured by the two scales goes
   through a PI, dv = kp e + ki int e (:func:`skew_correction_mps`), and each side's speed reference is moved
-  by -dv / 2 (left) and +dv / 2 (right): the mean is untouched, the skew is driven to zero by both sides.
+  by -dv / 2 (left) and +dv / 2 (right): the mean is untouched, the skew is driven to zero by both sides;
+  and at the current level (:func:`skew_current_a`) di = kp_t e + kd_t e' moves the trucks' current
+  references by -di / 2, +di / 2, each within its own limit, so that the skew stays controlled while the
+  trucks accelerate at their current limit (where a speed-reference correction cannot act: both speed PIs
+  saturate, and one truck then carries more of the trolley than the other).
 
 Within one end truck (and the trolley) the motors share one speed PI and its current reference (torque
-sharing).
+sharing). In every scheme each end truck's feed-forward accelerates its own share of the load: half the
+bridge and the trolley's lever share at the trolley's measured place, m_b / 2 + (1 - eta) m_t on the left
+(:func:`end_truck_extra_mass_kg`), so that the trolley's place does not turn a common acceleration into a
+yaw.
 
 Disturbance observer (:func:`observer_step`): with the nominal drive train J_n d omega / dt = T - T_d, the
 load torque T_d is estimated through a first-order filter Q = w_q / (s + w_q) as
@@ -33,10 +40,24 @@ SYNC_INDEPENDENT, SYNC_MASTER_SLAVE, SYNC_CROSS_COUPLED = range(3)
 
 
 @kernel(error_model="numpy", inline="always")
+def end_truck_extra_mass_kg(trolley_y_m, span_m, trolley_mass_kg):
+    """The left end truck's share of the trolley's mass beyond half, m_t (1/2 - eta) with eta = 1/2 + y / L
+    clipped to [0, 1] (kg; the right truck's is its negative)."""
+    eta = min(1.0, max(0.0, 0.5 + trolley_y_m / span_m))
+    return trolley_mass_kg * (0.5 - eta)
+
+
+@kernel(error_model="numpy", inline="always")
 def skew_correction_mps(skew_m, integral_ms, kp_per_s, ki_per_s2, h_s):
     """Cross-coupling PI: (speed correction dv (m/s), new integral of the skew (m s)) after ``h_s``."""
     integral = integral_ms + skew_m * h_s
     return kp_per_s * skew_m + ki_per_s2 * integral, integral
+
+
+@kernel(error_model="numpy", inline="always")
+def skew_current_a(skew_m, skew_rate_mps, kp_a_per_m, kd_as_per_m):
+    """Cross-coupling at the current level: di = kp e + kd e' (A)."""
+    return kp_a_per_m * skew_m + kd_as_per_m * skew_rate_mps
 
 
 @kernel(error_model="numpy", inline="always")

@@ -382,7 +382,8 @@ class BridgeParams(Params):
     (``independent``, the paper's assumption), ``master-slave`` (the right truck's motors take the left
     truck's current reference: torque following) or ``cross-coupled`` (the skew measured by the two
     scales is fed back to both trucks' speed references through a PI of gain ``skew_gain_per_s`` and
-    integral gain ``skew_integral_ratio`` skew_gain_per_s^2).
+    integral gain ``skew_integral_ratio`` skew_gain_per_s^2, and to their current references through a PD
+    of gains ``skew_current_gain_a_per_m``, ``skew_current_damping_as_per_m``).
     """
 
     model: str = choice("rigid", ("rigid", "planar"))
@@ -403,8 +404,10 @@ class BridgeParams(Params):
     patch_to_m: float = num(5.0, -1000, 1000, unit="m", lo_field="patch_from_m")
     patch_adhesion_scale: float = num(0.3, 1e-3, 10)
     patch_friction_scale: float = num(1.5, 0, 10)
-    skew_gain_per_s: float = num(10.0, 0, 1000, unit="1/s")
+    skew_gain_per_s: float = num(20.0, 0, 1000, unit="1/s")
     skew_integral_ratio: float = num(0.25, 0, 10)
+    skew_current_gain_a_per_m: float = num(15000.0, 0, 1e7, unit="A/m")
+    skew_current_damping_as_per_m: float = num(1500.0, 0, 1e6, unit="A s/m")
 
     @property
     def planar(self) -> bool:

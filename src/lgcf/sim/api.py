@@ -71,6 +71,9 @@ def to_signals(t, rover, held, ref, logs) -> dict:
     if "current" in logs:
         for m, name in enumerate(logs["motor_axis"]):
             sig[f"motor{m}_{name}_current_a"] = logs["current"][:, m]
+    if "skew_m" in logs:
+        sig["skew_m"] = logs["skew_m"]
+        sig["skew_measured_m"] = logs["skew_measured_m"]
     return sig
 
 
@@ -155,6 +158,9 @@ def simulate(
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
     if fidelity == "drive":
         check_drive_ticks(params)
+    elif params.bridge.planar:
+        raise LgcfError("bridge.model = 'planar': needs fidelity = 'drive' (the kinematic engine moves the crane "
+                        "as one body)")
     check_budget(f"simulate: {desired.name}, {fidelity} fidelity, {desired.duration_s:g} s",
                  *run_cost(desired.duration_s, params, fidelity))
     check_path_duration(desired, params)
@@ -190,6 +196,10 @@ def simulate(
         metrics["thermal_window_s"] = duty.pop("thermal_window_s")
         for name, figures in duty.items():
             metrics[name].update(figures)
+        if "bridge" in logs:
+            metrics["bridge"] = {"model": "planar", "sync": params.bridge.sync,
+                                 "max_skew_measured_m": float(np.max(np.abs(logs["skew_measured_m"]))),
+                                 **logs["bridge"]}
     return SimulationResult(signals, meta, metrics)
 
 

@@ -120,7 +120,14 @@ from ..drive.foc import (
     q_current_limit,
     speed_pi,
 )
-from ..drive.sync import SYNC_CROSS_COUPLED, SYNC_MASTER_SLAVE, observer_step, skew_correction_mps
+from ..drive.sync import (
+    SYNC_CROSS_COUPLED,
+    SYNC_MASTER_SLAVE,
+    end_truck_extra_mass_kg,
+    observer_step,
+    skew_correction_mps,
+    skew_current_a,
+)
 from ..drive.tuning import drive_gains
 from ..errors import LgcfError
 from ..frames import inverse_clarke
@@ -165,8 +172,9 @@ MP_N = 12
 AP_N = 16
 (CF_DRIVE_PERIOD_S, CF_PWM, CF_DEAD_TIME, CF_FW, CF_U_MARGIN, CF_I_MARGIN, CF_ENC_COUNT, CF_SIG_THETA,
  CF_SIG_OMEGA, CF_SIG_I, CF_SIG_X, CF_SCALE_EVERY, CF_DELAY, CF_SPEED_FILTER, CF_ACCEL_FF,
- CF_SPEED_DELAYED, CF_PLANAR, CF_SYNC, CF_KP_SKEW, CF_KI_SKEW, CF_DOB, CF_DOB_BW, CF_DOB_GAIN) = range(23)
-CF_N = 23
+ CF_SPEED_DELAYED, CF_PLANAR, CF_SYNC, CF_KP_SKEW, CF_KI_SKEW, CF_DOB, CF_DOB_BW, CF_DOB_GAIN, CF_SPAN,
+ CF_TROLLEY_MASS, CF_KP_SKEW_I, CF_KD_SKEW_I) = range(27)
+CF_N = 27
 SQRT3 = math.sqrt(3.0)
 
 
@@ -253,15 +261,18 @@ def sample_sensors(head, motor_state, motor_input, motor_params, axis_state, mot
 
 
 @kernel(error_model="numpy", inline="always")
-def feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_nominal):
+def feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_nominal, extra_mass_kg):
     """Per-motor i_q (A) that drives axis a along its reference ``omega_ref`` (rad/s), ``accel_ref`` (m/s^2)
     with the nominal drive train: the torque (m + J k^2) a_ref / k + f_r(v_ref) / k + B k v_ref (rolling
-    friction of :mod:`lgcf.plant.drivetrain`, v_ref = omega_ref / k) shared by the ``running`` motors."""
+    friction of :mod:`lgcf.plant.drivetrain`, v_ref = omega_ref / k) shared by the ``running`` motors; m is
+    the axis's mass plus ``extra_mass_kg`` (a planar bridge's end truck: its share of the trolley's mass
+    beyond half, :func:`lgcf.drive.sync.end_truck_extra_mass_kg`)."""
     k = axis_nominal[a, AP_K]
     v_ref = omega_ref / k
-    torque = (axis_nominal[a, AP_FF_INERTIA] * accel_ref + axis_nominal[a, AP_B_TOT] * k * v_ref
-              + rolling_friction_n(v_ref, axis_nominal[a, AP_MU], axis_nominal[a, AP_MASS], axis_nominal[a, AP_G],
-                                   axis_nominal[a, AP_V_SMOOTH]) / k)
+    torque = (axis_nominal[a, AP_FF_INERTIA] * accel_ref + extra_mass_kg / k * accel_ref
+              + axis_nominal[a, AP_B_TOT] * k * v_ref
+              + rolling_friction_n(v_ref, axis_nominal[a, AP_MU], axis_nominal[a, AP_MASS] + extra_mass_kg,
+                                   axis_nominal[a, AP_G], axis_nominal[a, AP_V_SMOOTH]) / k)
     return torque / (running * motor_nominal[int(axis_nominal[a, AP_FIRST]), MP_KT])
 
 
@@ -283,7 +294,7 @@ def observed_load_current(a, omega_ref, running, axis_state, motor_nominal, axis
 
 @kernel(error_model="numpy", inline="always")
 def control_axis(a, head, read, omega_ref, accel_ref, motor_state, motor_input, motor_params, motor_nominal, axis_state,
-                 axis_nominal, scratch, delay_line, config):
+                 axis_nominal, scratch, delay_line, config, extra_mass_kg):
     """Speed loop of axis a towards ``omega_ref`` (rad/s; one speed PI per rigidly coupled axis, its i_q*
     shared by the motors); ``accel_ref`` (m/s^2) feeds the feed-forward. The speed samples come from
     delay-line slot ``read`` (CF_DELAY ticks old) with CF_SPEED_DELAYED, else from ``head`` (this tick's).
@@ -331,14 +342,18 @@ def control_axis(a, head, read, omega_ref, accel_ref, motor_state, motor_input, 
     i_ff = 0.0
     if config[CF_ACCEL_FF] != 0.0:  # through the measured speed's low-pass, so that it stays in phase with it
         i_ff = axis_state[a, AS_I_FF] + config[CF_SPEED_FILTER] * (
-            feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_nominal) - axis_state[a, AS_I_FF])
+            feedforward_current(a, omega_ref, accel_ref, running, motor_nominal, axis_nominal, extra_mass_kg)
+            - axis_state[a, AS_I_FF])
         axis_state[a, AS_I_FF] = i_ff
     i_q_max = min(q_current_limit(i_d_ref, i_max), motor_nominal[first, MP_IQ_MAX])
     i_dob = 0.0
     if config[CF_DOB] != 0.0:
         i_dob = observed_load_current(a, omega_ref, running, axis_state, motor_nominal, axis_nominal, config)
-    i_q_ref, int_w = speed_pi(omega_ref, omega, axis_state[a, AS_INT_W], axis_nominal[a, AP_KP_W],
-                              axis_nominal[a, AP_KI_W], i_q_max, period_s, i_ff + i_dob)
+    # gains scaled with the inertia the axis drives (a planar end truck's share of the trolley), so that both
+    # end trucks keep one speed bandwidth
+    scale = 1.0 + extra_mass_kg / (axis_nominal[a, AP_FF_INERTIA] * axis_nominal[a, AP_K])
+    i_q_ref, int_w = speed_pi(omega_ref, omega, axis_state[a, AS_INT_W], scale * axis_nominal[a, AP_KP_W],
+                              scale * axis_nominal[a, AP_KI_W], i_q_max, period_s, i_ff + i_dob)
     axis_state[a, AS_INT_W] = int_w
     if config[CF_DOB] != 0.0:
         axis_state[a, AS_DOB] = observer_step(
@@ -490,6 +505,25 @@ def skew_correction(global_state, axis_state, axis_input, config):
 
 
 @kernel(error_model="numpy", inline="always")
+def skew_torque(axis_state, axis_input, axis_nominal, motor_nominal, scratch, config):
+    """Cross-coupled scheme, current level: the end trucks' current references (kernel axes 0, 1) moved by
+    -/+ di / 2, di = kp_t e + kd_t e' (:func:`lgcf.drive.sync.skew_current_a`; e from the scales, e' from the
+    filtered encoder speeds), each within its own limit: where one truck is at its limit the other still
+    acts. Not applied while a scale is lost."""
+    if axis_input[0, AI_SCALE_VALID] == 0.0 or axis_input[1, AI_SCALE_VALID] == 0.0:
+        return
+    di = skew_current_a(axis_state[0, AS_POS_MEAS] - axis_state[1, AS_POS_MEAS],
+                        (axis_state[0, AS_OMEGA_FILT] - axis_state[1, AS_OMEGA_FILT]) / axis_nominal[0, AP_K],
+                        config[CF_KP_SKEW_I], config[CF_KD_SKEW_I])
+    for a in range(2):
+        first = int(axis_nominal[a, AP_FIRST])
+        i_q_max = min(q_current_limit(scratch[a, SC_ID_REF], config[CF_I_MARGIN] * motor_nominal[first, MP_IMAX]),
+                      motor_nominal[first, MP_IQ_MAX])
+        i_q = scratch[a, SC_IQ_REF] + (-0.5 * di if a == 0 else 0.5 * di)
+        scratch[a, SC_IQ_REF] = min(max(i_q, -i_q_max), i_q_max)
+
+
+@kernel(error_model="numpy", inline="always")
 def advance_wheels(motor_diag, axis_state, axis_diag, axis_input, axis_params, wheels, sides, bridge, bridge_state,
                    period_s):
     """Per-wheel drive trains and the planar bridge (:mod:`lgcf.plant.bridge`): each side (kernel axis) of a
@@ -544,18 +578,26 @@ def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axi
                 if axis_input[a, AI_SCALE_VALID] != 0.0:  # a lost scale keeps its last reading
                     axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X],
                                                               noise[k, 4 * n_m + a])
-        dv = 0.0
-        if planar and config[CF_SYNC] == SYNC_CROSS_COUPLED and n_a > 1 and sides[0, br.SD_RAIL] == 0.0:
-            dv = skew_correction(global_state, axis_state, axis_input, config)
+        dv = extra = 0.0
+        bridge_sides = planar and n_a > 1 and sides[0, br.SD_RAIL] == 0.0
+        if bridge_sides:
+            if config[CF_SYNC] == SYNC_CROSS_COUPLED:
+                dv = skew_correction(global_state, axis_state, axis_input, config)
+            trolley_y = axis_state[2, AS_POS_MEAS] if n_a > 2 else 0.0
+            extra = end_truck_extra_mass_kg(trolley_y, config[CF_SPAN], config[CF_TROLLEY_MASS])
         for a in range(n_a):
             v_ref = v_cmd_mps[k, a]
-            if dv != 0.0 and a < 2:
+            extra_mass = 0.0
+            if bridge_sides and a < 2:
                 v_ref += -0.5 * dv if a == 0 else 0.5 * dv
+                extra_mass = extra if a == 0 else -extra
             control_axis(a, head, read, axis_nominal[a, AP_K] * v_ref, axis_input[a, AI_ACCEL_REF],
                          motor_state, motor_input, motor_params, motor_nominal, axis_state, axis_nominal, scratch,
-                         delay_line, config)
-        if planar and config[CF_SYNC] == SYNC_MASTER_SLAVE and n_a > 1 and sides[0, br.SD_RAIL] == 0.0:
+                         delay_line, config, extra_mass)
+        if bridge_sides and config[CF_SYNC] == SYNC_MASTER_SLAVE:
             scratch[1, SC_IQ_REF] = scratch[0, SC_IQ_REF]  # torque following: the right truck takes the left's
+        if bridge_sides and config[CF_SYNC] == SYNC_CROSS_COUPLED:
+            skew_torque(axis_state, axis_input, axis_nominal, motor_nominal, scratch, config)
         for a in range(n_a):
             axis_diag[a, AD_ID_REF] = scratch[a, SC_ID_REF]
             axis_diag[a, AD_IQ_REF] = scratch[a, SC_IQ_REF]
@@ -903,6 +945,10 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     cfg[CF_DOB] = d.disturbance_observer
     cfg[CF_DOB_BW] = d.observer_bandwidth_radps
     cfg[CF_DOB_GAIN] = 1.0 - math.exp(-d.observer_bandwidth_radps * s.drive_period_s)
+    cfg[CF_SPAN] = br.rail_span_m(params)
+    cfg[CF_TROLLEY_MASS] = params.trolley.mass_kg
+    cfg[CF_KP_SKEW_I] = params.bridge.skew_current_gain_a_per_m
+    cfg[CF_KD_SKEW_I] = params.bridge.skew_current_damping_as_per_m
     dl = np.zeros((n_m, s.drive_delay_samples + 1, DL_N))
     dl[:, :, DL_OMEGA] = axs[mp[:, MP_AXIS].astype(int), AS_OMEGA][:, None]
     return DriveArrays(np.zeros((n_m, MS_N)), axs, dl, np.zeros(GS_N), np.zeros((n_m, MD_N)), np.zeros((n_g, AD_N)),

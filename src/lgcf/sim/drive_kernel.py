@@ -72,7 +72,8 @@ Parameters and configuration (set by :func:`build_drive`; the true plant's in ``
   (sqrt(2) I_N, A), MP_UDC (V), MP_KP_I (V/A), MP_KI_I (V/(A s)), MP_AXIS (index of the motor's axis),
   MP_DECAY (e^{-R T_d / L}), MP_IQ_MAX (the speed PI's i_q* limit, A: T_out / k_t of Eq. 10 with
   ``drive.torque_limit = "eq10"``, CF_I_MARGIN MP_IMAX with ``"current"``).
-* ``axis_params[n_axes, AP_N]``: AP_MASS (kg), AP_K (r_g / r_w, rad/m), AP_MU (rolling friction), AP_G
+* ``axis_params[n_axes, AP_N]``: AP_MASS (kg; with the planar bridge the load its wheels carry over g,
+  the cable's pull included, which its rolling friction sees), AP_K (r_g / r_w, rad/m), AP_MU (rolling friction), AP_G
   (m/s^2), AP_V_SMOOTH (m/s), AP_ADH_SCALE, AP_J_TOT (kg m^2, summed rotors), AP_B_TOT (N m s/rad),
   AP_FIRST, AP_COUNT (the axis's motors are rows AP_FIRST .. AP_FIRST + AP_COUNT - 1 of the motor arrays),
   AP_PN (pole pairs, common to the axis's motors since their shafts are coupled), AP_KP_W (A s/rad),
@@ -544,7 +545,7 @@ def advance_wheels(motor_diag, axis_state, axis_diag, axis_input, axis_params, w
             br.bridge_step(wheels, sides, bridge, bridge_state, a, trolley_y, period_s)
             a += 2
         else:
-            br.wheels_step(wheels, sides, a, 1, axis_params[a, AP_MASS], 0.0, 1.0, 0.0, 0.0, period_s)
+            br.wheels_step(wheels, sides, a, 1, bridge[br.BR_TROLLEY_MASS], 0.0, 1.0, 0.0, 0.0, period_s)
             a += 1
     for a in range(n_a):
         axis_state[a, AS_POS] = sides[a, br.SD_POS]
@@ -799,7 +800,9 @@ def parameter_arrays(params: FacilityParams, nominal: FacilityParams, axes) -> t
         mp[rows, MP_AXIS] = a
         mp[rows, MP_DECAY] = math.exp(-mot.resistance_ohm * s.drive_period_s / mot.inductance_h)
         k = ax.gear_ratio / ax.wheel_radius_m
-        ap[a, AP_MASS] = ax.mass_kg * share
+        # with the planar bridge the wheels also carry the cable's pull: their rolling friction sees it
+        cable_kg = params.bridge.cable_force_n / params.gravity_mps2 if params.bridge.planar else 0.0
+        ap[a, AP_MASS] = (ax.mass_kg + cable_kg) * share if cable_kg else ax.mass_kg * share
         ap[a, AP_K] = k
         ap[a, AP_MU] = ax.rolling_friction
         ap[a, AP_G] = params.gravity_mps2

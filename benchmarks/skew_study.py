@@ -5,6 +5,7 @@ speed loop alone.
     .venv/bin/python benchmarks/skew_study.py skew [--seeds 10] [--workers 2]
     .venv/bin/python benchmarks/skew_study.py dp [--seeds 10] [--controllers pi,lqi,empc,empc-preview]
     .venv/bin/python benchmarks/skew_study.py observer [--seeds 10]
+    .venv/bin/python benchmarks/skew_study.py faults [--seeds 5]
 
 All runs at drive fidelity (average PWM). The skew runs raise the supervisor's skew stop to 1 m so that the
 uncontrolled schemes' skew is measured to the end of the path (their warning, and the stop they would
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from lgcf.params.schema import SYNC_SCHEMES, FacilityParams, with_plant_values, with_values
+from lgcf.safety.faults import parse_fault
 from lgcf.sim.api import simulate
 
 PATHS = ("1", "2", "3", "4", "figure8", "slalom", "estop", "accel-step", "span")
@@ -45,18 +47,22 @@ def path_arg(name: str) -> str:
 
 
 def run_one(job):
-    """One drive-fidelity run; returns its figures (RMS speed error: command minus axis speed, both axes)."""
+    """One drive-fidelity run; returns its figures (RMS speed error: command minus axis speed, both axes).
+    ``extra`` may hold ``faults`` (a tuple of fault texts) and parameter values."""
     path, controller, sync, seed, extra = job
+    extra = dict(extra)
+    faults = tuple(parse_fault(text) for text in extra.pop("faults", ()))
     values = {"supervisor.skew_stop_m": 1.0, **extra}
     if sync != "rigid":
         values.update({"bridge.model": "planar", "bridge.sync": sync})
     plant = {k.removeprefix("plant."): v for k, v in values.items() if k.startswith("plant.")}
     params = with_values(FacilityParams(), {k: v for k, v in values.items() if not k.startswith("plant.")})
     params = with_plant_values(params, plant) if plant else params
-    r = simulate(path_arg(path), controller, "drive", params, seed)
+    r = simulate(path_arg(path), controller, "drive", params, seed, faults)
     m = r.metrics
     out = {"path": path, "controller": controller, "sync": sync, "seed": seed, "dP_m": m["max_error_m"],
            "rms_dP_m": m["rms_error_m"], "trips": sum(e["event"] == "trip" for e in m["events"]),
+           "trip": next((f"{e['t_s']:.2f} s: {e['reason']}" for e in m["events"] if e["event"] == "trip"), ""),
            "rms_speed_error_mps": float(np.sqrt(np.mean([(r.signals[f"{a}_speed_cmd_mps"]
                                                           - r.signals[f"{a}_speed_mps"]) ** 2
                                                          for a in ("crane", "trolley")])))}
@@ -162,9 +168,32 @@ def observer_table(seeds: int, workers: int) -> None:
             print(f"| {name} | {p} | {dp[0]:.4f} / {dp[1]:.4f} | {ve[0]:.2f} / {ve[1]:.2f} |")
 
 
+BRIDGE_FAULTS = ("motor_failure:start_s=6,axis=crane,motor=0",
+                 "adhesion_drop:start_s=6,duration_s=3,rail=left,fraction=0.9",
+                 "wheel_diameter:start_s=6,axis=crane,motor=0,offset_m=0.003",
+                 "scale_loss:start_s=6,rail=left")
+
+
+def fault_table(seeds: int, workers: int, path: str = "span") -> None:
+    """Each bridge fault at 6 s on ``path`` under each scheme, the supervisor's default skew limits."""
+    stop = FacilityParams().supervisor.skew_stop_m
+    jobs = [(path, "pi", sync, seed, {"faults": (f,), "supervisor.skew_stop_m": stop}) for f in BRIDGE_FAULTS
+            for sync in SYNC_SCHEMES for seed in range(seeds)]
+    rows = run_all(jobs, workers)
+    print("| fault | scheme | max skew (mm) | flange contacts | stops | mean max dP (m) | first stop |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for f in BRIDGE_FAULTS:
+        for sync in SYNC_SCHEMES:
+            sel = [r for r, j in zip(rows, jobs, strict=True) if j[4]["faults"] == (f,) and j[2] == sync]
+            trips = [r["trip"] for r in sel if r["trip"]]
+            print(f"| {f} | {sync} | {1e3 * max(r['skew_m'] for r in sel):.2f} | "
+                  f"{sum(r['contacts'] for r in sel)} | {len(trips)}/{len(sel)} | "
+                  f"{np.mean([r['dP_m'] for r in sel]):.3f} | {trips[0] if trips else '-'} |")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("table", choices=("skew", "dp", "observer"))
+    ap.add_argument("table", choices=("skew", "dp", "observer", "faults"))
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--controllers", default="pi,lqi,empc,empc-preview")
@@ -173,6 +202,8 @@ def main(argv=None) -> int:
         skew_table(args.seeds, args.workers)
     elif args.table == "observer":
         observer_table(args.seeds, args.workers)
+    elif args.table == "faults":
+        fault_table(args.seeds, args.workers)
     else:
         dp_table(args.seeds, args.workers, args.controllers.split(","))
     return 0

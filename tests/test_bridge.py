@@ -226,3 +226,36 @@ def test_skew_supervisor_warns_then_stops():
     assert abs(r.signals["skew_measured_m"][k]) > p.supervisor.skew_stop_m
     assert np.all(np.abs(r.signals["skew_measured_m"][:k]) <= p.supervisor.skew_stop_m)
     assert math.isfinite(r.metrics["bridge"]["max_skew_m"])
+
+
+def test_bridge_faults():
+    """A lost scale stops the crane (the skew then rests on odometry) with the skew still small; a wheel 3 mm
+    larger (beyond the tolerance) changes its k as r_g / (r_w + 1.5 mm) and the cross-coupled bridge stays
+    within 5 mm; an adhesion drop on the left rail makes its wheels (only) slip, the skew stays short of
+    the stop limit and of the flanges; bridge faults need the planar bridge."""
+    from lgcf.errors import LgcfError
+    from lgcf.safety.faults import parse_fault
+    from lgcf.sim.api import simulate
+
+    p = with_values(FacilityParams(), {"bridge.model": "planar"})
+    r = simulate(3, "pi", "drive", p, seed=1, faults=(parse_fault("scale_loss:start_s=4,rail=right"),))
+    trip = next(e for e in r.metrics["events"] if e["event"] == "trip")
+    assert trip["reason"] == "a bridge scale lost" and trip["t_s"] == pytest.approx(4.0)
+    assert r.metrics["bridge"]["max_skew_m"] < 0.005
+    r = simulate(3, "pi", "drive", p, seed=1,
+                 faults=(parse_fault("wheel_diameter:start_s=2,axis=crane,motor=2,offset_m=0.003"),))
+    assert r.metrics["bridge"]["max_skew_m"] < 0.005
+    r = simulate(3, "pi", "drive", p, seed=1,
+                 faults=(parse_fault("adhesion_drop:start_s=5,duration_s=2,rail=left,fraction=0.9"),))
+    assert r.metrics["bridge"]["flange_contacts"] == 0
+    assert r.metrics["bridge"]["max_skew_m"] < p.supervisor.skew_stop_m
+    slip = [w["slip_time_s"] for w in r.metrics["bridge"]["wheels"]]
+    assert slip[0] > 0 and slip[1] > 0 and slip[2] == slip[3] == 0
+    d = dk.build_drive(p)
+    from lgcf.sim.closed_loop import apply_drive_fault
+
+    k0 = d.wheels[2, br.WH_K]
+    apply_drive_fault(d, p, parse_fault("wheel_diameter:start_s=2,axis=crane,motor=2,offset_m=0.003"), True)
+    assert d.wheels[2, br.WH_K] == pytest.approx(p.crane.gear_ratio / (p.crane.gear_ratio / k0 + 0.0015), rel=1e-12)
+    with pytest.raises(LgcfError, match="needs bridge.model = 'planar'"):
+        simulate(3, "pi", "drive", FacilityParams(), seed=1, faults=(parse_fault("scale_loss:start_s=4,rail=left"),))

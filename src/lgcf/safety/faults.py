@@ -12,9 +12,13 @@ A fault is a kind, a start time and the kind's own fields (SI units):
 | ``motor_failure`` | start_s, axis, motor | that motor delivers zero torque from start_s on |
 | ``bus_sag`` | start_s, duration_s, fraction | dc-bus voltage of every drive lowered by fraction (0.1) |
 | ``rover_overrun`` | start_s, duration_s, accel_mps2, axis | the rover adds accel_mps2 to its acceleration |
+| ``adhesion_drop`` | start_s, duration_s, rail, fraction | adhesion of the crane wheels on that rail x (1 - fraction) |
+| ``wheel_diameter`` | start_s, axis, motor, offset_m | that motor's wheel's diameter changes by offset_m (wear) |
+| ``scale_loss`` | start_s, rail | that rail's end-truck scale keeps its last reading for the rest of the run |
 
-Vision and rover faults act on the inputs before a run; drive faults (encoder, motor, bus) change the drive
-arrays at their times and need ``fidelity = "drive"``.
+Vision and rover faults act on the inputs before a run; drive faults (encoder, motor, bus, and the bridge's:
+adhesion, wheel diameter, scale) change the drive arrays at their times and need ``fidelity = "drive"``; the
+bridge's need ``bridge.model = "planar"`` too.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from ..errors import LgcfError
 from ..fields import INF, FieldError, build, check, check_fields, check_keys, choice, num
 from ..fileio import is_number_text, read_toml
 from ..params import AXES, FacilityParams
+from ..params.schema import RAILS
 from ..paths import DesiredPath
 
 FAULT_FIELDS = {
@@ -39,8 +44,13 @@ FAULT_FIELDS = {
     "motor_failure": ("start_s", "axis", "motor"),
     "bus_sag": ("start_s", "duration_s", "fraction"),
     "rover_overrun": ("start_s", "duration_s", "accel_mps2", "axis"),
+    "adhesion_drop": ("start_s", "duration_s", "rail", "fraction"),
+    "wheel_diameter": ("start_s", "axis", "motor", "offset_m"),
+    "scale_loss": ("start_s", "rail"),
 }
-DRIVE_FAULTS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag")
+BRIDGE_FAULTS = ("adhesion_drop", "wheel_diameter", "scale_loss")
+DRIVE_FAULTS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag", *BRIDGE_FAULTS)
+ENDING_FAULTS = ("encoder_burst", "bus_sag", "adhesion_drop")  # drive faults that end after duration_s
 # The value of a kind's field at which the fault would do nothing (refused: a fault that never acts is a
 # mistake), and what is allowed instead.
 NO_EFFECT = {
@@ -49,6 +59,7 @@ NO_EFFECT = {
     "factor": (1.0, "a number in (1, 1e+06]"),
     "fraction": (0.0, "a number in (0, 0.9]"),
     "accel_mps2": (0.0, "a nonzero number in [-20, 20] m/s^2"),
+    "offset_m": (0.0, "a nonzero number in [-0.02, 0.02] m"),
 }
 
 
@@ -65,6 +76,8 @@ class Fault:
     factor: float = num(50.0, 1, 1e6)
     fraction: float = num(0.1, 0, 0.9)
     accel_mps2: float = num(2.0, -20, 20, unit="m/s^2")
+    rail: str = choice("left", RAILS)
+    offset_m: float = num(0.002, -0.02, 0.02, unit="m")
 
     def __post_init__(self):
         check_fields(self)
@@ -93,7 +106,7 @@ def make_fault(data: dict, where: str, params: FacilityParams | None = None) -> 
             what = f" = {data[name]!r}: a {kind} with it" if name in data else f": missing, a {kind} without it"
             raise FieldError(f"{where}.{name}{what} does nothing, must be {NO_EFFECT[name][1]}")
     n_motors = params.axis(fault.axis).n_motors
-    if fault.kind in ("encoder_loss", "motor_failure") and fault.motor >= n_motors:
+    if fault.kind in ("encoder_loss", "motor_failure", "wheel_diameter") and fault.motor >= n_motors:
         raise FieldError(f"{where}.motor = {fault.motor}: out of range, must be an integer in "
                          f"[0, {fault.axis}.n_motors - 1 = {n_motors - 1}]")
     return fault
@@ -141,11 +154,14 @@ def check_fault_times(faults, path: DesiredPath) -> None:
                             f"[0, {path.duration_s:g}) s ({path.name} ends at {path.duration_s:g} s)")
 
 
-def check_fidelity(faults, fidelity: str) -> None:
-    """Drive faults exist only at drive fidelity."""
+def check_fidelity(faults, fidelity: str, params: FacilityParams | None = None) -> None:
+    """Drive faults exist only at drive fidelity, the bridge's only with the planar bridge."""
     for f in faults:
         if f.kind in DRIVE_FAULTS and fidelity != "drive":
             raise LgcfError(f"fault {f.kind} acts on the drives: it needs --fidelity drive")
+        if f.kind in BRIDGE_FAULTS and not (params or FacilityParams()).bridge.planar:
+            raise LgcfError(f"fault {f.kind} acts on the planar bridge: it needs bridge.model = 'planar' "
+                            f"(or --sync)")
 
 
 def apply_vision_faults(frame_t_s: np.ndarray, z: np.ndarray, axis_index: int, faults) -> np.ndarray:
@@ -190,6 +206,6 @@ def drive_events(faults) -> list[tuple[float, Fault, bool]]:
     for f in faults:
         if f.kind in DRIVE_FAULTS:
             events.append((f.start_s, f, True))
-            if f.kind in ("encoder_burst", "bus_sag"):
+            if f.kind in ENDING_FAULTS:
                 events.append((f.end_s, f, False))
     return sorted(events, key=lambda e: e[0])

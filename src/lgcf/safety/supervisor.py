@@ -9,7 +9,8 @@
   windows of ``rate_window_s`` while |e| exceeds a quarter of the limit, trips the supervisor.
 * Bridge skew (:func:`supervise_skew`, every position step with the planar bridge): the skew x_left -
   x_right the two scales measure beyond ``skew_warning_m`` is a time-stamped warning (once), beyond
-  ``skew_stop_m`` it trips the supervisor; with a scale lost the skew is not observed and not checked.
+  ``skew_stop_m`` it trips the supervisor; a lost scale trips it too (the skew then rests on the lost
+  truck's encoder odometry, which drifts with its wheels' true diameter: good for a stop, not for a run).
 * Controlled stop (:func:`stop_speed`): once tripped, every axis ramps its speed command to zero at
   ``stop_accel_mps2`` (within the axis's limits) and then holds it; the command limiter's braking bound keeps
   the field limits on the way. The trip and the standstill are time-stamped in the run's events.
@@ -23,9 +24,9 @@ from ..jit import kernel
 from ..params import AXES, drive_accel_limit_mps2
 
 MODE_TRACK, MODE_STOPPING, MODE_HOLD = 0.0, 1.0, 2.0
-REASON_ERROR, REASON_RATE, REASON_SKEW = 1.0, 2.0, 3.0
+REASON_ERROR, REASON_RATE, REASON_SKEW, REASON_SCALE = 1.0, 2.0, 3.0, 4.0
 REASONS = {REASON_ERROR: "tracking error beyond its limit", REASON_RATE: "tracking-error rate beyond its limit",
-           REASON_SKEW: "bridge skew beyond its limit"}
+           REASON_SKEW: "bridge skew beyond its limit", REASON_SCALE: "a bridge scale lost"}
 # supervisor state: mode, trip step, reason, axis, standstill step, first skew-warning step, then per axis a
 # ring of 2 windows of errors
 SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL, SV_WARN = range(6)
@@ -138,17 +139,20 @@ def supervise(k, state, limits, errors):
 
 
 @kernel
-def supervise_skew(k, state, limits, skew_m):
+def supervise_skew(k, state, limits, skew_m, scales_ok):
     """Check the measured bridge skew (m) at position step k: a warning past SP_SKEW_WARN (recorded once), a
-    trip past SP_SKEW_STOP; returns the mode."""
+    trip past SP_SKEW_STOP or when a scale is lost (not ``scales_ok``); returns the mode."""
     if limits[SP_ON] == 0.0 or state[SV_MODE] != MODE_TRACK:
         return state[SV_MODE]
     if state[SV_WARN] < 0.0 and abs(skew_m) > limits[SP_SKEW_WARN]:
         state[SV_WARN] = k
+    reason = 0.0 if scales_ok else REASON_SCALE
     if abs(skew_m) > limits[SP_SKEW_STOP]:
+        reason = REASON_SKEW
+    if reason != 0.0:
         state[SV_MODE] = MODE_STOPPING
         state[SV_TRIP] = k
-        state[SV_REASON] = REASON_SKEW
+        state[SV_REASON] = reason
         state[SV_AXIS] = 0.0
     return state[SV_MODE]
 

@@ -154,7 +154,7 @@ def simulate(
     (:class:`lgcf.safety.faults.Fault`) are injected at their times."""
     params = params or FacilityParams()
     check_run_args(fidelity, seed)
-    check_fidelity(faults, fidelity)
+    check_fidelity(faults, fidelity, params)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
     if fidelity == "drive":
         check_drive_ticks(params)

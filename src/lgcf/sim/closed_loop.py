@@ -31,6 +31,7 @@ from numba import types
 from ..jit import kernel
 from ..mpqp.law import LAW_ARRAYS_TYPE
 from ..params import AXES, FacilityParams
+from ..params.schema import RAILS
 from ..plant import bridge as br
 from ..position.base import STEP_KERNEL_TYPE
 from ..position.feasibility import feasibility_events
@@ -100,8 +101,9 @@ BUS_FIGURES = {"regen_energy_j": AD_E_REGEN, "regen_peak_energy_j": AD_E_REGEN_R
 def begin_step(k, drive, ref, sup_state, sup_limits, logs, meas):
     """Log the state at position step k (axis position and speed, each motor's |i| and MD_I2_INT; with the
     planar bridge its true and measured skew x_left - x_right), write each axis's measured position into
-    ``meas`` (its scale; a planar bridge's mean of its end trucks' working scales) and run the supervisor
-    on the scale readings; returns True while the axes track."""
+    ``meas`` (its scale; a planar bridge's mean of its end trucks' working scales; a lost scale's truck is
+    read by odometry, for the skew) and run the supervisor on the scale readings; returns True while the axes
+    track."""
     ms, axs, md = drive[D_MOTOR_STATE], drive[D_AXIS_STATE], drive[D_MOTOR_DIAG]
     ap, ai = drive[D_AXIS_PARAMS], drive[D_AXIS_INPUT]
     log_pos, log_speed, _, log_current, log_i2, log_skew = logs
@@ -118,8 +120,8 @@ def begin_step(k, drive, ref, sup_state, sup_limits, logs, meas):
     if drive[D_WHEELS].shape[0] > 0 and axs.shape[0] > meas.shape[0]:  # the bridge's end trucks: kernel axes 0, 1
         log_skew[k, 0] = axs[0, AS_POS] - axs[1, AS_POS]
         log_skew[k, 1] = axs[0, AS_POS_MEAS] - axs[1, AS_POS_MEAS]
-        if ai[0, AI_SCALE_VALID] != 0.0 and ai[1, AI_SCALE_VALID] != 0.0:
-            mode = supervise_skew(k, sup_state, sup_limits, log_skew[k, 1])
+        mode = supervise_skew(k, sup_state, sup_limits, log_skew[k, 1],
+                              ai[0, AI_SCALE_VALID] != 0.0 and ai[1, AI_SCALE_VALID] != 0.0)
     return mode == MODE_TRACK
 
 
@@ -228,6 +230,18 @@ def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
     elif fault.kind == "bus_sag":
         for m, name in enumerate(drv.motor_axis_names()):
             mp[m, MP_UDC] = params.axis(name).motor.dc_bus_v * ((1.0 - fault.fraction) if on else 1.0)
+    elif fault.kind == "adhesion_drop":
+        rail = RAILS.index(fault.rail)
+        drv.wheels[drv.wheels[:, br.WH_RAIL] == rail, br.WH_ADH_SCALE] = (1.0 - fault.fraction) if on else 1.0
+    elif fault.kind == "wheel_diameter":
+        m = drv.motors_of(fault.axis)[fault.motor]
+        gear = params.plant_params().axis(fault.axis).gear_ratio
+        wheel = drv.wheels[m]
+        wheel[br.WH_K] = gear / (gear / wheel[br.WH_K] + 0.5 * fault.offset_m)
+        if wheel[br.WH_SLIP] == 0.0:  # a rolling wheel keeps rolling with its side
+            wheel[br.WH_OMEGA] = wheel[br.WH_K] * drv.sides[int(wheel[br.WH_SIDE]), br.SD_SPEED]
+    elif fault.kind == "scale_loss":
+        drv.axis_input[drv.groups_of("crane")[RAILS.index(fault.rail)], AI_SCALE_VALID] = 0.0
     else:
         m = drv.motors_of(fault.axis)[fault.motor]
         drv.motor_input[m, MI_ENCODER_VALID if fault.kind == "encoder_loss" else MI_ENABLE] = 0.0

@@ -150,8 +150,8 @@ MS_N = 7
 AS_N = 10
 DL_THETA_E, DL_OMEGA, DL_I_ALPHA, DL_I_BETA = range(4)
 DL_N = 4
-GS_TICK, GS_HEAD, GS_SKEW_INT, GS_SKEW_CORR = range(4)
-GS_N = 4
+GS_TICK, GS_HEAD, GS_SKEW_INT = range(3)
+GS_N = 3
 MD_UD_REF, MD_UQ_REF, MD_U_ALPHA, MD_U_BETA, MD_TORQUE, MD_P_ELEC, MD_I_PEAK, MD_U_PEAK, MD_I2_INT = range(9)
 MD_N = 9
 (AD_ID_REF, AD_IQ_REF, AD_F_TRACTION, AD_E_REGEN, AD_E_REGEN_RUN, AD_E_REGEN_RUN_PEAK, AD_P_REGEN_PEAK,
@@ -493,26 +493,21 @@ def advance_axis(a, torque, load_torque, axis_state, axis_diag, axis_params, con
 
 
 @kernel(error_model="numpy", inline="always")
-def skew_correction(global_state, axis_state, axis_input, config):
+def skew_correction(global_state, axis_state, config):
     """Cross-coupled scheme: the speed correction dv (m/s) of the crane's end trucks (kernel axes 0, 1) from
-    the skew their scales measure; with a scale lost the skew is not observed and dv is held."""
-    if axis_input[0, AI_SCALE_VALID] == 0.0 or axis_input[1, AI_SCALE_VALID] == 0.0:
-        return global_state[GS_SKEW_CORR]
+    the skew their position readings give (a lost scale's: its encoders' odometry)."""
     dv, global_state[GS_SKEW_INT] = skew_correction_mps(
         axis_state[0, AS_POS_MEAS] - axis_state[1, AS_POS_MEAS], global_state[GS_SKEW_INT], config[CF_KP_SKEW],
         config[CF_KI_SKEW], config[CF_DRIVE_PERIOD_S])
-    global_state[GS_SKEW_CORR] = dv
     return dv
 
 
 @kernel(error_model="numpy", inline="always")
-def skew_torque(axis_state, axis_input, axis_nominal, motor_nominal, scratch, config):
+def skew_torque(axis_state, axis_nominal, motor_nominal, scratch, config):
     """Cross-coupled scheme, current level: the end trucks' current references (kernel axes 0, 1) moved by
     -/+ di / 2, di = kp_t e + kd_t e' (:func:`lgcf.drive.sync.skew_current_a`; e from the scales, e' from the
     filtered encoder speeds), each within its own limit: where one truck is at its limit the other still
-    acts. Not applied while a scale is lost."""
-    if axis_input[0, AI_SCALE_VALID] == 0.0 or axis_input[1, AI_SCALE_VALID] == 0.0:
-        return
+    acts."""
     di = skew_current_a(axis_state[0, AS_POS_MEAS] - axis_state[1, AS_POS_MEAS],
                         (axis_state[0, AS_OMEGA_FILT] - axis_state[1, AS_OMEGA_FILT]) / axis_nominal[0, AP_K],
                         config[CF_KP_SKEW_I], config[CF_KD_SKEW_I])
@@ -576,14 +571,14 @@ def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axi
         global_state[GS_HEAD] = read
         if int(global_state[GS_TICK]) % int(config[CF_SCALE_EVERY]) == 0:
             for a in range(n_a):
-                if axis_input[a, AI_SCALE_VALID] != 0.0:  # a lost scale keeps its last reading
+                if axis_input[a, AI_SCALE_VALID] != 0.0:
                     axis_state[a, AS_POS_MEAS] = scale_sample(axis_state[a, AS_POS], config[CF_SIG_X],
                                                               noise[k, 4 * n_m + a])
         dv = extra = 0.0
         bridge_sides = planar and n_a > 1 and sides[0, br.SD_RAIL] == 0.0
         if bridge_sides:
             if config[CF_SYNC] == SYNC_CROSS_COUPLED:
-                dv = skew_correction(global_state, axis_state, axis_input, config)
+                dv = skew_correction(global_state, axis_state, config)
             trolley_y = axis_state[2, AS_POS_MEAS] if n_a > 2 else 0.0
             extra = end_truck_extra_mass_kg(trolley_y, config[CF_SPAN], config[CF_TROLLEY_MASS])
         for a in range(n_a):
@@ -598,10 +593,13 @@ def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axi
         if bridge_sides and config[CF_SYNC] == SYNC_MASTER_SLAVE:
             scratch[1, SC_IQ_REF] = scratch[0, SC_IQ_REF]  # torque following: the right truck takes the left's
         if bridge_sides and config[CF_SYNC] == SYNC_CROSS_COUPLED:
-            skew_torque(axis_state, axis_input, axis_nominal, motor_nominal, scratch, config)
+            skew_torque(axis_state, axis_nominal, motor_nominal, scratch, config)
         for a in range(n_a):
             axis_diag[a, AD_ID_REF] = scratch[a, SC_ID_REF]
             axis_diag[a, AD_IQ_REF] = scratch[a, SC_IQ_REF]
+            if axis_input[a, AI_SCALE_VALID] == 0.0:  # a lost scale: odometry from the axis's encoders
+                axis_state[a, AS_POS_MEAS] += axis_state[a, AS_OMEGA_FILT] / axis_nominal[a, AP_K] * config[
+                    CF_DRIVE_PERIOD_S]
         for m in range(n_m):
             if motor_input[m, MI_ENABLE] == 0.0:
                 disable_motor(m, motor_state, motor_diag)

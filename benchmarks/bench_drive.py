@@ -2,7 +2,8 @@
 
 Cases (10 kHz, sensor noise on, ramp to the design speed, field weakening on):
   one motor (the crane motor with a quarter of the crane mass), the crane axis (4 motors), both axes
-  (6 motors), each with average and switching PWM.
+  (6 motors) with today's rigid axes, and both axes with the planar bridge (``both-planar``: two end
+  trucks, six wheels with their own shafts, cross-coupled), each with average and switching PWM.
 Baselines measured in the same run:
   * always: the plain-Python twin of the same kernel (NUMBA_DISABLE_JIT=1, in a subprocess) on a short run;
   * where it installs: motulator 0.18's PMSM current-vector control with the crane motor
@@ -11,7 +12,7 @@ Baselines measured in the same run:
 
     python benchmarks/bench_drive.py [--seconds 10] [--json] [--motulator-python PATH]
 
-Targets: both axes, average PWM >= 100x real time; switching PWM >= 5x. On a shared machine the
+Targets: both axes (rigid and planar), average PWM >= 100x real time; switching PWM >= 5x. On a shared machine the
 CPU-time figure (simulated seconds per CPU second of this process) is what an idle core would give; the
 ratios compare with baselines run in the same conditions.
 """
@@ -42,8 +43,10 @@ print(json.dumps(measure(sys.argv[2], sys.argv[3], float(sys.argv[4]))))
 
 
 def case_params(case: str) -> tuple[FacilityParams, tuple]:
-    """Parameters and simulated axes of a case: 'motor', 'crane' or 'both'."""
+    """Parameters and simulated axes of a case: 'motor', 'crane', 'both' or 'both-planar'."""
     p = FacilityParams()
+    if case == "both-planar":
+        return with_values(p, {"bridge.model": "planar"}), ("crane", "trolley")
     if case == "motor":
         return with_values(p, {"crane.n_motors": 1, "crane.mass_kg": p.crane.mass_kg / 4}), ("crane",)
     return p, ("crane",) if case == "crane" else ("crane", "trolley")
@@ -115,7 +118,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     pinned = pin_one_core()
-    rows = [measure(case, pwm, args.seconds) for case in ("motor", "crane", "both")
+    rows = [measure(case, pwm, args.seconds) for case in ("motor", "crane", "both", "both-planar")
             for pwm in ("average", "switching")]
     twin = {pwm: plain_python_twin("both", pwm, args.twin_seconds) for pwm in ("average", "switching")}
     mot = {pwm: motulator(args.motulator_python, pwm, args.motulator_seconds * (1 if pwm == "average" else 0.2))
@@ -131,11 +134,11 @@ def main(argv=None) -> int:
         return 0
     print(f"drive kernel, 10 kHz, {args.seconds:g} s simulated per case, {pinned}")
     print("RTF: simulated s per wall s; RTF(cpu): per CPU second of this process (= wall on an idle core)")
-    print(f"{'case':8s} {'pwm':10s} {'RTF':>9s} {'RTF(cpu)':>9s} {'x twin':>9s} {'x motulator':>12s}")
+    print(f"{'case':11s} {'pwm':10s} {'RTF':>9s} {'RTF(cpu)':>9s} {'x twin':>9s} {'x motulator':>12s}")
     for r in rows:
         tw = f"{r['ratio_vs_python_twin']:9.0f}" if r["ratio_vs_python_twin"] else f"{'':9s}"
         mo = f"{r['ratio_vs_motulator']:12.0f}" if r["ratio_vs_motulator"] else f"{'':12s}"
-        print(f"{r['case']:8s} {r['pwm']:10s} {r['rtf']:9.1f} {r['rtf_cpu']:9.1f} {tw} {mo}")
+        print(f"{r['case']:11s} {r['pwm']:10s} {r['rtf']:9.1f} {r['rtf_cpu']:9.1f} {tw} {mo}")
     for pwm, t in twin.items():
         print(f"baseline plain-Python twin (both axes, {pwm}): RTF {t['rtf']:.4f} ({t['simulated_s']:g} s simulated)")
     for pwm, m in mot.items():

@@ -130,7 +130,8 @@ class DriveRun:
 def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: str = "average",
               seed: int = 0, load_torque_nm=0.0, speed0_mps=None, log_every: int = 1,
               chunk_ticks: int = 20000, arrays: dk.DriveArrays | None = None) -> DriveRun:
-    """Run the drive kernel on ``v_cmd_mps[k, a]`` (axis a's speed command during tick k, m/s).
+    """Run the drive kernel on ``v_cmd_mps[k, a]`` (axis a's speed command during tick k, m/s; one column per
+    axis, or per kernel axis: a planar bridge's end trucks are two).
 
     ``arrays`` resumes from a previous state (its axes and pwm mode win); otherwise a new state is built
     with :func:`lgcf.sim.drive_kernel.build_drive` from ``axes``, ``pwm``, ``speed0_mps`` and
@@ -140,6 +141,8 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
         arrays = dk.build_drive(params, axes, pwm, speed0_mps, load_torque_nm)
     cmd = np.ascontiguousarray(np.asarray(v_cmd_mps, dtype=float).reshape(len(v_cmd_mps), -1))
     n_a = arrays.axis_state.shape[0]
+    if cmd.shape[1] == len(arrays.axes) != n_a:  # the planar bridge: each end truck follows the crane's command
+        cmd = np.ascontiguousarray(cmd[:, arrays.axis_params[:, dk.AP_POSITION_AXIS].astype(int)])
     if cmd.shape[1] != n_a:
         raise LgcfError(f"speed command: {cmd.shape[1]} columns, must be one per axis ({n_a})")
     if log_every < 1:

@@ -166,6 +166,12 @@ def _sections(rows, checks, meta, notes=()):
                                                       "fidelity"),
                    ["path", "controller", "axis"] + [h for _, h, *_ in DUTY_COLUMNS], duty_rows(rows)))
     tables.append(("What each limit constrains", ["limit", "constrains"], [list(x) for x in LIMITS]))
+    skew_rows = [[str(r["path"]), r["controller"], r["sync"], f"{1e3 * r['max_skew_m']:.2f}", str(r["flange_contacts"]),
+                  f"{r['max_error_m']:.4f}"] for r in meta.get("bridge_skew", [])]
+    if skew_rows:
+        tables.append(("Bridge skew alongside (docs/skew.md): the rows above keep the paper's rigid crane; the same "
+                       "runs with the planar bridge, its skew stop at 1 m so that each run ends",
+                       ["path", "controller", "scheme", "max skew (mm)", "flange contacts", "max dP (m)"], skew_rows))
     if fault_rows:
         tables.append((f"Faults: {study['controller']} on path {study['path']}, each fault injected at 6 s "
                        "(supervisor outcome; max dP while tracking)",

@@ -24,7 +24,7 @@ from ..errors import LgcfError, Terminated
 from ..fileio import check_writable_target, output_set
 from ..limits import worker_count
 from ..mpqp.plot import plot_slice
-from ..params import FacilityParams
+from ..params import FacilityParams, with_values
 from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
@@ -47,10 +47,24 @@ class Reproduction:
     files: dict = field(default_factory=dict)
 
 
+SKEW_SCHEMES = ("independent", "cross-coupled")  # the paper's assumption and lgcf's default
+
+
 def _run(job):
     path, controller, fidelity, params, seed = job
     result = simulate(path, controller, fidelity, params, seed)
     return path, controller, result
+
+
+def bridge_params(params: FacilityParams, sync: str) -> FacilityParams:
+    """``params`` with the planar bridge under ``sync``, its skew stop at 1 m (each run ends, the skew measured)."""
+    return with_values(params, {"bridge.model": "planar", "bridge.sync": sync, "supervisor.skew_stop_m": 1.0})
+
+
+def skew_row(path, controller, sync: str, result) -> dict:
+    b = result.metrics["bridge"]
+    return {"path": path, "controller": controller, "sync": sync, "max_skew_m": b["max_skew_m"],
+            "flange_contacts": b["flange_contacts"], "max_error_m": result.metrics["max_error_m"]}
 
 
 def reproduce(
@@ -62,7 +76,11 @@ def reproduce(
     workers: int | None = None,
     progress: bool = True,
 ) -> Reproduction:
-    """Run paths 1-4 with each controller, write figures, ``results.json`` and the report into ``out_dir``."""
+    """Run paths 1-4 with each controller, write figures, ``results.json`` and the report into ``out_dir``.
+
+    The rows keep the paper's rigid crane (``bridge.model`` of ``params``, default rigid); at drive fidelity
+    the same runs are repeated with the planar bridge under each of SKEW_SCHEMES and their skew is reported
+    alongside (results.json ``bridge_skew``, a table of the report)."""
     params = params or FacilityParams()
     check_run_args(fidelity, seed)
     if workers is not None and (not isinstance(workers, int) or workers < 1):
@@ -75,20 +93,27 @@ def reproduce(
     for name in output_names(controllers):
         check_writable_target(out / name, "out_dir")
     jobs = [(p, c, fidelity, params, seed) for p in PATHS for c in controllers]
+    if fidelity == "drive" and not params.bridge.planar:
+        jobs += [(p, c, fidelity, bridge_params(params, s), seed) for s in SKEW_SCHEMES for p in PATHS
+                 for c in controllers]
     workers = worker_count(workers, len(jobs))
     runs: dict = {}
+    skew: list = []
     pool = ProcessPoolExecutor(max_workers=workers, initializer=quiet_worker)
     try:
         for path, controller, result in tqdm(pool.map(_run, jobs), total=len(jobs), disable=not progress,
                                              desc=f"reproduce ({fidelity})", unit="run"):
-            runs[(path, controller)] = result
+            if "bridge" in result.metrics and not params.bridge.planar:
+                skew.append(skew_row(path, controller, result.metrics["bridge"]["sync"], result))
+            else:
+                runs[(path, controller)] = result
     except (KeyboardInterrupt, Terminated):
         stop_workers(pool)
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
     with output_set(out, "lgcf reproduce") as staged:
-        files, rows, checks = _write(staged.staging, runs, fidelity, seed, params, controllers)
+        files, rows, checks = _write(staged.staging, runs, fidelity, seed, params, controllers, skew)
     return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()})
 
 
@@ -101,7 +126,7 @@ def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
     return (*figures, "results.json", "report.md", "report.html")
 
 
-def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple:
+def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers, skew=()) -> tuple:
     """Figures, results.json and the report in ``out``: ({key: path}, table rows, claim checks)."""
     files = {}
     for i, p in enumerate(PATHS):
@@ -123,7 +148,8 @@ def _write(out: Path, runs: dict, fidelity: str, seed: int, params: FacilityPara
     notes = explanations(runs, params, controllers)
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
-            "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "params": params.to_dict()}
+            "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "bridge_skew": list(skew),
+            "params": params.to_dict()}
     files.update(write_report(out, rows, checks, meta, files, notes))
     return files, rows, checks
 

@@ -6,6 +6,7 @@ disturbance observer under a load-torque step, and the compiled engine equal to 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -259,3 +260,21 @@ def test_bridge_faults():
     assert d.wheels[2, br.WH_K] == pytest.approx(p.crane.gear_ratio / (p.crane.gear_ratio / k0 + 0.0015), rel=1e-12)
     with pytest.raises(LgcfError, match="needs bridge.model = 'planar'"):
         simulate(3, "pi", "drive", FacilityParams(), seed=1, faults=(parse_fault("scale_loss:start_s=4,rail=left"),))
+
+
+def test_simulate_cli_sync_reports_the_skew(capsys, tmp_path):
+    import json
+
+    from lgcf.cli import main
+
+    assert main(["simulate", "--path", "3", "--fidelity", "drive", "--sync", "master-slave", "--json",
+                 "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["sync"] == "master-slave" and out["max_skew_m"] == out["bridge"]["max_skew_m"] > 0
+    assert isinstance(out["flange_contacts"], int) and len(out["wheel_slip"]) == 6
+    assert Path(out["files"]["skew_figure"]).stat().st_size > 0
+    assert main(["simulate", "--path", "3", "--fidelity", "drive", "--json", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["max_skew_m"] is None and "bridge" not in out and "skew_figure" not in out["files"]
+    assert main(["simulate", "--path", "3", "--sync", "independent", "--out", str(tmp_path)]) != 0
+    assert "needs fidelity = 'drive'" in capsys.readouterr().err

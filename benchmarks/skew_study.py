@@ -143,7 +143,7 @@ def load_step_speed_error(observer: int, model: str = "rigid", seed: int = 3) ->
 MISMATCH = {"plant.crane.mass_kg": 14400.0, "plant.trolley.mass_kg": 2400.0, "plant.crane.rolling_friction": 0.08,
             "plant.trolley.rolling_friction": 0.08}
 PATCH = {"bridge.patch_rail": "left", "bridge.patch_from_m": -30.0, "bridge.patch_to_m": 0.0,
-         "bridge.patch_friction_scale": 3.0, "bridge.patch_adhesion_scale": 0.5}
+         "bridge.patch_friction_scale": 3.0, "bridge.patch_adhesion_scale": 1.0}
 
 
 def observer_table(seeds: int, workers: int) -> None:

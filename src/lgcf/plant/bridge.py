@@ -46,8 +46,7 @@ Arrays (float64, layouts below; built by :mod:`lgcf.sim.drive_kernel`):
   the shaft, N m), WH_NORMAL (N), WH_F_ADH (N), WH_F_ROLL (N); outputs WH_FORCE (traction, N); diagnostics
   WH_SLIP_TIME_S (time spent slipping, s), WH_SLIP_PEAK_MPS (largest |slip speed|, m/s), WH_ADH_SCALE (the
   wheel's adhesion scale, set by faults), WH_FAULT_DIAMETER_M (a fault's diameter change, m; 0 none).
-* ``sides[n_sides, SD_N]``: SD_POS (m), SD_SPEED (m/s), SD_AXIS (its axis), SD_RAIL (0, 1, or -1 a
-  one-sided body), SD_ACCEL (last acceleration, m/s^2).
+* ``sides[n_sides, SD_N]``: SD_POS (m), SD_SPEED (m/s), SD_RAIL (0, 1, or -1 a one-sided body).
 * ``bridge[BR_N]`` parameters: BR_SPAN (m), BR_MASS (the bridge's own, kg), BR_YAW_INERTIA (kg m^2),
   BR_TROLLEY_MASS (kg), BR_CABLE (N), BR_G (m/s^2), BR_WHEELBASE (m), BR_CLEARANCE (m), BR_K_FLANGE (N/m),
   BR_C_FLANGE (N s/m), BR_PATCH_RAIL (-1 none, 0, 1), BR_PATCH_FROM, BR_PATCH_TO (m), BR_PATCH_ADH,
@@ -55,8 +54,7 @@ Arrays (float64, layouts below; built by :mod:`lgcf.sim.drive_kernel`):
   BR_MU_RIGHT (per-rail scales), BR_MU (rolling friction coefficient of the crane), BR_MU_TROLLEY.
 * ``bridge_state[BS_N]``: BS_IN_CONTACT (1 while a flange presses), BS_CONTACTS (contact onsets),
   BS_CONTACT_TIME_S (s), BS_SKEW_PEAK_M (largest |e|, m), BS_FLANGE_FORCE_PEAK_N (largest lateral force, N),
-  BS_FLANGE_WORK_J (work of the flange forces, J: what they dissipate), BS_YAW_TORQUE_PEAK (largest
-  |generalised skew force|, N).
+  BS_FLANGE_WORK_J (work of the flange forces, J: what they dissipate).
 """
 
 from __future__ import annotations
@@ -70,15 +68,15 @@ from .drivetrain import adhesion_coefficient_jit
  WH_LOAD_TORQUE, WH_NORMAL, WH_F_ADH, WH_F_ROLL, WH_FORCE, WH_SLIP_TIME_S, WH_SLIP_PEAK_MPS, WH_ADH_SCALE,
  WH_FAULT_DIAMETER_M) = range(20)
 WH_N = 20
-SD_POS, SD_SPEED, SD_AXIS, SD_RAIL, SD_ACCEL = range(5)
-SD_N = 5
+SD_POS, SD_SPEED, SD_RAIL = range(3)
+SD_N = 3
 (BR_SPAN, BR_MASS, BR_YAW_INERTIA, BR_TROLLEY_MASS, BR_CABLE, BR_G, BR_WHEELBASE, BR_CLEARANCE, BR_K_FLANGE,
  BR_C_FLANGE, BR_PATCH_RAIL, BR_PATCH_FROM, BR_PATCH_TO, BR_PATCH_ADH, BR_PATCH_MU, BR_V_SMOOTH, BR_ADH_SCALE,
  BR_ADH_LEFT, BR_ADH_RIGHT, BR_MU_LEFT, BR_MU_RIGHT, BR_MU, BR_MU_TROLLEY) = range(23)
 BR_N = 23
 (BS_IN_CONTACT, BS_CONTACTS, BS_CONTACT_TIME_S, BS_SKEW_PEAK_M, BS_FLANGE_FORCE_PEAK_N, BS_FLANGE_WORK_J,
- BS_YAW_TORQUE_PEAK) = range(7)
-BS_N = 7
+) = range(6)
+BS_N = 6
 
 
 def rail_span_m(params) -> float:
@@ -142,10 +140,13 @@ def wheel_limits(wheels, sides, bridge, trolley_y_m):
     eta = trolley_fraction(trolley_y_m, bridge[BR_SPAN])
     n_left, n_right = rail_loads_n(eta, bridge)
     body = bridge[BR_TROLLEY_MASS] * bridge[BR_G] + bridge[BR_CABLE]
+    last, mu_j, rolling = -1, 0.0, 0.0
     for w in range(wheels.shape[0]):
         s = int(wheels[w, WH_SIDE])
         rail = wheels[w, WH_RAIL]
-        v = sides[s, SD_SPEED]
+        if s != last:  # a side's wheels are consecutive rows: its speed's functions once per side
+            v = sides[s, SD_SPEED]
+            last, mu_j, rolling = s, adhesion_coefficient_jit(v), math.tanh(v / bridge[BR_V_SMOOTH])
         adh = bridge[BR_ADH_SCALE] * wheels[w, WH_ADH_SCALE]
         if rail == 0.0:
             load, adh, mu = n_left, adh * bridge[BR_ADH_LEFT], bridge[BR_MU] * bridge[BR_MU_LEFT]
@@ -158,8 +159,8 @@ def wheel_limits(wheels, sides, bridge, trolley_y_m):
             mu *= bridge[BR_PATCH_MU]
         normal = wheels[w, WH_LOAD_SHARE] * load
         wheels[w, WH_NORMAL] = normal
-        wheels[w, WH_F_ADH] = adh * adhesion_coefficient_jit(v) * normal
-        wheels[w, WH_F_ROLL] = mu * normal * math.tanh(v / bridge[BR_V_SMOOTH])
+        wheels[w, WH_F_ADH] = adh * mu_j * normal
+        wheels[w, WH_F_ROLL] = mu * normal * rolling
 
 
 @kernel(error_model="numpy", inline="always")
@@ -250,7 +251,6 @@ def wheels_step(wheels, sides, s0, n_s, m00, m01, m11, q0, q1, h_s):
         v_new = sides[s, SD_SPEED] + h_s * a
         sides[s, SD_POS] += 0.5 * (sides[s, SD_SPEED] + v_new) * h_s
         sides[s, SD_SPEED] = v_new
-        sides[s, SD_ACCEL] = a
 
 
 @kernel(error_model="numpy", inline="always")
@@ -268,7 +268,6 @@ def bridge_step(wheels, sides, bridge, bridge_state, s0, trolley_y_m, h_s):
         bridge_state[BS_IN_CONTACT] = 1.0
         bridge_state[BS_CONTACT_TIME_S] += h_s
         bridge_state[BS_FLANGE_FORCE_PEAK_N] = max(bridge_state[BS_FLANGE_FORCE_PEAK_N], lateral)
-        bridge_state[BS_YAW_TORQUE_PEAK] = max(bridge_state[BS_YAW_TORQUE_PEAK], abs(q))
         bridge_state[BS_FLANGE_WORK_J] += q * skew_rate * h_s
     else:
         bridge_state[BS_IN_CONTACT] = 0.0

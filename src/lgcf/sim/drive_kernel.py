@@ -91,7 +91,21 @@ Parameters and configuration (set by :func:`build_drive`; the true plant's in ``
   CF_SPEED_FILTER (speed low-pass coefficient 1 - e^{-omega_f T_d}), CF_ACCEL_FF (1: the speed PI gets the
   feed-forward current of :func:`feedforward_current`), CF_SPEED_DELAYED (1: the speed loop reads the
   encoder speed CF_DELAY ticks late like theta_e and the currents; 0: this tick's sample, the paper's Sec.
-  2.1, which delays only theta_e, i_d and i_q).
+  2.1, which delays only theta_e, i_d and i_q); CF_SYNC (the planar bridge's scheme, an index of
+  ``SYNC_SCHEMES``), CF_KP_SKEW (1/s), CF_KI_SKEW (1/s^2) of its speed-reference coupling, CF_KP_SKEW_I
+  (A/m), CF_KD_SKEW_I (A s/m) of its current-level coupling, CF_SPAN (nominal rail span, m),
+  CF_TROLLEY_MASS (nominal trolley mass, kg); CF_DOB (1: the speed loops' disturbance observer on),
+  CF_DOB_BW (its bandwidth, rad/s), CF_DOB_GAIN (1 - e^{-w_q T_d}).
+
+The planar bridge (``bridge.model = "planar"``, :mod:`lgcf.plant.bridge`): the crane's two end trucks are
+two kernel axes (rows 0 and 1, left and right, each with half its motors; the trolley row 2), each with
+its own speed loop and scale; AP_POSITION_AXIS maps a kernel axis to its position axis, AP_BUS_COUNT is
+the number of motors on the DC bus that starts at its first motor (0: counted with the previous row).
+``motor_scratch[n_motors, MC_N]`` holds each motor's true e^{j theta_e} and e^{j omega_e T_d} of the tick
+(its axis's with rigid shafts, its own wheel's with the planar bridge); ``wheels``, ``sides``, ``bridge``,
+``bridge_state`` are the planar bridge's arrays (layouts in :mod:`lgcf.plant.bridge`; no rows for the
+rigid axes). AS_DOB is a speed loop's observer state (N m), AI_SCALE_VALID (1 working, 0 lost: the
+reading then follows the axis's encoders), GS_SKEW_INT the cross-coupling's skew integral (m s).
 
 Per tick k, outside the tuple:
 
@@ -173,9 +187,9 @@ MP_N = 12
 AP_N = 16
 (CF_DRIVE_PERIOD_S, CF_PWM, CF_DEAD_TIME, CF_FW, CF_U_MARGIN, CF_I_MARGIN, CF_ENC_COUNT, CF_SIG_THETA,
  CF_SIG_OMEGA, CF_SIG_I, CF_SIG_X, CF_SCALE_EVERY, CF_DELAY, CF_SPEED_FILTER, CF_ACCEL_FF,
- CF_SPEED_DELAYED, CF_PLANAR, CF_SYNC, CF_KP_SKEW, CF_KI_SKEW, CF_DOB, CF_DOB_BW, CF_DOB_GAIN, CF_SPAN,
- CF_TROLLEY_MASS, CF_KP_SKEW_I, CF_KD_SKEW_I) = range(27)
-CF_N = 27
+ CF_SPEED_DELAYED, CF_SYNC, CF_KP_SKEW, CF_KI_SKEW, CF_DOB, CF_DOB_BW, CF_DOB_GAIN, CF_SPAN,
+ CF_TROLLEY_MASS, CF_KP_SKEW_I, CF_KD_SKEW_I) = range(26)
+CF_N = 26
 SQRT3 = math.sqrt(3.0)
 
 
@@ -866,7 +880,6 @@ def bridge_arrays(plant: FacilityParams, axes, mp: np.ndarray, ap: np.ndarray, s
     for g, (p, count, rail) in enumerate(groups):
         sides[g, br.SD_POS] = position0[p]
         sides[g, br.SD_SPEED] = speed0[p]
-        sides[g, br.SD_AXIS] = p
         sides[g, br.SD_RAIL] = rail
         ax = plant.axis(axes[p])
         offsets = b.crane_wheel_diameter_offsets_m if axes[p] == "crane" else b.trolley_wheel_diameter_offsets_m
@@ -939,7 +952,6 @@ def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_
     cfg[CF_SPEED_FILTER] = 1.0 - math.exp(-d.speed_filter_radps * s.drive_period_s)
     cfg[CF_ACCEL_FF] = d.accel_feedforward
     cfg[CF_SPEED_DELAYED] = s.encoder_speed_delayed
-    cfg[CF_PLANAR] = params.bridge.planar
     cfg[CF_SYNC] = SYNC_SCHEMES.index(params.bridge.sync)
     cfg[CF_KP_SKEW] = params.bridge.skew_gain_per_s
     cfg[CF_KI_SKEW] = params.bridge.skew_integral_ratio * params.bridge.skew_gain_per_s**2

@@ -200,6 +200,17 @@ def noise_width(n_motors: int, n_axes: int) -> int:
 
 
 @kernel(error_model="numpy", inline="always")
+def small_rotation(angle_rad):
+    """(cos, sin) of an angle; below 0.05 rad from their Taylor series to the 8th order (error below 1e-17,
+    under double precision's rounding), else from math.cos and math.sin."""
+    if abs(angle_rad) >= 0.05:
+        return math.cos(angle_rad), math.sin(angle_rad)
+    x2 = angle_rad * angle_rad
+    return (1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0 - x2 / 40320.0))),
+            angle_rad * (1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 / 5040.0))))
+
+
+@kernel(error_model="numpy", inline="always")
 def start_tick(period_s, axis_state, axis_params, scratch, motor_params, motor_scratch, wheels):
     """Scratch of this tick (drive period ``period_s``): e^{j theta_e} and e^{j omega_e T_d} of the true shaft
     state, per axis (rigidly coupled shafts) and per motor (its axis's, or with per-wheel shafts, ``wheels``
@@ -220,8 +231,7 @@ def start_tick(period_s, axis_state, axis_params, scratch, motor_params, motor_s
             turn = motor_params[m, MP_PN] * wheels[m, br.WH_OMEGA] * period_s
             motor_scratch[m, MC_COS_THETA_E] = math.cos(theta_e)
             motor_scratch[m, MC_SIN_THETA_E] = math.sin(theta_e)
-            motor_scratch[m, MC_COS_TURN] = math.cos(turn)
-            motor_scratch[m, MC_SIN_TURN] = math.sin(turn)
+            motor_scratch[m, MC_COS_TURN], motor_scratch[m, MC_SIN_TURN] = small_rotation(turn)
         else:
             a = int(motor_params[m, MP_AXIS])
             motor_scratch[m, MC_COS_THETA_E] = scratch[a, SC_COS_THETA_E]

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
@@ -38,7 +39,9 @@ def write_span_path(file: Path = SPAN_CSV) -> Path:
     t = np.arange(0.0, 48.0 + 1e-9, 0.01)
     x = -38.0 + 60.0 * (t / 48.0 - np.sin(2 * math.pi * t / 48.0) / (2 * math.pi))
     y = -9.5 * np.cos(2 * math.pi * t / 24.0)
-    np.savetxt(file, np.column_stack([t, x, y]), delimiter=",", header="t,x,y", comments="", fmt="%.6f")
+    tmp = file.with_name(f"{file.name}.{os.getpid()}.tmp")  # each worker writes its own, then renames:
+    np.savetxt(tmp, np.column_stack([t, x, y]), delimiter=",", header="t,x,y", comments="", fmt="%.6f")
+    os.replace(tmp, file)  # a reader never sees a half-written file
     return file
 
 

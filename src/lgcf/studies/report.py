@@ -230,6 +230,13 @@ def reproduction_document(rows, checks, meta, figures, notes=(), series=None) ->
             Table("empc-preview on the fusion estimator with each sensor configuration (docs/sensors.md)",
                   ["sensors", "path", "max dP (m)", "RMS dP (m)", "estimation floor (m)", "sensors excluded"],
                   sensor_rows)]))
+    skew_rows = [[str(r["path"]), r["controller"], r["sync"], f"{1e3 * r['max_skew_m']:.2f}",
+                  str(r["flange_contacts"]), f"{r['max_error_m']:.4f}"] for r in meta.get("bridge_skew", [])]
+    if skew_rows:
+        sections.append(Section("Bridge skew alongside", [
+            Table("The rows above keep the paper's rigid crane; the same runs with the planar bridge (docs/skew.md), "
+                  "its skew stop at 1 m so that each run ends",
+                  ["path", "controller", "scheme", "max skew (mm)", "flange contacts", "max dP (m)"], skew_rows)]))
     if fault_rows:
         sections.append(Section("Faults", [
             Table(f"{study['controller']} on path {study['path']}, each fault injected at 6 s (supervisor outcome; "

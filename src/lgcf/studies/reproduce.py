@@ -26,7 +26,7 @@ from ..errors import LgcfError, Terminated
 from ..fileio import check_writable_target, output_set
 from ..limits import worker_count
 from ..mpqp.plot import plot_slice
-from ..params import FacilityParams
+from ..params import FacilityParams, with_values
 from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
@@ -55,22 +55,40 @@ class Reproduction:
     assumptions: dict = field(default_factory=dict)
 
 
+SKEW_SCHEMES = ("independent", "cross-coupled")  # the paper's assumption and lgcf's default
+
+
 def _run(job):
     path, controller, fidelity, params, seed, source, sensors = job
     return job, simulate(path, controller, fidelity, params, seed, sensors=sensors, reference_source=source)
 
 
-def study_jobs(fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple[dict, dict, dict]:
+def study_jobs(fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple[dict, dict, dict, dict]:
     """The runs of a reproduction: ({(path, controller): job} of the main table, {condition: {(path,
     paper controller): job}} of the assumptions table (empty without a paper controller), {(path, sensors):
-    job} of the sensor configurations (empty without the preview MPC))."""
+    job} of the sensor configurations (empty without the preview MPC), {(path, controller, scheme): job} of the
+    planar bridge's skew (at drive fidelity with the paper's rigid crane))."""
     main = {(p, c): (p, c, fidelity, params, seed, "vision", DEFAULT_SENSORS) for p in PATHS for c in controllers}
     paper = [c for c in PAPER_CONTROLLERS if c in controllers]
     conditions = {key: {(p, c): (*condition_job(key, p, c, fidelity, params, seed), DEFAULT_SENSORS)
                         for p in PATHS for c in paper} for key, _ in CONDITIONS} if paper else {}
     sensors = {(p, ",".join(s)): (p, SENSOR_CONTROLLER, fidelity, params, seed, "vision", s)
                for s in SENSOR_CONFIGS for p in PATHS} if SENSOR_CONTROLLER in controllers else {}
-    return main, conditions, sensors
+    skew = {(p, c, s): (p, c, fidelity, bridge_params(params, s), seed, "vision", DEFAULT_SENSORS)
+            for s in SKEW_SCHEMES for p in PATHS for c in controllers} \
+        if fidelity == "drive" and not params.bridge.planar else {}
+    return main, conditions, sensors, skew
+
+
+def bridge_params(params: FacilityParams, sync: str) -> FacilityParams:
+    """``params`` with the planar bridge under ``sync``, its skew stop at 1 m (each run ends, the skew measured)."""
+    return with_values(params, {"bridge.model": "planar", "bridge.sync": sync, "supervisor.skew_stop_m": 1.0})
+
+
+def skew_row(path, controller, sync: str, result) -> dict:
+    b = result.metrics["bridge"]
+    return {"path": path, "controller": controller, "sync": sync, "max_skew_m": b["max_skew_m"],
+            "flange_contacts": b["flange_contacts"], "max_error_m": result.metrics["max_error_m"]}
 
 
 def reproduce(
@@ -82,7 +100,11 @@ def reproduce(
     workers: int | None = None,
     progress: bool = True,
 ) -> Reproduction:
-    """Run paths 1-4 with each controller, write figures, ``results.json`` and the report into ``out_dir``."""
+    """Run paths 1-4 with each controller, write figures, ``results.json`` and the report into ``out_dir``.
+
+    The rows keep the paper's rigid crane (``bridge.model`` of ``params``, default rigid); at drive fidelity
+    the same runs are repeated with the planar bridge under each of SKEW_SCHEMES and their skew is reported
+    alongside (results.json ``bridge_skew``, a table of the report)."""
     params = params or FacilityParams()
     check_run_args(fidelity, seed)
     if workers is not None and (not isinstance(workers, int) or workers < 1):
@@ -94,9 +116,9 @@ def reproduce(
         raise LgcfError(f"out_dir {out}: exists and is not a folder")
     for name in output_names(controllers):
         check_writable_target(out / name, "out_dir")
-    main, conditions, sensor_jobs = study_jobs(fidelity, seed, params, controllers)
+    main, conditions, sensor_jobs, skew_jobs = study_jobs(fidelity, seed, params, controllers)
     jobs = list(dict.fromkeys([*main.values(), *(j for c in conditions.values() for j in c.values()),
-                               *sensor_jobs.values()]))
+                               *sensor_jobs.values(), *skew_jobs.values()]))
     workers = worker_count(workers, len(jobs))
     results: dict = {}
     pool = ProcessPoolExecutor(max_workers=workers, initializer=quiet_worker)
@@ -111,6 +133,7 @@ def reproduce(
         pool.shutdown(wait=True, cancel_futures=True)
     runs = {key: results[job] for key, job in main.items()}
     sensor_runs = {key: results[job] for key, job in sensor_jobs.items()}
+    skew = [skew_row(p, c, sync, results[job]) for (p, c, sync), job in skew_jobs.items()]
     assumptions = {}
     if conditions:
         rows_of = {key: {(r["path"], r["controller"]): r for r in results_table(
@@ -118,7 +141,7 @@ def reproduce(
         assumptions = assumption_table(rows_of, PATHS, controllers)
     with output_set(out, "lgcf reproduce") as staged:
         files, rows, checks = _write(staged.staging, runs, sensor_runs, fidelity, seed, params, controllers,
-                                     assumptions)
+                                     assumptions, skew)
     return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()}, assumptions)
 
 
@@ -132,7 +155,7 @@ def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
 
 
 def _write(out: Path, runs: dict, sensor_runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers,
-           assumptions: dict) -> tuple:
+           assumptions: dict, skew=()) -> tuple:
     """Figures, results.json and the report in ``out``: ({key: path}, table rows, claim checks)."""
     files = {}
     for i, p in enumerate(PATHS):
@@ -155,7 +178,7 @@ def _write(out: Path, runs: dict, sensor_runs: dict, fidelity: str, seed: int, p
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
             "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "assumptions": assumptions,
-            "params": params.to_dict(), "beyond_the_paper": sensor_rows(sensor_runs)}
+            "params": params.to_dict(), "beyond_the_paper": sensor_rows(sensor_runs), "bridge_skew": list(skew)}
     series = {p: {c: _thinned(runs[(p, c)].signals) for c in controllers} for p in PATHS}
     files.update(write_report(out, rows, checks, meta, files, notes, series))
     return files, rows, checks

@@ -198,6 +198,26 @@ def test_sensor_suites_go_with_the_preview_controllers_only(tmp_path):
     assert "--sensors" in (tmp_path / "o" / "recommended.toml").read_text() or rec["sensors"] == ["vision"]
 
 
+def test_skew_requirement_needs_the_planar_bridge_and_reads_its_skew(tmp_path):
+    """max_skew_m contradicts the rigid crane (no skew); with the planar bridge it is the run's end-to-end
+    skew, and the synchronisation scheme is a design variable like any parameter."""
+    from lgcf.errors import LgcfError
+    from lgcf.params import with_values
+
+    base = {"fidelity": "drive", "paths": ["3"], "requirements": {"max_skew_m": 0.005},
+            "variables": {"controller": ["pi"]}}
+    with pytest.raises(LgcfError, match="max_skew_m: contradicts the rigid crane"):
+        spec_from_dict(base)
+    base["variables"].update({"bridge.model": ["planar"], "bridge.sync": ["independent", "cross-coupled"]})
+    result = run_design(spec_from_dict(base), tmp_path / "o", workers=1, progress=False)
+    table = rows(tmp_path / "o")
+    for r in table:
+        params = with_values(FacilityParams(), {"bridge.model": "planar", "bridge.sync": r["bridge.sync"]})
+        skew = simulate(3, "pi", "drive", params).metrics["bridge"]["max_skew_m"]
+        assert float(r["max_skew_m"]) == skew and (r["meets"] == "True") == (skew <= 0.005)
+    assert result.summary["recommended"]["values"]["bridge.sync"] == "cross-coupled"
+
+
 def test_motor_scale_recomputes_the_position_loop_limits():
     """Eq. 10: T_out = min(T_e, T_j) scales with the rated torque until adhesion binds; the Eq. 17-18
     acceleration limit follows the ratio of the Eq. 10 accelerations, the speed limit the gear ratio."""

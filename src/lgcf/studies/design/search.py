@@ -46,6 +46,8 @@ def run_figures(record: dict) -> dict:
     loads = [x for a in ("crane", "trolley") for x in m[a].get("motor_thermal_load", [])]
     if loads:
         out["thermal_load"] = max(loads)
+    if m.get("bridge", {}).get("max_skew_m") is not None:
+        out["max_skew_m"] = m["bridge"]["max_skew_m"]
     return out
 
 

@@ -53,6 +53,7 @@ REQUIREMENTS = {
     "eps_v": ("eps_v (Eq. 42)", "", FIDELITIES),
     "constraint_violations": ("constraint violations", "steps", FIDELITIES),
     "thermal_load": ("motor I^2t load, worst motor", "x rated", ("drive",)),
+    "max_skew_m": ("bridge skew end to end", "m", ("drive",)),
 }
 MOTOR_SCALE = "motor_scale"  # "<axis>.motor_scale": rated current and torque of Table 1 times this factor
 # the default grade of each rover sensor in the cost proxy's units (docs/design.md); the spec's costs add to it
@@ -228,7 +229,7 @@ def _variable(name: str, raw, costs, base: FacilityParams) -> Variable:
     return Variable(name, candidates, tuple(float(c) for c in costs))
 
 
-def _requirements(raw, fidelity: str) -> dict:
+def _requirements(raw, fidelity: str, planar: bool) -> dict:
     if not isinstance(raw, dict) or not raw:
         raise LgcfError(f"requirements: give at least one of {', '.join(REQUIREMENTS)}")
     out = {}
@@ -240,6 +241,9 @@ def _requirements(raw, fidelity: str) -> dict:
         if fidelity not in REQUIREMENTS[key][2]:
             raise LgcfError(f"requirements.{key}: contradicts fidelity = {fidelity!r}, which has no motors to "
                             "measure it; use fidelity = \"drive\"")
+        if key == "max_skew_m" and not planar:
+            raise LgcfError("requirements.max_skew_m: contradicts the rigid crane, which has no skew; set "
+                            "bridge.model = \"planar\" in the base parameters or as a variable (docs/skew.md)")
         if bound < 0 or (bound == 0 and key != "constraint_violations"):
             raise LgcfError(f"requirements.{key} = {bound!r}: no design can meet it (the worst case is > 0); "
                             "must be > 0")
@@ -304,7 +308,9 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
     n = int(np.prod([len(v.candidates) for v in built]))
     if n > MAX_DESIGNS:
         raise LgcfError(f"variables: {n} designs in the grid, at most {MAX_DESIGNS}; give fewer candidates")
-    spec = DesignSpec(_requirements(data.get("requirements"), fidelity), built,
+    planar = base.bridge.model == "planar" or any(v.name == "bridge.model" and "planar" in v.candidates
+                                                  for v in built)
+    spec = DesignSpec(_requirements(data.get("requirements"), fidelity, planar), built,
                       _paths(data.get("paths", ["1", "2", "3", "4"]), base, spec_dir), tuple(seeds), fidelity, search,
                       base, data)
     try:

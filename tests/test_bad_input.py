@@ -136,7 +136,26 @@ def check(argv, capsys, out: Path | None = None, fragment: str = ""):
 def test_every_command_is_covered():
     """A new command must get bad-input cases here: the list is compared with ``lgcf --help``."""
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == {"info", "simulate", "reproduce", "drive", "empc", "mpqp", "sweep"}
+    assert set(sub.choices) == {"info", "simulate", "reproduce", "drive", "empc", "mpqp", "sweep", "design"}
+
+
+DESIGN_SPEC = 'paths = ["3"]\n[requirements]\nmax_error_m = 0.5\n[variables]\ncontroller = ["pi"]\n'
+
+
+@pytest.mark.parametrize("config", sorted(CONFIGS))
+def test_bad_design_base_file(tmp_path, capsys, config):
+    """The same bad parameter files as a design spec's ``base``."""
+    content, fragment = CONFIGS[config]
+    write(tmp_path, "bad.toml", content)
+    spec = write(tmp_path, "d.toml", 'base = "bad.toml"\n' + DESIGN_SPEC)
+    check(["design", spec, "--out", tmp_path / "out"], capsys, tmp_path, fragment)
+
+
+def test_design_output_folder_that_is_a_file(tmp_path, capsys):
+    f = write(tmp_path, "taken", "keep me")
+    spec = write(tmp_path, "d.toml", DESIGN_SPEC)
+    check(["design", spec, "--out", f], capsys, tmp_path, "taken")
+    assert f.read_text() == "keep me"
 
 
 @pytest.mark.parametrize("config", sorted(CONFIGS))
@@ -264,6 +283,10 @@ BAD_ARGS = {
     "sweep_missing": (["sweep", "{out}/none.toml", "--out", "{out}/s"], "none.toml: no such file"),
     "sweep_workers": (["sweep", "{out}/none.toml", "--workers", "-1"], "--workers = '-1'"),
     "sweep_runs": (["sweep", "{out}/none.toml", "--runs", "1.5"], "--runs = '1.5'"),
+    "design_no_file": (["design"], "required"),
+    "design_missing": (["design", "{out}/none.toml", "--out", "{out}/d"], "none.toml: no such file"),
+    "design_workers": (["design", "{out}/none.toml", "--workers", "0"], "--workers = '0'"),
+    "design_search": (["design", "{out}/none.toml", "--search", "random"], "invalid choice: 'random'"),
 }
 
 

@@ -136,7 +136,9 @@ def test_dask_local_cluster_gives_the_same_study(studies, tmp_path):
 
     folder, _ = studies["cheapest"]
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
-        run_design(write_spec(tmp_path), tmp_path / "dask", scheduler=c.scheduler_address, progress=False)
+        code = main(["design", str(write_spec(tmp_path)), "--out", str(tmp_path / "dask"), "--scheduler",
+                     c.scheduler_address, "--json"])
+    assert code == 0
     assert (tmp_path / "dask" / "designs.csv").read_bytes() == (folder / "designs.csv").read_bytes()
 
 

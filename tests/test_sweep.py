@@ -150,10 +150,10 @@ def test_dask_local_cluster_equals_serial(serial, tmp_path):
 def test_failed_runs_are_counted_and_listed(tmp_path, monkeypatch):
     real = execution.simulate
 
-    def flaky(path, controller, fidelity, params, seed, faults=()):
+    def flaky(path, controller, fidelity, params, seed, faults=(), sensors=("vision",)):
         if params.sensors.vision_delay_samples == 2:
             raise FloatingPointError("diverged\nsecond line")
-        return real(path, controller, fidelity, params, seed, faults)
+        return real(path, controller, fidelity, params, seed, faults, sensors)
 
     monkeypatch.setattr(execution, "simulate", flaky)
     result = sw.run_sweep(write(tmp_path, SCENARIO), tmp_path / "out", workers=1, progress=False)

@@ -42,8 +42,8 @@ def main() -> None:
     ap.add_argument("--designs", type=int, default=500)
     ap.add_argument("--skip-large", action="store_true")
     args = ap.parse_args()
-    small = spec_from_dict(grid_spec(8))
-    timed(small, 2)  # warm the compiled kernels' caches
+    timed(spec_from_dict(grid_spec(8)), 2)  # warm the compiled kernels' caches
+    small = spec_from_dict(grid_spec(27))
     rates = {}
     for workers in (1, 2):
         wall, runs = timed(small, workers)

@@ -54,7 +54,7 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
             v_cmd = limit_speed_command(v_request, v_prev[a], x_cmd[a], axes[a], Ts)
             logs["cmd"][k, a] = v_cmd
             x_cmd[a] += v_cmd * Ts
-            applied[:, a] = np.roll(applied[:, a], -1)
+            applied[:-1, a] = applied[1:, a]
             applied[-1, a] = v_cmd
             x[a], v[a] = lag_step(x[a], v[a], applied[0, a], Ts, tau)
             v_prev[a] = v_cmd

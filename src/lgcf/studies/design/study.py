@@ -24,7 +24,7 @@ EXPLICIT = ("empc", "empc-preview")
 
 @dataclass(frozen=True)
 class DesignResult:
-    """What :func:`run_design` produced: the summary (``design.json``), the answer's row and the files."""
+    """What :func:`run_design` produced: the summary (``design.json``) and the files written."""
 
     summary: dict
     files: dict

@@ -116,3 +116,16 @@ def test_vision_faults_act_on_frames():
     frozen = apply_vision_faults(t, z, 0, (Fault("vision_freeze", 0.2, 0.1),))
     assert list(frozen[3:7]) == [3.0, 3.0, 3.0, 6.0]  # frames at 0.2 and 0.25 s repeat the one at 0.15 s
     assert apply_vision_faults(t, z, 1, (Fault("vision_outlier", 0.0, axis="crane"),))[0] == 0.0
+
+
+def test_constant_speed_prediction_is_the_least_squares_line():
+    """The supervisor's gate predicts with the least-squares line through the accepted frames (numpy's
+    polyfit as the independent reference), None with fewer than two frames."""
+    from lgcf.safety.supervisor import cv_prediction
+
+    rng = np.random.default_rng(3)
+    z = np.cumsum(rng.normal(0.0, 0.1, 40))
+    frames = [3, 4, 6, 7, 9, 10, 11]
+    slope, intercept = np.polyfit(frames, z[frames], 1)
+    assert cv_prediction(z, frames, 14) == pytest.approx(slope * 14 + intercept, rel=1e-12, abs=1e-12)
+    assert cv_prediction(z, [5], 6) is None

@@ -86,9 +86,10 @@ def cv_prediction(z: np.ndarray, frames: list, j: int):
     fewer than two)."""
     if len(frames) < 2:
         return None
-    idx = np.asarray(frames, dtype=float)
-    slope, intercept = np.polyfit(idx, z[frames], 1)
-    return slope * j + intercept
+    x = np.asarray(frames, dtype=float)
+    y = z[frames]
+    dx = x - x.mean()
+    return float(y.mean() + (dx @ (y - y.mean())) / (dx @ dx) * (j - x.mean()))
 
 
 def held_frames(frame_t_s: np.ndarray, z: np.ndarray, t_s: np.ndarray, delay_frames: int, z0: float) -> np.ndarray:

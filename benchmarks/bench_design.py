@@ -20,14 +20,15 @@ from lgcf.studies.design import run_design, spec_from_dict
 
 
 def grid_spec(n_designs: int) -> dict:
-    """A kinematic grid of about ``n_designs`` designs: LQI over vision rate and noise and the crane's gear."""
+    """A kinematic grid of at least ``n_designs`` designs: LQI over vision rate and noise and the crane's gear."""
     side = max(2, round(n_designs ** (1 / 3)))
+    gears = max(1, -(-n_designs // side**2))  # rounded up
     return {"fidelity": "kinematic", "paths": ["1", "2", "3", "4"], "seeds": [0, 1, 2], "search": "grid",
             "requirements": {"max_error_m": 0.5},
             "variables": {"controller": ["lqi"],
                           "sensors.vision_period_s": [float(x) for x in np.linspace(0.01, 0.05, side)],
                           "sensors.vision_noise_m": [float(x) for x in np.linspace(0.002, 0.01, side)],
-                          "crane.gear_ratio": [float(x) for x in np.linspace(9.0, 11.0, max(1, n_designs // side**2))]}}
+                          "crane.gear_ratio": [float(x) for x in np.linspace(9.0, 11.0, gears)]}}
 
 
 def timed(spec, workers: int) -> tuple[float, int]:

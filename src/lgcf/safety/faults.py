@@ -186,17 +186,24 @@ def check_fidelity(faults, fidelity: str, params: FacilityParams | None = None) 
                             f"(or --sync)")
 
 
+def _blank_window(t_s: np.ndarray, values: np.ndarray, f, hold: bool) -> None:
+    """In place: the samples of ``values`` (time along the first axis) in the window of fault ``f`` missing
+    (NaN, a dropout) or, with ``hold``, each the last sample before the window (a frozen or stuck sensor)."""
+    window = (t_s >= f.start_s) & (t_s < f.end_s)
+    if not hold:
+        values[window] = np.nan
+        return
+    before = np.flatnonzero(t_s < f.start_s)
+    if before.size:
+        values[window] = values[before[-1]]
+
+
 def apply_vision_faults(frame_t_s: np.ndarray, z: np.ndarray, axis_index: int, faults) -> np.ndarray:
     """Vision frames of one axis with the vision faults applied (NaN = no frame)."""
     z = np.array(z, dtype=float)
     for f in faults:
-        in_window = (frame_t_s >= f.start_s) & (frame_t_s < f.end_s)
-        if f.kind == "vision_dropout":
-            z[in_window] = np.nan
-        elif f.kind == "vision_freeze":
-            before = np.flatnonzero(frame_t_s < f.start_s)
-            if before.size:
-                z[in_window] = z[before[-1]]
+        if f.kind in ("vision_dropout", "vision_freeze"):
+            _blank_window(frame_t_s, z, f, hold=f.kind == "vision_freeze")
         elif f.kind == "vision_outlier" and AXES.index(f.axis) == axis_index:
             j = int(np.searchsorted(frame_t_s, f.start_s))
             if j < len(z):
@@ -217,13 +224,8 @@ def apply_angle_faults(stream, faults):
     dep = np.array(stream.departure_rad, dtype=float)
     t = stream.t_s
     for f in faults:
-        window = (t >= f.start_s) & (t < f.end_s)
-        if f.kind == "angle_dropout":
-            dep[window] = np.nan
-        elif f.kind == "angle_stuck":
-            before = np.flatnonzero(t < f.start_s)
-            if before.size:
-                dep[window] = dep[before[-1]]
+        if f.kind in ("angle_dropout", "angle_stuck"):
+            _blank_window(t, dep, f, hold=f.kind == "angle_stuck")
         elif f.kind == "angle_bias":
             dep[t >= f.start_s, AXES.index(f.axis)] += f.angle_rad
     return stream._replace(departure_rad=dep)

@@ -9,8 +9,10 @@ from pathlib import Path
 
 from ..errors import LgcfError
 from ..fileio import MANIFEST, check_writable_target, json_text
-from ..limits import worker_count
+from ..limits import check_budget, worker_count
 from ..params import FacilityParams, load_params
+from ..paths import load_path
+from ..sim.api import run_cost
 
 
 def add_config_option(parser) -> None:
@@ -128,3 +130,13 @@ def add_study_options(p) -> None:
                         "trust: Dask exchanges pickled data, which can run code")
     p.add_argument("--resume", action="store_true", help="keep the runs already in DIR, run only the missing ones")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def study_workers(args, what: str, n_runs: int, paths, params: FacilityParams, fidelity: str) -> int | None:
+    """A study's work checked against the budget before anything runs (``what``, e.g. "sweep: 100 runs", of
+    the longest of ``paths``) and its ``--workers`` capped by ``n_runs`` and the cores (not with a Dask
+    ``--scheduler``, whose workers run it)."""
+    duration = max(load_path(p, params=params).duration_s for p in paths)
+    work, memory = run_cost(duration, params, fidelity)
+    check_budget(f"{what} of {work:.3g} simulation steps", n_runs * work, memory)
+    return args.workers if args.scheduler is not None else capped_workers(args.workers, n_runs)

@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..limits import check_budget
-from ..paths import load_path
-from ..sim.api import run_cost
 from ..studies.design import load_spec, run_design, with_search
 from ..studies.design.outputs import OUTPUT_FILES
 from ..studies.design.spec import SEARCHES
-from .common import add_study_options, capped_workers, output_dir, print_json
+from .common import add_study_options, output_dir, print_json, study_workers
 
 
 def register(subparsers) -> None:
@@ -33,10 +30,7 @@ def run(args) -> int:
         spec = with_search(spec, args.search)
     out = output_dir(args.out or f"design_{Path(args.spec).stem}", files=("spec.json", *OUTPUT_FILES.values()))
     n_runs = len(spec.designs()) * len(spec.pairs())
-    duration = max(load_path(p, params=spec.base).duration_s for p in spec.paths)
-    work, memory = run_cost(duration, spec.base, spec.fidelity)
-    check_budget(f"design: up to {n_runs} runs of {work:.3g} simulation steps", n_runs * work, memory)
-    workers = args.workers if args.scheduler is not None else capped_workers(args.workers, n_runs)
+    workers = study_workers(args, f"design: up to {n_runs} runs", n_runs, spec.paths, spec.base, spec.fidelity)
     result = run_design(spec, out, workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
     if args.json:

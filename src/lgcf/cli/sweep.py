@@ -4,12 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..limits import check_budget
-from ..paths import load_path
-from ..sim.api import run_cost
 from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
 from ..studies.sweep.summary import OUTPUT_FILES
-from .common import add_study_options, capped_workers, count_arg, output_dir, print_json
+from .common import add_study_options, count_arg, output_dir, print_json, study_workers
 
 
 def register(subparsers) -> None:
@@ -26,10 +23,8 @@ def run(args) -> int:
     if args.runs is not None:
         scenario = with_runs(scenario, args.runs)
     out = output_dir(args.out or f"sweep_{Path(args.scenario).stem}", files=("sweep.json", *OUTPUT_FILES.values()))
-    duration = load_path(scenario.path, params=scenario.base).duration_s
-    work, memory = run_cost(duration, scenario.base, scenario.fidelity)
-    check_budget(f"sweep: {scenario.runs} runs of {work:.3g} simulation steps", scenario.runs * work, memory)
-    workers = args.workers if args.scheduler is not None else capped_workers(args.workers, scenario.runs)
+    workers = study_workers(args, f"sweep: {scenario.runs} runs", scenario.runs, (scenario.path,), scenario.base,
+                            scenario.fidelity)
     result = run_sweep(scenario, out, workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
     if args.json:

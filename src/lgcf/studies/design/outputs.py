@@ -98,8 +98,9 @@ def _fmt(v) -> str:
     return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
-def document(spec: DesignSpec, summary: dict, evaluations, sensitivity, answer: Evaluation | None) -> Document:
-    """The design report."""
+def document(spec: DesignSpec, summary: dict, evaluations, sensitivity, answer: Evaluation | None,
+             near=()) -> Document:
+    """The design report; ``near``: the closest designs with their misses (:func:`closest`) when none meets."""
     import plotly.graph_objects as go
 
     names = [v.name for v in spec.variables]
@@ -129,7 +130,7 @@ def document(spec: DesignSpec, summary: dict, evaluations, sensitivity, answer: 
         items = ["No design meets every requirement. The closest designs, and what each misses by:",
                  Table("Closest designs", ["design", *names, "cost", "misses"],
                        [[str(e.design.index), *(str(e.design.values[n]) for n in names), _fmt(e.design.cost),
-                         "; ".join(f"{k} by {v:.4g}" for k, v in m.items())] for e, m in summary["closest_evals"]])]
+                         "; ".join(f"{k} by {v:.4g}" for k, v in m.items())] for e, m in near])]
     secs.append(Section("Answer", items))
     meeting = sorted((e for e in evaluations if e.meets), key=lambda e: (e.design.cost, e.design.index))
     secs.append(Section("Designs that meet the spec", [
@@ -182,14 +183,14 @@ def document(spec: DesignSpec, summary: dict, evaluations, sensitivity, answer: 
     return Document("lgcf design study", f"lgcf {lgcf.__version__}; {scope}", secs)
 
 
-def write_outputs(out: Path, spec: DesignSpec, summary: dict, evaluations, sensitivity, answer) -> dict:
+def write_outputs(out: Path, spec: DesignSpec, summary: dict, evaluations, sensitivity, answer, near=()) -> dict:
     """Every output file into ``out``; returns {key: path}."""
     rows = [row(e, spec) for e in sorted(evaluations, key=lambda e: e.design.index)]
     pareto = [{"requirement": k, "index": e.design.index, "cost": e.design.cost, "value": e.figures[k]}
               for k in spec.requirements for e in pareto_front(evaluations, k)]
-    doc = document(spec, summary, evaluations, sensitivity, answer)
+    doc = document(spec, summary, evaluations, sensitivity, answer, near)
     files = {
-        "summary": json_text({k: v for k, v in summary.items() if k != "closest_evals"}),
+        "summary": json_text(summary),
         "designs_csv": csv_text(rows),
         "designs_json": json_text({"format_version": FORMAT_VERSION, "designs": rows}),
         "meeting": csv_text([r for r in rows if r["meets"]]),

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 from tqdm import tqdm
 
 from ...fileio import json_ready
-from ..sweep.execution import RunJob
+from ..sweep.execution import RunJob, load_run, run_file, save_run
 from .spec import Design, DesignSpec
 
 BATCH = 4
@@ -63,11 +64,12 @@ def misses(figures: dict, requirements: dict) -> dict:
 
 class Evaluator:
     """Runs designs' (path, seed) pairs through ``execute`` (:func:`lgcf.studies.sweep.execution.executor`),
-    keeping every run record (``records``, by run index; pre-filled from a resumed folder) and calling
-    ``save(index, record)`` for each new one."""
+    keeping every run record (``records``, by run index) and its run file in ``out``; with ``resume`` a run
+    whose file is there already is read back instead of run."""
 
-    def __init__(self, spec: DesignSpec, execute, records: dict, save, progress: bool):
-        self.spec, self.execute, self.records, self.save = spec, execute, records, save
+    def __init__(self, spec: DesignSpec, execute, out: Path, resume: bool, progress: bool):
+        self.spec, self.execute, self.out, self.resume = spec, execute, out, resume
+        self.records: dict = {}
         self.pairs = spec.pairs()
         self.executed = 0
         self.bar = tqdm(desc=f"design ({spec.search}, {spec.fidelity})", unit="run", disable=not progress)
@@ -79,12 +81,17 @@ class Evaluator:
 
     def run(self, wanted: list[tuple[Design, int]]) -> None:
         """Run the (design, pair index) runs not yet recorded."""
-        jobs = [self.job(d, k) for d, k in wanted if self.job(d, k).index not in self.records]
+        jobs = []
+        for job in (self.job(d, k) for d, k in wanted):
+            if job.index in self.records:
+                continue
+            if self.resume and run_file(self.out, job.index).exists():
+                self.records[job.index] = load_run(self.out, job, "design study", "spec")
+            else:
+                jobs.append(job)
 
         def done(job: RunJob, outcome: dict) -> None:
-            record = json_ready({"index": job.index, "seed": job.seed, "values": job.values, **outcome})
-            self.records[job.index] = record
-            self.save(job.index, record)
+            self.records[job.index] = save_run(self.out, job, outcome)
             self.executed += 1
             self.bar.update(1)
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass
@@ -10,11 +9,10 @@ from pathlib import Path
 
 import lgcf
 
-from ...errors import LgcfError
-from ...fileio import MANIFEST, atomic_write_text, check_writable_target, json_ready, json_text, output_set
+from ...fileio import json_ready, output_set
 from ...params import AXES
 from ...position.registry import make_controller
-from ..sweep.execution import check_execution, executor
+from ..sweep.execution import check_execution, check_output_folder, check_study_folder, executor, write_study_meta
 from .outputs import FORMAT_VERSION, OUTPUT_FILES, closest, write_outputs
 from .search import SEARCH, Evaluator
 from .spec import DesignSpec, load_spec
@@ -28,34 +26,6 @@ class DesignResult:
 
     summary: dict
     files: dict
-
-
-def _check_folder(out: Path, fingerprint: dict, resume: bool) -> dict:
-    """The run records already in ``out`` (with ``resume``); refuse an earlier study without it, or another
-    spec's folder."""
-    runs = out / "runs"
-    has_runs = runs.is_dir() and any(runs.iterdir())
-    if not resume:
-        if has_runs or (out / "spec.json").exists():
-            raise LgcfError(f"{out}: already holds a design study; pass --resume to complete it, or choose "
-                            "another output folder")
-        return {}
-    if (out / "spec.json").exists():
-        try:
-            old = json.loads((out / "spec.json").read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise LgcfError(f"{out / 'spec.json'}: not an lgcf design spec record ({exc})") from None
-        if old != fingerprint:
-            raise LgcfError(f"{out / 'spec.json'}: a study of a different spec; choose another output folder")
-    records = {}
-    if runs.is_dir():
-        for f in sorted(runs.glob("*.json")):
-            try:
-                record = json.loads(f.read_text(encoding="utf-8"))
-                records[int(record["index"])] = record
-            except (OSError, ValueError, KeyError, TypeError) as exc:
-                raise LgcfError(f"{f}: not an lgcf design run record ({exc}); delete it to run it again") from None
-    return records
 
 
 def build_laws(designs) -> None:
@@ -78,23 +48,16 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
         spec = load_spec(spec)
     check_execution(workers, scheduler)
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise LgcfError(f"{out}: output folder is a file")
-    for name in ("spec.json", *OUTPUT_FILES.values(), MANIFEST):
-        check_writable_target(out / name)
-    fingerprint = json_ready({"format_version": FORMAT_VERSION, "lgcf_version": lgcf.__version__,
-                              "spec": spec.source, "base": spec.base.to_dict()})
-    records = _check_folder(out, fingerprint, resume)
+    check_output_folder(out, ("spec.json", *OUTPUT_FILES.values()))
+    fingerprint = json_ready({"lgcf_version": lgcf.__version__, "spec": spec.source, "base": spec.base.to_dict()})
+    check_study_folder(out, "spec.json", "design study", "spec", fingerprint, resume, FORMAT_VERSION)
     designs = spec.designs()
     build_laws(designs)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "spec.json", json_text(fingerprint))
-
-    def save(index: int, record: dict) -> None:
-        atomic_write_text(out / "runs" / f"{index:06d}.json", json_text(record))
+    write_study_meta(out, "spec.json", "spec", fingerprint, FORMAT_VERSION)
 
     with executor(workers, scheduler) as execute:
-        evaluator = Evaluator(spec, execute, records, save, progress)
+        evaluator = Evaluator(spec, execute, out, resume, progress)
         evaluations = SEARCH[spec.search](evaluator, designs)
         search_runs = sum(e.runs for e in evaluations)
         searched = {e.design.index: e.runs for e in evaluations}
@@ -134,10 +97,8 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
             "cost": answer.design.cost, "figures": answer.figures},
         "closest": [{"index": e.design.index, "values": e.design.values, "cost": e.design.cost, "figures": e.figures,
                      "misses": m} for e, m in near] if answer is None else [],
-        "closest_evals": near,
     }
     keep = ("spec.json", *(p.relative_to(out).as_posix() for p in sorted((out / "runs").glob("*.json"))))
     with output_set(out, "lgcf design", keep) as staged:
-        files = write_outputs(staged.staging, spec, summary, all_evals, sensitivity, answer)
-    return DesignResult({k: v for k, v in summary.items() if k != "closest_evals"},
-                        {k: str(staged.final(v)) for k, v in files.items()})
+        files = write_outputs(staged.staging, spec, summary, all_evals, sensitivity, answer, near)
+    return DesignResult(summary, {k: str(staged.final(v)) for k, v in files.items()})

@@ -83,9 +83,13 @@ def run_file(out: Path, index: int) -> Path:
     return out / "runs" / f"{index:05d}.json"
 
 
-def _record(job: RunJob, outcome: dict) -> dict:
-    return json_ready({"format_version": RUN_FORMAT_VERSION, "index": job.index, "seed": job.seed,
-                       "values": job.values, **outcome})
+def save_run(out: Path, job: RunJob, outcome: dict) -> dict:
+    """Write run ``job``'s record (its outcome, index, seed and values, versioned) to :func:`run_file`
+    atomically; returns the record."""
+    record = json_ready({"format_version": RUN_FORMAT_VERSION, "index": job.index, "seed": job.seed,
+                         "values": job.values, **outcome})
+    atomic_write_text(run_file(out, job.index), record_text(record))
+    return record
 
 
 def _read_versioned(file: Path, what: str, label: str, version: int, hint: str = "") -> dict:
@@ -100,35 +104,54 @@ def _read_versioned(file: Path, what: str, label: str, version: int, hint: str =
     return data
 
 
-def _load_record(file: Path, expected: dict) -> dict:
-    """A run file written earlier; it must be whole and hold the draw the scenario gives its index."""
-    record = _read_versioned(file, "sweep run file", "run", RUN_FORMAT_VERSION, "; delete it to run it again")
+def load_run(out: Path, job: RunJob, study: str = "sweep", source: str = "scenario") -> dict:
+    """The run file of ``job`` written earlier; it must be whole and hold the draw ``job`` has."""
+    file = run_file(out, job.index)
+    record = _read_versioned(file, f"{study} run file", "run", RUN_FORMAT_VERSION, "; delete it to run it again")
     if record.get("status") not in ("ok", "error"):
         raise LgcfError(f"{file}: status = {record.get('status')!r}: must be ok or error")
+    expected = json_ready({"index": job.index, "seed": job.seed, "values": job.values})
     for key in ("index", "seed", "values"):
         if record.get(key) != expected[key]:
-            raise LgcfError(f"{file}: {key} = {record.get(key)!r} is not this scenario's draw "
-                            f"({expected[key]!r}); the folder holds a different sweep")
+            raise LgcfError(f"{file}: {key} = {record.get(key)!r} is not this {source}'s draw "
+                            f"({expected[key]!r}); the folder holds a different {study}")
     return record
 
 
-def _check_folder(out: Path, fingerprint: dict, resume: bool) -> None:
-    """Refuse to overwrite an earlier sweep without ``resume``, or to resume a different scenario."""
-    meta_file = out / "sweep.json"
+def check_output_folder(out: Path, names) -> None:
+    """Refuse, before any work, an output folder that is a file or holds an entry of ``names`` (or the
+    manifest) that is not a regular file."""
+    if out.exists() and not out.is_dir():
+        raise LgcfError(f"{out}: output folder is a file")
+    for name in (*names, MANIFEST):
+        check_writable_target(out / name)
+
+
+def check_study_folder(out: Path, meta_name: str, study: str, source: str, fingerprint: dict, resume: bool,
+                       version: int) -> None:
+    """Refuse to overwrite an earlier ``study`` in ``out`` without ``resume``, or to resume one of a different
+    ``source``: its ``meta_name`` file (:func:`write_study_meta`) holds the fingerprint."""
+    meta_file = out / meta_name
     has_runs = (out / "runs").is_dir() and any(RUN_FILE.match(p.name) for p in (out / "runs").iterdir())
     if not resume:
         if meta_file.exists() or has_runs:
-            raise LgcfError(f"{out}: already holds a sweep; pass --resume (resume=True) to complete it, "
+            raise LgcfError(f"{out}: already holds a {study}; pass --resume (resume=True) to complete it, "
                             "or choose another output folder")
         return
     if not meta_file.exists():
         return
-    meta = _read_versioned(meta_file, "sweep file", "sweep", SWEEP_FORMAT_VERSION)
-    old = meta.get("scenario", {})
+    meta = _read_versioned(meta_file, f"{study} file", study, version)
+    old = meta.get(source, {})
     for key, value in fingerprint.items():
         if old.get(key) != value:
-            raise LgcfError(f"{meta_file}: a sweep of a different scenario ({key} differs); "
+            raise LgcfError(f"{meta_file}: a {study} of a different {source} ({key} differs); "
                             "choose another output folder")
+
+
+def write_study_meta(out: Path, meta_name: str, source: str, fingerprint: dict, version: int) -> None:
+    """The study's record of what it runs, read back by :func:`check_study_folder`."""
+    atomic_write_text(out / meta_name, record_text({"format_version": version, "lgcf_version": lgcf.__version__,
+                                                    source: fingerprint}))
 
 
 def _jobs(scenario: SweepScenario) -> list[RunJob]:
@@ -232,30 +255,23 @@ def run_sweep(
         scenario = load_scenario(scenario)
     check_execution(workers, scheduler)
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise LgcfError(f"{out}: output folder is a file")
-    for name in ("sweep.json", *OUTPUT_FILES.values(), MANIFEST):
-        check_writable_target(out / name)
+    check_output_folder(out, ("sweep.json", *OUTPUT_FILES.values()))
     fingerprint = scenario.fingerprint()
-    _check_folder(out, fingerprint, resume)
+    check_study_folder(out, "sweep.json", "sweep", "scenario", fingerprint, resume, SWEEP_FORMAT_VERSION)
     jobs = _jobs(scenario)
     records = {}
     if resume and (out / "runs").is_dir():
         for job in jobs:
             if run_file(out, job.index).exists():
-                expected = json_ready({"index": job.index, "seed": job.seed, "values": job.values})
-                records[job.index] = _load_record(run_file(out, job.index), expected)
+                records[job.index] = load_run(out, job)
     todo = [job for job in jobs if job.index not in records]
 
     def done(job: RunJob, outcome: dict) -> None:
-        record = _record(job, outcome)
-        atomic_write_text(run_file(out, job.index), record_text(record))
-        records[job.index] = record
+        records[job.index] = save_run(out, job, outcome)
         bar.update(1)
 
     with executor(workers, scheduler) as execute:
-        atomic_write_text(out / "sweep.json", record_text({"format_version": SWEEP_FORMAT_VERSION,
-                                                      "lgcf_version": lgcf.__version__, "scenario": fingerprint}))
+        write_study_meta(out, "sweep.json", "scenario", fingerprint, SWEEP_FORMAT_VERSION)
         with tqdm(total=len(jobs), initial=len(records), disable=not progress, unit="run",
                   desc=f"sweep ({scenario.controller}, {scenario.fidelity})") as bar:
             execute(todo, done)

@@ -522,7 +522,25 @@ def test_sigterm_during_a_command_is_a_clean_exit_143_and_the_handler_is_restore
 def test_the_console_script_reports_an_internal_error_in_one_line(tmp_path):
     """Through a real process: exit 3, one line, no traceback."""
     code = ("import sys, lgcf.cli, lgcf.cli.info as i; i.run = lambda args: 1 / 0; "
-            "sys.exit(lgcf.cli.main(sys.argv[1:]))")
+            "lgcf.cli.run()")
     p = subprocess.run([sys.executable, "-c", code, "info"], capture_output=True, text=True, cwd=tmp_path)
     assert p.returncode == 3 and p.stderr == ("lgcf: internal error: ZeroDivisionError: division by zero "
                                               "(run with --debug for the traceback)\n")
+
+
+
+
+def test_the_program_interrupted_inside_eval_exits_130_with_its_line_and_output(tmp_path):
+    """The ``lgcf`` program (``python -m lgcf``'s entry) when a KeyboardInterrupt comes inside eval() of a
+    string, as namedtuple's does while matplotlib imports a plugin: status 130, the one line, and what the
+    command had printed (still buffered: the program leaves without the interpreter's normal exit)."""
+    code = ("import lgcf.cli, lgcf.cli.info as info\n"
+            "def interrupted(args):\n"
+            "    print('partial')\n"
+            "    eval('(_ for _ in ()).throw(KeyboardInterrupt())')\n"
+            "info.run = interrupted\n"
+            "lgcf.cli.run()\n")
+    (tmp_path / "interrupted_program.py").write_text(code)
+    p = subprocess.run([sys.executable, "-m", "interrupted_program", "info"], capture_output=True, text=True,
+                       cwd=tmp_path)
+    assert (p.returncode, p.stderr, p.stdout) == (EXIT_SIGINT, "lgcf: interrupted (SIGINT)\n", "partial\n")

@@ -103,6 +103,22 @@ def main(argv: list[str] | None = None) -> int:
         return code
 
 
+def run() -> None:
+    """The ``lgcf`` program: :func:`main` on the process's arguments, then exit with its status.
+
+    An interrupted or terminated command leaves at once (``os._exit``, after flushing its output): CPython
+    before 3.14 marks a KeyboardInterrupt that passed through ``eval`` or ``exec`` of a string (the standard
+    library's ``namedtuple`` does this, e.g. while an import runs) as unhandled even after :func:`main` caught
+    it, and its normal exit then ends the process by SIGINT instead of with status 130."""
+    code = main()
+    if code in (EXIT_SIGINT, EXIT_SIGTERM):
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 def _signal_cause(exc: BaseException) -> BaseException:
     """``exc``, or the interrupt it stands for when a signal came in first (whatever it was turned into)."""
     if _received and not isinstance(exc, KeyboardInterrupt | Terminated):

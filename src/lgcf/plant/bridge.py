@@ -41,8 +41,9 @@ Arrays (float64, layouts below; built by :mod:`lgcf.sim.drive_kernel`):
 * ``wheels[n_motors, WH_N]``, one row per motor and its wheel. Parameters: WH_K (k_w = r_g / r_w,w, rad/m),
   WH_J (rotor inertia, kg m^2), WH_B (damping, N m s/rad), WH_SIDE (row of ``sides``), WH_RAIL (0 left, 1
   right, -1 a trolley wheel), WH_LOAD_SHARE (the wheel's share of its rail's or its body's load). State:
-  WH_OMEGA (shaft speed, rad/s), WH_THETA (shaft angle, rad), WH_SLIP (1 while slipping), WH_DIR (the
-  slipping wheel's force sign). Per tick: WH_TORQUE (shaft torque, N m), WH_LOAD_TORQUE (external load at
+  WH_OMEGA (shaft speed, rad/s), WH_THETA (shaft angle, rad), WH_COS_E, WH_SIN_E (e^{j p theta} of the
+  motor's electrical angle, carried forward by each tick's rotation in the drive kernel), WH_SLIP (1 while
+  slipping), WH_DIR (the slipping wheel's force sign). Per tick: WH_TORQUE (shaft torque, N m), WH_LOAD_TORQUE (external load at
   the shaft, N m), WH_NORMAL (N), WH_F_ADH (N), WH_F_ROLL (N); outputs WH_FORCE (traction, N); diagnostics
   WH_SLIP_TIME_S (time spent slipping, s), WH_SLIP_PEAK_MPS (largest |slip speed|, m/s), WH_ADH_SCALE (the
   wheel's adhesion scale, set by faults), WH_FAULT_DIAMETER_M (a fault's diameter change, m; 0 none).
@@ -66,8 +67,8 @@ from .drivetrain import adhesion_coefficient_jit
 
 (WH_K, WH_J, WH_B, WH_SIDE, WH_RAIL, WH_LOAD_SHARE, WH_OMEGA, WH_THETA, WH_SLIP, WH_DIR, WH_TORQUE,
  WH_LOAD_TORQUE, WH_NORMAL, WH_F_ADH, WH_F_ROLL, WH_FORCE, WH_SLIP_TIME_S, WH_SLIP_PEAK_MPS, WH_ADH_SCALE,
- WH_FAULT_DIAMETER_M) = range(20)
-WH_N = 20
+ WH_FAULT_DIAMETER_M, WH_COS_E, WH_SIN_E) = range(22)
+WH_N = 22
 SD_POS, SD_SPEED, SD_RAIL = range(3)
 SD_N = 3
 (BR_SPAN, BR_MASS, BR_YAW_INERTIA, BR_TROLLEY_MASS, BR_CABLE, BR_G, BR_WHEELBASE, BR_CLEARANCE, BR_K_FLANGE,

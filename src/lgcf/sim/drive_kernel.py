@@ -214,7 +214,7 @@ def small_rotation(angle_rad):
 def start_tick(period_s, axis_state, axis_params, scratch, motor_params, motor_scratch, wheels):
     """Scratch of this tick (drive period ``period_s``): e^{j theta_e} and e^{j omega_e T_d} of the true shaft
     state, per axis (rigidly coupled shafts) and per motor (its axis's, or with per-wheel shafts, ``wheels``
-    not empty, its own); the torque sum cleared."""
+    not empty, its own: the wheel's carried rotation, stepped on here); the torque sum cleared."""
     for a in range(axis_state.shape[0]):
         scratch[a, SC_TORQUE] = 0.0
         if wheels.shape[0] > 0:
@@ -227,11 +227,15 @@ def start_tick(period_s, axis_state, axis_params, scratch, motor_params, motor_s
         scratch[a, SC_SIN_TURN] = math.sin(turn)
     for m in range(motor_scratch.shape[0]):
         if wheels.shape[0] > 0:
-            theta_e = motor_params[m, MP_PN] * wheels[m, br.WH_THETA]
-            turn = motor_params[m, MP_PN] * wheels[m, br.WH_OMEGA] * period_s
-            motor_scratch[m, MC_COS_THETA_E] = math.cos(theta_e)
-            motor_scratch[m, MC_SIN_THETA_E] = math.sin(theta_e)
-            motor_scratch[m, MC_COS_TURN], motor_scratch[m, MC_SIN_TURN] = small_rotation(turn)
+            cos_e, sin_e = wheels[m, br.WH_COS_E], wheels[m, br.WH_SIN_E]
+            cos_t, sin_t = small_rotation(motor_params[m, MP_PN] * wheels[m, br.WH_OMEGA] * period_s)
+            motor_scratch[m, MC_COS_THETA_E], motor_scratch[m, MC_SIN_THETA_E] = cos_e, sin_e
+            motor_scratch[m, MC_COS_TURN], motor_scratch[m, MC_SIN_TURN] = cos_t, sin_t
+            # the wheel's angle steps by omega T_d this tick (lgcf.plant.bridge.wheels_step): its rotation with
+            # it, the product's modulus held at 1 by one Newton step
+            cos_n, sin_n = cos_e * cos_t - sin_e * sin_t, sin_e * cos_t + cos_e * sin_t
+            norm = 1.5 - 0.5 * (cos_n * cos_n + sin_n * sin_n)
+            wheels[m, br.WH_COS_E], wheels[m, br.WH_SIN_E] = cos_n * norm, sin_n * norm
         else:
             a = int(motor_params[m, MP_AXIS])
             motor_scratch[m, MC_COS_THETA_E] = scratch[a, SC_COS_THETA_E]
@@ -904,6 +908,7 @@ def bridge_arrays(plant: FacilityParams, axes, mp: np.ndarray, ap: np.ndarray, s
             wheels[m, br.WH_LOAD_SHARE] = 1.0 / count
             wheels[m, br.WH_OMEGA] = k * speed0[p]
             wheels[m, br.WH_ADH_SCALE] = 1.0
+            wheels[m, br.WH_COS_E] = 1.0  # theta = 0
     return wheels, sides, bridge, bridge_state
 
 

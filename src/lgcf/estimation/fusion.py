@@ -212,7 +212,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
         if not replay:
             continue
         for j in range(ic_old, jc):  # a sample scanned before that has arrived since: restart before it
-            if (t_prev < marr[j] <= tk + EPS_S and marr[j] - mt[j] <= max_age + EPS_S and np.isfinite(mz[j])
+            if (marr[j] > t_prev and marr[j] <= tk + EPS_S and marr[j] - mt[j] <= max_age + EPS_S and np.isfinite(mz[j])
                     and active[SENSOR_OF_CHANNEL[mch[j]]]):
                 if j < ic:
                     restart = True

@@ -107,9 +107,9 @@ def switching_period(i_dq, rot0, omega_e_radps, d_a, d_b, d_c, i_a, i_b, i_c,
         if h <= 0.0:
             continue
         tm = 0.5 * (t0 + t1)
-        sa = u_dc_v if a_on <= tm < a_off else 0.0
-        sb = u_dc_v if b_on <= tm < b_off else 0.0
-        sc = u_dc_v if c_on <= tm < c_off else 0.0
+        sa = u_dc_v if tm >= a_on and tm < a_off else 0.0
+        sb = u_dc_v if tm >= b_on and tm < b_off else 0.0
+        sc = u_dc_v if tm >= c_on and tm < c_off else 0.0
         u_alpha, u_beta = clarke(sa, sb, sc)
         u_s = complex(u_alpha, u_beta)
         turn = complex(math.cos(omega_e_radps * h), -math.sin(omega_e_radps * h))

@@ -193,6 +193,26 @@ def test_observer_estimates_a_constant_load_torque():
     assert 4 * current * d.motor_nominal[0, dk.MP_KT] == pytest.approx(load, rel=0.02)
 
 
+def test_drive_summary_of_the_planar_bridge_reads_its_own_kernel_axes():
+    """A drive-only run with the planar bridge: each axis's summary is the mean over its own kernel axes (the
+    crane's two end trucks; the trolley's one, the third row) of the plant's side speeds and wheel shaft
+    speeds, and the speeds have reached the commands."""
+    from lgcf.sim.drive_run import ramp_profile, run_drive
+
+    p = planar()
+    t = np.arange(30000) * p.sensors.drive_period_s
+    commands = {"crane": 2.0, "trolley": 1.0}
+    cmd = np.column_stack([ramp_profile(t, v, 1.0) for v in commands.values()])
+    r = run_drive(p, cmd, axes=tuple(commands), log_every=100)
+    for axis, v_cmd in commands.items():
+        s = r.summary(axis, window_s=0.5 * (r.t_s[-1] - r.t_s[-2]))  # the last log row: the final state
+        sides = r.arrays.groups_of(axis)
+        rows = list(r.arrays.motors_of(axis))
+        assert s["final_speed_mps"] == pytest.approx(np.mean(r.arrays.sides[sides, br.SD_SPEED]), rel=1e-12)
+        assert s["final_speed_radps"] == pytest.approx(np.mean(r.arrays.wheels[rows, br.WH_OMEGA]), rel=1e-12)
+        assert s["final_speed_mps"] == pytest.approx(v_cmd, rel=0.01) and s["speed_command_mps"] == v_cmd
+
+
 def test_planar_closed_loop_compiled_equals_python_driver():
     from lgcf.paths import load_path
     from lgcf.position.registry import make_controller

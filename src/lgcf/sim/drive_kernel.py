@@ -551,7 +551,8 @@ def skew_torque(axis_state, axis_nominal, motor_nominal, scratch, config):
 def advance_wheels(motor_diag, axis_state, axis_diag, axis_input, axis_params, wheels, sides, bridge, bridge_state,
                    period_s):
     """Per-wheel drive trains and the planar bridge (:mod:`lgcf.plant.bridge`): each side (kernel axis) of a
-    body advanced under its motors' torques; the axis state follows its side."""
+    body advanced under its motors' torques; the axis state follows its side (AS_OMEGA: its wheels' mean
+    shaft speed)."""
     n_a = axis_state.shape[0]
     trolley_y = 0.0
     for a in range(n_a):
@@ -573,10 +574,11 @@ def advance_wheels(motor_diag, axis_state, axis_diag, axis_input, axis_params, w
     for a in range(n_a):
         axis_state[a, AS_POS] = sides[a, br.SD_POS]
         axis_state[a, AS_SPEED] = sides[a, br.SD_SPEED]
-        axis_state[a, AS_SLIP] = 0.0
+        axis_state[a, AS_OMEGA] = axis_state[a, AS_SLIP] = 0.0
         axis_diag[a, AD_F_TRACTION] = 0.0
     for m in range(wheels.shape[0]):
         a = int(wheels[m, br.WH_SIDE])
+        axis_state[a, AS_OMEGA] += wheels[m, br.WH_OMEGA] / axis_params[a, AP_COUNT]
         axis_state[a, AS_SLIP] = max(axis_state[a, AS_SLIP], wheels[m, br.WH_SLIP])
         axis_diag[a, AD_F_TRACTION] += wheels[m, br.WH_FORCE]
 

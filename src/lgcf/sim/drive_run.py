@@ -95,23 +95,28 @@ class DriveRun:
 
     def summary(self, axis: str, window_s: float = SUMMARY_WINDOW_S) -> dict:
         """Final values of one axis, means over the last ``window_s`` (the whole run if shorter) and over all
-        the axis's motors (i_q, i_d, torque, u_d, u_q per motor), and the Eq. 7 peaks; SI plus rpm."""
-        a = self.arrays.axes.index(axis)
+        the axis's motors (i_q, i_d, torque, u_d, u_q per motor) and kernel axes (a planar bridge's end trucks),
+        and the Eq. 7 peaks; SI plus rpm."""
+        groups = self.arrays.groups_of(axis)  # the axis, or a planar bridge's two end trucks
         rows = list(self.arrays.motors_of(axis))
         peaks = self.arrays.motor_diag[rows]
         m0 = rows[0]
         window_s = min(window_s, self.simulated_s)
-        omega = self.window_mean(self.axis_state(dk.AS_OMEGA, a), window_s)
+
+        def mean(column):
+            return self.window_mean(self.axis_state_log[:, groups, column], window_s)
+
+        omega = mean(dk.AS_OMEGA)
         return {
             "axis": axis,
             "pwm": self.pwm,
             "seed": self.seed,
             "duration_s": self.simulated_s,
             "window_s": window_s,
-            "final_speed_mps": self.window_mean(self.axis_state(dk.AS_SPEED, a), window_s),
+            "final_speed_mps": mean(dk.AS_SPEED),
             "final_speed_radps": omega,
             "final_speed_rpm": omega * 60 / (2 * math.pi),
-            "speed_command_mps": float(self.v_cmd_mps[-1, a]),
+            "speed_command_mps": float(self.v_cmd_mps[-1, groups[0]]),
             "id_a": self.window_mean(self.motor_state_log[:, rows, dk.MS_ID], window_s),
             "iq_a": self.window_mean(self.motor_state_log[:, rows, dk.MS_IQ], window_s),
             "torque_nm": self.window_mean(self.motor_diag_log[:, rows, dk.MD_TORQUE], window_s),
@@ -121,7 +126,7 @@ class DriveRun:
             "max_voltage_v": float(peaks[:, dk.MD_U_PEAK].max()),
             "current_limit_a": float(self.arrays.motor_params[m0, dk.MP_IMAX]),
             "voltage_limit_v": float(self.arrays.motor_params[m0, dk.MP_UDC] / math.sqrt(3)),
-            "slipped": bool(np.any(self.axis_state(dk.AS_SLIP, a) > 0)),
+            "slipped": bool(np.any(self.axis_state_log[:, groups, dk.AS_SLIP] > 0)),
             "wall_s": self.wall_s,
             "realtime_factor": self.simulated_s / self.wall_s if self.wall_s > 0 else None,
         }

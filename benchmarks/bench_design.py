@@ -1,10 +1,11 @@
 """Design-study throughput: one local worker against two on the same grid (the baseline, measured in the same
 run), and a large kinematic grid against its 10-minute target.
 
-    .venv/bin/python benchmarks/bench_design.py [--designs 500] [--skip-large]
+    .venv/bin/python benchmarks/bench_design.py [--designs 500] [--pairs 3] [--skip-large]
 
-Prints runs per second for 1 and 2 workers and their ratio (target >= 1.8x on 2 cores), then the wall time of
-a grid of ``--designs`` designs x paths 1-4 x seeds 0-2 at kinematic fidelity (target <= 600 s on 2 cores).
+Prints runs per second for 1 and 2 workers, run in turn ``--pairs`` times, and the median of the pairs' ratios
+(target >= 1.8x on 2 cores), then the wall time of a grid of ``--designs`` designs x paths 1-4 x seeds 0-2 at
+kinematic fidelity (target <= 600 s on 2 cores).
 """
 
 from __future__ import annotations
@@ -41,16 +42,21 @@ def timed(spec, workers: int) -> tuple[float, int]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--designs", type=int, default=500)
+    ap.add_argument("--pairs", type=int, default=3, help="1-worker / 2-worker pairs, run in turn (default 3)")
     ap.add_argument("--skip-large", action="store_true")
     args = ap.parse_args()
     timed(spec_from_dict(grid_spec(8)), 2)  # warm the compiled kernels' caches
     small = spec_from_dict(grid_spec(27))
-    rates = {}
-    for workers in (1, 2):
-        wall, runs = timed(small, workers)
-        rates[workers] = runs / wall
-        print(f"{workers} worker(s): {runs} runs in {wall:.1f} s, {rates[workers]:.2f} runs/s")
-    print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (target >= 1.8x)")
+    ratios = []
+    for pair in range(args.pairs):  # in turn, so that a drift of the machine's speed falls on both
+        rates = {}
+        for workers in (1, 2):
+            wall, runs = timed(small, workers)
+            rates[workers] = runs / wall
+        ratios.append(rates[2] / rates[1])
+        print(f"pair {pair + 1}: 1 worker {rates[1]:.2f} runs/s, 2 workers {rates[2]:.2f} runs/s ({runs} runs each): "
+              f"{ratios[-1]:.2f}x")
+    print(f"2 workers / 1 worker, median of {len(ratios)} pairs: {float(np.median(ratios)):.2f}x (target >= 1.8x)")
     if not args.skip_large:
         large = spec_from_dict(grid_spec(args.designs))
         wall, runs = timed(large, 2)

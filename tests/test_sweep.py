@@ -308,3 +308,26 @@ def test_faults_are_swept_and_their_events_counted(tmp_path):
         kinds = [e["event"] for e in record["metrics"]["events"]]
         assert kinds[0] == "fault" and "trip" in kinds and "standstill" in kinds
         assert record["metrics"]["constraint_violations"] == 0
+
+
+def _blas_threads() -> list[int]:
+    from threadpoolctl import threadpool_info
+
+    return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+
+def test_runs_compute_on_one_thread_in_the_pool_and_in_this_process():
+    """BLAS threads only spin on a study's small matrices (docs/design.md): the pool's workers and the in-process
+    executor limit them to one; the in-process limit ends with the study."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from lgcf.studies.workers import quiet_worker
+
+    before = _blas_threads()
+    assert before and (os.cpu_count() == 1 or max(before) > 1)  # else this test could not fail
+    with ProcessPoolExecutor(max_workers=1, initializer=quiet_worker) as pool:
+        assert pool.submit(_blas_threads).result() == [1] * len(before)
+    with execution.executor(1, None):
+        assert _blas_threads() == [1] * len(before)
+    assert _blas_threads() == before

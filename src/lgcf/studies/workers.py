@@ -1,16 +1,36 @@
-"""Worker processes of the studies: an interrupt is the parent's to handle (it reports it and stops them)."""
+"""Worker processes of the studies: an interrupt is the parent's to handle (it reports it and stops them), and
+each run computes on one thread."""
 
 from __future__ import annotations
 
 import signal
 from concurrent.futures import ProcessPoolExecutor
 
+from threadpoolctl import threadpool_limits
+
+# A run's matrices are small: more BLAS threads only spin on the core another worker needs. Measured on a
+# design study of 324 kinematic runs on 2 cores: in one process 10.1 runs/s with OpenBLAS's two threads
+# (1.9 cores busy), 10.8 with one; two workers 1.06x one worker's throughput with them, 1.83x with one.
+RUN_THREADS = 1
+
+
+def one_thread_per_run():
+    """Limit the linear-algebra libraries (OpenBLAS) to :data:`RUN_THREADS`; the returned limiter, used in a
+    ``with``, restores them."""
+    return threadpool_limits(RUN_THREADS)
+
+
+def one_thread_in_this_worker() -> None:
+    """:func:`one_thread_per_run` for the rest of a worker process's life."""
+    one_thread_per_run()
+
 
 def quiet_worker() -> None:
     """Initializer of a worker process: SIGINT ignored (Ctrl-C reaches the whole process group, and the
-    parent stops the workers), SIGTERM back to its default (it ends the worker at once)."""
+    parent stops the workers), SIGTERM back to its default (it ends the worker at once), one thread per run."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    one_thread_in_this_worker()
 
 
 def stop_workers(pool: ProcessPoolExecutor) -> None:

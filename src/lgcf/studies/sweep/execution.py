@@ -30,7 +30,7 @@ from ...fileio import MANIFEST, atomic_write_text, check_writable_target, json_r
 from ...params import FacilityParams, ParameterError
 from ...paths import PathWarning
 from ...sim.api import DEFAULT_SENSORS, simulate
-from ..workers import quiet_worker, stop_workers
+from ..workers import one_thread_in_this_worker, one_thread_per_run, quiet_worker, stop_workers
 from .scenario import SweepScenario, load_scenario
 from .summary import OUTPUT_FILES, record_text, summarize, write_outputs
 
@@ -191,11 +191,13 @@ def _in_pool(pool: ProcessPoolExecutor):
 def executor(workers: int | None, scheduler: str | None):
     """The runner of jobs, ``execute(jobs, done)``, for the context: in this process (one worker), in one
     local process pool kept for every call, or on the Dask cluster at ``scheduler`` (connected on entry, so
-    an unreachable scheduler fails before anything is written)."""
+    an unreachable scheduler fails before anything is written). Wherever they run, runs compute on one
+    thread each (:func:`lgcf.studies.workers.one_thread_per_run`; in this process for the context only)."""
     if scheduler is None:
         n = workers or os.cpu_count() or 1
         if n <= 1:
-            yield _serial
+            with one_thread_per_run():
+                yield _serial
             return
         pool = ProcessPoolExecutor(max_workers=n, initializer=quiet_worker)
         try:
@@ -223,6 +225,7 @@ def executor(workers: int | None, scheduler: str | None):
             done(by_future[future], future.result())
 
     with client:
+        client.run(one_thread_in_this_worker)
         yield execute
 
 

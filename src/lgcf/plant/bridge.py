@@ -43,10 +43,11 @@ Arrays (float64, layouts below; built by :mod:`lgcf.sim.drive_kernel`):
   right, -1 a trolley wheel), WH_LOAD_SHARE (the wheel's share of its rail's or its body's load). State:
   WH_OMEGA (shaft speed, rad/s), WH_THETA (shaft angle, rad), WH_COS_E, WH_SIN_E (e^{j p theta} of the
   motor's electrical angle, carried forward by each tick's rotation in the drive kernel), WH_SLIP (1 while
-  slipping), WH_DIR (the slipping wheel's force sign). Per tick: WH_TORQUE (shaft torque, N m), WH_LOAD_TORQUE (external load at
-  the shaft, N m), WH_NORMAL (N), WH_F_ADH (N), WH_F_ROLL (N); outputs WH_FORCE (traction, N); diagnostics
-  WH_SLIP_TIME_S (time spent slipping, s), WH_SLIP_PEAK_MPS (largest |slip speed|, m/s), WH_ADH_SCALE (the
-  wheel's adhesion scale, set by faults), WH_FAULT_DIAMETER_M (a fault's diameter change, m; 0 none).
+  slipping), WH_DIR (the slipping wheel's force sign). Per tick: WH_TORQUE (shaft torque, N m),
+  WH_LOAD_TORQUE (external load at the shaft, N m), WH_NORMAL (N), WH_F_ADH (N), WH_F_ROLL (N); outputs
+  WH_FORCE (traction, N); diagnostics WH_SLIP_TIME_S (time spent slipping, s), WH_SLIP_PEAK_MPS (largest
+  |slip speed|, m/s), WH_ADH_SCALE (the wheel's adhesion scale, set by faults), WH_FAULT_DIAMETER_M (a
+  fault's diameter change, m; 0 none).
 * ``sides[n_sides, SD_N]``: SD_POS (m), SD_SPEED (m/s), SD_RAIL (0, 1, or -1 a one-sided body).
 * ``bridge[BR_N]`` parameters: BR_SPAN (m), BR_MASS (the bridge's own, kg), BR_YAW_INERTIA (kg m^2),
   BR_TROLLEY_MASS (kg), BR_CABLE (N), BR_G (m/s^2), BR_WHEELBASE (m), BR_CLEARANCE (m), BR_K_FLANGE (N/m),

@@ -84,3 +84,13 @@ def test_switching_and_average_period_agree_on_one_period():
         sw = switching_period(i_dq, rot0, omega, *d, *iabc, 1e-6, T, UDC, r, l, psi)
         assert sw[1] == pytest.approx(u_mean, abs=1e-9)
         assert abs(sw[0] - avg[0]) < 0.02 * 200 * T / l  # a fraction of the volt-seconds / L of one period
+
+
+def test_sorted6_orders_like_sorted_with_ties():
+    """The switching period's edges are ordered without allocating: the sorting network against sorted()."""
+    from lgcf.plant.inverter import sorted6
+
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        v = rng.choice([0.0, 0.25, 0.5, 1.0, *rng.random(3)], size=6)  # ties among them often
+        assert sorted6(*v) == tuple(sorted(v))

@@ -84,6 +84,25 @@ def average_period(i_dq, u_s, rot0, turn, decay, omega_e_radps, r_ohm, l_h, psi_
 
 
 @kernel(error_model="numpy", inline="always")
+def sorted6(v0, v1, v2, v3, v4, v5):
+    """The six values in ascending order, by a 12-comparator sorting network (no allocation: the drive kernel
+    runs without numba's reference-counted memory)."""
+    v0, v5 = min(v0, v5), max(v0, v5)
+    v1, v3 = min(v1, v3), max(v1, v3)
+    v2, v4 = min(v2, v4), max(v2, v4)
+    v1, v2 = min(v1, v2), max(v1, v2)
+    v3, v4 = min(v3, v4), max(v3, v4)
+    v0, v3 = min(v0, v3), max(v0, v3)
+    v2, v5 = min(v2, v5), max(v2, v5)
+    v0, v1 = min(v0, v1), max(v0, v1)
+    v2, v3 = min(v2, v3), max(v2, v3)
+    v4, v5 = min(v4, v5), max(v4, v5)
+    v1, v2 = min(v1, v2), max(v1, v2)
+    v3, v4 = min(v3, v4), max(v3, v4)
+    return v0, v1, v2, v3, v4, v5
+
+
+@kernel(error_model="numpy", inline="always")
 def switching_period(i_dq, rot0, omega_e_radps, d_a, d_b, d_c, i_a, i_b, i_c,
                      dead_time_s, period_s, u_dc_v, r_ohm, l_h, psi_wb):
     """Integrate one carrier period through the exact switching states.
@@ -96,8 +115,7 @@ def switching_period(i_dq, rot0, omega_e_radps, d_a, d_b, d_c, i_a, i_b, i_c,
     a_on, a_off = high_interval(d_a, i_a, dead_time_s, period_s)
     b_on, b_off = high_interval(d_b, i_b, dead_time_s, period_s)
     c_on, c_off = high_interval(d_c, i_c, dead_time_s, period_s)
-    edges = [a_on, a_off, b_on, b_off, c_on, c_off, period_s]
-    edges.sort()
+    edges = (*sorted6(a_on, a_off, b_on, b_off, c_on, c_off), period_s)
     t0 = 0.0
     frame = rot0.conjugate()
     u_sum = complex(0.0, 0.0)

@@ -583,7 +583,7 @@ def advance_wheels(motor_diag, axis_state, axis_diag, axis_input, axis_params, w
         axis_diag[a, AD_F_TRACTION] += wheels[m, br.WH_FORCE]
 
 
-@kernel(error_model="numpy")
+@kernel(error_model="numpy", allocates=False)
 def run_ticks(motor_state, axis_state, delay_line, global_state, motor_diag, axis_diag, motor_input, axis_input,
               scratch, motor_params, axis_params, motor_nominal, axis_nominal, config, motor_scratch, wheels, sides,
               bridge, bridge_state, v_cmd_mps, noise):

@@ -106,10 +106,10 @@ def main(argv: list[str] | None = None) -> int:
 def run() -> None:
     """The ``lgcf`` program: :func:`main` on the process's arguments, then exit with its status.
 
-    An interrupted or terminated command leaves at once (``os._exit``, after flushing its output): CPython
-    before 3.14 marks a KeyboardInterrupt that passed through ``eval`` or ``exec`` of a string (the standard
-    library's ``namedtuple`` does this, e.g. while an import runs) as unhandled even after :func:`main` caught
-    it, and its normal exit then ends the process by SIGINT instead of with status 130."""
+    An interrupted or terminated command leaves at once (``os._exit``, after flushing its output), so that
+    nothing of the interpreter's exit changes the status it reported: an interrupt that came inside the
+    standard library's ``eval`` of a ``namedtuple`` (matplotlib importing a plugin), which CPython before 3.14
+    marks as unhandled, was seen to end the process by SIGINT after :func:`main` had caught it."""
     code = main()
     if code in (EXIT_SIGINT, EXIT_SIGTERM):
         for stream in (sys.stdout, sys.stderr):

@@ -132,7 +132,6 @@ def flange_force_n(skew_m, skew_rate_mps, bridge):
 @kernel(error_model="numpy", inline="always")
 def in_patch(rail, x_m, bridge):
     """True if a wheel of ``rail`` at ``x_m`` is on the rail patch."""
-    # not the chained comparison from <= x <= to: inlined into the drive kernel that took 60 ns a tick
     return rail == bridge[BR_PATCH_RAIL] and x_m >= bridge[BR_PATCH_FROM] and x_m <= bridge[BR_PATCH_TO]
 
 

@@ -544,3 +544,27 @@ def test_the_program_interrupted_inside_eval_exits_130_with_its_line_and_output(
     p = subprocess.run([sys.executable, "-m", "interrupted_program", "info"], capture_output=True, text=True,
                        cwd=tmp_path)
     assert (p.returncode, p.stderr, p.stdout) == (EXIT_SIGINT, "lgcf: interrupted (SIGINT)\n", "partial\n")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupt_swallowed_by_a_ctypes_callback_still_ends_the_command(capsys, monkeypatch, sig):
+    """A signal handled inside a ctypes callback (llvmlite's, while numba compiles): ctypes reports the
+    exception as "Exception ignored" and the command goes on; it still ends as interrupted, with the one line
+    and nothing else on stderr."""
+    import ctypes
+    import ctypes.util
+
+    libc = ctypes.CDLL(ctypes.util.find_library("c"))
+    compare = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
+
+    def signalled(a, b):
+        signal.raise_signal(sig)
+        return 0
+
+    def command(args):
+        items = (ctypes.c_int * 2)(2, 1)
+        libc.qsort(items, 2, ctypes.sizeof(ctypes.c_int), compare(signalled))  # goes on past the callback
+        return 0
+
+    monkeypatch.setattr(lgcf.cli.info, "run", command)
+    assert run(["info"], capsys) == EXPECTED[sig]

@@ -68,14 +68,24 @@ def _on_signal(signum, frame):
 def _signals_raise():
     """SIGINT raises KeyboardInterrupt and SIGTERM :class:`~lgcf.errors.Terminated` in the main thread for the
     block (so clean-up runs), and each is recorded: an extension module that turns the exception into another
-    one (matplotlib's C++ layer does) still ends the command as interrupted."""
+    one (matplotlib's C++ layer does) or swallows it (a ctypes callback, such as llvmlite's while numba
+    compiles, reports it as "Exception ignored" and goes on) still ends the command as interrupted, and the
+    swallowed interrupt is not reported twice."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous_hook = sys.unraisablehook
+
+    def unraisable(report):
+        if not isinstance(report.exc_value, KeyboardInterrupt | Terminated):
+            previous_hook(report)
+
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
+        sys.unraisablehook = previous_hook
         for s, handler in previous.items():
             signal.signal(s, handler)
 
@@ -90,7 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with _signals_raise():
             args = build_parser().parse_args(argv)
-            return int(args.func(args) or 0)
+            code = int(args.func(args) or 0)
+            if _received:  # the interrupt was swallowed on the way (see _signals_raise)
+                raise _first_interrupt()
+            return code
     except (Exception, KeyboardInterrupt, Terminated) as exc:  # every failure: one line and an exit status
         code, line = _failure(_signal_cause(exc))
         if getattr(args, "debug", False) and code != EXIT_OK:
@@ -119,10 +132,15 @@ def run() -> None:
     sys.exit(code)
 
 
+def _first_interrupt() -> BaseException:
+    """The exception of the first signal this main() was sent."""
+    return KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated()
+
+
 def _signal_cause(exc: BaseException) -> BaseException:
     """``exc``, or the interrupt it stands for when a signal came in first (whatever it was turned into)."""
     if _received and not isinstance(exc, KeyboardInterrupt | Terminated):
-        return KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated()
+        return _first_interrupt()
     return exc
 
 

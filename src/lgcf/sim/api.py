@@ -56,11 +56,10 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     t = np.arange(int(np.floor(desired.duration_s / Ts + 1e-9)) + 1) * Ts
     x, y, _, _ = desired.at(t)
     rover = np.column_stack([x, y])
-    vision = measure(desired, s, seed)
-    frames = [apply_vision_faults(vision.t_s, z, a, faults) for a, z in enumerate((vision.x_m, vision.y_m))]
+    vision = faulted_vision(desired, params, seed, faults)
     held = np.zeros((len(t), 2))
     gated = 0
-    for a, z in enumerate(frames):
+    for a, z in enumerate((vision.x_m, vision.y_m)):
         z, mask = clean_frames(z, sup.outlier_gate_m, sup.max_rejected, sup.fit_frames,
                                round(sup.coast_limit_s / s.vision_period_s))
         held[:, a] = held_frames(vision.t_s, z, t, s.vision_delay_samples, rover[0, a])
@@ -75,9 +74,20 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     if not preview:
         ref[:, :, 0] = held
         return t, rover, held, ref, gated
-    unfrozen = replace(vision, x_m=drop_frozen(frames[0]), y_m=drop_frozen(frames[1]))
-    estimate = estimate_vision(t, unfrozen, tuple(rover[0]), params)
+    estimate = estimate_vision(t, unfrozen(vision), tuple(rover[0]), params)
     return t, rover, held, estimate.state, int(estimate.rejected.sum())
+
+
+def faulted_vision(desired, params: FacilityParams, seed: int, faults=()):
+    """The vision's frames of the run (Sec. 4.1), ``faults`` applied."""
+    vision = measure(desired, params.sensors, seed)
+    return replace(vision, **{k: apply_vision_faults(vision.t_s, getattr(vision, k), a, faults)
+                              for a, k in enumerate(("x_m", "y_m"))})
+
+
+def unfrozen(vision):
+    """``vision`` without its frozen frames (:func:`lgcf.safety.supervisor.drop_frozen`): what an estimator takes."""
+    return replace(vision, x_m=drop_frozen(vision.x_m), y_m=drop_frozen(vision.y_m))
 
 
 DEFAULT_SENSORS = ("vision",)
@@ -104,10 +114,7 @@ def sensor_reference(desired, params: FacilityParams, seed: int, sensors: tuple,
     """As :func:`reference` with ``preview``, the reference from the fusion estimator
     (:mod:`lgcf.estimation.fusion`) on ``sensors``: (t, rover, held, ref, sensor statistics, events)."""
     t, rover, held, _, _ = reference(desired, params, seed, False, faults)
-    vision = measure(desired, params.sensors, seed)
-    frames = [drop_frozen(apply_vision_faults(vision.t_s, z, a, faults)) for a, z in enumerate((vision.x_m,
-                                                                                                vision.y_m))]
-    vision = replace(vision, x_m=frames[0], y_m=frames[1])
+    vision = unfrozen(faulted_vision(desired, params, seed, faults))
     angle = angle_rover = telemetry = None
     if "cable-angle" in sensors:
         angle = apply_angle_faults(measure_angle(desired, params, seed), faults)

@@ -1,6 +1,11 @@
-"""Session set-up: a private explicit-law cache, the ``slow`` marker and the ``--fuzz-long`` option."""
+"""Session set-up: lgcf's portable numeric kernels, a private explicit-law cache, the ``slow`` marker and the
+``--fuzz-long`` option."""
 
 import os
+
+# isort: off
+import lgcf  # noqa: F401  (first, before anything loads numpy: fixes the BLAS and SIMD kernels, see lgcf)
+# isort: on
 
 import pytest
 from hypothesis import settings

@@ -12,7 +12,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "lgcf"
 # "lgcf" is the root __init__ (the version); "lgcf.__main__" is the entry point.
 LAYERS = (
     ("lgcf", "errors"),
-    ("limits",),
+    ("limits", "numerics"),
     ("fileio", "jit", "fields"),
     ("params",),
     ("frames",),

@@ -69,8 +69,8 @@ def differences(ref, new, where: str = "") -> list[str]:
 
 
 def rerun(record: dict) -> dict:
-    """The record of a fresh run of ``record['run']``, as JSON data (what the stored file holds)."""
-    return json.loads(json.dumps(gen.run_case(record["run"], record["indices"]), allow_nan=False))
+    """The record of a fresh run of what ``record`` describes, as JSON data (what the stored file holds)."""
+    return json.loads(json.dumps(gen.rerun(record), allow_nan=False))
 
 
 @pytest.mark.parametrize("file", FILES, ids=lambda f: f.stem)
@@ -83,15 +83,22 @@ def test_golden_run_is_unchanged(file):
 def test_golden_files_are_the_regenerated_cases():
     """Each case of regenerate.py has its file, with the same description (and no file is left over)."""
     assert len(FILES) >= 6
-    assert {f.stem for f in FILES} == set(gen.CASES), HOW
+    assert {f.stem for f in FILES} == set(gen.CASES) | set(gen.DRIVE_CASES), HOW
     for f in FILES:
         record = json.loads(f.read_text())
-        assert record["run"] == gen.CASES[f.stem], f"{f.stem}: description changed. {HOW}"
+        if f.stem in gen.DRIVE_CASES:
+            assert record["drive"] == gen.DRIVE_CASES[f.stem], f"{f.stem}: description changed. {HOW}"
+        else:
+            assert record["run"] == gen.CASES[f.stem], f"{f.stem}: description changed. {HOW}"
         assert len(record["signals"]["t_s"]) == len(record["indices"]) == min(gen.POINTS, record["n_samples"])
-    fidelities = {gen.CASES[f.stem]["fidelity"] for f in FILES}
-    controllers = {gen.CASES[f.stem]["controller"] for f in FILES}
-    assert fidelities == {"kinematic", "drive"} and {"lqi", "empc", "empc-preview"} <= controllers
-    assert any(gen.CASES[f.stem]["faults"] for f in FILES)
+    cases = gen.CASES.values()
+    assert {c["fidelity"] for c in cases} == {"kinematic", "drive"}
+    assert {"pi", "lqi", "mpc", "empc", "mpc-preview", "empc-preview"} <= {c["controller"] for c in cases}
+    assert any(c["faults"] for c in cases)
+    assert {c.get("params", {}).get("bridge.sync") for c in cases} >= {"independent", "master-slave", "cross-coupled"}
+    fused = {tuple(c.get("sensors", ("vision",))) for c in cases}
+    assert {("vision", "cable-angle"), ("vision", "telemetry"), ("vision", "cable-angle", "telemetry")} <= fused
+    assert {gen.DRIVE_CASES[n][gen.DRIVE_CASES[n].index("--pwm") + 1] for n in gen.DRIVE_CASES} == {"switching"}
 
 
 def test_explicit_law_sizes_are_unchanged():
@@ -126,3 +133,9 @@ def test_the_comparison_sees_every_kind_of_change():
                  lambda r: r["metrics"]["events"][0].__setitem__("t_s", 6.1)):
         (line,) = changed(edit)
         assert line.startswith("metrics.events: event list changed")
+
+
+def test_the_readme_lists_every_golden_run():
+    """tests/golden/README.md's table has one row per case, and no row for a case that is gone."""
+    rows = {line.split("`")[1] for line in (GOLDEN / "README.md").read_text().splitlines() if line.startswith("| `")}
+    assert rows == set(gen.CASES) | set(gen.DRIVE_CASES)

@@ -191,3 +191,19 @@ def test_command_band_keeps_the_command_near_a_saturated_drive():
         gap[band] = np.max(np.abs(s["trolley_speed_cmd_mps"] - s["trolley_speed_mps"]))
     assert gap[0.1] < 0.11
     assert gap[0.0] > 0.2
+
+
+def test_the_kinematic_engine_holds_the_command_within_its_band_of_the_axis_speed():
+    """The position step is the same at both fidelities: with a slow speed loop (a 0.3 s lag) the kinematic
+    engine's command stays within ``command_band_mps`` of the axis's speed at every step, as the drive
+    engine's does of the measured speed; with the band off the command runs away from the axis."""
+    from lgcf.sim.api import simulate
+
+    gaps = {}
+    for band in (0.05, 0.0):
+        p = with_values(FacilityParams(), {"position_loop.speed_loop_tau_s": 0.3,
+                                           "position_loop.command_band_mps": band})
+        s = simulate(path="accel-step", controller="lqi", fidelity="kinematic", seed=1, params=p).signals
+        gaps[band] = max(np.max(np.abs(s[f"{a}_speed_cmd_mps"] - s[f"{a}_speed_mps"])) for a in ("crane", "trolley"))
+    assert gaps[0.05] <= 0.05 * (1 + 1e-12)
+    assert gaps[0.0] > 5 * 0.05

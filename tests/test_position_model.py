@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lgcf.params import FacilityParams
-from lgcf.position.model import braking_speed_limit, incremental_model, lag_step, limit_speed_command
+from lgcf.position.model import braking_speed_limit, command_travel_m, incremental_model, lag_step, limit_speed
 
 Ts = 0.005
 
@@ -48,7 +48,7 @@ def test_limiter_keeps_axis_inside_travel_and_limits(axis_name, frac, target, st
     axis = FacilityParams().axis(axis_name)
     x, v_prev = frac * axis.travel_m, 0.0
     for _ in range(steps):
-        v = limit_speed_command(target, v_prev, x, axis, Ts)
+        v = limit_speed(target, v_prev, x, axis.accel_limit_mps2, axis.speed_limit_mps, command_travel_m(axis), Ts)
         assert abs(v) <= axis.speed_limit_mps + 1e-12
         assert abs(v - v_prev) <= axis.accel_limit_mps2 * Ts * (1 + 1e-9)
         x, _ = lag_step(x, v_prev, v, Ts, 0.0)

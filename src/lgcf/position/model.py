@@ -52,17 +52,12 @@ def limit_speed(v_cmd: float, v_prev: float, position_m: float, a: float, vmax: 
     return min(max(v, v_lo), v_hi)
 
 
-def limit_speed_command(v_cmd: float, v_prev: float, position_m: float, axis: AxisParams, Ts: float) -> float:
-    """:func:`limit_speed` with the limits of ``axis`` (travel reduced by its ``travel_margin_m``)."""
-    return limit_speed(v_cmd, v_prev, position_m, axis.accel_limit_mps2, axis.speed_limit_mps,
-                       command_travel_m(axis), Ts)
-
-
 def command_travel_m(axis: AxisParams) -> float:
     """Half-range the commanded position may use: travel_m - travel_margin_m (m)."""
     return axis.travel_m - axis.travel_margin_m
 
 
+@kernel
 def lag_step(position_m: float, speed_mps: float, v_cmd: float, Ts: float, tau_s: float) -> tuple[float, float]:
     """Advance one axis by Ts under a speed loop modelled as ideal (tau_s = 0) or a first-order lag.
 

@@ -4,8 +4,9 @@ Rates: drive, current/speed loops and their sensors every ``drive_period_s`` (10
 magnetic scale every ``scale_period_s`` (1 kHz, inside the drive kernel), position loop every Ts (5 ms),
 vision every 50 ms with its delay (the reference arrays, computed before the run since vision sees only
 the rover). At the start of each position step k (t = k Ts) the controller of each axis reads the latest
-scale sample and the reference row, returns its speed request (Eq. 13-14); :func:`limit_and_hold` makes
-it the speed command v(k) (command band, Eq. 17-18 and the braking bound on the commanded position), and
+scale sample and the reference row, returns its speed request (Eq. 13-14);
+:func:`.position_step.command_step` makes it the speed command v(k) (command band, Eq. 17-18 and the
+braking bound on the commanded position), and
 v(k) is the speed reference of the axis's drives for the next Ts (Eq. 12: omega_ref = r_g / r_w v). Logs
 hold the state at t_k.
 
@@ -29,23 +30,12 @@ import numpy as np
 from numba import types
 
 from ..jit import kernel
-from ..mpqp.law import LAW_ARRAYS_TYPE
 from ..params import AXES, FacilityParams
 from ..params.schema import RAILS
 from ..plant import bridge as br
-from ..position.base import STEP_KERNEL_TYPE
 from ..position.feasibility import feasibility_events
-from ..position.model import command_travel_m, limit_speed
 from ..safety.faults import drive_events
-from ..safety.supervisor import (
-    MODE_TRACK,
-    new_supervisor,
-    note_standstill,
-    stop_speed,
-    supervise,
-    supervise_skew,
-    supervisor_events,
-)
+from ..safety.supervisor import MODE_TRACK, new_supervisor, supervise, supervise_skew, supervisor_events
 from .drive_kernel import (
     AD_E_REGEN,
     AD_E_REGEN_RUN_PEAK,
@@ -85,12 +75,18 @@ from .drive_kernel import (
     noise_width,
     run_ticks,
 )
+from .position_step import (
+    CMD_SPEED,
+    CONTROLLER_TYPES,
+    F1,
+    F2,
+    F3,
+    command_limits,
+    command_step,
+    new_command_state,
+    stop_requests,
+)
 
-# command limits per axis: acceleration (m/s^2), speed (m/s), commanded travel (m), command band (m/s)
-LIM_ACCEL, LIM_SPEED, LIM_TRAVEL, LIM_BAND = range(4)
-# commanded state per axis: commanded position (m), last speed command v(k-1) (m/s), then (with a command
-# delay of d position steps, position_loop.command_delay_steps) v(k-2) .. v(k-1-d)
-CMD_POSITION, CMD_SPEED = range(2)
 CHUNK_STEPS = 200
 # each axis's DC-bus figures at the end of a run: metrics key -> axis_diag column
 BUS_FIGURES = {"regen_energy_j": AD_E_REGEN, "regen_peak_energy_j": AD_E_REGEN_RUN_PEAK,
@@ -126,31 +122,17 @@ def begin_step(k, drive, ref, sup_state, sup_limits, logs, meas):
 
 
 @kernel(error_model="numpy")
-def stop_requests(v_request, cmd_state, stop_decel, Ts):
-    """Speed requests of the controlled stop (the supervisor has tripped)."""
-    for a in range(v_request.shape[0]):
-        v_request[a] = stop_speed(cmd_state[a, CMD_SPEED], stop_decel[a], Ts)
-
-
-@kernel(error_model="numpy")
-def limit_and_hold(a, v_request, cmd_limits, cmd_state, Ts, axs, ap, ai):
-    """Speed command (m/s) of axis a from its request: within LIM_BAND (> 0) of the drive's measured speed
-    (the mean over its kernel axes, converted with the nominal ``ap``; position-loop anti-windup: a
-    saturated drive does not let the command run away), then clipped with the axis's limits on the
-    commanded position; advances the commanded state."""
-    v = v_request
-    band = cmd_limits[a, LIM_BAND]
-    if band > 0.0:
+def measured_speeds(drive, n_axes):
+    """Each axis's speed as its drives measure it (m/s): the mean of its kernel axes' filtered motor speed,
+    converted with the nominal ``AP_K`` (the command band's reference, :func:`.position_step.limit_command`)."""
+    axs, ap, ai = drive[D_AXIS_STATE], drive[D_AXIS_NOMINAL], drive[D_AXIS_INPUT]
+    v_meas = np.empty(n_axes)
+    for a in range(n_axes):
         first = 0
         while int(ap[first, AP_POSITION_AXIS]) != a:
             first += 1
-        v_meas = axis_mean(axs, ap, ai, a, AS_OMEGA_FILT, False) / ap[first, AP_K]
-        v = min(max(v, v_meas - band), v_meas + band)
-    v = limit_speed(v, cmd_state[a, CMD_SPEED], cmd_state[a, CMD_POSITION], cmd_limits[a, LIM_ACCEL],
-                    cmd_limits[a, LIM_SPEED], cmd_limits[a, LIM_TRAVEL], Ts)
-    cmd_state[a, CMD_POSITION] += v * Ts
-    cmd_state[a, CMD_SPEED] = v
-    return v
+        v_meas[a] = axis_mean(axs, ap, ai, a, AS_OMEGA_FILT, False) / ap[first, AP_K]
+    return v_meas
 
 
 @kernel(error_model="numpy")
@@ -175,29 +157,17 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
 
 @kernel(error_model="numpy")
 def end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, first_tick, ticks, logs):
-    """Turn the requests of step k into speed commands v(k) (logged), note a standstill, run the step's
-    ``ticks`` drive ticks (noise rows from ``first_tick``) towards v(k - d), d = the command delay (the
-    columns of ``cmd_state`` beyond CMD_SPEED), from v(k - 1 - d)."""
-    axs, ap, ai = drive[D_AXIS_STATE], drive[D_AXIS_NOMINAL], drive[D_AXIS_INPUT]
-    n_a = cmd_state.shape[0]
-    d = cmd_state.shape[1] - 2
-    v_from = cmd_state[:, CMD_SPEED + d].copy()
-    v_cmd = np.empty(n_a)
-    for a in range(n_a):
-        for j in range(d, 0, -1):
-            cmd_state[a, CMD_SPEED + j] = cmd_state[a, CMD_SPEED + j - 1]
-        v_cmd[a] = limit_and_hold(a, v_request[a], cmd_limits, cmd_state, Ts, axs, ap, ai)
-        logs[2][k, a] = v_cmd[a]
-    note_standstill(k, sup_state, v_cmd)
-    drive_ticks(drive, v_from, cmd_state[:, CMD_SPEED + d].copy(), noise, first_tick, ticks)
+    """Turn the requests of step k into speed commands v(k) (logged; :func:`.position_step.command_step`)
+    and run the step's ``ticks`` drive ticks (noise rows from ``first_tick``) towards v(k - d) from
+    v(k - 1 - d), d = the command delay."""
+    v_meas = measured_speeds(drive, cmd_state.shape[0])
+    v_from, v_to = command_step(k, v_request, v_meas, cmd_limits, cmd_state, Ts, sup_state, logs[2])
+    drive_ticks(drive, v_from, v_to, noise, first_tick, ticks)
 
 
-_I8, _F8 = types.int64, types.float64
-_F1, _F2, _F3 = (types.Array(types.float64, n, "C") for n in (1, 2, 3))
 _CHUNK_SIGNATURE = types.none(
-    _I8, _I8, _I8, _F8, DRIVE_ARRAYS_TYPE, _F2, _F3,
-    STEP_KERNEL_TYPE, _F1, _F1, LAW_ARRAYS_TYPE, STEP_KERNEL_TYPE, _F1, _F1, LAW_ARRAYS_TYPE,
-    _F2, _F2, _F1, _F1, _F1, types.UniTuple(_F2, 6), _F1)
+    types.int64, types.int64, types.int64, types.float64, DRIVE_ARRAYS_TYPE, F2, F3, *CONTROLLER_TYPES,
+    *CONTROLLER_TYPES, F2, F2, F1, F1, F1, types.UniTuple(F2, 6), F1)
 
 
 @kernel(_CHUNK_SIGNATURE, error_model="numpy")
@@ -274,10 +244,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
         c.reset()
     forms = [c.compiled_form() for c in ctrl]
     compiled = compiled and all(f is not None for f in forms)
-    cmd_limits = np.array([[params.axis(n).accel_limit_mps2, params.axis(n).speed_limit_mps,
-                            command_travel_m(params.axis(n)), params.position_loop.command_band_mps] for n in AXES])
-    cmd_state = np.zeros((n_axes, 2 + params.position_loop.command_delay_steps))
-    cmd_state[:, CMD_POSITION] = x0
+    cmd_limits, cmd_state = command_limits(params), new_command_state(params, x0)
     sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, n_axes)
     logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m, 2))
     meas = np.zeros(n_axes)

@@ -6,7 +6,7 @@ import pytest
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath
 from lgcf.position.feasibility import FS_REGION
-from lgcf.position.registry import make_controller
+from lgcf.position.registry import controller_spec, controllers_with, make_controller
 from lgcf.sim.api import reference, simulate
 from lgcf.sim.closed_loop import run_closed_loop
 
@@ -20,12 +20,12 @@ def short_path(duration=4.0):
     return DesiredPath("short", t, p - 38.0, p - 8.0, v, v, a, a)
 
 
-COMPILED = ("pi", "lqi", "empc", "empc-preview")
+COMPILED = controllers_with(compiled_step=True)
 
 
 def both_drivers(name, params, faults=(), seed=3):
     """The same run through the compiled engine and through the Python driver."""
-    t, rover, _, ref, _ = reference(short_path(), params, seed, preview=name.endswith("preview"))
+    t, rover, _, ref, _ = reference(short_path(), params, seed, preview=controller_spec(name).preview)
     runs = []
     for compiled in (True, False):
         ctrl = {a: make_controller(name, params, a) for a in ("crane", "trolley")}

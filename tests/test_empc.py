@@ -15,7 +15,7 @@ from lgcf.position.empc import ExplicitMPC, explicit_law, verify_law
 from lgcf.position.formulation import axis_formulation, paper_literal
 from lgcf.position.model import lag_step
 from lgcf.position.mpc import OnlineMPC
-from lgcf.position.registry import make_controller
+from lgcf.position.registry import controllers_with, make_controller
 
 
 @pytest.fixture(autouse=True)
@@ -140,7 +140,7 @@ def test_outside_the_feasible_set_the_safe_law_brakes_and_counts():
     assert ctrl.outside_feasible() == (0, -1)
 
 
-@pytest.mark.parametrize("name", ["empc", "empc-preview"])
+@pytest.mark.parametrize("name", controllers_with(explicit_law=True))
 def test_a_non_finite_measurement_takes_the_safe_law(name):
     """NaN or inf in theta lies outside every region: the compiled step brakes and counts it, never NaN."""
     p = FacilityParams()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lgcf.cli import main
-from lgcf.estimation.fusion import CH_ACCEL, CH_ANGLE, CH_SPEED, CH_VISION, fusion_kernel, model_arrays
+from lgcf.estimation.fusion import angle_channels, fusion_kernel, model_arrays, telemetry_channels, vision_channels
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath, load_path
 from lgcf.safety.faults import SENSOR_OF_FAULT, parse_fault
@@ -105,25 +105,28 @@ def test_delay_aware_filter_equals_batch_conditioning_on_the_arrived_samples():
     rng = np.random.default_rng(7)
     parts = []
     tv = np.arange(0, 0.3, 0.05)
-    parts.append((tv, tv + 0.05, CH_VISION))
+    parts.append((tv, tv + 0.05, 0))
     ta = np.arange(0, 0.3, 0.002)
-    parts.append((ta, ta + 0.002, CH_ANGLE))
+    parts.append((ta, ta + 0.002, 1))
     tt = np.arange(0, 0.3, 0.01)
     lat = rng.uniform(0.01, 0.03, len(tt))
     lat[5], lat[9] = np.inf, 0.08  # a lost packet, one too old
-    parts += [(tt, tt + lat, CH_ACCEL), (tt, tt + lat, CH_SPEED)]
+    parts += [(tt, tt + lat, 2), (tt, tt + lat, 3)]  # channels: vision, angle, telemetry accel and speed
     mt = np.concatenate([x[0] for x in parts])
     marr = np.concatenate([x[1] for x in parts])
     mch = np.concatenate([np.full(len(x[0]), x[2]) for x in parts]).astype(np.int64)
     order = np.argsort(mt, kind="stable")
     mt, marr, mch = mt[order], marr[order], mch[order]
     mz = rng.normal(0.0, 0.02, len(mt))
-    H, R, P0, q, qb = model_arrays(p, 0.0)
+    channels = [c for model in (vision_channels, angle_channels, telemetry_channels) for c in model(p, 0.0)]
+    H, R = np.array([c.h for c in channels]), np.array([c.variance for c in channels])
+    P0, q, qb = model_arrays(p)
     P0 = P0 + np.diag([1e-6, 1e-6, 0, 0, 0, 0, 0, 0])  # a proper prior for the batch solution
     s0 = np.zeros(8)
     t_ctrl = np.arange(0, 0.3, 0.005)
     out, var, _, _, excluded, _, counts = fusion_kernel(
-        t_ctrl, mt, marr, mch, mz, np.full(len(mt), np.nan), H, R, np.ones(3, dtype=np.bool_), s0, P0, q, qb,
+        t_ctrl, mt, marr, mch, mz, np.full(len(mt), np.nan), H, R, np.array([0, 1, 2, 2]), np.array([False, True, False, False]),
+        np.array([True, True, False]), np.ones(3, dtype=np.bool_), s0, P0, q, qb,
         np.array([1e3, 0.02]), 0.06, 1e6, np.full(4, 10**6, dtype=np.int64), 25, True,
         np.zeros(4), 512)
     assert np.all(np.isinf(excluded))

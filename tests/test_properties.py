@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from lgcf.params import FacilityParams, ParameterError, load_params, save_params
 from lgcf.params.schema import PLANT_KEYS, Params, nested
 from lgcf.paths import DesiredPath, PathWarning, load_path_csv, save_path_csv
-from lgcf.position.registry import make_controller
+from lgcf.position.registry import CONTROLLERS, make_controller
 
 SETTINGS = settings(max_examples=100, deadline=None, derandomize=True,  # the same examples on every run
                     suppress_health_check=[HealthCheck.too_slow])
@@ -176,7 +176,7 @@ def test_path_csv_arbitrary_times(steps, data):
     assert xy[:, 1].min() <= back.y_m.min() and back.y_m.max() <= xy[:, 1].max()
 
 
-CONTROLLER_NAMES = ("pi", "lqi", "mpc", "empc", "mpc-preview", "empc-preview")
+CONTROLLER_NAMES = tuple(CONTROLLERS)
 
 
 @functools.cache

@@ -3,8 +3,8 @@
 Writes ``runs/<name>.json`` for each case of :data:`CASES` (its description, metrics, events and each signal at
 :data:`POINTS` evenly spaced samples) and ``laws.json`` (region counts and tree depths of the default explicit
 laws). Only public names are used (``simulate``, ``Fault``, the result's ``signals`` and ``metrics``, the
-formulation builders and ``explicit_law``), so the files survive internal refactors; ``tests/test_golden.py``
-reruns them.
+controller registry and each explicit controller's ``law``), so the files survive internal refactors;
+``tests/test_golden.py`` reruns them.
 """
 
 from __future__ import annotations
@@ -44,7 +44,6 @@ CASES = {
         "faults": [{"kind": "telemetry_bias", "start_s": 6.0, "accel_mps2": 0.5, "axis": "crane"}],
         "sensors": ["vision", "cable-angle", "telemetry"]},
 }
-LAW_KINDS = ("empc", "empc-preview")
 
 
 def jsonable(value):
@@ -83,19 +82,17 @@ def run_case(run: dict, indices: list[int] | None = None) -> dict:
 
 
 def law_sizes() -> dict:
-    """``{kind: {axis: {"n_regions", "tree_depth"}}}`` of the default explicit laws (empc and empc-preview)."""
+    """``{kind: {axis: {"n_regions", "tree_depth"}}}`` of the default explicit laws (every registered
+    controller with ``explicit_law``: empc and empc-preview)."""
     from lgcf.params import FacilityParams
-    from lgcf.position.empc import explicit_law
-    from lgcf.position.formulation import axis_formulation
-    from lgcf.position.preview import preview_formulation
+    from lgcf.position.registry import controllers_with, make_controller
 
     params = FacilityParams()
-    build = {"empc": axis_formulation, "empc-preview": preview_formulation}
     sizes = {}
-    for kind in LAW_KINDS:
+    for kind in controllers_with(explicit_law=True):
         sizes[kind] = {}
         for axis in ("crane", "trolley"):
-            law = explicit_law(build[kind](params, axis))
+            law = make_controller(kind, params, axis).law
             sizes[kind][axis] = {"n_regions": int(law.n_regions), "tree_depth": int(law.tree_depth)}
     return sizes
 

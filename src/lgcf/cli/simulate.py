@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..analysis.figures import plot_runs, plot_skew
-from ..estimation.fusion import SENSORS
 from ..fileio import output_set
 from ..params.schema import SYNC_SCHEMES, with_values
 from ..position.registry import CONTROLLERS
 from ..safety.faults import load_faults, parse_fault
 from ..sim.api import FIDELITIES, check_seed, simulate
+from ..sim.rover_sensors import ROVER_SENSORS
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 
@@ -23,7 +23,7 @@ def register(subparsers) -> None:
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
-    p.add_argument("--sensors", default="vision", metavar=",".join(SENSORS),
+    p.add_argument("--sensors", default="vision", metavar=",".join(ROVER_SENSORS),
                    help="the rover's sensors, any of them comma-separated (default vision, the paper's; "
                         "others need a preview controller; docs/sensors.md)")
     add_config_option(p)

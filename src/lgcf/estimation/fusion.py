@@ -27,6 +27,10 @@ control instants); the output then continues on the filter without it. With two 
 telemetry both on) the vision referees, for a separation alarm and for a sensor the full filter rejected:
 the sensor excluded is the one whose removal leaves the filter nearest the vision-only one; the statistics
 are then those of the filter the output continues on.
+
+The filter takes its sensors as data (:class:`SensorSamples`, built by :mod:`lgcf.sim.rover_sensors`): each
+sensor's channels (:class:`Channel`: its row of H, noise variance, period, gate, stuck test) and their samples;
+a sensor with a position channel counts as a position sensor, the one marked ``referee`` (the vision) referees.
 """
 
 from __future__ import annotations
@@ -39,14 +43,35 @@ import numpy as np
 from ..jit import kernel
 from ..params.schema import FacilityParams
 
-SENSORS = ("vision", "cable-angle", "telemetry")
-CH_VISION, CH_ANGLE, CH_ACCEL, CH_SPEED = range(4)
-SENSOR_OF_CHANNEL = np.array([0, 1, 2, 2])
 N_STATE = 8
 # the telemetry noise the filter assumes at least (a noiseless stream is still quantised and rounded)
 ACCEL_NOISE_FLOOR_MPS2, SPEED_NOISE_FLOOR_MPS = 0.01, 0.002
 REFEREE_S = 0.5  # the vision's refereeing of solution separation compares the filters over this time (s)
 EPS_S = 1e-9
+
+
+class Channel(NamedTuple):
+    """One measurement of a rover sensor as the filter models it: z = h s + n with var(n) = ``variance``
+    (h over the state of the module docstring), one sample every ``period_s`` (s); ``gate_var`` the variance
+    its gate admits beyond the innovation's; ``stuck``: ``fusion.stuck_samples`` equal raw readings in a row
+    exclude the sensor."""
+
+    h: np.ndarray
+    variance: float
+    period_s: float
+    gate_var: float = 0.0
+    stuck: bool = False
+
+
+class SensorSamples(NamedTuple):
+    """A rover sensor as :func:`fuse` takes it: its name, its channels (:class:`Channel`) and, per axis and
+    channel, its samples (sampling time (s), arrival time (s; inf: lost), value (NaN: none), raw reading (NaN:
+    none)); ``referee``: the sensor that referees solution separation (the vision)."""
+
+    name: str
+    channels: tuple
+    samples: tuple
+    referee: bool = False
 
 
 class FusionEstimate(NamedTuple):
@@ -132,12 +157,13 @@ def _update(s, P, h, r, S):
 
 
 @kernel
-def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mode, max_age, gate, reject_n,
-                  stuck_n, replay, gate_var, capacity):
+def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, position, use, s0, P0, q, qb, mode,
+                  max_age, gate, reject_n, stuck_n, replay, gate_var, capacity):
     """The filter of the module docstring for one axis. Samples (sorted by sampling time ``mt``) arrive at
-    ``marr``, on channel ``mch`` (H[ch] s + noise of variance R[ch]), value ``mz`` (NaN: none), raw angle
-    reading ``mraw``; ``use`` (3,) the sensors on; ``gate_var`` (4,) the variance each channel's gate admits
-    beyond the innovation's (the telemetry acceleration may jump by the rover's largest change). Returns the
+    ``marr``, on channel ``mch`` (H[ch] s + noise of variance R[ch]) of sensor ``sensor_of[ch]``, value ``mz``
+    (NaN: none), raw reading ``mraw`` (compared where ``stuck[ch]``); ``position`` the position sensors,
+    ``use`` the sensors on; ``gate_var`` the variance each channel's gate admits beyond the innovation's (the
+    telemetry acceleration may jump by the rover's largest change). Returns the
     state [p, v, a] at the control instants (n, 3) and its variances (n, 3) (with ``replay`` False: the
     committed filter's), the committed filter's predicted to them (n, 3) and its variances (n, 3), per sensor
     the time of exclusion (inf: none) and the reason (1 rejected, 2 stuck), and per sensor the samples used,
@@ -148,7 +174,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
     before that sample, a decision of the committed filter (an exclusion, a re-acquisition) from the committed
     state; every other instant only extends it. The arithmetic is the same as replaying from the committed
     state at every instant."""
-    n, m = len(t_ctrl), len(mt)
+    n, m, n_sensors, n_channels = len(t_ctrl), len(mt), len(use), len(R)
     ck_j = np.zeros(capacity, dtype=np.int64)  # checkpoint ring: sample index, state, covariance
     ck_s, ck_P = np.zeros((capacity, N_STATE)), np.zeros((capacity, N_STATE, N_STATE))
     base, top, jc = 0, 0, 0  # chain entries [base, top); samples before jc scanned
@@ -157,18 +183,18 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
     s, P = s0.copy(), P0.copy()
     tc = 0.0
     active = use.copy()
-    excluded_t = np.full(3, np.inf)
-    reason = np.zeros(3, dtype=np.int64)
-    counts = np.zeros((3, 4), dtype=np.int64)
-    in_a_row = np.zeros(4, dtype=np.int64)
-    same, last_raw = 0, np.nan
+    excluded_t = np.full(n_sensors, np.inf)
+    reason = np.zeros(n_sensors, dtype=np.int64)
+    counts = np.zeros((n_sensors, 4), dtype=np.int64)
+    in_a_row = np.zeros(n_channels, dtype=np.int64)
+    same, last_raw = np.zeros(n_channels, dtype=np.int64), np.full(n_channels, np.nan)
     ic = 0
     for k in range(n):
         tk = t_ctrl[k]
         ic_old, restart = ic, False
         while ic < m and mt[ic] <= tk - max_age + EPS_S:
             ch = mch[ic]
-            sen = SENSOR_OF_CHANNEL[ch]
+            sen = sensor_of[ch]
             j = ic
             ic += 1
             if not active[sen] or not np.isfinite(mz[j]):
@@ -176,10 +202,10 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
             if marr[j] - mt[j] > max_age + EPS_S:
                 counts[sen, 2 if np.isfinite(marr[j]) else 3] += 1
                 continue
-            if ch == CH_ANGLE:
-                same = same + 1 if mraw[j] == last_raw else 0
-                last_raw = mraw[j]
-                if same >= stuck_n - 1:
+            if stuck[ch]:
+                same[ch] = same[ch] + 1 if mraw[j] == last_raw[ch] else 0
+                last_raw[ch] = mraw[j]
+                if same[ch] >= stuck_n - 1:
                     active[sen] = False
                     excluded_t[sen], reason[sen] = marr[j], 2
                     restart = True  # a decision the replay did not make
@@ -192,9 +218,11 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
                 counts[sen, 1] += 1
                 if in_a_row[ch] < reject_n[ch]:
                     continue
-                other = active[1 - sen] if sen < 2 else False
+                other = False
+                for o in range(n_sensors):
+                    other = other or (o != sen and position[o] and active[o])
                 restart = True  # a decision the replay did not make
-                if sen < 2 and not other:  # the only position sensor: the rover is not where predicted
+                if position[sen] and not other:  # the only position sensor: the rover is not where predicted
                     P[0, 0] += r * r
                     S += r * r
                 else:
@@ -213,7 +241,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
             continue
         for j in range(ic_old, jc):  # a sample scanned before that has arrived since: restart before it
             if (marr[j] > t_prev and marr[j] <= tk + EPS_S and marr[j] - mt[j] <= max_age + EPS_S and np.isfinite(mz[j])
-                    and active[SENSOR_OF_CHANNEL[mch[j]]]):
+                    and active[sensor_of[mch[j]]]):
                 if j < ic:
                     restart = True
                 while base < top and ck_j[(top - 1) % capacity] >= j:
@@ -232,7 +260,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
         while jc < m and mt[jc] <= tk + EPS_S:
             j = jc
             jc += 1
-            sen = SENSOR_OF_CHANNEL[mch[j]]
+            sen = sensor_of[mch[j]]
             if not active[sen] or not np.isfinite(mz[j]) or marr[j] > tk + EPS_S:
                 continue
             _predict(st, Pt, mt[j] - tt, q, qb, mode)
@@ -256,79 +284,117 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, use, s0, P0, q, qb, mod
 
 
 class AxisSamples(NamedTuple):
-    """One axis's samples for :func:`fusion_kernel`, sorted by sampling time."""
+    """One axis's samples for :func:`fusion_kernel`, sorted by sampling time, and its sensors' channels."""
 
     t_s: np.ndarray
     arrival_s: np.ndarray
     channel: np.ndarray
     z: np.ndarray
     raw: np.ndarray
+    channels: tuple  # every sensor's channels (:class:`Channel`), in order
+    sensor_of: np.ndarray  # the sensor of each channel
+    position: np.ndarray  # per sensor: it has a position channel
 
 
-def axis_samples(axis: int, vision=None, angle=None, angle_rover_m=None, telemetry=None) -> AxisSamples:
-    """Merge the streams present (vision: :class:`lgcf.sensors.vision.VisionStream` with the frames to use;
-    angle: an :class:`lgcf.sensors.cable_angle.AngleStream` and the rover positions formed from it;
-    telemetry: a :class:`lgcf.sensors.telemetry.TelemetryStream`) into one axis's samples."""
-    parts = []
-    if vision is not None:
-        z = (vision.x_m, vision.y_m)[axis]
-        t = vision.t_s
-        parts.append((t, t + vision.delay_samples * vision.period_s, CH_VISION, z, np.full(len(t), np.nan)))
-    if angle is not None:
-        parts.append((angle.t_s, angle.arrival_s, CH_ANGLE, angle_rover_m[:, axis], angle.departure_rad[:, axis]))
-    if telemetry is not None:
-        nan = np.full(len(telemetry.t_s), np.nan)
-        parts.append((telemetry.t_s, telemetry.arrival_s, CH_ACCEL, telemetry.accel_mps2[:, axis], nan))
-        parts.append((telemetry.t_s, telemetry.arrival_s, CH_SPEED, telemetry.speed_mps[:, axis], nan))
+def axis_samples(axis: int, sensors: tuple) -> AxisSamples:
+    """Merge the samples of ``sensors`` (:class:`SensorSamples`) into one axis's, channel after channel."""
+    parts, channels, sensor_of = [], [], []
+    for i, sensor in enumerate(sensors):
+        for c, (t, arrival, z, raw) in zip(sensor.channels, sensor.samples[axis], strict=True):
+            parts.append((t, arrival, len(channels), z, raw))
+            channels.append(c)
+            sensor_of.append(i)
     t = np.concatenate([p[0] for p in parts])
     order = np.argsort(t, kind="stable")
     cat = [np.concatenate([p[i] if i != 2 else np.full(len(p[0]), p[2]) for p in parts])[order] for i in range(5)]
+    position = np.array([any(c.h[0] != 0.0 for c in s.channels) for s in sensors], dtype=np.bool_)
     return AxisSamples(cat[0].astype(float), cat[1].astype(float), cat[2].astype(np.int64), cat[3].astype(float),
-                       cat[4].astype(float))
+                       cat[4].astype(float), tuple(channels), np.array(sensor_of, dtype=np.int64), position)
 
 
-def model_arrays(params: FacilityParams, bow_gain_rad_per_mps2: float):
-    """(H (4, 8), R (4,), P0 (8, 8), q, qb (3,)) from the sensors' parameters: the filter's model of each
-    sensor is the sensor's own specification."""
+def vision_channels(params: FacilityParams, bow_gain_rad_per_mps2: float) -> tuple:
+    """The vision: z = p + n (sigma_v, at least the estimator's noise floor)."""
+    h = np.zeros(N_STATE)
+    h[0] = 1.0
+    sigma_v = max(params.sensors.vision_noise_m, params.estimator.noise_floor_m)
+    return (Channel(h, sigma_v**2, params.sensors.vision_period_s),)
+
+
+def angle_channels(params: FacilityParams, bow_gain_rad_per_mps2: float) -> tuple:
+    """The cable angle: z = p - L k_bow y + b_angle + n (the angle's noise and quantisation and the scale's)."""
+    L, c = params.rover.cable_height_m, params.cable_angle
+    h = np.zeros(N_STATE)
+    h[0], h[6], h[3] = 1.0, -L * bow_gain_rad_per_mps2, 1.0
+    variance = (L * c.noise_rad) ** 2 + (L * c.quantisation_rad) ** 2 / 12 + params.sensors.scale_noise_m**2 + 1e-12
+    return (Channel(h, variance, c.period_s, stuck=True),)
+
+
+def telemetry_channels(params: FacilityParams, bow_gain_rad_per_mps2: float) -> tuple:
+    """The telemetry: z = a + b_accel + n (its gate widened by the rover's largest acceleration change) and
+    z = v + b_speed + n."""
+    tl = params.telemetry
+    accel, speed = np.zeros(N_STATE), np.zeros(N_STATE)
+    accel[2], accel[4] = 1.0, 1.0
+    speed[1], speed[5] = 1.0, 1.0
+    step = (2 * params.rover.max_accel_mps2 / params.fusion.gate_sigma) ** 2
+    return (Channel(accel, max(tl.accel_noise_mps2, ACCEL_NOISE_FLOOR_MPS2) ** 2, tl.period_s, step),
+            Channel(speed, max(tl.speed_noise_mps, SPEED_NOISE_FLOOR_MPS) ** 2, tl.period_s))
+
+
+def vision_samples(vision) -> tuple:
+    """Per axis, the one channel's samples of a :class:`lgcf.sensors.vision.VisionStream` (the frames to use)."""
+    t = vision.t_s
+    arrival, raw = t + vision.delay_samples * vision.period_s, np.full(len(t), np.nan)
+    return tuple(((t, arrival, z, raw),) for z in (vision.x_m, vision.y_m))
+
+
+def angle_samples(angle, angle_rover_m) -> tuple:
+    """Per axis, the samples of an :class:`lgcf.sensors.cable_angle.AngleStream`: the rover positions formed
+    from it, the departure angle as the raw reading."""
+    return tuple(((angle.t_s, angle.arrival_s, angle_rover_m[:, a], angle.departure_rad[:, a]),) for a in range(2))
+
+
+def telemetry_samples(telemetry) -> tuple:
+    """Per axis, the acceleration and speed samples of a :class:`lgcf.sensors.telemetry.TelemetryStream`."""
+    t, arrival, nan = telemetry.t_s, telemetry.arrival_s, np.full(len(telemetry.t_s), np.nan)
+    return tuple(((t, arrival, telemetry.accel_mps2[:, a], nan), (t, arrival, telemetry.speed_mps[:, a], nan))
+                 for a in range(2))
+
+
+def model_arrays(params: FacilityParams):
+    """(P0 (8, 8), q, qb (3,)) of the filter's state model from the sensors' parameters: the biases' prior
+    and walks are the sensors' own specification."""
     L = params.rover.cable_height_m
     c, tl, f = params.cable_angle, params.telemetry, params.fusion
-    H = np.zeros((4, N_STATE))
-    H[CH_VISION, 0] = 1.0
-    H[CH_ANGLE, 0], H[CH_ANGLE, 6], H[CH_ANGLE, 3] = 1.0, -L * bow_gain_rad_per_mps2, 1.0
-    H[CH_ACCEL, 2], H[CH_ACCEL, 4] = 1.0, 1.0
-    H[CH_SPEED, 1], H[CH_SPEED, 5] = 1.0, 1.0
-    sigma_v = max(params.sensors.vision_noise_m, params.estimator.noise_floor_m)
-    R = np.array([sigma_v**2,
-                  (L * c.noise_rad) ** 2 + (L * c.quantisation_rad) ** 2 / 12 + params.sensors.scale_noise_m**2
-                  + 1e-12,
-                  max(tl.accel_noise_mps2, ACCEL_NOISE_FLOOR_MPS2) ** 2,
-                  max(tl.speed_noise_mps, SPEED_NOISE_FLOOR_MPS) ** 2])
     P0 = np.zeros((N_STATE, N_STATE))
     P0[2, 2] = params.estimator.start_accel_sigma_mps2**2
     P0[3, 3] = (L * c.bias_rad) ** 2 + 1e-12
     P0[4, 4] = tl.accel_bias_mps2**2 + 1e-12
     P0[5, 5] = tl.speed_bias_mps**2 + 1e-12
     qb = np.array([(L * c.bias_walk_rad_rts) ** 2, tl.accel_bias_walk_mps2_rts**2, tl.speed_bias_walk_mps_rts**2])
-    return H, R, P0, f.jerk_psd, qb
+    return P0, f.jerk_psd, qb
 
 
 def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityParams, cable, replay=True):
-    """:func:`fusion_kernel` on one axis with the sensors ``use`` (3 bools) on; ``cable`` = (bow gain
-    (rad s^2/m), first mode (rad/s))."""
-    H, R, P0, q, qb = model_arrays(params, cable[0])
+    """:func:`fusion_kernel` on one axis with the sensors ``use`` (a bool per sensor) on; ``cable`` = (bow
+    gain (rad s^2/m), first mode (rad/s))."""
+    P0, q, qb = model_arrays(params)
     omega = cable[1] if math.isfinite(cable[1]) else 1e3  # no bow: the mode's states are not observed
     f = params.fusion
-    periods = (params.sensors.vision_period_s, params.cable_angle.period_s, params.telemetry.period_s,
-               params.telemetry.period_s)
-    reject_n = np.array([max(1, round(f.reject_s / p)) for p in periods], dtype=np.int64)
+    ch = samples.channels
+    H = np.array([c.h for c in ch])
+    R = np.array([c.variance for c in ch])
+    reject_n = np.array([max(1, round(f.reject_s / c.period_s)) for c in ch], dtype=np.int64)
     s0 = np.zeros(N_STATE)
     s0[0] = p0_m
     return fusion_kernel(np.asarray(t_ctrl, dtype=float), samples.t_s, samples.arrival_s, samples.channel,
-                         samples.z, samples.raw, H, R, np.array(use, dtype=np.bool_), s0, P0, q, qb,
+                         samples.z, samples.raw, H, R, samples.sensor_of,
+                         np.array([c.stuck for c in ch], dtype=np.bool_), samples.position,
+                         np.array(use, dtype=np.bool_), s0, P0, q, qb,
                          np.array([omega, params.rover.cable_damping_ratio]), f.max_age_s,
-                         f.gate_sigma, reject_n, f.stuck_samples, replay,
-                         np.array([0.0, 0.0, (2 * params.rover.max_accel_mps2 / f.gate_sigma) ** 2, 0.0]),
+                         f.gate_sigma, reject_n, f.stuck_samples, replay, np.array([c.gate_var for c in ch]),
                          replay_capacity(samples.t_s, f.max_age_s))
+
 
 
 def replay_capacity(t_s: np.ndarray, max_age_s: float) -> int:
@@ -362,27 +428,25 @@ def normalised_distance(est, est_var, ref, ref_var, k: int, Ts: float) -> float:
 REASONS = {1: "rejected", 2: "stuck reading", 3: "solution separation"}
 
 
-def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, cable, vision=None,
-         angle=None, angle_rover_m=None, telemetry=None) -> FusionEstimate:
-    """Both axes at the control instants from the sensors named in ``sensors`` (of :data:`SENSORS`), with
-    solution separation against the filter without each non-vision sensor when another sensor remains;
-    ``cable`` = (bow gain (rad s^2/m), first mode (rad/s)) of :mod:`lgcf.sensors.cable_angle`."""
-    use = tuple(name in sensors for name in SENSORS)
+def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, cable) -> FusionEstimate:
+    """Both axes at the control instants from ``sensors`` (:class:`SensorSamples`), with solution separation
+    against the filter without each sensor but the referee when another sensor remains; ``cable`` = (bow gain
+    (rad s^2/m), first mode (rad/s)) of :mod:`lgcf.sensors.cable_angle`."""
+    use = (True,) * len(sensors)
+    referee = tuple(s.referee for s in sensors)
     Ts = float(t_ctrl[1] - t_ctrl[0]) if len(t_ctrl) > 1 else 1.0
     state = np.empty((len(t_ctrl), 2, 3))
-    stats = {name: {"used": 0, "rejected": 0, "too_old": 0, "lost": 0, "excluded": []}
-             for name, on in zip(SENSORS, use, strict=True) if on}
+    stats = {s.name: {"used": 0, "rejected": 0, "too_old": 0, "lost": 0, "excluded": []} for s in sensors}
     events = []
     for axis in range(2):
-        samples = axis_samples(axis, vision if use[0] else None, angle if use[1] else None, angle_rover_m,
-                               telemetry if use[2] else None)
+        samples = axis_samples(axis, sensors)
         out, _, full, full_var, excl_t, reason, counts = run_filter(t_ctrl, samples, use, start_m[axis], params,
                                                                      cable)
         out = out.copy()
         # solution separation on the committed filters (the subsets' replays run only for the one switched to)
         subs, alarms = {}, []  # sensor -> the committed filter without it; (alarm step, sensor, reason)
-        for sen in (1, 2):
-            if use[sen] and sum(use) >= 2:
+        for sen in range(len(sensors)):
+            if not referee[sen] and sum(use) >= 2:
                 without = tuple(u and i != sen for i, u in enumerate(use))
                 subs[sen] = (without, *run_filter(t_ctrl, samples, without, start_m[axis], params, cable, False)[2:])
                 k = separation_alarm(full, full_var, subs[sen][1], subs[sen][2], params, Ts)
@@ -393,9 +457,8 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
                        if reason[c] == 1 and excl_t[c] <= t_ctrl[-1]]
         if alarms:
             k, sen, why = min(alarms)
-            if len(subs) > 1 and use[0]:  # the vision referees: removing the faulty sensor leaves the filter
-                ref, ref_var = run_filter(t_ctrl, samples, (True, False, False), start_m[axis], params, cable,
-                                          False)[2:4]
+            if len(subs) > 1 and any(referee):  # the vision referees: removing the faulty sensor leaves the filter
+                ref, ref_var = run_filter(t_ctrl, samples, referee, start_m[axis], params, cable, False)[2:4]
                 chosen = min(subs, key=lambda c: normalised_distance(subs[c][1], subs[c][2], ref, ref_var, k, Ts))
                 why, sen = (why if chosen == sen else 3), chosen
             without, _, _, sub_t, sub_reason, counts = subs[sen]
@@ -404,9 +467,7 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
             excl_t[later], reason[later] = sub_t[later], sub_reason[later]
             excl_t[sen], reason[sen] = t_ctrl[k], why
         state[:, axis] = out
-        for sen, name in enumerate(SENSORS):
-            if not use[sen]:
-                continue
+        for sen, name in enumerate(stats):
             st = stats[name]
             st["used"] += int(counts[sen, 0])
             st["rejected"] += int(counts[sen, 1])

@@ -30,12 +30,13 @@ STEP_KERNEL_TYPE = types.FunctionType(STEP_SIGNATURE)
 class PositionController:
     """Per-axis position controller: ``parameters``, ``state`` (reset to ``initial_state``), ``law_arrays``.
 
-    ``preview = True`` marks a controller that tracks the predicted rover state (the reference row's speed
-    and acceleration come from the rover estimator instead of being zero).
+    What a controller is (preview, explicit law, compiled step) is its record in
+    :mod:`lgcf.position.registry`; ``formulation`` is the mpQP formulation (:mod:`lgcf.position.formulation`)
+    an MPC is built from (None for the others).
     """
 
-    preview = False
     step_kernel = None
+    formulation = None
     feasibility_label = ""  # subject of the outside-the-feasible-set event, for controllers that have one
 
     def __init__(self, axis: AxisParams, Ts: float, parameters: np.ndarray, initial_state: np.ndarray,

@@ -126,8 +126,6 @@ class PreviewMPC(GuardedController):
     Its reference row is the predicted rover state (position, speed, acceleration).
     """
 
-    preview = True
-
     def __init__(self, axis: AxisParams, Ts: float, formulation: Formulation, explicit: bool,
                  tol: float = DEFAULT_TOL):
         self.formulation = formulation

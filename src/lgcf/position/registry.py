@@ -1,6 +1,10 @@
-"""Position controllers by name: ``make_controller(name, params, axis)`` for the simulation and the CLI."""
+"""Position controllers by name, each a record of what it is (:class:`ControllerSpec`):
+``make_controller(name, params, axis)`` for the simulation, the studies and the CLI."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
 
 from ..errors import LgcfError
 from ..params import FacilityParams
@@ -10,6 +14,67 @@ from .lqi import LQIController
 from .mpc import make_online_mpc
 from .pi import PIController
 from .preview import make_preview_mpc
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A registered position controller and its capabilities.
+
+    ``factory(params, axis)`` builds it for axis ``crane`` or ``trolley``; ``preview``: it tracks the rover
+    estimator's predicted state (the reference row's speed and acceleration), so it takes the rover's sensors
+    beyond the vision; ``explicit_law``: it evaluates an explicit law (its ``law``, built offline and cached);
+    ``compiled_step``: it has a step kernel the compiled engine runs; ``studies``: the studies it belongs to
+    (``"reproduce"``: the reproduction's default set; ``"paper-law"``: the paper's explicit MPC of Fig. 8 and
+    Eq. 20; ``"beyond-the-paper"``: the reproduction's controller on the fusion estimator); ``paper_rank``:
+    its place in the paper's ranking (1 the best; 0 not compared by the paper); ``preview_variant``: the
+    controller that runs this one's law on the previewed reference (the known-path condition)."""
+
+    name: str
+    factory: Callable[[FacilityParams, str], PositionController]
+    preview: bool = False
+    explicit_law: bool = False
+    compiled_step: bool = False
+    studies: frozenset = frozenset()
+    paper_rank: int = 0
+    preview_variant: str = ""
+
+
+CONTROLLERS: dict[str, ControllerSpec] = {}
+
+
+def register(spec: ControllerSpec) -> ControllerSpec:
+    """Add ``spec`` to :data:`CONTROLLERS` (the CLI's and the studies' choices follow); a name once only."""
+    if spec.name in CONTROLLERS:
+        raise LgcfError(f"controller {spec.name!r}: registered already")
+    CONTROLLERS[spec.name] = spec
+    return spec
+
+
+def controller_spec(name: str) -> ControllerSpec:
+    """The record of controller ``name``; one error line naming the allowed ones otherwise."""
+    try:
+        return CONTROLLERS[name]
+    except (KeyError, TypeError):
+        raise LgcfError(f"controller = {name!r}: must be one of {', '.join(CONTROLLERS)}") from None
+
+
+def controllers_with(**capabilities) -> tuple[str, ...]:
+    """The names, in registry order, of the controllers whose fields equal ``capabilities``
+    (``controllers_with(explicit_law=True)``); ``study="x"``: those with ``x`` in their studies."""
+    study = capabilities.pop("study", None)
+    return tuple(name for name, spec in CONTROLLERS.items()
+                 if (study is None or study in spec.studies)
+                 and all(getattr(spec, key) == value for key, value in capabilities.items()))
+
+
+def paper_ranking() -> tuple[str, ...]:
+    """The controllers the paper compares, its best first."""
+    return tuple(sorted((n for n, s in CONTROLLERS.items() if s.paper_rank), key=lambda n: CONTROLLERS[n].paper_rank))
+
+
+def make_controller(name: str, params: FacilityParams, axis: str) -> PositionController:
+    """A fresh controller ``name`` (one of :data:`CONTROLLERS`) for ``axis`` (crane or trolley)."""
+    return controller_spec(name).factory(params, axis)
 
 
 def _pi(params: FacilityParams, axis: str) -> PositionController:
@@ -24,14 +89,15 @@ def _mpc_preview(params: FacilityParams, axis: str) -> PositionController:
     return make_preview_mpc(params, axis, explicit=False)
 
 
-CONTROLLERS = {"pi": _pi, "lqi": _lqi, "mpc": make_online_mpc, "empc": make_explicit_mpc,
-               "empc-preview": make_preview_mpc, "mpc-preview": _mpc_preview}
-
-
-def make_controller(name: str, params: FacilityParams, axis: str) -> PositionController:
-    """A fresh controller ``name`` (one of :data:`CONTROLLERS`) for ``axis`` (crane or trolley)."""
-    try:
-        factory = CONTROLLERS[name]
-    except KeyError:
-        raise LgcfError(f"controller = {name!r}: must be one of {', '.join(CONTROLLERS)}") from None
-    return factory(params, axis)
+REPRODUCE = frozenset({"reproduce"})
+for _spec in (
+    ControllerSpec("pi", _pi, compiled_step=True, studies=REPRODUCE, paper_rank=3),
+    ControllerSpec("lqi", _lqi, compiled_step=True, studies=REPRODUCE, paper_rank=2),
+    ControllerSpec("mpc", make_online_mpc, preview_variant="mpc-preview"),
+    ControllerSpec("empc", make_explicit_mpc, explicit_law=True, compiled_step=True,
+                   studies=REPRODUCE | {"paper-law"}, paper_rank=1, preview_variant="empc-preview"),
+    ControllerSpec("empc-preview", make_preview_mpc, preview=True, explicit_law=True, compiled_step=True,
+                   studies=REPRODUCE | {"beyond-the-paper"}),
+    ControllerSpec("mpc-preview", _mpc_preview, preview=True),
+):
+    register(_spec)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -10,30 +10,21 @@ import lgcf
 
 from ..analysis.metrics import drive_duty_summary, drive_limits_summary, summarize
 from ..errors import LgcfError
-from ..estimation.fusion import SENSORS, fuse
+from ..estimation.fusion import fuse
 from ..estimation.rover import estimate_vision
 from ..limits import check_budget
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
-from ..position.registry import make_controller
-from ..safety.faults import (
-    apply_angle_faults,
-    apply_rover_faults,
-    apply_telemetry_faults,
-    apply_vision_faults,
-    check_fault_times,
-    check_fidelity,
-    check_sensor_faults,
-)
-from ..safety.supervisor import clean_frames, drop_frozen, held_frames
-from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps, measure_angle, rover_from_angle
-from ..sensors.telemetry import measure_telemetry
-from ..sensors.vision import measure
+from ..position.registry import controller_spec, controllers_with, make_controller
+from ..safety.faults import apply_rover_faults, check_fault_times, check_fidelity, check_sensor_faults
+from ..safety.supervisor import clean_frames, held_frames
+from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
 from .closed_loop import CHUNK_STEPS, run_closed_loop
 from .drive_kernel import noise_width
 from .kinematic import run_kinematic
 from .results import SimulationResult
+from .rover_sensors import ROVER_SENSORS, faulted_vision, fusion_input, unfrozen
 
 FIDELITIES = ("kinematic", "drive")
 # what the controllers' reference comes from: the vision (the facility's sensor, Sec. 4.1) or, as a
@@ -78,35 +69,23 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     return t, rover, held, estimate.state, int(estimate.rejected.sum())
 
 
-def faulted_vision(desired, params: FacilityParams, seed: int, faults=()):
-    """The vision's frames of the run (Sec. 4.1), ``faults`` applied."""
-    vision = measure(desired, params.sensors, seed)
-    return replace(vision, **{k: apply_vision_faults(vision.t_s, getattr(vision, k), a, faults)
-                              for a, k in enumerate(("x_m", "y_m"))})
-
-
-def unfrozen(vision):
-    """``vision`` without its frozen frames (:func:`lgcf.safety.supervisor.drop_frozen`): what an estimator takes."""
-    return replace(vision, x_m=drop_frozen(vision.x_m), y_m=drop_frozen(vision.y_m))
-
-
 DEFAULT_SENSORS = ("vision",)
 
 
 def check_sensors(sensors, preview: bool) -> tuple:
-    """The sensor names as a tuple in :data:`SENSORS` order; refused: an unknown or repeated name, none, or
-    sensors beyond the vision for a controller that does not take the rover estimate (only the preview
-    controllers use the fused estimate)."""
-    names = tuple(sensors)
+    """The sensor names as a tuple in the order of :data:`lgcf.sim.rover_sensors.ROVER_SENSORS`; refused: an
+    unknown or repeated name, none, or sensors beyond the vision for a controller that does not take the rover
+    estimate (only the preview controllers use the fused estimate)."""
+    names, known = tuple(sensors), tuple(ROVER_SENSORS)
     for name in names:
-        if name not in SENSORS:
-            raise LgcfError(f"sensors: {name!r} is not a sensor, must be among {', '.join(SENSORS)}")
+        if name not in known:
+            raise LgcfError(f"sensors: {name!r} is not a sensor, must be among {', '.join(known)}")
     if not names or len(set(names)) != len(names):
-        raise LgcfError(f"sensors = {','.join(names)!r}: must name one or more of {', '.join(SENSORS)}, each once")
-    ordered = tuple(n for n in SENSORS if n in names)
+        raise LgcfError(f"sensors = {','.join(names)!r}: must name one or more of {', '.join(known)}, each once")
+    ordered = tuple(n for n in known if n in names)
     if ordered != DEFAULT_SENSORS and not preview:
-        raise LgcfError(f"sensors = {','.join(ordered)!r}: only a preview controller (empc-preview, "
-                        f"mpc-preview) uses sensors beyond the vision")
+        raise LgcfError(f"sensors = {','.join(ordered)!r}: only a preview controller "
+                        f"({', '.join(controllers_with(preview=True))}) uses sensors beyond the vision")
     return ordered
 
 
@@ -114,15 +93,9 @@ def sensor_reference(desired, params: FacilityParams, seed: int, sensors: tuple,
     """As :func:`reference` with ``preview``, the reference from the fusion estimator
     (:mod:`lgcf.estimation.fusion`) on ``sensors``: (t, rover, held, ref, sensor statistics, events)."""
     t, rover, held, _, _ = reference(desired, params, seed, False, faults)
-    vision = unfrozen(faulted_vision(desired, params, seed, faults))
-    angle = angle_rover = telemetry = None
-    if "cable-angle" in sensors:
-        angle = apply_angle_faults(measure_angle(desired, params, seed), faults)
-        angle_rover = rover_from_angle(desired, angle, params)
-    if "telemetry" in sensors:
-        telemetry = apply_telemetry_faults(measure_telemetry(desired, params, seed), faults)
     cable = (bow_gain_rad_per_mps2(params), first_mode_radps(params))
-    est = fuse(t, sensors, tuple(rover[0]), params, cable, vision, angle, angle_rover, telemetry)
+    inputs = tuple(fusion_input(name, desired, params, seed, faults, cable[0]) for name in sensors)
+    est = fuse(t, inputs, tuple(rover[0]), params, cable)
     return t, rover, held, est.state, est.stats, est.events
 
 
@@ -224,7 +197,7 @@ def simulate(
     """Simulate both axes following ``path`` (1-4, a CSV file name, or a DesiredPath) with the named
     position controller on every axis; ``seed`` drives the path noise and every sensor; ``faults``
     (:class:`lgcf.safety.faults.Fault`) are injected at their times; ``sensors`` (of
-    :data:`lgcf.estimation.fusion.SENSORS`) are the rover's sensors (default the paper's vision);
+    :data:`lgcf.sim.rover_sensors.ROVER_SENSORS`) are the rover's sensors (default the paper's vision);
     ``reference_source`` is one of :data:`REFERENCE_SOURCES` (:func:`reference`)."""
     params = params or FacilityParams()
     check_run_args(fidelity, seed, reference_source)
@@ -240,12 +213,13 @@ def simulate(
     check_path_duration(desired, params)
     check_fault_times(faults, desired)
     desired = apply_rover_faults(desired, faults)
+    preview = controller_spec(controller).preview
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
-    sensors = check_sensors(sensors, controllers["crane"].preview)
+    sensors = check_sensors(sensors, preview)
     check_sensor_faults(faults, sensors)
     estimator_events = []
     if sensors == DEFAULT_SENSORS or reference_source == "path":
-        t, rover, held, ref, rejected = reference(desired, params, seed, controllers["crane"].preview, faults,
+        t, rover, held, ref, rejected = reference(desired, params, seed, preview, faults,
                                                   reference_source)
         sensor_stats = {"vision": {"rejected": rejected}}
     else:
@@ -267,7 +241,7 @@ def simulate(
         "params": params.to_dict(),
         "faults": [f.label() for f in faults],
         "reference_source": reference_source,
-        "formulation_keys": {a: c.formulation.key for a, c in controllers.items() if hasattr(c, "formulation")},
+        "formulation_keys": {a: c.formulation.key for a, c in controllers.items() if c.formulation is not None},
         "sensors": list(sensors),
         "sensor_stats": sensor_stats,
     }

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from ..params import FacilityParams, with_values
 from ..position.formulation import paper_literal
+from ..position.registry import controller_spec
 from .report import PAPER_CONTROLLERS, paper_claims
 
 # (key, what the condition changes against lgcf's default reading)
@@ -31,7 +32,7 @@ def condition_job(key: str, path, controller: str, fidelity: str, params: Facili
     ``path`` under condition ``key``; equal tuples are the same run."""
     source = "vision"
     s = params.sensors
-    if key == "eq20-literal" and controller == "empc":
+    if key == "eq20-literal" and "paper-law" in controller_spec(controller).studies:
         params = paper_literal(params)
     elif key == "no-vision-delay":
         params = with_values(params, {"sensors.vision_delay_samples": 0})
@@ -44,7 +45,7 @@ def condition_job(key: str, path, controller: str, fidelity: str, params: Facili
         source = "path"
     elif key == "known-path":
         source = "path"
-        controller = "empc-preview" if controller == "empc" else controller
+        controller = controller_spec(controller).preview_variant or controller
     elif key == "ideal-drives":
         fidelity = "kinematic"
     return path, controller, fidelity, params, seed, source

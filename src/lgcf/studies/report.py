@@ -7,13 +7,14 @@ from pathlib import Path
 from ..analysis.document import Document, Image, Plot, Section, Table, html_page, markdown
 from ..analysis.metrics import THERMAL_WINDOW_S
 from ..fileio import atomic_write_text, json_text
+from ..position.registry import controllers_with, paper_ranking
 
 # The paper's claims (Sec. 5, Eq. 41-42, Conclusions) that a reproduction can measure.
 PAPER_MAX_ERROR_M = 0.2
 PAPER_EPS_H = 0.125
 PAPER_EPS_V = 0.00045
 PREVIEW_TARGET_M = 0.10
-PAPER_CONTROLLERS = ("empc", "lqi", "pi")  # the paper's ranking, best first
+PAPER_CONTROLLERS = paper_ranking()  # the paper's ranking, best first (the registry's paper_rank)
 
 COLUMNS = (
     ("path", "path", "{}"), ("controller", "controller", "{}"),
@@ -103,11 +104,11 @@ def claims(rows: list[dict], controllers) -> list[dict]:
     """Each checkable claim of the paper: what it says, what was measured, whether it holds."""
     by = {(r["path"], r["controller"]): r for r in rows}
     paths = sorted({r["path"] for r in rows})
-    best = "empc" if "empc" in controllers else controllers[-1]
+    best = PAPER_CONTROLLERS[0] if PAPER_CONTROLLERS[0] in controllers else controllers[-1]
     out = paper_claims(by, paths, best, [c for c in PAPER_CONTROLLERS if c in controllers])
-    if "empc-preview" in controllers:
-        worst = max(by[(p, "empc-preview")]["max_error_m"] for p in paths)
-        claim = f"beyond the paper: empc-preview max dP <= {PREVIEW_TARGET_M} m on every path (its design target)"
+    for c in (c for c in controllers_with(study="beyond-the-paper") if c in controllers):
+        worst = max(by[(p, c)]["max_error_m"] for p in paths)
+        claim = f"beyond the paper: {c} max dP <= {PREVIEW_TARGET_M} m on every path (its design target)"
         out.append({"claim": claim,
                     "paper": "-", "measured": worst, "holds": worst <= PREVIEW_TARGET_M})
     no_viol = sum(r["constraint_violations"] for r in rows)

@@ -29,7 +29,7 @@ from ..mpqp.plot import plot_slice
 from ..params import FacilityParams, with_values
 from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
-from ..position.registry import make_controller
+from ..position.registry import controllers_with, make_controller
 from ..sim.api import DEFAULT_SENSORS, check_run_args, simulate
 from .assumptions import CONDITIONS, assumption_table, condition_job
 from .fault_study import fault_table
@@ -37,10 +37,12 @@ from .report import PAPER_CONTROLLERS, claims, results_table, write_report
 from .workers import quiet_worker, stop_workers
 
 PATHS = (1, 2, 3, 4)
-DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
+DEFAULT_CONTROLLERS = controllers_with(study="reproduce")
+# the paper's explicit MPC: Fig. 8, the explicit law's summary, the held-reference lag
+PAPER_LAW = controllers_with(study="paper-law")[0]
 # beyond the paper: the preview MPC on the fusion estimator with these sensors (docs/sensors.md), one run per path
 SENSOR_CONFIGS = (("vision", "cable-angle"), ("vision", "cable-angle", "telemetry"), ("vision", "telemetry"))
-SENSOR_CONTROLLER = "empc-preview"
+SENSOR_CONTROLLER = controllers_with(study="beyond-the-paper")[0]
 RESULTS_FORMAT_VERSION = 2  # 2: the assumptions table
 
 
@@ -149,7 +151,7 @@ def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
     """The files :func:`reproduce` writes for ``controllers``."""
     figures = [f"fig{4 + i}_path{p}.png" for i, p in enumerate(PATHS)]
     figures += [f"fig{9 + i}_path{p}_comparison.png" for i, p in enumerate(PATHS)]
-    if "empc" in controllers:
+    if PAPER_LAW in controllers:
         figures += ["fig8_trolley_regions.png", "fig8_trolley_regions_zoom.png"]
     return (*figures, "results.json", "report.md", "report.html")
 
@@ -165,7 +167,7 @@ def _write(out: Path, runs: dict, sensor_runs: dict, fidelity: str, seed: int, p
         plot_runs({c: runs[(p, c)].signals for c in controllers}, fig, title=f"path {p}: " + ", ".join(controllers))
         files[f"fig{9 + i}"] = str(fig)
     laws = {}
-    if "empc" in controllers:
+    if PAPER_LAW in controllers:
         laws = explicit_law_summary(params)
         files["fig8"] = str(plot_regions(params, out / "fig8_trolley_regions.png"))
         files["fig8_zoom"] = str(plot_regions(params, out / "fig8_trolley_regions_zoom.png", window_m=0.05))
@@ -214,7 +216,7 @@ def explicit_law_summary(params: FacilityParams) -> dict:
     """Region count, tree depth and build time of each axis's explicit law, beside the paper's counts."""
     out = {}
     for axis in ("crane", "trolley"):
-        law = make_controller("empc", params, axis).law
+        law = make_controller(PAPER_LAW, params, axis).law
         out[axis] = {"n_regions": law.n_regions, "paper_n_regions": PAPER_REGIONS[axis],
                      "tree_depth": law.tree_depth, "build_s": law.meta.get("build_s")}
     return out
@@ -223,7 +225,7 @@ def explicit_law_summary(params: FacilityParams) -> dict:
 def plot_regions(params: FacilityParams, out_png: Path, window_m: float | None = None) -> Path:
     """Fig. 8: the trolley's critical regions on the slice X_ref = 0 of theta = [X_u, v(k-1), X_ref], over
     the whole box or |X_u| <= ``window_m`` (where the unsaturated regions are)."""
-    law = make_controller("empc", params, "trolley").law
+    law = make_controller(PAPER_LAW, params, "trolley").law
     p = axis_formulation(params, "trolley").problem
     lo, hi = p.theta_min[:2].copy(), p.theta_max[:2].copy()
     if window_m is not None:
@@ -259,17 +261,18 @@ def explanations(runs: dict, params: FacilityParams, controllers) -> list[str]:
         floor = rover_offset_m(runs[(p, controllers[0])].signals, "vision")
         notes.append(f"path {p}: the delayed, held vision reference itself lags the rover by up to {floor:.3f} m "
                      "(a perfect follower of the reference would have this max dP).")
-    if "empc" in controllers:
+    if PAPER_LAW in controllers:
         for axis in ("crane", "trolley"):
-            lag = held_reference_lag_s(make_controller("empc", params, axis), 0.5 * params.axis(axis).speed_limit_mps)
+            lag = held_reference_lag_s(make_controller(PAPER_LAW, params, axis),
+                                       0.5 * params.axis(axis).speed_limit_mps)
             notes.append(f"explicit MPC ({axis}): with the reference held over the horizon (Sec. 3) the MPC settles "
                          f"{lag * 1000:.1f} ms behind a rover at constant speed ({lag * 4:.3f} m at 4 m/s), on top of "
                          "the vision lag; LQI's error integral removes this lag, hence LQI < EMPC here.")
-    if "empc-preview" in controllers:
+    for c in (c for c in controllers_with(study="beyond-the-paper") if c in controllers):
         for p in PATHS:
-            run = runs[(p, "empc-preview")]
+            run = runs[(p, c)]
             floor, peak = rover_offset_m(run.signals), run.metrics["max_error_m"]
-            notes.append(f"empc-preview, path {p}: the rover estimator's own error reaches {floor:.3f} m, the axis "
+            notes.append(f"{c}, path {p}: the rover estimator's own error reaches {floor:.3f} m, the axis "
                          f"{peak:.3f} m ({peak / floor:.1f}x): a step of the rover's acceleration shows in the 20 Hz "
                          "vision 0.3-0.4 s late, and the axis must then also undo the speed it followed, at its "
                          "acceleration margin over the rover (docs/preview.md, 'Why the targets are out of reach').")

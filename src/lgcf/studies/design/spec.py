@@ -40,8 +40,9 @@ from ...fileio import read_toml
 from ...params import AXES, FacilityParams, ParameterError, load_params, with_values
 from ...params.derived import max_accel_mps2
 from ...paths import STRESS_PATHS, load_path
-from ...position.registry import CONTROLLERS
+from ...position.registry import CONTROLLERS, controller_spec, controllers_with
 from ...sim.api import DEFAULT_SENSORS, FIDELITIES, check_drive_ticks, check_path_duration, check_seed, check_sensors
+from ...sim.rover_sensors import ROVER_SENSORS
 
 SPEC_KEYS = ("base", "costs", "fidelity", "paths", "requirements", "search", "seeds", "variables")
 SEARCHES = ("grid", "cheapest")
@@ -56,8 +57,6 @@ REQUIREMENTS = {
     "max_skew_m": ("bridge skew end to end", "m", ("drive",)),
 }
 MOTOR_SCALE = "motor_scale"  # "<axis>.motor_scale": rated current and torque of Table 1 times this factor
-# the default grade of each rover sensor in the cost proxy's units (docs/design.md); the spec's costs add to it
-SENSOR_COSTS = {"vision": 0.0, "cable-angle": 10.0, "telemetry": 5.0}
 SPECIAL = ("controller", "sensors")  # variables that are not parameters
 MAX_DESIGNS = 100_000
 MAX_RANGE_STEPS = 1000
@@ -108,12 +107,12 @@ class DesignSpec:
             values = {v.name: v.candidates[i] for v, i in zip(self.variables, combo, strict=True)}
             controller = values.get("controller", "pi")
             sensors = sensor_tuple(values.get("sensors", "vision"))
-            if sensors != DEFAULT_SENSORS and not controller.endswith("preview"):
+            if sensors != DEFAULT_SENSORS and not controller_spec(controller).preview:
                 continue
             extra = sum(v.costs[i] for v, i in zip(self.variables, combo, strict=True))
             params = design_params(self.base, values)
             out.append(Design(index, values, controller, params,
-                              cost_proxy(params) + sum(SENSOR_COSTS[s] for s in sensors) + extra, sensors))
+                              cost_proxy(params) + sum(ROVER_SENSORS[s].cost for s in sensors) + extra, sensors))
         return out
 
     def pairs(self) -> list[tuple[str, int]]:
@@ -319,7 +318,7 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
         raise LgcfError(f"variables: a combination of candidates gives invalid parameters: {exc}") from None
     if not designs:
         raise LgcfError("variables: no design: sensors beyond the vision need a preview controller "
-                        "(empc-preview or mpc-preview) among the controller candidates")
+                        f"({' or '.join(controllers_with(preview=True))}) among the controller candidates")
     if fidelity == "drive":
         for d in designs:
             check_drive_ticks(d.params)

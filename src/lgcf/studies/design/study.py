@@ -11,13 +11,11 @@ import lgcf
 
 from ...fileio import json_ready, output_set
 from ...params import AXES
-from ...position.registry import make_controller
+from ...position.registry import controller_spec, make_controller
 from ..sweep.execution import check_execution, check_output_folder, check_study_folder, executor, write_study_meta
 from .outputs import FORMAT_VERSION, OUTPUT_FILES, closest, write_outputs
 from .search import SEARCH, Evaluator
 from .spec import DesignSpec, load_spec
-
-EXPLICIT = ("empc", "empc-preview")
 
 
 @dataclass(frozen=True)
@@ -32,7 +30,7 @@ def build_laws(designs) -> None:
     """Build (into the law cache) each distinct explicit law the designs need, once, before the runs."""
     seen = set()
     for d in designs:
-        if d.controller in EXPLICIT:
+        if controller_spec(d.controller).explicit_law:
             for axis in AXES:
                 key = (d.controller, axis, d.params.axis(axis), d.params.loop(axis), d.params.position_loop.Ts)
                 if key not in seen:

@@ -228,7 +228,8 @@ def reproduction_document(rows, checks, meta, figures, notes=(), series=None) ->
                    for r in meta.get("beyond_the_paper", [])]
     if sensor_rows:
         sections.append(Section("Beyond the paper: cable-angle sensing and rover telemetry", [
-            Table("empc-preview on the fusion estimator with each sensor configuration (docs/sensors.md)",
+            Table(f"{controllers_with(study='beyond-the-paper')[0]} on the fusion estimator with each sensor "
+                  "configuration (docs/sensors.md)",
                   ["sensors", "path", "max dP (m)", "RMS dP (m)", "estimation floor (m)", "sensors excluded"],
                   sensor_rows)]))
     skew_rows = [[str(r["path"]), r["controller"], r["sync"], f"{1e3 * r['max_skew_m']:.2f}",

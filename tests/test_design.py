@@ -12,6 +12,7 @@ import browser
 from lgcf.cli import main
 from lgcf.params import FacilityParams, load_params
 from lgcf.params.derived import max_accel_mps2
+from lgcf.position.registry import controller_spec
 from lgcf.sim.api import simulate
 from lgcf.studies.design import run_design, spec_from_dict
 from lgcf.studies.design.outputs import pareto_front
@@ -262,7 +263,7 @@ def test_example_specs_run_small(name, tmp_path):
     combos = math.prod(len(v) for v in data["variables"].values())
     fused = [d for d in spec.designs() if d.sensors != ("vision",)]
     assert s["n_designs"] == len(spec.designs()) <= combos
-    assert all(d.controller.endswith("preview") for d in fused)
+    assert all(controller_spec(d.controller).preview for d in fused)
     assert (s["recommended"] is None) == (s["meeting_designs"] == 0)
     if s["recommended"]:
         params = load_params(tmp_path / "o" / "recommended.toml")

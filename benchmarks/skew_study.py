@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lgcf.events import EventKind, read_events
 from lgcf.params.schema import SYNC_SCHEMES, FacilityParams, with_plant_values, with_values
 from lgcf.safety.faults import parse_fault
 from lgcf.sim.api import simulate
@@ -63,9 +64,10 @@ def run_one(job):
     params = with_plant_values(params, plant) if plant else params
     r = simulate(path_arg(path), controller, "drive", params, seed, faults)
     m = r.metrics
+    trips = [e for e in read_events(m["events"]) if e.kind is EventKind.TRIP]
     out = {"path": path, "controller": controller, "sync": sync, "seed": seed, "dP_m": m["max_error_m"],
-           "rms_dP_m": m["rms_error_m"], "trips": sum(e["event"] == "trip" for e in m["events"]),
-           "trip": next((f"{e['t_s']:.2f} s: {e['reason']}" for e in m["events"] if e["event"] == "trip"), ""),
+           "rms_dP_m": m["rms_error_m"], "trips": len(trips),
+           "trip": f"{trips[0].t_s:.2f} s: {trips[0].reason}" if trips else "",
            "rms_speed_error_mps": float(np.sqrt(np.mean([(r.signals[f"{a}_speed_cmd_mps"]
                                                           - r.signals[f"{a}_speed_mps"]) ** 2
                                                          for a in ("crane", "trolley")])))}

@@ -20,6 +20,7 @@ Run: python examples/tracking_study.py [--seeds N] [--paths 1 2 3 4 ...] [--sigm
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 
+from lgcf.events import EventKind, read_events
 from lgcf.params import FacilityParams, with_values
 from lgcf.sim.api import simulate
 from lgcf.studies.reproduce import rover_offset_m
@@ -59,7 +60,7 @@ def run(job):
     path, controller, fidelity, overrides, seed, *sensors = job
     r = simulate(path, controller, fidelity, with_values(FacilityParams(), overrides), seed,
                  sensors=tuple(sensors[0].split(",")) if sensors else ("vision",))
-    excluded = sum(e["event"] == "sensor excluded" for e in r.metrics["events"])
+    excluded = sum(e.kind is EventKind.SENSOR_EXCLUDED for e in read_events(r.metrics["events"]))
     return (r.metrics["max_error_m"], r.metrics["rms_error_m"], rover_offset_m(r.signals),
             r.metrics["constraint_violations"], excluded)
 

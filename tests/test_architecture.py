@@ -13,7 +13,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "lgcf"
 LAYERS = (
     ("lgcf", "errors"),
     ("limits",),
-    ("fileio", "jit", "fields"),
+    ("fileio", "jit", "fields", "events"),
     ("params",),
     ("frames",),
     ("paths", "sensors", "plant"),

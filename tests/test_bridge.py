@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lgcf.events import EventKind, read_events
 from lgcf.params.derived import adhesion_coefficient
 from lgcf.params.schema import FacilityParams, with_values
 from lgcf.plant import bridge as br
@@ -239,11 +240,11 @@ def test_skew_supervisor_warns_then_stops():
 
     p = with_values(FacilityParams(), {"bridge.model": "planar", "bridge.sync": "independent"})
     r = simulate(1, "pi", "drive", p, seed=0)
-    events = [e["event"] for e in r.metrics["events"]]
-    assert events[:3] == ["skew warning", "trip", "standstill"]
-    trip = next(e for e in r.metrics["events"] if e["event"] == "trip")
-    assert trip["reason"] == "bridge skew beyond its limit"
-    k = int(round(trip["t_s"] / p.position_loop.Ts))
+    events = read_events(r.metrics["events"])
+    assert [e.kind for e in events[:3]] == [EventKind.SKEW_WARNING, EventKind.TRIP, EventKind.STANDSTILL]
+    trip = events[1]
+    assert trip.reason == "bridge skew beyond its limit"
+    k = int(round(trip.t_s / p.position_loop.Ts))
     assert abs(r.signals["skew_measured_m"][k]) > p.supervisor.skew_stop_m
     assert np.all(np.abs(r.signals["skew_measured_m"][:k]) <= p.supervisor.skew_stop_m)
     assert math.isfinite(r.metrics["bridge"]["max_skew_m"])
@@ -260,8 +261,8 @@ def test_bridge_faults():
 
     p = with_values(FacilityParams(), {"bridge.model": "planar"})
     r = simulate(3, "pi", "drive", p, seed=1, faults=(parse_fault("scale_loss:start_s=4,rail=right"),))
-    trip = next(e for e in r.metrics["events"] if e["event"] == "trip")
-    assert trip["reason"] == "a bridge scale lost" and trip["t_s"] == pytest.approx(4.0)
+    trip = next(e for e in read_events(r.metrics["events"]) if e.kind is EventKind.TRIP)
+    assert trip.reason == "a bridge scale lost" and trip.t_s == pytest.approx(4.0)
     assert r.metrics["bridge"]["max_skew_m"] < 0.005
     r = simulate(3, "pi", "drive", p, seed=1,
                  faults=(parse_fault("wheel_diameter:start_s=2,axis=crane,motor=2,offset_m=0.003"),))

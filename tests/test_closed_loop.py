@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from lgcf.events import EventKind
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath
 from lgcf.position.feasibility import FS_REGION
@@ -104,9 +105,9 @@ def test_both_engines_count_the_steps_the_law_does_not_cover(fidelity):
                                                    ax.accel_limit_mps2))[1] < 0]
         assert outside, axis
         total += len(outside)
-        event = next(e for e in logs["events"] if e.get("axis") == axis and "feasible" in e["event"])
-        assert event["steps"] == len(outside)
-        assert event["t_s"] == pytest.approx(outside[0] * p.position_loop.Ts)
+        event = next(e for e in logs["events"] if e.axis == axis and e.kind is EventKind.LAW_OUTSIDE)
+        assert event.steps == len(outside)
+        assert event.t_s == pytest.approx(outside[0] * p.position_loop.Ts)
     assert logs["outside_feasible_steps"] == total
 
 

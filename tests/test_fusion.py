@@ -9,9 +9,10 @@ import pytest
 
 from lgcf.cli import main
 from lgcf.estimation.fusion import CH_ACCEL, CH_ANGLE, CH_SPEED, CH_VISION, fusion_kernel, model_arrays
+from lgcf.events import EventKind
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath, load_path
-from lgcf.safety.faults import SENSOR_OF_FAULT, parse_fault
+from lgcf.safety.faults import FAULT_KINDS, parse_fault
 from lgcf.sensors.cable_angle import measure_angle
 from lgcf.sensors.telemetry import measure_telemetry
 from lgcf.sim.api import sensor_reference, simulate
@@ -143,7 +144,8 @@ def path3():
 
 def exclusions(path, faults, sensors=FULL):
     _, rover, _, ref, stats, events = sensor_reference(path, FacilityParams(), 0, sensors, faults)
-    return rover, ref, [e["reason"] for e in events], [e["t_s"] for e in events]
+    assert all(e.kind is EventKind.SENSOR_EXCLUDED for e in events)
+    return rover, ref, [e.reason for e in events], [e.t_s for e in events]
 
 
 def test_no_sensor_excluded_without_faults_and_centimetre_estimate(path3):
@@ -193,4 +195,4 @@ def test_bad_sensor_input_is_one_line_and_status_2(tmp_path, capsys, argv, confi
 
 
 def test_every_sensor_fault_kind_is_studied():
-    assert {f.kind for f in SENSOR_STUDY} == set(SENSOR_OF_FAULT)
+    assert {f.kind for f in SENSOR_STUDY} == {name for name, kind in FAULT_KINDS.items() if kind.target.sensor}

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from lgcf.events import EventKind, read_events
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import builtin_path
 from lgcf.sim.api import simulate
@@ -76,8 +77,8 @@ def test_reference_past_the_edge_never_crosses_travel():
         assert np.max(r.signals["crane_position_m"]) <= 40.0
         assert r.signals["crane_position_m"][-1] > 39.9  # waits at the edge of travel
         r = simulate(path, c)  # supervised: the growing error trips a controlled stop
-        kinds = [e["event"] for e in r.metrics["events"]]
-        assert kinds == ["trip", "standstill"] and r.metrics["constraint_violations"] == 0
+        kinds = [e.kind for e in read_events(r.metrics["events"])]
+        assert kinds == [EventKind.TRIP, EventKind.STANDSTILL] and r.metrics["constraint_violations"] == 0
         assert np.max(r.signals["crane_position_m"]) <= 40.0 and r.signals["crane_speed_mps"][-1] == 0.0
 
 

@@ -10,6 +10,7 @@ import pytest
 
 from lgcf.cli import main
 from lgcf.errors import LgcfError
+from lgcf.events import EventKind, read_events
 from lgcf.params import FacilityParams
 from lgcf.studies import sweep as sw
 from lgcf.studies.sweep import execution, summary
@@ -305,8 +306,8 @@ def test_faults_are_swept_and_their_events_counted(tmp_path):
     events = result.summary["events"]
     assert events["fault"]["runs"] == events["trip"]["runs"] == events["standstill"]["runs"] == 3
     for record in result.records:
-        kinds = [e["event"] for e in record["metrics"]["events"]]
-        assert kinds[0] == "fault" and "trip" in kinds and "standstill" in kinds
+        kinds = [e.kind for e in read_events(record["metrics"]["events"])]
+        assert kinds[0] is EventKind.FAULT and EventKind.TRIP in kinds and EventKind.STANDSTILL in kinds
         assert record["metrics"]["constraint_violations"] == 0
 
 

@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..events import Event, EventKind
 from ..jit import kernel
 from ..params.schema import FacilityParams
 
@@ -51,7 +52,7 @@ EPS_S = 1e-9
 
 class FusionEstimate(NamedTuple):
     """Both axes at the control instants: [p, v, a] (n, 2, 3); per-sensor statistics (dict) and the
-    exclusion events (list of dicts with t_s, event, reason)."""
+    exclusion events (list of :class:`lgcf.events.Event`, SENSOR_EXCLUDED)."""
 
     state: np.ndarray
     stats: dict
@@ -415,6 +416,6 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
             if np.isfinite(excl_t[sen]):
                 axis_name = ("crane", "trolley")[axis]
                 st["excluded"].append({"axis": axis_name, "t_s": float(excl_t[sen]), "reason": REASONS[reason[sen]]})
-                events.append({"t_s": float(excl_t[sen]), "event": "sensor excluded",
-                               "reason": f"{name} ({axis_name}): {REASONS[reason[sen]]}"})
-    return FusionEstimate(state, stats, sorted(events, key=lambda e: e["t_s"]))
+                events.append(Event(float(excl_t[sen]), EventKind.SENSOR_EXCLUDED,
+                                    reason=f"{name} ({axis_name}): {REASONS[reason[sen]]}"))
+    return FusionEstimate(state, stats, sorted(events, key=lambda e: e.t_s))

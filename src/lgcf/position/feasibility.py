@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..events import Event, EventKind
 from ..jit import kernel
 from .base import PositionController
 
@@ -45,14 +46,15 @@ def outside_counts(state: np.ndarray) -> tuple[int, int]:
     return int(state[FS_OUTSIDE]), int(state[FS_FIRST])
 
 
-def feasibility_events(controllers, Ts: float, axes) -> list[dict]:
-    """One time-stamped event per axis whose controller left its feasible set during the run."""
+def feasibility_events(controllers, Ts: float, axes) -> list[Event]:
+    """One time-stamped event per axis whose controller left its feasible set during the run (the kind named
+    by the controller's ``feasibility_label``: :attr:`EventKind.LAW_OUTSIDE`, :attr:`EventKind.QP_OUTSIDE`)."""
     events = []
     for name, ctrl in zip(axes, controllers, strict=True):
         steps, first = ctrl.outside_feasible()
         if steps:
-            events.append({"t_s": first * Ts, "event": f"{ctrl.feasibility_label} outside its feasible set: safe law",
-                           "axis": name, "steps": steps})
+            kind = EventKind(f"{ctrl.feasibility_label} outside its feasible set: safe law")
+            events.append(Event(first * Ts, kind, axis=name, steps=steps))
     return events
 
 

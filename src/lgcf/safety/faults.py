@@ -1,39 +1,22 @@
 """Fault injection: what real sensors, drives and rovers do, configured per scenario (TOML) or on the CLI.
 
-A fault is a kind, a start time and the kind's own fields (SI units):
-
-| kind | fields | effect |
-| --- | --- | --- |
-| ``vision_dropout`` | start_s, duration_s | no vision frames in the window (0.2-2 s in the studies) |
-| ``vision_outlier`` | start_s, magnitude_m, axis | one frame offset by magnitude_m (e.g. a 0.5 m spike) |
-| ``vision_freeze`` | start_s, duration_s | every frame in the window repeats the last one before it |
-| ``encoder_burst`` | start_s, duration_s, factor | encoder noise (angle and speed) times factor |
-| ``encoder_loss`` | start_s, axis, motor | that motor's encoder is lost for the rest of the run |
-| ``motor_failure`` | start_s, axis, motor | that motor delivers zero torque from start_s on |
-| ``bus_sag`` | start_s, duration_s, fraction | dc-bus voltage of every drive lowered by fraction (0.1) |
-| ``rover_overrun`` | start_s, duration_s, accel_mps2, axis | the rover adds accel_mps2 to its acceleration |
-| ``angle_dropout`` | start_s, duration_s | no cable-angle samples in the window |
-| ``angle_stuck`` | start_s, duration_s | every cable-angle reading in the window repeats the last one before it |
-| ``angle_bias`` | start_s, angle_rad, axis | the cable-angle reading of that axis offset by angle_rad from start_s on |
-| ``telemetry_loss`` | start_s, duration_s | no telemetry packets sampled in the window arrive |
-| ``telemetry_latency`` | start_s, duration_s, latency_s | packets sampled in the window arrive latency_s later |
-| ``telemetry_bias`` | start_s, accel_mps2, axis | that axis's telemetry acceleration + accel_mps2 from start_s on |
-| ``adhesion_drop`` | start_s, duration_s, rail, fraction | adhesion of the crane wheels on that rail x (1 - fraction) |
-| ``wheel_diameter`` | start_s, axis, motor, offset_m | that motor's wheel's diameter changes by offset_m (wear) |
-| ``scale_loss`` | start_s, rail | that rail's end-truck scale keeps its last reading for the rest of the run |
-
-A ``telemetry_bias`` offsets the speed by the acceleration offset's integral too (an inertial solution
-integrates its own acceleration).
-
-Vision, cable-angle, telemetry and rover faults act on the inputs before a run (the angle and telemetry
-faults need their sensor in the run's sensors); drive faults (encoder, motor, bus, and the bridge's:
-adhesion, wheel diameter, scale) change the drive arrays at their times and need ``fidelity = "drive"``; the
-bridge's need ``bridge.model = "planar"`` too.
+A fault is a kind, a start time and the kind's own fields (SI units). Every kind is declared once, in
+:data:`FAULT_KINDS` (at the end of this module) as a :class:`FaultKind`: its fields (declared, with their
+ranges and units, in :class:`Fault`), its :class:`Target` (what it acts on, and so the :class:`Stage` whose
+data its effect edits), what its :class:`Window` means and its effect, written beside the other effects on
+the same data. The stages apply the effects of the faults whose target is theirs: vision, cable-angle,
+telemetry and rover faults the inputs before a run (:func:`apply_vision_faults`, :func:`apply_angle_faults`,
+:func:`apply_telemetry_faults`, :func:`apply_rover_faults`; the angle and telemetry faults need their sensor
+in the run's sensors), drive faults the drive kernel's inputs (:class:`DriveInputs`) at their times
+(:func:`drive_events`; they need ``fidelity = "drive"``, the bridge's ``bridge.model = "planar"`` too).
+docs/faults.md lists the kinds.
 """
 
 from __future__ import annotations
 
-from dataclasses import MISSING, dataclass, fields
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
@@ -44,50 +27,87 @@ from ..fileio import is_number_text, read_toml
 from ..params import AXES, FacilityParams
 from ..params.schema import RAILS
 from ..paths import DesiredPath
+from ..plant import bridge as br
 
-FAULT_FIELDS = {
-    "vision_dropout": ("start_s", "duration_s"),
-    "vision_outlier": ("start_s", "magnitude_m", "axis"),
-    "vision_freeze": ("start_s", "duration_s"),
-    "encoder_burst": ("start_s", "duration_s", "factor"),
-    "encoder_loss": ("start_s", "axis", "motor"),
-    "motor_failure": ("start_s", "axis", "motor"),
-    "bus_sag": ("start_s", "duration_s", "fraction"),
-    "rover_overrun": ("start_s", "duration_s", "accel_mps2", "axis"),
-    "angle_dropout": ("start_s", "duration_s"),
-    "angle_stuck": ("start_s", "duration_s"),
-    "angle_bias": ("start_s", "angle_rad", "axis"),
-    "telemetry_loss": ("start_s", "duration_s"),
-    "telemetry_latency": ("start_s", "duration_s", "latency_s"),
-    "telemetry_bias": ("start_s", "accel_mps2", "axis"),
-    "adhesion_drop": ("start_s", "duration_s", "rail", "fraction"),
-    "wheel_diameter": ("start_s", "axis", "motor", "offset_m"),
-    "scale_loss": ("start_s", "rail"),
-}
-SENSOR_OF_FAULT = {"angle_dropout": "cable-angle", "angle_stuck": "cable-angle", "angle_bias": "cable-angle",
-                   "telemetry_loss": "telemetry", "telemetry_latency": "telemetry", "telemetry_bias": "telemetry"}
-BRIDGE_FAULTS = ("adhesion_drop", "wheel_diameter", "scale_loss")
-DRIVE_FAULTS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag", *BRIDGE_FAULTS)
-ENDING_FAULTS = ("encoder_burst", "bus_sag", "adhesion_drop")  # drive faults that end after duration_s
-# The value of a kind's field at which the fault would do nothing (refused: a fault that never acts is a
-# mistake), and what is allowed instead.
-NO_EFFECT = {
-    "duration_s": (0.0, "a number in (0, inf) s"),
-    "magnitude_m": (0.0, "a nonzero number in [-100, 100] m"),
-    "factor": (1.0, "a number in (1, 1e+06]"),
-    "fraction": (0.0, "a number in (0, 0.9]"),
-    "accel_mps2": (0.0, "a nonzero number in [-20, 20] m/s^2"),
-    "angle_rad": (0.0, "a nonzero number in [-0.5, 0.5] rad"),
-    "latency_s": (0.0, "a number in (0, 10] s"),
-    "offset_m": (0.0, "a nonzero number in [-0.02, 0.02] m"),
-}
+
+class Stage(Enum):
+    """Where a fault's effect runs and what it edits in place; the value is the effect's signature."""
+
+    VISION = ("effect(frame_t_s, z, fault): one axis's vision frames z (m, NaN = no frame; a fault with an axis "
+              "sees its axis's only), before the run")
+    CABLE_ANGLE = "effect(t_s, departure_rad, fault): the cable-angle readings (m, 2), before the run"
+    TELEMETRY = ("effect(t_s, arrival_s, accel_mps2, speed_mps, fault): the telemetry packets (arrival inf = lost), "
+                 "before the run")
+    ROVER = "effect(t_s, accel_mps2, fault): the rover's acceleration {'x': (n,), 'y': (n,)}, before the run"
+    DRIVE = "effect(drive, params, fault, on): the drive kernel's inputs (DriveInputs) as the fault starts or ends"
+
+
+class Target(Enum):
+    """What a fault acts on: its text, its stage, the sensor a run needs for it beyond the vision ("": none)
+    and whether it needs the planar bridge."""
+
+    VISION = "the vision frames", Stage.VISION, "", False
+    CABLE_ANGLE = "the cable-angle readings", Stage.CABLE_ANGLE, "cable-angle", False
+    TELEMETRY = "the telemetry packets", Stage.TELEMETRY, "telemetry", False
+    ROVER = "the rover's acceleration", Stage.ROVER, "", False
+    ENCODERS = "every motor's encoder", Stage.DRIVE, "", False
+    ENCODER = "one motor's encoder", Stage.DRIVE, "", False
+    MOTOR = "one motor", Stage.DRIVE, "", False
+    BUS = "every drive's dc bus", Stage.DRIVE, "", False
+    RAIL = "the crane's wheels on one rail", Stage.DRIVE, "", True
+    WHEEL = "one motor's wheel", Stage.DRIVE, "", True
+    SCALE = "one end truck's scale", Stage.DRIVE, "", True
+
+    def __new__(cls, text: str, stage: Stage, sensor: str, planar: bool):
+        member = object.__new__(cls)
+        member._value_ = text
+        member.stage, member.sensor, member.planar = stage, sensor, planar
+        return member
+
+
+class Window(Enum):
+    """What a fault's times mean; a timed window has ``duration_s`` and ends at ``start_s + duration_s``."""
+
+    SAMPLE = "the first sample at or after start_s"
+    DROPOUT = "no samples in [start_s, start_s + duration_s)"
+    HOLD = "every sample in [start_s, start_s + duration_s) repeats the last one before it"
+    SPAN = "a change in [start_s, start_s + duration_s), undone at its end"
+    STEP = "a change from start_s to the end of the run"
+
+    @property
+    def timed(self) -> bool:
+        return self in (Window.DROPOUT, Window.HOLD, Window.SPAN)
+
+
+@dataclass(frozen=True)
+class FaultKind:
+    """One kind of fault: its name, the :class:`Fault` fields it takes (``start_s`` first; ``duration_s`` iff
+    its window is timed), its target, its window, its effect (the signature of its target's stage) and
+    what it does."""
+
+    name: str
+    fields: tuple[str, ...]
+    target: Target
+    window: Window
+    effect: Callable
+    text: str
+
+    def __post_init__(self):
+        declared = [f.name for f in fields(Fault)]
+        unknown = [n for n in self.fields if n not in declared or n == "kind"]
+        if self.fields[:1] != ("start_s",) or unknown:
+            raise ValueError(f"fault kind {self.name}: fields must be start_s and fields of Fault, got {self.fields}")
+        if ("duration_s" in self.fields) != self.window.timed:
+            raise ValueError(f"fault kind {self.name}: a {self.window.name} window "
+                             f"{'needs' if self.window.timed else 'takes no'} duration_s")
 
 
 @dataclass(frozen=True)
 class Fault:
-    """One injected fault (see the module table); unused fields keep their defaults. Validated on construction."""
+    """One injected fault (a kind of :data:`FAULT_KINDS`); unused fields keep their defaults. Validated on
+    construction."""
 
-    kind: str = choice(MISSING, FAULT_FIELDS)
+    kind: str
     start_s: float = num(0.0, 0, INF, unit="s")
     duration_s: float = num(0.0, 0, INF, unit="s")
     magnitude_m: float = num(0.5, -100, 100, unit="m")
@@ -102,7 +122,13 @@ class Fault:
     offset_m: float = num(0.002, -0.02, 0.02, unit="m")
 
     def __post_init__(self):
+        check("kind", self.kind, kind_declaration())
         check_fields(self)
+
+    @property
+    def spec(self) -> FaultKind:
+        """The declaration of this fault's kind."""
+        return FAULT_KINDS[self.kind]
 
     @property
     def end_s(self) -> float:
@@ -110,25 +136,44 @@ class Fault:
 
     def label(self) -> str:
         """Short description for tables and event logs."""
-        parts = [f"{k}={getattr(self, k)}" for k in FAULT_FIELDS[self.kind]]
+        parts = [f"{k}={getattr(self, k)}" for k in self.spec.fields]
         return f"{self.kind}({', '.join(parts)})"
+
+
+def kind_declaration() -> dict:
+    """The declaration (:mod:`lgcf.fields`) of a fault's ``kind``: one of the kinds of :data:`FAULT_KINDS`."""
+    return {"choices": tuple(FAULT_KINDS)}
+
+
+# The value of a kind's field at which the fault would do nothing (refused: a fault that never acts is a
+# mistake), and what is allowed instead.
+NO_EFFECT = {
+    "duration_s": (0.0, "a number in (0, inf) s"),
+    "magnitude_m": (0.0, "a nonzero number in [-100, 100] m"),
+    "factor": (1.0, "a number in (1, 1e+06]"),
+    "fraction": (0.0, "a number in (0, 0.9]"),
+    "accel_mps2": (0.0, "a nonzero number in [-20, 20] m/s^2"),
+    "angle_rad": (0.0, "a nonzero number in [-0.5, 0.5] rad"),
+    "latency_s": (0.0, "a number in (0, 10] s"),
+    "offset_m": (0.0, "a nonzero number in [-0.02, 0.02] m"),
+}
 
 
 def make_fault(data: dict, where: str, params: FacilityParams | None = None) -> Fault:
     """A validated Fault from a dict (a TOML table or parsed CLI text); errors name ``where`` and the field."""
     params = params or FacilityParams()
     if not isinstance(data, dict) or "kind" not in data:
-        raise FieldError(f"{where}: a fault needs a kind, one of {', '.join(FAULT_FIELDS)}")
-    declared = {f.name: f.metadata for f in fields(Fault)}
-    kind = check(f"{where}.kind", data["kind"], declared["kind"])
-    check_keys(f"{where}.", data, ("kind", *FAULT_FIELDS[kind]), f" for kind = {kind!r}")
+        raise FieldError(f"{where}: a fault needs a kind, one of {', '.join(FAULT_KINDS)}")
+    kind = check(f"{where}.kind", data["kind"], kind_declaration())
+    spec = FAULT_KINDS[kind]
+    check_keys(f"{where}.", data, ("kind", *spec.fields), f" for kind = {kind!r}")
     fault = build(Fault, data, f"{where}.")
-    for name in FAULT_FIELDS[kind]:
+    for name in spec.fields:
         if name in NO_EFFECT and getattr(fault, name) == NO_EFFECT[name][0]:
             what = f" = {data[name]!r}: a {kind} with it" if name in data else f": missing, a {kind} without it"
             raise FieldError(f"{where}.{name}{what} does nothing, must be {NO_EFFECT[name][1]}")
     n_motors = params.axis(fault.axis).n_motors
-    if fault.kind in ("encoder_loss", "motor_failure", "wheel_diameter") and fault.motor >= n_motors:
+    if "motor" in spec.fields and fault.motor >= n_motors:
         raise FieldError(f"{where}.motor = {fault.motor}: out of range, must be an integer in "
                          f"[0, {fault.axis}.n_motors - 1 = {n_motors - 1}]")
     return fault
@@ -179,18 +224,31 @@ def check_fault_times(faults, path: DesiredPath) -> None:
 def check_fidelity(faults, fidelity: str, params: FacilityParams | None = None) -> None:
     """Drive faults exist only at drive fidelity, the bridge's only with the planar bridge."""
     for f in faults:
-        if f.kind in DRIVE_FAULTS and fidelity != "drive":
+        if f.spec.target.stage is Stage.DRIVE and fidelity != "drive":
             raise LgcfError(f"fault {f.kind} acts on the drives: it needs --fidelity drive")
-        if f.kind in BRIDGE_FAULTS and not (params or FacilityParams()).bridge.planar:
+        if f.spec.target.planar and not (params or FacilityParams()).bridge.planar:
             raise LgcfError(f"fault {f.kind} acts on the planar bridge: it needs bridge.model = 'planar' "
                             f"(or --sync)")
 
 
-def _blank_window(t_s: np.ndarray, values: np.ndarray, f, hold: bool) -> None:
+def check_sensor_faults(faults, sensors) -> None:
+    """A cable-angle or telemetry fault needs that sensor among the run's ``sensors``."""
+    for f in faults:
+        need = f.spec.target.sensor
+        if need and need not in sensors:
+            raise LgcfError(f"fault {f.kind} acts on the {need} sensor: it needs --sensors with {need}")
+
+
+def in_window(t_s: np.ndarray, f: Fault) -> np.ndarray:
+    """Which of the times ``t_s`` (s) lie in the window [start_s, start_s + duration_s) of fault ``f``."""
+    return (t_s >= f.start_s) & (t_s < f.end_s)
+
+
+def blank_window(t_s: np.ndarray, values: np.ndarray, f: Fault) -> None:
     """In place: the samples of ``values`` (time along the first axis) in the window of fault ``f`` missing
-    (NaN, a dropout) or, with ``hold``, each the last sample before the window (a frozen or stuck sensor)."""
-    window = (t_s >= f.start_s) & (t_s < f.end_s)
-    if not hold:
+    (NaN, a DROPOUT window) or, in a HOLD window, each the last sample before it (a frozen or stuck sensor)."""
+    window = in_window(t_s, f)
+    if f.spec.window is not Window.HOLD:
         values[window] = np.nan
         return
     before = np.flatnonzero(t_s < f.start_s)
@@ -198,66 +256,87 @@ def _blank_window(t_s: np.ndarray, values: np.ndarray, f, hold: bool) -> None:
         values[window] = values[before[-1]]
 
 
+# The vision frames (Sec. 4.1).
+
+def vision_outlier(frame_t_s: np.ndarray, z: np.ndarray, f: Fault) -> None:
+    """The first frame at or after start_s offset by magnitude_m."""
+    j = int(np.searchsorted(frame_t_s, f.start_s))
+    if j < len(z):
+        z[j] += f.magnitude_m
+
+
 def apply_vision_faults(frame_t_s: np.ndarray, z: np.ndarray, axis_index: int, faults) -> np.ndarray:
-    """Vision frames of one axis with the vision faults applied (NaN = no frame)."""
+    """Vision frames of one axis with the vision faults applied (NaN = no frame); a fault with an ``axis``
+    acts on that axis's frames only."""
     z = np.array(z, dtype=float)
     for f in faults:
-        if f.kind in ("vision_dropout", "vision_freeze"):
-            _blank_window(frame_t_s, z, f, hold=f.kind == "vision_freeze")
-        elif f.kind == "vision_outlier" and AXES.index(f.axis) == axis_index:
-            j = int(np.searchsorted(frame_t_s, f.start_s))
-            if j < len(z):
-                z[j] += f.magnitude_m
+        if f.spec.target is Target.VISION and ("axis" not in f.spec.fields or AXES.index(f.axis) == axis_index):
+            f.spec.effect(frame_t_s, z, f)
     return z
 
 
-def check_sensor_faults(faults, sensors) -> None:
-    """A cable-angle or telemetry fault needs that sensor among the run's ``sensors``."""
-    for f in faults:
-        need = SENSOR_OF_FAULT.get(f.kind)
-        if need and need not in sensors:
-            raise LgcfError(f"fault {f.kind} acts on the {need} sensor: it needs --sensors with {need}")
+# The cable-angle readings (docs/sensors.md).
+
+def angle_bias(t_s: np.ndarray, departure_rad: np.ndarray, f: Fault) -> None:
+    """That axis's reading offset by angle_rad from start_s on."""
+    departure_rad[t_s >= f.start_s, AXES.index(f.axis)] += f.angle_rad
 
 
 def apply_angle_faults(stream, faults):
     """A :class:`lgcf.sensors.cable_angle.AngleStream` with the cable-angle faults applied (NaN = no sample)."""
     dep = np.array(stream.departure_rad, dtype=float)
-    t = stream.t_s
     for f in faults:
-        if f.kind in ("angle_dropout", "angle_stuck"):
-            _blank_window(t, dep, f, hold=f.kind == "angle_stuck")
-        elif f.kind == "angle_bias":
-            dep[t >= f.start_s, AXES.index(f.axis)] += f.angle_rad
+        if f.spec.target is Target.CABLE_ANGLE:
+            f.spec.effect(stream.t_s, dep, f)
     return stream._replace(departure_rad=dep)
+
+
+# The telemetry packets (docs/sensors.md).
+
+def telemetry_loss(t_s, arrival_s, accel_mps2, speed_mps, f: Fault) -> None:
+    """The packets sampled in the window never arrive."""
+    arrival_s[in_window(t_s, f)] = np.inf
+
+
+def telemetry_latency(t_s, arrival_s, accel_mps2, speed_mps, f: Fault) -> None:
+    """The packets sampled in the window arrive latency_s later."""
+    arrival_s[in_window(t_s, f)] += f.latency_s
+
+
+def telemetry_bias(t_s, arrival_s, accel_mps2, speed_mps, f: Fault) -> None:
+    """That axis's acceleration + accel_mps2 from start_s on, and its speed + the offset's integral (an
+    inertial solution integrates its own acceleration)."""
+    after, a = t_s >= f.start_s, AXES.index(f.axis)
+    accel_mps2[after, a] += f.accel_mps2
+    speed_mps[after, a] += f.accel_mps2 * (t_s[after] - f.start_s)
 
 
 def apply_telemetry_faults(stream, faults):
     """A :class:`lgcf.sensors.telemetry.TelemetryStream` with the telemetry faults applied (arrival inf =
     lost)."""
     arrival, accel, speed = (np.array(a, dtype=float) for a in (stream.arrival_s, stream.accel_mps2, stream.speed_mps))
-    t = stream.t_s
     for f in faults:
-        window = (t >= f.start_s) & (t < f.end_s)
-        if f.kind == "telemetry_loss":
-            arrival[window] = np.inf
-        elif f.kind == "telemetry_latency":
-            arrival[window] += f.latency_s
-        elif f.kind == "telemetry_bias":
-            after, a = t >= f.start_s, AXES.index(f.axis)
-            accel[after, a] += f.accel_mps2
-            speed[after, a] += f.accel_mps2 * (t[after] - f.start_s)
+        if f.spec.target is Target.TELEMETRY:
+            f.spec.effect(stream.t_s, arrival, accel, speed, f)
     return stream._replace(arrival_s=arrival, accel_mps2=accel, speed_mps=speed)
 
 
+# The rover's path (Sec. 4.1).
+
+def rover_overrun(t_s: np.ndarray, accel_mps2: dict, f: Fault) -> None:
+    """The rover adds accel_mps2 to its acceleration along that axis in the window."""
+    accel_mps2["x" if f.axis == "crane" else "y"][in_window(t_s, f)] += f.accel_mps2
+
+
 def apply_rover_faults(path, faults):
-    """The desired path with every ``rover_overrun`` added to its acceleration (integrated again)."""
-    overruns = [f for f in faults if f.kind == "rover_overrun"]
+    """The desired path with the rover faults added to its acceleration (integrated again)."""
+    overruns = [f for f in faults if f.spec.target is Target.ROVER]
     if not overruns:
         return path
     t, dt = path.t_s, path.dt_s
     acc = {"x": path.ax_mps2.copy(), "y": path.ay_mps2.copy()}
     for f in overruns:
-        acc["x" if f.axis == "crane" else "y"][(t >= f.start_s) & (t < f.end_s)] += f.accel_mps2
+        f.spec.effect(t, acc, f)
     out = {}
     for c, p0 in (("x", path.x_m[0]), ("y", path.y_m[0])):
         a = acc[c][:-1]
@@ -267,12 +346,128 @@ def apply_rover_faults(path, faults):
                        acc["x"], acc["y"])
 
 
+# The drive kernel's inputs (lgcf.sim.drive_kernel), during the run.
+
+@dataclass(frozen=True)
+class DriveInputs:
+    """What drive faults edit: named views of the drive kernel's arrays (built by
+    :func:`lgcf.sim.closed_loop.drive_inputs`; writing a view writes the kernel's array).
+
+    Per motor: ``motor_enable`` (1 running, 0 gated off), ``encoder_valid`` (1 working, 0 lost) and
+    ``bus_voltage_v`` (the plant's dc-bus voltage, V); ``encoder_angle_noise_rad`` and
+    ``encoder_speed_noise_radps`` (one entry each: every encoder's noise, rad and rad/s); per kernel axis
+    ``scale_valid`` (1 working, 0 lost); the planar bridge's ``wheels`` and ``sides`` (layouts in
+    :mod:`lgcf.plant.bridge`); ``motors_of(axis)`` and ``groups_of(axis)`` (an axis's motor rows and kernel
+    axes) and ``motor_axis_names`` (each motor's axis).
+    """
+
+    motor_enable: np.ndarray
+    encoder_valid: np.ndarray
+    bus_voltage_v: np.ndarray
+    encoder_angle_noise_rad: np.ndarray
+    encoder_speed_noise_radps: np.ndarray
+    scale_valid: np.ndarray
+    wheels: np.ndarray
+    sides: np.ndarray
+    motors_of: Callable
+    groups_of: Callable
+    motor_axis_names: tuple
+
+
+def encoder_burst(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
+    """Every encoder's angle and speed noise times factor while on."""
+    factor = f.factor if on else 1.0
+    drive.encoder_angle_noise_rad[0] = params.sensors.encoder_angle_noise_rad * factor
+    drive.encoder_speed_noise_radps[0] = params.sensors.encoder_speed_noise_radps * factor
+
+
+def encoder_loss(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
+    """That motor's encoder lost."""
+    drive.encoder_valid[drive.motors_of(f.axis)[f.motor]] = 0.0
+
+
+def motor_failure(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
+    """That motor gated off: zero torque."""
+    drive.motor_enable[drive.motors_of(f.axis)[f.motor]] = 0.0
+
+
+def bus_sag(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
+    """Every drive's dc-bus voltage x (1 - fraction) while on."""
+    for m, name in enumerate(drive.motor_axis_names):
+        drive.bus_voltage_v[m] = params.axis(name).motor.dc_bus_v * ((1.0 - f.fraction) if on else 1.0)
+
+
+def adhesion_drop(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
+    """The adhesion of the crane's wheels on that rail x (1 - fraction) while on."""
+    wheels = drive.wheels
+    wheels[wheels[:, br.WH_RAIL] == RAILS.index(f.rail), br.WH_ADH_SCALE] = (1.0 - f.fraction) if on else 1.0
+
+
+def wheel_diameter(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
+    """That motor's wheel's diameter changed by offset_m (its k = r_g / r_w); a rolling wheel keeps rolling
+    with its side."""
+    m = drive.motors_of(f.axis)[f.motor]
+    gear = params.plant_params().axis(f.axis).gear_ratio
+    wheel = drive.wheels[m]
+    wheel[br.WH_K] = gear / (gear / wheel[br.WH_K] + 0.5 * f.offset_m)
+    if wheel[br.WH_SLIP] == 0.0:
+        wheel[br.WH_OMEGA] = wheel[br.WH_K] * drive.sides[int(wheel[br.WH_SIDE]), br.SD_SPEED]
+
+
+def scale_loss(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
+    """That rail's end-truck scale lost: it keeps its last reading."""
+    drive.scale_valid[drive.groups_of("crane")[RAILS.index(f.rail)]] = 0.0
+
+
 def drive_events(faults) -> list[tuple[float, Fault, bool]]:
-    """(time, fault, on) for every drive fault's start and, if it ends, its end; sorted by time."""
+    """(time, fault, on) for every drive fault's start and, if its window is timed, its end; sorted by time."""
     events = []
     for f in faults:
-        if f.kind in DRIVE_FAULTS:
+        if f.spec.target.stage is Stage.DRIVE:
             events.append((f.start_s, f, True))
-            if f.kind in ENDING_FAULTS:
+            if f.spec.window.timed:
                 events.append((f.end_s, f, False))
     return sorted(events, key=lambda e: e[0])
+
+
+def _kinds(*kinds: FaultKind) -> dict[str, FaultKind]:
+    return {k.name: k for k in kinds}
+
+
+# Every kind of fault, once: name, fields, target, window, effect, what it does.
+FAULT_KINDS = _kinds(
+    FaultKind("vision_dropout", ("start_s", "duration_s"), Target.VISION, Window.DROPOUT, blank_window,
+              "no vision frames in the window (0.2-2 s in the studies)"),
+    FaultKind("vision_outlier", ("start_s", "magnitude_m", "axis"), Target.VISION, Window.SAMPLE, vision_outlier,
+              "one frame offset by magnitude_m (e.g. a 0.5 m spike)"),
+    FaultKind("vision_freeze", ("start_s", "duration_s"), Target.VISION, Window.HOLD, blank_window,
+              "every frame in the window repeats the last one before it"),
+    FaultKind("encoder_burst", ("start_s", "duration_s", "factor"), Target.ENCODERS, Window.SPAN, encoder_burst,
+              "encoder noise (angle and speed) times factor"),
+    FaultKind("encoder_loss", ("start_s", "axis", "motor"), Target.ENCODER, Window.STEP, encoder_loss,
+              "that motor's encoder is lost for the rest of the run"),
+    FaultKind("motor_failure", ("start_s", "axis", "motor"), Target.MOTOR, Window.STEP, motor_failure,
+              "that motor delivers zero torque from start_s on"),
+    FaultKind("bus_sag", ("start_s", "duration_s", "fraction"), Target.BUS, Window.SPAN, bus_sag,
+              "dc-bus voltage of every drive lowered by fraction (0.1)"),
+    FaultKind("rover_overrun", ("start_s", "duration_s", "accel_mps2", "axis"), Target.ROVER, Window.SPAN,
+              rover_overrun, "the rover adds accel_mps2 to its acceleration"),
+    FaultKind("angle_dropout", ("start_s", "duration_s"), Target.CABLE_ANGLE, Window.DROPOUT, blank_window,
+              "no cable-angle samples in the window"),
+    FaultKind("angle_stuck", ("start_s", "duration_s"), Target.CABLE_ANGLE, Window.HOLD, blank_window,
+              "every cable-angle reading in the window repeats the last one before it"),
+    FaultKind("angle_bias", ("start_s", "angle_rad", "axis"), Target.CABLE_ANGLE, Window.STEP, angle_bias,
+              "the cable-angle reading of that axis offset by angle_rad from start_s on"),
+    FaultKind("telemetry_loss", ("start_s", "duration_s"), Target.TELEMETRY, Window.DROPOUT, telemetry_loss,
+              "no telemetry packets sampled in the window arrive"),
+    FaultKind("telemetry_latency", ("start_s", "duration_s", "latency_s"), Target.TELEMETRY, Window.SPAN,
+              telemetry_latency, "packets sampled in the window arrive latency_s later"),
+    FaultKind("telemetry_bias", ("start_s", "accel_mps2", "axis"), Target.TELEMETRY, Window.STEP, telemetry_bias,
+              "that axis's telemetry acceleration + accel_mps2 from start_s on (its speed + the integral)"),
+    FaultKind("adhesion_drop", ("start_s", "duration_s", "rail", "fraction"), Target.RAIL, Window.SPAN,
+              adhesion_drop, "adhesion of the crane wheels on that rail x (1 - fraction)"),
+    FaultKind("wheel_diameter", ("start_s", "axis", "motor", "offset_m"), Target.WHEEL, Window.STEP, wheel_diameter,
+              "that motor's wheel's diameter changes by offset_m (wear)"),
+    FaultKind("scale_loss", ("start_s", "rail"), Target.SCALE, Window.STEP, scale_loss,
+              "that rail's end-truck scale keeps its last reading for the rest of the run"),
+)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..events import Event, EventKind
 from ..jit import kernel
 from ..params import AXES, drive_accel_limit_mps2
 
@@ -188,16 +189,16 @@ def supervisor_limits(params, Ts: float) -> np.ndarray:
                      s.skew_stop_m])
 
 
-def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[dict]:
-    """The trip and standstill of a run as time-stamped events."""
+def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[Event]:
+    """The skew warning, trip and standstill of a run as time-stamped events."""
     events = []
     if state[SV_WARN] >= 0:
-        events.append({"t_s": state[SV_WARN] * Ts, "event": "skew warning"})
+        events.append(Event(state[SV_WARN] * Ts, EventKind.SKEW_WARNING))
     if state[SV_TRIP] >= 0:
-        events.append({"t_s": state[SV_TRIP] * Ts, "event": "trip", "axis": axes[int(state[SV_AXIS])],
-                       "reason": REASONS[float(state[SV_REASON])]})
+        events.append(Event(state[SV_TRIP] * Ts, EventKind.TRIP, axis=axes[int(state[SV_AXIS])],
+                            reason=REASONS[float(state[SV_REASON])]))
     if state[SV_STILL] >= 0:
-        events.append({"t_s": state[SV_STILL] * Ts, "event": "standstill"})
+        events.append(Event(state[SV_STILL] * Ts, EventKind.STANDSTILL))
     return events
 
 

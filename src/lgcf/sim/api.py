@@ -272,8 +272,8 @@ def simulate(
         "sensor_stats": sensor_stats,
     }
     metrics = summarize(signals, params.plant_params())  # physical excursions: the true plant's travel
-    events = sorted(logs["events"] + estimator_events, key=lambda e: e["t_s"])
-    metrics.update(events=events, vision_frames_rejected=rejected,
+    events = sorted(logs["events"] + estimator_events, key=lambda e: e.t_s)
+    metrics.update(events=[e.as_dict() for e in events], vision_frames_rejected=rejected,
                    outside_feasible_steps=logs.get("outside_feasible_steps", 0))
     if fidelity == "drive":
         drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],

@@ -28,15 +28,15 @@ from __future__ import annotations
 import numpy as np
 from numba import types
 
+from ..events import Event, EventKind
 from ..jit import kernel
 from ..mpqp.law import LAW_ARRAYS_TYPE
 from ..params import AXES, FacilityParams
-from ..params.schema import RAILS
 from ..plant import bridge as br
 from ..position.base import STEP_KERNEL_TYPE
 from ..position.feasibility import feasibility_events
 from ..position.model import command_travel_m, limit_speed
-from ..safety.faults import drive_events
+from ..safety.faults import DriveInputs, drive_events
 from ..safety.supervisor import (
     MODE_TRACK,
     new_supervisor,
@@ -219,32 +219,19 @@ def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, paramete
         end_step(kk, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, k * ticks, ticks, logs)
 
 
+def drive_inputs(drv) -> DriveInputs:
+    """The drive arrays ``drv`` as drive faults edit them (:class:`lgcf.safety.faults.DriveInputs`: views)."""
+    mi, cfg = drv.motor_input, drv.config
+    return DriveInputs(mi[:, MI_ENABLE], mi[:, MI_ENCODER_VALID], drv.motor_params[:, MP_UDC],
+                       cfg[CF_SIG_THETA:CF_SIG_THETA + 1], cfg[CF_SIG_OMEGA:CF_SIG_OMEGA + 1],
+                       drv.axis_input[:, AI_SCALE_VALID], drv.wheels, drv.sides, drv.motors_of, drv.groups_of,
+                       drv.motor_axis_names())
+
+
 def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
-    """Change the drive arrays as ``fault`` starts (``on``) or ends (:mod:`lgcf.safety.faults`)."""
-    mp, cfg = drv.motor_params, drv.config
-    s = params.sensors
-    if fault.kind == "encoder_burst":
-        factor = fault.factor if on else 1.0
-        cfg[CF_SIG_THETA] = s.encoder_angle_noise_rad * factor
-        cfg[CF_SIG_OMEGA] = s.encoder_speed_noise_radps * factor
-    elif fault.kind == "bus_sag":
-        for m, name in enumerate(drv.motor_axis_names()):
-            mp[m, MP_UDC] = params.axis(name).motor.dc_bus_v * ((1.0 - fault.fraction) if on else 1.0)
-    elif fault.kind == "adhesion_drop":
-        rail = RAILS.index(fault.rail)
-        drv.wheels[drv.wheels[:, br.WH_RAIL] == rail, br.WH_ADH_SCALE] = (1.0 - fault.fraction) if on else 1.0
-    elif fault.kind == "wheel_diameter":
-        m = drv.motors_of(fault.axis)[fault.motor]
-        gear = params.plant_params().axis(fault.axis).gear_ratio
-        wheel = drv.wheels[m]
-        wheel[br.WH_K] = gear / (gear / wheel[br.WH_K] + 0.5 * fault.offset_m)
-        if wheel[br.WH_SLIP] == 0.0:  # a rolling wheel keeps rolling with its side
-            wheel[br.WH_OMEGA] = wheel[br.WH_K] * drv.sides[int(wheel[br.WH_SIDE]), br.SD_SPEED]
-    elif fault.kind == "scale_loss":
-        drv.axis_input[drv.groups_of("crane")[RAILS.index(fault.rail)], AI_SCALE_VALID] = 0.0
-    else:
-        m = drv.motors_of(fault.axis)[fault.motor]
-        drv.motor_input[m, MI_ENCODER_VALID if fault.kind == "encoder_loss" else MI_ENABLE] = 0.0
+    """Change the drive arrays as ``fault`` starts (``on``) or ends: its kind's effect
+    (:data:`lgcf.safety.faults.FAULT_KINDS`) on :func:`drive_inputs`."""
+    fault.spec.effect(drive_inputs(drv), params, fault, on)
 
 
 def chunk_starts(n_steps: int, Ts: float, events) -> list[int]:
@@ -291,7 +278,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
         while events and events[0][0] <= k0 * Ts + 1e-12:
             _, fault, on = events.pop(0)
             apply_drive_fault(drv, params, fault, on)
-            fault_log.append({"t_s": k0 * Ts, "event": "fault" if on else "fault cleared", "fault": fault.label()})
+            fault_log.append(Event(k0 * Ts, EventKind.FAULT if on else EventKind.FAULT_CLEARED, fault=fault.label()))
         n = k1 - k0
         noise = rng.standard_normal((n * ticks, width))
         if compiled:
@@ -308,7 +295,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     law_log = feasibility_events(ctrl, Ts, AXES)
     out = dict(zip(("pos", "speed", "cmd", "current"), logs[:4], strict=True))
     out["outside_feasible_steps"] = sum(c.outside_feasible()[0] for c in ctrl)
-    out["events"] = sorted(fault_log + law_log + supervisor_events(sup_state, Ts, AXES), key=lambda e: e["t_s"])
+    out["events"] = sorted(fault_log + law_log + supervisor_events(sup_state, Ts, AXES), key=lambda e: e.t_s)
     out["motor_current_peak_a"] = drv.motor_diag[:, MD_I_PEAK].copy()
     out["motor_voltage_peak_v"] = drv.motor_diag[:, MD_U_PEAK].copy()
     out["motor_axis"] = drv.motor_axis_names()

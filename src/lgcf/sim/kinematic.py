@@ -61,5 +61,5 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
         note_standstill(k, sup_state, logs["cmd"][k])
     logs["outside_feasible_steps"] = sum(c.outside_feasible()[0] for c in ctrl)
     events = feasibility_events(ctrl, Ts, AXES) + supervisor_events(sup_state, Ts, AXES)
-    logs["events"] = sorted(events, key=lambda e: e["t_s"])
+    logs["events"] = sorted(events, key=lambda e: e.t_s)
     return logs

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..events import EventKind, read_events
 from ..params import AXES, FacilityParams
-from ..safety.faults import SENSOR_OF_FAULT, Fault
+from ..safety.faults import Fault
 from ..sim.api import simulate
 
 # The studied faults: times chosen inside path 3's turn (the rover at 3 m/s on both axes from 4 s on).
@@ -41,20 +42,20 @@ SENSOR_STUDY = (
 
 def outcome(result, params: FacilityParams) -> dict:
     """Outcome of one run from its signals and events."""
-    events = result.metrics["events"]
-    trip = next((e for e in events if e["event"] == "trip"), None)
-    still = next((e for e in events if e["event"] == "standstill"), None)
+    events = read_events(result.metrics["events"])
+    trip = next((e for e in events if e.kind is EventKind.TRIP), None)
+    still = next((e for e in events if e.kind is EventKind.STANDSTILL), None)
     crossed = any(np.max(np.abs(result.signals[f"{a}_position_m"])) > params.axis(a).travel_m for a in AXES)
-    tracking = result.signals["t_s"] < (trip["t_s"] if trip else np.inf)
+    tracking = result.signals["t_s"] < (trip.t_s if trip else np.inf)
     row = {"outcome": "controlled stop" if trip else "rode through",
            "max_error_m": float(np.max(result.signals["error_m"][tracking])),
            "field_crossed": bool(crossed), "constraint_violations": result.metrics["constraint_violations"],
            "vision_frames_rejected": result.metrics["vision_frames_rejected"],
-           "sensors_excluded": [f"{e['reason']} at {e['t_s']:.3f} s" for e in events
-                                if e["event"] == "sensor excluded"]}
+           "sensors_excluded": [f"{e.reason} at {e.t_s:.3f} s" for e in events
+                                if e.kind is EventKind.SENSOR_EXCLUDED]}
     if trip:
-        row.update(trip_t_s=trip["t_s"], trip_reason=trip["reason"],
-                   stop_duration_s=(still["t_s"] - trip["t_s"]) if still else None)
+        row.update(trip_t_s=trip.t_s, trip_reason=trip.reason,
+                   stop_duration_s=(still.t_s - trip.t_s) if still else None)
     return row
 
 
@@ -65,7 +66,7 @@ def fault_table(controller: str = "lqi", path: int = 3, seed: int = 0, params: F
     params = params or FacilityParams()
     rows = []
     for fault in (None, *faults):
-        if fault is not None and SENSOR_OF_FAULT.get(fault.kind, "vision") not in sensors:
+        if fault is not None and (fault.spec.target.sensor or "vision") not in sensors:
             continue
         result = simulate(path, controller, "drive", params, seed, faults=() if fault is None else (fault,),
                           sensors=sensors)

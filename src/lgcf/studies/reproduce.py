@@ -23,6 +23,7 @@ import lgcf
 
 from ..analysis.figures import plot_runs
 from ..errors import LgcfError, Terminated
+from ..events import EventKind, read_events
 from ..fileio import check_writable_target, output_set
 from ..limits import worker_count
 from ..mpqp.plot import plot_slice
@@ -203,7 +204,8 @@ def sensor_rows(runs: dict) -> list[dict]:
             if r is not None:
                 rows.append({"sensors": ",".join(config), "path": p, "max_error_m": r.metrics["max_error_m"],
                              "rms_error_m": r.metrics["rms_error_m"], "estimation_floor_m": rover_offset_m(r.signals),
-                             "sensors_excluded": sum(e["event"] == "sensor excluded" for e in r.metrics["events"])})
+                             "sensors_excluded": sum(e.kind is EventKind.SENSOR_EXCLUDED
+                                                     for e in read_events(r.metrics["events"]))})
     return rows
 
 

@@ -11,6 +11,7 @@ import numpy as np
 
 import lgcf
 
+from ...events import read_events
 from ...fileio import atomic_write, atomic_write_text, json_text
 from .scenario import Distribution, SweepScenario
 
@@ -49,9 +50,9 @@ def statistics(values) -> dict:
 
 
 def event_kinds(record: dict) -> list[str]:
-    """Kinds of the time-stamped events of a run (supervisor trip and standstill, faults), sorted."""
-    events = record.get("metrics", {}).get("events") or []
-    return sorted({str(e["event"]) for e in events if isinstance(e, dict) and "event" in e})
+    """Kinds of the time-stamped events of a run (supervisor trip and standstill, faults, ...), their text
+    sorted."""
+    return sorted({e.kind.value for e in read_events(record.get("metrics", {}).get("events") or [])})
 
 
 def event_runs(records) -> dict:

@@ -129,3 +129,72 @@ def test_constant_speed_prediction_is_the_least_squares_line():
     slope, intercept = np.polyfit(frames, z[frames], 1)
     assert cv_prediction(z, frames, 14) == pytest.approx(slope * 14 + intercept, rel=1e-12, abs=1e-12)
     assert cv_prediction(z, [5], 6) is None
+
+
+def test_a_fault_kind_added_through_the_table_alone_runs(monkeypatch):
+    """The recipe of docs/architecture.md: one FaultKind in FAULT_KINDS (its effect beside it) is a fault
+    kind, parsed, checked, labelled and applied by its stage with nothing else changed. A vision bias (every
+    frame of one axis offset from start_s on) shifts that axis's held frames by the bias once the gate has
+    re-acquired the track, and nothing before start_s; an axis whose every motor fails gets no current from
+    the fault's time on, and the supervisor stops the facility."""
+    from lgcf.events import EventKind, read_events
+    from lgcf.safety.faults import FAULT_KINDS, FaultKind, Target, Window
+    from lgcf.sim.api import simulate
+
+    def vision_bias(frame_t_s, z, f):
+        z[frame_t_s >= f.start_s] += f.magnitude_m
+
+    def axis_failure(drive, params, f, on):
+        drive.motor_enable[drive.motors_of(f.axis)] = 0.0
+
+    monkeypatch.setitem(FAULT_KINDS, "vision_bias", FaultKind(
+        "vision_bias", ("start_s", "magnitude_m", "axis"), Target.VISION, Window.STEP, vision_bias, "frames + bias"))
+    monkeypatch.setitem(FAULT_KINDS, "axis_failure", FaultKind(
+        "axis_failure", ("start_s", "axis"), Target.MOTOR, Window.STEP, axis_failure, "every motor of the axis off"))
+
+    bias = parse_fault("vision_bias:start_s=4,magnitude_m=0.5,axis=trolley")
+    assert bias == Fault("vision_bias", 4.0, magnitude_m=0.5, axis="trolley")
+    clean, biased = simulate(1, "lqi", seed=1), simulate(1, "lqi", seed=1, faults=(bias,))
+    t = clean.signals["t_s"]
+    for name, shift in (("vision_x_m", 0.0), ("vision_y_m", 0.5)):
+        d = biased.signals[name] - clean.signals[name]
+        assert np.all(d[t < 4.0] == 0.0) and np.allclose(d[t > 6.0], shift, atol=1e-9), name
+    with pytest.raises(LgcfError, match="unknown key for kind = 'vision_bias'"):
+        parse_fault("vision_bias:start_s=4,duration_s=1")
+
+    failure = parse_fault("axis_failure:start_s=6,axis=trolley")
+    with pytest.raises(LgcfError, match="acts on the drives: it needs --fidelity drive"):
+        simulate(3, "lqi", "kinematic", faults=(failure,))
+    r = simulate(3, "lqi", "drive", seed=0, faults=(failure,))
+    events = read_events(r.metrics["events"])
+    assert [e.kind for e in events] == [EventKind.FAULT, EventKind.TRIP, EventKind.STANDSTILL]
+    assert events[0].t_s == 6.0 and events[0].fault == "axis_failure(start_s=6.0, axis=trolley)"
+    after = r.signals["t_s"] > 6.0 + 1e-9
+    for m in (4, 5):
+        assert np.all(r.signals[f"motor{m}_trolley_current_a"][after] == 0.0)
+        assert np.any(r.signals[f"motor{m}_trolley_current_a"][~after] > 1.0)
+
+
+def doc_table(section: str) -> list[list[str]]:
+    """The cells of the table rows of docs/faults.md's ``## <section>`` whose first cell is `code`."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "faults.md").read_text()
+    body = text.split(f"\n## {section}\n", 1)[1].split("\n## ", 1)[0]
+    return [[c.strip() for c in line.split("|")[1:-1]] for line in body.splitlines() if line.startswith("| `")]
+
+
+def test_the_documented_fault_kinds_are_the_table():
+    """docs/faults.md lists every kind of FAULT_KINDS with its fields, target, window and effect, no other."""
+    from lgcf.safety.faults import FAULT_KINDS
+
+    assert [tuple(r) for r in doc_table("Fault kinds")] == [
+        (f"`{name}`", ", ".join(k.fields), k.target.value, k.window.name.lower(), k.text)
+        for name, k in FAULT_KINDS.items()]
+
+
+def test_the_documented_event_kinds_are_the_declared_list():
+    from lgcf.events import EventKind
+
+    assert [tuple(r) for r in doc_table("Events")] == [
+        (f"`{k.value}`", ", ".join(k.details) or "-", k.meaning) for k in EventKind]

@@ -71,8 +71,8 @@ class Window(Enum):
     SAMPLE = "the first sample at or after start_s"
     DROPOUT = "no samples in [start_s, start_s + duration_s)"
     HOLD = "every sample in [start_s, start_s + duration_s) repeats the last one before it"
-    SPAN = "a change in [start_s, start_s + duration_s), undone at its end"
-    STEP = "a change from start_s to the end of the run"
+    SPAN = "acts in [start_s, start_s + duration_s) only (a drive fault is undone at its end)"
+    STEP = "acts from start_s to the end of the run"
 
     @property
     def timed(self) -> bool:

@@ -35,7 +35,7 @@ class Stage(Enum):
 
     VISION = ("effect(frame_t_s, z, fault): one axis's vision frames z (m, NaN = no frame; a fault with an axis "
               "sees its axis's only), before the run")
-    CABLE_ANGLE = "effect(t_s, departure_rad, fault): the cable-angle readings (m, 2), before the run"
+    CABLE_ANGLE = "effect(t_s, departure_rad, fault): the cable-angle readings (samples, 2 axes), before the run"
     TELEMETRY = ("effect(t_s, arrival_s, accel_mps2, speed_mps, fault): the telemetry packets (arrival inf = lost), "
                  "before the run")
     ROVER = "effect(t_s, accel_mps2, fault): the rover's acceleration {'x': (n,), 'y': (n,)}, before the run"

@@ -123,5 +123,5 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     out = dict(zip(("pos", "speed", "cmd"), logs, strict=True))
     out["outside_feasible_steps"] = sum(c.outside_feasible()[0] for c in ctrl)
     events = feasibility_events(ctrl, Ts, AXES) + supervisor_events(sup_state, Ts, AXES)
-    out["events"] = sorted(events, key=lambda e: e["t_s"])
+    out["events"] = sorted(events, key=lambda e: e.t_s)
     return out

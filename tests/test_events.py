@@ -16,7 +16,10 @@ def test_the_stored_runs_events_read_back_to_the_same_dicts():
     record gives back the stored dict."""
     kinds = set()
     for file in sorted(GOLDEN.glob("*.json")):
-        events = json.loads(file.read_text())["metrics"]["events"]
+        record = json.loads(file.read_text())
+        if "metrics" not in record:  # a drive-only run: no events
+            continue
+        events = record["metrics"]["events"]
         records = read_events(events)
         assert [e.as_dict() for e in records] == events, file.stem
         kinds.update(e.kind for e in records)

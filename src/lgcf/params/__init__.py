@@ -1,5 +1,16 @@
-"""Parameters: frozen dataclasses (Table 1, Table 2, Eq. 34), TOML I/O and derived figures (Eq. 4-10)."""
+"""Parameters: frozen dataclasses by concern (``plant``, ``control``, ``sensing``; composed in ``schema``; Table 1,
+Table 2, Eq. 34), TOML I/O and derived figures (Eq. 4-10)."""
 
+from .base import ParameterError
+from .control import (
+    AxisLoopParams,
+    LQIParams,
+    MPCParams,
+    PIParams,
+    PositionLoopParams,
+    PreviewParams,
+    SupervisorParams,
+)
 from .derived import (
     adhesion_coefficient,
     available_torque_nm,
@@ -13,28 +24,9 @@ from .derived import (
     traction_torque_nm,
 )
 from .io import load_params, save_params
-from .schema import (
-    AXES,
-    AxisLoopParams,
-    AxisParams,
-    FacilityParams,
-    LQIParams,
-    MotorParams,
-    MPCParams,
-    ParameterError,
-    PIParams,
-    PositionLoopParams,
-    PreviewParams,
-    RoverParams,
-    SensorParams,
-    SupervisorParams,
-    crane_axis,
-    crane_motor,
-    trolley_axis,
-    trolley_motor,
-    with_plant_values,
-    with_values,
-)
+from .plant import AxisParams, MotorParams, RoverParams, crane_axis, crane_motor, trolley_axis, trolley_motor
+from .schema import AXES, FacilityParams, with_plant_values, with_values
+from .sensing import SensorParams
 
 __all__ = [
     "AXES", "AxisLoopParams", "AxisParams", "FacilityParams", "LQIParams", "MPCParams", "MotorParams",

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import math
 
-from .schema import AxisParams, DriveParams, FacilityParams
+from .control import DriveParams
+from .plant import AxisParams
+from .schema import FacilityParams
 
 KMH_PER_MPS = 3.6
 

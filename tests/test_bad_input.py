@@ -249,7 +249,7 @@ BAD_ARGS = {
     "simulate_seed_text": (["simulate", "--seed", "x", "--out", "{out}"], "invalid int"),
     "simulate_seed_negative": (["simulate", "--seed", "-1", "--out", "{out}"], "seed = -1"),
     "simulate_unknown_option": (["simulate", "--speed", "3", "--out", "{out}"], "unrecognized arguments"),
-    "reproduce_workers": (["reproduce", "--workers", "0", "--out", "{out}"], "workers = 0"),
+    "reproduce_workers": (["reproduce", "--workers", "0", "--out", "{out}"], "--workers = 0: out of range, must be an integer in [1, 1024]"),
     "reproduce_seed": (["reproduce", "--seed", "-2", "--out", "{out}"], "seed = -2"),
     "reproduce_controller": (["reproduce", "--controllers", "pid", "--out", "{out}"], "invalid choice"),
     "drive_duration_zero": (["drive", "--duration", "0", "--out", "{out}"], "--duration = 0.0"),
@@ -281,11 +281,11 @@ BAD_ARGS = {
     "mpqp_no_file": (["mpqp", "solve"], "required"),
     "sweep_no_file": (["sweep"], "required"),
     "sweep_missing": (["sweep", "{out}/none.toml", "--out", "{out}/s"], "none.toml: no such file"),
-    "sweep_workers": (["sweep", "{out}/none.toml", "--workers", "-1"], "--workers = '-1'"),
-    "sweep_runs": (["sweep", "{out}/none.toml", "--runs", "1.5"], "--runs = '1.5'"),
+    "sweep_workers": (["sweep", "{out}/none.toml", "--workers", "-1"], "--workers = -1: out of range, must be an integer in [1, 1024]"),
+    "sweep_runs": (["sweep", "{out}/none.toml", "--runs", "1.5"], "--runs = 1.5: must be an integer in [1, 1000000]"),
     "design_no_file": (["design"], "required"),
     "design_missing": (["design", "{out}/none.toml", "--out", "{out}/d"], "none.toml: no such file"),
-    "design_workers": (["design", "{out}/none.toml", "--workers", "0"], "--workers = '0'"),
+    "design_workers": (["design", "{out}/none.toml", "--workers", "0"], "--workers = 0: out of range, must be an integer in [1, 1024]"),
     "design_search": (["design", "{out}/none.toml", "--search", "random"], "invalid choice: 'random'"),
 }
 

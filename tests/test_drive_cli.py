@@ -40,10 +40,10 @@ def test_csv_profile_and_switching(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv,needle", [
-    (["--duration", "-1"], "--duration = -1.0: out of range, must be in (0, 3600] s"),
+    (["--duration", "-1"], "--duration = -1.0: out of range, must be a number in (0, 3600] s"),
     (["--speed", "9"], "speed = 9.0: out of range, must be in [-5.0, 5.0] m/s"),
     (["--speed-profile", "zigzag"], "--speed-profile = 'zigzag': must be step, ramp or a .csv file"),
-    (["--load-torque", "nan"], "--load-torque = nan: out of range"),
+    (["--load-torque", "nan"], "--load-torque = nan: not finite, must be a number in [-10000, 10000] N m"),
 ])
 def test_bad_arguments_are_one_line_errors(capsys, argv, needle):
     code, out, err = run_cli(capsys, *argv)

@@ -229,10 +229,10 @@ def test_reproduce_says_when_it_caps_the_workers(tmp_path, capsys, monkeypatch):
         raise LgcfError("stop")
 
     monkeypatch.setattr(lgcf.cli.reproduce, "reproduce", fake)
-    assert main(["reproduce", "--workers", "100000", "--controllers", "pi", "--out", str(tmp_path / "o")]) == 2
+    assert main(["reproduce", "--workers", "1000", "--controllers", "pi", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert seen["workers"] == min(4, os.cpu_count() or 1)
-    assert f"--workers 100000 capped to {seen['workers']} (4 runs" in err
+    assert f"--workers 1000 capped to {seen['workers']} (4 runs" in err
 
 
 # Inputs that ended in a traceback ---------------------------------------------------------------------------

@@ -254,7 +254,8 @@ def test_binary_scenario_and_bad_arguments(tmp_path, capsys):
     assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 2
     assert capsys.readouterr().err.startswith("lgcf: error: ")
     good = write(tmp_path, SCENARIO)
-    for argv, fragment in ((["--workers", "0"], "--workers = '0'"), (["--runs", "x"], "--runs = 'x'")):
+    for argv, fragment in ((["--workers", "0"], "--workers = 0: out of range, must be an integer in [1, 1024]"),
+                           (["--runs", "x"], "--runs = 'x': wrong type, must be an integer in [1, 1000000]")):
         with pytest.raises(SystemExit) as exc:
             main(["sweep", str(good), "--out", str(tmp_path / "o"), *argv])
         err = capsys.readouterr().err

@@ -3,8 +3,9 @@
 A dataclass field is declared with :func:`num` (a number in a range, with its unit; an integer with
 ``integer=True``; a bound may name a sibling field, ``hi_field="prediction_horizon"``), :func:`vec` (a list
 of such numbers), :func:`choice` (one of some values), :func:`flag` (true or false) or :func:`sub` (a nested
-table). :func:`check` checks one value against its declaration, :func:`check_fields` every field of an
-instance, :func:`check_keys` the keys of an input table. Every error is one line
+table). :func:`check` checks one value against its declaration (a field's metadata, :func:`declared` gives a
+dataclass's by name; :func:`within` narrows one to bounds known only at run time), :func:`check_fields` every
+field of an instance, :func:`check_keys` the keys of an input table. Every error is one line
 ``<field> = <value>: <what is wrong>, must be <what is allowed>``.
 """
 
@@ -23,11 +24,11 @@ class FieldError(LgcfError):
 
 
 def num(default, lo=-INF, hi=INF, *, unit="", lo_open=False, hi_open=False, integer=False, lo_field=None,
-        hi_field=None):
+        hi_field=None, field_open=False):
     """A numeric field with an allowed range ``lo <= x <= hi`` (open ends where flagged); ``lo_field`` /
-    ``hi_field`` name a sibling field that bounds it too (closed)."""
+    ``hi_field`` name a sibling field that bounds it too (closed, open with ``field_open``)."""
     meta = {"lo": lo, "hi": hi, "unit": unit, "lo_open": lo_open, "hi_open": hi_open, "integer": integer,
-            "lo_field": lo_field, "hi_field": hi_field}
+            "lo_field": lo_field, "hi_field": hi_field, "field_open": field_open}
     return field(default=default, metadata=meta)
 
 
@@ -52,15 +53,30 @@ def sub(factory):
     return field(default_factory=factory, metadata={"table": True})
 
 
+def within(m, lo: float, hi: float, why: str = "") -> dict:
+    """The declaration ``m`` narrowed to ``[lo, hi]``, bounds known only at run time (written to 4 significant
+    digits), ``why`` they are so said after the range."""
+    lo, hi = max(m["lo"], lo), min(m["hi"], hi)
+    return {**m, "lo": lo, "hi": hi, "lo_open": m.get("lo_open") and lo == m["lo"],
+            "hi_open": m.get("hi_open") and hi == m["hi"], "bounds_text": (f"{lo:.4g}", f"{hi:.4g}"), "why": why}
+
+
+def declared(cls) -> dict:
+    """The declarations of the dataclass ``cls``'s declared fields by name (what :func:`check` takes)."""
+    return {f.name: f.metadata for f in fields(cls) if f.metadata}
+
+
 def range_text(m, lo_text: str | None = None, hi_text: str | None = None) -> str:
-    """What a numeric declaration allows, e.g. ``a number in (0, inf) m`` (bounds' text replaceable)."""
-    lo = lo_text or _number_text(m["lo"])
-    hi = hi_text or _number_text(m["hi"])
-    left = "(" if not lo_text and (m.get("lo_open") or m["lo"] == -INF) else "["
-    right = ")" if not hi_text and (m.get("hi_open") or m["hi"] == INF) else "]"
+    """What a numeric declaration allows, e.g. ``a number in (0, inf) m``; a sibling field's text may replace
+    a bound (``lo_text``, ``hi_text``)."""
+    lo, hi = m.get("bounds_text") or (_number_text(m["lo"]), _number_text(m["hi"]))
+    lo_open = m.get("field_open") if lo_text else m.get("lo_open") or m["lo"] == -INF
+    hi_open = m.get("field_open") if hi_text else m.get("hi_open") or m["hi"] == INF
+    left, right = "(" if lo_open else "[", ")" if hi_open else "]"
     kind = "an integer" if m.get("integer") else "a number"
     unit = f" {m['unit']}" if m.get("unit") else ""
-    return f"{kind} in {left}{lo}, {hi}{right}{unit}"
+    why = f" ({m['why']})" if m.get("why") else ""
+    return f"{kind} in {left}{lo_text or lo}, {hi_text or hi}{right}{unit}{why}"
 
 
 def _number_text(x) -> str:
@@ -126,7 +142,7 @@ def check_fields(obj, prefix: str = "", error=FieldError) -> None:
             if other is None:
                 continue
             bound = getattr(obj, other)
-            if (value < bound) if side == "lo" else (value > bound):
+            if (value == bound and m.get("field_open")) or ((value < bound) if side == "lo" else (value > bound)):
                 text = {f"{side}_text": f"{other} = {bound!r}"}
                 raise error(f"{prefix}{f.name} = {value!r}: out of range, must be {range_text(m, **text)}")
 

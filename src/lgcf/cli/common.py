@@ -8,11 +8,13 @@ import sys
 from pathlib import Path
 
 from ..errors import LgcfError
+from ..fields import FieldError, check, declared
 from ..fileio import MANIFEST, check_writable_target, json_text
 from ..limits import check_budget, worker_count
 from ..params import FacilityParams, load_params
 from ..paths import load_path
 from ..sim.api import run_cost
+from ..studies.workers import WORKERS
 
 
 def add_config_option(parser) -> None:
@@ -67,10 +69,10 @@ def output_file(path: str | os.PathLike, option: str = "--out") -> Path:
 
 
 def capped_workers(requested: int | None, jobs: int) -> int | None:
-    """``--workers`` capped by the jobs and the cores (:func:`lgcf.limits.worker_count`), with a note on
-    stderr when the cap applies; a missing or invalid request is passed on for the study to check."""
-    if requested is None or requested < 1:
-        return requested
+    """``--workers`` (checked by :func:`declared_option`; None: one per core) capped by the jobs and the cores
+    (:func:`lgcf.limits.worker_count`), with a note on stderr when the cap applies."""
+    if requested is None:
+        return None
     workers = worker_count(requested, jobs)
     if workers < requested:
         print(f"lgcf: --workers {requested} capped to {workers} ({jobs} runs, {os.cpu_count() or 1} cores)",
@@ -106,24 +108,36 @@ def print_summary(out: dict, as_json: bool) -> None:
         print(f"{key:{width}s}{value}")
 
 
-def count_arg(flag: str, hi: int):
-    """argparse type: an integer in [1, hi], else a one-line error naming ``flag``."""
+def declared_option(flag: str, m):
+    """argparse type: the option's text as a number checked against the declaration ``m`` (:mod:`lgcf.fields`),
+    else the checker's one line naming ``flag`` and the allowed range."""
 
-    def parse(text: str) -> int:
+    def parse(text: str):
+        value = text
+        for number in (int, float):
+            try:
+                value = number(text)
+                break
+            except ValueError:
+                continue
         try:
-            value = int(text)
-        except ValueError:
-            value = 0
-        if not 1 <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: must be an integer in [1, {hi}]")
-        return value
+            return check(flag, value, m)
+        except FieldError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
 
     return parse
 
 
+def check_options(args, options) -> None:
+    """The options declared in the dataclass ``options`` (its fields named as the options: ``load_torque`` for
+    ``--load-torque``) checked on ``args`` and normalised, as :func:`declared_option` checks one as it is parsed."""
+    for name, m in declared(options).items():
+        setattr(args, name, check(f"--{name.replace('_', '-')}", getattr(args, name), m))
+
+
 def add_study_options(p) -> None:
     """The options of a study of many runs: --workers, --scheduler, --resume, --json."""
-    p.add_argument("--workers", type=count_arg("--workers", 1024),
+    p.add_argument("--workers", type=declared_option("--workers", WORKERS),
                    help="local worker processes (default: one per core; at most one per run and one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "

@@ -10,20 +10,35 @@ the last ``--window`` seconds and over all the axis's motors), ``max_current_a``
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import LgcfError
+from ..fields import check, declared, num, within
 from ..fileio import atomic_write, atomic_write_text, json_text, output_set
 from ..params.schema import AXES, with_values
 from ..sim import drive_kernel as dk
 from ..sim.api import check_seed
 from ..sim.drive_run import PROFILES, SUMMARY_WINDOW_S, DriveRun, profile_command, run_drive
-from .common import add_config_option, output_dir, params_from_args, print_json
+from .common import add_config_option, check_options, output_dir, params_from_args, print_json
 
 RPM_PER_RADPS = 60 / (2 * math.pi)
 OUTPUT_NAMES = ("drive_signals.npz", "drive.png", "drive_summary.json")
+
+
+@dataclass(frozen=True)
+class DriveOptions:
+    """The numeric options of ``lgcf drive`` with their defaults and ranges (docs/limits.md); the load torque
+    is bounded further by what the axis's motors hold (:func:`_check_load`), the duration by one drive period."""
+
+    duration: float = num(6.0, 0, 3600, unit="s", lo_open=True)
+    load_torque: float = num(0.0, -1e4, 1e4, unit="N m")
+    window: float = num(SUMMARY_WINDOW_S, 0, 3600, unit="s", lo_open=True)
+
+
+OPTIONS = declared(DriveOptions)
 
 
 def register(subparsers) -> None:
@@ -34,14 +49,15 @@ def register(subparsers) -> None:
                    help="step or ramp to --speed, or a CSV with header t_s,speed_mps (axis speed)")
     p.add_argument("--speed", type=float, default=None, metavar="MPS",
                    help="target axis speed for step/ramp, m/s (default: the axis's design speed)")
-    p.add_argument("--load-torque", type=float, default=0.0, metavar="NM",
+    p.add_argument("--load-torque", type=float, default=DriveOptions.load_torque, metavar="NM",
                    help="external load torque at each motor shaft, N m (opposes positive speed)")
     p.add_argument("--pwm", choices=dk.PWM_MODES, default="average",
                    help="inverter model: period-average voltage or switching SVPWM (default average)")
     p.add_argument("--no-field-weakening", action="store_true", help="keep i_d* = 0 at every speed")
-    p.add_argument("--duration", type=float, default=6.0, metavar="S", help="simulated time, s (default 6)")
+    p.add_argument("--duration", type=float, default=DriveOptions.duration, metavar="S",
+                   help="simulated time, s (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
-    p.add_argument("--window", type=float, default=SUMMARY_WINDOW_S, metavar="S",
+    p.add_argument("--window", type=float, default=DriveOptions.window, metavar="S",
                    help="the summary's means are over the last S seconds and all the axis's motors (default 1)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--out", metavar="DIR", help="write figure, signals and summary here")
@@ -49,13 +65,8 @@ def register(subparsers) -> None:
 
 
 def _check_args(args) -> None:
-    if not (math.isfinite(args.duration) and 0 < args.duration <= 3600):
-        raise LgcfError(f"--duration = {args.duration!r}: out of range, must be in (0, 3600] s")
-    if not (math.isfinite(args.load_torque) and abs(args.load_torque) <= 1e4):
-        raise LgcfError(f"--load-torque = {args.load_torque!r}: out of range, must be in [-10000, 10000] N m")
+    check_options(args, DriveOptions)
     check_seed(args.seed, "--seed")
-    if not (math.isfinite(args.window) and 0 < args.window <= 3600):
-        raise LgcfError(f"--window = {args.window!r}: out of range, must be in (0, 3600] s")
     if args.speed_profile not in PROFILES and not Path(args.speed_profile).suffix.lower() == ".csv":
         raise LgcfError(f"--speed-profile = {args.speed_profile!r}: must be step, ramp or a .csv file")
 
@@ -66,10 +77,8 @@ def _check_load(params, axis: str, load_nm: float) -> None:
     it (millions of rpm, currents far beyond the limit): not a run that tells anything about the drive."""
     m = params.axis(axis).motor
     hold = m.torque_constant_nm_per_a * m.current_limit_a * params.drive.current_limit_margin
-    if abs(load_nm) > hold:
-        raise LgcfError(f"--load-torque = {load_nm!r}: out of range, must be a number in [{-hold:.4g}, {hold:.4g}] "
-                        f"N m (the most a {axis} motor holds at its drive's current limit; a larger load overruns "
-                        "the axis)")
+    why = f"the most a {axis} motor holds at its drive's current limit; a larger load overruns the axis"
+    check("--load-torque", load_nm, within(OPTIONS["load_torque"], -hold, hold, why))
 
 
 def run(args) -> int:

@@ -5,7 +5,8 @@ from __future__ import annotations
 from ..position.registry import CONTROLLERS
 from ..sim.api import FIDELITIES, check_seed
 from ..studies.reproduce import DEFAULT_CONTROLLERS, PATHS, output_names, reproduce
-from .common import add_config_option, capped_workers, output_dir, params_from_args, print_json
+from ..studies.workers import WORKERS
+from .common import add_config_option, capped_workers, declared_option, output_dir, params_from_args, print_json
 
 
 def register(subparsers) -> None:
@@ -18,7 +19,7 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
     p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS), choices=list(CONTROLLERS),
                    help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=declared_option("--workers", WORKERS), default=None,
                    help="parallel runs (default: one per core; at most one per run and one per core)")
     add_config_option(p)
     p.add_argument("--json", action="store_true",

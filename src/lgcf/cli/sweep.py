@@ -4,16 +4,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
+from ..fields import declared
+from ..studies.sweep import SweepScenario, load_scenario, run_sweep, with_runs
 from ..studies.sweep.summary import OUTPUT_FILES
-from .common import add_study_options, count_arg, output_dir, print_json, study_workers
+from .common import add_study_options, declared_option, output_dir, print_json, study_workers
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("sweep", help="robustness study: one scenario over distributions of parameters")
     p.add_argument("scenario", metavar="SCENARIO.toml", help="path, controller, fidelity, runs, distributions")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
-    p.add_argument("--runs", type=count_arg("--runs", MAX_RUNS), help="number of runs (overrides the scenario's)")
+    p.add_argument("--runs", type=declared_option("--runs", declared(SweepScenario)["runs"]),
+                   help="number of runs (overrides the scenario's)")
     add_study_options(p)
     p.set_defaults(func=run)
 

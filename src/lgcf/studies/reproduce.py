@@ -34,7 +34,7 @@ from ..sim.api import DEFAULT_SENSORS, check_run_args, simulate
 from .assumptions import CONDITIONS, assumption_table, condition_job
 from .fault_study import fault_table
 from .report import PAPER_CONTROLLERS, claims, results_table, write_report
-from .workers import quiet_worker, stop_workers
+from .workers import check_workers, quiet_worker, stop_workers
 
 PATHS = (1, 2, 3, 4)
 DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
@@ -107,8 +107,7 @@ def reproduce(
     alongside (results.json ``bridge_skew``, a table of the report)."""
     params = params or FacilityParams()
     check_run_args(fidelity, seed)
-    if workers is not None and (not isinstance(workers, int) or workers < 1):
-        raise LgcfError(f"workers = {workers!r}: must be an integer >= 1")
+    workers = check_workers(workers)
     for c in controllers:
         make_controller(c, params, "crane")  # refuses an unknown name before anything is written
     out = Path(out_dir)

@@ -1,12 +1,19 @@
-"""Worker processes of the studies: an interrupt is the parent's to handle (it reports it and stops them), and
-each run computes on one thread."""
+"""Worker processes of the studies: how many a study may ask for (:data:`WORKERS`), an interrupt is the
+parent's to handle (it reports it and stops them), and each run computes on one thread."""
 
 from __future__ import annotations
 
 import signal
-from concurrent.futures import ProcessPoolExecutor
+from typing import TYPE_CHECKING
 
-from threadpoolctl import threadpool_limits
+from ..fields import check, num
+
+if TYPE_CHECKING:  # the command line reads WORKERS: nothing heavy at import
+    from concurrent.futures import ProcessPoolExecutor
+
+# local worker processes of a study (``workers``, ``--workers``; None: one per core); the command line caps a
+# count by the runs and the cores (lgcf.limits.worker_count)
+WORKERS = num(None, 1, 1024, integer=True).metadata
 
 # A run's matrices are small: more BLAS threads only spin on the core another worker needs. Measured on a
 # design study of 324 kinematic runs on 2 cores: in one process 10.1 runs/s with OpenBLAS's two threads
@@ -14,9 +21,16 @@ from threadpoolctl import threadpool_limits
 RUN_THREADS = 1
 
 
+def check_workers(workers, name: str = "workers") -> int | None:
+    """``workers`` (None: one per core) checked against :data:`WORKERS`; an error names ``name``."""
+    return None if workers is None else check(name, workers, WORKERS)
+
+
 def one_thread_per_run():
     """Limit the linear-algebra libraries (OpenBLAS) to :data:`RUN_THREADS`; the returned limiter, used in a
     ``with``, restores them."""
+    from threadpoolctl import threadpool_limits
+
     return threadpool_limits(RUN_THREADS)
 
 

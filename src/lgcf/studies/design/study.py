@@ -46,7 +46,7 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
     start = time.perf_counter()
     if not isinstance(spec, DesignSpec):
         spec = load_spec(spec)
-    check_execution(workers, scheduler)
+    workers = check_execution(workers, scheduler)
     out = Path(out_dir)
     check_output_folder(out, ("spec.json", *OUTPUT_FILES.values()))
     fingerprint = json_ready({"lgcf_version": lgcf.__version__, "spec": spec.source, "base": spec.base.to_dict()})

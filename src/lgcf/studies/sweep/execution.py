@@ -30,7 +30,7 @@ from ...fileio import MANIFEST, atomic_write_text, check_writable_target, json_r
 from ...params import FacilityParams, ParameterError
 from ...paths import PathWarning
 from ...sim.api import DEFAULT_SENSORS, simulate
-from ..workers import one_thread_in_this_worker, one_thread_per_run, quiet_worker, stop_workers
+from ..workers import check_workers, one_thread_in_this_worker, one_thread_per_run, quiet_worker, stop_workers
 from .scenario import SweepScenario, load_scenario
 from .summary import OUTPUT_FILES, record_text, summarize, write_outputs
 
@@ -229,14 +229,15 @@ def executor(workers: int | None, scheduler: str | None):
         yield execute
 
 
-def check_execution(workers, scheduler) -> None:
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise LgcfError(f"workers = {workers!r}: must be an integer >= 1")
+def check_execution(workers, scheduler) -> int | None:
+    """The worker count checked (:func:`lgcf.studies.workers.check_workers`) and the scheduler's address."""
+    workers = check_workers(workers)
     if scheduler is not None:
         if not isinstance(scheduler, str) or not scheduler.strip():
             raise LgcfError(f"scheduler = {scheduler!r}: must be a scheduler address such as tcp://host:8786")
         if workers is not None:
             raise LgcfError("workers: not used with a Dask scheduler (the cluster's workers run the sweep)")
+    return workers
 
 
 def run_sweep(
@@ -256,7 +257,7 @@ def run_sweep(
     start = time.perf_counter()
     if not isinstance(scenario, SweepScenario):
         scenario = load_scenario(scenario)
-    check_execution(workers, scheduler)
+    workers = check_execution(workers, scheduler)
     out = Path(out_dir)
     check_output_folder(out, ("sweep.json", *OUTPUT_FILES.values()))
     fingerprint = scenario.fingerprint()

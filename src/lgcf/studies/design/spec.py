@@ -23,19 +23,21 @@ A spec (TOML, docs/design.md)::
 
 Every design of the grid is built and validated here, before any run: an unknown variable or requirement, an
 empty candidate list, a parameter value out of its range, a requirement the fidelity cannot measure or that no
-design can meet each give one line.
+design can meet each give one line. The spec's own fields (fidelity, search, requirement bounds, range tables,
+the candidates that are not parameters, costs) are declared with :mod:`lgcf.fields` and checked by its checker.
 """
 
 from __future__ import annotations
 
 import itertools
 import os
-from dataclasses import dataclass, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from ...errors import LgcfError
+from ...fields import INF, build, check, check_keys, choice, declared, num, vec
 from ...fileio import read_toml
 from ...params import AXES, FacilityParams, ParameterError, load_params, with_values
 from ...params.derived import max_accel_mps2
@@ -61,6 +63,33 @@ SENSOR_COSTS = {"vision": 0.0, "cable-angle": 10.0, "telemetry": 5.0}
 SPECIAL = ("controller", "sensors")  # variables that are not parameters
 MAX_DESIGNS = 100_000
 MAX_RANGE_STEPS = 1000
+# each requirement's bound: > 0 (no design reaches a worst case of 0), but no constraint violation at all may be
+# asked for
+REQUIREMENT_BOUNDS = {key: num(None, 0, INF, unit=unit, lo_open=key != "constraint_violations").metadata
+                      for key, (_, unit, _) in REQUIREMENTS.items()}
+
+
+@dataclass(frozen=True)
+class CandidateRange:
+    """A variable's candidates as a range table ``{low, high, steps}``: ``steps`` values evenly from ``low`` to
+    ``high``."""
+
+    low: float = num(MISSING)
+    high: float = num(MISSING, lo_field="low", field_open=True)
+    steps: int = num(MISSING, 2, MAX_RANGE_STEPS, integer=True)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """What a candidate of a variable that is not a parameter may be (a parameter's is its declaration in
+    :mod:`lgcf.params`), and the costs of a variable's candidates (one per candidate)."""
+
+    controller: str = choice("pi", CONTROLLERS)
+    motor_scale: float = num(1.0, 0.1, 10)
+    costs: tuple = vec((), 0, INF)
+
+
+CANDIDATE = declared(Candidate)
 
 
 @dataclass(frozen=True)
@@ -94,10 +123,10 @@ class DesignSpec:
     variables: tuple
     paths: tuple
     seeds: tuple
-    fidelity: str
-    search: str
-    base: FacilityParams
-    source: dict
+    fidelity: str = choice("kinematic", FIDELITIES)
+    search: str = choice("cheapest", SEARCHES)
+    base: FacilityParams = field(default_factory=FacilityParams)
+    source: dict = field(default_factory=dict)
 
     def designs(self) -> list[Design]:
         """Every design of the grid, in grid order (the last variable varying fastest), without the
@@ -174,17 +203,10 @@ def design_params(base: FacilityParams, values: dict) -> FacilityParams:
 def _candidates(name: str, raw) -> tuple:
     """A variable's candidates from a list or a range table {low, high, steps}."""
     if isinstance(raw, dict):
-        unknown = sorted(set(raw) - {"low", "high", "steps"})
-        if unknown or not {"low", "high", "steps"} <= set(raw):
-            raise LgcfError(f"variables.{name}: a range needs exactly low, high and steps (got {sorted(raw)})")
-        lo, hi, steps = raw["low"], raw["high"], raw["steps"]
-        if not all(isinstance(x, int | float) and not isinstance(x, bool) and np.isfinite(x) for x in (lo, hi)):
-            raise LgcfError(f"variables.{name}: low and high must be finite numbers")
-        if isinstance(steps, bool) or not isinstance(steps, int) or not 2 <= steps <= MAX_RANGE_STEPS:
-            raise LgcfError(f"variables.{name}.steps = {steps!r}: must be an integer in [2, {MAX_RANGE_STEPS}]")
-        if not lo < hi:
-            raise LgcfError(f"variables.{name}: low = {lo!r} must be below high = {hi!r}")
-        return tuple(float(x) for x in np.linspace(lo, hi, steps))
+        prefix = f"variables.{name}."
+        check_keys(prefix, raw, [f.name for f in fields(CandidateRange)], " of a range")
+        r = build(CandidateRange, raw, prefix)
+        return tuple(float(x) for x in np.linspace(r.low, r.high, r.steps))
     if not isinstance(raw, list):
         raise LgcfError(f"variables.{name}: must be a list of candidates or a range {{low, high, steps}}")
     if not raw:
@@ -197,9 +219,8 @@ def _candidates(name: str, raw) -> tuple:
 def _variable(name: str, raw, costs, base: FacilityParams) -> Variable:
     candidates = _candidates(name, raw)
     if name == "controller":
-        bad = [c for c in candidates if c not in CONTROLLERS]
-        if bad:
-            raise LgcfError(f"variables.controller: {bad[0]!r} is not a controller; allowed: {', '.join(CONTROLLERS)}")
+        for c in candidates:
+            check("variables.controller", c, CANDIDATE["controller"])
     elif name == "sensors":
         for c in candidates:
             if not isinstance(c, str):
@@ -215,39 +236,28 @@ def _variable(name: str, raw, costs, base: FacilityParams) -> Variable:
                 if axis not in AXES:
                     raise LgcfError(f"variables.{name}: unknown variable; a motor scale is crane.{MOTOR_SCALE} or "
                                     f"trolley.{MOTOR_SCALE}")
-                if isinstance(value, bool) or not isinstance(value, int | float) or not 0.1 <= value <= 10:
-                    raise LgcfError(f"variables.{name}: candidate {value!r} must be a number in [0.1, 10]")
+                check(f"variables.{name}", value, CANDIDATE[MOTOR_SCALE])
             try:
                 design_params(base, {name: value})
             except ParameterError as exc:
                 raise LgcfError(f"variables.{name}: unknown variable or candidate {value!r} invalid: {exc}") from None
     if costs is None:
         costs = [0.0] * len(candidates)
-    if not isinstance(costs, list) or len(costs) != len(candidates) or not all(
-            isinstance(c, int | float) and not isinstance(c, bool) and np.isfinite(c) and c >= 0 for c in costs):
-        raise LgcfError(f"costs.{name}: must be a list of {len(candidates)} finite numbers >= 0, one per candidate")
-    return Variable(name, candidates, tuple(float(c) for c in costs))
+    return Variable(name, candidates, check(f"costs.{name}", costs, {**CANDIDATE["costs"], "length": len(candidates)}))
 
 
 def _requirements(raw, fidelity: str, planar: bool) -> dict:
     if not isinstance(raw, dict) or not raw:
         raise LgcfError(f"requirements: give at least one of {', '.join(REQUIREMENTS)}")
-    out = {}
-    for key, bound in raw.items():
-        if key not in REQUIREMENTS:
-            raise LgcfError(f"requirements.{key}: unknown requirement; allowed: {', '.join(REQUIREMENTS)}")
-        if isinstance(bound, bool) or not isinstance(bound, int | float) or not np.isfinite(bound):
-            raise LgcfError(f"requirements.{key} = {bound!r}: must be a finite number (an upper bound)")
+    check_keys("requirements.", raw, tuple(REQUIREMENTS), " of a requirement")
+    out = {key: check(f"requirements.{key}", bound, REQUIREMENT_BOUNDS[key]) for key, bound in raw.items()}
+    for key in out:
         if fidelity not in REQUIREMENTS[key][2]:
             raise LgcfError(f"requirements.{key}: contradicts fidelity = {fidelity!r}, which has no motors to "
                             "measure it; use fidelity = \"drive\"")
         if key == "max_skew_m" and not planar:
             raise LgcfError("requirements.max_skew_m: contradicts the rigid crane, which has no skew; set "
                             "bridge.model = \"planar\" in the base parameters or as a variable (docs/skew.md)")
-        if bound < 0 or (bound == 0 and key != "constraint_violations"):
-            raise LgcfError(f"requirements.{key} = {bound!r}: no design can meet it (the worst case is > 0); "
-                            "must be > 0")
-        out[key] = float(bound)
     if "max_error_m" in out and "rms_error_m" in out and out["rms_error_m"] > out["max_error_m"]:
         raise LgcfError(f"requirements: rms_error_m = {out['rms_error_m']:g} contradicts max_error_m = "
                         f"{out['max_error_m']:g} (an RMS never exceeds the maximum); lower rms_error_m")
@@ -277,15 +287,10 @@ def load_spec(path: str | os.PathLike) -> DesignSpec:
 
 def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
     """A validated :class:`DesignSpec` from the spec's table (relative files from ``spec_dir``)."""
-    unknown = sorted(set(data) - set(SPEC_KEYS))
-    if unknown:
-        raise LgcfError(f"design spec: unknown key {unknown[0]!r}; allowed: {', '.join(SPEC_KEYS)}")
-    fidelity = data.get("fidelity", "kinematic")
-    if fidelity not in FIDELITIES:
-        raise LgcfError(f"fidelity = {fidelity!r}: must be one of {', '.join(FIDELITIES)}")
-    search = data.get("search", "cheapest")
-    if search not in SEARCHES:
-        raise LgcfError(f"search = {search!r}: must be one of {', '.join(SEARCHES)}")
+    check_keys("", data, SPEC_KEYS, " of a design spec")
+    declared_spec = {f.name: f for f in fields(DesignSpec)}
+    fidelity, search = (check(key, data.get(key, declared_spec[key].default), declared_spec[key].metadata)
+                        for key in ("fidelity", "search"))
     base = FacilityParams()
     if "base" in data:
         if not isinstance(data["base"], str):
@@ -328,6 +333,4 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
 
 def with_search(spec: DesignSpec, search: str) -> DesignSpec:
     """``spec`` searched another way (``--search``)."""
-    if search not in SEARCHES:
-        raise LgcfError(f"search = {search!r}: must be one of {', '.join(SEARCHES)}")
-    return replace(spec, search=search)
+    return replace(spec, search=check("search", search, declared(DesignSpec)["search"]))

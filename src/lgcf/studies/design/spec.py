@@ -63,8 +63,7 @@ SENSOR_COSTS = {"vision": 0.0, "cable-angle": 10.0, "telemetry": 5.0}
 SPECIAL = ("controller", "sensors")  # variables that are not parameters
 MAX_DESIGNS = 100_000
 MAX_RANGE_STEPS = 1000
-# each requirement's bound: > 0 (no design reaches a worst case of 0), but no constraint violation at all may be
-# asked for
+# each requirement's bound: > 0 (no design reaches a worst case of 0); constraint_violations >= 0 (none at all)
 REQUIREMENT_BOUNDS = {key: num(None, 0, INF, unit=unit, lo_open=key != "constraint_violations").metadata
                       for key, (_, unit, _) in REQUIREMENTS.items()}
 

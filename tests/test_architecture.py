@@ -15,7 +15,7 @@ LAYERS = (
     ("limits",),
     ("fileio", "jit", "fields"),
     ("params",),
-    ("frames",),
+    ("frames", "layout"),
     ("paths", "sensors", "plant"),
     ("drive", "estimation", "mpqp"),
     ("position",),

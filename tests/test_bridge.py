@@ -11,9 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lgcf import layout as ly
+from lgcf.drive.tick import observed_load_current
 from lgcf.params.derived import adhesion_coefficient
 from lgcf.params.schema import FacilityParams, with_values
 from lgcf.plant import bridge as br
+from lgcf.sensors.axis import noise_width
+from lgcf.sim import drive_arrays as da
 from lgcf.sim import drive_kernel as dk
 
 QUIET = {"sensors.encoder_speed_noise_radps": 0.0, "sensors.current_noise_a": 0.0,
@@ -40,7 +44,7 @@ def test_static_wheel_loads_follow_the_lever_rule():
     its adhesion limit is mu_j(0) times its own load; the loads sum to the whole weight plus the cable."""
     p = planar()
     y = 6.0
-    d = dk.build_drive(p, position0_m=(0.0, y))
+    d = da.build_drive(p, position0_m=(0.0, y))
     run(d, 10, (0.0, 0.0, 0.0))
     g, m_t, f_c = p.gravity_mps2, p.trolley.mass_kg, p.bridge.cable_force_n
     m_b = p.crane.mass_kg - m_t
@@ -61,7 +65,7 @@ def test_independent_loops_skew_at_the_diameter_ratio():
     r_nom: the skew grows at v (r_left - r_right) / r_nom."""
     p = planar("independent")
     v = 2.0
-    d = dk.build_drive(p, axes=("crane",), speed0_mps=v)
+    d = da.build_drive(p, axes=("crane",), speed0_mps=v)
     run(d, 5000, (v, v))
     e0 = d.sides[0, br.SD_POS] - d.sides[1, br.SD_POS]
     run(d, 20000, (v, v))
@@ -79,13 +83,13 @@ def test_cross_coupling_steady_skew_in_closed_form():
     v = 2.0
     base = {"bridge.skew_integral_ratio": 0.0, "bridge.skew_current_gain_a_per_m": 0.0,
             "bridge.skew_current_damping_as_per_m": 0.0}
-    d = dk.build_drive(planar(**base), axes=("crane",), speed0_mps=v)
+    d = da.build_drive(planar(**base), axes=("crane",), speed0_mps=v)
     run(d, 30000, (v, v))
     k_l, k_r = d.wheels[0, br.WH_K], d.wheels[2, br.WH_K]
     dv = 2 * v * (k_r - k_l) / (k_r + k_l)
     skew = d.sides[0, br.SD_POS] - d.sides[1, br.SD_POS]
     assert skew == pytest.approx(dv / FacilityParams().bridge.skew_gain_per_s, rel=0.02)
-    d = dk.build_drive(planar(), axes=("crane",), speed0_mps=v)
+    d = da.build_drive(planar(), axes=("crane",), speed0_mps=v)
     run(d, 30000, (v, v))
     assert abs(d.sides[0, br.SD_POS] - d.sides[1, br.SD_POS]) < 0.05 * abs(skew)
 
@@ -94,12 +98,12 @@ def test_energy_balance_of_the_wheels_and_the_bridge():
     """Shaft work in = kinetic energy (bridge in both coordinates with its mass matrix, trolley, rotors) +
     rolling resistance + damping + flange work, over an off-centre acceleration from rest."""
     p = planar("independent")
-    d = dk.build_drive(p, position0_m=(0.0, 7.0))
+    d = da.build_drive(p, position0_m=(0.0, 7.0))
     args = d.kernel_args()
     h = p.sensors.drive_period_s
     wh, sd = d.wheels, d.sides
     work_in = losses = 0.0
-    zeros = np.zeros((1, dk.noise_width(d.n_motors, 3)))
+    zeros = np.zeros((1, noise_width(d.n_motors, 3)))
 
     def kinetic():
         eta = br.trolley_fraction(sd[2, br.SD_POS], br.rail_span_m(p))
@@ -125,11 +129,11 @@ def test_flange_contact_starts_at_the_clearance_and_holds_the_skew():
     """Torque following with a large diameter mismatch drives the skew into the guide flanges: no contact
     below e_c = 2 c L / b, contact beyond, the skew held a few mm past e_c, the flanges' work dissipative."""
     p = planar("master-slave", **{"bridge.crane_wheel_diameter_offsets_m": (4e-3, 4e-3, -4e-3, -4e-3)})
-    e_c = br.flange_contact_skew_m(p)
-    assert e_c == pytest.approx(2 * 0.01 * 22.0 / 4.0)
-    d = dk.build_drive(p, axes=("crane",), speed0_mps=3.0)
+    assert (p.bridge.flange_clearance_m, br.rail_span_m(p), p.bridge.wheelbase_m) == pytest.approx((0.01, 22.0, 4.0))
+    e_c = 2 * 0.01 * 22.0 / 4.0  # 2 c L / b
+    d = da.build_drive(p, axes=("crane",), speed0_mps=3.0)
     log = run(d, 60000, (3.0, 3.0), log_every=100)
-    skew = log[:, 0, dk.AS_POS] - log[:, 1, dk.AS_POS]
+    skew = log[:, 0, ly.AS_POS] - log[:, 1, ly.AS_POS]
     assert d.bridge_state[br.BS_CONTACTS] >= 1
     assert np.max(np.abs(skew)) > e_c
     assert np.max(np.abs(skew)) < e_c + 0.01
@@ -142,9 +146,9 @@ def test_low_adhesion_patch_makes_only_its_rail_slip():
     its own Eq. 8 limit."""
     p = planar("independent", **{"bridge.patch_rail": "left", "bridge.patch_from_m": -100.0, "bridge.patch_to_m": 100.0,
                   "bridge.patch_adhesion_scale": 0.05})
-    d = dk.build_drive(p, axes=("crane",))
+    d = da.build_drive(p, axes=("crane",))
     args = d.kernel_args()
-    zeros = np.zeros((1, dk.noise_width(4, 2)))
+    zeros = np.zeros((1, noise_width(4, 2)))
     worst = 0.0
     for k in range(4000):
         dk.run_ticks(*args, np.array([[min(3.0, 1e-4 * k)] * 2]), zeros)
@@ -155,12 +159,12 @@ def test_low_adhesion_patch_makes_only_its_rail_slip():
 
 
 def test_master_slave_right_truck_takes_the_left_current_reference():
-    d = dk.build_drive(planar("master-slave"), axes=("crane",), speed0_mps=1.0)
+    d = da.build_drive(planar("master-slave"), axes=("crane",), speed0_mps=1.0)
     run(d, 300, (1.01, 1.01))
-    assert d.axis_diag[1, dk.AD_IQ_REF] == d.axis_diag[0, dk.AD_IQ_REF]
-    d = dk.build_drive(planar("independent"), axes=("crane",), speed0_mps=1.0)
+    assert d.axis_diag[1, ly.AD_IQ_REF] == d.axis_diag[0, ly.AD_IQ_REF]
+    d = da.build_drive(planar("independent"), axes=("crane",), speed0_mps=1.0)
     run(d, 300, (1.01, 1.01))
-    assert d.axis_diag[1, dk.AD_IQ_REF] != d.axis_diag[0, dk.AD_IQ_REF]
+    assert d.axis_diag[1, ly.AD_IQ_REF] != d.axis_diag[0, ly.AD_IQ_REF]
 
 
 def test_disturbance_observer_cuts_the_load_step_speed_error_threefold():
@@ -169,14 +173,14 @@ def test_disturbance_observer_cuts_the_load_step_speed_error_threefold():
     peaks = []
     for observer in (0, 1):
         p = with_values(FacilityParams(), {"drive.disturbance_observer": observer})
-        d = dk.build_drive(p, axes=("crane",), speed0_mps=2.0)
+        d = da.build_drive(p, axes=("crane",), speed0_mps=2.0)
         rng = np.random.default_rng(3)
         logs = tuple(np.zeros((5000, a.shape[0], a.shape[1])) for a in (d.motor_state, d.motor_diag, d.axis_state,
                                                                         d.axis_diag))
         dk.drive_chunk(*d.kernel_args(), np.full((3000, 1), 2.0), rng, logs, 1)
-        d.axis_input[0, dk.AI_LOAD_TORQUE] += 4 * 30.0
+        d.axis_input[0, ly.AI_LOAD_TORQUE] += 4 * 30.0
         dk.drive_chunk(*d.kernel_args(), np.full((5000, 1), 2.0), rng, logs, 1)
-        peaks.append(np.max(np.abs(2.0 - logs[2][:, 0, dk.AS_SPEED])))
+        peaks.append(np.max(np.abs(2.0 - logs[2][:, 0, ly.AS_SPEED])))
     assert peaks[0] > 3.0 * peaks[1]
 
 
@@ -185,12 +189,12 @@ def test_observer_estimates_a_constant_load_torque():
     feed-forward supplies) equals the load torque the test applies."""
     load = 4 * 20.0
     p = with_values(FacilityParams(), {"drive.disturbance_observer": 1, **QUIET})
-    d = dk.build_drive(p, axes=("crane",), speed0_mps=1.0)
-    d.axis_input[0, dk.AI_LOAD_TORQUE] = load
+    d = da.build_drive(p, axes=("crane",), speed0_mps=1.0)
+    d.axis_input[0, ly.AI_LOAD_TORQUE] = load
     run(d, 20000, (1.0,))
-    current = dk.observed_load_current(0, d.axis_nominal[0, dk.AP_K] * 1.0, 4, d.axis_state, d.motor_nominal,
+    current = observed_load_current(0, d.axis_nominal[0, ly.AP_K] * 1.0, 4, d.axis_state, d.motor_nominal,
                                        d.axis_nominal, d.config)
-    assert 4 * current * d.motor_nominal[0, dk.MP_KT] == pytest.approx(load, rel=0.02)
+    assert 4 * current * d.motor_nominal[0, ly.MP_KT] == pytest.approx(load, rel=0.02)
 
 
 def test_drive_summary_of_the_planar_bridge_reads_its_own_kernel_axes():
@@ -272,7 +276,7 @@ def test_bridge_faults():
     assert r.metrics["bridge"]["max_skew_m"] < p.supervisor.skew_stop_m
     slip = [w["slip_time_s"] for w in r.metrics["bridge"]["wheels"]]
     assert slip[0] > 0 and slip[1] > 0 and slip[2] == slip[3] == 0
-    d = dk.build_drive(p)
+    d = da.build_drive(p)
     from lgcf.sim.closed_loop import apply_drive_fault
 
     k0 = d.wheels[2, br.WH_K]

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from lgcf import layout as ly
 from lgcf.drive.tuning import drive_gains
 from lgcf.params.schema import FacilityParams, with_values
-from lgcf.sim import drive_kernel as dk
+from lgcf.sensors.axis import noise_width
+from lgcf.sim import drive_arrays as da
 from lgcf.sim.closed_loop import drive_ticks
 from lgcf.sim.drive_run import run_drive, step_profile
 
@@ -78,15 +80,15 @@ def test_current_step_matches_designed_bandwidth(bandwidth_hz):
     p = quiet(trolley__mass_kg=1e9, trolley__rolling_friction=0.0, drive__current_bandwidth_radps=alpha)
     r = run_drive(p, np.full((300, 1), 1.0), axes=("trolley",))
     limit = p.drive.current_limit_margin * p.trolley.motor.current_limit_a
-    np.testing.assert_allclose(r.axis_diag(dk.AD_IQ_REF), limit)
-    np.testing.assert_allclose(r.motor_state(dk.MS_IQ) / limit, 1 - np.exp(-alpha * r.t_s), atol=1e-3)
+    np.testing.assert_allclose(r.axis_diag(ly.AD_IQ_REF), limit)
+    np.testing.assert_allclose(r.motor_state(ly.MS_IQ) / limit, 1 - np.exp(-alpha * r.t_s), atol=1e-3)
 
 
 def test_current_step_with_sensor_noise_keeps_its_rise_time():
     alpha = params().drive.current_bandwidth_radps
     p = params(trolley__mass_kg=1e9, trolley__rolling_friction=0.0)
     r = run_drive(p, np.full((300, 1), 1.0), axes=("trolley",), seed=7)
-    y = r.motor_state(dk.MS_IQ) / (p.drive.current_limit_margin * p.trolley.motor.current_limit_a)
+    y = r.motor_state(ly.MS_IQ) / (p.drive.current_limit_margin * p.trolley.motor.current_limit_a)
     t10, t90 = (r.t_s[np.argmax(y >= f)] for f in (0.1, 0.9))
     assert t90 - t10 == pytest.approx(math.log(9) / alpha, rel=0.1)
 
@@ -97,12 +99,12 @@ def power_terms(r, p, axis, window_s):
     m = ax.motor
     sel = r.t_s >= r.t_s[-1] - window_s
     rows = list(r.arrays.motors_of(axis))
-    p_in = r.motor_diag_log[sel][:, rows, dk.MD_P_ELEC].sum(axis=1).mean()
-    i2 = (r.motor_state_log[sel][:, rows, dk.MS_ID] ** 2 + r.motor_state_log[sel][:, rows, dk.MS_IQ] ** 2).sum(axis=1)
+    p_in = r.motor_diag_log[sel][:, rows, ly.MD_P_ELEC].sum(axis=1).mean()
+    i2 = (r.motor_state_log[sel][:, rows, ly.MS_ID] ** 2 + r.motor_state_log[sel][:, rows, ly.MS_IQ] ** 2).sum(axis=1)
     copper = 1.5 * m.resistance_ohm * i2.mean()
-    omega = r.axis_state_log[sel, 0, dk.AS_OMEGA]
-    v = r.axis_state_log[sel, 0, dk.AS_SPEED]
-    load = (r.arrays.axis_input[0, dk.AI_LOAD_TORQUE] * omega).mean()
+    omega = r.axis_state_log[sel, 0, ly.AS_OMEGA]
+    v = r.axis_state_log[sel, 0, ly.AS_SPEED]
+    load = (r.arrays.axis_input[0, ly.AI_LOAD_TORQUE] * omega).mean()
     damping = (ax.n_motors * m.damping_nms * omega**2).mean()
     friction = (ax.rolling_friction * ax.mass_kg * p.gravity_mps2 * np.tanh(v / p.drive.friction_smoothing_mps)
                 * v).mean()
@@ -181,30 +183,30 @@ def test_adhesion_limit_forces_slip():
     ax = p.trolley
     n = round(0.5 / p.sensors.drive_period_s)
     r = run_drive(p, np.full((n, 1), 2.0), axes=("trolley",))
-    v = r.axis_state(dk.AS_SPEED)
+    v = r.axis_state(ly.AS_SPEED)
     v_start = np.concatenate([[0.0], v[:-1]])  # the force of tick k acts from the speed at its start
     mu_j = 0.24 + 12.0 / (100.0 + 8.0 * 3.6 * np.abs(v_start))
     f_adh = 0.1 * mu_j * ax.mass_kg * p.gravity_mps2
-    assert r.axis_state(dk.AS_SLIP).mean() > 0.5
-    assert np.all(np.abs(r.axis_diag(dk.AD_F_TRACTION)) <= f_adh * (1 + 1e-12))
-    wheel_speed = r.axis_state(dk.AS_OMEGA) * ax.wheel_radius_m / ax.gear_ratio
+    assert r.axis_state(ly.AS_SLIP).mean() > 0.5
+    assert np.all(np.abs(r.axis_diag(ly.AD_F_TRACTION)) <= f_adh * (1 + 1e-12))
+    wheel_speed = r.axis_state(ly.AS_OMEGA) * ax.wheel_radius_m / ax.gear_ratio
     assert wheel_speed[-1] > 2 * v[-1]
     accel = (v - v_start) / p.sensors.drive_period_s
     assert np.all(accel <= f_adh / ax.mass_kg * (1 + 1e-9))
     dry = run_drive(quiet(), np.full((n, 1), 2.0), axes=("trolley",))
-    assert not dry.axis_state(dk.AS_SLIP).any()
+    assert not dry.axis_state(ly.AS_SLIP).any()
 
 
 def test_failed_motor_leaves_the_others_to_carry_the_load():
     p = quiet()
-    d = dk.build_drive(p, axes=("crane",), speed0_mps=2.0)
-    d.motor_input[1, dk.MI_ENABLE] = 0.0
+    d = da.build_drive(p, axes=("crane",), speed0_mps=2.0)
+    d.motor_input[1, ly.MI_ENABLE] = 0.0
     n = round(1.5 / p.sensors.drive_period_s)
     r = run_drive(p, np.full((n, 1), 2.0), arrays=d, log_every=10)
     i_q4, _ = load_current(p, "crane", 2.0, 0.0)
     assert r.summary("crane", 0.2)["final_speed_mps"] == pytest.approx(2.0, rel=1e-4)
-    assert r.window_mean(r.motor_state(dk.MS_IQ, 0), 0.2) == pytest.approx(i_q4 * 4 / 3, rel=5e-3)
-    assert np.all(r.motor_state(dk.MS_IQ, 1) == 0.0)
+    assert r.window_mean(r.motor_state(ly.MS_IQ, 0), 0.2) == pytest.approx(i_q4 * 4 / 3, rel=5e-3)
+    assert np.all(r.motor_state(ly.MS_IQ, 1) == 0.0)
 
 
 def test_gains_follow_the_design_rule():
@@ -228,11 +230,11 @@ def test_energy_balance_over_an_acceleration():
     ts = p.sensors.drive_period_s
     r = run_drive(p, np.full((round(2.0 / ts), 1), 1.5), axes=("trolley",))
     rows = list(r.arrays.motors_of("trolley"))
-    e_in = r.motor_diag_log[:, rows, dk.MD_P_ELEC].sum() * ts
-    i2 = (r.motor_state_log[:, rows, dk.MS_ID] ** 2 + r.motor_state_log[:, rows, dk.MS_IQ] ** 2).sum(axis=1)
+    e_in = r.motor_diag_log[:, rows, ly.MD_P_ELEC].sum() * ts
+    i2 = (r.motor_state_log[:, rows, ly.MS_ID] ** 2 + r.motor_state_log[:, rows, ly.MS_IQ] ** 2).sum(axis=1)
     i2_start = np.concatenate([[0.0], i2[:-1]])
     copper = 1.5 * m.resistance_ohm * 0.5 * (i2 + i2_start).sum() * ts  # trapezoid over each period
-    omega, v = r.axis_state(dk.AS_OMEGA), r.axis_state(dk.AS_SPEED)
+    omega, v = r.axis_state(ly.AS_OMEGA), r.axis_state(ly.AS_SPEED)
     friction = (ax.rolling_friction * ax.mass_kg * p.gravity_mps2 * np.tanh(v / p.drive.friction_smoothing_mps)
                 * v).sum() * ts
     damping = (ax.n_motors * m.damping_nms * omega**2).sum() * ts
@@ -246,30 +248,30 @@ def test_torque_scale_models_unequal_sharing():
     """One crane motor delivering half its torque: the shared i_q* rises so that 3.5 motors' worth of torque
     carries the load, i_q = T_needed / (3.5 k_t)."""
     p = quiet()
-    d = dk.build_drive(p, axes=("crane",), speed0_mps=2.0)
-    d.motor_input[2, dk.MI_TORQUE_SCALE] = 0.5
+    d = da.build_drive(p, axes=("crane",), speed0_mps=2.0)
+    d.motor_input[2, ly.MI_TORQUE_SCALE] = 0.5
     r = run_drive(p, np.full((round(1.5 / p.sensors.drive_period_s), 1), 2.0), arrays=d, log_every=10)
     i_q4, _ = load_current(p, "crane", 2.0, 0.0)
-    assert r.window_mean(r.motor_state(dk.MS_IQ, 0), 0.2) == pytest.approx(i_q4 * 4 / 3.5, rel=5e-3)
-    assert r.window_mean(r.motor_diag(dk.MD_TORQUE, 2), 0.2) == pytest.approx(
-        0.5 * r.window_mean(r.motor_diag(dk.MD_TORQUE, 0), 0.2), rel=1e-3)
+    assert r.window_mean(r.motor_state(ly.MS_IQ, 0), 0.2) == pytest.approx(i_q4 * 4 / 3.5, rel=5e-3)
+    assert r.window_mean(r.motor_diag(ly.MD_TORQUE, 2), 0.2) == pytest.approx(
+        0.5 * r.window_mean(r.motor_diag(ly.MD_TORQUE, 0), 0.2), rel=1e-3)
 
 
 def ramp(p, axis, accel_mps2, duration_s):
     """Drive ``axis`` through the closed loop's tick runner along a speed ramp from rest; returns the
     drive arrays and the largest |commanded - true speed| at the ends of the position steps (m/s)."""
-    drv = dk.build_drive(p, (axis,))
+    drv = da.build_drive(p, (axis,))
     drive = drv.kernel_args()
     axs = drv.axis_state
     Ts = p.position_loop.Ts
     tps = round(Ts / p.sensors.drive_period_s)
-    noise = np.zeros((tps, dk.noise_width(drv.n_motors, 1)))
+    noise = np.zeros((tps, noise_width(drv.n_motors, 1)))
     v = np.zeros(1)
     lag = 0.0
     for _ in range(round(duration_s / Ts)):
         v_from, v = v, v + accel_mps2 * Ts
         drive_ticks(drive, v_from, v, noise, 0, tps)
-        lag = max(lag, abs(v[0] - axs[0, dk.AS_SPEED]))
+        lag = max(lag, abs(v[0] - axs[0, ly.AS_SPEED]))
     return axs, drv.motor_state, lag
 
 
@@ -284,11 +286,11 @@ def test_acceleration_feedforward_supplies_newtons_current_on_a_ramp(axis):
     axs, ms, _ = ramp(p, axis, a, 1.0)
     ax, m = p.axis(axis), p.axis(axis).motor
     k = ax.gear_ratio / ax.wheel_radius_m
-    v = axs[0, dk.AS_SPEED]
+    v = axs[0, ly.AS_SPEED]
     f_r = ax.rolling_friction * ax.mass_kg * p.gravity_mps2 * math.tanh(v / p.drive.friction_smoothing_mps)
     torque = ((ax.mass_kg + ax.n_motors * m.inertia_kgm2 * k * k) * a + f_r) / k + ax.n_motors * m.damping_nms * k * v
     i_q = torque / (ax.n_motors * 1.5 * m.pole_pairs * m.flux_wb)
-    assert ms[:, dk.MS_IQ] == pytest.approx(i_q, rel=0.01)
+    assert ms[:, ly.MS_IQ] == pytest.approx(i_q, rel=0.01)
     assert lag[1] < 0.005
     assert lag[0] > 3 * lag[1]
 
@@ -303,10 +305,10 @@ def test_crane_torque_capped_by_eq10(limit):
     n = round(0.5 / p.sensors.drive_period_s)
     r = run_drive(p, np.full((n, 1), 3.0), axes=("crane",), log_every=10)
     cap = 123.0 / (1.5 * m.flux_wb) if limit == "eq10" else 0.98 * math.sqrt(2) * 63.0
-    i_q_ref = r.axis_diag(dk.AD_IQ_REF)
+    i_q_ref = r.axis_diag(ly.AD_IQ_REF)
     assert i_q_ref.max() == pytest.approx(cap, rel=1e-12)
     assert np.mean(i_q_ref[r.t_s > 0.1] == i_q_ref.max()) > 0.9  # at the cap for the whole acceleration
-    assert r.motor_state(dk.MS_IQ)[r.t_s > 0.1].max() <= cap * 1.01
+    assert r.motor_state(ly.MS_IQ)[r.t_s > 0.1].max() <= cap * 1.01
 
 
 @pytest.mark.parametrize("axis,limit", [("crane", "eq10"), ("crane", "current"), ("trolley", "eq10")])
@@ -320,7 +322,7 @@ def test_drive_acceleration_limit_is_what_the_drives_deliver(axis, limit):
     ax = p.axis(axis)
     n = round(1.5 / p.sensors.drive_period_s)
     r = run_drive(p, np.full((n, 1), 0.5 * ax.speed_limit_mps), axes=(axis,), log_every=10)
-    v = r.axis_state(dk.AS_SPEED)
+    v = r.axis_state(ly.AS_SPEED)
     mid = (v > 0.2 * v.max()) & (v < 0.7 * v.max())
     slope = np.polyfit(r.t_s[mid], v[mid], 1)[0]
     assert slope == pytest.approx(drive_accel_limit_mps2(ax, p.drive, p.gravity_mps2), rel=0.01)
@@ -333,8 +335,8 @@ def test_speed_loop_reads_the_encoder_speed_of_this_period_unless_delayed():
     first_move = {}
     for delayed in (False, True):
         p = with_values(quiet(), {"sensors.encoder_speed_delayed": delayed, "drive.accel_feedforward": 0})
-        d = dk.build_drive(p, axes=("trolley",), speed0_mps=1.0)
+        d = da.build_drive(p, axes=("trolley",), speed0_mps=1.0)
         r = run_drive(p, np.full((5, 1), 1.0), arrays=d)
-        i_ref = r.axis_diag(dk.AD_IQ_REF)
+        i_ref = r.axis_diag(ly.AD_IQ_REF)
         first_move[delayed] = int(np.argmax(i_ref != 0.0))
     assert first_move == {False: 1, True: 2}

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from lgcf import layout as ly
 from lgcf.analysis.metrics import accel_limit_fraction, motor_duty, rms_jerk_mps3
 from lgcf.params.schema import FacilityParams, with_values
 from lgcf.plant.drivetrain import rolling_friction_n
-from lgcf.sim import drive_kernel as dk
 from lgcf.sim.api import simulate
 from lgcf.sim.drive_run import run_drive
 from lgcf.sim.results import load_result
@@ -69,7 +69,7 @@ def test_constant_current_run_i2t_is_newtons_current_squared():
     torque = (ax.n_motors * load + rolling_friction_n(v, ax.rolling_friction, ax.mass_kg, p.gravity_mps2,
                                                       p.drive.friction_smoothing_mps) / k + b_tot * k * v)
     i_q = torque / (ax.n_motors * ax.motor.torque_constant_nm_per_a)
-    i2 = r.motor_diag(dk.MD_I2_INT, 0)
+    i2 = r.motor_diag(ly.MD_I2_INT, 0)
     late = r.t_s >= 1.0
     c = i2[late] - i2[late][0]  # 1.0 .. 1.5 s: settled
     duty = motor_duty(c, 50 * p.sensors.drive_period_s, ax.motor.rated_current_a)
@@ -85,22 +85,22 @@ def test_braking_returns_the_kinetic_energy_less_friction_and_copper_losses():
     v0, n = 2.0, 20000
     r = run_drive(p, np.zeros((n, 1)), axes=("trolley",), speed0_mps=v0, log_every=1, seed=0)
     dt = p.sensors.drive_period_s
-    speed = np.concatenate([[v0], r.axis_state(dk.AS_SPEED)])
+    speed = np.concatenate([[v0], r.axis_state(ly.AS_SPEED)])
     assert abs(speed[-1]) < 1e-3
     v_mid = 0.5 * (speed[1:] + speed[:-1])
     friction_j = sum(rolling_friction_n(v, ax.rolling_friction, ax.mass_kg, p.gravity_mps2,
                                         p.drive.friction_smoothing_mps) * v * dt for v in v_mid)
     viscous_j = float(np.sum(b_tot * (k * v_mid) ** 2) * dt)
-    copper_j = 1.5 * ax.motor.resistance_ohm * float(r.arrays.motor_diag[:, dk.MD_I2_INT].sum())
+    copper_j = 1.5 * ax.motor.resistance_ohm * float(r.arrays.motor_diag[:, ly.MD_I2_INT].sum())
     kinetic_j = 0.5 * (ax.mass_kg + j_tot * k * k) * v0**2
     expected = kinetic_j - friction_j - viscous_j - copper_j
-    regen = r.arrays.axis_diag[0, dk.AD_E_REGEN]
+    regen = r.arrays.axis_diag[0, ly.AD_E_REGEN]
     assert copper_j > 0.02 * kinetic_j and friction_j > 0.02 * kinetic_j  # the losses matter at this tolerance
     assert regen == pytest.approx(expected, rel=0.02)
-    assert r.arrays.axis_diag[0, dk.AD_E_REGEN_RUN_PEAK] == pytest.approx(regen, rel=0.05)  # one braking
-    p_peak = r.arrays.axis_diag[0, dk.AD_P_REGEN_PEAK]
-    assert r.arrays.axis_diag[0, dk.AD_I_BUS_PEAK] >= p_peak / ax.motor.dc_bus_v * (1 - 1e-12)
-    p_bus = r.motor_diag_log[:, :, dk.MD_P_ELEC].sum(axis=1)
+    assert r.arrays.axis_diag[0, ly.AD_E_REGEN_RUN_PEAK] == pytest.approx(regen, rel=0.05)  # one braking
+    p_peak = r.arrays.axis_diag[0, ly.AD_P_REGEN_PEAK]
+    assert r.arrays.axis_diag[0, ly.AD_I_BUS_PEAK] >= p_peak / ax.motor.dc_bus_v * (1 - 1e-12)
+    p_bus = r.motor_diag_log[:, :, ly.MD_P_ELEC].sum(axis=1)
     assert p_peak == pytest.approx(-p_bus.min(), rel=1e-12)
 
 

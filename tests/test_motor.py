@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from lgcf.params import crane_motor, trolley_motor
-from lgcf.plant.motor import current_step_exact
+from lgcf.plant.motor import current_step
 
 
 def dq_rhs(t, i, u_alpha, u_beta, theta0, omega_e, r, l, psi):
@@ -17,6 +17,15 @@ def dq_rhs(t, i, u_alpha, u_beta, theta0, omega_e, r, l, psi):
     u_q = -math.sin(theta) * u_alpha + math.cos(theta) * u_beta
     i_d, i_q = i
     return [(u_d - r * i_d + omega_e * l * i_q) / l, (u_q - r * i_q - omega_e * l * i_d - omega_e * psi) / l]
+
+
+def current_step_exact(i_d_a, i_q_a, u_alpha_v, u_beta_v, theta_e_rad, omega_e_radps, h_s, r_ohm, l_h, psi_wb):
+    """:func:`current_step` from plain angles and times; returns ``(i_d, i_q)`` in A."""
+    u_dq0 = complex(u_alpha_v, u_beta_v) * complex(math.cos(theta_e_rad), -math.sin(theta_e_rad))
+    turn = complex(math.cos(omega_e_radps * h_s), -math.sin(omega_e_radps * h_s))
+    i1 = current_step(complex(i_d_a, i_q_a), u_dq0, turn, math.exp(-r_ohm * h_s / l_h), omega_e_radps,
+                      r_ohm, l_h, psi_wb)
+    return i1.real, i1.imag
 
 
 @pytest.mark.parametrize("motor", [crane_motor(), trolley_motor()], ids=["crane", "trolley"])

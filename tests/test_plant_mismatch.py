@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
+from lgcf import layout as ly
 from lgcf.params import FacilityParams, ParameterError, load_params, with_plant_values, with_values
-from lgcf.sim import drive_kernel as dk
+from lgcf.sim import drive_arrays as da
 from lgcf.sim.api import simulate
 from lgcf.studies.sweep.scenario import scenario_from_dict
 
@@ -34,8 +35,8 @@ def test_plant_table_round_trips_and_defaults_to_the_nominal(tmp_path):
 
 
 def gain_columns(d):
-    return (d.motor_nominal[:, [dk.MP_KP_I, dk.MP_KI_I, dk.MP_IQ_MAX]],
-            d.axis_nominal[:, [dk.AP_KP_W, dk.AP_KI_W, dk.AP_FF_INERTIA]])
+    return (d.motor_nominal[:, [ly.MP_KP_I, ly.MP_KI_I, ly.MP_IQ_MAX]],
+            d.axis_nominal[:, [ly.AP_KP_W, ly.AP_KI_W, ly.AP_FF_INERTIA]])
 
 
 def test_controllers_are_tied_to_the_nominal():
@@ -45,23 +46,23 @@ def test_controllers_are_tied_to_the_nominal():
     nominal = FacilityParams()
     p = with_plant_values(nominal, {"crane.mass_kg": 14400.0, "crane.motor.resistance_ohm": 0.41,
                                     "crane.motor.flux_wb": 0.9})
-    d, d0 = dk.build_drive(p), dk.build_drive(nominal)
+    d, d0 = da.build_drive(p), da.build_drive(nominal)
     for a, b in zip(gain_columns(d), gain_columns(d0), strict=True):
         assert np.array_equal(a, b)
     assert np.array_equal(d.motor_nominal, d0.motor_nominal) and np.array_equal(d.axis_nominal, d0.axis_nominal)
-    assert d.axis_params[0, dk.AP_MASS] == 14400.0 and d.axis_nominal[0, dk.AP_MASS] == 12000.0
-    assert d.motor_params[0, dk.MP_R] == 0.41 and d.motor_nominal[0, dk.MP_R] == 0.376
-    assert d.motor_params[0, dk.MP_KT] == pytest.approx(1.5 * 0.9)
+    assert d.axis_params[0, ly.AP_MASS] == 14400.0 and d.axis_nominal[0, ly.AP_MASS] == 12000.0
+    assert d.motor_params[0, ly.MP_R] == 0.41 and d.motor_nominal[0, ly.MP_R] == 0.376
+    assert d.motor_params[0, ly.MP_KT] == pytest.approx(1.5 * 0.9)
     ax, m = nominal.crane, nominal.crane.motor
     k = ax.gear_ratio / ax.wheel_radius_m
     j_eq = m.inertia_kgm2 + ax.mass_kg / (k * k * ax.n_motors)
-    assert d.axis_nominal[0, dk.AP_KP_W] == pytest.approx(nominal.drive.speed_bandwidth_radps * j_eq / (1.5 * 0.972))
-    assert d.axis_nominal[0, dk.AP_FF_INERTIA] == pytest.approx((12000.0 + 4 * m.inertia_kgm2 * k * k) / k)
+    assert d.axis_nominal[0, ly.AP_KP_W] == pytest.approx(nominal.drive.speed_bandwidth_radps * j_eq / (1.5 * 0.972))
+    assert d.axis_nominal[0, ly.AP_FF_INERTIA] == pytest.approx((12000.0 + 4 * m.inertia_kgm2 * k * k) / k)
     both = with_values(p, {"crane.mass_kg": 14400.0})  # nominal moved too: the gains follow it
-    d2 = dk.build_drive(both)
+    d2 = da.build_drive(both)
     j_eq2 = m.inertia_kgm2 + 14400.0 / (k * k * ax.n_motors)
-    assert d2.axis_nominal[0, dk.AP_KP_W] == pytest.approx(nominal.drive.speed_bandwidth_radps * j_eq2 / (1.5 * 0.972))
-    assert d2.axis_nominal[0, dk.AP_FF_INERTIA] == pytest.approx((14400.0 + 4 * m.inertia_kgm2 * k * k) / k)
+    assert d2.axis_nominal[0, ly.AP_KP_W] == pytest.approx(nominal.drive.speed_bandwidth_radps * j_eq2 / (1.5 * 0.972))
+    assert d2.axis_nominal[0, ly.AP_FF_INERTIA] == pytest.approx((14400.0 + 4 * m.inertia_kgm2 * k * k) / k)
 
 
 def test_heavier_plant_draws_newtons_current_with_nominal_feedforward():
@@ -74,13 +75,13 @@ def test_heavier_plant_draws_newtons_current_with_nominal_feedforward():
     axs, ms, _ = ramp(p, "trolley", 1.0, 1.0)
     ax, m = p.plant_params().trolley, p.trolley.motor
     k = ax.gear_ratio / ax.wheel_radius_m
-    v = axs[0, dk.AS_SPEED]
+    v = axs[0, ly.AS_SPEED]
     f_r = ax.rolling_friction * ax.mass_kg * p.gravity_mps2 * math.tanh(v / p.drive.friction_smoothing_mps)
     newton = (((ax.mass_kg + 2 * m.inertia_kgm2 * k * k) * 1.0 + f_r) / k + 2 * m.damping_nms * k * v) / (2 * 1.5 * 0.8815)
-    assert ms[:, dk.MS_IQ] == pytest.approx(newton, rel=0.01)
+    assert ms[:, ly.MS_IQ] == pytest.approx(newton, rel=0.01)
     f_r_nom = ax.rolling_friction * 2000.0 * p.gravity_mps2 * math.tanh(v / p.drive.friction_smoothing_mps)
     nominal_ff = (((2000.0 + 2 * m.inertia_kgm2 * k * k) + f_r_nom) / k + 2 * m.damping_nms * k * v) / (2 * 1.5 * 0.8815)
-    assert axs[0, dk.AS_I_FF] == pytest.approx(nominal_ff, rel=0.01)
+    assert axs[0, ly.AS_I_FF] == pytest.approx(nominal_ff, rel=0.01)
 
 
 def test_plant_mass_alone_changes_the_tracking():

@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import layout as ly
 from ..errors import LgcfError
 from ..fileio import atomic_write, atomic_write_text, json_text, output_set
 from ..params.schema import AXES, with_values
-from ..sim import drive_kernel as dk
+from ..sim import drive_arrays as da
 from ..sim.api import check_seed
 from ..sim.drive_run import PROFILES, SUMMARY_WINDOW_S, DriveRun, profile_command, run_drive
 from .common import add_config_option, output_dir, params_from_args, print_json
@@ -36,7 +37,7 @@ def register(subparsers) -> None:
                    help="target axis speed for step/ramp, m/s (default: the axis's design speed)")
     p.add_argument("--load-torque", type=float, default=0.0, metavar="NM",
                    help="external load torque at each motor shaft, N m (opposes positive speed)")
-    p.add_argument("--pwm", choices=dk.PWM_MODES, default="average",
+    p.add_argument("--pwm", choices=da.PWM_MODES, default="average",
                    help="inverter model: period-average voltage or switching SVPWM (default average)")
     p.add_argument("--no-field-weakening", action="store_true", help="keep i_d* = 0 at every speed")
     p.add_argument("--duration", type=float, default=6.0, metavar="S", help="simulated time, s (default 6)")
@@ -115,17 +116,17 @@ def drive_signals(result: DriveRun) -> dict[str, np.ndarray]:
     return {
         "t_s": result.t_s,
         "speed_command_mps": result.v_cmd_mps[:, 0],
-        "speed_mps": result.axis_state(dk.AS_SPEED),
-        "motor_speed_rpm": result.axis_state(dk.AS_OMEGA) * RPM_PER_RADPS,
-        "id_a": result.motor_state(dk.MS_ID),
-        "iq_a": result.motor_state(dk.MS_IQ),
-        "id_ref_a": result.axis_diag(dk.AD_ID_REF),
-        "iq_ref_a": result.axis_diag(dk.AD_IQ_REF),
-        "ud_v": result.motor_diag(dk.MD_UD_REF),
-        "uq_v": result.motor_diag(dk.MD_UQ_REF),
-        "torque_nm": result.motor_diag(dk.MD_TORQUE),
-        "traction_force_n": result.axis_diag(dk.AD_F_TRACTION),
-        "slipping": result.axis_state(dk.AS_SLIP),
+        "speed_mps": result.axis_state(ly.AS_SPEED),
+        "motor_speed_rpm": result.axis_state(ly.AS_OMEGA) * RPM_PER_RADPS,
+        "id_a": result.motor_state(ly.MS_ID),
+        "iq_a": result.motor_state(ly.MS_IQ),
+        "id_ref_a": result.axis_diag(ly.AD_ID_REF),
+        "iq_ref_a": result.axis_diag(ly.AD_IQ_REF),
+        "ud_v": result.motor_diag(ly.MD_UD_REF),
+        "uq_v": result.motor_diag(ly.MD_UQ_REF),
+        "torque_nm": result.motor_diag(ly.MD_TORQUE),
+        "traction_force_n": result.axis_diag(ly.AD_F_TRACTION),
+        "slipping": result.axis_state(ly.AS_SLIP),
     }
 
 

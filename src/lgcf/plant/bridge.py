@@ -36,7 +36,7 @@ force k_f delta + c_f delta' (delta = |psi| b / 2 - c > 0, never pulling), a cou
 per end truck pair, i.e. the generalised force -sign(e) 2 b F_lat / L on the skew coordinate: +F on the
 left end truck, -F on the right. Contact begins at |e| = e_c = 2 c L / b.
 
-Arrays (float64, layouts below; built by :mod:`lgcf.sim.drive_kernel`):
+Arrays (float64, layouts below; built by :mod:`lgcf.sim.drive_arrays`):
 
 * ``wheels[n_motors, WH_N]``, one row per motor and its wheel. Parameters: WH_K (k_w = r_g / r_w,w, rad/m),
   WH_J (rotor inertia, kg m^2), WH_B (damping, N m s/rad), WH_SIDE (row of ``sides``), WH_RAIL (0 left, 1
@@ -84,12 +84,6 @@ BS_N = 6
 def rail_span_m(params) -> float:
     """Distance between the crane's rails (m): the field's width (2 trolley.travel_m) plus the clearance."""
     return 2.0 * params.trolley.travel_m + params.bridge.span_clearance_m
-
-
-def flange_contact_skew_m(params) -> float:
-    """Skew |x_left - x_right| (m) at which the guide flanges touch: 2 c L / b."""
-    b = params.bridge
-    return 2.0 * b.flange_clearance_m * rail_span_m(params) / b.wheelbase_m
 
 
 @kernel(error_model="numpy", inline="always")

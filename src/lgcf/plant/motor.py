@@ -19,8 +19,6 @@ The mechanical side (rotor inertia J, viscous damping B_u) is integrated with th
 
 from __future__ import annotations
 
-import math
-
 from ..jit import kernel
 
 
@@ -36,13 +34,3 @@ def current_step(i_dq, u_dq0, turn, decay, omega_e_radps, r_ohm, l_h, psi_wb):
     inv_a_l = a_l.conjugate() * (1.0 / (r_ohm * r_ohm + (omega_e_radps * l_h) ** 2))
     back_emf = complex(0.0, omega_e_radps * psi_wb)
     return eah * i_dq + u_dq0 * (turn - eah) * (1.0 / r_ohm) - back_emf * (eah - 1.0) * inv_a_l
-
-
-@kernel(error_model="numpy", inline="always")
-def current_step_exact(i_d_a, i_q_a, u_alpha_v, u_beta_v, theta_e_rad, omega_e_radps, h_s, r_ohm, l_h, psi_wb):
-    """:func:`current_step` from plain angles and times; returns ``(i_d, i_q)`` in A."""
-    u_dq0 = complex(u_alpha_v, u_beta_v) * complex(math.cos(theta_e_rad), -math.sin(theta_e_rad))
-    turn = complex(math.cos(omega_e_radps * h_s), -math.sin(omega_e_radps * h_s))
-    i1 = current_step(complex(i_d_a, i_q_a), u_dq0, turn, math.exp(-r_ohm * h_s / l_h), omega_e_radps,
-                      r_ohm, l_h, psi_wb)
-    return i1.real, i1.imag

@@ -27,11 +27,11 @@ from ..safety.faults import (
     check_sensor_faults,
 )
 from ..safety.supervisor import clean_frames, drop_frozen, held_frames
+from ..sensors.axis import noise_width
 from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps, measure_angle, rover_from_angle
 from ..sensors.telemetry import measure_telemetry
 from ..sensors.vision import measure
 from .closed_loop import CHUNK_STEPS, run_closed_loop
-from .drive_kernel import noise_width
 from .kinematic import run_kinematic
 from .results import SimulationResult
 

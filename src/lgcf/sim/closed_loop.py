@@ -29,24 +29,7 @@ import numpy as np
 from numba import types
 
 from ..jit import kernel
-from ..mpqp.law import LAW_ARRAYS_TYPE
-from ..params import AXES, FacilityParams
-from ..params.schema import RAILS
-from ..plant import bridge as br
-from ..position.base import STEP_KERNEL_TYPE
-from ..position.feasibility import feasibility_events
-from ..position.model import command_travel_m, limit_speed
-from ..safety.faults import drive_events
-from ..safety.supervisor import (
-    MODE_TRACK,
-    new_supervisor,
-    note_standstill,
-    stop_speed,
-    supervise,
-    supervise_skew,
-    supervisor_events,
-)
-from .drive_kernel import (
+from ..layout import (
     AD_E_REGEN,
     AD_E_REGEN_RUN_PEAK,
     AD_I_BUS_PEAK,
@@ -80,11 +63,27 @@ from .drive_kernel import (
     MP_UDC,
     MS_ID,
     MS_IQ,
-    axis_mean,
-    build_drive,
-    noise_width,
-    run_ticks,
 )
+from ..mpqp.law import LAW_ARRAYS_TYPE
+from ..params import AXES, FacilityParams
+from ..params.schema import RAILS
+from ..plant import bridge as br
+from ..position.base import STEP_KERNEL_TYPE
+from ..position.feasibility import feasibility_events
+from ..position.model import command_travel_m, limit_speed
+from ..safety.faults import drive_events
+from ..safety.supervisor import (
+    MODE_TRACK,
+    new_supervisor,
+    note_standstill,
+    stop_speed,
+    supervise,
+    supervise_skew,
+    supervisor_events,
+)
+from ..sensors.axis import noise_width
+from .drive_arrays import axis_mean, build_drive
+from .drive_kernel import run_ticks
 
 # command limits per axis: acceleration (m/s^2), speed (m/s), commanded travel (m), command band (m/s)
 LIM_ACCEL, LIM_SPEED, LIM_TRAVEL, LIM_BAND = range(4)

@@ -14,10 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import layout as ly
 from ..errors import LgcfError
 from ..fileio import read_csv_table
 from ..limits import check_budget
 from ..params.schema import AXES, FacilityParams
+from . import drive_arrays as da
 from . import drive_kernel as dk
 
 PROFILES = ("step", "ramp")
@@ -67,7 +69,7 @@ class DriveRun:
     axis_state_log: np.ndarray
     axis_diag_log: np.ndarray
     v_cmd_mps: np.ndarray
-    arrays: dk.DriveArrays
+    arrays: da.DriveArrays
     pwm: str
     seed: int
     wall_s: float
@@ -106,27 +108,27 @@ class DriveRun:
         def mean(column):
             return self.window_mean(self.axis_state_log[:, groups, column], window_s)
 
-        omega = mean(dk.AS_OMEGA)
+        omega = mean(ly.AS_OMEGA)
         return {
             "axis": axis,
             "pwm": self.pwm,
             "seed": self.seed,
             "duration_s": self.simulated_s,
             "window_s": window_s,
-            "final_speed_mps": mean(dk.AS_SPEED),
+            "final_speed_mps": mean(ly.AS_SPEED),
             "final_speed_radps": omega,
             "final_speed_rpm": omega * 60 / (2 * math.pi),
             "speed_command_mps": float(self.v_cmd_mps[-1, groups[0]]),
-            "id_a": self.window_mean(self.motor_state_log[:, rows, dk.MS_ID], window_s),
-            "iq_a": self.window_mean(self.motor_state_log[:, rows, dk.MS_IQ], window_s),
-            "torque_nm": self.window_mean(self.motor_diag_log[:, rows, dk.MD_TORQUE], window_s),
-            "ud_v": self.window_mean(self.motor_diag_log[:, rows, dk.MD_UD_REF], window_s),
-            "uq_v": self.window_mean(self.motor_diag_log[:, rows, dk.MD_UQ_REF], window_s),
-            "max_current_a": float(peaks[:, dk.MD_I_PEAK].max()),
-            "max_voltage_v": float(peaks[:, dk.MD_U_PEAK].max()),
-            "current_limit_a": float(self.arrays.motor_params[m0, dk.MP_IMAX]),
-            "voltage_limit_v": float(self.arrays.motor_params[m0, dk.MP_UDC] / math.sqrt(3)),
-            "slipped": bool(np.any(self.axis_state_log[:, groups, dk.AS_SLIP] > 0)),
+            "id_a": self.window_mean(self.motor_state_log[:, rows, ly.MS_ID], window_s),
+            "iq_a": self.window_mean(self.motor_state_log[:, rows, ly.MS_IQ], window_s),
+            "torque_nm": self.window_mean(self.motor_diag_log[:, rows, ly.MD_TORQUE], window_s),
+            "ud_v": self.window_mean(self.motor_diag_log[:, rows, ly.MD_UD_REF], window_s),
+            "uq_v": self.window_mean(self.motor_diag_log[:, rows, ly.MD_UQ_REF], window_s),
+            "max_current_a": float(peaks[:, ly.MD_I_PEAK].max()),
+            "max_voltage_v": float(peaks[:, ly.MD_U_PEAK].max()),
+            "current_limit_a": float(self.arrays.motor_params[m0, ly.MP_IMAX]),
+            "voltage_limit_v": float(self.arrays.motor_params[m0, ly.MP_UDC] / math.sqrt(3)),
+            "slipped": bool(np.any(self.axis_state_log[:, groups, ly.AS_SLIP] > 0)),
             "wall_s": self.wall_s,
             "realtime_factor": self.simulated_s / self.wall_s if self.wall_s > 0 else None,
         }
@@ -134,7 +136,7 @@ class DriveRun:
 
 def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: str = "average",
               seed: int = 0, load_torque_nm=0.0, speed0_mps=None, log_every: int = 1,
-              chunk_ticks: int = 20000, arrays: dk.DriveArrays | None = None) -> DriveRun:
+              chunk_ticks: int = 20000, arrays: da.DriveArrays | None = None) -> DriveRun:
     """Run the drive kernel on ``v_cmd_mps[k, a]`` (axis a's speed command during tick k, m/s; one column per
     axis, or per kernel axis: a planar bridge's end trucks are two).
 
@@ -143,18 +145,18 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
     ``load_torque_nm`` (per motor shaft). Sensor noise: standard normals from ``default_rng(seed)``.
     """
     if arrays is None:
-        arrays = dk.build_drive(params, axes, pwm, speed0_mps, load_torque_nm)
+        arrays = da.build_drive(params, axes, pwm, speed0_mps, load_torque_nm)
     cmd = np.ascontiguousarray(np.asarray(v_cmd_mps, dtype=float).reshape(len(v_cmd_mps), -1))
     n_a = arrays.axis_state.shape[0]
     if cmd.shape[1] == len(arrays.axes) != n_a:  # the planar bridge: each end truck follows the crane's command
-        cmd = np.ascontiguousarray(cmd[:, arrays.axis_params[:, dk.AP_POSITION_AXIS].astype(int)])
+        cmd = np.ascontiguousarray(cmd[:, arrays.axis_params[:, ly.AP_POSITION_AXIS].astype(int)])
     if cmd.shape[1] != n_a:
         raise LgcfError(f"speed command: {cmd.shape[1]} columns, must be one per axis ({n_a})")
     if log_every < 1:
         raise LgcfError(f"log_every = {log_every}: must be an integer >= 1")
     n = cmd.shape[0]
     rows = n // log_every
-    widths = (dk.MS_N, dk.MD_N, dk.AS_N, dk.AD_N)
+    widths = (ly.MS_N, ly.MD_N, ly.AS_N, ly.AD_N)
     counts = (arrays.n_motors, arrays.n_motors, n_a, n_a)
     check_budget(f"drive run: {n} ticks of {arrays.n_motors} motors", n * arrays.n_motors,
                  rows * sum(c * w for c, w in zip(counts, widths, strict=True)) * 8)
@@ -174,8 +176,8 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
     return DriveRun(t, *logs, cmd[log_every - 1::log_every][:rows], arrays, pwm_name(arrays), seed, wall)
 
 
-def pwm_name(arrays: dk.DriveArrays) -> str:
-    return dk.PWM_MODES[int(arrays.config[dk.CF_PWM])]
+def pwm_name(arrays: da.DriveArrays) -> str:
+    return da.PWM_MODES[int(arrays.config[ly.CF_PWM])]
 
 
 def profile_command(params: FacilityParams, axis: str, profile: str, duration_s: float,

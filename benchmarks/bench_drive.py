@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lgcf.layout import AS_SPEED
 from lgcf.params.schema import FacilityParams, with_values
-from lgcf.sim.drive_kernel import AS_SPEED
 from lgcf.sim.drive_run import ramp_profile, run_drive
 
 HERE = Path(__file__).resolve().parent

@@ -125,20 +125,22 @@ LOAD_SPEED_MPS = 2.0
 def load_step_speed_error(observer: int, model: str = "rigid", seed: int = 3) -> tuple[float, float]:
     """Crane axis held at LOAD_SPEED_MPS (drive only, noise on); at t = 0.5 s every motor shaft gets a load
     torque step of LOAD_STEP_NM. Returns (peak, integral) of |v_ref - v| over the 1 s after it (m/s, m)."""
+    from lgcf import layout as ly
+    from lgcf.sim import drive_arrays as da
     from lgcf.sim import drive_kernel as dk
 
     p = with_values(FacilityParams(), {"drive.disturbance_observer": observer, "bridge.model": model})
-    d = dk.build_drive(p, axes=("crane",), speed0_mps=LOAD_SPEED_MPS)
+    d = da.build_drive(p, axes=("crane",), speed0_mps=LOAD_SPEED_MPS)
     rng = np.random.default_rng(seed)
 
     def ticks(n):
         logs = tuple(np.zeros((n, a.shape[0], a.shape[1]))
                      for a in (d.motor_state, d.motor_diag, d.axis_state, d.axis_diag))
         dk.drive_chunk(*d.kernel_args(), np.full((n, d.axis_state.shape[0]), LOAD_SPEED_MPS), rng, logs, 1)
-        return logs[2][:, :, dk.AS_SPEED].mean(axis=1)
+        return logs[2][:, :, ly.AS_SPEED].mean(axis=1)
 
     ticks(5000)
-    d.axis_input[:, dk.AI_LOAD_TORQUE] += LOAD_STEP_NM * d.axis_params[:, dk.AP_COUNT]
+    d.axis_input[:, ly.AI_LOAD_TORQUE] += LOAD_STEP_NM * d.axis_params[:, ly.AP_COUNT]
     err = np.abs(LOAD_SPEED_MPS - ticks(10000))
     return float(err.max()), float(err.sum() * p.sensors.drive_period_s)
 

@@ -11,6 +11,12 @@ Baselines measured in the same run:
     environment variable LGCF_MOTULATOR_PYTHON (a separate Python >= 3.12 venv, never an lgcf dependency).
 
     python benchmarks/bench_drive.py [--seconds 10] [--json] [--motulator-python PATH]
+    python benchmarks/bench_drive.py --compare TREE [--pairs 7] [--seconds 10] [--json]
+
+``--compare TREE`` (another checkout's root, with its src/ and benchmarks/) measures this tree against it: each
+pair runs every case once in a subprocess per tree (PYTHONPATH the tree's src, its own benchmarks/bench_drive.py),
+the two trees alternating which goes first; the result per case is the median over the pairs of this tree's
+RTF(cpu) over the other's (1: as fast; below: slower).
 
 Targets: both axes (rigid and planar), average PWM >= 100x real time; switching PWM >= 5x. On a shared machine the
 CPU-time figure (simulated seconds per CPU second of this process) is what an idle core would give; the
@@ -40,6 +46,14 @@ sys.path.insert(0, sys.argv[1])
 from bench_drive import measure
 print(json.dumps(measure(sys.argv[2], sys.argv[3], float(sys.argv[4]))))
 """
+COMPARE_CODE = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from bench_drive import measure
+print(json.dumps([measure(case, pwm, float(sys.argv[3])) for case, pwm in json.loads(sys.argv[2])]))
+"""
+CASES = ("motor", "crane", "both", "both-planar")
+PWMS = ("average", "switching")
 
 
 def case_params(case: str) -> tuple[FacilityParams, tuple]:
@@ -72,6 +86,28 @@ def plain_python_twin(case: str, pwm: str, seconds: float) -> dict:
     out = subprocess.run([sys.executable, "-c", TWIN_CODE, str(HERE), case, pwm, str(seconds)], env=env,
                          capture_output=True, text=True, check=True).stdout
     return json.loads(out)
+
+
+def tree_rows(tree: Path, cases: list, seconds: float) -> list[dict]:
+    """:func:`measure` of every ``(case, pwm)`` with the lgcf of source tree ``tree``, in a subprocess."""
+    env = {**os.environ, "PYTHONPATH": str(tree / "src")}
+    out = subprocess.run([sys.executable, "-c", COMPARE_CODE, str(tree / "benchmarks"), json.dumps(cases),
+                          str(seconds)], env=env, capture_output=True, text=True, check=True).stdout
+    return json.loads(out)
+
+
+def compare(other: Path, pairs: int, seconds: float) -> list[dict]:
+    """Per case the median over ``pairs`` of this tree's RTF(cpu) over ``other``'s, run alternately."""
+    this = HERE.parent
+    cases = [(case, pwm) for case in CASES for pwm in PWMS]
+    ratios = [[] for _ in cases]
+    for i in range(pairs):
+        order = (this, other) if i % 2 == 0 else (other, this)
+        rows = {tree: tree_rows(tree, cases, seconds) for tree in order}
+        for j, (new, old) in enumerate(zip(rows[this], rows[other], strict=True)):
+            ratios[j].append(new["rtf_cpu"] / old["rtf_cpu"])
+    return [{"case": case, "pwm": pwm, "ratio_median": float(np.median(r)), "ratios": r}
+            for (case, pwm), r in zip(cases, ratios, strict=True)]
 
 
 def motulator(python: str | None, pwm: str, seconds: float) -> dict | None:
@@ -116,10 +152,24 @@ def main(argv=None) -> int:
     ap.add_argument("--motulator-seconds", type=float, default=1.0, help="simulated seconds for motulator")
     ap.add_argument("--motulator-python", default=os.environ.get("LGCF_MOTULATOR_PYTHON"))
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--compare", type=Path, metavar="TREE", help="another source tree to measure this one against")
+    ap.add_argument("--pairs", type=int, default=7, help="alternating pairs of runs with --compare")
     args = ap.parse_args(argv)
     pinned = pin_one_core()
-    rows = [measure(case, pwm, args.seconds) for case in ("motor", "crane", "both", "both-planar")
-            for pwm in ("average", "switching")]
+    if args.compare:
+        rows = compare(args.compare.resolve(), args.pairs, args.seconds)
+        if args.json:
+            json.dump({"cpu": pinned, "compare": str(args.compare), "pairs": args.pairs, "rows": rows}, sys.stdout,
+                      indent=2)
+            print()
+            return 0
+        print(f"this tree over {args.compare}: RTF(cpu) ratio, median of {args.pairs} alternating pairs, {pinned}")
+        for r in rows:
+            print(f"{r['case']:11s} {r['pwm']:10s} {r['ratio_median']:7.3f}  "
+                  f"(pairs {min(r['ratios']):.3f} .. {max(r['ratios']):.3f})")
+        print(f"all cases: median {np.median([x for r in rows for x in r['ratios']]):.3f}")
+        return 0
+    rows = [measure(case, pwm, args.seconds) for case in CASES for pwm in PWMS]
     twin = {pwm: plain_python_twin("both", pwm, args.twin_seconds) for pwm in ("average", "switching")}
     mot = {pwm: motulator(args.motulator_python, pwm, args.motulator_seconds * (1 if pwm == "average" else 0.2))
            for pwm in ("average", "switching")}

@@ -2,7 +2,7 @@
 
 Amplitude-invariant: a phase amplitude I gives |x_alpha + j x_beta| = I, and the power is
 1.5 (u_d i_d + u_q i_q). The Park transform and its inverse are the complex rotations
-x_dq = x_alphabeta e^{-j theta_e} and x_alphabeta = x_dq e^{j theta_e} (:func:`lgcf.sim.drive_kernel.control_motor`).
+x_dq = x_alphabeta e^{-j theta_e} and x_alphabeta = x_dq e^{j theta_e} (:func:`lgcf.drive.tick.control_motor`).
 Used by the plant (inverter, SVPWM) and the controller (vector control) alike.
 """
 

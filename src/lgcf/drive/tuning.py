@@ -3,7 +3,7 @@
 Current loop (per d and q axis, after decoupling the plant is 1 / (R + L s)), designed in discrete time
 (internal-model rule). Over one period Ts the plant is i(k+1) = a i(k) + b u(k), a = e^{-R Ts/L},
 b = (1 - a)/R (exact for the average inverter, :mod:`lgcf.plant.motor`), and the controller's one-period
-current prediction (:mod:`lgcf.sim.drive_kernel`) removes the sensor delay. The PI
+current prediction (:func:`lgcf.drive.tick.control_motor`) removes the sensor delay. The PI
 u(k) = kp e(k) + ki Ts sum_{j<k} e(j) has its zero at 1 - ki Ts / kp; putting it on the plant pole a and the
 closed-loop pole at e^{-alpha_c Ts} gives
 

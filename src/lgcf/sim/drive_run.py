@@ -56,7 +56,7 @@ def csv_profile(path: str | Path, t_s: np.ndarray, speed_limit_mps: float) -> np
 
 @dataclass
 class DriveRun:
-    """A drive-only run: logs sampled every ``log_every`` ticks (layouts of :mod:`lgcf.sim.drive_kernel`).
+    """A drive-only run: logs sampled every ``log_every`` ticks (layouts of :mod:`lgcf.layout`).
 
     ``motor_state_log[r, m, MS_*]``, ``motor_diag_log[r, m, MD_*]``, ``axis_state_log[r, a, AS_*]`` and
     ``axis_diag_log[r, a, AD_*]`` are snapshots at ``t_s[r]``; ``v_cmd_mps[r, a]`` the command of the tick
@@ -141,7 +141,7 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
     axis, or per kernel axis: a planar bridge's end trucks are two).
 
     ``arrays`` resumes from a previous state (its axes and pwm mode win); otherwise a new state is built
-    with :func:`lgcf.sim.drive_kernel.build_drive` from ``axes``, ``pwm``, ``speed0_mps`` and
+    with :func:`lgcf.sim.drive_arrays.build_drive` from ``axes``, ``pwm``, ``speed0_mps`` and
     ``load_torque_nm`` (per motor shaft). Sensor noise: standard normals from ``default_rng(seed)``.
     """
     if arrays is None:

@@ -36,27 +36,9 @@ force k_f delta + c_f delta' (delta = |psi| b / 2 - c > 0, never pulling), a cou
 per end truck pair, i.e. the generalised force -sign(e) 2 b F_lat / L on the skew coordinate: +F on the
 left end truck, -F on the right. Contact begins at |e| = e_c = 2 c L / b.
 
-Arrays (float64, layouts below; built by :mod:`lgcf.sim.drive_arrays`):
-
-* ``wheels[n_motors, WH_N]``, one row per motor and its wheel. Parameters: WH_K (k_w = r_g / r_w,w, rad/m),
-  WH_J (rotor inertia, kg m^2), WH_B (damping, N m s/rad), WH_SIDE (row of ``sides``), WH_RAIL (0 left, 1
-  right, -1 a trolley wheel), WH_LOAD_SHARE (the wheel's share of its rail's or its body's load). State:
-  WH_OMEGA (shaft speed, rad/s), WH_THETA (shaft angle, rad), WH_COS_E, WH_SIN_E (e^{j p theta} of the
-  motor's electrical angle, carried forward by each tick's rotation in the drive kernel), WH_SLIP (1 while
-  slipping), WH_DIR (the slipping wheel's force sign). Per tick: WH_TORQUE (shaft torque, N m),
-  WH_LOAD_TORQUE (external load at the shaft, N m), WH_NORMAL (N), WH_F_ADH (N), WH_F_ROLL (N); outputs
-  WH_FORCE (traction, N); diagnostics WH_SLIP_TIME_S (time spent slipping, s), WH_SLIP_PEAK_MPS (largest
-  |slip speed|, m/s), WH_ADH_SCALE (the wheel's adhesion scale, set by faults), WH_FAULT_DIAMETER_M (a
-  fault's diameter change, m; 0 none).
-* ``sides[n_sides, SD_N]``: SD_POS (m), SD_SPEED (m/s), SD_RAIL (0, 1, or -1 a one-sided body).
-* ``bridge[BR_N]`` parameters: BR_SPAN (m), BR_MASS (the bridge's own, kg), BR_YAW_INERTIA (kg m^2),
-  BR_TROLLEY_MASS (kg), BR_CABLE (N), BR_G (m/s^2), BR_WHEELBASE (m), BR_CLEARANCE (m), BR_K_FLANGE (N/m),
-  BR_C_FLANGE (N s/m), BR_PATCH_RAIL (-1 none, 0, 1), BR_PATCH_FROM, BR_PATCH_TO (m), BR_PATCH_ADH,
-  BR_PATCH_MU, BR_V_SMOOTH (m/s), BR_ADH_SCALE (the drive's), BR_ADH_LEFT, BR_ADH_RIGHT, BR_MU_LEFT,
-  BR_MU_RIGHT (per-rail scales), BR_MU (rolling friction coefficient of the crane), BR_MU_TROLLEY.
-* ``bridge_state[BS_N]``: BS_IN_CONTACT (1 while a flange presses), BS_CONTACTS (contact onsets),
-  BS_CONTACT_TIME_S (s), BS_SKEW_PEAK_M (largest |e|, m), BS_FLANGE_FORCE_PEAK_N (largest lateral force, N),
-  BS_FLANGE_WORK_J (work of the flange forces, J: what they dissipate).
+Arrays (float64; built by :mod:`lgcf.sim.drive_arrays`, part of the drive kernel's tuple, :mod:`lgcf.layout`):
+``wheels[n_motors, WH_N]`` one row per motor and its wheel, ``sides[n_sides, SD_N]``, ``bridge[BR_N]``
+(parameters), ``bridge_state[BS_N]``; their columns below, one comment each.
 """
 
 from __future__ import annotations
@@ -66,18 +48,70 @@ import math
 from ..jit import kernel
 from .drivetrain import adhesion_coefficient_jit
 
-(WH_K, WH_J, WH_B, WH_SIDE, WH_RAIL, WH_LOAD_SHARE, WH_OMEGA, WH_THETA, WH_SLIP, WH_DIR, WH_TORQUE,
- WH_LOAD_TORQUE, WH_NORMAL, WH_F_ADH, WH_F_ROLL, WH_FORCE, WH_SLIP_TIME_S, WH_SLIP_PEAK_MPS, WH_ADH_SCALE,
- WH_FAULT_DIAMETER_M, WH_COS_E, WH_SIN_E) = range(22)
+# wheels[n_motors, WH_N]: parameters, state, per-tick values and diagnostics of each motor's wheel
+WH_K = 0  # k_w = r_g / r_w,w of the wheel's true radius (rad/m)
+WH_J = 1  # rotor inertia (kg m^2)
+WH_B = 2  # damping (N m s/rad)
+WH_SIDE = 3  # row of ``sides``
+WH_RAIL = 4  # 0 left, 1 right, -1 a trolley wheel
+WH_LOAD_SHARE = 5  # the wheel's share of its rail's or its body's load
+WH_OMEGA = 6  # shaft speed (rad/s)
+WH_THETA = 7  # shaft angle (rad)
+WH_SLIP = 8  # 1 while slipping
+WH_DIR = 9  # the slipping wheel's force sign
+WH_TORQUE = 10  # shaft torque of the tick (N m)
+WH_LOAD_TORQUE = 11  # external load at the shaft (N m)
+WH_NORMAL = 12  # normal load (N)
+WH_F_ADH = 13  # adhesion limit (N)
+WH_F_ROLL = 14  # rolling resistance (N)
+WH_FORCE = 15  # traction (N), the output
+WH_SLIP_TIME_S = 16  # time spent slipping (s)
+WH_SLIP_PEAK_MPS = 17  # largest |slip speed| (m/s)
+WH_ADH_SCALE = 18  # the wheel's adhesion scale, set by faults
+WH_FAULT_DIAMETER_M = 19  # a fault's diameter change (m; 0 none)
+WH_COS_E = 20  # cos p theta, the motor's electrical angle, carried forward by each tick's rotation
+WH_SIN_E = 21  # sin p theta
 WH_N = 22
-SD_POS, SD_SPEED, SD_RAIL = range(3)
+
+# sides[n_sides, SD_N]: one row per kernel axis
+SD_POS = 0  # position (m)
+SD_SPEED = 1  # speed (m/s)
+SD_RAIL = 2  # 0 left, 1 right, -1 a one-sided body
 SD_N = 3
-(BR_SPAN, BR_MASS, BR_YAW_INERTIA, BR_TROLLEY_MASS, BR_CABLE, BR_G, BR_WHEELBASE, BR_CLEARANCE, BR_K_FLANGE,
- BR_C_FLANGE, BR_PATCH_RAIL, BR_PATCH_FROM, BR_PATCH_TO, BR_PATCH_ADH, BR_PATCH_MU, BR_V_SMOOTH, BR_ADH_SCALE,
- BR_ADH_LEFT, BR_ADH_RIGHT, BR_MU_LEFT, BR_MU_RIGHT, BR_MU, BR_MU_TROLLEY) = range(23)
+
+# bridge[BR_N]: parameters
+BR_SPAN = 0  # rail span L (m)
+BR_MASS = 1  # the bridge's own mass (kg)
+BR_YAW_INERTIA = 2  # yaw inertia I (kg m^2)
+BR_TROLLEY_MASS = 3  # trolley mass (kg)
+BR_CABLE = 4  # cable force (N)
+BR_G = 5  # gravity (m/s^2)
+BR_WHEELBASE = 6  # end-truck wheelbase b (m)
+BR_CLEARANCE = 7  # flange clearance c (m)
+BR_K_FLANGE = 8  # flange stiffness (N/m)
+BR_C_FLANGE = 9  # flange damping (N s/m)
+BR_PATCH_RAIL = 10  # rail of the low-adhesion patch (-1 none, 0, 1)
+BR_PATCH_FROM = 11  # the patch's start (m)
+BR_PATCH_TO = 12  # the patch's end (m)
+BR_PATCH_ADH = 13  # the patch's adhesion scale
+BR_PATCH_MU = 14  # the patch's rolling-friction scale
+BR_V_SMOOTH = 15  # friction smoothing speed (m/s)
+BR_ADH_SCALE = 16  # the drive's adhesion scale
+BR_ADH_LEFT = 17  # left rail's adhesion scale
+BR_ADH_RIGHT = 18  # right rail's adhesion scale
+BR_MU_LEFT = 19  # left rail's rolling-friction scale
+BR_MU_RIGHT = 20  # right rail's rolling-friction scale
+BR_MU = 21  # rolling friction coefficient of the crane
+BR_MU_TROLLEY = 22  # rolling friction coefficient of the trolley
 BR_N = 23
-(BS_IN_CONTACT, BS_CONTACTS, BS_CONTACT_TIME_S, BS_SKEW_PEAK_M, BS_FLANGE_FORCE_PEAK_N, BS_FLANGE_WORK_J,
-) = range(6)
+
+# bridge_state[BS_N]
+BS_IN_CONTACT = 0  # 1 while a flange presses
+BS_CONTACTS = 1  # contact onsets
+BS_CONTACT_TIME_S = 2  # time in contact (s)
+BS_SKEW_PEAK_M = 3  # largest |e| (m)
+BS_FLANGE_FORCE_PEAK_N = 4  # largest lateral flange force (N)
+BS_FLANGE_WORK_J = 5  # work of the flange forces (J: what they dissipate)
 BS_N = 6
 
 

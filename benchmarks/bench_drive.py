@@ -13,10 +13,10 @@ Baselines measured in the same run:
     python benchmarks/bench_drive.py [--seconds 10] [--json] [--motulator-python PATH]
     python benchmarks/bench_drive.py --compare TREE [--pairs 7] [--seconds 10] [--json]
 
-``--compare TREE`` (another checkout's root, with its src/ and benchmarks/) measures this tree against it: each
-pair runs every case once in a subprocess per tree (PYTHONPATH the tree's src, its own benchmarks/bench_drive.py),
-the two trees alternating which goes first; the result per case is the median over the pairs of this tree's
-RTF(cpu) over the other's (1: as fast; below: slower).
+``--compare TREE`` (another checkout's root, with its src/ and benchmarks/) measures this tree against it: one
+worker process per tree (PYTHONPATH the tree's src, its own benchmarks/bench_drive.py) runs each case in turn,
+the two trees' runs of a case back to back and which goes first alternating; the result per case is the median
+over the pairs of this tree's RTF(cpu) over the other's (1: as fast; below: slower).
 
 Targets: both axes (rigid and planar), average PWM >= 100x real time; switching PWM >= 5x. On a shared machine the
 CPU-time figure (simulated seconds per CPU second of this process) is what an idle core would give; the
@@ -46,11 +46,13 @@ sys.path.insert(0, sys.argv[1])
 from bench_drive import measure
 print(json.dumps(measure(sys.argv[2], sys.argv[3], float(sys.argv[4]))))
 """
-COMPARE_CODE = """
+WORKER_CODE = """
 import json, sys
 sys.path.insert(0, sys.argv[1])
 from bench_drive import measure
-print(json.dumps([measure(case, pwm, float(sys.argv[3])) for case, pwm in json.loads(sys.argv[2])]))
+for line in sys.stdin:
+    case, pwm, seconds = line.split()
+    print(json.dumps(measure(case, pwm, float(seconds))), flush=True)
 """
 CASES = ("motor", "crane", "both", "both-planar")
 PWMS = ("average", "switching")
@@ -88,24 +90,34 @@ def plain_python_twin(case: str, pwm: str, seconds: float) -> dict:
     return json.loads(out)
 
 
-def tree_rows(tree: Path, cases: list, seconds: float) -> list[dict]:
-    """:func:`measure` of every ``(case, pwm)`` with the lgcf of source tree ``tree``, in a subprocess."""
-    env = {**os.environ, "PYTHONPATH": str(tree / "src")}
-    out = subprocess.run([sys.executable, "-c", COMPARE_CODE, str(tree / "benchmarks"), json.dumps(cases),
-                          str(seconds)], env=env, capture_output=True, text=True, check=True).stdout
-    return json.loads(out)
+def tree_worker(tree: Path) -> subprocess.Popen:
+    """A process that runs :func:`measure` with the lgcf of source tree ``tree`` for each line ``case pwm
+    seconds`` it reads, one JSON line each."""
+    return subprocess.Popen([sys.executable, "-c", WORKER_CODE, str(tree / "benchmarks")], text=True,
+                            env={**os.environ, "PYTHONPATH": str(tree / "src")}, stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE)
 
 
 def compare(other: Path, pairs: int, seconds: float) -> list[dict]:
-    """Per case the median over ``pairs`` of this tree's RTF(cpu) over ``other``'s, run alternately."""
+    """Per case the median over ``pairs`` of this tree's RTF(cpu) over ``other``'s: the two trees' runs of a
+    case back to back, which one first alternating."""
     this = HERE.parent
     cases = [(case, pwm) for case in CASES for pwm in PWMS]
     ratios = [[] for _ in cases]
-    for i in range(pairs):
-        order = (this, other) if i % 2 == 0 else (other, this)
-        rows = {tree: tree_rows(tree, cases, seconds) for tree in order}
-        for j, (new, old) in enumerate(zip(rows[this], rows[other], strict=True)):
-            ratios[j].append(new["rtf_cpu"] / old["rtf_cpu"])
+    workers = {this: tree_worker(this), other: tree_worker(other)}
+    try:
+        for i in range(pairs):
+            for j, (case, pwm) in enumerate(cases):
+                rtf = {}
+                for tree in ((this, other) if (i + j) % 2 == 0 else (other, this)):
+                    workers[tree].stdin.write(f"{case} {pwm} {seconds}\n")
+                    workers[tree].stdin.flush()
+                    rtf[tree] = json.loads(workers[tree].stdout.readline())["rtf_cpu"]
+                ratios[j].append(rtf[this] / rtf[other])
+    finally:
+        for w in workers.values():
+            w.stdin.close()
+            w.wait()
     return [{"case": case, "pwm": pwm, "ratio_median": float(np.median(r)), "ratios": r}
             for (case, pwm), r in zip(cases, ratios, strict=True)]
 

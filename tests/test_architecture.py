@@ -15,7 +15,7 @@ LAYERS = (
     ("limits", "numerics"),
     ("fileio", "jit", "fields", "events"),
     ("params",),
-    ("frames",),
+    ("frames", "layout"),
     ("paths", "sensors", "plant"),
     ("drive", "estimation", "mpqp"),
     ("position",),

@@ -19,9 +19,9 @@ from ..position.model import command_travel_m
 from ..position.registry import controller_spec, controllers_with, make_controller
 from ..safety.faults import apply_rover_faults, check_fault_times, check_fidelity, check_sensor_faults
 from ..safety.supervisor import clean_frames, held_frames
+from ..sensors.axis import noise_width
 from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
 from .closed_loop import CHUNK_STEPS, run_closed_loop
-from .drive_kernel import noise_width
 from .kinematic import run_kinematic
 from .results import SimulationResult
 from .rover_sensors import ROVER_SENSORS, faulted_vision, fusion_input, unfrozen

@@ -31,12 +31,7 @@ from numba import types
 
 from ..events import Event, EventKind
 from ..jit import kernel
-from ..params import AXES, FacilityParams
-from ..plant import bridge as br
-from ..position.feasibility import feasibility_events
-from ..safety.faults import DriveInputs, drive_events
-from ..safety.supervisor import MODE_TRACK, new_supervisor, supervise, supervise_skew, supervisor_events
-from .drive_kernel import (
+from ..layout import (
     AD_E_REGEN,
     AD_E_REGEN_RUN_PEAK,
     AD_I_BUS_PEAK,
@@ -70,11 +65,15 @@ from .drive_kernel import (
     MP_UDC,
     MS_ID,
     MS_IQ,
-    axis_mean,
-    build_drive,
-    noise_width,
-    run_ticks,
 )
+from ..params import AXES, FacilityParams
+from ..plant import bridge as br
+from ..position.feasibility import feasibility_events
+from ..safety.faults import DriveInputs, drive_events
+from ..safety.supervisor import MODE_TRACK, new_supervisor, supervise, supervise_skew, supervisor_events
+from ..sensors.axis import noise_width
+from .drive_arrays import axis_mean, build_drive
+from .drive_kernel import run_ticks
 from .position_step import (
     CMD_SPEED,
     CONTROLLER_TYPES,

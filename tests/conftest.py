@@ -1,4 +1,5 @@
-"""Session set-up: a private explicit-law cache, the ``slow`` marker and the ``--fuzz-long`` option."""
+"""Session set-up: a private explicit-law cache, the compile note counted as given, the ``slow`` marker and the
+``--fuzz-long`` option."""
 
 import os
 
@@ -33,3 +34,13 @@ def law_cache(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("LGCF_CACHE_DIR", str(folder))
         yield folder
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compile_note_given():
+    """The one line a command prints before its first compilation (:data:`lgcf.jit.COMPILE_NOTE`) counts as
+    given in the session's processes: whichever test first compiles a kernel in a process would otherwise find
+    it on its stderr. tests/test_startup.py checks the note in processes of its own."""
+    from lgcf.jit import compile_note
+
+    compile_note.given = True

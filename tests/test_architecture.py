@@ -11,7 +11,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "lgcf"
 # Lowest first. A package may import its own modules and packages of lower layers, nothing else.
 # "lgcf" is the root __init__ (the version); "lgcf.__main__" is the entry point.
 LAYERS = (
-    ("lgcf", "errors"),
+    ("lgcf", "errors", "choices"),
     ("limits",),
     ("fileio", "jit", "fields"),
     ("params",),

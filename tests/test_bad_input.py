@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import lgcf.cli.empc
-import lgcf.cli.mpqp
+import lgcf.fileio
+import lgcf.mpqp.solver
 from lgcf.cli import build_parser, main
 from lgcf.errors import LgcfError
 from lgcf.mpqp.cexport import export_c
@@ -357,7 +357,7 @@ def test_output_file_in_a_missing_folder(tmp_path, capsys, case):
 @pytest.mark.parametrize("case", sorted(OUT_IN_MISSING_FOLDER))
 def test_output_file_below_a_file(tmp_path, capsys, monkeypatch, case):
     """A file where the output's folder should be: one line naming it, before any work (no mpQP solve)."""
-    monkeypatch.setattr(lgcf.cli.mpqp, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
+    monkeypatch.setattr(lgcf.mpqp.solver, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
     p = write(tmp_path, "p.csv", "0,0,0\n")
     qp = write(tmp_path, "qp.json", json.dumps(QP))
     f = write(tmp_path, "taken", "keep me")
@@ -368,7 +368,7 @@ def test_output_file_below_a_file(tmp_path, capsys, monkeypatch, case):
 
 @pytest.mark.parametrize("case", sorted(OUT_IN_MISSING_FOLDER))
 def test_output_file_that_is_a_folder(tmp_path, capsys, monkeypatch, case):
-    monkeypatch.setattr(lgcf.cli.mpqp, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
+    monkeypatch.setattr(lgcf.mpqp.solver, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
     p = write(tmp_path, "p.csv", "0,0,0\n")
     qp = write(tmp_path, "qp.json", json.dumps(QP))
     argv = [a.format(p=p, qp=qp, no=tmp_path / "no") for a in OUT_IN_MISSING_FOLDER[case]]
@@ -382,7 +382,7 @@ def test_unexpected_os_error_is_one_line(tmp_path, capsys, monkeypatch):
     def full(path, text):
         raise OSError(28, "No space left on device", str(path))
 
-    monkeypatch.setattr(lgcf.cli.empc, "atomic_write_text", full)
+    monkeypatch.setattr(lgcf.fileio, "atomic_write_text", full)
     p = write(tmp_path, "p.csv", "0,0,0\n")
     check(["empc", "eval", "--axis", "crane", "--input", p, "--output", tmp_path / "out" / "u.csv"], capsys,
           tmp_path, "u.csv: No space left on device")

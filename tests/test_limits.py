@@ -129,14 +129,14 @@ def test_mpqp_numbers_are_strict(tmp_path, capsys, entry, fragment):
 
 
 def test_mpqp_file_beyond_the_practical_size_needs_allow_large(tmp_path, capsys, monkeypatch):
-    import lgcf.cli.mpqp
+    import lgcf.mpqp.solver
 
     d = 50
     qp = {"H": [[1.0]], "F": [[0.0]] * d, "A": [[1.0], [-1.0]], "b": [1.0, 1.0], "S": [[0.0] * d] * 2,
           "theta_min": [-1.0] * d, "theta_max": [1.0] * d}
     f = tmp_path / "qp.json"
     f.write_text(json.dumps(qp))
-    monkeypatch.setattr(lgcf.cli.mpqp, "solve_mpqp", lambda problem: pytest.fail("solved a 50-parameter mpQP"))
+    monkeypatch.setattr(lgcf.mpqp.solver, "solve_mpqp", lambda problem: pytest.fail("solved a 50-parameter mpQP"))
     refused(["mpqp", "solve", f], capsys, tmp_path, "50 parameters, beyond the 8 an explicit solution is practical "
                                                     "for (pass --allow-large")
     assert MPQP.load(f).n_theta == d
@@ -220,7 +220,7 @@ def test_worker_counts_are_capped_by_jobs_and_cores():
 
 
 def test_reproduce_says_when_it_caps_the_workers(tmp_path, capsys, monkeypatch):
-    import lgcf.cli.reproduce
+    import lgcf.studies.reproduce
 
     seen = {}
 
@@ -228,7 +228,7 @@ def test_reproduce_says_when_it_caps_the_workers(tmp_path, capsys, monkeypatch):
         seen["workers"] = workers
         raise LgcfError("stop")
 
-    monkeypatch.setattr(lgcf.cli.reproduce, "reproduce", fake)
+    monkeypatch.setattr(lgcf.studies.reproduce, "reproduce", fake)
     assert main(["reproduce", "--workers", "100000", "--controllers", "pi", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert seen["workers"] == min(4, os.cpu_count() or 1)

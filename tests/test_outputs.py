@@ -16,10 +16,10 @@ from pathlib import Path
 import pytest
 
 import lgcf.cli.info
-import lgcf.cli.mpqp
-import lgcf.cli.simulate
 import lgcf.fileio
 import lgcf.mpqp.cexport
+import lgcf.mpqp.solver
+import lgcf.sim.api
 import lgcf.sim.results
 import lgcf.studies.reproduce
 import lgcf.studies.sweep.execution
@@ -64,7 +64,7 @@ def assert_refused(code: int, err: str, path: Path):
 
 @pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="mknod needs root")
 def test_a_character_device_given_as_output_is_untouched(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(lgcf.cli.mpqp, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
+    monkeypatch.setattr(lgcf.mpqp.solver, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
     qp = tmp_path / "ok.json"
     qp.write_text(json.dumps(QP))
     fake = tmp_path / "fakenull"
@@ -103,7 +103,7 @@ def special(tmp_path: Path, what: str, name: str = "special") -> Path:
 @pytest.mark.parametrize("what", ["fifo", "socket", "symlink"])
 @pytest.mark.parametrize("case", sorted(OUTPUT_FILE_OPTIONS))
 def test_output_file_options_refuse_what_is_not_a_regular_file(tmp_path, capsys, monkeypatch, case, what):
-    monkeypatch.setattr(lgcf.cli.mpqp, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
+    monkeypatch.setattr(lgcf.mpqp.solver, "solve_mpqp", lambda problem: pytest.fail("solved before checking --out"))
     (tmp_path / "qp.json").write_text(json.dumps(QP))
     (tmp_path / "p.csv").write_text("0,0,0\n")
     target = special(tmp_path, what)
@@ -128,7 +128,7 @@ OUTPUT_FOLDER_OPTIONS = {
 @pytest.mark.parametrize("case", sorted(OUTPUT_FOLDER_OPTIONS))
 def test_files_inside_output_folders_that_are_not_regular_are_refused_before_any_work(tmp_path, capsys,
                                                                                        monkeypatch, case):
-    for module, name in ((lgcf.cli.simulate, "simulate"), (lgcf.studies.reproduce, "ProcessPoolExecutor"),
+    for module, name in ((lgcf.sim.api, "simulate"), (lgcf.studies.reproduce, "ProcessPoolExecutor"),
                          (lgcf.studies.sweep.execution, "executor")):
         monkeypatch.setattr(module, name, lambda *a, **k: pytest.fail("work started before checking --out"))
     scenario = tmp_path / "s.toml"

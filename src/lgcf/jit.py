@@ -2,9 +2,12 @@
 
 Every hot loop is a plain Python function decorated with :func:`kernel`; numba compiles it with
 ``cache=True`` (compiled once per machine, reused by later runs and by CI's second test session).
-A kernel given a signature (``@kernel(signature)``) is compiled for it eagerly: that is how a position
-controller's step becomes a first-class function the compiled engine can take as an argument.
-Setting the environment variable ``NUMBA_DISABLE_JIT=1`` runs everything as plain Python.
+Nothing compiles at import: a kernel compiles (or loads from the cache) at its first call, so a run compiles
+only the kernels it uses and a command that runs none (``lgcf --help``, ``lgcf info``) compiles nothing. A
+kernel passed to another as a first-class function (a position controller's step, taken by the compiled
+engine) compiles for the function type's signature when it is first passed. The first compilation of a
+process is announced on the logger ``lgcf`` (:data:`COMPILE_NOTE`, level INFO), which the command line shows
+on stderr. Setting the environment variable ``NUMBA_DISABLE_JIT=1`` runs everything as plain Python.
 Compiled kernels are cached in ``$NUMBA_CACHE_DIR`` if set, else beside the source (``__pycache__``),
 else in numba's user-wide folder (``~/.cache/numba``); where none of them can be written (a read-only
 installation run with an unwritable HOME) a private temporary folder, removed at exit, is used instead.
@@ -14,18 +17,22 @@ from __future__ import annotations
 
 import atexit
 import inspect
+import logging
 import shutil
 import tempfile
 
 import numba
+from numba.core import event
 from numba.core.caching import InTreeCacheLocator, UserProvidedCacheLocator, UserWideCacheLocator
 
 LOCATORS = (UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator)
+COMPILE_NOTE = "compiling the numerical kernels this run uses (once: later runs load them from the cache)"
 
 
 def kernel(fn=None, /, *, allocates=True, **options):
     """``numba.njit(cache=True, ...)``; usable as ``@kernel``, ``@kernel(fastmath=False)`` or
-    ``@kernel(signature)`` (a numba signature: compiled eagerly for exactly that signature).
+    ``@kernel(signature)`` (a numba signature: compiled for exactly that signature at the first call, its
+    arguments converted to it, e.g. a kernel passed where the signature has a function type).
 
     ``allocates=False``: a kernel that creates no array, list or other heap object (and so everything inlined
     into it) is compiled without numba's reference-counted memory. Its array arguments are then not
@@ -36,16 +43,34 @@ def kernel(fn=None, /, *, allocates=True, **options):
     if not allocates:
         opts["_nrt"] = False  # numba's switch for it (an underscored option: the pinned numba is tested)
 
-    def compile_(f, *signature):
+    def compile_(f, signature=None):
         if opts["cache"]:
             _ensure_cache_folder(f)
-        return numba.njit(*signature, **opts)(f)
+        dispatcher = numba.njit(**opts)(f)
+        if signature is None or not hasattr(dispatcher, "compile"):  # NUMBA_DISABLE_JIT: the Python function
+            return dispatcher
+        return OneSignature(dispatcher, signature)
 
     if fn is None:
         return compile_
     if callable(fn):
         return compile_(fn)
     return lambda f: compile_(f, fn)
+
+
+class OneSignature:
+    """A kernel of one signature, compiled for it (or loaded from the cache) at its first call; after that
+    every call converts its arguments to the signature, none compiles another specialisation."""
+
+    def __init__(self, dispatcher, signature):
+        self.dispatcher, self.signature = dispatcher, signature
+        self.__doc__, self.__name__ = dispatcher.__doc__, dispatcher.__name__
+
+    def __call__(self, *args):
+        if not self.dispatcher.signatures:
+            self.dispatcher.compile(self.signature)
+            self.dispatcher.disable_compile()
+        return self.dispatcher(*args)
 
 
 def _ensure_cache_folder(fn) -> None:
@@ -57,3 +82,23 @@ def _ensure_cache_folder(fn) -> None:
     folder = tempfile.mkdtemp(prefix="lgcf-numba-")
     atexit.register(shutil.rmtree, folder, True)
     numba.config.CACHE_DIR = folder
+
+
+class CompileNote(event.Listener):
+    """Logs :data:`COMPILE_NOTE` at the first compilation of this process (numba's ``numba:compile`` event,
+    sent only when a kernel is not in the cache); ``given`` tells whether it was logged."""
+
+    def __init__(self):
+        self.given = False
+
+    def on_start(self, ev) -> None:
+        if not self.given:
+            self.given = True
+            logging.getLogger("lgcf").info(COMPILE_NOTE)
+
+    def on_end(self, ev) -> None:
+        pass
+
+
+compile_note = CompileNote()
+event.register("numba:compile", compile_note)

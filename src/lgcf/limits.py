@@ -20,6 +20,7 @@ from .errors import LgcfError
 MAX_NESTING = 64
 DEFAULTS = {"LGCF_MAX_INPUT_BYTES": 64 * 2**20, "LGCF_MAX_WORK": 1e10, "LGCF_MAX_MEMORY": 8 * 2**30,
             "LGCF_MPQP_MAX_REGIONS": 20_000, "LGCF_MPQP_MAX_SECONDS": 900}
+MAX_RUNS = 1_000_000  # runs of one sweep
 QP_SOLVE_STEPS = 50  # one daqp solve of an axis's QP costs about as much as 50 simulation steps
 
 

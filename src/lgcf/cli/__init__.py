@@ -10,13 +10,15 @@ Every command's handler is ``func(args) -> int``. Every failure is one line on s
 - 130: interrupted by SIGINT (Ctrl-C); 143: terminated by SIGTERM (``kill``, ``timeout``, CI).
 
 A command's output files appear as a complete set or not at all, also when interrupted. ``--debug`` adds
-the traceback of a failure.
+the traceback of a failure. A command that compiles kernels (the first run after an install) says so in one
+line on stderr before it does (:data:`lgcf.jit.COMPILE_NOTE`); bad input is refused before anything compiles.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import os
 import signal
 import sys
@@ -52,6 +54,33 @@ def build_parser() -> argparse.ArgumentParser:
     for module in (info, simulate, reproduce, drive, empc, mpqp, sweep, design):
         module.register(subparsers)
     return parser
+
+
+class _NoteLines(logging.Handler):
+    """The library's notes (logger ``lgcf``, level INFO) as ``lgcf: ...`` lines on the current stderr, from
+    this process only (a forked worker inherits the handler and stays quiet)."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.pid = os.getpid()
+
+    def emit(self, record) -> None:
+        if os.getpid() == self.pid:
+            print(f"lgcf: {record.getMessage()}", file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def _notes_on_stderr():
+    """The library's notes on stderr for the block."""
+    logger, handler = logging.getLogger("lgcf"), _NoteLines()
+    level = logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
 
 
 _received: list[int] = []  # the signals this main() was sent, in order
@@ -98,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     args = None
     _received.clear()
     try:
-        with _signals_raise():
+        with _signals_raise(), _notes_on_stderr():
             args = build_parser().parse_args(argv)
             code = int(args.func(args) or 0)
             if _received:  # the interrupt was swallowed on the way (see _signals_raise)

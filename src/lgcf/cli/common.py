@@ -1,4 +1,9 @@
-"""Helpers shared by CLI commands: loading a config, checking output locations, printing JSON."""
+"""Helpers shared by CLI commands: loading a config, checking output locations, printing JSON.
+
+Building the parser imports only what names its choices (:mod:`lgcf.choices`, the parameters' classes, the
+controllers' names): a command imports its work (numpy, numba, the engine) when it runs, so ``lgcf --help``
+and ``lgcf CMD --help`` answer at once and compile nothing (``benchmarks/bench_startup.py``).
+"""
 
 from __future__ import annotations
 
@@ -8,11 +13,8 @@ import sys
 from pathlib import Path
 
 from ..errors import LgcfError
-from ..fileio import MANIFEST, check_writable_target, json_text
 from ..limits import check_budget, worker_count
 from ..params import FacilityParams, load_params
-from ..paths import load_path
-from ..sim.api import run_cost
 
 
 def add_config_option(parser) -> None:
@@ -42,6 +44,8 @@ def output_dir(path: str | os.PathLike, option: str = "--out", files: tuple[str,
     not a regular file, is refused with a one-line LgcfError naming ``option``. Nothing is created here: the
     command's files appear together when its work is done (:func:`lgcf.fileio.output_set`), so a command
     that fails leaves no empty folder behind."""
+    from ..fileio import MANIFEST, check_writable_target
+
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise LgcfError(f"{option} {path}: exists and is not a folder")
@@ -58,6 +62,8 @@ def output_file(path: str | os.PathLike, option: str = "--out") -> Path:
     (or a symlink to one), or a file where a parent folder should be, is refused with a one-line LgcfError
     naming ``option``. Missing parent folders are created when the file is written
     (:func:`lgcf.fileio.atomic_write`)."""
+    from ..fileio import check_writable_target
+
     path = Path(path)
     if path.is_dir():
         raise LgcfError(f"{option} {path}: is a folder, must name a file")
@@ -93,6 +99,8 @@ def region_progress(label: str, every: int = 200):
 
 def print_json(obj) -> None:
     """``obj`` as JSON on stdout (NaN and inf as null)."""
+    from ..fileio import json_text
+
     sys.stdout.write(json_text(obj) + "\n")
 
 
@@ -136,6 +144,9 @@ def study_workers(args, what: str, n_runs: int, paths, params: FacilityParams, f
     """A study's work checked against the budget before anything runs (``what``, e.g. "sweep: 100 runs", of
     the longest of ``paths``) and its ``--workers`` capped by ``n_runs`` and the cores (not with a Dask
     ``--scheduler``, whose workers run it)."""
+    from ..paths import load_path
+    from ..sim.api import run_cost
+
     duration = max(load_path(p, params=params).duration_s for p in paths)
     work, memory = run_cost(duration, params, fidelity)
     check_budget(f"{what} of {work:.3g} simulation steps", n_runs * work, memory)

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..studies.design import load_spec, run_design, with_search
-from ..studies.design.outputs import OUTPUT_FILES
-from ..studies.design.spec import SEARCHES
+from ..choices import SEARCHES
 from .common import add_study_options, output_dir, print_json, study_workers
 
 
@@ -25,6 +23,9 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from ..studies.design import load_spec, run_design, with_search
+    from ..studies.design.outputs import OUTPUT_FILES
+
     spec = load_spec(args.spec)
     if args.search is not None:
         spec = with_search(spec, args.search)

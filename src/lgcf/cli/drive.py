@@ -11,16 +11,17 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
+from ..choices import PWM_MODES, SUMMARY_WINDOW_S
 from ..errors import LgcfError
-from ..fileio import atomic_write, atomic_write_text, json_text, output_set
 from ..params.schema import AXES, with_values
-from ..sim import drive_kernel as dk
-from ..sim.api import check_seed
-from ..sim.drive_run import PROFILES, SUMMARY_WINDOW_S, DriveRun, profile_command, run_drive
 from .common import add_config_option, output_dir, params_from_args, print_json
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..sim.drive_run import DriveRun
 
 RPM_PER_RADPS = 60 / (2 * math.pi)
 OUTPUT_NAMES = ("drive_signals.npz", "drive.png", "drive_summary.json")
@@ -36,7 +37,7 @@ def register(subparsers) -> None:
                    help="target axis speed for step/ramp, m/s (default: the axis's design speed)")
     p.add_argument("--load-torque", type=float, default=0.0, metavar="NM",
                    help="external load torque at each motor shaft, N m (opposes positive speed)")
-    p.add_argument("--pwm", choices=dk.PWM_MODES, default="average",
+    p.add_argument("--pwm", choices=PWM_MODES, default="average",
                    help="inverter model: period-average voltage or switching SVPWM (default average)")
     p.add_argument("--no-field-weakening", action="store_true", help="keep i_d* = 0 at every speed")
     p.add_argument("--duration", type=float, default=6.0, metavar="S", help="simulated time, s (default 6)")
@@ -49,6 +50,9 @@ def register(subparsers) -> None:
 
 
 def _check_args(args) -> None:
+    from ..sim.api import check_seed
+    from ..sim.drive_run import PROFILES
+
     if not (math.isfinite(args.duration) and 0 < args.duration <= 3600):
         raise LgcfError(f"--duration = {args.duration!r}: out of range, must be in (0, 3600] s")
     if not (math.isfinite(args.load_torque) and abs(args.load_torque) <= 1e4):
@@ -73,6 +77,8 @@ def _check_load(params, axis: str, load_nm: float) -> None:
 
 
 def run(args) -> int:
+    from ..sim.drive_run import profile_command, run_drive
+
     _check_args(args)
     params = params_from_args(args)
     out = output_dir(args.out, files=OUTPUT_NAMES) if args.out else None
@@ -101,6 +107,8 @@ def run(args) -> int:
 
 def write_outputs(out: Path, result: DriveRun, summary: dict) -> list[Path]:
     """Signals (npz), figure and summary (JSON) as one output set in ``out``; their final paths."""
+    from ..fileio import atomic_write, atomic_write_text, json_text, output_set
+
     signals = drive_signals(result)
     with output_set(out, "lgcf drive") as staged:
         npz, png, summary_json = (staged.staging / name for name in OUTPUT_NAMES)
@@ -112,6 +120,8 @@ def write_outputs(out: Path, result: DriveRun, summary: dict) -> list[Path]:
 
 def drive_signals(result: DriveRun) -> dict[str, np.ndarray]:
     """Logged signals of motor 1 and the axis, named with their units."""
+    from ..sim import drive_kernel as dk
+
     return {
         "t_s": result.t_s,
         "speed_command_mps": result.v_cmd_mps[:, 0],
@@ -130,12 +140,15 @@ def drive_signals(result: DriveRun) -> dict[str, np.ndarray]:
 
 
 def _save_npz(tmp: str, signals: dict) -> None:
+    import numpy as np
+
     with open(tmp, "wb") as fh:
         np.savez(fh, **signals)
 
 
 def _plot(tmp: str, s: dict, summary: dict) -> None:
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

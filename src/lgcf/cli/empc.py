@@ -4,14 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from ..errors import LgcfError
-from ..fileio import atomic_write_text, read_csv_table
 from ..limits import QP_SOLVE_STEPS, check_budget
 from ..params import AXES
-from ..position.empc import build_law, explicit_law, law_file, verify_law
-from ..position.formulation import axis_formulation
 from .common import add_config_option, output_dir, output_file, params_from_args, print_summary, region_progress
 
 VERIFY_BYTES = 80  # per sample: the parameter (3 floats), the law's answer and region, temporaries
@@ -65,10 +60,14 @@ def register(subparsers) -> None:
 
 
 def _formulation(args):
+    from ..position.formulation import axis_formulation
+
     return axis_formulation(params_from_args(args), args.axis)
 
 
 def run_build(args) -> int:
+    from ..position.empc import build_law, law_file
+
     formulation = _formulation(args)
     law = build_law(formulation, progress=region_progress(f"empc build {args.axis}"))
     explicit_path = law_file(formulation)
@@ -81,6 +80,11 @@ def run_build(args) -> int:
 
 
 def run_eval(args) -> int:
+    import numpy as np
+
+    from ..fileio import atomic_write_text, read_csv_table
+    from ..position.empc import explicit_law
+
     formulation = _formulation(args)
     output = output_file(args.output, "--output")
     thetas, _ = read_csv_table(args.input, "--input", ("X_u", "v_prev", "X_ref"), header_required=False)
@@ -98,6 +102,8 @@ def run_eval(args) -> int:
 
 
 def run_verify(args) -> int:
+    from ..position.empc import explicit_law, verify_law
+
     check_budget(f"empc verify: {args.samples} samples", args.samples * QP_SOLVE_STEPS, args.samples * VERIFY_BYTES)
     formulation = _formulation(args)
     out = {"axis": args.axis, **verify_law(formulation, explicit_law(formulation), args.samples, args.seed)}
@@ -114,6 +120,7 @@ def run_export_qp(args) -> int:
 
 def run_export_c(args) -> int:
     from ..mpqp.cexport import export_c
+    from ..position.empc import explicit_law
 
     formulation = _formulation(args)
     prefix = f"lgcf_empc_{args.axis}"
@@ -126,9 +133,9 @@ def run_export_c(args) -> int:
 
 def run_plot(args) -> int:
     from ..mpqp.plot import plot_slice
+    from ..position.empc import explicit_law
 
-    params = params_from_args(args)
-    formulation = axis_formulation(params, args.axis)
+    formulation = _formulation(args)
     out = output_file(args.out)
     p = formulation.problem
     lo, hi = p.theta_min[:2].copy(), p.theta_max[:2].copy()

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..errors import LgcfError
-from ..mpqp.law import law_from_partition
-from ..mpqp.problem import MPQP
-from ..mpqp.solver import solve_mpqp
 from .common import output_file, print_summary, region_progress
+
+if TYPE_CHECKING:
+    from ..mpqp.problem import MPQP
 
 MAX_THETA, MAX_Z, MAX_CONSTRAINTS = 8, 20, 100
 
@@ -35,6 +37,10 @@ def check_size(problem: MPQP, where: str) -> None:
 
 
 def run(args) -> int:
+    from ..mpqp.law import law_from_partition
+    from ..mpqp.problem import MPQP
+    from ..mpqp.solver import solve_mpqp
+
     problem = MPQP.load(args.problem)
     if not args.allow_large:
         check_size(problem, f"mpQP file {args.problem}")

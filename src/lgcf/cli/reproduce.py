@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
+from ..choices import FIDELITIES, REPRODUCTION_CONTROLLERS
 from ..position.registry import CONTROLLERS
-from ..sim.api import FIDELITIES, check_seed
-from ..studies.reproduce import DEFAULT_CONTROLLERS, PATHS, output_names, reproduce
 from .common import add_config_option, capped_workers, output_dir, params_from_args, print_json
 
 
@@ -16,8 +15,9 @@ def register(subparsers) -> None:
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
-    p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS), choices=list(CONTROLLERS),
-                   help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
+    p.add_argument("--controllers", nargs="+", default=list(REPRODUCTION_CONTROLLERS),
+                   choices=list(CONTROLLERS),
+                   help=f"controllers to compare (default: {' '.join(REPRODUCTION_CONTROLLERS)})")
     p.add_argument("--workers", type=int, default=None,
                    help="parallel runs (default: one per core; at most one per run and one per core)")
     add_config_option(p)
@@ -27,6 +27,9 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from ..sim.api import check_seed
+    from ..studies.reproduce import PATHS, output_names, reproduce
+
     check_seed(args.seed, "--seed")
     params = params_from_args(args)
     workers = capped_workers(args.workers, len(PATHS) * len(args.controllers))

@@ -4,13 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..analysis.figures import plot_runs, plot_skew
-from ..estimation.fusion import SENSORS
-from ..fileio import output_set
+from ..choices import FIDELITIES, SENSORS
 from ..params.schema import SYNC_SCHEMES, with_values
 from ..position.registry import CONTROLLERS
-from ..safety.faults import load_faults, parse_fault
-from ..sim.api import FIDELITIES, check_seed, simulate
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 
@@ -40,11 +36,17 @@ def register(subparsers) -> None:
 
 def faults_from_args(args, params) -> tuple:
     """The faults named by ``--faults`` and ``--fault``."""
+    from ..safety.faults import load_faults, parse_fault
+
     faults = load_faults(args.faults, params) if args.faults else ()
     return (*faults, *(parse_fault(text, params) for text in args.fault))
 
 
 def run(args) -> int:
+    from ..analysis.figures import plot_runs, plot_skew
+    from ..fileio import output_set
+    from ..sim.api import check_seed, simulate
+
     check_seed(args.seed, "--seed")
     params = params_from_args(args)
     if args.sync:

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..studies.sweep import MAX_RUNS, load_scenario, run_sweep, with_runs
-from ..studies.sweep.summary import OUTPUT_FILES
+from ..limits import MAX_RUNS
 from .common import add_study_options, count_arg, output_dir, print_json, study_workers
 
 
@@ -19,6 +18,9 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from ..studies.sweep import load_scenario, run_sweep, with_runs
+    from ..studies.sweep.summary import OUTPUT_FILES
+
     scenario = load_scenario(args.scenario)
     if args.runs is not None:
         scenario = with_runs(scenario, args.runs)

@@ -36,10 +36,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..choices import SENSORS
 from ..jit import kernel
 from ..params.schema import FacilityParams
 
-SENSORS = ("vision", "cable-angle", "telemetry")
 CH_VISION, CH_ANGLE, CH_ACCEL, CH_SPEED = range(4)
 SENSOR_OF_CHANNEL = np.array([0, 1, 2, 2])
 N_STATE = 8

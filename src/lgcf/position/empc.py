@@ -21,7 +21,6 @@ from ..jit import kernel
 from ..mpqp.law import DEFAULT_TOL, ExplicitLaw, evaluate_law_arrays, law_from_partition
 from ..mpqp.solver import solve_mpqp
 from ..params import AxisParams
-from .base import STEP_SIGNATURE
 from .feasibility import FS_REGION, GuardedController, feasibility_state, guarded_command
 from .formulation import Formulation, axis_formulation
 
@@ -71,7 +70,7 @@ def explicit_law(formulation: Formulation, use_cache: bool = True) -> ExplicitLa
 EM_TS, EM_AMAX, EM_TOL = range(3)
 
 
-@kernel(STEP_SIGNATURE, error_model="numpy")
+@kernel(error_model="numpy")
 def explicit_mpc_step(parameters, state, law, position_m, speed_prev_mps, reference):
     """v(k) = v(k-1) + u0 Ts with u0 the first move of the region holding theta = [X_u, v(k-1), X_ref]
     (Eq. 27, tree point location); the safe law outside the feasible set (:func:`guarded_command`)."""

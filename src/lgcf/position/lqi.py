@@ -17,7 +17,7 @@ import scipy.linalg
 
 from ..jit import kernel
 from ..params import AxisParams, LQIParams
-from .base import STEP_SIGNATURE, PositionController
+from .base import PositionController
 
 
 def lqi_model(Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -46,7 +46,7 @@ LQI_KE, LQI_KV, LQI_KS, LQI_TS, LQI_AMAX, LQI_VMAX = range(6)
 LQI_SUM = 0
 
 
-@kernel(STEP_SIGNATURE)
+@kernel
 def lqi_step(parameters, state, law, position_m, speed_prev_mps, reference):
     """One LQI step on e = reference[0] - position_m; updates ``state``; returns v (m/s). ``law`` unused."""
     Ts, a, vmax = parameters[LQI_TS], parameters[LQI_AMAX], parameters[LQI_VMAX]

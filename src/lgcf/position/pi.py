@@ -17,14 +17,14 @@ import numpy as np
 
 from ..jit import kernel
 from ..params import AxisParams, PIParams
-from .base import STEP_SIGNATURE, PositionController
+from .base import PositionController
 
 # parameters = [kp (1/s), ki (1/s^2), Ts (s), a_max (m/s^2), v_max (m/s)]; state = [integral of e (m s)]
 PI_KP, PI_KI, PI_TS, PI_AMAX, PI_VMAX = range(5)
 PI_INTEGRAL = 0
 
 
-@kernel(STEP_SIGNATURE)
+@kernel
 def pi_step(parameters, state, law, position_m, speed_prev_mps, reference):
     """One PI step on e = reference[0] - position_m; updates ``state``; returns v (m/s). ``law`` unused."""
     Ts, a, vmax = parameters[PI_TS], parameters[PI_AMAX], parameters[PI_VMAX]

@@ -32,7 +32,6 @@ from ..jit import kernel
 from ..mpqp.law import DEFAULT_TOL, evaluate_law_arrays
 from ..mpqp.problem import MPQP, QPSolver
 from ..params import AxisParams, FacilityParams, PreviewParams
-from .base import STEP_SIGNATURE
 from .empc import explicit_law
 from .feasibility import GuardedController, feasibility_state, guarded_command
 from .formulation import Formulation, limit_rows
@@ -110,7 +109,7 @@ def preview_theta(position_m, speed_prev_mps, reference, v_max, a_max):
                      min(max(reference[2], -a_max), a_max)])
 
 
-@kernel(STEP_SIGNATURE, error_model="numpy")
+@kernel(error_model="numpy")
 def explicit_preview_step(parameters, state, law, position_m, speed_prev_mps, reference):
     """v(k) = v(k-1) + (a_r + du_0) Ts with du_0 from the explicit law at :func:`preview_theta`; the safe
     law outside the feasible set (a tracking error beyond ``error_range_m``)."""

@@ -9,6 +9,7 @@ import numpy as np
 import lgcf
 
 from ..analysis.metrics import drive_duty_summary, drive_limits_summary, summarize
+from ..choices import FIDELITIES
 from ..errors import LgcfError
 from ..estimation.fusion import SENSORS, fuse
 from ..estimation.rover import estimate_vision
@@ -35,7 +36,6 @@ from .drive_kernel import noise_width
 from .kinematic import run_kinematic
 from .results import SimulationResult
 
-FIDELITIES = ("kinematic", "drive")
 # what the controllers' reference comes from: the vision (the facility's sensor, Sec. 4.1) or, as a
 # counterfactual of the reproduction's assumptions study only, the rover's own path
 REFERENCE_SOURCES = ("vision", "path")

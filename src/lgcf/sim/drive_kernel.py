@@ -129,6 +129,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import types
 
+from ..choices import PWM_MODES
 from ..drive.foc import (
     current_pi,
     field_weakening_id,
@@ -715,7 +716,6 @@ def drive_chunk(motor_state, axis_state, delay_line, global_state, motor_diag, a
             r += 1
 
 
-PWM_MODES = ("average", "switching")
 _F1, _F2, _F3 = (types.Array(types.float64, n, "C") for n in (1, 2, 3))
 # positions of the arrays in DriveArrays.kernel_args()
 (D_MOTOR_STATE, D_AXIS_STATE, D_DELAY_LINE, D_GLOBAL_STATE, D_MOTOR_DIAG, D_AXIS_DIAG, D_MOTOR_INPUT, D_AXIS_INPUT,

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..choices import SUMMARY_WINDOW_S
 from ..errors import LgcfError
 from ..fileio import read_csv_table
 from ..limits import check_budget
@@ -21,7 +22,6 @@ from ..params.schema import AXES, FacilityParams
 from . import drive_kernel as dk
 
 PROFILES = ("step", "ramp")
-SUMMARY_WINDOW_S = 1.0  # the summary's means: over the last second, all motors of the axis
 
 
 def step_profile(t_s: np.ndarray, speed_mps: float, t_step_s: float = 0.0) -> np.ndarray:

@@ -22,6 +22,7 @@ from tqdm import tqdm
 import lgcf
 
 from ..analysis.figures import plot_runs
+from ..choices import REPRODUCTION_CONTROLLERS
 from ..errors import LgcfError, Terminated
 from ..fileio import check_writable_target, output_set
 from ..limits import worker_count
@@ -37,7 +38,6 @@ from .report import PAPER_CONTROLLERS, claims, results_table, write_report
 from .workers import quiet_worker, stop_workers
 
 PATHS = (1, 2, 3, 4)
-DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
 # beyond the paper: the preview MPC on the fusion estimator with these sensors (docs/sensors.md), one run per path
 SENSOR_CONFIGS = (("vision", "cable-angle"), ("vision", "cable-angle", "telemetry"), ("vision", "telemetry"))
 SENSOR_CONTROLLER = "empc-preview"
@@ -96,7 +96,7 @@ def reproduce(
     fidelity: str = "kinematic",
     seed: int = 0,
     params: FacilityParams | None = None,
-    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS,
+    controllers: tuple[str, ...] = REPRODUCTION_CONTROLLERS,
     workers: int | None = None,
     progress: bool = True,
 ) -> Reproduction:

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...choices import SEARCHES
 from ...errors import LgcfError
 from ...fileio import read_toml
 from ...params import AXES, FacilityParams, ParameterError, load_params, with_values
@@ -44,7 +45,6 @@ from ...position.registry import CONTROLLERS
 from ...sim.api import DEFAULT_SENSORS, FIDELITIES, check_drive_ticks, check_path_duration, check_seed, check_sensors
 
 SPEC_KEYS = ("base", "costs", "fidelity", "paths", "requirements", "search", "seeds", "variables")
-SEARCHES = ("grid", "cheapest")
 # requirement key -> (label, unit, fidelities that measure it); each an upper bound on the worst run
 REQUIREMENTS = {
     "max_error_m": ("max dP", "m", FIDELITIES),

@@ -35,6 +35,7 @@ import numpy as np
 from ...errors import LgcfError
 from ...fields import FieldError, build, check, check_fields, check_keys, choice, flag, num, range_text
 from ...fileio import json_ready, read_toml
+from ...limits import MAX_RUNS
 from ...params import FacilityParams, ParameterError, load_params, with_plant_values, with_values
 from ...params.schema import PLANT_KEYS, Params
 from ...paths import STRESS_PATHS, load_path
@@ -46,7 +47,6 @@ DISTRIBUTION_KINDS = ("choice", "uniform", "uniform_rel")
 DISTRIBUTION_TARGETS = ("plant", "both")
 SCENARIO_KEYS = ("base", "controller", "distributions", "faults", "fidelity", "overrides", "path", "runs",
                  "seed", "vary_seed")
-MAX_RUNS = 1_000_000
 
 
 @dataclass(frozen=True)

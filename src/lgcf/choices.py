@@ -1,0 +1,13 @@
+"""The names an input chooses from, and the defaults the command line shows, defined once below every layer.
+
+The command line builds its parser from them (an option's choices and default) without importing the
+modules that implement what they name, and so without numpy, numba or the engine (``lgcf --help`` answers
+at once); those modules import them from here.
+"""
+
+FIDELITIES = ("kinematic", "drive")  # a simulation: the ideal speed loop, or the full three-loop servo (lgcf.sim.api)
+SENSORS = ("vision", "cable-angle", "telemetry")  # the rover's sensors, in the fusion's order (lgcf.estimation.fusion)
+PWM_MODES = ("average", "switching")  # the inverter: period-average voltage or switching SVPWM (lgcf.sim.drive_kernel)
+SEARCHES = ("grid", "cheapest")  # a design study's searches (lgcf.studies.design)
+REPRODUCTION_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")  # compared by default (lgcf.studies.reproduce)
+SUMMARY_WINDOW_S = 1.0  # a drive run's summary: means over its last second, all motors of the axis (lgcf.sim.drive_run)

@@ -453,20 +453,43 @@ def test_random_signals_to_a_running_simulate(tmp_path):
     assert {EXIT_SIGINT, EXIT_SIGTERM} & set(outcomes), outcomes
 
 
+def quiet_workers(group: int) -> list[int]:
+    """The processes of the process group ``group`` that ignore SIGINT: a study's workers once started
+    (:func:`lgcf.studies.workers.quiet_worker`), read from /proc."""
+    found = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            stat, status = (proc / "stat").read_text(), (proc / "status").read_text()
+        except OSError:  # gone meanwhile
+            continue
+        pgrp = int(stat.rsplit(")", 1)[1].split()[2])
+        ignored = int(re.search(r"^SigIgn:\s*([0-9a-f]+)$", status, re.M).group(1), 16)
+        if pgrp == group and ignored >> (signal.SIGINT - 1) & 1:
+            found.append(int(proc.name))
+    return found
+
+
+def wait_for(event, timeout_s: float = 120) -> None:
+    """Until ``event()`` is true (polled every 20 ms), at most ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not event() and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(("sig", "moment"), [(signal.SIGINT, "runs"), (signal.SIGTERM, "writing")])
 def test_a_signal_to_the_process_group_of_reproduce_is_one_line_and_prompt(tmp_path, sig, moment):
-    """Ctrl-C reaches the workers too: they stay quiet, the parent stops them and reports in one line."""
+    """Ctrl-C reaches the workers too: they stay quiet, the parent stops them and reports in one line. The
+    signal comes while the workers run (once one of them is started) or while the figures are written (once the
+    staging folder is there)."""
     p = subprocess.Popen([sys.executable, "-m", "lgcf", "reproduce", "--controllers", "pi", "lqi", "--json",
                           "--out", str(tmp_path / "d")], cwd=tmp_path, stdout=subprocess.DEVNULL,
                          stderr=subprocess.PIPE, text=True, start_new_session=True)
     if moment == "runs":
-        time.sleep(2.5)
+        wait_for(lambda: quiet_workers(p.pid) or p.poll() is not None)
     else:
-        deadline = time.monotonic() + 60
-        while not list(tmp_path.glob(".d.lgcf-staging-*")) and time.monotonic() < deadline and p.poll() is None:
-            time.sleep(0.05)  # until the runs are done and the figures are being written
-    assert p.poll() is None
+        wait_for(lambda: list(tmp_path.glob(".d.lgcf-staging-*")) or p.poll() is not None)
+    assert p.poll() is None and (moment != "runs" or quiet_workers(p.pid))
     os.killpg(p.pid, sig)
     t0 = time.monotonic()
     _, err = p.communicate(timeout=60)

@@ -230,6 +230,10 @@ def test_planar_closed_loop_compiled_equals_python_driver():
     for key in ("pos", "speed", "cmd", "current", "skew_m", "skew_measured_m"):
         assert np.array_equal(outs[0][key], outs[1][key]), key
     assert outs[0]["bridge"] == outs[1]["bridge"]
+    # the skew the two scales measure is the true skew within their noise (each sigma, both independent)
+    sigma = np.hypot(p.sensors.scale_noise_m, p.sensors.scale_noise_m)
+    error = outs[0]["skew_measured_m"] - outs[0]["skew_m"]
+    assert np.max(np.abs(error)) < 6 * sigma and 0.5 * sigma < np.std(error) < 2 * sigma
 
 
 def test_skew_supervisor_warns_then_stops():

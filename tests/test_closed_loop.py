@@ -33,22 +33,36 @@ def both_drivers(name, params, faults=(), seed=3):
     return runs
 
 
-@pytest.mark.slow
+def assert_command_limits(run, params):
+    """Each axis's speed command within Eq. 17-18: |v(k) - v(k-1)| <= a_max Ts and |v(k)| <= v_max, and its
+    position inside the travel."""
+    Ts = params.position_loop.Ts
+    for a, name in enumerate(("crane", "trolley")):
+        ax, v = params.axis(name), run["cmd"][:, a]
+        assert np.max(np.abs(np.diff(v))) <= ax.accel_limit_mps2 * Ts * (1 + 1e-9), name
+        assert np.max(np.abs(v)) <= ax.speed_limit_mps * (1 + 1e-12), name
+        assert np.max(np.abs(run["pos"][:, a])) < ax.travel_m, name
+
+
 @pytest.mark.parametrize("name", COMPILED)
 def test_compiled_and_python_drivers_agree_bit_for_bit(name):
     """Every controller with a step kernel: the compiled engine (kernel as a first-class function) and the
-    Python driver (the controller's ``command``) give identical trajectories, events and counts."""
-    compiled, python = both_drivers(name, FacilityParams())
+    Python driver (the controller's ``command``) give identical trajectories, events and counts, and the
+    commands hold the limits of Eq. 17-18 while the axes follow the rover."""
+    params = FacilityParams()
+    compiled, python = both_drivers(name, params)
     for key in ("pos", "speed", "cmd", "current"):
         assert np.array_equal(compiled[key], python[key]), key
     assert compiled["events"] == python["events"]
     assert compiled["outside_feasible_steps"] == python["outside_feasible_steps"]
+    assert_command_limits(compiled, params)
     assert np.ptp(compiled["pos"][:, 0]) > 1.0  # the axes moved
 
 
 def test_drivers_agree_through_the_safe_law_and_a_fault():
     """A preview range of 2 cm puts the explicit law outside its feasible set often, and a motor failure
-    changes the drives mid-run: both drivers still agree, and they count the same steps."""
+    changes the drives mid-run: both drivers still agree and count the same steps; the failed motor carries
+    no current from the step after the fault on, the crane's other three do, and the commands hold Eq. 17-18."""
     from lgcf.safety.faults import Fault
 
     p = with_values(FacilityParams(), {"position_loop.trolley.preview.error_range_m": 0.02,
@@ -59,6 +73,11 @@ def test_drivers_agree_through_the_safe_law_and_a_fault():
         assert np.array_equal(compiled[key], python[key]), key
     assert compiled["events"] == python["events"]
     assert compiled["outside_feasible_steps"] == python["outside_feasible_steps"] > 0
+    k = round(1.0 / p.position_loop.Ts)
+    current = compiled["current"]  # |i| of each motor at each step start (A): crane 0-3, trolley 4-5
+    assert np.all(current[1:k, 1] > 0) and np.all(current[k + 1:, 1] == 0)  # at rest at step 0
+    assert np.all(current[k + 1:, [0, 2, 3]] > 0)
+    assert_command_limits(compiled, p)
 
 
 class Recorder:

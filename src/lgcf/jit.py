@@ -37,8 +37,8 @@ def kernel(fn=None, /, *, allocates=True, **options):
     ``allocates=False``: a kernel that creates no array, list or other heap object (and so everything inlined
     into it) is compiled without numba's reference-counted memory. Its array arguments are then not
     reference-counted on every inlined helper: where such a helper branches, numba cannot prune the count's
-    atomic updates (measured: 25 ns a call against 1.5 ns, a helper of three array arguments with one branch),
-    and the drive kernel's tick ran 1.4-2.0x faster without them. A kernel that does allocate fails to compile."""
+    atomic updates (their cost measured in docs/skew.md, "Speed of the drive kernel with the planar bridge").
+    A kernel that does allocate fails to compile."""
     opts = {"cache": True, **options}
     if not allocates:
         opts["_nrt"] = False  # numba's switch for it (an underscored option: the pinned numba is tested)

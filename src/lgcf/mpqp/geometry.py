@@ -28,7 +28,7 @@ def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = Non
 
     ``eq = (n, c)`` restricts the centre to n'theta = c and measures distances inside that hyperplane.
     Returns (centre, radius) or (None, -inf) if the set is empty. The LP is solved by daqp's proximal-point
-    mode (about 10 us here), with scipy's HiGHS as fallback.
+    mode (its cost measured in docs/empc.md), with scipy's HiGHS as fallback.
     """
     d = G.shape[1]
     if eq is None:

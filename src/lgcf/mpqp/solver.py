@@ -1,7 +1,7 @@
 """Exact mpQP solver by geometric exploration of the parameter space (Eq. 25-30).
 
-Algorithm (chosen over enumerating active sets because every step costs a 10-20 us daqp solve instead of
-an LP per candidate set; see docs/empc.md):
+Algorithm (chosen over enumerating active sets because every step costs one daqp solve instead of an LP
+per candidate set; docs/empc.md gives both costs):
 
 1. Solve the QP at an interior feasible parameter and read off its optimal active set.
 2. The critical region of an active set a (Eq. 26-30): lambda_a(theta) >= 0 and the inactive constraints

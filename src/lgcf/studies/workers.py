@@ -8,9 +8,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 from threadpoolctl import threadpool_limits
 
-# A run's matrices are small: more BLAS threads only spin on the core another worker needs. Measured on a
-# design study of 324 kinematic runs on 2 cores: in one process 10.1 runs/s with OpenBLAS's two threads
-# (1.9 cores busy), 10.8 with one; two workers 1.06x one worker's throughput with them, 1.83x with one.
+# A run's matrices are small: more BLAS threads only spin on the core another worker needs (measured in
+# docs/design.md, "Timings").
 RUN_THREADS = 1
 
 

@@ -14,7 +14,8 @@ def pytest_addoption(parser):
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: one of the slowest tests (still run by default and in CI)")
+    config.addinivalue_line("markers", "slow: a test of many seconds (the program in subprocesses, a study, examples, "
+                                       "a browser, fuzzing); run by default and in CI, left out by -m 'not slow'")
     if config.getoption("--fuzz-long"):
         examples = int(os.environ.get("LGCF_FUZZ_EXAMPLES", "20000"))
         settings.register_profile("fuzz-long", max_examples=examples, deadline=None, database=None)

@@ -469,6 +469,7 @@ def test_console_script_bad_config_and_bad_path(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_console_script_bad_sweep_scenario(tmp_path):
     f = write(tmp_path, "s.toml", '[distributions."crane.mass_kg"]\nkind = "uniform"\nlow = 2\nhigh = 1\n')
     proc = _script("sweep", f, "--out", "o", cwd=tmp_path)

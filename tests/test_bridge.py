@@ -286,6 +286,7 @@ def test_bridge_faults():
         simulate(3, "pi", "drive", FacilityParams(), seed=1, faults=(parse_fault("scale_loss:start_s=4,rail=left"),))
 
 
+@pytest.mark.slow
 def test_simulate_cli_sync_reports_the_skew(capsys, tmp_path):
     import json
 

@@ -111,6 +111,7 @@ def test_sensitivity_changes_one_variable_at_a_time(studies):
         assert changed == [s["variable"]] and s["max_error_m"] == r["max_error_m"]
 
 
+@pytest.mark.slow
 def test_same_figures_whatever_the_workers(studies, tmp_path):
     folder, _ = studies["cheapest"]
     serial = run_design(write_spec(tmp_path), tmp_path / "one", workers=1, progress=False)
@@ -131,6 +132,7 @@ def test_resume_runs_only_the_missing_runs(studies, tmp_path):
     assert main(["design", str(write_spec(tmp_path)), "--out", str(copy)]) == 2  # without --resume
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_same_study(studies, tmp_path):
     import distributed
 
@@ -142,6 +144,7 @@ def test_dask_local_cluster_gives_the_same_study(studies, tmp_path):
     assert (tmp_path / "dask" / "designs.csv").read_bytes() == (folder / "designs.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_a_spec_no_design_meets_ends_with_the_closest(tmp_path, capsys):
     text = SPEC.replace("max_error_m = 0.45", "max_error_m = 0.05").replace("rms_error_m = 0.2", "")
     code = main(["design", str(write_spec(tmp_path, "cheapest", text)), "--out", str(tmp_path / "o"), "--json"])
@@ -180,6 +183,7 @@ def test_bad_specs_get_one_line_and_nothing_written(tmp_path, capsys, change, me
     assert err.count("\n") == 1 and message in err and not out.exists()
 
 
+@pytest.mark.slow
 def test_sensor_suites_go_with_the_preview_controllers_only(tmp_path):
     """Sensors beyond the vision feed the rover estimate, which only the preview MPC takes: those combinations
     are not designs; each sensor adds its grade to the cost; the runs use the design's sensors."""
@@ -231,6 +235,7 @@ def test_motor_scale_recomputes_the_position_loop_limits():
     assert design_params(base, {"crane.motor_scale": 1.0}) == base
 
 
+@pytest.mark.slow
 def test_report_renders_in_a_browser(studies, tmp_path):
     """Headless Chromium loads report.html: no console error, every plot rendered with its traces, a
     screenshot that is not blank."""
@@ -245,6 +250,7 @@ def test_report_renders_in_a_browser(studies, tmp_path):
     assert contrast > 0.05  # text, tables and plots, not a blank page
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_facility", "eps_h_5pc", "vision_only", "vision_only_drives"])
 def test_example_specs_run_small(name, tmp_path):
     """The shipped specs (docs/design.md runs them in full) on path 3, seed 0, two candidates per variable."""

@@ -24,6 +24,7 @@ def cache(tmp_path, monkeypatch):
     return tmp_path / "cache"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("axis", ["crane", "trolley"])
 def test_explicit_equals_online_on_1e5_parameters(axis):
     form = axis_formulation(FacilityParams(), axis)

@@ -29,6 +29,7 @@ def test_every_example_is_checked():
     assert {p.name for p in EXAMPLES} == set(ARGS)
 
 
+@pytest.mark.slow
 def test_compare_controllers_table(tmp_path):
     """One row per path and controller; RMS <= max dP; LQI tracks better than PI on every path (Fig. 9-12)."""
     rows = re.findall(rf"^\s*([1-4])\s+(pi|lqi)\s+{NUM}\s+{NUM}\s+{NUM}\s+(\d+)$",
@@ -80,6 +81,7 @@ def test_feasibility_study_sections(tmp_path):
             assert [e for _, e in rows] == sorted(e for _, e in rows)  # less vision noise, no larger error
 
 
+@pytest.mark.slow
 def test_mismatch_study_rows(tmp_path):
     """Path 3, LQI at drive fidelity: the matched row and a plant 20 % heavier than the controllers' nominal;
     the heavier plant tracks differently, and the change column is the ratio of the printed max dP."""

@@ -84,6 +84,7 @@ def _folder(text: str, name: str) -> tuple[Path, Path, tempfile.TemporaryDirecto
     return folder / name, folder / "out", tmp
 
 
+@pytest.mark.slow
 @fuzz(60)
 @given(text=mutated(PATH))
 def test_fuzz_csv_paths(capsys, budget, text):

@@ -66,6 +66,7 @@ def test_dead_time_error_is_sign_of_current_times_td_over_t(current):
         assert (off - on) / T == pytest.approx(duty - math.copysign(td / T, current))
 
 
+@pytest.mark.slow
 def test_switching_and_average_period_agree_on_one_period():
     """Both integrate the same motor over one period from the same state; the volt-seconds agree exactly
     and the end currents to within the ripple of one period."""

@@ -374,6 +374,7 @@ class SignalAtLine:
         return code
 
 
+@pytest.mark.slow
 def test_random_interrupts_inside_the_output_layer(tmp_path, capsys):
     """SIGINT or SIGTERM raised at a random line of lgcf.fileio during ``lgcf drive --out D`` (seeded)."""
     rng = random.Random(20240613)

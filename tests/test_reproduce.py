@@ -37,6 +37,7 @@ def test_files_and_table(reproduction):
     assert all(f"id=\"dp-{i}\"" in html for i in range(4))  # the interactive dP(t) of each path
 
 
+@pytest.mark.slow
 def test_report_renders_in_a_browser(reproduction, tmp_path):
     """Headless Chromium loads report.html: no console error, each path's dP(t) drawn with one trace per
     controller, a screenshot that is not blank."""

@@ -1,4 +1,5 @@
-"""Session set-up: lgcf's portable numeric kernels, a private explicit-law cache, the ``slow`` marker and the
+"""Session set-up: lgcf's portable numeric kernels, a private explicit-law cache, the compile note counted as
+given, the ``slow`` marker and the
 ``--fuzz-long`` option."""
 
 import os
@@ -18,7 +19,8 @@ def pytest_addoption(parser):
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: one of the slowest tests (still run by default and in CI)")
+    config.addinivalue_line("markers", "slow: a test of many seconds (the program in subprocesses, a study, examples, "
+                                       "a browser, fuzzing); run by default and in CI, left out by -m 'not slow'")
     if config.getoption("--fuzz-long"):
         examples = int(os.environ.get("LGCF_FUZZ_EXAMPLES", "20000"))
         settings.register_profile("fuzz-long", max_examples=examples, deadline=None, database=None)
@@ -38,3 +40,13 @@ def law_cache(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("LGCF_CACHE_DIR", str(folder))
         yield folder
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compile_note_given():
+    """The one line a command prints before its first compilation (:data:`lgcf.jit.COMPILE_NOTE`) counts as
+    given in the session's processes: whichever test first compiles a kernel in a process would otherwise find
+    it on its stderr. tests/test_startup.py checks the note in processes of its own."""
+    from lgcf.jit import compile_note
+
+    compile_note.given = True

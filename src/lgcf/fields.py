@@ -170,3 +170,8 @@ def check_keys(prefix: str, data: dict, allowed, context: str = "", error=FieldE
     unknown = sorted(set(data) - set(allowed))
     if unknown:
         raise error(f"{prefix}{unknown[0]}: unknown key{context} (allowed: {', '.join(allowed)})")
+
+
+# local worker processes of a study (``workers``, ``--workers``; None: one per core); the command line caps a
+# count by the runs and the cores (lgcf.limits.worker_count)
+WORKERS = num(None, 1, 1024, integer=True).metadata

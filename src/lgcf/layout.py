@@ -183,7 +183,7 @@ AP_N = 16
 
 # config[CF_N]
 CF_DRIVE_PERIOD_S = 0  # drive period T_d (s)
-CF_PWM = 1  # 0 average, 1 switching (an index of lgcf.sim.drive_arrays.PWM_MODES)
+CF_PWM = 1  # 0 average, 1 switching (an index of lgcf.choices.PWM_MODES)
 CF_DEAD_TIME = 2  # inverter dead time (s)
 CF_FW = 3  # 1 field weakening on
 CF_U_MARGIN = 4  # voltage margin of field weakening

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from ..position.registry import CONTROLLERS
-from ..sim.api import FIDELITIES, check_seed
-from ..studies.reproduce import DEFAULT_CONTROLLERS, PATHS, output_names, reproduce
-from ..studies.workers import WORKERS
+from ..choices import FIDELITIES
+from ..fields import WORKERS
+from ..position.registry import CONTROLLERS, controllers_with
 from .common import add_config_option, capped_workers, declared_option, output_dir, params_from_args, print_json
 
 
@@ -17,8 +16,9 @@ def register(subparsers) -> None:
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
-    p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS), choices=list(CONTROLLERS),
-                   help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
+    defaults = controllers_with(study="reproduce")
+    p.add_argument("--controllers", nargs="+", default=list(defaults), choices=list(CONTROLLERS),
+                   help=f"controllers to compare (default: {' '.join(defaults)})")
     p.add_argument("--workers", type=declared_option("--workers", WORKERS), default=None,
                    help="parallel runs (default: one per core; at most one per run and one per core)")
     add_config_option(p)
@@ -28,6 +28,9 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from ..sim.api import check_seed
+    from ..studies.reproduce import PATHS, output_names, reproduce
+
     check_seed(args.seed, "--seed")
     params = params_from_args(args)
     workers = capped_workers(args.workers, len(PATHS) * len(args.controllers))

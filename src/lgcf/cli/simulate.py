@@ -4,13 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..analysis.figures import plot_runs, plot_skew
-from ..fileio import output_set
+from ..choices import FIDELITIES, SENSORS
 from ..params.schema import SYNC_SCHEMES, with_values
 from ..position.registry import CONTROLLERS
-from ..safety.faults import load_faults, parse_fault
-from ..sim.api import FIDELITIES, check_seed, simulate
-from ..sim.rover_sensors import ROVER_SENSORS
 from .common import add_config_option, output_dir, params_from_args, print_json
 
 
@@ -23,7 +19,7 @@ def register(subparsers) -> None:
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
     p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
-    p.add_argument("--sensors", default="vision", metavar=",".join(ROVER_SENSORS),
+    p.add_argument("--sensors", default="vision", metavar=",".join(SENSORS),
                    help="the rover's sensors, any of them comma-separated (default vision, the paper's; "
                         "others need a preview controller; docs/sensors.md)")
     add_config_option(p)
@@ -40,11 +36,17 @@ def register(subparsers) -> None:
 
 def faults_from_args(args, params) -> tuple:
     """The faults named by ``--faults`` and ``--fault``."""
+    from ..safety.faults import load_faults, parse_fault
+
     faults = load_faults(args.faults, params) if args.faults else ()
     return (*faults, *(parse_fault(text, params) for text in args.fault))
 
 
 def run(args) -> int:
+    from ..analysis.figures import plot_runs, plot_skew
+    from ..fileio import output_set
+    from ..sim.api import check_seed, simulate
+
     check_seed(args.seed, "--seed")
     params = params_from_args(args)
     if args.sync:

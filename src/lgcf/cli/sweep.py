@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..fields import declared
-from ..studies.sweep import SweepScenario, load_scenario, run_sweep, with_runs
-from ..studies.sweep.summary import OUTPUT_FILES
+from ..fields import num
+from ..limits import MAX_RUNS
 from .common import add_study_options, declared_option, output_dir, print_json, study_workers
 
 
@@ -14,13 +13,16 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("sweep", help="robustness study: one scenario over distributions of parameters")
     p.add_argument("scenario", metavar="SCENARIO.toml", help="path, controller, fidelity, runs, distributions")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
-    p.add_argument("--runs", type=declared_option("--runs", declared(SweepScenario)["runs"]),
+    p.add_argument("--runs", type=declared_option("--runs", num(None, 1, MAX_RUNS, integer=True).metadata),
                    help="number of runs (overrides the scenario's)")
     add_study_options(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    from ..studies.sweep import load_scenario, run_sweep, with_runs
+    from ..studies.sweep.summary import OUTPUT_FILES
+
     scenario = load_scenario(args.scenario)
     if args.runs is not None:
         scenario = with_runs(scenario, args.runs)

@@ -1,19 +1,21 @@
 """Position controllers by name, each a record of what it is (:class:`ControllerSpec`):
-``make_controller(name, params, axis)`` for the simulation, the studies and the CLI."""
+``make_controller(name, params, axis)`` for the simulation, the studies and the CLI.
+
+A controller's module is imported when one is made, not with the registry, so the names and capabilities
+are known without numba (the command line lists them).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ..errors import LgcfError
 from ..params import FacilityParams
-from .base import PositionController
-from .empc import make_explicit_mpc
-from .lqi import LQIController
-from .mpc import make_online_mpc
-from .pi import PIController
-from .preview import make_preview_mpc
+
+if TYPE_CHECKING:
+    from .base import PositionController
 
 
 @dataclass(frozen=True)
@@ -78,14 +80,38 @@ def make_controller(name: str, params: FacilityParams, axis: str) -> PositionCon
 
 
 def _pi(params: FacilityParams, axis: str) -> PositionController:
+    from .pi import PIController
+
     return PIController(params.axis(axis), params.position_loop.Ts, params.loop(axis).pi)
 
 
 def _lqi(params: FacilityParams, axis: str) -> PositionController:
+    from .lqi import LQIController
+
     return LQIController(params.axis(axis), params.position_loop.Ts, params.loop(axis).lqi)
 
 
+def _mpc(params: FacilityParams, axis: str) -> PositionController:
+    from .mpc import make_online_mpc
+
+    return make_online_mpc(params, axis)
+
+
+def _empc(params: FacilityParams, axis: str) -> PositionController:
+    from .empc import make_explicit_mpc
+
+    return make_explicit_mpc(params, axis)
+
+
+def _empc_preview(params: FacilityParams, axis: str) -> PositionController:
+    from .preview import make_preview_mpc
+
+    return make_preview_mpc(params, axis)
+
+
 def _mpc_preview(params: FacilityParams, axis: str) -> PositionController:
+    from .preview import make_preview_mpc
+
     return make_preview_mpc(params, axis, explicit=False)
 
 
@@ -93,10 +119,10 @@ REPRODUCE = frozenset({"reproduce"})
 for _spec in (
     ControllerSpec("pi", _pi, compiled_step=True, studies=REPRODUCE, paper_rank=3),
     ControllerSpec("lqi", _lqi, compiled_step=True, studies=REPRODUCE, paper_rank=2),
-    ControllerSpec("mpc", make_online_mpc, preview_variant="mpc-preview"),
-    ControllerSpec("empc", make_explicit_mpc, explicit_law=True, compiled_step=True,
+    ControllerSpec("mpc", _mpc, preview_variant="mpc-preview"),
+    ControllerSpec("empc", _empc, explicit_law=True, compiled_step=True,
                    studies=REPRODUCE | {"paper-law"}, paper_rank=1, preview_variant="empc-preview"),
-    ControllerSpec("empc-preview", make_preview_mpc, preview=True, explicit_law=True, compiled_step=True,
+    ControllerSpec("empc-preview", _empc_preview, preview=True, explicit_law=True, compiled_step=True,
                    studies=REPRODUCE | {"beyond-the-paper"}),
     ControllerSpec("mpc-preview", _mpc_preview, preview=True),
 ):

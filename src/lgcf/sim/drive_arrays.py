@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..choices import PWM_MODES
 from ..drive.tuning import drive_gains
 from ..errors import LgcfError
 from ..jit import kernel
@@ -101,8 +102,6 @@ from ..params.derived import iq_limit_a
 from ..params.schema import AXES, RAILS, SYNC_SCHEMES, FacilityParams
 from ..plant import bridge as br
 from ..sensors.axis import count_angle_rad
-
-PWM_MODES = ("average", "switching")
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""Worker processes of the studies: how many a study may ask for (:data:`WORKERS`), an interrupt is the
+"""Worker processes of the studies: how many a study may ask for (:data:`lgcf.fields.WORKERS`), an interrupt is the
 parent's to handle (it reports it and stops them), and each run computes on one thread."""
 
 from __future__ import annotations
@@ -6,18 +6,13 @@ from __future__ import annotations
 import signal
 from typing import TYPE_CHECKING
 
-from ..fields import check, num
+from ..fields import WORKERS, check
 
 if TYPE_CHECKING:  # the command line reads WORKERS: nothing heavy at import
     from concurrent.futures import ProcessPoolExecutor
 
-# local worker processes of a study (``workers``, ``--workers``; None: one per core); the command line caps a
-# count by the runs and the cores (lgcf.limits.worker_count)
-WORKERS = num(None, 1, 1024, integer=True).metadata
-
-# A run's matrices are small: more BLAS threads only spin on the core another worker needs. Measured on a
-# design study of 324 kinematic runs on 2 cores: in one process 10.1 runs/s with OpenBLAS's two threads
-# (1.9 cores busy), 10.8 with one; two workers 1.06x one worker's throughput with them, 1.83x with one.
+# A run's matrices are small: more BLAS threads only spin on the core another worker needs (measured in
+# docs/design.md, "Timings").
 RUN_THREADS = 1
 
 

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...choices import SEARCHES
 from ...errors import LgcfError
 from ...fields import INF, build, check, check_keys, choice, declared, num, vec
 from ...fileio import read_toml
@@ -47,7 +48,6 @@ from ...sim.api import DEFAULT_SENSORS, FIDELITIES, check_drive_ticks, check_pat
 from ...sim.rover_sensors import ROVER_SENSORS
 
 SPEC_KEYS = ("base", "costs", "fidelity", "paths", "requirements", "search", "seeds", "variables")
-SEARCHES = ("grid", "cheapest")
 # requirement key -> (label, unit, fidelities that measure it); each an upper bound on the worst run
 REQUIREMENTS = {
     "max_error_m": ("max dP", "m", FIDELITIES),

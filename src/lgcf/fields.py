@@ -39,8 +39,9 @@ def vec(default, lo=-INF, hi=INF, *, unit="", length=None):
 
 
 def choice(default, choices):
-    """A field restricted to ``choices``; ``default`` may be ``dataclasses.MISSING`` (a required field)."""
-    return field(default=default, metadata={"choices": tuple(choices)})
+    """A field restricted to ``choices``; ``default`` may be ``dataclasses.MISSING`` (a required field). A dict
+    (a registry) is kept as it is, so that a name registered later is a choice too."""
+    return field(default=default, metadata={"choices": choices if isinstance(choices, dict) else tuple(choices)})
 
 
 def flag(default: bool):

@@ -22,6 +22,7 @@ import lgcf.fileio
 import lgcf.mpqp.cexport
 import lgcf.sim.results
 import lgcf.studies.reproduce
+import lgcf.studies.runner
 import lgcf.studies.sweep.execution
 from lgcf.cli import EXIT_INTERNAL, EXIT_SIGINT, EXIT_SIGTERM, main
 from lgcf.errors import LgcfError, Terminated
@@ -128,8 +129,7 @@ OUTPUT_FOLDER_OPTIONS = {
 @pytest.mark.parametrize("case", sorted(OUTPUT_FOLDER_OPTIONS))
 def test_files_inside_output_folders_that_are_not_regular_are_refused_before_any_work(tmp_path, capsys,
                                                                                        monkeypatch, case):
-    for module, name in ((lgcf.cli.simulate, "simulate"), (lgcf.studies.reproduce, "ProcessPoolExecutor"),
-                         (lgcf.studies.sweep.execution, "executor")):
+    for module, name in ((lgcf.cli.simulate, "simulate"), (lgcf.studies.runner, "executor")):
         monkeypatch.setattr(module, name, lambda *a, **k: pytest.fail("work started before checking --out"))
     scenario = tmp_path / "s.toml"
     scenario.write_text("path = 3\nruns = 2\n")
@@ -309,23 +309,23 @@ def test_an_interrupted_sweep_is_resumable_and_never_half_written(tmp_path, caps
     scenario = tmp_path / "s.toml"
     scenario.write_text("path = 3\nruns = 4\n")
     d = tmp_path / "d"
-    run_one = lgcf.studies.sweep.execution.run_one
+    run_one = lgcf.studies.sweep.execution.simulation_record
     calls = []
 
-    def interrupted_after_two(job):
-        calls.append(job.index)
+    def interrupted_after_two(*arguments):
+        calls.append(arguments)
         if len(calls) == 3:
             raise Terminated
-        return run_one(job)
+        return run_one(*arguments)
 
-    monkeypatch.setattr(lgcf.studies.sweep.execution, "run_one", interrupted_after_two)
+    monkeypatch.setattr(lgcf.studies.sweep.execution, "simulation_record", interrupted_after_two)
     code, err = run(["sweep", scenario, "--out", d, "--workers", "1", "--json"], capsys)
     assert (code, err) == (EXIT_SIGTERM, "lgcf: terminated (SIGTERM)\n")
     runs = sorted(p.name for p in (d / "runs").iterdir())
     assert runs == ["00000.json", "00001.json"] and hidden(tmp_path) == []
     assert all(json.loads((d / "runs" / r).read_text())["status"] == "ok" for r in runs)
     assert sorted(p.name for p in d.iterdir()) == ["runs", "sweep.json"]  # resumable: no summary, no manifest
-    monkeypatch.setattr(lgcf.studies.sweep.execution, "run_one", run_one)
+    monkeypatch.setattr(lgcf.studies.sweep.execution, "simulation_record", run_one)
     code, _ = run(["sweep", scenario, "--out", d, "--workers", "1", "--resume", "--json"], capsys)
     assert code == 0
     names = check_output_set(d)

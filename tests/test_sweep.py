@@ -11,6 +11,7 @@ import pytest
 from lgcf.cli import main
 from lgcf.errors import LgcfError
 from lgcf.params import FacilityParams
+from lgcf.studies import runner
 from lgcf.studies import sweep as sw
 from lgcf.studies.sweep import execution, summary
 
@@ -148,14 +149,14 @@ def test_dask_local_cluster_equals_serial(serial, tmp_path):
 
 
 def test_failed_runs_are_counted_and_listed(tmp_path, monkeypatch):
-    real = execution.simulate
+    real = runner.simulate
 
     def flaky(path, controller, fidelity, params, seed, faults=(), sensors=("vision",)):
         if params.sensors.vision_delay_samples == 2:
             raise FloatingPointError("diverged\nsecond line")
         return real(path, controller, fidelity, params, seed, faults, sensors)
 
-    monkeypatch.setattr(execution, "simulate", flaky)
+    monkeypatch.setattr(runner, "simulate", flaky)
     result = sw.run_sweep(write(tmp_path, SCENARIO), tmp_path / "out", workers=1, progress=False)
     s = result.summary
     bad = [r["index"] for r in result.records if r["values"]["sensors.vision_delay_samples"] == 2]
@@ -328,6 +329,6 @@ def test_runs_compute_on_one_thread_in_the_pool_and_in_this_process():
     assert before and (os.cpu_count() == 1 or max(before) > 1)  # else this test could not fail
     with ProcessPoolExecutor(max_workers=1, initializer=quiet_worker) as pool:
         assert pool.submit(_blas_threads).result() == [1] * len(before)
-    with execution.executor(1, None):
+    with runner.executor(1, None):
         assert _blas_threads() == [1] * len(before)
     assert _blas_threads() == before

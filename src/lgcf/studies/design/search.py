@@ -14,12 +14,9 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
-from pathlib import Path
-
-from tqdm import tqdm
 
 from ...fileio import json_ready
-from ..sweep.execution import RunJob, load_run, run_file, save_run
+from ..runner import Job, Runner, simulation_record
 from .spec import Design, DesignSpec
 
 BATCH = 4
@@ -63,40 +60,27 @@ def misses(figures: dict, requirements: dict) -> dict:
 
 
 class Evaluator:
-    """Runs designs' (path, seed) pairs through ``execute`` (:func:`lgcf.studies.sweep.execution.executor`),
-    keeping every run record (``records``, by run index) and its run file in ``out``; with ``resume`` a run
-    whose file is there already is read back instead of run."""
+    """Runs designs' (path, seed) pairs through ``runner`` (:class:`lgcf.studies.runner.Runner`: the run files
+    in the study folder, resumed or run), keeping every run record (``records``, by run index)."""
 
-    def __init__(self, spec: DesignSpec, execute, out: Path, resume: bool, progress: bool):
-        self.spec, self.execute, self.out, self.resume = spec, execute, out, resume
+    def __init__(self, spec: DesignSpec, runner: Runner):
+        self.spec, self.runner = spec, runner
         self.records: dict = {}
         self.pairs = spec.pairs()
-        self.executed = 0
-        self.bar = tqdm(desc=f"design ({spec.search}, {spec.fidelity})", unit="run", disable=not progress)
 
-    def job(self, design: Design, k: int) -> RunJob:
+    def job(self, design: Design, k: int) -> Job:
         path, seed = self.pairs[k]
-        return RunJob(design.index * len(self.pairs) + k, seed, json_ready(design.values), design.params, path,
-                      design.controller, self.spec.fidelity, sensors=design.sensors)
+        index = design.index * len(self.pairs) + k
+        return Job(f"{index:05d}", simulation_record,
+                   (path, design.controller, self.spec.fidelity, design.params, seed, (), design.sensors),
+                   {"index": index, "seed": seed, "values": json_ready(design.values)})
 
     def run(self, wanted: list[tuple[Design, int]]) -> None:
         """Run the (design, pair index) runs not yet recorded."""
-        jobs = []
-        for job in (self.job(d, k) for d, k in wanted):
-            if job.index in self.records:
-                continue
-            if self.resume and run_file(self.out, job.index).exists():
-                self.records[job.index] = load_run(self.out, job, "design study", "spec")
-            else:
-                jobs.append(job)
-
-        def done(job: RunJob, outcome: dict) -> None:
-            self.records[job.index] = save_run(self.out, job, outcome)
-            self.executed += 1
-            self.bar.update(1)
-
-        if jobs:
-            self.execute(jobs, done)
+        indices = [d.index * len(self.pairs) + k for d, k in wanted]
+        jobs = [self.job(d, k) for d, k in wanted]
+        records = self.runner.run(jobs)
+        self.records.update({i: records[job.key] for i, job in zip(indices, jobs, strict=True)})
 
     def complete(self, designs: list[Design]) -> list[Evaluation]:
         """Every run of ``designs``, then their evaluations over all runs (figures of every run)."""

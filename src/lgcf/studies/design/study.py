@@ -12,7 +12,7 @@ import lgcf
 from ...fileio import json_ready, output_set
 from ...params import AXES
 from ...position.registry import make_controller
-from ..sweep.execution import check_execution, check_output_folder, check_study_folder, executor, write_study_meta
+from ..runner import Progress, Runner, check_execution, check_output_folder, check_study_folder, write_study_meta
 from .outputs import FORMAT_VERSION, OUTPUT_FILES, closest, write_outputs
 from .search import SEARCH, Evaluator
 from .spec import DesignSpec, load_spec
@@ -53,11 +53,13 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
     check_study_folder(out, "spec.json", "design study", "spec", fingerprint, resume, FORMAT_VERSION)
     designs = spec.designs()
     build_laws(designs)
-    out.mkdir(parents=True, exist_ok=True)
-    write_study_meta(out, "spec.json", "spec", fingerprint, FORMAT_VERSION)
-
-    with executor(workers, scheduler) as execute:
-        evaluator = Evaluator(spec, execute, out, resume, progress)
+    grid_runs = len(designs) * len(spec.pairs())
+    runner = Runner(out, "design study", "spec", Progress(f"design ({spec.search}, {spec.fidelity})", grid_runs,
+                                                          progress, at_most=spec.search != "grid"),
+                    workers, scheduler, resume)
+    with runner:
+        write_study_meta(out, "spec.json", "spec", fingerprint, FORMAT_VERSION)
+        evaluator = Evaluator(spec, runner)
         evaluations = SEARCH[spec.search](evaluator, designs)
         search_runs = sum(e.runs for e in evaluations)
         searched = {e.design.index: e.runs for e in evaluations}
@@ -80,16 +82,15 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
                     sensitivity.append({"variable": v.name, "value": e.design.values[v.name], "index": e.design.index,
                                         "cost": e.design.cost, **{k: e.figures.get(k) for k in spec.requirements},
                                         "meets": e.meets})
-        evaluator.bar.close()
     touched = {e.design.index: e for e in evaluations} | complete
     all_evals = sorted(touched.values(), key=lambda e: e.design.index)
     summary = {
         "format_version": FORMAT_VERSION, "lgcf_version": lgcf.__version__, "search": spec.search,
         "fidelity": spec.fidelity, "paths": list(spec.paths), "seeds": list(spec.seeds),
-        "requirements": spec.requirements, "n_designs": len(designs), "grid_runs": len(designs) * len(spec.pairs()),
+        "requirements": spec.requirements, "n_designs": len(designs), "grid_runs": grid_runs,
         "search_runs": search_runs,
         "sensitivity_runs": sum(len(spec.pairs()) - searched.get(r["index"], 0) for r in sensitivity),
-        "executed": evaluator.executed, "evaluated_designs": len(all_evals),
+        "executed": runner.executed, "evaluated_designs": len(all_evals),
         "meeting_designs": sum(e.meets for e in all_evals), "wall_s": time.perf_counter() - start,
         "recommended": None if answer is None else {
             "index": answer.design.index, "values": answer.design.values, "controller": answer.design.controller,

@@ -26,7 +26,7 @@ def _is_number(value) -> bool:
 
 
 def record_text(obj) -> str:
-    """The text of every sweep JSON file (run records, ``sweep.json``, ``summary.json``)."""
+    """The text of ``summary.json``."""
     return json_text(obj, indent=1, sort_keys=True) + "\n"
 
 

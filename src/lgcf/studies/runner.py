@@ -1,0 +1,333 @@
+"""The one runner of the studies' jobs (sweep, design, reproduction, fault study): in this process, in a local
+process pool or on an existing Dask cluster; each finished job's record written as a versioned run file, so an
+interrupted study resumes; progress with the total and an ETA on stderr.
+
+A :class:`Job` is a key, a module-level function and its arguments; the function returns a JSON-able record
+(``{"status": "ok" | "error", ...}``). The calling process writes ``OUT/runs/KEY.json`` atomically as each job
+finishes (its ``identity``, what the job is, written with it and checked when it is read back), so the workers
+need no shared file system, and hands every study the record read back from that text: a study's results are
+the same whether its jobs ran serially, in parallel, on Dask or were resumed. Wherever they run, jobs compute
+on one thread each (:func:`lgcf.studies.workers.one_thread_per_run`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import lgcf
+
+from ..errors import LgcfError, Terminated
+from ..fileio import MANIFEST, atomic_write_text, check_writable_target, json_ready, json_text
+from ..paths import PathWarning
+from ..sim.api import DEFAULT_SENSORS, simulate
+from .workers import one_thread_in_this_worker, one_thread_per_run, quiet_worker, stop_workers
+
+RUN_FORMAT_VERSION = 1
+RUN_FILE = re.compile(r"^([A-Za-z0-9_.-]+)\.json$")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of a study: ``function(*arguments)`` (a module-level function, so a worker process or a Dask
+    worker can call it) returns its JSON-able record; ``key`` names its run file, ``identity`` (JSON-able) says
+    what the job is: it is written into the run file and must match when the file is read back."""
+
+    key: str
+    function: Callable[..., dict]
+    arguments: tuple
+    identity: dict = field(default_factory=dict)
+
+
+def simulation_record(path, controller: str, fidelity: str, params, seed: int, faults=(),
+                      sensors=DEFAULT_SENSORS) -> dict:
+    """One simulation's record: ``{"status": "ok", "metrics": ...}`` or ``{"status": "error", "error": "..."}``
+    (a study of many runs records every failing run and goes on)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PathWarning)  # shown once when the study was loaded
+            result = simulate(path, controller, fidelity, params, seed, faults, sensors)
+        return {"status": "ok", "metrics": json_ready(result.metrics)}
+    except Exception as exc:  # noqa: BLE001 - recorded as a failed run
+        text = f"{type(exc).__name__}: {exc}".strip().splitlines()[0]
+        return {"status": "error", "error": text}
+
+
+def record_text(record: dict) -> str:
+    """The text of a run file (keys in the order written, so a record read back equals the one written)."""
+    return json_text(record, indent=1) + "\n"
+
+
+def run_file(out: Path, key: str) -> Path:
+    return out / "runs" / f"{key}.json"
+
+
+def save_run(out: Path | None, job: Job, result: dict) -> dict:
+    """Write ``job``'s record (versioned, with its identity) to :func:`run_file` atomically (nowhere when ``out``
+    is None); returns the record as read back from its text."""
+    if not isinstance(result, dict) or result.get("status") not in ("ok", "error"):
+        raise LgcfError(f"run {job.key}: its function returned no record with status ok or error")
+    text = record_text({"format_version": RUN_FORMAT_VERSION, **job.identity, **result})
+    if out is not None:
+        atomic_write_text(run_file(out, job.key), text)
+    return json.loads(text)
+
+
+def read_versioned(file: Path, what: str, label: str, version: int, hint: str = "") -> dict:
+    """A JSON object written by lgcf with ``format_version`` == ``version``; else one LgcfError line."""
+    try:
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise LgcfError(f"{file}: not an lgcf {what} ({exc}){hint}") from None
+    if not isinstance(data, dict) or data.get("format_version") != version:
+        found = data.get("format_version") if isinstance(data, dict) else None
+        raise LgcfError(f"{file}: {label} format_version = {found!r}, this lgcf reads {version}")
+    return data
+
+
+def load_run(out: Path, job: Job, study: str, source: str) -> dict:
+    """The run file of ``job`` written earlier; it must be whole and hold the job's identity."""
+    file = run_file(out, job.key)
+    record = read_versioned(file, f"{study} run file", "run", RUN_FORMAT_VERSION, "; delete it to run it again")
+    if record.get("status") not in ("ok", "error"):
+        raise LgcfError(f"{file}: status = {record.get('status')!r}: must be ok or error")
+    expected = json_ready(job.identity)
+    for key, value in expected.items():
+        if record.get(key) != value:
+            raise LgcfError(f"{file}: {key} = {record.get(key)!r} is not this {source}'s draw "
+                            f"({value!r}); the folder holds a different {study}")
+    return record
+
+
+def check_execution(workers, scheduler) -> None:
+    """``workers`` an integer >= 1 or None; ``scheduler`` an address, and then no ``workers``."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise LgcfError(f"workers = {workers!r}: must be an integer >= 1")
+    if scheduler is not None:
+        if not isinstance(scheduler, str) or not scheduler.strip():
+            raise LgcfError(f"scheduler = {scheduler!r}: must be a scheduler address such as tcp://host:8786")
+        if workers is not None:
+            raise LgcfError("workers: not used with a Dask scheduler (the cluster's workers run the study)")
+
+
+def check_output_folder(out: Path, names) -> None:
+    """Refuse, before any work, an output folder that is a file or holds an entry of ``names`` (or the
+    manifest) that is not a regular file."""
+    if out.exists() and not out.is_dir():
+        raise LgcfError(f"{out}: output folder is a file")
+    for name in (*names, MANIFEST):
+        check_writable_target(out / name)
+
+
+def check_study_folder(out: Path, meta_name: str, study: str, source: str, fingerprint: dict, resume: bool,
+                       version: int) -> None:
+    """Refuse to overwrite an earlier ``study`` in ``out`` without ``resume``, or to resume one of a different
+    ``source``: its ``meta_name`` file (:func:`write_study_meta`) holds the fingerprint."""
+    meta_file = out / meta_name
+    has_runs = (out / "runs").is_dir() and any(RUN_FILE.match(p.name) for p in (out / "runs").iterdir())
+    if not resume:
+        if meta_file.exists() or has_runs:
+            raise LgcfError(f"{out}: already holds a {study}; pass --resume (resume=True) to complete it, "
+                            "or choose another output folder")
+        return
+    if not meta_file.exists():
+        return
+    meta = read_versioned(meta_file, f"{study} file", study, version)
+    old = meta.get(source, {})
+    for key, value in fingerprint.items():
+        if old.get(key) != value:
+            raise LgcfError(f"{meta_file}: a {study} of a different {source} ({key} differs); "
+                            "choose another output folder")
+
+
+def write_study_meta(out: Path, meta_name: str, source: str, fingerprint: dict, version: int) -> None:
+    """The study's record of what it runs, read back by :func:`check_study_folder`."""
+    atomic_write_text(out / meta_name, json_text({"format_version": version, "lgcf_version": lgcf.__version__,
+                                                  source: fingerprint}, indent=1, sort_keys=True) + "\n")
+
+
+def _serial(jobs: list[Job], done) -> None:
+    for job in jobs:
+        done(job, job.function(*job.arguments))
+
+
+def _in_pool(pool: ProcessPoolExecutor):
+    """A runner of jobs in ``pool``: ``execute(jobs, done)`` calls ``done(job, record)`` as each job finishes."""
+
+    def execute(jobs: list[Job], done) -> None:
+        try:
+            futures = {pool.submit(job.function, *job.arguments): job for job in jobs}
+            for future in as_completed(futures):
+                done(futures[future], future.result())
+        except BrokenProcessPool:
+            raise LgcfError("a worker process died; the finished runs are saved, rerun with --resume") from None
+
+    return execute
+
+
+@contextmanager
+def executor(workers: int | None, scheduler: str | None):
+    """The runner of jobs, ``execute(jobs, done)``, for the context: in this process (one worker), in one
+    local process pool of ``workers`` (default one per core) kept for every call, or on the Dask cluster at
+    ``scheduler`` (connected on entry, so an unreachable scheduler fails before anything is written). Jobs
+    compute on one thread each (in this process for the context only)."""
+    if scheduler is None:
+        n = workers or os.cpu_count() or 1
+        if n <= 1:
+            with one_thread_per_run():
+                yield _serial
+            return
+        pool = ProcessPoolExecutor(max_workers=n, initializer=quiet_worker)
+        try:
+            yield _in_pool(pool)
+        except (KeyboardInterrupt, Terminated):
+            stop_workers(pool)
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        return
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise LgcfError("scheduler: needs the 'distributed' package (pip install distributed)") from None
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise LgcfError(f"scheduler = {scheduler!r}: cannot connect ({exc})") from None
+
+    def execute(jobs: list[Job], done) -> None:
+        futures = [client.submit(job.function, *job.arguments, pure=False) for job in jobs]
+        by_future = dict(zip(futures, jobs, strict=True))
+        for future in dask_completed(futures):
+            done(by_future[future], future.result())
+
+    with client:
+        client.run(one_thread_in_this_worker)
+        yield execute
+
+
+def clock(seconds: float) -> str:
+    """``seconds`` as m:ss (h:mm:ss from an hour on)."""
+    s = max(0, round(seconds))
+    h, rest = divmod(s, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
+
+
+class Progress:
+    """The progress of a study on ``stream`` (stderr): ``label: done/total runs (R reused), m:ss elapsed, ETA
+    m:ss``, the ETA from the rate of the runs this call executed. On a terminal one line updated in place,
+    elsewhere a line every ``every_s`` seconds; :meth:`close` ends the line, so an error line that follows
+    starts on its own. ``at_most``: the total is an upper bound (a search may stop earlier)."""
+
+    def __init__(self, label: str, total: int, enabled: bool = True, at_most: bool = False, stream=None,
+                 clock_s: Callable[[], float] = time.monotonic, every_s: float = 10.0):
+        self.label, self.total, self.enabled, self.at_most = label, total, enabled, at_most
+        self.stream = stream if stream is not None else sys.stderr
+        self.clock_s, self.every_s = clock_s, every_s
+        self.start_s = clock_s()
+        self.done = self.reused = self.executed = 0
+        self.shown_s: float | None = None
+        self.open = False
+
+    def line(self) -> str:
+        elapsed = self.clock_s() - self.start_s
+        left = max(0, self.total - self.done)
+        eta = clock(elapsed / self.executed * left) if self.executed else "-"
+        of = f"of at most {self.total}" if self.at_most else f"of {self.total}"
+        return (f"{self.label}: {self.done} {of} runs ({self.reused} reused), {clock(elapsed)} elapsed, "
+                f"ETA {eta}")
+
+    def add(self, executed: int = 0, reused: int = 0) -> None:
+        self.executed += executed
+        self.reused += reused
+        self.done += executed + reused
+        self.show()
+
+    def show(self, final: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = self.clock_s()
+        tty = getattr(self.stream, "isatty", lambda: False)()
+        if not final and self.shown_s is not None and now - self.shown_s < (0.1 if tty else self.every_s):
+            return
+        self.shown_s = now
+        if tty:
+            self.stream.write(f"\r{self.line()}\x1b[K" + ("\n" if final else ""))
+            self.open = not final
+        else:
+            self.stream.write(self.line() + "\n")
+        self.stream.flush()
+
+    def close(self, completed: bool = True) -> None:
+        """The last line (when ``completed``), or only the end of the open one."""
+        if completed:
+            self.show(final=True)
+        elif self.open:
+            self.stream.write("\n")
+            self.stream.flush()
+        self.open = False
+
+
+class Runner:
+    """The jobs of one study, used in a ``with``: ``run(jobs)`` executes the jobs whose record it has not got
+    (with ``resume``, a job whose run file is in ``out`` is read back instead, and counted in ``reused``),
+    writes each run file as it finishes and returns {key: record} of ``jobs``. Entering connects the executor
+    (:func:`executor`) before anything is written; ``progress`` is shown for the context. ``out`` None: no
+    run files (the records are only returned)."""
+
+    def __init__(self, out: Path | None, study: str, source: str, progress: Progress, workers: int | None = None,
+                 scheduler: str | None = None, resume: bool = False):
+        self.out, self.study, self.source, self.progress = out, study, source, progress
+        self.workers, self.scheduler, self.resume = workers, scheduler, resume
+        self.records: dict = {}
+        self.executed = self.reused = 0
+        self._stack = ExitStack()
+
+    def __enter__(self) -> Runner:
+        self._execute = self._stack.enter_context(executor(self.workers, self.scheduler))
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        try:
+            self.progress.close(completed=kind is None)
+        finally:
+            self._stack.__exit__(kind, exc, tb)
+
+    def reuse(self, jobs) -> list:
+        """With ``resume``, read back the run files of ``jobs`` that ``out`` holds (checked, counted in
+        ``reused``; nothing is written); returns the jobs still to run."""
+        todo = []
+        for job in jobs:
+            if job.key in self.records:
+                continue
+            if self.resume and self.out is not None and run_file(self.out, job.key).exists():
+                self.records[job.key] = load_run(self.out, job, self.study, self.source)
+                self.reused += 1
+                self.progress.add(reused=1)
+            else:
+                todo.append(job)
+        return list({job.key: job for job in todo}.values())
+
+    def run(self, jobs) -> dict:
+        """The records of ``jobs``: reused (:meth:`reuse`) or executed, each run file written as it finishes."""
+
+        def done(job: Job, result: dict) -> None:
+            self.records[job.key] = save_run(self.out, job, result)
+            self.executed += 1
+            self.progress.add(executed=1)
+
+        todo = self.reuse(jobs)
+        if todo:
+            self._execute(todo, done)
+        return {job.key: self.records[job.key] for job in jobs}

@@ -20,6 +20,12 @@ def register(subparsers) -> None:
                    help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
     p.add_argument("--workers", type=int, default=None,
                    help="parallel runs (default: one per core; at most one per run and one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on the Dask cluster of this scheduler (tcp://host:port); give only a scheduler you "
+                        "trust: Dask exchanges pickled data, which can run code")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse the run files DIR/runs holds of the same runs (an interrupted reproduction keeps "
+                        "those it finished), run only the others")
     add_config_option(p)
     p.add_argument("--json", action="store_true",
                    help="print the table, the claim checks and the assumptions table as JSON")
@@ -32,11 +38,13 @@ def run(args) -> int:
     workers = capped_workers(args.workers, len(PATHS) * len(args.controllers))
     out = output_dir(args.out, files=output_names(tuple(args.controllers)))
     result = reproduce(out, args.fidelity, args.seed, params, tuple(args.controllers), workers,
-                       progress=not args.json)
+                       progress=not args.json, scheduler=args.scheduler, resume=args.resume)
     if args.json:
         print_json({"rows": result.rows, "claims": result.claims, "assumptions": result.assumptions,
-                    "files": result.files})
+                    "files": result.files, "executed": result.executed, "reused": result.reused})
         return 0
+    print(f"reproduction of {result.executed + result.reused} runs ({result.executed} run now, {result.reused} "
+          "reused)")
     for c in result.claims:
         print(f"  [{'holds' if c['holds'] else 'FAILS'}] {c['claim']}")
     print(f"report: {result.files['report_md']} and {result.files['report_html']}; table: {result.files['results']}")

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
+import lgcf
+
 from ..params import AXES, FacilityParams
 from ..safety.faults import SENSOR_OF_FAULT, Fault
 from ..sim.api import simulate
+from .runner import Job, Progress, Runner, digest
 
 # The studied faults: times chosen inside path 3's turn (the rover at 3 m/s on both axes from 4 s on).
 STUDY = (
@@ -58,19 +61,37 @@ def outcome(result, params: FacilityParams) -> dict:
     return row
 
 
+def fault_record(path, controller: str, params: FacilityParams, seed: int, fault: Fault | None, sensors) -> dict:
+    """The record of one run of the study (``fault`` None: the run without a fault): its table row."""
+    result = simulate(path, controller, "drive", params, seed, faults=() if fault is None else (fault,),
+                      sensors=sensors)
+    return {"status": "ok", "row": {"fault": "none" if fault is None else fault.label(), **outcome(result, params)}}
+
+
+def fault_jobs(controller: str = "lqi", path: int = 3, seed: int = 0, params: FacilityParams | None = None,
+               faults=STUDY, sensors=("vision",)) -> list[Job]:
+    """The runs of :func:`fault_table` as jobs of :mod:`lgcf.studies.runner` (their records: :func:`fault_record`)."""
+    params = params or FacilityParams()
+    jobs = []
+    for fault in (None, *faults):
+        if fault is not None and SENSOR_OF_FAULT.get(fault.kind, "vision") not in sensors:
+            continue
+        identity = {"study": "fault", "lgcf_version": lgcf.__version__, "path": path, "controller": controller,
+                    "seed": seed, "sensors": list(sensors), "fault": "none" if fault is None else fault.label(),
+                    "params": digest(params.to_dict())}
+        jobs.append(Job(f"fault-{digest(identity)[:16]}", fault_record,
+                        (path, controller, params, seed, fault, tuple(sensors)), identity))
+    return jobs
+
+
 def fault_table(controller: str = "lqi", path: int = 3, seed: int = 0, params: FacilityParams | None = None,
                 faults=STUDY, sensors=("vision",)) -> list[dict]:
     """Run ``path`` at drive fidelity with ``sensors`` once per fault (and once without) and tabulate the
     outcomes; a fault of a sensor not among ``sensors`` is left out."""
-    params = params or FacilityParams()
-    rows = []
-    for fault in (None, *faults):
-        if fault is not None and SENSOR_OF_FAULT.get(fault.kind, "vision") not in sensors:
-            continue
-        result = simulate(path, controller, "drive", params, seed, faults=() if fault is None else (fault,),
-                          sensors=sensors)
-        rows.append({"fault": "none" if fault is None else fault.label(), **outcome(result, params)})
-    return rows
+    jobs = fault_jobs(controller, path, seed, params, faults, sensors)
+    with Runner(None, "fault study", "study", Progress("fault study", len(jobs), enabled=False), workers=1) as runner:
+        records = runner.run(jobs)
+    return [records[job.key]["row"] for job in jobs]
 
 
 def markdown_table(rows: list[dict], excluded: bool = False) -> str:

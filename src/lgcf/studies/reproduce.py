@@ -1,29 +1,28 @@
 """One-command reproduction of the paper's Section 5: paths 1-4 x {PI, LQI, explicit MPC}, with lgcf's
 preview MPC on the rover estimator (beyond the paper) beside them.
 
-:func:`reproduce` runs every (path, controller) pair (in parallel on the local cores), writes the paper's
+:func:`reproduce` runs every (path, controller) pair through :mod:`lgcf.studies.runner` (local processes or
+a Dask cluster, each run's record in ``runs/``, so an interrupted reproduction resumes), writes the paper's
 figures (Fig. 4-7 paths, Fig. 9-12 comparisons), the results table ``results.json`` and a report
-(``report.md``, ``report.html``) that sets each number beside the paper's claim. In the same process pool it
+(``report.md``, ``report.html``) that sets each number beside the paper's claim. With the same runner it
 measures the paper's claims again under the conditions of :mod:`lgcf.studies.assumptions` (one assumption of
-the default reading changed at a time).
+the default reading changed at a time) and, at drive fidelity, runs the fault study.
 """
 
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import scipy.optimize
-from tqdm import tqdm
 
 import lgcf
 
 from ..analysis.figures import plot_runs
-from ..errors import LgcfError, Terminated
-from ..fileio import check_writable_target, output_set
+from ..errors import LgcfError
+from ..fileio import check_writable_target, json_ready, output_set
 from ..limits import worker_count
 from ..mpqp.plot import plot_slice
 from ..params import FacilityParams, with_values
@@ -32,9 +31,9 @@ from ..position.formulation import axis_formulation
 from ..position.registry import make_controller
 from ..sim.api import DEFAULT_SENSORS, check_run_args, simulate
 from .assumptions import CONDITIONS, assumption_table, condition_job
-from .fault_study import fault_table
+from .fault_study import fault_jobs
 from .report import PAPER_CONTROLLERS, claims, results_table, write_report
-from .workers import quiet_worker, stop_workers
+from .runner import Job, Progress, Runner, check_execution, digest, run_file
 
 PATHS = (1, 2, 3, 4)
 DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
@@ -42,25 +41,57 @@ DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
 SENSOR_CONFIGS = (("vision", "cable-angle"), ("vision", "cable-angle", "telemetry"), ("vision", "telemetry"))
 SENSOR_CONTROLLER = "empc-preview"
 RESULTS_FORMAT_VERSION = 2  # 2: the assumptions table
+# the signals a run of the main table or of a sensor configuration keeps in its run file: those of the figures,
+# the report's dP(t) and its notes
+KEPT_SIGNALS = ("t_s", "rover_x_m", "rover_y_m", "vision_x_m", "vision_y_m", "reference_x_m", "reference_y_m",
+                "error_m", *(f"{a}_{s}" for a in ("crane", "trolley") for s in ("position_m", "error_m", "speed_mps")))
 
 
 @dataclass(frozen=True)
 class Reproduction:
-    """What :func:`reproduce` produced: the table rows, the paper-claim checks, the files written and the
-    assumptions table (:func:`lgcf.studies.assumptions.assumption_table`)."""
+    """What :func:`reproduce` produced: the table rows, the paper-claim checks, the files written, the
+    assumptions table (:func:`lgcf.studies.assumptions.assumption_table`), the runs executed by this call and
+    those reused from the run files of an earlier one (``resume``)."""
 
     rows: list
     claims: list
     files: dict = field(default_factory=dict)
     assumptions: dict = field(default_factory=dict)
+    executed: int = 0
+    reused: int = 0
+
+
+@dataclass(frozen=True)
+class Run:
+    """A run as its record holds it: the metrics and the :data:`KEPT_SIGNALS` it kept (arrays)."""
+
+    metrics: dict
+    signals: dict
+
+    @classmethod
+    def of(cls, record: dict) -> Run:
+        return cls(record["metrics"], {k: np.asarray(v, dtype=float) for k, v in record["signals"].items()})
 
 
 SKEW_SCHEMES = ("independent", "cross-coupled")  # the paper's assumption and lgcf's default
 
 
-def _run(job):
-    path, controller, fidelity, params, seed, source, sensors = job
-    return job, simulate(path, controller, fidelity, params, seed, sensors=sensors, reference_source=source)
+def run_record(path, controller: str, fidelity: str, params: FacilityParams, seed: int, source: str, sensors,
+               signals: tuple = ()) -> dict:
+    """The record of one run of the reproduction: its metrics and its ``signals`` (names)."""
+    result = simulate(path, controller, fidelity, params, seed, sensors=sensors, reference_source=source)
+    return {"status": "ok", "metrics": json_ready(result.metrics),
+            "signals": {k: json_ready(result.signals[k]) for k in signals}}
+
+
+def run_job(run: tuple, signals: tuple) -> Job:
+    """The job of ``run`` (path, controller, fidelity, params, seed, reference source, sensors) keeping
+    ``signals``; its run file is named by a digest of what it runs (lgcf version and parameters included)."""
+    path, controller, fidelity, params, seed, source, sensors = run
+    identity = {"study": "reproduce", "lgcf_version": lgcf.__version__, "path": path, "controller": controller,
+                "fidelity": fidelity, "seed": seed, "reference_source": source, "sensors": list(sensors),
+                "signals": list(signals), "params": digest(params.to_dict())}
+    return Job(f"path{path}-{controller}-{digest(identity)[:16]}", run_record, (*run, signals), identity)
 
 
 def study_jobs(fidelity: str, seed: int, params: FacilityParams, controllers) -> tuple[dict, dict, dict, dict]:
@@ -99,16 +130,21 @@ def reproduce(
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS,
     workers: int | None = None,
     progress: bool = True,
+    scheduler: str | None = None,
+    resume: bool = False,
 ) -> Reproduction:
     """Run paths 1-4 with each controller, write figures, ``results.json`` and the report into ``out_dir``.
+
+    ``workers``: local processes (default one per core, at most one per run); ``scheduler``: the address of
+    an existing Dask scheduler instead; ``resume``: reuse the run files ``out_dir/runs`` holds of the same runs
+    (an interrupted reproduction keeps those of its finished runs) and run only the others.
 
     The rows keep the paper's rigid crane (``bridge.model`` of ``params``, default rigid); at drive fidelity
     the same runs are repeated with the planar bridge under each of SKEW_SCHEMES and their skew is reported
     alongside (results.json ``bridge_skew``, a table of the report)."""
     params = params or FacilityParams()
     check_run_args(fidelity, seed)
-    if workers is not None and (not isinstance(workers, int) or workers < 1):
-        raise LgcfError(f"workers = {workers!r}: must be an integer >= 1")
+    check_execution(workers, scheduler)
     for c in controllers:
         make_controller(c, params, "crane")  # refuses an unknown name before anything is written
     out = Path(out_dir)
@@ -117,32 +153,33 @@ def reproduce(
     for name in output_names(controllers):
         check_writable_target(out / name, "out_dir")
     main, conditions, sensor_jobs, skew_jobs = study_jobs(fidelity, seed, params, controllers)
-    jobs = list(dict.fromkeys([*main.values(), *(j for c in conditions.values() for j in c.values()),
-                               *sensor_jobs.values(), *skew_jobs.values()]))
-    workers = worker_count(workers, len(jobs))
-    results: dict = {}
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=quiet_worker)
-    try:
-        for job, result in tqdm(pool.map(_run, jobs), total=len(jobs), disable=not progress,
-                                desc=f"reproduce ({fidelity})", unit="run"):
-            results[job] = result
-    except (KeyboardInterrupt, Terminated):
-        stop_workers(pool)
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-    runs = {key: results[job] for key, job in main.items()}
-    sensor_runs = {key: results[job] for key, job in sensor_jobs.items()}
-    skew = [skew_row(p, c, sync, results[job]) for (p, c, sync), job in skew_jobs.items()]
+    kept = {run: KEPT_SIGNALS for run in [*main.values(), *sensor_jobs.values()]}
+    runs = dict.fromkeys([*main.values(), *(j for c in conditions.values() for j in c.values()),
+                          *sensor_jobs.values(), *skew_jobs.values()])
+    jobs = [run_job(run, kept.get(run, ())) for run in runs]
+    faults = fault_jobs(controllers[-1], 3, seed, params) if fidelity == "drive" else []  # drive faults only
+    every = [*jobs, *faults]
+    runner = Runner(out, "reproduction", "reproduction", Progress(f"reproduce ({fidelity})", len(every), progress),
+                    None if scheduler else worker_count(workers, len(every)), scheduler, resume)
+    runner.reuse(every)  # the run files kept are checked before anything is written
+    with runner:
+        records = runner.run(every)
+    results = {run: Run.of(records[job.key]) for run, job in zip(runs, jobs, strict=True)}
+    runs_of = {key: results[run] for key, run in main.items()}
+    sensor_runs = {key: results[run] for key, run in sensor_jobs.items()}
+    skew = [skew_row(p, c, sync, results[run]) for (p, c, sync), run in skew_jobs.items()]
     assumptions = {}
     if conditions:
         rows_of = {key: {(r["path"], r["controller"]): r for r in results_table(
-            {pc: results[job] for pc, job in jobs_of.items()})} for key, jobs_of in conditions.items()}
+            {pc: results[run] for pc, run in runs_in.items()})} for key, runs_in in conditions.items()}
         assumptions = assumption_table(rows_of, PATHS, controllers)
-    with output_set(out, "lgcf reproduce") as staged:
-        files, rows, checks = _write(staged.staging, runs, sensor_runs, fidelity, seed, params, controllers,
-                                     assumptions, skew)
-    return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()}, assumptions)
+    fault_rows = [records[job.key]["row"] for job in faults]
+    keep = tuple(run_file(out, job.key).relative_to(out).as_posix() for job in every)
+    with output_set(out, "lgcf reproduce", keep) as staged:
+        files, rows, checks = _write(staged.staging, runs_of, sensor_runs, fidelity, seed, params, controllers,
+                                     assumptions, skew, fault_rows)
+    return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()}, assumptions,
+                        runner.executed, runner.reused)
 
 
 def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
@@ -155,7 +192,7 @@ def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:
 
 
 def _write(out: Path, runs: dict, sensor_runs: dict, fidelity: str, seed: int, params: FacilityParams, controllers,
-           assumptions: dict, skew=()) -> tuple:
+           assumptions: dict, skew=(), faults=()) -> tuple:
     """Figures, results.json and the report in ``out``: ({key: path}, table rows, claim checks)."""
     files = {}
     for i, p in enumerate(PATHS):
@@ -169,15 +206,12 @@ def _write(out: Path, runs: dict, sensor_runs: dict, fidelity: str, seed: int, p
         laws = explicit_law_summary(params)
         files["fig8"] = str(plot_regions(params, out / "fig8_trolley_regions.png"))
         files["fig8_zoom"] = str(plot_regions(params, out / "fig8_trolley_regions_zoom.png", window_m=0.05))
-    faults = []
-    if fidelity == "drive":  # drive faults exist only at drive fidelity
-        faults = fault_table(controllers[-1], 3, seed, params)
     rows = results_table({k: v for k, v in runs.items() if k[1] in controllers})
     checks = claims(rows, controllers)
     notes = explanations(runs, params, controllers)
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
-            "fault_study": {"controller": controllers[-1], "path": 3, "rows": faults}, "assumptions": assumptions,
+            "fault_study": {"controller": controllers[-1], "path": 3, "rows": list(faults)}, "assumptions": assumptions,
             "params": params.to_dict(), "beyond_the_paper": sensor_rows(sensor_runs), "bridge_skew": list(skew)}
     series = {p: {c: _thinned(runs[(p, c)].signals) for c in controllers} for p in PATHS}
     files.update(write_report(out, rows, checks, meta, files, notes, series))

@@ -12,6 +12,7 @@ on one thread each (:func:`lgcf.studies.workers.one_thread_per_run`).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -61,6 +62,11 @@ def simulation_record(path, controller: str, fidelity: str, params, seed: int, f
     except Exception as exc:  # noqa: BLE001 - recorded as a failed run
         text = f"{type(exc).__name__}: {exc}".strip().splitlines()[0]
         return {"status": "error", "error": text}
+
+
+def digest(obj) -> str:
+    """The SHA-256 (hex) of ``obj``'s JSON text with sorted keys: a name of its content."""
+    return hashlib.sha256(json_text(obj, indent=None, sort_keys=True).encode()).hexdigest()
 
 
 def record_text(record: dict) -> str:

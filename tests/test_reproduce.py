@@ -197,3 +197,46 @@ def test_beyond_the_paper_table_from_the_sensor_runs(tmp_path):
             "beyond_the_paper": rows}
     md = markdown(reproduction_document([], [], meta, {}), "report.html")
     assert ". Beyond the paper" in md and f"| vision,telemetry | 3 | {rows[0]['max_error_m']:.4f} |" in md
+
+
+def test_an_interrupted_reproduction_resumes_with_its_finished_runs_and_one_worker_gives_two_workers_results(
+        reproduction, tmp_path, capsys, monkeypatch):
+    """Terminated after 5 runs (one worker), then resumed: the 5 run files are reused, the others run, and
+    results.json and every run file equal those of the uninterrupted reproduction on two workers."""
+    import lgcf.studies.reproduce as rep
+    from lgcf.errors import Terminated
+
+    real, calls = rep.run_record, []
+
+    def terminated_after_five(*arguments):
+        calls.append(arguments)
+        if len(calls) == 6:
+            raise Terminated
+        return real(*arguments)
+
+    argv = ["reproduce", "--out", str(tmp_path / "d"), "--controllers", "pi", "lqi", "--seed", "2", "--workers", "1",
+            "--json"]
+    monkeypatch.setattr(rep, "run_record", terminated_after_five)
+    assert main(argv) == 143
+    assert capsys.readouterr().err == "lgcf: terminated (SIGTERM)\n"
+    assert len(list((tmp_path / "d" / "runs").iterdir())) == 5 and not (tmp_path / "d" / "results.json").exists()
+    monkeypatch.setattr(rep, "run_record", real)
+    first = sorted((tmp_path / "d" / "runs").iterdir())[0]  # a run file of another run is refused, not reused
+    other = next(p.name for p in sorted((reproduction / "runs").iterdir()) if p.name != first.name)
+    copy = tmp_path / "e" / "runs" / other
+    copy.parent.mkdir(parents=True)
+    copy.write_text(first.read_text())
+    assert main(["reproduce", "--out", str(tmp_path / "e"), "--controllers", "pi", "lqi", "--seed", "2", "--resume",
+                 "--json"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not this reproduction's draw" in err and "holds a different reproduction" in err
+    assert main([*argv, "--resume"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    total = len(list((reproduction / "runs").iterdir()))
+    assert (out["reused"], out["executed"]) == (5, total - 5)
+    assert (tmp_path / "d" / "results.json").read_bytes() == (reproduction / "results.json").read_bytes()
+    runs = {p.name: p.read_bytes() for p in (tmp_path / "d" / "runs").iterdir()}
+    assert runs == {p.name: p.read_bytes() for p in (reproduction / "runs").iterdir()}
+    from lgcf.fileio import check_output_set
+
+    assert {f"runs/{name}" for name in runs} <= set(check_output_set(tmp_path / "d"))

@@ -90,7 +90,7 @@ def run_job(run: tuple, signals: tuple) -> Job:
     path, controller, fidelity, params, seed, source, sensors = run
     identity = {"study": "reproduce", "lgcf_version": lgcf.__version__, "path": path, "controller": controller,
                 "fidelity": fidelity, "seed": seed, "reference_source": source, "sensors": list(sensors),
-                "signals": list(signals), "params": digest(params.to_dict())}
+                "kept_signals": list(signals), "params": digest(params.to_dict())}
     return Job(f"path{path}-{controller}-{digest(identity)[:16]}", run_record, (*run, signals), identity)
 
 

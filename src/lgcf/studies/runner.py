@@ -83,6 +83,9 @@ def save_run(out: Path | None, job: Job, result: dict) -> dict:
     is None); returns the record as read back from its text."""
     if not isinstance(result, dict) or result.get("status") not in ("ok", "error"):
         raise LgcfError(f"run {job.key}: its function returned no record with status ok or error")
+    clash = sorted(set(result) & {"format_version", *job.identity})
+    if clash:
+        raise LgcfError(f"run {job.key}: its record repeats keys of its identity ({', '.join(clash)})")
     text = record_text({"format_version": RUN_FORMAT_VERSION, **job.identity, **result})
     if out is not None:
         atomic_write_text(run_file(out, job.key), text)
@@ -110,9 +113,14 @@ def load_run(out: Path, job: Job, study: str, source: str) -> dict:
     expected = json_ready(job.identity)
     for key, value in expected.items():
         if record.get(key) != value:
-            raise LgcfError(f"{file}: {key} = {record.get(key)!r} is not this {source}'s draw "
-                            f"({value!r}); the folder holds a different {study}")
+            raise LgcfError(f"{file}: {key} = {_short(record.get(key))} is not this {source}'s draw "
+                            f"({_short(value)}); the folder holds a different {study}")
     return record
+
+
+def _short(value, n: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= n else text[:n] + "..."
 
 
 def check_execution(workers, scheduler) -> None:

@@ -1,0 +1,98 @@
+"""lgcf.studies.runner: run files written as jobs finish, a resumed runner reuses them (and counts them), a run
+file of another job is refused, and the progress line gives the total and an ETA on its own line."""
+
+import io
+import json
+
+import pytest
+
+from lgcf.errors import LgcfError
+from lgcf.studies.runner import Job, Progress, Runner, clock, run_file
+
+
+class Clock:
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def square(x: int) -> dict:
+    return {"status": "ok", "value": x * x}
+
+
+def jobs(n: int, offset: int = 0) -> list[Job]:
+    return [Job(f"{i:05d}", square, (i + offset,), {"index": i}) for i in range(n)]
+
+
+def test_clock_format():
+    assert [clock(s) for s in (0, 9.4, 61, 3599.6, 3600, 7384)] == ["0:00", "0:09", "1:01", "1:00:00", "1:00:00",
+                                                                      "2:03:04"]
+
+
+def test_progress_line_gives_total_reused_elapsed_and_eta_from_the_runs_executed():
+    t = Clock()
+    p = Progress("sweep (lqi, kinematic)", 10, stream=io.StringIO(), clock_s=t)
+    assert p.line() == "sweep (lqi, kinematic): 0 of 10 runs (0 reused), 0:00 elapsed, ETA -"
+    p.add(reused=4)  # reused runs take no time: they say nothing of the rate
+    t.now += 30
+    p.add(executed=2)  # 15 s a run, 4 runs left
+    assert p.line() == "sweep (lqi, kinematic): 6 of 10 runs (4 reused), 0:30 elapsed, ETA 1:00"
+    q = Progress("design (cheapest, kinematic)", 324, stream=io.StringIO(), clock_s=t, at_most=True)
+    assert q.line().startswith("design (cheapest, kinematic): 0 of at most 324 runs (0 reused)")
+
+
+def test_progress_off_a_terminal_is_whole_lines_at_most_every_interval_and_a_last_one():
+    t, stream = Clock(), io.StringIO()
+    p = Progress("reproduce (kinematic)", 3, stream=stream, clock_s=t, every_s=10.0)
+    p.add(executed=1)
+    t.now += 1
+    p.add(executed=1)  # within 10 s of the last line: not shown
+    p.close()
+    lines = stream.getvalue().splitlines(keepends=True)
+    assert [line.split(":")[1].split(" runs")[0] for line in lines] == [" 1 of 3", " 2 of 3"]
+    assert all(line.endswith("\n") and "\r" not in line for line in lines)
+
+
+def test_progress_on_a_terminal_updates_in_place_and_ends_its_line_before_an_error():
+    t, stream = Clock(), Terminal()
+    p = Progress("reproduce (kinematic)", 3, stream=stream, clock_s=t)
+    p.add(executed=1)
+    assert stream.getvalue().startswith("\rreproduce (kinematic): 1 of 3 runs") and not stream.getvalue().endswith("\n")
+    p.close(completed=False)  # an error follows: its line must start on a line of its own
+    assert stream.getvalue().endswith("\x1b[K\n") and stream.getvalue().count("\n") == 1
+    off = Terminal()
+    Progress("x", 1, enabled=False, stream=off).add(executed=1)
+    assert off.getvalue() == ""
+
+
+def test_runner_writes_run_files_and_a_resumed_runner_reuses_them(tmp_path):
+    quiet = Progress("t", 5, enabled=False)
+    with Runner(tmp_path, "test study", "test", quiet, workers=1) as runner:
+        first = runner.run(jobs(3))
+    assert runner.executed == 3 and runner.reused == 0
+    assert json.loads(run_file(tmp_path, "00002").read_text()) == {"format_version": 1, "index": 2, "status": "ok",
+                                                                  "value": 4}
+    assert first["00002"] == {"format_version": 1, "index": 2, "status": "ok", "value": 4}
+    with Runner(tmp_path, "test study", "test", quiet, workers=1, resume=True) as again:
+        records = again.run(jobs(5))
+    assert (again.reused, again.executed) == (3, 2)
+    assert [records[k]["value"] for k in sorted(records)] == [0, 1, 4, 9, 16]
+    assert {k: records[k] for k in first} == first
+    other = [Job("00001", square, (1,), {"index": 7})]
+    with pytest.raises(LgcfError, match="00001.json: index = 1 is not this test's draw"), \
+            Runner(tmp_path, "test study", "test", quiet, workers=1, resume=True) as third:
+        third.run(other)
+
+
+def test_a_function_that_returns_no_record_is_refused(tmp_path):
+    with pytest.raises(LgcfError, match="run 00000: its function returned no record with status ok or error"), \
+            Runner(tmp_path, "test study", "test", Progress("t", 1, enabled=False), workers=1) as runner:
+        runner.run([Job("00000", dict, (), {})])
+    assert not (tmp_path / "runs").exists()

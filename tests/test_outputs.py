@@ -280,7 +280,14 @@ def test_reproduce_interrupted_at_results_json_leaves_the_previous_set(tmp_path,
     monkeypatch.setattr(lgcf.studies.reproduce, "write_report", terminated)
     code, err = run(argv, capsys)
     assert (code, err) == (EXIT_SIGTERM, "lgcf: terminated (SIGTERM)\n")
-    assert {p.name: p.read_bytes() for p in d.iterdir()} == before and hidden(tmp_path) == []
+    assert {p.name: p.read_bytes() for p in d.iterdir() if p.name != "runs"} == before and hidden(tmp_path) == []
+    assert check_output_set(d) == ["fig9_path1_comparison.png", "results.json"]  # the previous set, whole
+    assert_whole_run_files(d / "runs")  # and the finished runs, for --resume
+
+
+def assert_whole_run_files(runs: Path) -> None:
+    """``runs`` holds only whole run files (a study's, read by --resume)."""
+    assert runs.is_dir() and all(json.loads(p.read_text())["format_version"] == 1 for p in runs.iterdir())
 
 
 def test_export_c_writes_both_files_or_neither(tmp_path, capsys, monkeypatch):
@@ -471,7 +478,10 @@ def test_a_signal_to_the_process_group_of_reproduce_is_one_line_and_prompt(tmp_p
     t0 = time.monotonic()
     _, err = p.communicate(timeout=60)
     assert (p.returncode, err) == EXPECTED[sig] and time.monotonic() - t0 < 10
-    assert list(tmp_path.iterdir()) == []
+    assert [p.name for p in tmp_path.iterdir()] in ([], ["d"])  # nothing, or the finished runs for --resume
+    if (tmp_path / "d").exists():
+        assert [p.name for p in (tmp_path / "d").iterdir()] == ["runs"]
+        assert_whole_run_files(tmp_path / "d" / "runs")
 
 
 # main(): one line and an exit status for every failure -------------------------------------------------------

@@ -185,10 +185,10 @@ def test_preview_notes_give_the_estimation_floor_and_the_axis_peak():
 def test_beyond_the_paper_table_from_the_sensor_runs(tmp_path):
     from lgcf.analysis.document import markdown
     from lgcf.studies.report import reproduction_document
-    from lgcf.studies.reproduce import KEPT_SIGNALS, SENSOR_CONFIGS, Run, run_record, sensor_rows
+    from lgcf.studies.reproduce import SENSOR_CONFIGS, SENSOR_SIGNALS, Run, run_record, sensor_rows
 
     job = (3, "empc-preview", "kinematic", FacilityParams(), 1, "vision", SENSOR_CONFIGS[2])
-    result = Run.of(run_record(*job, KEPT_SIGNALS))
+    result = Run.of(run_record(*job, SENSOR_SIGNALS))
     direct = simulate(3, "empc-preview", seed=1, sensors=SENSOR_CONFIGS[2]).metrics
     rows = sensor_rows({(3, "vision,telemetry"): result})
     assert len(rows) == 1 and rows[0]["max_error_m"] == direct["max_error_m"]

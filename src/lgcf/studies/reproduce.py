@@ -41,10 +41,11 @@ DEFAULT_CONTROLLERS = ("pi", "lqi", "empc", "empc-preview")
 SENSOR_CONFIGS = (("vision", "cable-angle"), ("vision", "cable-angle", "telemetry"), ("vision", "telemetry"))
 SENSOR_CONTROLLER = "empc-preview"
 RESULTS_FORMAT_VERSION = 2  # 2: the assumptions table
-# the signals a run of the main table or of a sensor configuration keeps in its run file: those of the figures,
-# the report's dP(t) and its notes
+# the signals a run keeps in its run file: a run of the main table those of the figures, the report's dP(t) and
+# its notes; a run of a sensor configuration those of its estimation floor (rover_offset_m)
 KEPT_SIGNALS = ("t_s", "rover_x_m", "rover_y_m", "vision_x_m", "vision_y_m", "reference_x_m", "reference_y_m",
                 "error_m", *(f"{a}_{s}" for a in ("crane", "trolley") for s in ("position_m", "error_m", "speed_mps")))
+SENSOR_SIGNALS = ("rover_x_m", "rover_y_m", "reference_x_m", "reference_y_m")
 
 
 @dataclass(frozen=True)
@@ -63,7 +64,7 @@ class Reproduction:
 
 @dataclass(frozen=True)
 class Run:
-    """A run as its record holds it: the metrics and the :data:`KEPT_SIGNALS` it kept (arrays)."""
+    """A run as its record holds it: the metrics and the signals it kept (arrays)."""
 
     metrics: dict
     signals: dict
@@ -153,7 +154,10 @@ def reproduce(
     for name in output_names(controllers):
         check_writable_target(out / name, "out_dir")
     main, conditions, sensor_jobs, skew_jobs = study_jobs(fidelity, seed, params, controllers)
-    kept = {run: KEPT_SIGNALS for run in [*main.values(), *sensor_jobs.values()]}
+    kept: dict = {}
+    for table, signals in ((main, KEPT_SIGNALS), (sensor_jobs, SENSOR_SIGNALS)):
+        for run in table.values():
+            kept[run] = tuple(dict.fromkeys([*kept.get(run, ()), *signals]))
     runs = dict.fromkeys([*main.values(), *(j for c in conditions.values() for j in c.values()),
                           *sensor_jobs.values(), *skew_jobs.values()])
     jobs = [run_job(run, kept.get(run, ())) for run in runs]

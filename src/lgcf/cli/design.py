@@ -38,7 +38,7 @@ def run(args) -> int:
         return 0
     print(f"design study ({s['search']}): {s['n_designs']} designs, {s['search_runs']} runs for the answer "
           f"({s['search_runs'] / s['grid_runs']:.0%} of the grid's {s['grid_runs']}), {s['sensitivity_runs']} for "
-          f"the sensitivity, {s['wall_s']:.1f} s")
+          f"the sensitivity ({s['executed']} run now, {s['reused']} resumed), {s['wall_s']:.1f} s")
     rec = s["recommended"]
     if rec:
         print(f"  recommended: design {rec['index']} (cost {rec['cost']:.4g}): "

@@ -28,9 +28,10 @@ def run(args) -> int:
     result = run_sweep(scenario, out, workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
     if args.json:
-        print_json({**s, "files": result.files, "executed": result.executed, "wall_s": result.wall_s})
+        print_json({**s, "files": result.files, "executed": result.executed, "reused": result.reused,
+                    "wall_s": result.wall_s})
         return 0
-    print(f"sweep of {s['runs']} runs ({result.executed} run now, {s['runs'] - result.executed} resumed) "
+    print(f"sweep of {s['runs']} runs ({result.executed} run now, {result.reused} resumed) "
           f"in {result.wall_s:.1f} s: {s['ok']} ok, {s['failed']} failed")
     for key, label in (("max_error_m", "max dP"), ("rms_error_m", "RMS dP")):
         st = s["metrics"].get(key)

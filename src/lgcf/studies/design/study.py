@@ -90,7 +90,7 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
         "requirements": spec.requirements, "n_designs": len(designs), "grid_runs": grid_runs,
         "search_runs": search_runs,
         "sensitivity_runs": sum(len(spec.pairs()) - searched.get(r["index"], 0) for r in sensitivity),
-        "executed": runner.executed, "evaluated_designs": len(all_evals),
+        "executed": runner.executed, "reused": runner.reused, "evaluated_designs": len(all_evals),
         "meeting_designs": sum(e.meets for e in all_evals), "wall_s": time.perf_counter() - start,
         "recommended": None if answer is None else {
             "index": answer.design.index, "values": answer.design.values, "controller": answer.design.controller,

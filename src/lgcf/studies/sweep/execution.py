@@ -62,13 +62,15 @@ class RunJob:
 class SweepSummary:
     """What :func:`run_sweep` produced. ``summary`` is the content of ``summary.json`` (independent of how
     and where the runs were executed); ``records`` the run records by index; ``files`` absolute paths;
-    ``executed`` the runs simulated by this call (the others were resumed); ``wall_s`` its wall time."""
+    ``executed`` the runs simulated by this call, ``reused`` those read back from the run files of an earlier
+    one (resumed); ``wall_s`` its wall time."""
 
     summary: dict
     records: tuple
     files: dict
     executed: int
     wall_s: float
+    reused: int = 0
 
 
 def _jobs(scenario: SweepScenario) -> list[RunJob]:
@@ -120,4 +122,4 @@ def run_sweep(
     with output_set(out, "lgcf sweep", keep) as staged:
         write_outputs(staged.staging, ordered, summary, scenario)
     files = {k: str((out / v).resolve()) for k, v in summary["files"].items()}
-    return SweepSummary(summary, ordered, files, runner.executed, time.perf_counter() - start)
+    return SweepSummary(summary, ordered, files, runner.executed, time.perf_counter() - start, runner.reused)

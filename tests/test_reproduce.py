@@ -240,3 +240,16 @@ def test_an_interrupted_reproduction_resumes_with_its_finished_runs_and_one_work
     from lgcf.fileio import check_output_set
 
     assert {f"runs/{name}" for name in runs} <= set(check_output_set(tmp_path / "d"))
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_same_reproduction(reproduction, tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    d = tmp_path / "dask"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        argv = ["reproduce", "--out", str(d), "--controllers", "pi", "lqi", "--seed", "2", "--json"]
+        assert main([*argv, "--scheduler", c.scheduler_address, "--workers", "2"]) == 2  # the cluster's workers
+        assert "workers: not used with a Dask scheduler" in capsys.readouterr().err and not d.exists()
+        assert main([*argv, "--scheduler", c.scheduler_address]) == 0
+    assert (d / "results.json").read_bytes() == (reproduction / "results.json").read_bytes()
+    assert sorted(p.name for p in (d / "runs").iterdir()) == sorted(p.name for p in (reproduction / "runs").iterdir())

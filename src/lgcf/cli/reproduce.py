@@ -35,7 +35,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     check_seed(args.seed, "--seed")
     params = params_from_args(args)
-    workers = capped_workers(args.workers, len(PATHS) * len(args.controllers))
+    workers = args.workers if args.scheduler else capped_workers(args.workers, len(PATHS) * len(args.controllers))
     out = output_dir(args.out, files=output_names(tuple(args.controllers)))
     result = reproduce(out, args.fidelity, args.seed, params, tuple(args.controllers), workers,
                        progress=not args.json, scheduler=args.scheduler, resume=args.resume)

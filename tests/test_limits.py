@@ -224,7 +224,7 @@ def test_reproduce_says_when_it_caps_the_workers(tmp_path, capsys, monkeypatch):
 
     seen = {}
 
-    def fake(out, fidelity, seed, params, controllers, workers, progress):
+    def fake(out, fidelity, seed, params, controllers, workers, progress, scheduler=None, resume=False):
         seen["workers"] = workers
         raise LgcfError("stop")
 

@@ -471,7 +471,10 @@ def test_a_signal_to_the_process_group_of_reproduce_is_one_line_and_prompt(tmp_p
         time.sleep(2.5)
     else:
         deadline = time.monotonic() + 60
-        while not list(tmp_path.glob(".d.lgcf-staging-*")) and time.monotonic() < deadline and p.poll() is None:
+        def staging():  # beside d, or inside it once a run file has made it
+            return list(tmp_path.glob(".d.lgcf-staging-*")) + list(tmp_path.glob("d/.lgcf-staging-*"))
+
+        while not staging() and time.monotonic() < deadline and p.poll() is None:
             time.sleep(0.05)  # until the runs are done and the figures are being written
     assert p.poll() is None
     os.killpg(p.pid, sig)

@@ -22,6 +22,7 @@ import lgcf.mpqp.solver
 import lgcf.sim.api
 import lgcf.sim.results
 import lgcf.studies.reproduce
+import lgcf.studies.runner
 import lgcf.studies.sweep.execution
 from lgcf.cli import EXIT_INTERNAL, EXIT_SIGINT, EXIT_SIGTERM, main
 from lgcf.errors import LgcfError, Terminated
@@ -128,8 +129,7 @@ OUTPUT_FOLDER_OPTIONS = {
 @pytest.mark.parametrize("case", sorted(OUTPUT_FOLDER_OPTIONS))
 def test_files_inside_output_folders_that_are_not_regular_are_refused_before_any_work(tmp_path, capsys,
                                                                                        monkeypatch, case):
-    for module, name in ((lgcf.sim.api, "simulate"), (lgcf.studies.reproduce, "ProcessPoolExecutor"),
-                         (lgcf.studies.sweep.execution, "executor")):
+    for module, name in ((lgcf.sim.api, "simulate"), (lgcf.studies.runner, "executor")):
         monkeypatch.setattr(module, name, lambda *a, **k: pytest.fail("work started before checking --out"))
     scenario = tmp_path / "s.toml"
     scenario.write_text("path = 3\nruns = 2\n")
@@ -280,7 +280,14 @@ def test_reproduce_interrupted_at_results_json_leaves_the_previous_set(tmp_path,
     monkeypatch.setattr(lgcf.studies.reproduce, "write_report", terminated)
     code, err = run(argv, capsys)
     assert (code, err) == (EXIT_SIGTERM, "lgcf: terminated (SIGTERM)\n")
-    assert {p.name: p.read_bytes() for p in d.iterdir()} == before and hidden(tmp_path) == []
+    assert {p.name: p.read_bytes() for p in d.iterdir() if p.name != "runs"} == before and hidden(tmp_path) == []
+    assert check_output_set(d) == ["fig9_path1_comparison.png", "results.json"]  # the previous set, whole
+    assert_whole_run_files(d / "runs")  # and the finished runs, for --resume
+
+
+def assert_whole_run_files(runs: Path) -> None:
+    """``runs`` holds only whole run files (a study's, read by --resume)."""
+    assert runs.is_dir() and all(json.loads(p.read_text())["format_version"] == 1 for p in runs.iterdir())
 
 
 def test_export_c_writes_both_files_or_neither(tmp_path, capsys, monkeypatch):
@@ -309,23 +316,23 @@ def test_an_interrupted_sweep_is_resumable_and_never_half_written(tmp_path, caps
     scenario = tmp_path / "s.toml"
     scenario.write_text("path = 3\nruns = 4\n")
     d = tmp_path / "d"
-    run_one = lgcf.studies.sweep.execution.run_one
+    run_one = lgcf.studies.sweep.execution.simulation_record
     calls = []
 
-    def interrupted_after_two(job):
-        calls.append(job.index)
+    def interrupted_after_two(*arguments):
+        calls.append(arguments)
         if len(calls) == 3:
             raise Terminated
-        return run_one(job)
+        return run_one(*arguments)
 
-    monkeypatch.setattr(lgcf.studies.sweep.execution, "run_one", interrupted_after_two)
+    monkeypatch.setattr(lgcf.studies.sweep.execution, "simulation_record", interrupted_after_two)
     code, err = run(["sweep", scenario, "--out", d, "--workers", "1", "--json"], capsys)
     assert (code, err) == (EXIT_SIGTERM, "lgcf: terminated (SIGTERM)\n")
     runs = sorted(p.name for p in (d / "runs").iterdir())
     assert runs == ["00000.json", "00001.json"] and hidden(tmp_path) == []
     assert all(json.loads((d / "runs" / r).read_text())["status"] == "ok" for r in runs)
     assert sorted(p.name for p in d.iterdir()) == ["runs", "sweep.json"]  # resumable: no summary, no manifest
-    monkeypatch.setattr(lgcf.studies.sweep.execution, "run_one", run_one)
+    monkeypatch.setattr(lgcf.studies.sweep.execution, "simulation_record", run_one)
     code, _ = run(["sweep", scenario, "--out", d, "--workers", "1", "--resume", "--json"], capsys)
     assert code == 0
     names = check_output_set(d)
@@ -489,13 +496,17 @@ def test_a_signal_to_the_process_group_of_reproduce_is_one_line_and_prompt(tmp_p
     if moment == "runs":
         wait_for(lambda: quiet_workers(p.pid) or p.poll() is not None)
     else:
-        wait_for(lambda: list(tmp_path.glob(".d.lgcf-staging-*")) or p.poll() is not None)
+        wait_for(lambda: list(tmp_path.glob(".d.lgcf-staging-*")) or list(tmp_path.glob("d/.lgcf-staging-*"))
+                 or p.poll() is not None)  # beside d, or inside it once a run file has made it
     assert p.poll() is None and (moment != "runs" or quiet_workers(p.pid))
     os.killpg(p.pid, sig)
     t0 = time.monotonic()
     _, err = p.communicate(timeout=60)
     assert (p.returncode, err) == EXPECTED[sig] and time.monotonic() - t0 < 10
-    assert list(tmp_path.iterdir()) == []
+    assert [p.name for p in tmp_path.iterdir()] in ([], ["d"])  # nothing, or the finished runs for --resume
+    if (tmp_path / "d").exists():
+        assert [p.name for p in (tmp_path / "d").iterdir()] == ["runs"]
+        assert_whole_run_files(tmp_path / "d" / "runs")
 
 
 # main(): one line and an exit status for every failure -------------------------------------------------------

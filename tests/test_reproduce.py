@@ -186,10 +186,10 @@ def test_preview_notes_give_the_estimation_floor_and_the_axis_peak():
 def test_beyond_the_paper_table_from_the_sensor_runs(tmp_path):
     from lgcf.analysis.document import markdown
     from lgcf.studies.report import reproduction_document
-    from lgcf.studies.reproduce import SENSOR_CONFIGS, _run, sensor_rows
+    from lgcf.studies.reproduce import SENSOR_CONFIGS, SENSOR_SIGNALS, Run, run_record, sensor_rows
 
     job = (3, "empc-preview", "kinematic", FacilityParams(), 1, "vision", SENSOR_CONFIGS[2])
-    _, result = _run(job)
+    result = Run.of(run_record(*job, SENSOR_SIGNALS))
     direct = simulate(3, "empc-preview", seed=1, sensors=SENSOR_CONFIGS[2]).metrics
     rows = sensor_rows({(3, "vision,telemetry"): result})
     assert len(rows) == 1 and rows[0]["max_error_m"] == direct["max_error_m"]
@@ -198,3 +198,59 @@ def test_beyond_the_paper_table_from_the_sensor_runs(tmp_path):
             "beyond_the_paper": rows}
     md = markdown(reproduction_document([], [], meta, {}), "report.html")
     assert ". Beyond the paper" in md and f"| vision,telemetry | 3 | {rows[0]['max_error_m']:.4f} |" in md
+
+
+def test_an_interrupted_reproduction_resumes_with_its_finished_runs_and_one_worker_gives_two_workers_results(
+        reproduction, tmp_path, capsys, monkeypatch):
+    """Terminated after 5 runs (one worker), then resumed: the 5 run files are reused, the others run, and
+    results.json and every run file equal those of the uninterrupted reproduction on two workers."""
+    import lgcf.studies.reproduce as rep
+    from lgcf.errors import Terminated
+
+    real, calls = rep.run_record, []
+
+    def terminated_after_five(*arguments):
+        calls.append(arguments)
+        if len(calls) == 6:
+            raise Terminated
+        return real(*arguments)
+
+    argv = ["reproduce", "--out", str(tmp_path / "d"), "--controllers", "pi", "lqi", "--seed", "2", "--workers", "1",
+            "--json"]
+    monkeypatch.setattr(rep, "run_record", terminated_after_five)
+    assert main(argv) == 143
+    assert capsys.readouterr().err == "lgcf: terminated (SIGTERM)\n"
+    assert len(list((tmp_path / "d" / "runs").iterdir())) == 5 and not (tmp_path / "d" / "results.json").exists()
+    monkeypatch.setattr(rep, "run_record", real)
+    first = sorted((tmp_path / "d" / "runs").iterdir())[0]  # a run file of another run is refused, not reused
+    other = next(p.name for p in sorted((reproduction / "runs").iterdir()) if p.name != first.name)
+    copy = tmp_path / "e" / "runs" / other
+    copy.parent.mkdir(parents=True)
+    copy.write_text(first.read_text())
+    assert main(["reproduce", "--out", str(tmp_path / "e"), "--controllers", "pi", "lqi", "--seed", "2", "--resume",
+                 "--json"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not this reproduction's draw" in err and "holds a different reproduction" in err
+    assert main([*argv, "--resume"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    total = len(list((reproduction / "runs").iterdir()))
+    assert (out["reused"], out["executed"]) == (5, total - 5)
+    assert (tmp_path / "d" / "results.json").read_bytes() == (reproduction / "results.json").read_bytes()
+    runs = {p.name: p.read_bytes() for p in (tmp_path / "d" / "runs").iterdir()}
+    assert runs == {p.name: p.read_bytes() for p in (reproduction / "runs").iterdir()}
+    from lgcf.fileio import check_output_set
+
+    assert {f"runs/{name}" for name in runs} <= set(check_output_set(tmp_path / "d"))
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_same_reproduction(reproduction, tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    d = tmp_path / "dask"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        argv = ["reproduce", "--out", str(d), "--controllers", "pi", "lqi", "--seed", "2", "--json"]
+        assert main([*argv, "--scheduler", c.scheduler_address, "--workers", "2"]) == 2  # the cluster's workers
+        assert "workers: not used with a Dask scheduler" in capsys.readouterr().err and not d.exists()
+        assert main([*argv, "--scheduler", c.scheduler_address]) == 0
+    assert (d / "results.json").read_bytes() == (reproduction / "results.json").read_bytes()
+    assert sorted(p.name for p in (d / "runs").iterdir()) == sorted(p.name for p in (reproduction / "runs").iterdir())

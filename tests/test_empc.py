@@ -1,8 +1,10 @@
 """Explicit MPC against online MPC (daqp) and quadprog; cache, C export, CLI, closed loop."""
 
 import json
+import os
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -74,6 +76,62 @@ def test_paper_literal_law_is_complete(axis):
         n_feasible += 1
         assert r >= 0 and abs(ref - u) < 1e-8, theta
     assert n_feasible > 500
+
+
+LAW_FINGERPRINT = """
+import json
+import threadpoolctl
+from lgcf.params import FacilityParams
+from lgcf.position.empc import build_law
+from lgcf.position.formulation import axis_formulation, paper_literal
+from lgcf.position.preview import preview_formulation
+from lgcf.mpqp.solver import solve_mpqp
+out = {"blas": [i.get("architecture") for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"]}
+build = {"default": lambda a: axis_formulation(FacilityParams(), a), "preview": lambda a: preview_formulation(FacilityParams(), a),
+         "literal": lambda a: axis_formulation(paper_literal(FacilityParams()), a)}
+for kind, formulation in build.items():
+    for axis in ("crane", "trolley"):
+        part = solve_mpqp(formulation(axis).problem)
+        out[kind + "-" + axis] = {"unresolved_facets": part.stats["unresolved_facets"],
+                                  "regions": sorted([list(r.active), r.radius] for r in part.regions)}
+print(json.dumps(out))
+"""
+
+
+def blas_kernels_this_cpu_runs() -> list:
+    """OPENBLAS_CORETYPE settings whose instructions this CPU has (from /proc/cpuinfo's flags)."""
+    with open("/proc/cpuinfo") as fh:
+        flags = set(next((line.split(":", 1)[1].split() for line in fh if line.startswith(("flags", "Features"))), []))
+    wanted = {"Haswell": {"avx2", "fma"}, "Sandybridge": {"avx"}, "Prescott": {"pni"}, "ARMV8": {"asimd"}}
+    return [name for name, need in wanted.items() if need <= flags]
+
+
+@pytest.mark.slow
+def test_every_shipped_law_is_the_same_under_every_blas_kernel(tmp_path):
+    """The partition (each region's active set and Chebyshev radius) of every shipped law, default, preview and
+    literal, is the same under the machine's own BLAS choice and under each OPENBLAS_CORETYPE this CPU runs, with
+    no unresolved facet: the region rows are exact (lgcf.mpqp.exact), so the kernels' rounding of the QP data
+    (last bits) cannot steer it."""
+    settings = [None, *blas_kernels_this_cpu_runs()]
+    assert len(settings) >= 2
+    runs = {}
+    for setting in settings:
+        env = {**os.environ, "LGCF_CACHE_DIR": str(tmp_path / f"cache-{setting}")}
+        if setting is not None:
+            env["OPENBLAS_CORETYPE"] = setting
+        done = subprocess.run([sys.executable, "-c", LAW_FINGERPRINT], env=env, capture_output=True, text=True,
+                              timeout=300, check=True)
+        runs[setting] = json.loads(done.stdout)
+    forced = [runs[s]["blas"][0] for s in settings[1:]]
+    assert len(set(forced)) == len(forced), forced  # each setting did select other kernels
+    reference = runs[None]
+    for setting, run in runs.items():
+        for name in reference:
+            if name != "blas":
+                assert run[name]["unresolved_facets"] == 0, (setting, name)
+                ours, theirs = run[name]["regions"], reference[name]["regions"]
+                assert [r[0] for r in ours] == [r[0] for r in theirs], (setting, name)  # the same active sets
+                assert np.allclose([r[1] for r in ours], [r[1] for r in theirs], rtol=1e-6), (setting, name)
 
 
 def test_paper_literal_law_outside_its_feasible_set_takes_the_safe_law():

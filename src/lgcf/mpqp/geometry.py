@@ -23,6 +23,15 @@ def normalize(G: np.ndarray, g: np.ndarray, tol: float):
     return G[keep] / norms[keep, None], g[keep] / norms[keep], keep
 
 
+def mul(A, B) -> np.ndarray:
+    """A @ B summed in a fixed order, without a BLAS kernel: the same bits whichever kernels the CPU selects
+    (the solver's decisions compare such products with tolerances)."""
+    A, B = np.asarray(A), np.asarray(B)
+    if B.ndim == 1:
+        return np.add.reduce(A * B, axis=-1)
+    return np.add.reduce(A[..., :, None] * B, axis=-2)
+
+
 def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = None):
     """Centre and radius of the largest ball in {G theta <= g} (rows unit-norm), optionally inside a hyperplane.
 
@@ -35,7 +44,7 @@ def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = Non
         norms = np.ones(len(g))
     else:
         n, c = eq
-        tangent = G - np.outer(G @ n, n)
+        tangent = G - np.outer(mul(G, n), n)
         norms = np.linalg.norm(tangent, axis=1)
     k = len(g) + (eq is not None)
     rows = np.zeros((k, d + 1))
@@ -56,7 +65,7 @@ def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = Non
     x, _, flag, _ = daqp.solve(np.zeros((d + 1, d + 1)), cost, np.ascontiguousarray(rows), upper, lower, sense,
                                eps_prox=1e-2, primal_tol=1e-10)
     x = np.asarray(x)
-    if flag == 1 and np.all(rows @ x <= upper[d + 1:] + 1e-9 * (1.0 + np.abs(upper[d + 1:]))):
+    if flag == 1 and np.all(mul(rows, x) <= upper[d + 1:] + 1e-9 * (1.0 + np.abs(upper[d + 1:]))):
         return _onto(x[:d], eq), float(x[-1])
     if flag == -1:
         return None, -np.inf
@@ -73,7 +82,7 @@ def _onto(x: np.ndarray, eq: tuple | None) -> np.ndarray:
     if eq is None:
         return x
     n, c = eq
-    return x - (n @ x - c) * n
+    return x - (mul(n, x) - c) * n
 
 
 def dedupe(G: np.ndarray, g: np.ndarray, tol: float) -> np.ndarray:
@@ -100,11 +109,12 @@ def irredundant(G: np.ndarray, g: np.ndarray, center: np.ndarray, tol: float):
         up = np.flatnonzero(a > 0)[np.argmin(g[a > 0] / a[a > 0])]
         dn = np.flatnonzero(a < 0)[np.argmax(g[a < 0] / a[a < 0])]
         return np.array([dn, up]), np.array([[lo], [hi]])
+    # about the centre as origin, so that qhull's dual points need no BLAS product (exact on every CPU)
     try:
-        hs = HalfspaceIntersection(np.c_[G, -g], center)
+        hs = HalfspaceIntersection(np.c_[G, -(g - mul(G, center))], np.zeros(d))
     except QhullError:
         return _irredundant_lp(G, g, tol)
-    verts = np.asarray(hs.intersections)
+    verts = np.asarray(hs.intersections) + center
     return facet_rows(G, g, verts, tol), verts
 
 
@@ -118,7 +128,7 @@ def facet_rows(G, g, verts, tol) -> np.ndarray:
     d = G.shape[1]
     state = _facet_state(G, g, verts, float(tol))
     for j in np.flatnonzero(state == 2):
-        v = verts[np.abs(verts @ G[j] - g[j]) <= tol]
+        v = verts[np.abs(mul(verts, G[j]) - g[j]) <= tol]
         state[j] = np.linalg.matrix_rank(v[1:] - v[0], tol=tol) >= d - 1
     return np.flatnonzero(state)
 
@@ -197,6 +207,6 @@ def vertices_lp(G, g, tol):
         if abs(np.linalg.det(M)) < 1e-12:
             continue
         v = np.linalg.solve(M, g[list(rows)])
-        if np.all(G @ v <= g + tol):
+        if np.all(mul(G, v) <= g + tol):
             out.append(v)
     return np.array(out).reshape(-1, d)

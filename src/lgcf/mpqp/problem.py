@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import LgcfError
 from ..fileio import atomic_write_text, json_text, read_json
+from .geometry import mul
 
 KEYS = ("H", "F", "A", "b", "S", "theta_min", "theta_max")
 VECTORS = ("b", "theta_min", "theta_max")
@@ -122,8 +123,8 @@ class QPSolver:
     def solve(self, theta):
         p = self.p
         theta = np.asarray(theta, dtype=float)
-        f = p.F.T @ theta
-        bu = (p.b + p.S @ theta) / self._scale
+        f = mul(p.F.T, theta)
+        bu = (p.b + mul(p.S, theta)) / self._scale
         z, _, flag, info = daqp.solve(p.H, f, self._A, bu, self._blower, primal_tol=1e-12, dual_tol=1e-12)
         if flag != 1:
             return None

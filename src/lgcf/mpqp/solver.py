@@ -31,7 +31,8 @@ import numpy as np
 
 from ..errors import LgcfError
 from ..limits import mpqp_max_regions, mpqp_max_seconds
-from .geometry import chebyshev, dedupe, irredundant, normalize
+from . import exact
+from .geometry import chebyshev, dedupe, irredundant, mul, normalize
 from .problem import MPQP, QPSolver
 
 ROW_INACTIVE, ROW_MULTIPLIER, ROW_BOX = 0, 1, 2
@@ -55,7 +56,7 @@ class Region:
     neighbors: list = field(default_factory=list)  # per row: list of region indices, -1 = outside feasible set
 
     def contains(self, theta, tol: float) -> bool:
-        return bool(np.all(self.G @ theta <= self.g + tol))
+        return bool(np.all(mul(self.G, theta) <= self.g + tol))
 
 
 @dataclass
@@ -80,7 +81,7 @@ class Partition:
         if i < 0:
             return None, -1
         r = self.regions[i]
-        return r.z_F @ theta + r.z_g, i
+        return mul(r.z_F, theta) + r.z_g, i
 
 
 class _Candidates:
@@ -116,8 +117,7 @@ class _Explorer:
         self.r_min = r_min_rel * self.scale
         self.step = step_rel * self.scale
         self.tol = 1e-10 * self.scale
-        self.Hinv = np.linalg.inv(problem.H)
-        self.HinvF = self.Hinv @ problem.F.T
+        self.exact = exact.integers((problem.H, problem.F, problem.A, problem.b, problem.S))
         d = problem.n_theta
         self.box_G = np.r_[np.eye(d), -np.eye(d)]
         self.box_g = np.r_[problem.theta_max, -problem.theta_min]
@@ -133,42 +133,48 @@ class _Explorer:
 
     # -- one critical region (Eq. 26-30) --
     def region(self, active) -> Region | None:
-        p, act = self.p, np.asarray(active, dtype=int)
-        nz, d = p.n_z, p.n_theta
-        if len(act):
-            Aa = p.A[act]
-            if not np.any(Aa) or (len(act) > 1 and np.linalg.matrix_rank(Aa) < len(act)):
-                return None
-            HiA = self.Hinv @ Aa.T
-            Minv = np.linalg.inv(Aa @ HiA)
-            lam_F = -Minv @ (p.S[act] + Aa @ self.HinvF)
-            lam_g = -Minv @ p.b[act]
-            z_F = -self.HinvF - HiA @ lam_F
-            z_g = -HiA @ lam_g
-        else:
-            lam_F, lam_g = np.zeros((0, d)), np.zeros(0)
-            z_F, z_g = -self.HinvF, np.zeros(nz)
-        inact = np.ones(p.A.shape[0], dtype=bool)
-        inact[act] = False
-        inact = np.flatnonzero(inact)
-        G = np.concatenate((self.box_G, -lam_F, p.A[inact] @ z_F - p.S[inact]))
-        g = np.concatenate((self.box_g, lam_g, p.b[inact] - p.A[inact] @ z_g))
+        """The critical region of the active set ``active``: the KKT system solved exactly
+        (:mod:`lgcf.mpqp.exact`), None if its rows are linearly dependent or the region is thinner than r_min."""
+        p, act = self.p, [int(a) for a in active]
+        nz, d, k = p.n_z, p.n_theta, len(act)
+        H, F, A, b, S = self.exact
+        K = [H[i] + [A[a][i] for a in act] for i in range(nz)] + [A[a] + [0] * k for a in act]
+        R = [[-F[j][i] for j in range(d)] + [0] for i in range(nz)] + [S[a] + [b[a]] for a in act]
+        sol = exact.solve(K, R)
+        if sol is None:
+            return None
+        Y, D = sol
+        sign = 1 if D > 0 else -1
+        zY = Y[:nz]
+        inact = [i for i in range(p.A.shape[0]) if i not in set(act)]
+        rows, rhs = [], []
+        for y in Y[nz:]:  # lambda_a(theta) >= 0
+            rows.append([-sign * x for x in y[:d]])
+            rhs.append(sign * y[d])
+        for i in inact:  # A_i z(theta) <= b_i + S_i theta
+            Az = [sum(A[i][c] * zY[c][j] for c in range(nz)) for j in range(d + 1)]
+            rows.append([sign * (Az[j] - D * S[i][j]) for j in range(d)])
+            rhs.append(sign * (D * b[i] - Az[d]))
+        Gx, gx = exact.unit_rows(rows, rhs)
+        if np.any((np.abs(Gx).max(axis=1, initial=0.0) == 0.0) & (gx < 0.0)):
+            return None  # 0 <= negative
+        G = np.concatenate((self.box_G, Gx))
+        g = np.concatenate((self.box_g, gx))
         origin = np.empty((len(g), 2), dtype=np.int64)
         origin[:2 * d, 0], origin[:2 * d, 1] = ROW_BOX, np.tile(np.arange(d), 2)
-        origin[2 * d:2 * d + len(act), 0], origin[2 * d:2 * d + len(act), 1] = ROW_MULTIPLIER, act
-        origin[2 * d + len(act):, 0], origin[2 * d + len(act):, 1] = ROW_INACTIVE, inact
-        norm = normalize(G, g, 1e-12)
-        if norm is None:
-            return None
-        G, g, keep = norm
-        origin = origin[keep]
+        origin[2 * d:2 * d + k, 0], origin[2 * d:2 * d + k, 1] = ROW_MULTIPLIER, act
+        origin[2 * d + k:, 0], origin[2 * d + k:, 1] = ROW_INACTIVE, inact
+        keep = np.abs(G).max(axis=1) > 0.0
+        G, g, origin = G[keep], g[keep], origin[keep]
         first = dedupe(G, g, 1e-10)
         G, g, origin = G[first], g[first], origin[first]
         center, radius = chebyshev(G, g, self.scale)
         if center is None or radius < self.r_min:
             return None
         rows, verts = irredundant(G, g, center, self.tol)
-        return Region(tuple(int(a) for a in act), G[rows], g[rows], origin[rows], z_F, z_g, lam_F, lam_g,
+        ratio = np.frompyfunc(lambda x: x / D, 1, 1)
+        z = ratio(np.array(Y, dtype=object)).astype(float)
+        return Region(tuple(act), G[rows], g[rows], origin[rows], z[:nz, :d], z[:nz, d], z[nz:, :d], z[nz:, d],
                       center, radius, verts)
 
     def built(self, key: tuple) -> Region | None:
@@ -187,8 +193,8 @@ class _Explorer:
         if sol is None:
             return None
         z, lam = sol
-        rhs = p.b + p.S @ theta
-        cand = np.flatnonzero(rhs - p.A @ z <= 1e-9 * (1.0 + np.abs(rhs)))
+        rhs = p.b + mul(p.S, theta)
+        cand = np.flatnonzero(rhs - mul(p.A, z) <= 1e-9 * (1.0 + np.abs(rhs)))
         strong = np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(np.abs(lam), initial=0.0))))
         strong = np.intersect1d(strong, cand)
         key = tuple(strong.tolist())
@@ -202,7 +208,7 @@ class _Explorer:
         keys = entry.keys
         if keys:
             G, g, starts = entry.stacked(self.cache)
-            for m in np.flatnonzero(np.maximum.reduceat(G @ theta - g, starts) <= self.tol):
+            for m in np.flatnonzero(np.maximum.reduceat(mul(G, theta) - g, starts) <= self.tol):
                 if keys[m] not in self.by_active:
                     return self._store(keys[m])
         while (key := entry.more(self.built)) is not None:
@@ -228,7 +234,7 @@ class _Explorer:
         if self._stack is None or self._stack[3] != len(self.regions):
             self._stack = (*_stacked(self.regions), len(self.regions))
         G, g, starts, _ = self._stack
-        inside = np.maximum.reduceat(G @ theta - g, starts) <= self.tol
+        inside = np.maximum.reduceat(mul(G, theta) - g, starts) <= self.tol
         hit = np.flatnonzero(inside)
         return int(hit[0]) if len(hit) else -1
 
@@ -305,12 +311,12 @@ class _Explorer:
         if sol is None:
             return -1
         z, lam = sol
-        rhs = p.b + p.S @ theta
-        cand = np.flatnonzero(rhs - p.A @ z <= 1e-7 * (1.0 + np.abs(rhs)))
+        rhs = p.b + mul(p.S, theta)
+        cand = np.flatnonzero(rhs - mul(p.A, z) <= 1e-7 * (1.0 + np.abs(rhs)))
         strong = np.intersect1d(np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(lam, initial=0.0)))), cand)
         self.search(theta)  # brings the stacked rows up to date
         G, g, starts, _ = self._stack
-        stored = np.maximum(np.maximum.reduceat(G @ theta - g, starts), np.maximum.reduceat(G @ c - g, starts))
+        stored = np.maximum(np.maximum.reduceat(mul(G, theta) - g, starts), np.maximum.reduceat(mul(G, c) - g, starts))
         gap = {i: float(x) for i, x in enumerate(stored) if i != ri}
         entry = self._candidates(strong, cand)
         while entry.more(self.built) is not None:
@@ -318,8 +324,8 @@ class _Explorer:
         keys = entry.keys
         if keys:
             KG, Kg, Kstarts = entry.stacked(self.cache)
-            built = np.maximum(np.maximum.reduceat(KG @ theta - Kg, Kstarts),
-                               np.maximum.reduceat(KG @ c - Kg, Kstarts))
+            built = np.maximum(np.maximum.reduceat(mul(KG, theta) - Kg, Kstarts),
+                               np.maximum.reduceat(mul(KG, c) - Kg, Kstarts))
             gap.update((key, float(x)) for key, x in zip(keys, built, strict=True) if key not in self.by_active)
         best = min(gap, key=gap.get) if gap else None
         if best is None or gap[best] > self.step:
@@ -343,17 +349,17 @@ class _Explorer:
         n, c0 = R.G[j], R.g[j]
         origin = c0 * n
         U = _hyperplane_basis(n)
-        verts = R.vertices[np.abs(R.vertices @ n - c0) <= 1e-7 * self.scale]
+        verts = R.vertices[np.abs(mul(R.vertices, n) - c0) <= 1e-7 * self.scale]
         others = np.flatnonzero(np.arange(len(R.g)) != j)
         # the piece's rows in the hyperplane's coordinates y (theta = origin + U y); the box leaves room for
         # the step across
         PG = np.vstack((R.G[others], self.box_G))
-        Pg = np.concatenate((R.g[others], self.box_g - self.step * (self.box_G @ n)))
-        pieces = [(PG @ U, Pg - PG @ origin, ())]
+        Pg = np.concatenate((R.g[others], self.box_g - self.step * mul(self.box_G, n)))
+        pieces = [(mul(PG, U), Pg - mul(PG, origin), ())]
         point = None
         if len(verts) >= d:
             point = verts.mean(axis=0)
-            point -= (n @ point - c0) * n
+            point -= (mul(n, point) - c0) * n
         found = []
         for _ in range(500):
             if not pieces:
@@ -374,7 +380,7 @@ class _Explorer:
                     continue
                 rows, vy = irredundant(Gy, gy, cy, self.tol)
                 Gy, gy = Gy[rows], gy[rows]
-                c, V = origin + U @ cy, origin + vy @ U.T
+                c, V = origin + mul(U, cy), origin + mul(vy, U.T)
             self.n_pieces += 1
             k = self.neighbor(ri, c, n)
             if k is None and first:
@@ -397,8 +403,8 @@ class _Explorer:
             if k == -1:
                 break
             N = self.regions[k]
-            NGy, Ngy = N.G @ U, N.g - N.G @ origin
-            for m in np.flatnonzero(np.any(V @ N.G.T > N.g + self.r_min, axis=0)):
+            NGy, Ngy = mul(N.G, U), N.g - mul(N.G, origin)
+            for m in np.flatnonzero(np.any(mul(V, N.G.T) > N.g + self.r_min, axis=0)):
                 pieces.append((np.vstack((Gy, -NGy[m])), np.append(gy, -Ngy[m]), cut_by + (k,)))
                 Gy, gy = np.vstack((Gy, NGy[m])), np.append(gy, Ngy[m])
         R.neighbors[j] = found
@@ -409,9 +415,9 @@ class _Explorer:
         :meth:`cover_facet`), so that k's exploration skips it."""
         R, N = self.regions[ri], self.regions[k]
         covered = self.covered.setdefault(k, {})
-        for m in np.flatnonzero(N.G @ R.G[j] < -1.0 + 1e-6):
-            verts = N.vertices[np.abs(N.vertices @ N.G[m] - N.g[m]) <= 1e-7 * self.scale]
-            if len(verts) >= self.p.n_theta and np.all(verts @ R.G.T <= R.g + self.r_min):
+        for m in np.flatnonzero(mul(N.G, R.G[j]) < -1.0 + 1e-6):
+            verts = N.vertices[np.abs(mul(N.vertices, N.G[m]) - N.g[m]) <= 1e-7 * self.scale]
+            if len(verts) >= self.p.n_theta and np.all(mul(verts, R.G.T) <= R.g + self.r_min):
                 covered.setdefault(int(m), [ri])
 
     def run(self):
@@ -454,7 +460,7 @@ def _hyperplane_basis(n):
     Householder reflection that maps n onto -sign(n_1) e_1 (the basis an SVD of the row n returns)."""
     w = n.copy()
     w[0] += 1.0 if n[0] >= 0 else -1.0
-    return np.eye(len(n))[:, 1:] - np.outer(w, w[1:]) * (2.0 / (w @ w))
+    return np.eye(len(n))[:, 1:] - np.outer(w, w[1:]) * (2.0 / mul(w, w))
 
 
 def _stacked(regions):

@@ -25,7 +25,7 @@ from .base import STEP_SIGNATURE
 from .feasibility import FS_REGION, GuardedController, feasibility_state, guarded_command
 from .formulation import Formulation, axis_formulation
 
-SOLVER_VERSION = 2
+SOLVER_VERSION = 3
 
 
 def cache_dir() -> Path:

@@ -5,7 +5,8 @@ against a baseline measured in the same run.
     .venv/bin/python benchmarks/bench_empc.py --options   # formulation options compared (docs/empc.md)
 
 - build: mpQP solve + tree per axis (no cache), median of R runs; ratio against PPOPT's fastest algorithm
-  on the same exported QP when PPOPT imports (it needs gurobipy; otherwise "PPOPT not installed").
+  on the same exported QP when PPOPT imports (it needs gurobipy; otherwise "PPOPT not installed"), among
+  the runs whose partition is complete and agrees with daqp on 2000 of the parameters (the winner named).
 - eval: evaluate_law called from the compiled loop evaluate_many, per call, median over batches of 10000
   parameters; ratio against daqp solving the same QP (both the Python call and daqp's own C solve_time).
 - C: the export-c source compiled with -O2, timed in C over the same parameters; same daqp ratios.
@@ -26,6 +27,7 @@ import numpy as np
 
 from lgcf.mpqp.cexport import export_c
 from lgcf.mpqp.law import DEFAULT_TOL, evaluate_many
+from lgcf.mpqp.problem import QPSolver
 from lgcf.params import AXES, FacilityParams
 from lgcf.position.empc import build_law
 from lgcf.position.formulation import PAPER_LITERAL, axis_formulation, paper_literal
@@ -96,8 +98,12 @@ def c_eval_s(law, axis, thetas):
         return float(out.split()[0])
 
 
-def ppopt_build_s(problem, repeats):
-    """Fastest PPOPT algorithm on the same mpQP (median of ``repeats`` runs each, s), or None without PPOPT."""
+def ppopt_build_s(problem, repeats, thetas):
+    """(median s, algorithm name) of the fastest PPOPT algorithm whose partition is complete and checked on
+    the same mpQP, (None, None) if none is, or None without PPOPT. A run counts only if, at every parameter of
+    ``thetas``, its law answers where daqp finds the QP feasible, answers nothing where it is infeasible, and
+    agrees with daqp's optimiser (:func:`ppopt_check`): a failed run (no regions, or a part of the feasible
+    set missed) is reported but not timed against."""
     try:
         from ppopt.mp_solvers.solve_mpqp import mpqp_algorithm, solve_mpqp
         from ppopt.mpqp_program import MPQP_Program
@@ -109,7 +115,7 @@ def ppopt_build_s(problem, repeats):
     # PPOPT: min 1/2 x'Qx + theta'H'x + c'x s.t. A x <= b + F theta, A_t theta <= b_t
     prog = MPQP_Program(problem.A, problem.b.reshape(-1, 1), np.zeros((problem.n_z, 1)), problem.F.T, problem.H,
                         A_t, b_t, problem.S)
-    best = None
+    best, winner = None, None
     for algo in (mpqp_algorithm.combinatorial, mpqp_algorithm.graph, mpqp_algorithm.geometric):
         runs = []
         for _ in range(repeats):
@@ -117,9 +123,37 @@ def ppopt_build_s(problem, repeats):
             sol = solve_mpqp(prog, algo)
             runs.append(time.perf_counter() - t0)
         dt = statistics.median(runs)
-        print(f"    PPOPT {algo.name}: {len(sol.critical_regions)} regions, {dt:.3f} s (median of {repeats})")
-        best = dt if best is None else min(best, dt)
-    return best
+        check = ppopt_check(sol, problem, thetas)
+        print(f"    PPOPT {algo.name}: {len(sol.critical_regions)} regions, {dt:.3f} s (median of {repeats}); "
+              f"{check['feasible']} feasible of {len(thetas)} checked: {check['uncovered']} uncovered, "
+              f"{check['spurious']} answered where infeasible, max error {check['max_error']:.1e} -> "
+              + ("complete" if check["complete"] else "incomplete, not timed against"))
+        if check["complete"] and (best is None or dt < best):
+            best, winner = dt, algo.name
+    return best, winner
+
+
+def ppopt_check(sol, problem, thetas, tol: float = 1e-6) -> dict:
+    """PPOPT's solution against daqp at ``thetas``: counts of feasible, uncovered and spurious parameters, the
+    largest optimiser error (relative to 1 + |z|), and ``complete`` when none is uncovered or spurious and the
+    error is within ``tol``."""
+    qp = QPSolver(problem)
+    feasible = uncovered = spurious = 0
+    err = 0.0
+    for theta in thetas:
+        ref = qp.solve(theta)
+        x = sol.evaluate(theta.reshape(-1, 1))
+        if ref is None:
+            spurious += x is not None
+            continue
+        feasible += 1
+        if x is None:
+            uncovered += 1
+            continue
+        z = ref[0]
+        err = max(err, float(np.max(np.abs(np.ravel(x) - z) / (1.0 + np.abs(z)))))
+    return {"feasible": feasible, "uncovered": uncovered, "spurious": spurious, "max_error": err,
+            "complete": feasible > 0 and uncovered == 0 and spurious == 0 and err <= tol}
 
 
 OPTION_SETS = {
@@ -186,17 +220,19 @@ def main() -> int:
         print(f"[{axis}] regions {law.n_regions}, tree depth {law.tree_depth}, build {build:.3f} s, of which "
               f"mpQP solve {solve:.3f} s (medians of {args.repeats}; target crane <= 2 s default, <= 10 s literal), "
               f"unresolved facets {law.meta['unresolved_facets']}")
-        ppopt = ppopt_build_s(p, args.repeats)
-        if ppopt is None:
-            print(f"[{axis}] PPOPT not installed, ratio skipped")
-        else:
-            print(f"[{axis}] PPOPT fastest {ppopt:.3f} s -> lgcf solve {ppopt / solve:.1f}x, build incl. tree "
-                  f"{ppopt / build:.1f}x faster (target >= 10x)")
         rng = np.random.default_rng(args.seed)
         thetas = rng.uniform(p.theta_min, p.theta_max, (args.samples, 3))
         half = args.samples // 2
         thetas[half:, 2] = np.clip(thetas[half:, 0] + rng.normal(0, 0.05, args.samples - half), p.theta_min[2],
                                    p.theta_max[2])
+        ppopt = ppopt_build_s(p, args.repeats, thetas[:: max(1, args.samples // 2000)])
+        if ppopt is None:
+            print(f"[{axis}] PPOPT not installed, ratio skipped")
+        elif ppopt[0] is None:
+            print(f"[{axis}] no PPOPT algorithm gave a complete partition, ratio skipped")
+        else:
+            print(f"[{axis}] PPOPT fastest complete run: {ppopt[1]} {ppopt[0]:.3f} s -> lgcf solve "
+                  f"{ppopt[0] / solve:.1f}x, build incl. tree {ppopt[0] / build:.1f}x faster (target >= 10x)")
         ev = compiled_eval_s(law, thetas)
         call, inner = daqp_s(p, thetas[: min(20_000, args.samples)])
         print(f"[{axis}] compiled eval {ev * 1e9:.0f} ns/call (median of 10000-call batches; target <= 1 us)")

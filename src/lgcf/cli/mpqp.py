@@ -40,6 +40,12 @@ def run(args) -> int:
         check_size(problem, f"mpQP file {args.problem}")
     out = output_file(args.out) if args.out else None  # checked before the (long) solve
     partition = solve_mpqp(problem, progress=region_progress("mpQP"))
+    st = partition.stats
+    if not st["complete"]:
+        raise LgcfError(f"mpQP file {args.problem}: the partition is incomplete ({st['unresolved_facets']} facets "
+                        f"unresolved, {st['facets_without_neighbor']} without a neighbour, {st['sampled_uncovered']} "
+                        f"of {st['sampled_feasible']} sampled feasible parameters uncovered; the tolerances are "
+                        f"relative to {st['length_scale']:g}, the feasible set's extent in the box): nothing written")
     law = law_from_partition(partition, {"source": str(args.problem)})
     if out is not None:
         law.save(out)

@@ -1,9 +1,12 @@
 """The multi-parametric QP and its file format (Eq. 23-24 in the form used by every mpQP tool).
 
-    min_z 1/2 z'Hz + theta'F z   s.t.   A z <= b + S theta,   theta_min <= theta <= theta_max.
+    min_z 1/2 z'Hz + theta'F z + c'z   s.t.   A_i z <= b_i + S_i theta (i not in E),
+                                             A_i z  = b_i + S_i theta (i in E),   theta_min <= theta <= theta_max.
 
-Shapes: H (nz, nz) symmetric positive definite, F (d, nz), A (m, nz), b (m,), S (m, d), theta box (d,).
-The JSON file holds exactly these keys (lists of lists / lists), so other tools can solve the same problem.
+Shapes: H (nz, nz) symmetric positive definite, F (d, nz), c (nz,), A (m, nz), b (m,), S (m, d), theta box
+(d,); E the rows held with equality. The JSON file holds these keys (lists of lists / lists; ``c`` and
+``equality_indices`` optional, default zero and none), so other tools can solve the same problem; any other
+key is refused except the descriptive ``description``, ``options``, ``riccati`` and ``source``.
 """
 
 from __future__ import annotations
@@ -18,7 +21,9 @@ from ..fileio import atomic_write_text, json_text, read_json
 from .geometry import mul
 
 KEYS = ("H", "F", "A", "b", "S", "theta_min", "theta_max")
-VECTORS = ("b", "theta_min", "theta_max")
+OPTIONAL = ("c", "equality_indices")
+DESCRIPTIVE = ("description", "options", "riccati", "source")
+VECTORS = ("b", "theta_min", "theta_max", "c")
 _BIG = 1e30
 
 
@@ -33,16 +38,20 @@ class MPQP:
     S: np.ndarray
     theta_min: np.ndarray
     theta_max: np.ndarray
+    c: np.ndarray | None = None
+    equality_indices: tuple = ()
 
     def __post_init__(self):
-        for key in KEYS:
+        if self.c is None:
+            object.__setattr__(self, "c", np.zeros(np.shape(self.H)[0]))
+        for key in (*KEYS, "c"):
             value = np.ascontiguousarray(np.asarray(getattr(self, key), dtype=float))
             if not np.all(np.isfinite(value)):
                 raise LgcfError(f"{key}: every entry must be a finite number")
             object.__setattr__(self, key, value)
         nz, d = self.H.shape[0], self.theta_min.shape[0] if self.theta_min.ndim == 1 else -1
         m = self.A.shape[0] if self.A.ndim == 2 else -1
-        want = {"H": (nz, nz), "F": (d, nz), "A": (m, nz), "b": (m,), "S": (m, d), "theta_max": (d,)}
+        want = {"H": (nz, nz), "F": (d, nz), "A": (m, nz), "b": (m,), "S": (m, d), "theta_max": (d,), "c": (nz,)}
         for key, shape in want.items():
             if getattr(self, key).shape != shape or min(shape) < 1:
                 raise LgcfError(f"{key}: shape {getattr(self, key).shape}, must be {shape} (nz={nz}, d={d}, m={m})")
@@ -51,9 +60,16 @@ class MPQP:
         try:
             np.linalg.cholesky(self.H)
         except np.linalg.LinAlgError:
-            raise LgcfError("H: must be positive definite") from None
+            raise LgcfError("H: must be positive definite (a semi-definite cost, and an mpLP with H = 0, is not "
+                            "supported: the solver needs a unique optimiser z(theta))") from None
         if np.any(self.theta_min >= self.theta_max):
             raise LgcfError("theta_min: every entry must be below theta_max")
+        eq = self.equality_indices
+        if (not isinstance(eq, list | tuple) or any(isinstance(i, bool) or not isinstance(i, int | np.integer)
+                                                    for i in eq)
+                or len(set(eq)) != len(eq) or any(not 0 <= i < m for i in eq)):
+            raise LgcfError(f"equality_indices: must be distinct row indices of A in 0..{m - 1}")
+        object.__setattr__(self, "equality_indices", tuple(sorted(int(i) for i in eq)))
 
     @property
     def n_z(self) -> int:
@@ -64,7 +80,12 @@ class MPQP:
         return self.theta_min.shape[0]
 
     def to_dict(self) -> dict:
-        return {key: getattr(self, key).tolist() for key in KEYS}
+        out = {key: getattr(self, key).tolist() for key in KEYS}
+        if np.any(self.c):
+            out["c"] = self.c.tolist()
+        if self.equality_indices:
+            out["equality_indices"] = list(self.equality_indices)
+        return out
 
     @classmethod
     def from_dict(cls, data) -> MPQP:
@@ -75,7 +96,11 @@ class MPQP:
         missing = [k for k in KEYS if k not in data]
         if missing:
             raise LgcfError(f"{missing[0]}: missing key (required: {', '.join(KEYS)})")
-        return cls(**{k: _numbers(k, data[k], 1 if k in VECTORS else 2) for k in KEYS})
+        unknown = [k for k in data if k not in (*KEYS, *OPTIONAL, *DESCRIPTIVE)]
+        if unknown:
+            raise LgcfError(f"{unknown[0]}: unknown key (allowed: {', '.join((*KEYS, *OPTIONAL, *DESCRIPTIVE))})")
+        arrays = {k: _numbers(k, data[k], 1 if k in VECTORS else 2) for k in (*KEYS, "c") if k in data}
+        return cls(**arrays, equality_indices=data.get("equality_indices", ()))
 
     def save(self, path, extra: dict | None = None) -> None:
         """Write the JSON file atomically (:func:`lgcf.fileio.atomic_write_text`); ``extra`` adds descriptive keys."""
@@ -119,13 +144,18 @@ class QPSolver:
         norms = np.linalg.norm(problem.A, axis=1)
         self._scale = np.where(norms > 0.0, norms, 1.0)
         self._A = problem.A / self._scale[:, None]
+        self._sense = np.zeros(problem.A.shape[0], dtype=np.int32)
+        self._eq = np.asarray(problem.equality_indices, dtype=int)
+        self._sense[self._eq] = 5  # daqp: active and immutable, i.e. an equality
 
     def solve(self, theta):
         p = self.p
         theta = np.asarray(theta, dtype=float)
-        f = mul(p.F.T, theta)
+        f = mul(p.F.T, theta) + p.c
         bu = (p.b + mul(p.S, theta)) / self._scale
-        z, _, flag, info = daqp.solve(p.H, f, self._A, bu, self._blower, primal_tol=1e-12, dual_tol=1e-12)
+        bl = self._blower.copy()
+        bl[self._eq] = bu[self._eq]
+        z, _, flag, info = daqp.solve(p.H, f, self._A, bu, bl, self._sense.copy(), primal_tol=1e-12, dual_tol=1e-12)
         if flag != 1:
             return None
         return np.asarray(z), np.asarray(info["lam"]) / self._scale

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from itertools import combinations
 
 import numpy as np
+from scipy.optimize import linprog
 
 from ..errors import LgcfError
 from ..limits import mpqp_max_regions, mpqp_max_seconds
@@ -36,6 +37,7 @@ from .geometry import chebyshev, dedupe, irredundant, mul, normalize
 from .problem import MPQP, QPSolver
 
 ROW_INACTIVE, ROW_MULTIPLIER, ROW_BOX = 0, 1, 2
+SAMPLES = 1000  # uniform parameters of the completeness check
 
 
 @dataclass
@@ -113,11 +115,12 @@ class _Explorer:
     def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None):
         self.p = problem
         self.qp = QPSolver(problem)
-        self.scale = float(np.max(problem.theta_max - problem.theta_min))
+        self.scale, self.feasible_lo, self.feasible_hi = feasible_scale(problem)
         self.r_min = r_min_rel * self.scale
         self.step = step_rel * self.scale
         self.tol = 1e-10 * self.scale
-        self.exact = exact.integers((problem.H, problem.F, problem.A, problem.b, problem.S))
+        self.exact = exact.integers((problem.H, problem.F, problem.A, problem.b, problem.S, problem.c))
+        self.eq = frozenset(problem.equality_indices)
         d = problem.n_theta
         self.box_G = np.r_[np.eye(d), -np.eye(d)]
         self.box_g = np.r_[problem.theta_max, -problem.theta_min]
@@ -136,10 +139,12 @@ class _Explorer:
         """The critical region of the active set ``active``: the KKT system solved exactly
         (:mod:`lgcf.mpqp.exact`), None if its rows are linearly dependent or the region is thinner than r_min."""
         p, act = self.p, [int(a) for a in active]
+        if not self.eq <= set(act):
+            return None  # the equalities are always active
         nz, d, k = p.n_z, p.n_theta, len(act)
-        H, F, A, b, S = self.exact
+        H, F, A, b, S, c = self.exact
         K = [H[i] + [A[a][i] for a in act] for i in range(nz)] + [A[a] + [0] * k for a in act]
-        R = [[-F[j][i] for j in range(d)] + [0] for i in range(nz)] + [S[a] + [b[a]] for a in act]
+        R = [[-F[j][i] for j in range(d)] + [-c[i]] for i in range(nz)] + [S[a] + [b[a]] for a in act]
         sol = exact.solve(K, R)
         if sol is None:
             return None
@@ -147,10 +152,11 @@ class _Explorer:
         sign = 1 if D > 0 else -1
         zY = Y[:nz]
         inact = [i for i in range(p.A.shape[0]) if i not in set(act)]
-        rows, rhs = [], []
-        for y in Y[nz:]:  # lambda_a(theta) >= 0
-            rows.append([-sign * x for x in y[:d]])
-            rhs.append(sign * y[d])
+        rows, rhs, signed = [], [], [a for a in act if a not in self.eq]
+        for a, y in zip(act, Y[nz:], strict=True):  # lambda_a(theta) >= 0 (an equality's multiplier is free)
+            if a not in self.eq:
+                rows.append([-sign * x for x in y[:d]])
+                rhs.append(sign * y[d])
         for i in inact:  # A_i z(theta) <= b_i + S_i theta
             Az = [sum(A[i][c] * zY[c][j] for c in range(nz)) for j in range(d + 1)]
             rows.append([sign * (Az[j] - D * S[i][j]) for j in range(d)])
@@ -162,7 +168,8 @@ class _Explorer:
         g = np.concatenate((self.box_g, gx))
         origin = np.empty((len(g), 2), dtype=np.int64)
         origin[:2 * d, 0], origin[:2 * d, 1] = ROW_BOX, np.tile(np.arange(d), 2)
-        origin[2 * d:2 * d + k, 0], origin[2 * d:2 * d + k, 1] = ROW_MULTIPLIER, act
+        k = len(signed)
+        origin[2 * d:2 * d + k, 0], origin[2 * d:2 * d + k, 1] = ROW_MULTIPLIER, signed
         origin[2 * d + k:, 0], origin[2 * d + k:, 1] = ROW_INACTIVE, inact
         keep = np.abs(G).max(axis=1) > 0.0
         G, g, origin = G[keep], g[keep], origin[keep]
@@ -196,7 +203,7 @@ class _Explorer:
         rhs = p.b + mul(p.S, theta)
         cand = np.flatnonzero(rhs - mul(p.A, z) <= 1e-9 * (1.0 + np.abs(rhs)))
         strong = np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(np.abs(lam), initial=0.0))))
-        strong = np.intersect1d(strong, cand)
+        strong = np.union1d(np.intersect1d(strong, cand), self.p.equality_indices).astype(int)
         key = tuple(strong.tolist())
         if key in self.by_active and self.regions[self.by_active[key]].contains(theta, self.tol):
             return self.by_active[key]
@@ -266,14 +273,23 @@ class _Explorer:
         if self.qp.solve(mid) is not None:
             return mid
         # Chebyshev centre of {(z, theta): A z - S theta <= b, box}, projected on theta
+        # (the equalities held exactly: the centre of the largest ball inside the inequalities, on them)
         nz = p.n_z
         M = np.r_[np.c_[p.A, -p.S], np.c_[np.zeros((len(self.box_g), nz)), self.box_G]]
         h = np.r_[p.b, self.box_g]
+        ineq = np.ones(len(h), dtype=bool)
+        ineq[list(self.eq)] = False
         n = np.linalg.norm(M, axis=1)
-        center, radius = chebyshev(M / n[:, None], h / n, self.scale)
-        if center is None or radius <= 0.0:
+        n = np.where(n > 0.0, n, 1.0)
+        cost = np.zeros(M.shape[1] + 1)
+        cost[-1] = -1.0
+        res = linprog(cost, A_ub=np.c_[M[ineq] / n[ineq, None], np.ones(ineq.sum())], b_ub=h[ineq] / n[ineq],
+                      A_eq=np.c_[M[~ineq], np.zeros((~ineq).sum())] if self.eq else None,
+                      b_eq=h[~ineq] if self.eq else None,
+                      bounds=[(None, None)] * M.shape[1] + [(None, self.scale)], method="highs")
+        if res.status != 0 or res.x[-1] <= 0.0:
             raise LgcfError("mpQP: the QP is infeasible for every theta in [theta_min, theta_max]")
-        return center[nz:]
+        return res.x[nz:-1]
 
     def neighbor(self, ri, c, normal):
         """Region across a facet of region ri at its point c (outward unit normal).
@@ -314,6 +330,7 @@ class _Explorer:
         rhs = p.b + mul(p.S, theta)
         cand = np.flatnonzero(rhs - mul(p.A, z) <= 1e-7 * (1.0 + np.abs(rhs)))
         strong = np.intersect1d(np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(lam, initial=0.0)))), cand)
+        strong = np.union1d(strong, self.p.equality_indices).astype(int)
         self.search(theta)  # brings the stacked rows up to date
         G, g, starts, _ = self._stack
         stored = np.maximum(np.maximum.reduceat(mul(G, theta) - g, starts), np.maximum.reduceat(mul(G, c) - g, starts))
@@ -452,7 +469,48 @@ class _Explorer:
                 elif R.origin[j, 0] != ROW_BOX:
                     self.cover_facet(done, j)
             done += 1
+        self.uncovered_samples, self.feasible_samples = self.sampled_coverage(SAMPLES)
+        self.lone_facets = sum(1 for R in self.regions for j in range(len(R.g))
+                               if R.origin[j, 0] != ROW_BOX and not R.neighbors[j])
         return time.perf_counter() - t0
+
+    def sampled_coverage(self, n: int) -> tuple[int, int]:
+        """(feasible parameters in no region, feasible parameters) among ``n`` uniform in the box around the
+        feasible set: the independent completeness check (the QP at each, against one pass over all regions'
+        rows)."""
+        thetas = self.rng.uniform(self.feasible_lo, self.feasible_hi, (n, self.p.n_theta))
+        uncovered = feasible = 0
+        for theta in thetas:
+            if self.qp.solve(theta) is not None:
+                feasible += 1
+                uncovered += self.search(theta) < 0
+        return uncovered, feasible
+
+
+def feasible_scale(p: MPQP):
+    """(length, lo, hi): the box [lo, hi] around the feasible parameter set (one LP per bound over (z, theta))
+    and the length all geometric tolerances are relative to, its largest side, or the parameter box's if that
+    is not 2x larger (so a box far wider than the feasible set does not coarsen the tolerances, and the
+    shipped laws keep the box's)."""
+    box = float(np.max(p.theta_max - p.theta_min))
+    nz, d = p.n_z, p.n_theta
+    eq = np.zeros(len(p.b), dtype=bool)
+    eq[list(p.equality_indices)] = True
+    M = np.c_[p.A, -p.S]
+    lo, hi = np.empty(d), np.empty(d)
+    for j in range(d):
+        for sense, out in ((1.0, lo), (-1.0, hi)):
+            cost = np.zeros(nz + d)
+            cost[nz + j] = sense
+            res = linprog(cost, A_ub=M[~eq], b_ub=p.b[~eq], A_eq=M[eq] if eq.any() else None,
+                          b_eq=p.b[eq] if eq.any() else None,
+                          bounds=[(None, None)] * nz + list(zip(p.theta_min, p.theta_max, strict=True)),
+                          method="highs")
+            if res.status != 0:
+                return box, p.theta_min, p.theta_max  # infeasible or unbounded in z: the start point reports it
+            out[j] = res.x[nz + j]
+    extent = float(np.max(hi - lo))
+    return (extent if 0.0 < extent < 0.5 * box else box), lo, hi
 
 
 def _hyperplane_basis(n):
@@ -486,5 +544,9 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     ex = _Explorer(problem, r_min_rel, step_rel, seed, progress)
     solve_s = ex.run()
     stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved,
+             "sampled_feasible": ex.feasible_samples, "sampled_uncovered": ex.uncovered_samples,
+             "facets_without_neighbor": ex.lone_facets,
+             "complete": ex.unresolved == 0 and ex.uncovered_samples == 0 and ex.feasible_samples > 0
+             and ex.lone_facets == 0, "length_scale": ex.scale,
              "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
     return Partition(problem, ex.regions, solve_s, stats)

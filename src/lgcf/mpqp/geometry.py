@@ -13,12 +13,14 @@ _BIG = 1e30
 
 
 def normalize(G: np.ndarray, g: np.ndarray, tol: float):
-    """Unit-norm rows; rows with zero normal are dropped, or ``None`` if one of them reads 0 <= g < 0."""
+    """Unit-norm rows; rows whose normal is below ``tol`` of the largest row norm are dropped as zero (rounding
+    noise, not a direction), or ``None`` if one of them reads 0 <= g < 0 (g below ``tol`` of that norm)."""
     norms = np.sqrt(np.add.reduce(G * G, axis=1))
-    keep = norms > tol
+    limit = tol * float(np.max(norms, initial=0.0))
+    keep = norms > limit
     if keep.all():
         return G / norms[:, None], g / norms, keep
-    if np.any(g[~keep] < -tol):
+    if np.any(g[~keep] < -limit):
         return None
     return G[keep] / norms[keep, None], g[keep] / norms[keep], keep
 

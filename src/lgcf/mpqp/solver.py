@@ -28,13 +28,16 @@ from dataclasses import dataclass, field
 from itertools import combinations
 
 import numpy as np
+from scipy.optimize import linprog
 
 from ..errors import LgcfError
 from ..limits import mpqp_max_regions, mpqp_max_seconds
-from .geometry import chebyshev, dedupe, irredundant, normalize
+from . import exact
+from .geometry import chebyshev, dedupe, irredundant, mul, normalize
 from .problem import MPQP, QPSolver
 
 ROW_INACTIVE, ROW_MULTIPLIER, ROW_BOX = 0, 1, 2
+SAMPLES = 1000  # uniform parameters of the completeness check
 
 
 @dataclass
@@ -55,7 +58,7 @@ class Region:
     neighbors: list = field(default_factory=list)  # per row: list of region indices, -1 = outside feasible set
 
     def contains(self, theta, tol: float) -> bool:
-        return bool(np.all(self.G @ theta <= self.g + tol))
+        return bool(np.all(mul(self.G, theta) <= self.g + tol))
 
 
 @dataclass
@@ -80,7 +83,7 @@ class Partition:
         if i < 0:
             return None, -1
         r = self.regions[i]
-        return r.z_F @ theta + r.z_g, i
+        return mul(r.z_F, theta) + r.z_g, i
 
 
 class _Candidates:
@@ -112,12 +115,12 @@ class _Explorer:
     def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None):
         self.p = problem
         self.qp = QPSolver(problem)
-        self.scale = float(np.max(problem.theta_max - problem.theta_min))
+        self.scale, self.feasible_lo, self.feasible_hi = feasible_scale(problem)
         self.r_min = r_min_rel * self.scale
         self.step = step_rel * self.scale
         self.tol = 1e-10 * self.scale
-        self.Hinv = np.linalg.inv(problem.H)
-        self.HinvF = self.Hinv @ problem.F.T
+        self.exact = exact.integers((problem.H, problem.F, problem.A, problem.b, problem.S, problem.c))
+        self.eq = frozenset(problem.equality_indices)
         d = problem.n_theta
         self.box_G = np.r_[np.eye(d), -np.eye(d)]
         self.box_g = np.r_[problem.theta_max, -problem.theta_min]
@@ -133,42 +136,52 @@ class _Explorer:
 
     # -- one critical region (Eq. 26-30) --
     def region(self, active) -> Region | None:
-        p, act = self.p, np.asarray(active, dtype=int)
-        nz, d = p.n_z, p.n_theta
-        if len(act):
-            Aa = p.A[act]
-            if not np.any(Aa) or (len(act) > 1 and np.linalg.matrix_rank(Aa) < len(act)):
-                return None
-            HiA = self.Hinv @ Aa.T
-            Minv = np.linalg.inv(Aa @ HiA)
-            lam_F = -Minv @ (p.S[act] + Aa @ self.HinvF)
-            lam_g = -Minv @ p.b[act]
-            z_F = -self.HinvF - HiA @ lam_F
-            z_g = -HiA @ lam_g
-        else:
-            lam_F, lam_g = np.zeros((0, d)), np.zeros(0)
-            z_F, z_g = -self.HinvF, np.zeros(nz)
-        inact = np.ones(p.A.shape[0], dtype=bool)
-        inact[act] = False
-        inact = np.flatnonzero(inact)
-        G = np.concatenate((self.box_G, -lam_F, p.A[inact] @ z_F - p.S[inact]))
-        g = np.concatenate((self.box_g, lam_g, p.b[inact] - p.A[inact] @ z_g))
+        """The critical region of the active set ``active``: the KKT system solved exactly
+        (:mod:`lgcf.mpqp.exact`), None if its rows are linearly dependent or the region is thinner than r_min."""
+        p, act = self.p, [int(a) for a in active]
+        if not self.eq <= set(act):
+            return None  # the equalities are always active
+        nz, d, k = p.n_z, p.n_theta, len(act)
+        H, F, A, b, S, c = self.exact
+        K = [H[i] + [A[a][i] for a in act] for i in range(nz)] + [A[a] + [0] * k for a in act]
+        R = [[-F[j][i] for j in range(d)] + [-c[i]] for i in range(nz)] + [S[a] + [b[a]] for a in act]
+        sol = exact.solve(K, R)
+        if sol is None:
+            return None
+        Y, D = sol
+        sign = 1 if D > 0 else -1
+        zY = Y[:nz]
+        inact = [i for i in range(p.A.shape[0]) if i not in set(act)]
+        rows, rhs, signed = [], [], [a for a in act if a not in self.eq]
+        for a, y in zip(act, Y[nz:], strict=True):  # lambda_a(theta) >= 0 (an equality's multiplier is free)
+            if a not in self.eq:
+                rows.append([-sign * x for x in y[:d]])
+                rhs.append(sign * y[d])
+        for i in inact:  # A_i z(theta) <= b_i + S_i theta
+            Az = [sum(A[i][c] * zY[c][j] for c in range(nz)) for j in range(d + 1)]
+            rows.append([sign * (Az[j] - D * S[i][j]) for j in range(d)])
+            rhs.append(sign * (D * b[i] - Az[d]))
+        Gx, gx = exact.unit_rows(rows, rhs)
+        if np.any((np.abs(Gx).max(axis=1, initial=0.0) == 0.0) & (gx < 0.0)):
+            return None  # 0 <= negative
+        G = np.concatenate((self.box_G, Gx))
+        g = np.concatenate((self.box_g, gx))
         origin = np.empty((len(g), 2), dtype=np.int64)
         origin[:2 * d, 0], origin[:2 * d, 1] = ROW_BOX, np.tile(np.arange(d), 2)
-        origin[2 * d:2 * d + len(act), 0], origin[2 * d:2 * d + len(act), 1] = ROW_MULTIPLIER, act
-        origin[2 * d + len(act):, 0], origin[2 * d + len(act):, 1] = ROW_INACTIVE, inact
-        norm = normalize(G, g, 1e-12)
-        if norm is None:
-            return None
-        G, g, keep = norm
-        origin = origin[keep]
+        k = len(signed)
+        origin[2 * d:2 * d + k, 0], origin[2 * d:2 * d + k, 1] = ROW_MULTIPLIER, signed
+        origin[2 * d + k:, 0], origin[2 * d + k:, 1] = ROW_INACTIVE, inact
+        keep = np.abs(G).max(axis=1) > 0.0
+        G, g, origin = G[keep], g[keep], origin[keep]
         first = dedupe(G, g, 1e-10)
         G, g, origin = G[first], g[first], origin[first]
         center, radius = chebyshev(G, g, self.scale)
         if center is None or radius < self.r_min:
             return None
         rows, verts = irredundant(G, g, center, self.tol)
-        return Region(tuple(int(a) for a in act), G[rows], g[rows], origin[rows], z_F, z_g, lam_F, lam_g,
+        ratio = np.frompyfunc(lambda x: x / D, 1, 1)
+        z = ratio(np.array(Y, dtype=object)).astype(float)
+        return Region(tuple(act), G[rows], g[rows], origin[rows], z[:nz, :d], z[:nz, d], z[nz:, :d], z[nz:, d],
                       center, radius, verts)
 
     def built(self, key: tuple) -> Region | None:
@@ -187,10 +200,10 @@ class _Explorer:
         if sol is None:
             return None
         z, lam = sol
-        rhs = p.b + p.S @ theta
-        cand = np.flatnonzero(rhs - p.A @ z <= 1e-9 * (1.0 + np.abs(rhs)))
+        rhs = p.b + mul(p.S, theta)
+        cand = np.flatnonzero(rhs - mul(p.A, z) <= 1e-9 * (1.0 + np.abs(rhs)))
         strong = np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(np.abs(lam), initial=0.0))))
-        strong = np.intersect1d(strong, cand)
+        strong = np.union1d(np.intersect1d(strong, cand), self.p.equality_indices).astype(int)
         key = tuple(strong.tolist())
         if key in self.by_active and self.regions[self.by_active[key]].contains(theta, self.tol):
             return self.by_active[key]
@@ -202,7 +215,7 @@ class _Explorer:
         keys = entry.keys
         if keys:
             G, g, starts = entry.stacked(self.cache)
-            for m in np.flatnonzero(np.maximum.reduceat(G @ theta - g, starts) <= self.tol):
+            for m in np.flatnonzero(np.maximum.reduceat(mul(G, theta) - g, starts) <= self.tol):
                 if keys[m] not in self.by_active:
                     return self._store(keys[m])
         while (key := entry.more(self.built)) is not None:
@@ -228,7 +241,7 @@ class _Explorer:
         if self._stack is None or self._stack[3] != len(self.regions):
             self._stack = (*_stacked(self.regions), len(self.regions))
         G, g, starts, _ = self._stack
-        inside = np.maximum.reduceat(G @ theta - g, starts) <= self.tol
+        inside = np.maximum.reduceat(mul(G, theta) - g, starts) <= self.tol
         hit = np.flatnonzero(inside)
         return int(hit[0]) if len(hit) else -1
 
@@ -260,14 +273,23 @@ class _Explorer:
         if self.qp.solve(mid) is not None:
             return mid
         # Chebyshev centre of {(z, theta): A z - S theta <= b, box}, projected on theta
+        # (the equalities held exactly: the centre of the largest ball inside the inequalities, on them)
         nz = p.n_z
         M = np.r_[np.c_[p.A, -p.S], np.c_[np.zeros((len(self.box_g), nz)), self.box_G]]
         h = np.r_[p.b, self.box_g]
+        ineq = np.ones(len(h), dtype=bool)
+        ineq[list(self.eq)] = False
         n = np.linalg.norm(M, axis=1)
-        center, radius = chebyshev(M / n[:, None], h / n, self.scale)
-        if center is None or radius <= 0.0:
+        n = np.where(n > 0.0, n, 1.0)
+        cost = np.zeros(M.shape[1] + 1)
+        cost[-1] = -1.0
+        res = linprog(cost, A_ub=np.c_[M[ineq] / n[ineq, None], np.ones(ineq.sum())], b_ub=h[ineq] / n[ineq],
+                      A_eq=np.c_[M[~ineq], np.zeros((~ineq).sum())] if self.eq else None,
+                      b_eq=h[~ineq] if self.eq else None,
+                      bounds=[(None, None)] * M.shape[1] + [(None, self.scale)], method="highs")
+        if res.status != 0 or res.x[-1] <= 0.0:
             raise LgcfError("mpQP: the QP is infeasible for every theta in [theta_min, theta_max]")
-        return center[nz:]
+        return res.x[nz:-1]
 
     def neighbor(self, ri, c, normal):
         """Region across a facet of region ri at its point c (outward unit normal).
@@ -305,12 +327,13 @@ class _Explorer:
         if sol is None:
             return -1
         z, lam = sol
-        rhs = p.b + p.S @ theta
-        cand = np.flatnonzero(rhs - p.A @ z <= 1e-7 * (1.0 + np.abs(rhs)))
+        rhs = p.b + mul(p.S, theta)
+        cand = np.flatnonzero(rhs - mul(p.A, z) <= 1e-7 * (1.0 + np.abs(rhs)))
         strong = np.intersect1d(np.flatnonzero(lam > 1e-9 * max(1.0, float(np.max(lam, initial=0.0)))), cand)
+        strong = np.union1d(strong, self.p.equality_indices).astype(int)
         self.search(theta)  # brings the stacked rows up to date
         G, g, starts, _ = self._stack
-        stored = np.maximum(np.maximum.reduceat(G @ theta - g, starts), np.maximum.reduceat(G @ c - g, starts))
+        stored = np.maximum(np.maximum.reduceat(mul(G, theta) - g, starts), np.maximum.reduceat(mul(G, c) - g, starts))
         gap = {i: float(x) for i, x in enumerate(stored) if i != ri}
         entry = self._candidates(strong, cand)
         while entry.more(self.built) is not None:
@@ -318,8 +341,8 @@ class _Explorer:
         keys = entry.keys
         if keys:
             KG, Kg, Kstarts = entry.stacked(self.cache)
-            built = np.maximum(np.maximum.reduceat(KG @ theta - Kg, Kstarts),
-                               np.maximum.reduceat(KG @ c - Kg, Kstarts))
+            built = np.maximum(np.maximum.reduceat(mul(KG, theta) - Kg, Kstarts),
+                               np.maximum.reduceat(mul(KG, c) - Kg, Kstarts))
             gap.update((key, float(x)) for key, x in zip(keys, built, strict=True) if key not in self.by_active)
         best = min(gap, key=gap.get) if gap else None
         if best is None or gap[best] > self.step:
@@ -343,17 +366,17 @@ class _Explorer:
         n, c0 = R.G[j], R.g[j]
         origin = c0 * n
         U = _hyperplane_basis(n)
-        verts = R.vertices[np.abs(R.vertices @ n - c0) <= 1e-7 * self.scale]
+        verts = R.vertices[np.abs(mul(R.vertices, n) - c0) <= 1e-7 * self.scale]
         others = np.flatnonzero(np.arange(len(R.g)) != j)
         # the piece's rows in the hyperplane's coordinates y (theta = origin + U y); the box leaves room for
         # the step across
         PG = np.vstack((R.G[others], self.box_G))
-        Pg = np.concatenate((R.g[others], self.box_g - self.step * (self.box_G @ n)))
-        pieces = [(PG @ U, Pg - PG @ origin, ())]
+        Pg = np.concatenate((R.g[others], self.box_g - self.step * mul(self.box_G, n)))
+        pieces = [(mul(PG, U), Pg - mul(PG, origin), ())]
         point = None
         if len(verts) >= d:
             point = verts.mean(axis=0)
-            point -= (n @ point - c0) * n
+            point -= (mul(n, point) - c0) * n
         found = []
         for _ in range(500):
             if not pieces:
@@ -374,7 +397,7 @@ class _Explorer:
                     continue
                 rows, vy = irredundant(Gy, gy, cy, self.tol)
                 Gy, gy = Gy[rows], gy[rows]
-                c, V = origin + U @ cy, origin + vy @ U.T
+                c, V = origin + mul(U, cy), origin + mul(vy, U.T)
             self.n_pieces += 1
             k = self.neighbor(ri, c, n)
             if k is None and first:
@@ -397,8 +420,8 @@ class _Explorer:
             if k == -1:
                 break
             N = self.regions[k]
-            NGy, Ngy = N.G @ U, N.g - N.G @ origin
-            for m in np.flatnonzero(np.any(V @ N.G.T > N.g + self.r_min, axis=0)):
+            NGy, Ngy = mul(N.G, U), N.g - mul(N.G, origin)
+            for m in np.flatnonzero(np.any(mul(V, N.G.T) > N.g + self.r_min, axis=0)):
                 pieces.append((np.vstack((Gy, -NGy[m])), np.append(gy, -Ngy[m]), cut_by + (k,)))
                 Gy, gy = np.vstack((Gy, NGy[m])), np.append(gy, Ngy[m])
         R.neighbors[j] = found
@@ -409,9 +432,9 @@ class _Explorer:
         :meth:`cover_facet`), so that k's exploration skips it."""
         R, N = self.regions[ri], self.regions[k]
         covered = self.covered.setdefault(k, {})
-        for m in np.flatnonzero(N.G @ R.G[j] < -1.0 + 1e-6):
-            verts = N.vertices[np.abs(N.vertices @ N.G[m] - N.g[m]) <= 1e-7 * self.scale]
-            if len(verts) >= self.p.n_theta and np.all(verts @ R.G.T <= R.g + self.r_min):
+        for m in np.flatnonzero(mul(N.G, R.G[j]) < -1.0 + 1e-6):
+            verts = N.vertices[np.abs(mul(N.vertices, N.G[m]) - N.g[m]) <= 1e-7 * self.scale]
+            if len(verts) >= self.p.n_theta and np.all(mul(verts, R.G.T) <= R.g + self.r_min):
                 covered.setdefault(int(m), [ri])
 
     def run(self):
@@ -446,7 +469,48 @@ class _Explorer:
                 elif R.origin[j, 0] != ROW_BOX:
                     self.cover_facet(done, j)
             done += 1
+        self.uncovered_samples, self.feasible_samples = self.sampled_coverage(SAMPLES)
+        self.lone_facets = sum(1 for R in self.regions for j in range(len(R.g))
+                               if R.origin[j, 0] != ROW_BOX and not R.neighbors[j])
         return time.perf_counter() - t0
+
+    def sampled_coverage(self, n: int) -> tuple[int, int]:
+        """(feasible parameters in no region, feasible parameters) among ``n`` uniform in the box around the
+        feasible set: the independent completeness check (the QP at each, against one pass over all regions'
+        rows)."""
+        thetas = self.rng.uniform(self.feasible_lo, self.feasible_hi, (n, self.p.n_theta))
+        uncovered = feasible = 0
+        for theta in thetas:
+            if self.qp.solve(theta) is not None:
+                feasible += 1
+                uncovered += self.search(theta) < 0
+        return uncovered, feasible
+
+
+def feasible_scale(p: MPQP):
+    """(length, lo, hi): the box [lo, hi] around the feasible parameter set (one LP per bound over (z, theta))
+    and the length all geometric tolerances are relative to, its largest side, or the parameter box's if that
+    is not 2x larger (so a box far wider than the feasible set does not coarsen the tolerances, and the
+    shipped laws keep the box's)."""
+    box = float(np.max(p.theta_max - p.theta_min))
+    nz, d = p.n_z, p.n_theta
+    eq = np.zeros(len(p.b), dtype=bool)
+    eq[list(p.equality_indices)] = True
+    M = np.c_[p.A, -p.S]
+    lo, hi = np.empty(d), np.empty(d)
+    for j in range(d):
+        for sense, out in ((1.0, lo), (-1.0, hi)):
+            cost = np.zeros(nz + d)
+            cost[nz + j] = sense
+            res = linprog(cost, A_ub=M[~eq], b_ub=p.b[~eq], A_eq=M[eq] if eq.any() else None,
+                          b_eq=p.b[eq] if eq.any() else None,
+                          bounds=[(None, None)] * nz + list(zip(p.theta_min, p.theta_max, strict=True)),
+                          method="highs")
+            if res.status != 0:
+                return box, p.theta_min, p.theta_max  # infeasible or unbounded in z: the start point reports it
+            out[j] = res.x[nz + j]
+    extent = float(np.max(hi - lo))
+    return (extent if 0.0 < extent < 0.5 * box else box), lo, hi
 
 
 def _hyperplane_basis(n):
@@ -454,7 +518,7 @@ def _hyperplane_basis(n):
     Householder reflection that maps n onto -sign(n_1) e_1 (the basis an SVD of the row n returns)."""
     w = n.copy()
     w[0] += 1.0 if n[0] >= 0 else -1.0
-    return np.eye(len(n))[:, 1:] - np.outer(w, w[1:]) * (2.0 / (w @ w))
+    return np.eye(len(n))[:, 1:] - np.outer(w, w[1:]) * (2.0 / mul(w, w))
 
 
 def _stacked(regions):
@@ -480,5 +544,9 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     ex = _Explorer(problem, r_min_rel, step_rel, seed, progress)
     solve_s = ex.run()
     stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved,
+             "sampled_feasible": ex.feasible_samples, "sampled_uncovered": ex.uncovered_samples,
+             "facets_without_neighbor": ex.lone_facets,
+             "complete": ex.unresolved == 0 and ex.uncovered_samples == 0 and ex.feasible_samples > 0
+             and ex.lone_facets == 0, "length_scale": ex.scale,
              "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
     return Partition(problem, ex.regions, solve_s, stats)

@@ -12,7 +12,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "lgcf"
 # "lgcf" is the root __init__ (the version); "lgcf.__main__" is the entry point.
 LAYERS = (
     ("lgcf", "errors", "choices"),
-    ("limits", "numerics"),
+    ("limits", "numerics", "sampling"),
     ("fileio", "jit", "fields", "events"),
     ("params",),
     ("frames", "layout"),

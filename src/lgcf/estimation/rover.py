@@ -47,6 +47,7 @@ import numpy as np
 
 from ..jit import kernel
 from ..params.schema import EstimatorParams, FacilityParams
+from ..sampling import sample_index
 
 
 class FrameEstimate(NamedTuple):
@@ -189,7 +190,7 @@ def predict_to(t_s: np.ndarray, frame_t_s: np.ndarray, states: np.ndarray, delay
     """
     T = float(frame_t_s[1] - frame_t_s[0])
     t = np.asarray(t_s, dtype=float)
-    j = np.floor(t / T + 1e-9).astype(np.int64) - delay_frames
+    j = sample_index(t, T) - delay_frames
     jc = np.clip(j, 0, len(states) - 1)
     ahead = t - frame_t_s[jc]
     s = states[jc]

@@ -10,7 +10,6 @@ limits give a :class:`~lgcf.paths.core.PathWarning`.
 from __future__ import annotations
 
 import csv
-import math
 import os
 from pathlib import Path
 
@@ -20,6 +19,7 @@ from ..errors import LgcfError
 from ..fileio import atomic_write, read_csv_table
 from ..limits import check_budget
 from ..params import FacilityParams
+from ..sampling import samples_in
 from .builtin import ALLOWED, PLANS, STRESS_PLANS, builtin_path
 from .core import ARRAYS, DesiredPath, warn_if_unfollowable
 
@@ -56,7 +56,7 @@ def load_path_csv(file, params: FacilityParams | None = None, dt_s: float = 1e-3
     t_raw = data[:, 0] - data[0, 0]
     if t_raw[-1] < dt_s:
         raise LgcfError(f"path file {file}: lasts {t_raw[-1]:g} s, must last at least dt_s = {dt_s:g} s")
-    n = math.floor(t_raw[-1] / dt_s + 1e-9) + 1
+    n = samples_in(t_raw[-1], dt_s)
     check_budget(f"path file {file}: lasts {t_raw[-1]:g} s, {n} samples of {dt_s:g} s",
                  memory_bytes=n * 8 * len(ARRAYS))
     t = np.arange(n) * dt_s

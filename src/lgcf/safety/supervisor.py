@@ -23,6 +23,7 @@ import numpy as np
 from ..events import Event, EventKind
 from ..jit import kernel
 from ..params import AXES, drive_accel_limit_mps2
+from ..sampling import sample_index
 
 MODE_TRACK, MODE_STOPPING, MODE_HOLD = 0.0, 1.0, 2.0
 REASON_ERROR, REASON_RATE, REASON_SKEW, REASON_SCALE = 1.0, 2.0, 3.0, 4.0
@@ -96,7 +97,7 @@ def cv_prediction(z: np.ndarray, frames: list, j: int):
 def held_frames(frame_t_s: np.ndarray, z: np.ndarray, t_s: np.ndarray, delay_frames: int, z0: float) -> np.ndarray:
     """The newest frame the loop holds at each t_s (delay included); before any usable frame, ``z0``."""
     T = frame_t_s[1] - frame_t_s[0]
-    k = np.floor(np.asarray(t_s) / T + 1e-9).astype(np.int64) - delay_frames
+    k = sample_index(t_s, T) - delay_frames
     held = z[np.clip(k, 0, len(z) - 1)]
     return np.where((k >= 0) & np.isfinite(held), held, z0)
 

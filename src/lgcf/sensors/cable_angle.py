@@ -24,6 +24,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..params.schema import FacilityParams
+from ..sampling import samples_in
 
 
 class AngleStream(NamedTuple):
@@ -79,7 +80,7 @@ def measure_angle(path, params: FacilityParams, seed: int) -> AngleStream:
     """Cable-angle samples over ``path`` (its ``duration_s``, ``t_s`` and accelerations), seeded."""
     c = params.cable_angle
     rng = np.random.default_rng([seed, 0x414E])
-    n = int(np.floor(path.duration_s / c.period_s + 1e-9)) + 1
+    n = samples_in(path.duration_s, c.period_s)
     t = np.arange(n) * c.period_s
     bow = bow_gain_rad_per_mps2(params) * mode_response(accel_at(path, t), c.period_s, first_mode_radps(params),
                                                         params.rover.cable_damping_ratio)

@@ -12,6 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..params.schema import FacilityParams
+from ..sampling import samples_in
 from .cable_angle import accel_at
 
 
@@ -35,7 +36,7 @@ def measure_telemetry(path, params: FacilityParams, seed: int) -> TelemetryStrea
     """Telemetry packets over ``path``, seeded."""
     c = params.telemetry
     rng = np.random.default_rng([seed, 0x544C])
-    n = int(np.floor(path.duration_s / c.period_s + 1e-9)) + 1
+    n = samples_in(path.duration_s, c.period_s)
     t = np.arange(n) * c.period_s
     _, _, vx, vy = path.at(t)
     accel = (accel_at(path, t) + drifting_bias(rng, c.accel_bias_mps2, c.accel_bias_walk_mps2_rts, c.period_s, n)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import SensorParams
+from ..sampling import samples_in
 
 
 @dataclass(frozen=True)
@@ -25,21 +26,11 @@ class VisionStream:
     period_s: float
     delay_samples: int
 
-    def available_index(self, t_s):
-        """Index of the newest sample the loop holds at time t (s), delay included."""
-        k = np.floor(np.asarray(t_s) / self.period_s + 1e-9).astype(np.int64) - self.delay_samples
-        return np.clip(k, 0, len(self.t_s) - 1)
-
-    def latest(self, t_s):
-        """(x_m, y_m) held by the position loop at time(s) t."""
-        k = self.available_index(t_s)
-        return self.x_m[k], self.y_m[k]
-
 
 def measure(path, sensors: SensorParams, seed: int) -> VisionStream:
     """Vision samples of a desired path (any object with ``duration_s`` and ``at(t)``), seeded."""
     rng = np.random.default_rng([seed, 0x5649])
-    n = int(np.floor(path.duration_s / sensors.vision_period_s + 1e-9)) + 1
+    n = samples_in(path.duration_s, sensors.vision_period_s)
     t = np.arange(n) * sensors.vision_period_s
     x, y, _, _ = path.at(t)
     noise = rng.normal(0.0, sensors.vision_noise_m, size=(2, n))

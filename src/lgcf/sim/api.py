@@ -20,6 +20,7 @@ from ..position.model import command_travel_m
 from ..position.registry import controller_spec, controllers_with, make_controller
 from ..safety.faults import apply_rover_faults, check_fault_times, check_fidelity, check_sensor_faults
 from ..safety.supervisor import clean_frames, held_frames
+from ..sampling import samples_in
 from ..sensors.axis import noise_width
 from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
 from .closed_loop import CHUNK_STEPS, run_closed_loop
@@ -44,7 +45,7 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     ``preview`` also its speed and acceleration): a controller told the rover's future, no real one."""
     Ts = params.position_loop.Ts
     s, sup = params.sensors, params.supervisor
-    t = np.arange(int(np.floor(desired.duration_s / Ts + 1e-9)) + 1) * Ts
+    t = np.arange(samples_in(desired.duration_s, Ts)) * Ts
     x, y, _, _ = desired.at(t)
     rover = np.column_stack([x, y])
     vision = faulted_vision(desired, params, seed, faults)

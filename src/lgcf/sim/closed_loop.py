@@ -71,6 +71,7 @@ from ..plant import bridge as br
 from ..position.feasibility import feasibility_events
 from ..safety.faults import DriveInputs, drive_events
 from ..safety.supervisor import MODE_TRACK, new_supervisor, supervise, supervise_skew, supervisor_events
+from ..sampling import first_index_at_or_after
 from ..sensors.axis import noise_width
 from .drive_arrays import axis_mean, build_drive
 from .drive_kernel import run_ticks
@@ -206,7 +207,7 @@ def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
 def chunk_starts(n_steps: int, Ts: float, events) -> list[int]:
     """Position steps where a chunk starts: every CHUNK_STEPS and at each drive-fault event."""
     cuts = set(range(0, n_steps, CHUNK_STEPS))
-    cuts.update(min(n_steps - 1, int(np.ceil(t / Ts - 1e-9))) for t, _, _ in events)
+    cuts.update(min(n_steps - 1, first_index_at_or_after(t, Ts)) for t, _, _ in events)
     return sorted(cuts)
 
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from lgcf.cli import main
-from lgcf.estimation.fusion import angle_channels, fusion_kernel, model_arrays, telemetry_channels, vision_channels
+from lgcf.estimation.channels import angle_channels, telemetry_channels, vision_channels
+from lgcf.estimation.fusion import fusion_kernel, model_arrays
 from lgcf.events import EventKind
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath, load_path

@@ -13,8 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from ..errors import LgcfError
-from ..estimation.fusion import (
-    SensorSamples,
+from ..estimation.channels import (
     angle_channels,
     angle_samples,
     telemetry_channels,
@@ -22,6 +21,7 @@ from ..estimation.fusion import (
     vision_channels,
     vision_samples,
 )
+from ..estimation.fusion import SensorSamples
 from ..params import FacilityParams
 from ..safety.faults import apply_angle_faults, apply_telemetry_faults, apply_vision_faults
 from ..safety.supervisor import drop_frozen

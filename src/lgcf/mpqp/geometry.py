@@ -212,3 +212,11 @@ def vertices_lp(G, g, tol):
         if np.all(mul(G, v) <= g + tol):
             out.append(v)
     return np.array(out).reshape(-1, d)
+
+
+def hyperplane_basis(n):
+    """Orthonormal basis (d, d-1) of the hyperplane normal to the unit vector n: the last d-1 columns of the
+    Householder reflection that maps n onto -sign(n_1) e_1 (the basis an SVD of the row n returns)."""
+    w = n.copy()
+    w[0] += 1.0 if n[0] >= 0 else -1.0
+    return np.eye(len(n))[:, 1:] - np.outer(w, w[1:]) * (2.0 / mul(w, w))

@@ -23,7 +23,7 @@ from numba import types
 from ..errors import LgcfError
 from ..fileio import atomic_write, json_text
 from ..jit import kernel
-from .solver import Partition
+from .partition import Partition
 
 FILE_VERSION = 1
 ARRAYS = ("node_normal", "node_offset", "node_child", "leaf_start", "leaf_regions", "region_start",

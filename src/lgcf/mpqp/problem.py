@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import daqp
 import numpy as np
+from scipy.optimize import linprog
 
 from ..errors import LgcfError
 from ..fileio import atomic_write_text, json_text, read_json
@@ -165,3 +166,29 @@ class QPSolver:
         (u0, region)."""
         sol = self.solve(theta)
         return (float(sol[0][0]), 0) if sol is not None else (np.nan, -1)
+
+
+def feasible_scale(p: MPQP):
+    """(length, lo, hi): the box [lo, hi] around the feasible parameter set (one LP per bound over (z, theta))
+    and the length all geometric tolerances are relative to, its largest side, or the parameter box's if that
+    is not 2x larger (so a box far wider than the feasible set does not coarsen the tolerances, and the
+    shipped laws keep the box's)."""
+    box = float(np.max(p.theta_max - p.theta_min))
+    nz, d = p.n_z, p.n_theta
+    eq = np.zeros(len(p.b), dtype=bool)
+    eq[list(p.equality_indices)] = True
+    M = np.c_[p.A, -p.S]
+    lo, hi = np.empty(d), np.empty(d)
+    for j in range(d):
+        for sense, out in ((1.0, lo), (-1.0, hi)):
+            cost = np.zeros(nz + d)
+            cost[nz + j] = sense
+            res = linprog(cost, A_ub=M[~eq], b_ub=p.b[~eq], A_eq=M[eq] if eq.any() else None,
+                          b_eq=p.b[eq] if eq.any() else None,
+                          bounds=[(None, None)] * nz + list(zip(p.theta_min, p.theta_max, strict=True)),
+                          method="highs")
+            if res.status != 0:
+                return box, p.theta_min, p.theta_max  # infeasible or unbounded in z: the start point reports it
+            out[j] = res.x[nz + j]
+    extent = float(np.max(hi - lo))
+    return (extent if 0.0 < extent < 0.5 * box else box), lo, hi

@@ -24,7 +24,6 @@ are tried, then every linearly independent set between the two, largest first.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 from itertools import combinations
 
 import numpy as np
@@ -33,57 +32,11 @@ from scipy.optimize import linprog
 from ..errors import LgcfError
 from ..limits import mpqp_max_regions, mpqp_max_seconds
 from . import exact
-from .geometry import chebyshev, dedupe, irredundant, mul, normalize
-from .problem import MPQP, QPSolver
+from .geometry import chebyshev, dedupe, hyperplane_basis, irredundant, mul, normalize
+from .partition import ROW_BOX, ROW_INACTIVE, ROW_MULTIPLIER, Partition, Region, stacked_rows
+from .problem import MPQP, QPSolver, feasible_scale
 
-ROW_INACTIVE, ROW_MULTIPLIER, ROW_BOX = 0, 1, 2
 SAMPLES = 1000  # uniform parameters of the completeness check
-
-
-@dataclass
-class Region:
-    """A critical region {theta : G theta <= g} with the affine laws z = z_F theta + z_g, lambda likewise."""
-
-    active: tuple
-    G: np.ndarray
-    g: np.ndarray
-    origin: np.ndarray  # (k, 2): row kind (ROW_*) and constraint index
-    z_F: np.ndarray
-    z_g: np.ndarray
-    lam_F: np.ndarray
-    lam_g: np.ndarray
-    center: np.ndarray
-    radius: float
-    vertices: np.ndarray
-    neighbors: list = field(default_factory=list)  # per row: list of region indices, -1 = outside feasible set
-
-    def contains(self, theta, tol: float) -> bool:
-        return bool(np.all(mul(self.G, theta) <= self.g + tol))
-
-
-@dataclass
-class Partition:
-    """The solution of an mpQP: its regions, the problem and build statistics."""
-
-    problem: MPQP
-    regions: list
-    solve_s: float
-    stats: dict
-
-    def locate(self, theta, tol: float = 1e-9) -> int:
-        """Sequential search: index of the first region containing theta, or -1."""
-        for i, r in enumerate(self.regions):
-            if r.contains(theta, tol):
-                return i
-        return -1
-
-    def evaluate(self, theta, tol: float = 1e-9):
-        """(z, region index) by sequential search; (None, -1) outside the feasible set."""
-        i = self.locate(np.asarray(theta, dtype=float), tol)
-        if i < 0:
-            return None, -1
-        r = self.regions[i]
-        return mul(r.z_F, theta) + r.z_g, i
 
 
 class _Candidates:
@@ -107,7 +60,7 @@ class _Candidates:
     def stacked(self, cache):
         """The rows of the regions of ``keys``, stacked as by :func:`_stacked`."""
         if self._stack is None:
-            self._stack = _stacked([cache[key] for key in self.keys])
+            self._stack = stacked_rows([cache[key] for key in self.keys])
         return self._stack
 
 
@@ -239,7 +192,7 @@ class _Explorer:
         if not self.regions:
             return -1
         if self._stack is None or self._stack[3] != len(self.regions):
-            self._stack = (*_stacked(self.regions), len(self.regions))
+            self._stack = (*stacked_rows(self.regions), len(self.regions))
         G, g, starts, _ = self._stack
         inside = np.maximum.reduceat(mul(G, theta) - g, starts) <= self.tol
         hit = np.flatnonzero(inside)
@@ -365,7 +318,7 @@ class _Explorer:
         R, d = self.regions[ri], self.p.n_theta
         n, c0 = R.G[j], R.g[j]
         origin = c0 * n
-        U = _hyperplane_basis(n)
+        U = hyperplane_basis(n)
         verts = R.vertices[np.abs(mul(R.vertices, n) - c0) <= 1e-7 * self.scale]
         others = np.flatnonzero(np.arange(len(R.g)) != j)
         # the piece's rows in the hyperplane's coordinates y (theta = origin + U y); the box leaves room for
@@ -485,48 +438,6 @@ class _Explorer:
                 feasible += 1
                 uncovered += self.search(theta) < 0
         return uncovered, feasible
-
-
-def feasible_scale(p: MPQP):
-    """(length, lo, hi): the box [lo, hi] around the feasible parameter set (one LP per bound over (z, theta))
-    and the length all geometric tolerances are relative to, its largest side, or the parameter box's if that
-    is not 2x larger (so a box far wider than the feasible set does not coarsen the tolerances, and the
-    shipped laws keep the box's)."""
-    box = float(np.max(p.theta_max - p.theta_min))
-    nz, d = p.n_z, p.n_theta
-    eq = np.zeros(len(p.b), dtype=bool)
-    eq[list(p.equality_indices)] = True
-    M = np.c_[p.A, -p.S]
-    lo, hi = np.empty(d), np.empty(d)
-    for j in range(d):
-        for sense, out in ((1.0, lo), (-1.0, hi)):
-            cost = np.zeros(nz + d)
-            cost[nz + j] = sense
-            res = linprog(cost, A_ub=M[~eq], b_ub=p.b[~eq], A_eq=M[eq] if eq.any() else None,
-                          b_eq=p.b[eq] if eq.any() else None,
-                          bounds=[(None, None)] * nz + list(zip(p.theta_min, p.theta_max, strict=True)),
-                          method="highs")
-            if res.status != 0:
-                return box, p.theta_min, p.theta_max  # infeasible or unbounded in z: the start point reports it
-            out[j] = res.x[nz + j]
-    extent = float(np.max(hi - lo))
-    return (extent if 0.0 < extent < 0.5 * box else box), lo, hi
-
-
-def _hyperplane_basis(n):
-    """Orthonormal basis (d, d-1) of the hyperplane normal to the unit vector n: the last d-1 columns of the
-    Householder reflection that maps n onto -sign(n_1) e_1 (the basis an SVD of the row n returns)."""
-    w = n.copy()
-    w[0] += 1.0 if n[0] >= 0 else -1.0
-    return np.eye(len(n))[:, 1:] - np.outer(w, w[1:]) * (2.0 / mul(w, w))
-
-
-def _stacked(regions):
-    """(G, g, first row of each region) of ``regions``' rows stacked, for a max per region by reduceat."""
-    G = np.concatenate([r.G for r in regions])
-    g = np.concatenate([r.g for r in regions])
-    starts = np.cumsum([0] + [len(r.g) for r in regions[:-1]])
-    return G, g, starts
 
 
 def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0,

@@ -21,6 +21,9 @@ import numpy as np
 
 from ..params import AxisParams, RoverParams
 
+# a value counts as beyond its limit only past limit x (1 + LIMIT_REL_TOL): the rounding of a value held at it
+LIMIT_REL_TOL = 1e-9
+
 
 def eps_h(dP_m, rover: RoverParams):
     """Horizontal error impact factor (Eq. 39): drawbar-pull error over maximum drawbar pull."""
@@ -43,7 +46,7 @@ def error_stats(err_m: np.ndarray) -> dict:
 
 
 def constraint_violations(position_m, speed_mps, speed_cmd_mps, Ts: float, axis: AxisParams,
-                          rel_tol: float = 1e-9) -> dict:
+                          rel_tol: float = LIMIT_REL_TOL) -> dict:
     """Samples where the axis exceeds its travel or speed limit, or the position loop's command exceeds the
     acceleration limit (Eq. 17-18 constrain the model's input u = (v(k) - v(k-1)) / Ts).
 
@@ -110,7 +113,7 @@ def summarize(signals: dict, params) -> dict:
     total = 0
     for name in ("crane", "trolley"):
         axis = params.axis(name)
-        tol = 1.0 + 1e-9
+        tol = 1.0 + LIMIT_REL_TOL
         accel = axis_accel_mps2(signals[f"{name}_speed_mps"], Ts)
         stats = error_stats(signals[f"{name}_error_m"])
         viol = constraint_violations(signals[f"{name}_position_m"], signals[f"{name}_speed_mps"],
@@ -137,7 +140,7 @@ def summarize(signals: dict, params) -> dict:
     return out
 
 
-def drive_limits_summary(current_peak_a, voltage_peak_v, motor_axes, params, rel_tol: float = 1e-9) -> dict:
+def drive_limits_summary(current_peak_a, voltage_peak_v, motor_axes, params, rel_tol: float = LIMIT_REL_TOL) -> dict:
     """Peak stator current and voltage magnitudes over all motors and ticks, and the number of motors whose
     peak exceeded the Eq. 7 limits sqrt(2) I_N and Udc / sqrt(3)."""
     over = 0

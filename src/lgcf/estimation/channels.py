@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params.schema import FacilityParams
-from .fusion import N_STATE, Channel
+from .fusion import N_STATE, VARIANCE_FLOOR, Channel
 
 # the telemetry noise the filter assumes at least (a noiseless stream is still quantised and rounded)
 ACCEL_NOISE_FLOOR_MPS2, SPEED_NOISE_FLOOR_MPS = 0.01, 0.002
@@ -25,7 +25,8 @@ def angle_channels(params: FacilityParams, bow_gain_rad_per_mps2: float) -> tupl
     L, c = params.rover.cable_height_m, params.cable_angle
     h = np.zeros(N_STATE)
     h[0], h[6], h[3] = 1.0, -L * bow_gain_rad_per_mps2, 1.0
-    variance = (L * c.noise_rad) ** 2 + (L * c.quantisation_rad) ** 2 / 12 + params.sensors.scale_noise_m**2 + 1e-12
+    variance = ((L * c.noise_rad) ** 2 + (L * c.quantisation_rad) ** 2 / 12 + params.sensors.scale_noise_m**2
+                + VARIANCE_FLOOR)
     return (Channel(h, variance, c.period_s, stuck=True),)
 
 

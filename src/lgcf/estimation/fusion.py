@@ -46,7 +46,10 @@ from ..params.schema import FacilityParams
 
 N_STATE = 8
 REFEREE_S = 0.5  # the vision's refereeing of solution separation compares the filters over this time (s)
-EPS_S = 1e-9
+EPS_S = 1e-9  # two instants closer than this (s) are one
+# the least variance (m^2, or the state's unit squared) of a prior or a channel: a bias-free or noiseless
+# sensor keeps the filter's matrices invertible
+VARIANCE_FLOOR = 1e-12
 
 
 class Channel(NamedTuple):
@@ -318,9 +321,9 @@ def model_arrays(params: FacilityParams):
     c, tl, f = params.cable_angle, params.telemetry, params.fusion
     P0 = np.zeros((N_STATE, N_STATE))
     P0[2, 2] = params.estimator.start_accel_sigma_mps2**2
-    P0[3, 3] = (L * c.bias_rad) ** 2 + 1e-12
-    P0[4, 4] = tl.accel_bias_mps2**2 + 1e-12
-    P0[5, 5] = tl.speed_bias_mps**2 + 1e-12
+    P0[3, 3] = (L * c.bias_rad) ** 2 + VARIANCE_FLOOR
+    P0[4, 4] = tl.accel_bias_mps2**2 + VARIANCE_FLOOR
+    P0[5, 5] = tl.speed_bias_mps**2 + VARIANCE_FLOOR
     qb = np.array([(L * c.bias_walk_rad_rts) ** 2, tl.accel_bias_walk_mps2_rts**2, tl.speed_bias_walk_mps_rts**2])
     return P0, f.jerk_psd, qb
 
@@ -371,7 +374,8 @@ def normalised_distance(est, est_var, ref, ref_var, k: int, Ts: float) -> float:
     """Mean over the last ``REFEREE_S`` before step k of the largest component of |est - ref| /
     sqrt(var_ref - var_est): how far a filter is from a reference filter using a subset of its sensors."""
     k0 = max(0, k - round(REFEREE_S / Ts))
-    d = np.abs(est[k0:k + 1] - ref[k0:k + 1]) / np.sqrt(np.maximum(ref_var[k0:k + 1] - est_var[k0:k + 1], 1e-12))
+    spread = np.maximum(ref_var[k0:k + 1] - est_var[k0:k + 1], VARIANCE_FLOOR)
+    d = np.abs(est[k0:k + 1] - ref[k0:k + 1]) / np.sqrt(spread)
     return float(d.max(axis=1).mean())
 
 

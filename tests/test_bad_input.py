@@ -70,7 +70,7 @@ PATH_CSVS = {
 PROFILE_CSVS = {
     "nan": ("t_s,speed_mps\n0,0\n1,nan\n", "line 3: speed_mps = nan: not finite, must be a finite number"),
     "non_monotonic": ("t_s,speed_mps\n0,0\n1,1\n0.5,1\n", "line 4: t_s = 0.5: must be >= 0 and increasing"),
-    "too_fast": ("t_s,speed_mps\n0,0\n1,50\n", "speed_mps = 50.0: out of range, must be in [-5.0, 5.0] m/s"),
+    "too_fast": ("t_s,speed_mps\n0,0\n1,50\n", "speed_mps = 50.0: out of range, must be a number in [-5, 5] m/s (the axis's speed limit)"),
     "missing_header": ("0,0\n1,1\n", "header"),
     "empty": ("", "header"),
     "no_rows": ("t_s,speed_mps\n", "no data rows"),

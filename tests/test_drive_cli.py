@@ -41,7 +41,7 @@ def test_csv_profile_and_switching(capsys, tmp_path):
 
 @pytest.mark.parametrize("argv,needle", [
     (["--duration", "-1"], "--duration = -1.0: out of range, must be a number in (0, 3600] s"),
-    (["--speed", "9"], "speed = 9.0: out of range, must be in [-5.0, 5.0] m/s"),
+    (["--speed", "9"], "speed = 9.0: out of range, must be a number in [-5, 5] m/s (the crane's speed limit)"),
     (["--speed-profile", "zigzag"], "--speed-profile = 'zigzag': must be step, ramp or a .csv file"),
     (["--load-torque", "nan"], "--load-torque = nan: not finite, must be a number in [-10000, 10000] N m"),
 ])
@@ -52,7 +52,7 @@ def test_bad_arguments_are_one_line_errors(capsys, argv, needle):
 
 @pytest.mark.parametrize("text,needle", [
     ("t,v\n0,1\n", "line 1 must be the header 't_s,speed_mps', got 't,v'"),
-    ("t_s,speed_mps\n0,1\n0.1,7\n", ": line 3: speed_mps = 7.0: out of range, must be in [-3.5, 3.5] m/s"),
+    ("t_s,speed_mps\n0,1\n0.1,7\n", ": line 3: speed_mps = 7.0: out of range, must be a number in [-3.5, 3.5] m/s"),
     ("t_s,speed_mps\n0,1\n0,2\n", ": line 3: t_s = 0.0: must be >= 0 and increasing"),
     ("t_s,speed_mps\n0,abc\n", ": line 2: speed_mps = 'abc': must be a number"),
     ("t_s,speed_mps\n", "no data rows"),

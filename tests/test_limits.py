@@ -334,7 +334,8 @@ def test_drive_duration_is_never_stretched(tmp_path, capsys):
     f = tmp_path / "p.toml"
     f.write_text("[sensors]\ndrive_period_s = 0.001\n")
     refused(["drive", "--config", f, "--duration", "0.0001"], capsys, tmp_path,
-            "duration = 0.0001: out of range, must be a number in [sensors.drive_period_s = 0.001, inf) s")
+            "duration = 0.0001: out of range, must be a number in [0.001, inf) s (at least one drive tick, "
+            "sensors.drive_period_s)")
     assert main(["drive", "--config", str(f), "--duration", "0.2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["duration_s"] == pytest.approx(0.2)
 

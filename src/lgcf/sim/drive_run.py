@@ -17,11 +17,17 @@ import numpy as np
 from .. import layout as ly
 from ..choices import SUMMARY_WINDOW_S
 from ..errors import LgcfError
+from ..fields import check, num, within
 from ..fileio import read_csv_table
 from ..limits import check_budget
 from ..params.schema import AXES, FacilityParams
 from . import drive_arrays as da
 from . import drive_kernel as dk
+
+# a drive-only run's duration (s) and target speed (m/s), narrowed at run time to one drive tick and more, and
+# to the axis's speed limit
+DURATION = num(None, 0, math.inf, unit="s", lo_open=True).metadata
+SPEED = num(None, -math.inf, math.inf, unit="m/s").metadata
 
 PROFILES = ("step", "ramp")
 
@@ -48,9 +54,8 @@ def csv_profile(path: str | Path, t_s: np.ndarray, speed_limit_mps: float) -> np
     for k, (line, t, v) in enumerate(zip(lines.tolist(), times, speeds, strict=True)):
         if t < 0 or (k and t <= times[k - 1]):
             raise LgcfError(f"speed-profile {path}: line {line}: t_s = {t!r}: must be >= 0 and increasing")
-        if abs(v) > speed_limit_mps:
-            raise LgcfError(f"speed-profile {path}: line {line}: speed_mps = {v!r}: out of range, must be in "
-                            f"[{-speed_limit_mps}, {speed_limit_mps}] m/s")
+        check(f"speed-profile {path}: line {line}: speed_mps", v,
+              within(SPEED, -speed_limit_mps, speed_limit_mps, "the axis's speed limit"))
     return np.interp(t_s, times, speeds)
 
 
@@ -189,16 +194,12 @@ def profile_command(params: FacilityParams, axis: str, profile: str, duration_s:
     """
     ax = params.axis(axis)
     ts = params.sensors.drive_period_s
-    if not (duration_s >= ts and math.isfinite(duration_s)):
-        raise LgcfError(f"duration = {duration_s!r}: out of range, must be a number in "
-                        f"[sensors.drive_period_s = {ts:g}, inf) s")
+    check("duration", duration_s, within(DURATION, ts, math.inf, "at least one drive tick, sensors.drive_period_s"))
     n = round(duration_s / ts)
     check_budget(f"drive run: {duration_s:g} s at a drive period of {ts:g} s", n, 3 * n * 8)
     t = np.arange(n) * ts
     target = ax.design_speed_mps if speed_mps is None else speed_mps
-    if not (math.isfinite(target) and abs(target) <= ax.speed_limit_mps):
-        raise LgcfError(f"speed = {target!r}: out of range, must be in [{-ax.speed_limit_mps}, "
-                        f"{ax.speed_limit_mps}] m/s")
+    check("speed", target, within(SPEED, -ax.speed_limit_mps, ax.speed_limit_mps, f"the {axis}'s speed limit"))
     if profile == "step":
         return step_profile(t, target)
     if profile == "ramp":

@@ -116,3 +116,10 @@ def test_a_record_says_what_its_controller_is(name):
 def test_a_name_is_registered_once():
     with pytest.raises(LgcfError, match="registered already"):
         registry.register(registry.ControllerSpec("pi", make_follower))
+
+
+def test_the_command_lines_sensor_names_are_the_built_in_records():
+    """The parser lists ``lgcf.choices.SENSORS`` without importing the registry: the same names, in order."""
+    from lgcf.choices import SENSORS
+
+    assert tuple(rover_sensors.ROVER_SENSORS) == SENSORS

@@ -6,7 +6,7 @@ at once); those modules import them from here.
 """
 
 FIDELITIES = ("kinematic", "drive")  # a simulation: the ideal speed loop, or the full three-loop servo (lgcf.sim.api)
-SENSORS = ("vision", "cable-angle", "telemetry")  # the rover's sensors, in the fusion's order (lgcf.estimation.fusion)
-PWM_MODES = ("average", "switching")  # the inverter: period-average voltage or switching SVPWM (lgcf.sim.drive_kernel)
+SENSORS = ("vision", "cable-angle", "telemetry")  # the built-in rover sensors (lgcf.sim.rover_sensors)
+PWM_MODES = ("average", "switching")  # the inverter: period-average voltage or switching SVPWM (lgcf.sim.drive_arrays)
 SEARCHES = ("grid", "cheapest")  # a design study's searches (lgcf.studies.design)
 SUMMARY_WINDOW_S = 1.0  # a drive run's summary: means over its last second, all motors of the axis (lgcf.sim.drive_run)

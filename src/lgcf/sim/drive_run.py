@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import layout as ly
-from ..choices import SUMMARY_WINDOW_S
+from ..choices import PWM_MODES, SUMMARY_WINDOW_S
 from ..errors import LgcfError
 from ..fields import check, num, within
 from ..fileio import read_csv_table
@@ -182,7 +182,7 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
 
 
 def pwm_name(arrays: da.DriveArrays) -> str:
-    return da.PWM_MODES[int(arrays.config[ly.CF_PWM])]
+    return PWM_MODES[int(arrays.config[ly.CF_PWM])]
 
 
 def profile_command(params: FacilityParams, axis: str, profile: str, duration_s: float,

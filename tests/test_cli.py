@@ -58,7 +58,7 @@ def test_simulate_text_summary(tmp_path, capsys):
         (["simulate", "--path", "9"], "path"),
         (["simulate", "--path", "missing.csv"], "missing.csv"),
         (["simulate", "--controller", "pid"], "invalid choice"),
-        (["simulate", "--seed", "abc"], "invalid int"),
+        (["simulate", "--seed", "abc"], "--seed = 'abc': wrong type, must be an integer"),
         (["simulate", "--seed", "-3"], "seed"),
         (["simulate", "--config", "nope.toml"], "nope.toml"),
         (["info", "--config", "nope.toml"], "no such file"),

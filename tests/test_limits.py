@@ -246,7 +246,7 @@ def test_a_path_shorter_than_the_vision_delay(tmp_path, capsys):
 
 
 def test_drive_with_a_negative_seed(tmp_path, capsys):
-    refused(["drive", "--seed", "-5", "--duration", "0.01"], capsys, tmp_path, "--seed = -5: must be an integer in [0, 9223372036854775807]")
+    refused(["drive", "--seed", "-5", "--duration", "0.01"], capsys, tmp_path, "--seed = -5: out of range, must be an integer in [0, 9223372036854775807]")
 
 
 @pytest.mark.parametrize("kind", ['["x"]', "{a = 1}", "3"])
@@ -364,4 +364,4 @@ def test_an_error_quoting_a_newline_stays_on_one_line(tmp_path, capsys):
 def test_a_seed_beyond_the_range_is_refused_before_anything_is_written(argv, capsys, tmp_path):
     huge = str(10**400)
     refused([*argv, "--seed", huge, "--out", str(tmp_path / "o")], capsys, tmp_path,
-            "--seed = 10000000000000000000... (401 characters): must be an integer in [0, 9223372036854775807]")
+            "--seed = 10000000000000000000... (401 characters): out of range, must be an integer in [0, 9223372036854775807]")

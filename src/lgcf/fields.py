@@ -12,11 +12,14 @@ field of an instance, :func:`check_keys` the keys of an input table. Every error
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import MISSING, field, fields, is_dataclass
 
 from .errors import LgcfError
+from .limits import MAX_RUNS
 
 INF = math.inf
+FLOAT_MAX = sys.float_info.max
 
 
 class FieldError(LgcfError):
@@ -89,20 +92,27 @@ def _number_text(x) -> str:
     return short if len(short) < len(repr(x)) and float(short) == x else repr(x)
 
 
+def shown(value) -> str:
+    """``value`` as an error line shows it: its repr, cut after 20 characters when longer than 40."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}... ({len(text)} characters)"
+
+
 def _check_scalar(name: str, value, m, error):
     integer = m.get("integer", False)
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise error(f"{name} = {value!r}: wrong type, must be {range_text(m)}")
-    if integer and not float(value).is_integer():
-        raise error(f"{name} = {value!r}: must be {range_text(m)}")
-    value = int(value) if integer else float(value)
-    if not math.isfinite(value):
-        raise error(f"{name} = {value!r}: not finite, must be {range_text(m)}")
+        raise error(f"{name} = {shown(value)}: wrong type, must be {range_text(m)}")
+    if isinstance(value, float) and integer and not value.is_integer():
+        raise error(f"{name} = {shown(value)}: must be {range_text(m)}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise error(f"{name} = {shown(value)}: not finite, must be {range_text(m)}")
+    # an int beyond a float's range stays an int (it is out of every finite range)
+    value = int(value) if integer or abs(value) > FLOAT_MAX else float(value)
     lo, hi = m["lo"], m["hi"]
     below = value <= lo if m.get("lo_open") else value < lo
     above = value >= hi if m.get("hi_open") else value > hi
     if below or above:
-        raise error(f"{name} = {value!r}: out of range, must be {range_text(m)}")
+        raise error(f"{name} = {shown(value)}: out of range, must be {range_text(m)}")
     return value
 
 
@@ -176,3 +186,7 @@ def check_keys(prefix: str, data: dict, allowed, context: str = "", error=FieldE
 # local worker processes of a study (``workers``, ``--workers``; None: one per core); the command line caps a
 # count by the runs and the cores (lgcf.limits.worker_count)
 WORKERS = num(None, 1, 1024, integer=True).metadata
+# the runs of one sweep (``runs``, ``--runs``)
+RUNS = num(None, 1, MAX_RUNS, integer=True).metadata
+# a run's random seed (``seed``, ``--seed``, a design's ``seeds``; run file names carry it)
+SEED = num(0, 0, 2**63 - 1, integer=True).metadata

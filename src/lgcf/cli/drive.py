@@ -16,9 +16,9 @@ from typing import TYPE_CHECKING
 
 from ..choices import PWM_MODES, SUMMARY_WINDOW_S
 from ..errors import LgcfError
-from ..fields import check, declared, num, within
+from ..fields import SEED, check, declared, num, within
 from ..params.schema import AXES, with_values
-from .common import add_config_option, check_options, output_dir, params_from_args, print_json
+from .common import add_config_option, check_options, declared_option, output_dir, params_from_args, print_json
 
 if TYPE_CHECKING:
     import numpy as np
@@ -57,7 +57,8 @@ def register(subparsers) -> None:
     p.add_argument("--no-field-weakening", action="store_true", help="keep i_d* = 0 at every speed")
     p.add_argument("--duration", type=float, default=DriveOptions.duration, metavar="S",
                    help="simulated time, s (default 6)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--seed", type=declared_option("--seed", SEED), default=0,
+                   help="seed of the sensor noise")
     p.add_argument("--window", type=float, default=DriveOptions.window, metavar="S",
                    help="the summary's means are over the last S seconds and all the axis's motors (default 1)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -66,11 +67,9 @@ def register(subparsers) -> None:
 
 
 def _check_args(args) -> None:
-    from ..sim.api import check_seed
     from ..sim.drive_run import PROFILES
 
     check_options(args, DriveOptions)
-    check_seed(args.seed, "--seed")
     if args.speed_profile not in PROFILES and not Path(args.speed_profile).suffix.lower() == ".csv":
         raise LgcfError(f"--speed-profile = {args.speed_profile!r}: must be step, ramp or a .csv file")
 

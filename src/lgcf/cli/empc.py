@@ -5,9 +5,18 @@ from __future__ import annotations
 import argparse
 
 from ..errors import LgcfError
+from ..fields import SEED
 from ..limits import QP_SOLVE_STEPS, check_budget
 from ..params import AXES
-from .common import add_config_option, output_dir, output_file, params_from_args, print_summary, region_progress
+from .common import (
+    add_config_option,
+    declared_option,
+    output_dir,
+    output_file,
+    params_from_args,
+    print_summary,
+    region_progress,
+)
 
 VERIFY_BYTES = 80  # per sample: the parameter (3 floats), the law's answer and region, temporaries
 
@@ -46,7 +55,8 @@ def register(subparsers) -> None:
     s = cmd("verify", "explicit vs online first moves at random parameters", run_verify)
     s.add_argument("--samples", type=_int_at_least(1), default=100000,
                    help="random parameters compared (default 100000)")
-    s.add_argument("--seed", type=_int_at_least(0), default=0, help="seed of the random parameters (default 0)")
+    s.add_argument("--seed", type=declared_option("--seed", SEED), default=0,
+                   help="seed of the random parameters (default 0)")
     s.add_argument("--json", action="store_true", help="print JSON: max_abs_error, uncovered_feasible, ...")
     s = cmd("export-qp", "write the QP matrices (H, F, A, b, S, theta box) as JSON", run_export_qp)
     s.add_argument("--out", required=True, metavar="F.json", help="the JSON file to write")

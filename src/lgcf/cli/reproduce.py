@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..choices import FIDELITIES
-from ..fields import WORKERS
+from ..fields import SEED, WORKERS
 from ..position.registry import CONTROLLERS, controllers_with
 from .common import add_config_option, capped_workers, declared_option, output_dir, params_from_args, print_json
 
@@ -15,7 +15,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="reproduction", metavar="DIR", help="output directory (default ./reproduction)")
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
-    p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
+    p.add_argument("--seed", type=declared_option("--seed", SEED), default=0,
+                   help="seed of path noise and sensors (default 0)")
     defaults = controllers_with(study="reproduce")
     p.add_argument("--controllers", nargs="+", default=list(defaults), choices=list(CONTROLLERS),
                    help=f"controllers to compare (default: {' '.join(defaults)})")
@@ -34,10 +35,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..sim.api import check_seed
     from ..studies.reproduce import PATHS, output_names, reproduce
 
-    check_seed(args.seed, "--seed")
     params = params_from_args(args)
     workers = args.workers if args.scheduler else capped_workers(args.workers, len(PATHS) * len(args.controllers))
     out = output_dir(args.out, files=output_names(tuple(args.controllers)))

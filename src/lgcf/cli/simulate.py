@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..choices import FIDELITIES, SENSORS
+from ..fields import SEED
 from ..params.schema import SYNC_SCHEMES, with_values
 from ..position.registry import CONTROLLERS
-from .common import add_config_option, output_dir, params_from_args, print_json
+from .common import add_config_option, declared_option, output_dir, params_from_args, print_json
 
 
 def register(subparsers) -> None:
@@ -18,7 +19,8 @@ def register(subparsers) -> None:
                    help="position controller of both axes (default pi)")
     p.add_argument("--fidelity", default="kinematic", choices=list(FIDELITIES),
                    help="kinematic (ideal speed loop) or drive (the full three-loop servo); default kinematic")
-    p.add_argument("--seed", type=int, default=0, help="seed of path noise and sensors (default 0)")
+    p.add_argument("--seed", type=declared_option("--seed", SEED), default=0,
+                   help="seed of path noise and sensors (default 0)")
     p.add_argument("--sensors", default="vision", metavar=",".join(SENSORS),
                    help="the rover's sensors, any of them comma-separated (default vision, the paper's; "
                         "others need a preview controller; docs/sensors.md)")
@@ -45,9 +47,8 @@ def faults_from_args(args, params) -> tuple:
 def run(args) -> int:
     from ..analysis.figures import plot_runs, plot_skew
     from ..fileio import output_set
-    from ..sim.api import check_seed, simulate
+    from ..sim.api import simulate
 
-    check_seed(args.seed, "--seed")
     params = params_from_args(args)
     if args.sync:
         params = with_values(params, {"bridge.model": "planar", "bridge.sync": args.sync})

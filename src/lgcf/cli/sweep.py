@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..fields import num
-from ..limits import MAX_RUNS
+from ..fields import RUNS
 from .common import add_study_options, declared_option, output_dir, print_json, study_workers
 
 
@@ -13,7 +12,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("sweep", help="robustness study: one scenario over distributions of parameters")
     p.add_argument("scenario", metavar="SCENARIO.toml", help="path, controller, fidelity, runs, distributions")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./sweep_<scenario name>)")
-    p.add_argument("--runs", type=declared_option("--runs", num(None, 1, MAX_RUNS, integer=True).metadata),
+    p.add_argument("--runs", type=declared_option("--runs", RUNS),
                    help="number of runs (overrides the scenario's)")
     add_study_options(p)
     p.set_defaults(func=run)

@@ -13,6 +13,7 @@ from ..choices import FIDELITIES
 from ..errors import LgcfError
 from ..estimation.fusion import fuse
 from ..estimation.rover import estimate_vision
+from ..fields import SEED, check
 from ..limits import check_budget
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
@@ -166,23 +167,18 @@ def check_drive_ticks(params: FacilityParams) -> None:
                         f"(sensors.drive_period_s = {period!r} s) at drive fidelity")
 
 
-MAX_SEED = 2**63 - 1
+def check_seed(seed, name: str = "seed") -> int:
+    """``seed`` checked against :data:`lgcf.fields.SEED` (the sweeps' range), as an int."""
+    return check(name, seed, SEED, LgcfError)
 
 
-def check_seed(seed, name: str = "seed") -> None:
-    """Refuse a seed that is not an integer in [0, MAX_SEED] (the sweeps' range; file names carry it)."""
-    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= MAX_SEED:
-        shown = repr(seed) if len(repr(seed)) <= 40 else f"{repr(seed)[:20]}... ({len(repr(seed))} characters)"
-        raise LgcfError(f"{name} = {shown}: must be an integer in [0, {MAX_SEED}]")
-
-
-def check_run_args(fidelity: str, seed, reference_source: str = "vision") -> None:
-    """Refuse an unknown fidelity or reference source, or a seed out of :func:`check_seed`'s range."""
+def check_run_args(fidelity: str, seed, reference_source: str = "vision") -> int:
+    """The seed as an int; refuse an unknown fidelity or reference source, or a seed out of its range."""
     if fidelity not in FIDELITIES:
         raise LgcfError(f"fidelity = {fidelity!r}: must be one of {', '.join(FIDELITIES)}")
     if reference_source not in REFERENCE_SOURCES:
         raise LgcfError(f"reference_source = {reference_source!r}: must be one of {', '.join(REFERENCE_SOURCES)}")
-    check_seed(seed)
+    return check_seed(seed)
 
 
 def simulate(
@@ -201,7 +197,7 @@ def simulate(
     :data:`lgcf.sim.rover_sensors.ROVER_SENSORS`) are the rover's sensors (default the paper's vision);
     ``reference_source`` is one of :data:`REFERENCE_SOURCES` (:func:`reference`)."""
     params = params or FacilityParams()
-    check_run_args(fidelity, seed, reference_source)
+    seed = check_run_args(fidelity, seed, reference_source)
     check_fidelity(faults, fidelity, params)
     desired = path if isinstance(path, DesiredPath) else load_path(str(path), seed=seed, params=params)
     if fidelity == "drive":

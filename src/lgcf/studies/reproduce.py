@@ -147,7 +147,7 @@ def reproduce(
     the same runs are repeated with the planar bridge under each of SKEW_SCHEMES and their skew is reported
     alongside (results.json ``bridge_skew``, a table of the report)."""
     params = params or FacilityParams()
-    check_run_args(fidelity, seed)
+    seed = check_run_args(fidelity, seed)
     workers = check_execution(workers, scheduler)
     for c in controllers:
         make_controller(c, params, "crane")  # refuses an unknown name before anything is written

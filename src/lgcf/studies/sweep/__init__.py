@@ -7,8 +7,9 @@ distributions of parameters by dotted path. :mod:`.scenario` validates it and dr
 records (``summary.json``, ``runs.csv``, figures).
 """
 
+from ...limits import MAX_RUNS
 from .execution import SweepSummary, run_sweep
-from .scenario import MAX_RUNS, SweepScenario, load_scenario, scenario_from_dict, with_runs
+from .scenario import SweepScenario, load_scenario, scenario_from_dict, with_runs
 
 __all__ = ["MAX_RUNS", "SweepScenario", "SweepSummary", "load_scenario", "run_sweep", "scenario_from_dict",
            "with_runs"]

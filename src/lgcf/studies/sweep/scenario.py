@@ -33,9 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import LgcfError
-from ...fields import FieldError, build, check, check_fields, check_keys, choice, flag, num, range_text
+from ...fields import RUNS, SEED, FieldError, build, check, check_fields, check_keys, choice, flag, num, range_text
 from ...fileio import json_ready, read_toml
-from ...limits import MAX_RUNS
 from ...params import FacilityParams, ParameterError, load_params, with_plant_values, with_values
 from ...params.schema import PLANT_KEYS, Params
 from ...paths import STRESS_PATHS, load_path
@@ -100,8 +99,8 @@ class SweepScenario:
     path: str = "1"
     controller: str = choice("pi", CONTROLLERS)
     fidelity: str = choice("kinematic", FIDELITIES)
-    runs: int = num(100, 1, MAX_RUNS, integer=True)
-    seed: int = num(0, 0, 2**63 - 1, integer=True)
+    runs: int = field(default=100, metadata=RUNS)
+    seed: int = field(default=0, metadata=SEED)
     base: FacilityParams = field(default_factory=FacilityParams)
     distributions: tuple[Distribution, ...] = ()
     vary_seed: bool = flag(True)

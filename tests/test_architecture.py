@@ -11,8 +11,8 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "lgcf"
 # Lowest first. A package may import its own modules and packages of lower layers, nothing else.
 # "lgcf" is the root __init__ (the version); "lgcf.__main__" is the entry point.
 LAYERS = (
-    ("lgcf", "errors", "choices"),
-    ("limits", "numerics", "sampling"),
+    ("lgcf", "errors"),
+    ("choices", "limits", "numerics", "sampling"),
     ("fileio", "jit", "fields", "events"),
     ("params",),
     ("frames", "layout"),

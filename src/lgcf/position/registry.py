@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from ..choices import Registry
 from ..errors import LgcfError
 from ..params import FacilityParams
 
@@ -41,15 +42,8 @@ class ControllerSpec:
     preview_variant: str = ""
 
 
-CONTROLLERS: dict[str, ControllerSpec] = {}
-
-
-def register(spec: ControllerSpec) -> ControllerSpec:
-    """Add ``spec`` to :data:`CONTROLLERS` (the CLI's and the studies' choices follow); a name once only."""
-    if spec.name in CONTROLLERS:
-        raise LgcfError(f"controller {spec.name!r}: registered already")
-    CONTROLLERS[spec.name] = spec
-    return spec
+CONTROLLERS: Registry = Registry("controller")
+register = CONTROLLERS.register
 
 
 def controller_spec(name: str) -> ControllerSpec:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from ..errors import LgcfError
+from ..choices import Registry
 from ..estimation.channels import (
     angle_channels,
     angle_samples,
@@ -44,15 +44,8 @@ class RoverSensorSpec:
     referee: bool = False
 
 
-ROVER_SENSORS: dict[str, RoverSensorSpec] = {}
-
-
-def register(spec: RoverSensorSpec) -> RoverSensorSpec:
-    """Add ``spec`` to :data:`ROVER_SENSORS` (``--sensors`` and the design study's candidates follow)."""
-    if spec.name in ROVER_SENSORS:
-        raise LgcfError(f"sensor {spec.name!r}: registered already")
-    ROVER_SENSORS[spec.name] = spec
-    return spec
+ROVER_SENSORS: Registry = Registry("sensor")
+register = ROVER_SENSORS.register
 
 
 def fusion_input(name: str, desired, params: FacilityParams, seed: int, faults, bow_gain: float) -> SensorSamples:

@@ -158,6 +158,103 @@ def _update(s, P, h, r, S):
             P[i, j] -= K[i] * Ph[j]
 
 
+@kernel(inline="always")
+def _commit(tk, ic, tc, s, P, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, position, active, q, qb, mode, max_age,
+            gate, reject_n, stuck_n, gate_var, excluded_t, reason, counts, in_a_row, same, last_raw):
+    """The committed filter (s, P at ``tc``) through the samples sampled ``max_age`` or more before ``tk``,
+    from sample ``ic`` on: the updates, the rejections and the exclusions of :func:`fusion_kernel`. Returns
+    (ic, tc, restart): the next sample, the filter's time and whether it made a decision the replay did not."""
+    m, n_sensors = len(mt), len(active)
+    restart = False
+    while ic < m and mt[ic] <= tk - max_age + EPS_S:
+        ch = mch[ic]
+        sen = sensor_of[ch]
+        j = ic
+        ic += 1
+        if not active[sen] or not np.isfinite(mz[j]):
+            continue
+        if marr[j] - mt[j] > max_age + EPS_S:
+            counts[sen, 2 if np.isfinite(marr[j]) else 3] += 1
+            continue
+        if stuck[ch]:
+            same[ch] = same[ch] + 1 if mraw[j] == last_raw[ch] else 0
+            last_raw[ch] = mraw[j]
+            if same[ch] >= stuck_n - 1:
+                active[sen] = False
+                excluded_t[sen], reason[sen] = marr[j], 2
+                restart = True
+                continue
+        _predict(s, P, mt[j] - tc, q, qb, mode)
+        tc = mt[j]
+        r, S = _innovation(s, P, H[ch], mz[j], R[ch])
+        if r * r > gate * gate * (S + gate_var[ch]):
+            in_a_row[ch] += 1
+            counts[sen, 1] += 1
+            if in_a_row[ch] < reject_n[ch]:
+                continue
+            other = False
+            for o in range(n_sensors):
+                other = other or (o != sen and position[o] and active[o])
+            restart = True
+            if position[sen] and not other:  # the only position sensor: the rover is not where predicted
+                P[0, 0] += r * r
+                S += r * r
+            else:
+                active[sen] = False
+                excluded_t[sen], reason[sen] = marr[j], 1
+                continue
+        in_a_row[ch] = 0
+        counts[sen, 0] += 1
+        _update(s, P, H[ch], r, S)
+    return ic, tc, restart
+
+
+@kernel(inline="always")
+def _replay(tk, t_prev, ic, ic_old, jc, base, top, restart, s, P, tc, mt, marr, mch, mz, H, R, sensor_of, active,
+            q, qb, mode, max_age, gate, gate_var, ck_j, ck_s, ck_P):
+    """The replay of :func:`fusion_kernel` at ``tk``: its chain of checkpoints ``ck_*`` (entries [base, top),
+    samples before ``jc`` scanned) rewound before a sample that has arrived since ``t_prev`` or restarted from
+    the committed filter (s, P at ``tc``, next sample ``ic``, ``ic_old`` at the last instant), extended by the
+    samples arrived by ``tk`` and predicted to it. Returns (state, covariance, base, top, jc)."""
+    m, capacity = len(mt), len(ck_j)
+    for j in range(ic_old, jc):  # a sample scanned before that has arrived since: restart before it
+        if (marr[j] > t_prev and marr[j] <= tk + EPS_S and marr[j] - mt[j] <= max_age + EPS_S and np.isfinite(mz[j])
+                and active[sensor_of[mch[j]]]):
+            if j < ic:
+                restart = True
+            while base < top and ck_j[(top - 1) % capacity] >= j:
+                top -= 1
+            jc = j
+            break
+    if restart or jc < ic:
+        base, top, jc = 0, 0, ic
+    while base < top and ck_j[base % capacity] < ic:  # entries the committed filter has passed
+        base += 1
+    if base < top:
+        e = (top - 1) % capacity
+        st, Pt, tt = ck_s[e].copy(), ck_P[e].copy(), mt[ck_j[e]]
+    else:
+        st, Pt, tt = s.copy(), P.copy(), tc
+    while jc < m and mt[jc] <= tk + EPS_S:
+        j = jc
+        jc += 1
+        sen = sensor_of[mch[j]]
+        if not active[sen] or not np.isfinite(mz[j]) or marr[j] > tk + EPS_S:
+            continue
+        _predict(st, Pt, mt[j] - tt, q, qb, mode)
+        tt = mt[j]
+        r, S = _innovation(st, Pt, H[mch[j]], mz[j], R[mch[j]])
+        if r * r <= gate * gate * (S + gate_var[mch[j]]):
+            _update(st, Pt, H[mch[j]], r, S)
+        e = top % capacity
+        ck_j[e] = j
+        ck_s[e, :] = st
+        ck_P[e, :, :] = Pt
+        top += 1
+    _predict(st, Pt, tk - tt, q, qb, mode)
+    return st, Pt, base, top, jc
+
+
 @kernel
 def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, position, use, s0, P0, q, qb, mode,
                   max_age, gate, reject_n, stuck_n, replay, gate_var, capacity):
@@ -176,7 +273,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, posit
     before that sample, a decision of the committed filter (an exclusion, a re-acquisition) from the committed
     state; every other instant only extends it. The arithmetic is the same as replaying from the committed
     state at every instant."""
-    n, m, n_sensors, n_channels = len(t_ctrl), len(mt), len(use), len(R)
+    n, n_sensors, n_channels = len(t_ctrl), len(use), len(R)
     ck_j = np.zeros(capacity, dtype=np.int64)  # checkpoint ring: sample index, state, covariance
     ck_s, ck_P = np.zeros((capacity, N_STATE)), np.zeros((capacity, N_STATE, N_STATE))
     base, top, jc = 0, 0, 0  # chain entries [base, top); samples before jc scanned
@@ -193,90 +290,20 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, posit
     ic = 0
     for k in range(n):
         tk = t_ctrl[k]
-        ic_old, restart = ic, False
-        while ic < m and mt[ic] <= tk - max_age + EPS_S:
-            ch = mch[ic]
-            sen = sensor_of[ch]
-            j = ic
-            ic += 1
-            if not active[sen] or not np.isfinite(mz[j]):
-                continue
-            if marr[j] - mt[j] > max_age + EPS_S:
-                counts[sen, 2 if np.isfinite(marr[j]) else 3] += 1
-                continue
-            if stuck[ch]:
-                same[ch] = same[ch] + 1 if mraw[j] == last_raw[ch] else 0
-                last_raw[ch] = mraw[j]
-                if same[ch] >= stuck_n - 1:
-                    active[sen] = False
-                    excluded_t[sen], reason[sen] = marr[j], 2
-                    restart = True  # a decision the replay did not make
-                    continue
-            _predict(s, P, mt[j] - tc, q, qb, mode)
-            tc = mt[j]
-            r, S = _innovation(s, P, H[ch], mz[j], R[ch])
-            if r * r > gate * gate * (S + gate_var[ch]):
-                in_a_row[ch] += 1
-                counts[sen, 1] += 1
-                if in_a_row[ch] < reject_n[ch]:
-                    continue
-                other = False
-                for o in range(n_sensors):
-                    other = other or (o != sen and position[o] and active[o])
-                restart = True  # a decision the replay did not make
-                if position[sen] and not other:  # the only position sensor: the rover is not where predicted
-                    P[0, 0] += r * r
-                    S += r * r
-                else:
-                    active[sen] = False
-                    excluded_t[sen], reason[sen] = marr[j], 1
-                    continue
-            in_a_row[ch] = 0
-            counts[sen, 0] += 1
-            _update(s, P, H[ch], r, S)
-        st, Pt, tt = s.copy(), P.copy(), tc
-        _predict(st, Pt, tk - tt, q, qb, mode)
+        ic_old = ic
+        ic, tc, restart = _commit(tk, ic, tc, s, P, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, position, active,
+                                  q, qb, mode, max_age, gate, reject_n, stuck_n, gate_var, excluded_t, reason, counts,
+                                  in_a_row, same, last_raw)
+        st, Pt = s.copy(), P.copy()
+        _predict(st, Pt, tk - tc, q, qb, mode)
         for i in range(3):
             cout[k, i] = st[i]
             cvar[k, i] = Pt[i, i]
         if not replay:
             continue
-        for j in range(ic_old, jc):  # a sample scanned before that has arrived since: restart before it
-            if (marr[j] > t_prev and marr[j] <= tk + EPS_S and marr[j] - mt[j] <= max_age + EPS_S and np.isfinite(mz[j])
-                    and active[sensor_of[mch[j]]]):
-                if j < ic:
-                    restart = True
-                while base < top and ck_j[(top - 1) % capacity] >= j:
-                    top -= 1
-                jc = j
-                break
-        if restart or jc < ic:
-            base, top, jc = 0, 0, ic
-        while base < top and ck_j[base % capacity] < ic:  # entries the committed filter has passed
-            base += 1
-        if base < top:
-            e = (top - 1) % capacity
-            st, Pt, tt = ck_s[e].copy(), ck_P[e].copy(), mt[ck_j[e]]
-        else:
-            st, Pt, tt = s.copy(), P.copy(), tc
-        while jc < m and mt[jc] <= tk + EPS_S:
-            j = jc
-            jc += 1
-            sen = sensor_of[mch[j]]
-            if not active[sen] or not np.isfinite(mz[j]) or marr[j] > tk + EPS_S:
-                continue
-            _predict(st, Pt, mt[j] - tt, q, qb, mode)
-            tt = mt[j]
-            r, S = _innovation(st, Pt, H[mch[j]], mz[j], R[mch[j]])
-            if r * r <= gate * gate * (S + gate_var[mch[j]]):
-                _update(st, Pt, H[mch[j]], r, S)
-            e = top % capacity
-            ck_j[e] = j
-            ck_s[e, :] = st
-            ck_P[e, :, :] = Pt
-            top += 1
+        st, Pt, base, top, jc = _replay(tk, t_prev, ic, ic_old, jc, base, top, restart, s, P, tc, mt, marr, mch, mz, H,
+                                        R, sensor_of, active, q, qb, mode, max_age, gate, gate_var, ck_j, ck_s, ck_P)
         t_prev = tk
-        _predict(st, Pt, tk - tt, q, qb, mode)
         for i in range(3):
             out[k, i] = st[i]
             var[k, i] = Pt[i, i]

@@ -47,7 +47,9 @@ def test_every_command_and_option_is_documented():
 def test_the_check_sees_a_missing_option_and_a_missing_command():
     text = DOC.read_text(encoding="utf-8")
     assert undocumented(build_parser(), text.replace("`--online`", "`--offline`")) == ["lgcf empc eval --online"]
-    without_sweep = text[: text.index("## `lgcf sweep`")]
+    start = text.index("## `lgcf sweep`")
+    end = text.find("\n## ", start + 1)
+    without_sweep = text[:start] + (text[end:] if end >= 0 else "")
     assert undocumented(build_parser(), without_sweep) == ["lgcf sweep"]
     assert undocumented(build_parser(), text.replace("`--debug`", "`--verbose`")) == ["lgcf --debug"]
     without_global = re.sub(r"^## `lgcf`$", "## global", text, flags=re.M)

@@ -120,9 +120,14 @@ def test_sweep_distributions_act_on_the_plant_unless_told():
     assert p.crane.rolling_friction == p.plant_params().crane.rolling_friction == values["crane.rolling_friction"]
     assert p.sensors.vision_delay_samples == values["sensors.vision_delay_samples"]
     assert p.trolley.mass_kg == 2000.0 and p.plant_params().trolley.mass_kg == 2100.0
-    with pytest.raises(Exception, match='target = "plant": sensors.vision_noise_m is not a plant quantity'):
-        scenario_from_dict({"distributions": {"sensors.vision_noise_m": {"kind": "uniform", "low": 0.0,
-                                                                          "high": 0.1, "target": "plant"}}})
+    with pytest.raises(Exception, match='target = "plant": sensors.scale_noise_m is not a plant quantity'):
+        scenario_from_dict({"distributions": {"sensors.scale_noise_m": {"kind": "uniform", "low": 0.0,
+                                                                         "high": 0.1, "target": "plant"}}})
+    true_sensor = scenario_from_dict({"runs": 1, "distributions": {"sensors.vision_noise_m": {
+        "kind": "uniform", "low": 0.02, "high": 0.03, "target": "plant"}}})
+    _, values = true_sensor.draw(0)
+    p = true_sensor.run_params(values)
+    assert p.sensors.vision_noise_m == 0.01 and p.plant_params().sensors.vision_noise_m == values["sensors.vision_noise_m"]
 
 
 @pytest.mark.parametrize("delay", [0, 1, 2])

@@ -119,12 +119,17 @@ AXES = ("crane", "trolley")
 
 
 # what the ``plant`` overrides may set: the physical quantities of the axes, their motors and the kinematic
-# speed-loop lag; not the motor count (the arrays' structure) nor the controllers' limits and tuning
+# speed-loop lag; not the motor count (the arrays' structure) nor the controllers' limits and tuning; and the
+# true rover sensors and cable, which the estimator knows only by their nominal values (its sensor model)
 PLANT_AXIS_KEYS = ("mass_kg", "wheel_radius_m", "gear_ratio", "rolling_friction", "travel_m")
 PLANT_MOTOR_KEYS = ("dc_bus_v", "inductance_h", "resistance_ohm", "flux_wb", "inertia_kgm2", "damping_nms")
+SENSING_KEYS = (("sensors.vision_noise_m", "sensors.vision_delay_samples")
+                + tuple(f"cable_angle.{f.name}" for f in fields(CableAngleParams))
+                + tuple(f"telemetry.{f.name}" for f in fields(TelemetryParams))
+                + ("rover.cable_height_m", "rover.cable_mass_kgpm", "rover.cable_damping_ratio"))
 PLANT_KEYS = (tuple(f"{a}.{k}" for a in ("crane", "trolley") for k in PLANT_AXIS_KEYS)
               + tuple(f"{a}.motor.{k}" for a in ("crane", "trolley") for k in PLANT_MOTOR_KEYS)
-              + ("gravity_mps2", "drive.adhesion_scale", "position_loop.speed_loop_tau_s"))
+              + ("gravity_mps2", "drive.adhesion_scale", "position_loop.speed_loop_tau_s") + SENSING_KEYS)
 
 
 def check_plant_key(key: str) -> None:

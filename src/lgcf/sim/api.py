@@ -55,7 +55,7 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     for a, z in enumerate((vision.x_m, vision.y_m)):
         z, mask = clean_frames(z, sup.outlier_gate_m, sup.max_rejected, sup.fit_frames,
                                round(sup.coast_limit_s / s.vision_period_s))
-        held[:, a] = held_frames(vision.t_s, z, t, s.vision_delay_samples, rover[0, a])
+        held[:, a] = held_frames(vision.t_s, z, t, vision.delay_samples, rover[0, a])  # as frames arrive
         gated += int(mask.sum())
     ref = np.zeros((len(t), 2, 3))
     if source == "path":

@@ -17,8 +17,10 @@ A scenario (TOML, see ``docs/sweep.md``)::
 
 A distribution of a plant quantity (:data:`lgcf.params.schema.PLANT_KEYS`: masses, friction, motor R, L,
 psi_f, ...) acts on the true plant only (``target = "plant"``, the default: the controllers keep the nominal
-value, so the run measures their robustness) or on plant and nominal alike (``target = "both"``); any other
-parameter (sensors, tuning) is the same for both and takes ``target = "both"``.
+value, so the run measures their robustness) or on plant and nominal alike (``target = "both"``). A rover
+sensor's or the cable's quantity (:data:`lgcf.params.schema.SENSING_KEYS`) moves the true sensor and the
+estimator's model of it together by default (``"both"``); ``target = "plant"`` varies the true sensor alone.
+Any other parameter (tuning, limits) is the same for both and takes ``target = "both"``.
 
 Run ``i`` draws its seed and its parameter values from ``numpy.random.default_rng([seed, i])``, so it gets
 the same draw whatever the number of runs, workers or machines.
@@ -36,7 +38,7 @@ from ...errors import LgcfError
 from ...fields import RUNS, SEED, FieldError, build, check, check_fields, check_keys, choice, flag, num, range_text
 from ...fileio import json_ready, read_toml
 from ...params import FacilityParams, ParameterError, load_params, with_plant_values, with_values
-from ...params.schema import PLANT_KEYS, Params
+from ...params.schema import PLANT_KEYS, SENSING_KEYS, Params
 from ...paths import STRESS_PATHS, load_path
 from ...position.registry import CONTROLLERS
 from ...safety.faults import Fault, check_fault_times, check_fidelity, faults_from_tables
@@ -189,7 +191,7 @@ def _distribution(where: str, param: str, spec, base: FacilityParams) -> Distrib
     except ParameterError as exc:
         raise LgcfError(f"{name}: {exc}") from None
     kind = check(f"{name}.kind", spec.get("kind"), DISTRIBUTION_FIELDS["kind"])
-    default_target = "plant" if param in PLANT_KEYS else "both"
+    default_target = "plant" if param in PLANT_KEYS and param not in SENSING_KEYS else "both"
     target = check(f"{name}.target", spec.get("target", default_target), DISTRIBUTION_FIELDS["target"])
     if target == "plant" and param not in PLANT_KEYS:
         raise LgcfError(f'{name}.target = "plant": {param} is not a plant quantity (those are: '

@@ -282,10 +282,10 @@ def test_bridge_faults():
     slip = [w["slip_time_s"] for w in r.metrics["bridge"]["wheels"]]
     assert slip[0] > 0 and slip[1] > 0 and slip[2] == slip[3] == 0
     d = da.build_drive(p)
-    from lgcf.sim.closed_loop import apply_drive_fault
+    from lgcf.sim.closed_loop import DriveFaultClock
 
     k0 = d.wheels[2, br.WH_K]
-    apply_drive_fault(d, p, parse_fault("wheel_diameter:start_s=2,axis=crane,motor=2,offset_m=0.003"), True)
+    DriveFaultClock(d, p, [parse_fault("wheel_diameter:start_s=2,axis=crane,motor=2,offset_m=0.003")]).advance(2.0)
     assert d.wheels[2, br.WH_K] == pytest.approx(p.crane.gear_ratio / (p.crane.gear_ratio / k0 + 0.0015), rel=1e-12)
     with pytest.raises(LgcfError, match="needs bridge.model = 'planar'"):
         simulate(3, "pi", "drive", FacilityParams(), seed=1, faults=(parse_fault("scale_loss:start_s=4,rail=left"),))

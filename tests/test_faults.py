@@ -138,19 +138,21 @@ def test_a_fault_kind_added_through_the_table_alone_runs(monkeypatch):
     re-acquired the track, and nothing before start_s; an axis whose every motor fails gets no current from
     the fault's time on, and the supervisor stops the facility."""
     from lgcf.events import EventKind, read_events
-    from lgcf.safety.faults import FAULT_KINDS, FaultKind, Target, Window
+    from lgcf.safety.faults import FAULT_KINDS, Combine, FaultKind, Target, Window
     from lgcf.sim.api import simulate
 
     def vision_bias(frame_t_s, z, f):
         z[frame_t_s >= f.start_s] += f.magnitude_m
 
-    def axis_failure(drive, params, f, on):
+    def axis_failure(drive, params, f):
         drive.motor_enable[drive.motors_of(f.axis)] = 0.0
 
     monkeypatch.setitem(FAULT_KINDS, "vision_bias", FaultKind(
-        "vision_bias", ("start_s", "magnitude_m", "axis"), Target.VISION, Window.STEP, vision_bias, "frames + bias"))
+        "vision_bias", ("start_s", "magnitude_m", "axis"), Target.VISION, Window.STEP, Combine.OFFSET, vision_bias,
+        "frames + bias"))
     monkeypatch.setitem(FAULT_KINDS, "axis_failure", FaultKind(
-        "axis_failure", ("start_s", "axis"), Target.MOTOR, Window.STEP, axis_failure, "every motor of the axis off"))
+        "axis_failure", ("start_s", "axis"), Target.MOTOR, Window.STEP, Combine.LOSS, axis_failure,
+        "every motor of the axis off"))
 
     bias = parse_fault("vision_bias:start_s=4,magnitude_m=0.5,axis=trolley")
     assert bias == Fault("vision_bias", 4.0, magnitude_m=0.5, axis="trolley")
@@ -185,12 +187,16 @@ def doc_table(section: str) -> list[list[str]]:
 
 
 def test_the_documented_fault_kinds_are_the_table():
-    """docs/faults.md lists every kind of FAULT_KINDS with its fields, target, window and effect, no other."""
-    from lgcf.safety.faults import FAULT_KINDS
+    """docs/faults.md lists every kind of FAULT_KINDS with its fields, target, window, how it combines and
+    its effect, no other; and each way of combining with its rule and its kinds."""
+    from lgcf.safety.faults import FAULT_KINDS, Combine
 
     assert [tuple(r) for r in doc_table("Fault kinds")] == [
-        (f"`{name}`", ", ".join(k.fields), k.target.value, k.window.name.lower(), k.text)
+        (f"`{name}`", ", ".join(k.fields), k.target.value, k.window.name.lower(), k.combine.name.lower(), k.text)
         for name, k in FAULT_KINDS.items()]
+    assert [tuple(r) for r in doc_table("How faults combine")] == [
+        (f"`{c.name.lower()}`", c.value, ", ".join(f"`{n}`" for n, k in FAULT_KINDS.items() if k.combine is c))
+        for c in Combine]
 
 
 def test_the_documented_event_kinds_are_the_declared_list():

@@ -15,7 +15,7 @@ its columns are the constants with its prefix, ``<PREFIX>_N`` their count. Roles
   nominal arrays, and of the plant arrays only MP_UDC (the drive measures its bus); the plant code
   (:mod:`lgcf.plant.tick`) and the sensors (:mod:`lgcf.sensors.axis`) read only the plant arrays. The
   controller columns (gains, limits, AP_FF_INERTIA) are the nominal's in both. The bus-sag and encoder-burst
-  faults (:func:`lgcf.sim.closed_loop.apply_drive_fault`) change MP_UDC and CF_SIG_THETA, CF_SIG_OMEGA;
+  faults (:func:`lgcf.safety.faults.apply_drive_faults`) change MP_UDC and CF_SIG_THETA, CF_SIG_OMEGA;
 * the planar bridge's (``bridge.model = "planar"``): ``wheels``, ``sides``, ``bridge``, ``bridge_state``, their
   layouts in :mod:`lgcf.plant.bridge` (no rows for rigid axes).
 

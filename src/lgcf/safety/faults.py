@@ -3,12 +3,16 @@
 A fault is a kind, a start time and the kind's own fields (SI units). Every kind is declared once, in
 :data:`FAULT_KINDS` (at the end of this module) as a :class:`FaultKind`: its fields (declared, with their
 ranges and units, in :class:`Fault`), its :class:`Target` (what it acts on, and so the :class:`Stage` whose
-data its effect edits), what its :class:`Window` means and its effect, written beside the other effects on
-the same data. The stages apply the effects of the faults whose target is theirs: vision, cable-angle,
-telemetry and rover faults the inputs before a run (:func:`apply_vision_faults`, :func:`apply_angle_faults`,
+data its effect edits), what its :class:`Window` means, how faults active at once combine (:class:`Combine`)
+and its effect, written beside the other effects on the same data (the drive's in :mod:`.drive_faults`). The
+stages apply the effects of the faults whose target is theirs: vision, cable-angle, telemetry and rover
+faults the inputs before a run (:func:`apply_vision_faults`, :func:`apply_angle_faults`,
 :func:`apply_telemetry_faults`, :func:`apply_rover_faults`; the angle and telemetry faults need their sensor
-in the run's sensors), drive faults the drive kernel's inputs (:class:`DriveInputs`) at their times
-(:func:`drive_events`; they need ``fidelity = "drive"``, the bridge's ``bridge.model = "planar"`` too).
+in the run's sensors), drive faults the drive kernel's inputs (:class:`.drive_faults.DriveInputs`) at every
+start and end (:func:`drive_events`, :func:`apply_drive_faults`; they need ``fidelity = "drive"``, the
+bridge's ``bridge.model = "planar"`` too). Every stage applies its faults in one order,
+:func:`composition_order`, so that what a sample or an input is at any instant depends only on the set of
+faults acting on it then.
 docs/faults.md lists the kinds.
 """
 
@@ -27,7 +31,7 @@ from ..fileio import is_number_text, read_toml
 from ..params import AXES, FacilityParams
 from ..params.schema import RAILS
 from ..paths import DesiredPath
-from ..plant import bridge as br
+from . import drive_faults as dr
 
 
 class Stage(Enum):
@@ -39,7 +43,8 @@ class Stage(Enum):
     TELEMETRY = ("effect(t_s, arrival_s, accel_mps2, speed_mps, fault): the telemetry packets (arrival inf = lost), "
                  "before the run")
     ROVER = "effect(t_s, accel_mps2, fault): the rover's acceleration {'x': (n,), 'y': (n,)}, before the run"
-    DRIVE = "effect(drive, params, fault, on): the drive kernel's inputs (DriveInputs) as the fault starts or ends"
+    DRIVE = ("effect(drive, params, fault): the drive kernel's inputs (DriveInputs), set from their nominal values "
+             "and every fault active at each drive fault's start and end")
 
 
 class Target(Enum):
@@ -71,7 +76,7 @@ class Window(Enum):
     SAMPLE = "the first sample at or after start_s"
     DROPOUT = "no samples in [start_s, start_s + duration_s)"
     HOLD = "every sample in [start_s, start_s + duration_s) repeats the last one before it"
-    SPAN = "acts in [start_s, start_s + duration_s) only (a drive fault is undone at its end)"
+    SPAN = "acts in [start_s, start_s + duration_s) only"
     STEP = "acts from start_s to the end of the run"
 
     @property
@@ -79,16 +84,29 @@ class Window(Enum):
         return self in (Window.DROPOUT, Window.HOLD, Window.SPAN)
 
 
+class Combine(Enum):
+    """How faults acting on the same data at once combine; their stage applies them in this order (members
+    first to last, then by start time, then as given: :func:`composition_order`), so that each class's
+    effects commute and a later class acts on what the earlier ones made."""
+
+    FACTOR = "factors multiply: the data x the product of the active faults' factors"
+    OFFSET = "offsets add: the data + the sum of the active faults' offsets"
+    HOLD = ("holds merge: a sample in the union of the windows repeats the last sample before the stretch of "
+            "the union it lies in, with the offsets that sample carried")
+    LOSS = "losses unite: a sample or part lost by any active fault is lost, whatever else acts on it"
+
+
 @dataclass(frozen=True)
 class FaultKind:
     """One kind of fault: its name, the :class:`Fault` fields it takes (``start_s`` first; ``duration_s`` iff
-    its window is timed), its target, its window, its effect (the signature of its target's stage) and
-    what it does."""
+    its window is timed), its target, its window, how it combines with faults acting at once, its effect (the
+    signature of its target's stage) and what it does."""
 
     name: str
     fields: tuple[str, ...]
     target: Target
     window: Window
+    combine: Combine
     effect: Callable
     text: str
 
@@ -100,6 +118,12 @@ class FaultKind:
         if ("duration_s" in self.fields) != self.window.timed:
             raise ValueError(f"fault kind {self.name}: a {self.window.name} window "
                              f"{'needs' if self.window.timed else 'takes no'} duration_s")
+        if (self.window is Window.HOLD) != (self.combine is Combine.HOLD) or (
+                self.window is Window.DROPOUT and self.combine is not Combine.LOSS):
+            raise ValueError(f"fault kind {self.name}: a {self.window.name} window cannot combine as "
+                             f"{self.combine.name}")
+        if self.target.stage is Stage.DRIVE and self.combine is Combine.LOSS and self.window is not Window.STEP:
+            raise ValueError(f"fault kind {self.name}: a drive part's loss lasts to the end of the run (a STEP window)")
 
 
 @dataclass(frozen=True)
@@ -239,6 +263,13 @@ def check_sensor_faults(faults, sensors) -> None:
             raise LgcfError(f"fault {f.kind} acts on the {need} sensor: it needs --sensors with {need}")
 
 
+def composition_order(faults) -> list[Fault]:
+    """``faults`` in the order their stage applies them: by their kinds' :class:`Combine` (factors and offsets,
+    then holds, then losses), then by start time (a hold starting inside an earlier one repeats what that
+    one holds), then as given."""
+    return sorted(faults, key=lambda f: (list(Combine).index(f.spec.combine), f.start_s))
+
+
 def in_window(t_s: np.ndarray, f: Fault) -> np.ndarray:
     """Which of the times ``t_s`` (s) lie in the window [start_s, start_s + duration_s) of fault ``f``."""
     return (t_s >= f.start_s) & (t_s < f.end_s)
@@ -269,9 +300,9 @@ def apply_vision_faults(frame_t_s: np.ndarray, z: np.ndarray, axis_index: int, f
     """Vision frames of one axis with the vision faults applied (NaN = no frame); a fault with an ``axis``
     acts on that axis's frames only."""
     z = np.array(z, dtype=float)
-    for f in faults:
-        if f.spec.target is Target.VISION and ("axis" not in f.spec.fields or AXES.index(f.axis) == axis_index):
-            f.spec.effect(frame_t_s, z, f)
+    for f in composition_order(f for f in faults if f.spec.target is Target.VISION
+                               and ("axis" not in f.spec.fields or AXES.index(f.axis) == axis_index)):
+        f.spec.effect(frame_t_s, z, f)
     return z
 
 
@@ -285,9 +316,8 @@ def angle_bias(t_s: np.ndarray, departure_rad: np.ndarray, f: Fault) -> None:
 def apply_angle_faults(stream, faults):
     """A :class:`lgcf.sensors.cable_angle.AngleStream` with the cable-angle faults applied (NaN = no sample)."""
     dep = np.array(stream.departure_rad, dtype=float)
-    for f in faults:
-        if f.spec.target is Target.CABLE_ANGLE:
-            f.spec.effect(stream.t_s, dep, f)
+    for f in composition_order(f for f in faults if f.spec.target is Target.CABLE_ANGLE):
+        f.spec.effect(stream.t_s, dep, f)
     return stream._replace(departure_rad=dep)
 
 
@@ -315,9 +345,8 @@ def apply_telemetry_faults(stream, faults):
     """A :class:`lgcf.sensors.telemetry.TelemetryStream` with the telemetry faults applied (arrival inf =
     lost)."""
     arrival, accel, speed = (np.array(a, dtype=float) for a in (stream.arrival_s, stream.accel_mps2, stream.speed_mps))
-    for f in faults:
-        if f.spec.target is Target.TELEMETRY:
-            f.spec.effect(stream.t_s, arrival, accel, speed, f)
+    for f in composition_order(f for f in faults if f.spec.target is Target.TELEMETRY):
+        f.spec.effect(stream.t_s, arrival, accel, speed, f)
     return stream._replace(arrival_s=arrival, accel_mps2=accel, speed_mps=speed)
 
 
@@ -335,7 +364,7 @@ def apply_rover_faults(path, faults):
         return path
     t, dt = path.t_s, path.dt_s
     acc = {"x": path.ax_mps2.copy(), "y": path.ay_mps2.copy()}
-    for f in overruns:
+    for f in composition_order(overruns):
         f.spec.effect(t, acc, f)
     out = {}
     for c, p0 in (("x", path.x_m[0]), ("y", path.y_m[0])):
@@ -346,77 +375,18 @@ def apply_rover_faults(path, faults):
                        acc["x"], acc["y"])
 
 
-# The drive kernel's inputs (lgcf.sim.drive_kernel), during the run.
+# The drive kernel's inputs (lgcf.sim.drive_kernel), during the run; the effects in .drive_faults.
 
-@dataclass(frozen=True)
-class DriveInputs:
-    """What drive faults edit: named views of the drive kernel's arrays (built by
-    :func:`lgcf.sim.closed_loop.drive_inputs`; writing a view writes the kernel's array).
-
-    Per motor: ``motor_enable`` (1 running, 0 gated off), ``encoder_valid`` (1 working, 0 lost) and
-    ``bus_voltage_v`` (the plant's dc-bus voltage, V); ``encoder_angle_noise_rad`` and
-    ``encoder_speed_noise_radps`` (one entry each: every encoder's noise, rad and rad/s); per kernel axis
-    ``scale_valid`` (1 working, 0 lost); the planar bridge's ``wheels`` and ``sides`` (layouts in
-    :mod:`lgcf.plant.bridge`); ``motors_of(axis)`` and ``groups_of(axis)`` (an axis's motor rows and kernel
-    axes) and ``motor_axis_names`` (each motor's axis).
-    """
-
-    motor_enable: np.ndarray
-    encoder_valid: np.ndarray
-    bus_voltage_v: np.ndarray
-    encoder_angle_noise_rad: np.ndarray
-    encoder_speed_noise_radps: np.ndarray
-    scale_valid: np.ndarray
-    wheels: np.ndarray
-    sides: np.ndarray
-    motors_of: Callable
-    groups_of: Callable
-    motor_axis_names: tuple
-
-
-def encoder_burst(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
-    """Every encoder's angle and speed noise times factor while on."""
-    factor = f.factor if on else 1.0
-    drive.encoder_angle_noise_rad[0] = params.sensors.encoder_angle_noise_rad * factor
-    drive.encoder_speed_noise_radps[0] = params.sensors.encoder_speed_noise_radps * factor
-
-
-def encoder_loss(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
-    """That motor's encoder lost."""
-    drive.encoder_valid[drive.motors_of(f.axis)[f.motor]] = 0.0
-
-
-def motor_failure(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
-    """That motor gated off: zero torque."""
-    drive.motor_enable[drive.motors_of(f.axis)[f.motor]] = 0.0
-
-
-def bus_sag(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
-    """Every drive's dc-bus voltage x (1 - fraction) while on."""
-    for m, name in enumerate(drive.motor_axis_names):
-        drive.bus_voltage_v[m] = params.axis(name).motor.dc_bus_v * ((1.0 - f.fraction) if on else 1.0)
-
-
-def adhesion_drop(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
-    """The adhesion of the crane's wheels on that rail x (1 - fraction) while on."""
-    wheels = drive.wheels
-    wheels[wheels[:, br.WH_RAIL] == RAILS.index(f.rail), br.WH_ADH_SCALE] = (1.0 - f.fraction) if on else 1.0
-
-
-def wheel_diameter(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
-    """That motor's wheel's diameter changed by offset_m (its k = r_g / r_w); a rolling wheel keeps rolling
-    with its side."""
-    m = drive.motors_of(f.axis)[f.motor]
-    gear = params.plant_params().axis(f.axis).gear_ratio
-    wheel = drive.wheels[m]
-    wheel[br.WH_K] = gear / (gear / wheel[br.WH_K] + 0.5 * f.offset_m)
-    if wheel[br.WH_SLIP] == 0.0:
-        wheel[br.WH_OMEGA] = wheel[br.WH_K] * drive.sides[int(wheel[br.WH_SIDE]), br.SD_SPEED]
-
-
-def scale_loss(drive: DriveInputs, params: FacilityParams, f: Fault, on: bool) -> None:
-    """That rail's end-truck scale lost: it keeps its last reading."""
-    drive.scale_valid[drive.groups_of("crane")[RAILS.index(f.rail)]] = 0.0
+def apply_drive_faults(drive: dr.DriveInputs, params: FacilityParams, faults) -> None:
+    """Set the drive inputs to what the drive ``faults`` active now make them: the graded inputs from
+    ``drive.nominal``, then each fault's effect in :func:`composition_order`; a wheel whose radius changed
+    while rolling keeps rolling with its side."""
+    k_before = drive.wheel_k.copy()
+    for name, value in drive.nominal.items():
+        getattr(drive, name)[:] = value
+    for f in composition_order(faults):
+        f.spec.effect(drive, params, f)
+    dr.keep_rolling(drive, k_before)
 
 
 def drive_events(faults) -> list[tuple[float, Fault, bool]]:
@@ -434,40 +404,41 @@ def _kinds(*kinds: FaultKind) -> dict[str, FaultKind]:
     return {k.name: k for k in kinds}
 
 
-# Every kind of fault, once: name, fields, target, window, effect, what it does.
+# Every kind of fault, once: name, fields, target, window, how it combines, effect, what it does.
 FAULT_KINDS = _kinds(
-    FaultKind("vision_dropout", ("start_s", "duration_s"), Target.VISION, Window.DROPOUT, blank_window,
+    FaultKind("vision_dropout", ("start_s", "duration_s"), Target.VISION, Window.DROPOUT, Combine.LOSS, blank_window,
               "no vision frames in the window (0.2-2 s in the studies)"),
-    FaultKind("vision_outlier", ("start_s", "magnitude_m", "axis"), Target.VISION, Window.SAMPLE, vision_outlier,
-              "one frame offset by magnitude_m (e.g. a 0.5 m spike)"),
-    FaultKind("vision_freeze", ("start_s", "duration_s"), Target.VISION, Window.HOLD, blank_window,
+    FaultKind("vision_outlier", ("start_s", "magnitude_m", "axis"), Target.VISION, Window.SAMPLE, Combine.OFFSET,
+              vision_outlier, "one frame offset by magnitude_m (e.g. a 0.5 m spike)"),
+    FaultKind("vision_freeze", ("start_s", "duration_s"), Target.VISION, Window.HOLD, Combine.HOLD, blank_window,
               "every frame in the window repeats the last one before it"),
-    FaultKind("encoder_burst", ("start_s", "duration_s", "factor"), Target.ENCODERS, Window.SPAN, encoder_burst,
-              "encoder noise (angle and speed) times factor"),
-    FaultKind("encoder_loss", ("start_s", "axis", "motor"), Target.ENCODER, Window.STEP, encoder_loss,
+    FaultKind("encoder_burst", ("start_s", "duration_s", "factor"), Target.ENCODERS, Window.SPAN, Combine.FACTOR,
+              dr.encoder_burst, "encoder noise (angle and speed) times factor"),
+    FaultKind("encoder_loss", ("start_s", "axis", "motor"), Target.ENCODER, Window.STEP, Combine.LOSS, dr.encoder_loss,
               "that motor's encoder is lost for the rest of the run"),
-    FaultKind("motor_failure", ("start_s", "axis", "motor"), Target.MOTOR, Window.STEP, motor_failure,
+    FaultKind("motor_failure", ("start_s", "axis", "motor"), Target.MOTOR, Window.STEP, Combine.LOSS, dr.motor_failure,
               "that motor delivers zero torque from start_s on"),
-    FaultKind("bus_sag", ("start_s", "duration_s", "fraction"), Target.BUS, Window.SPAN, bus_sag,
-              "dc-bus voltage of every drive lowered by fraction (0.1)"),
+    FaultKind("bus_sag", ("start_s", "duration_s", "fraction"), Target.BUS, Window.SPAN, Combine.FACTOR, dr.bus_sag,
+              "dc-bus voltage of every drive x (1 - fraction)"),
     FaultKind("rover_overrun", ("start_s", "duration_s", "accel_mps2", "axis"), Target.ROVER, Window.SPAN,
-              rover_overrun, "the rover adds accel_mps2 to its acceleration"),
-    FaultKind("angle_dropout", ("start_s", "duration_s"), Target.CABLE_ANGLE, Window.DROPOUT, blank_window,
-              "no cable-angle samples in the window"),
-    FaultKind("angle_stuck", ("start_s", "duration_s"), Target.CABLE_ANGLE, Window.HOLD, blank_window,
+              Combine.OFFSET, rover_overrun, "the rover adds accel_mps2 to its acceleration"),
+    FaultKind("angle_dropout", ("start_s", "duration_s"), Target.CABLE_ANGLE, Window.DROPOUT, Combine.LOSS,
+              blank_window, "no cable-angle samples in the window"),
+    FaultKind("angle_stuck", ("start_s", "duration_s"), Target.CABLE_ANGLE, Window.HOLD, Combine.HOLD, blank_window,
               "every cable-angle reading in the window repeats the last one before it"),
-    FaultKind("angle_bias", ("start_s", "angle_rad", "axis"), Target.CABLE_ANGLE, Window.STEP, angle_bias,
-              "the cable-angle reading of that axis offset by angle_rad from start_s on"),
-    FaultKind("telemetry_loss", ("start_s", "duration_s"), Target.TELEMETRY, Window.DROPOUT, telemetry_loss,
-              "no telemetry packets sampled in the window arrive"),
+    FaultKind("angle_bias", ("start_s", "angle_rad", "axis"), Target.CABLE_ANGLE, Window.STEP, Combine.OFFSET,
+              angle_bias, "the cable-angle reading of that axis offset by angle_rad from start_s on"),
+    FaultKind("telemetry_loss", ("start_s", "duration_s"), Target.TELEMETRY, Window.DROPOUT, Combine.LOSS,
+              telemetry_loss, "no telemetry packets sampled in the window arrive"),
     FaultKind("telemetry_latency", ("start_s", "duration_s", "latency_s"), Target.TELEMETRY, Window.SPAN,
-              telemetry_latency, "packets sampled in the window arrive latency_s later"),
-    FaultKind("telemetry_bias", ("start_s", "accel_mps2", "axis"), Target.TELEMETRY, Window.STEP, telemetry_bias,
+              Combine.OFFSET, telemetry_latency, "packets sampled in the window arrive latency_s later"),
+    FaultKind("telemetry_bias", ("start_s", "accel_mps2", "axis"), Target.TELEMETRY, Window.STEP, Combine.OFFSET,
+              telemetry_bias,
               "that axis's telemetry acceleration + accel_mps2 from start_s on (its speed + the integral)"),
     FaultKind("adhesion_drop", ("start_s", "duration_s", "rail", "fraction"), Target.RAIL, Window.SPAN,
-              adhesion_drop, "adhesion of the crane wheels on that rail x (1 - fraction)"),
-    FaultKind("wheel_diameter", ("start_s", "axis", "motor", "offset_m"), Target.WHEEL, Window.STEP, wheel_diameter,
-              "that motor's wheel's diameter changes by offset_m (wear)"),
-    FaultKind("scale_loss", ("start_s", "rail"), Target.SCALE, Window.STEP, scale_loss,
+              Combine.FACTOR, dr.adhesion_drop, "adhesion of the crane wheels on that rail x (1 - fraction)"),
+    FaultKind("wheel_diameter", ("start_s", "axis", "motor", "offset_m"), Target.WHEEL, Window.STEP, Combine.OFFSET,
+              dr.wheel_diameter, "that motor's wheel's diameter changes by offset_m (wear)"),
+    FaultKind("scale_loss", ("start_s", "rail"), Target.SCALE, Window.STEP, Combine.LOSS, dr.scale_loss,
               "that rail's end-truck scale keeps its last reading for the rest of the run"),
 )

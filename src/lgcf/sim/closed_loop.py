@@ -69,7 +69,8 @@ from ..layout import (
 from ..params import AXES, FacilityParams
 from ..plant import bridge as br
 from ..position.feasibility import feasibility_events
-from ..safety.faults import DriveInputs, drive_events
+from ..safety.drive_faults import DriveInputs
+from ..safety.faults import apply_drive_faults, drive_events
 from ..safety.supervisor import MODE_TRACK, new_supervisor, supervise, supervise_skew, supervisor_events
 from ..sampling import first_index_at_or_after
 from ..sensors.axis import noise_width
@@ -190,18 +191,36 @@ def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, paramete
 
 
 def drive_inputs(drv) -> DriveInputs:
-    """The drive arrays ``drv`` as drive faults edit them (:class:`lgcf.safety.faults.DriveInputs`: views)."""
+    """The drive arrays ``drv`` as drive faults edit them (:class:`lgcf.safety.drive_faults.DriveInputs`:
+    views; made before any fault acts, it keeps their nominal values)."""
     mi, cfg = drv.motor_input, drv.config
     return DriveInputs(mi[:, MI_ENABLE], mi[:, MI_ENCODER_VALID], drv.motor_params[:, MP_UDC],
                        cfg[CF_SIG_THETA:CF_SIG_THETA + 1], cfg[CF_SIG_OMEGA:CF_SIG_OMEGA + 1],
-                       drv.axis_input[:, AI_SCALE_VALID], drv.wheels, drv.sides, drv.motors_of, drv.groups_of,
-                       drv.motor_axis_names())
+                       drv.axis_input[:, AI_SCALE_VALID], drv.wheels, drv.sides, drv.motors_of, drv.groups_of)
 
 
-def apply_drive_fault(drv, params: FacilityParams, fault, on: bool) -> None:
-    """Change the drive arrays as ``fault`` starts (``on``) or ends: its kind's effect
-    (:data:`lgcf.safety.faults.FAULT_KINDS`) on :func:`drive_inputs`."""
-    fault.spec.effect(drive_inputs(drv), params, fault, on)
+class DriveFaultClock:
+    """The drive faults of a run on its drive arrays ``drv`` (:func:`drive_inputs`): :meth:`advance` to a time
+    applies every start and end up to it, the inputs then set from all the faults active
+    (:func:`lgcf.safety.faults.apply_drive_faults`)."""
+
+    def __init__(self, drv, params: FacilityParams, faults):
+        self.inputs, self.params = drive_inputs(drv), params
+        self.pending, self.active = drive_events(faults), []
+
+    def advance(self, t_s: float) -> list[Event]:
+        """Apply the starts and ends at or before ``t_s`` (s); returns their events, stamped ``t_s``."""
+        log = []
+        while self.pending and self.pending[0][0] <= t_s + 1e-12:
+            _, fault, on = self.pending.pop(0)
+            if on:
+                self.active.append(fault)
+            else:
+                self.active.remove(fault)
+            log.append(Event(t_s, EventKind.FAULT if on else EventKind.FAULT_CLEARED, fault=fault.label()))
+        if log:
+            apply_drive_faults(self.inputs, self.params, self.active)
+        return log
 
 
 def chunk_starts(n_steps: int, Ts: float, events) -> list[int]:
@@ -237,15 +256,12 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     meas = np.zeros(n_axes)
     rng = np.random.default_rng([seed, 0x4452])
     width = noise_width(n_m, drv.axis_state.shape[0])
-    events = drive_events(faults)
-    starts = chunk_starts(n_steps, Ts, events)
+    clock = DriveFaultClock(drv, params, faults)
+    starts = chunk_starts(n_steps, Ts, clock.pending)
     fault_log = []
     v_request = np.zeros(n_axes)
     for k0, k1 in zip(starts, [*starts[1:], n_steps], strict=True):
-        while events and events[0][0] <= k0 * Ts + 1e-12:
-            _, fault, on = events.pop(0)
-            apply_drive_fault(drv, params, fault, on)
-            fault_log.append(Event(k0 * Ts, EventKind.FAULT if on else EventKind.FAULT_CLEARED, fault=fault.label()))
+        fault_log += clock.advance(k0 * Ts)
         n = k1 - k0
         noise = rng.standard_normal((n * ticks, width))
         if compiled:

@@ -407,3 +407,20 @@ def test_two_overlapping_bus_sags_end_to_end():
     events = [(e.t_s, e.kind) for e in read_events(both.metrics["events"]) if e.kind.value.startswith("fault")]
     assert events == [(1.0, EventKind.FAULT), (2.0, EventKind.FAULT), (4.0, EventKind.FAULT_CLEARED),
                       (8.0, EventKind.FAULT_CLEARED)]
+
+
+def test_a_kind_whose_window_and_combining_disagree_is_refused():
+    """A hold window combines as a hold and a hold only as that window; a dropout is a loss; a drive part's
+    loss lasts (its flag is never restored)."""
+    from lgcf.safety.faults import Combine, FaultKind, Target, Window
+
+    def effect(*args):
+        return None
+
+    for window, combine, target in ((Window.HOLD, Combine.OFFSET, Target.VISION),
+                                    (Window.SPAN, Combine.HOLD, Target.VISION),
+                                    (Window.DROPOUT, Combine.FACTOR, Target.TELEMETRY),
+                                    (Window.SPAN, Combine.LOSS, Target.MOTOR)):
+        with pytest.raises(ValueError, match="fault kind odd"):
+            FaultKind("odd", ("start_s", "duration_s"), target, window, combine, effect, "-")
+    assert FaultKind("odd", ("start_s", "duration_s"), Target.VISION, Window.DROPOUT, Combine.LOSS, effect, "-")

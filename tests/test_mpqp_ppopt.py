@@ -76,18 +76,68 @@ def test_parameter_scaling_gives_the_same_partition():
 
 
 def test_a_box_wider_than_the_feasible_set_keeps_the_partition_or_refuses():
-    """The factory's feasible set lies in [0, 950]^2: a box [0, w]^2 up to w = 1e12 gives the same partition;
-    a box [-w, w]^2 (feasible on the whole negative side) gives it too or a refusal, never an incomplete law
-    reported complete."""
+    """The factory's feasible set lies in [0, 950]^2: a box [0, w]^2 up to w = 1e12 gives the same partition."""
     base = _active_sets(_factory())
     for w in (1e3, 1e6, 1e10, 1e12):
         assert _active_sets(_factory(theta_max=[w, w])) == base, w
-    for w in (1e3, 1e10):
-        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]))
-        law = law_from_partition(part)
-        thetas = np.random.default_rng(1).uniform(-1000.0, 1000.0, (400, 2))
-        covered = all(law.evaluate(t)[1] >= 0 for t in thetas if reference(part.problem, t) is not None)
-        assert covered or not part.stats["complete"], w
+
+
+def _checked_against_quadprog(part, w: float) -> None:
+    """No feasible parameter uncovered, none spurious, the optimiser to 1e-9, near the regions 1e3 wide around
+    the origin and along the strips that run from them to the box's edge."""
+    law = law_from_partition(part)
+    rng = np.random.default_rng(1)
+    thetas = np.r_[rng.uniform(-2000.0, 2000.0, (600, 2)), np.c_[rng.uniform(-50.0, 1000.0, 300), rng.uniform(-w, 0.0, 300)],
+                   np.c_[rng.uniform(-w, 0.0, 300), rng.uniform(-50.0, 1000.0, 300)]]
+    _, region = law.evaluate_many(thetas)
+    for theta, r in zip(thetas, region, strict=True):
+        ref = reference(part.problem, theta)
+        assert (r >= 0) == (ref is not None), theta
+        if ref is not None:
+            assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9 * (1.0 + np.max(np.abs(ref))), theta
+
+
+def test_a_feasible_set_as_wide_as_a_wide_box_is_solved_at_every_width_or_refused():
+    """A box [-w, w]^2: the feasible set is as wide as the box (feasible on the whole negative side) while its
+    regions near the origin are 1e3 wide, and strips 950 wide run from them to the box's edge. A refined solve
+    gives the 9 regions of w = 1e3 up to w = 1e12, checked against quadprog; beyond, where the containment
+    tolerance would reach the float resolution of theta, the same partition or one reported incomplete."""
+    base = _active_sets(_factory(theta_min=[-1e3, -1e3], theta_max=[1e3, 1e3]))
+    assert len(base) == 9
+    for w in (1e10, 1e11, 1e12):
+        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]), refine=True)
+        assert part.stats["complete"], w
+        assert sorted(r.active for r in part.regions) == base, w
+        _checked_against_quadprog(part, w)
+    for w in (1e13, 1e14):
+        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]), refine=True)
+        assert sorted(r.active for r in part.regions) == base or not part.stats["complete"], w
+
+
+@pytest.mark.parametrize("w", [1e10, 1e12, 1e14])
+def test_a_strip_narrower_than_the_tolerances_is_never_reported_complete(w):
+    """Without refinement the box's length scale makes the tolerances wider than the strips (at 1e12 a step of
+    2e4 jumps the 950-wide strip, and 1000 parameters sampled in the box all miss it): the check beyond the
+    facets found on the feasible set's boundary reports the partition incomplete."""
+    part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]))
+    assert len(part.regions) < 9 and not part.stats["complete"], w
+
+
+def test_the_command_line_solves_a_wide_box_and_refuses_one_beyond_the_float_resolution(tmp_path, capsys):
+    from lgcf.cli import main
+
+    data = json.loads((DATA / "qp_problem.json").read_text())
+    for w, code in ((1e12, 0), (1e14, 2)):
+        path = tmp_path / f"wide-{w:g}.json"
+        path.write_text(json.dumps({**data, "theta_min": [-w, -w], "theta_max": [w, w]}))
+        out = tmp_path / f"wide-{w:g}.npz"
+        assert main(["mpqp", "solve", str(path), "--json", "--out", str(out)]) == code, w
+        captured = capsys.readouterr()
+        if code == 0:
+            assert json.loads(captured.out)["n_regions"] == 9 and out.exists()
+        else:
+            assert not out.exists()
+            assert captured.err.count("\n") == 1 and "the partition is incomplete" in captured.err
 
 
 def test_unknown_key_is_refused():

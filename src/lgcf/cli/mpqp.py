@@ -45,13 +45,16 @@ def run(args) -> int:
     if not args.allow_large:
         check_size(problem, f"mpQP file {args.problem}")
     out = output_file(args.out) if args.out else None  # checked before the (long) solve
-    partition = solve_mpqp(problem, progress=region_progress("mpQP"))
+    partition = solve_mpqp(problem, progress=region_progress("mpQP"), refine=True)
     st = partition.stats
     if not st["complete"]:
         raise LgcfError(f"mpQP file {args.problem}: the partition is incomplete ({st['unresolved_facets']} facets "
                         f"unresolved, {st['facets_without_neighbor']} without a neighbour, {st['sampled_uncovered']} "
-                        f"of {st['sampled_feasible']} sampled feasible parameters uncovered; the tolerances are "
-                        f"relative to {st['length_scale']:g}, the feasible set's extent in the box): nothing written")
+                        f"of {st['sampled_feasible']} sampled feasible parameters uncovered, "
+                        f"{st['boundary_uncovered']} of {st['boundary_facets']} boundary facets with feasible "
+                        f"parameters uncovered beyond; the tolerances are relative to {st['length_scale']:g}, "
+                        f"{st['refinements']} times refined, the finest the float resolution of theta allows): "
+                        "nothing written")
     law = law_from_partition(partition, {"source": str(args.problem)})
     if out is not None:
         law.save(out)

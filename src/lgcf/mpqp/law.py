@@ -219,7 +219,9 @@ def build_tree(partition: Partition, tol: float = 1e-9):
     regions = partition.regions
     d = partition.problem.n_theta
     hN, hc = _hyperplanes(partition, 1e-9)
-    scale = float(np.max(partition.problem.theta_max - partition.problem.theta_min))
+    # the solver's length scale (the parameter box's side unless the feasible set is far smaller or finer)
+    box = float(np.max(partition.problem.theta_max - partition.problem.theta_min))
+    scale = partition.stats.get("length_scale", box)
     side = np.zeros((len(hc), len(regions)), dtype=np.int8)  # -1 left, +1 right, 0 both
     for i, r in enumerate(regions):
         s = r.vertices @ hN.T - hc

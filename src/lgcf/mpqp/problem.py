@@ -192,3 +192,29 @@ def feasible_scale(p: MPQP):
             out[j] = res.x[nz + j]
     extent = float(np.max(hi - lo))
     return (extent if 0.0 < extent < 0.5 * box else box), lo, hi
+
+
+def feasible_ray(p: MPQP, theta: np.ndarray, direction: np.ndarray, t_max: float) -> float:
+    """The largest t in [0, t_max] with theta + t direction feasible (inside the box, some z satisfying the
+    constraints): one LP over (z, t) about theta, so its tolerances apply to the distance from theta, not to
+    the magnitude of theta; 0 if theta itself is infeasible to the LP's tolerance."""
+    nz = p.n_z
+    for j in range(p.n_theta):  # the box along the ray
+        if direction[j] > 0.0:
+            t_max = min(t_max, (p.theta_max[j] - theta[j]) / direction[j])
+        elif direction[j] < 0.0:
+            t_max = min(t_max, (p.theta_min[j] - theta[j]) / direction[j])
+    if not t_max > 0.0:
+        return 0.0
+    M = np.c_[p.A, -mul(p.S, direction)]
+    norms = np.linalg.norm(M, axis=1)
+    norms = np.where(norms > 0.0, norms, 1.0)
+    M, h = M / norms[:, None], (p.b + mul(p.S, theta)) / norms
+    eq = np.zeros(len(h), dtype=bool)
+    eq[list(p.equality_indices)] = True
+    cost = np.zeros(nz + 1)
+    cost[-1] = -1.0
+    res = linprog(cost, A_ub=M[~eq], b_ub=h[~eq], A_eq=M[eq] if eq.any() else None, b_eq=h[eq] if eq.any() else None,
+                  bounds=[(None, None)] * nz + [(0.0, t_max)], method="highs",
+                  options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10})
+    return float(res.x[-1]) if res.status == 0 else 0.0

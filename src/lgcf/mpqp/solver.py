@@ -34,9 +34,12 @@ from ..limits import mpqp_max_regions, mpqp_max_seconds
 from . import exact
 from .geometry import chebyshev, dedupe, hyperplane_basis, irredundant, mul, normalize
 from .partition import ROW_BOX, ROW_INACTIVE, ROW_MULTIPLIER, Partition, Region, stacked_rows
-from .problem import MPQP, QPSolver, feasible_scale
+from .problem import MPQP, QPSolver, feasible_ray, feasible_scale
 
 SAMPLES = 1000  # uniform parameters of the completeness check
+TOL_REL = 1e-10  # the containment tolerance, times the length scale
+REFINE = 10.0  # a solve found incomplete is repeated with every length this much finer
+RESOLUTION = 2.0 ** -48  # ... while the containment tolerance stays above this of the largest |theta| (3.6e-15)
 
 
 class _Candidates:
@@ -65,13 +68,16 @@ class _Candidates:
 
 
 class _Explorer:
-    def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None):
+    def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None,
+                 extent=None, level: int = 0):
         self.p = problem
         self.qp = QPSolver(problem)
-        self.scale, self.feasible_lo, self.feasible_hi = feasible_scale(problem)
+        scale, self.feasible_lo, self.feasible_hi = extent or feasible_scale(problem)
+        self.level = level
+        self.scale = scale * REFINE ** -level
         self.r_min = r_min_rel * self.scale
         self.step = step_rel * self.scale
-        self.tol = 1e-10 * self.scale
+        self.tol = TOL_REL * self.scale
         self.exact = exact.integers((problem.H, problem.F, problem.A, problem.b, problem.S, problem.c))
         self.eq = frozenset(problem.equality_indices)
         d = problem.n_theta
@@ -187,14 +193,15 @@ class _Explorer:
             self.options[pattern] = _Candidates(self._choices(strong, cand))
         return self.options[pattern]
 
-    def search(self, theta) -> int:
-        """First stored region containing theta (one vectorised pass over all their rows), or -1."""
+    def search(self, theta, tol: float | None = None) -> int:
+        """First stored region containing theta to ``tol`` (default ``self.tol``; one vectorised pass over all
+        their rows), or -1."""
         if not self.regions:
             return -1
         if self._stack is None or self._stack[3] != len(self.regions):
             self._stack = (*stacked_rows(self.regions), len(self.regions))
         G, g, starts, _ = self._stack
-        inside = np.maximum.reduceat(mul(G, theta) - g, starts) <= self.tol
+        inside = np.maximum.reduceat(mul(G, theta) - g, starts) <= (self.tol if tol is None else tol)
         hit = np.flatnonzero(inside)
         return int(hit[0]) if len(hit) else -1
 
@@ -250,13 +257,16 @@ class _Explorer:
         Index of the neighbour, -1 if the parameter just across is infeasible, None if unresolved. The step
         starts at ``step`` and shrinks (down to 10 tol) while it jumps over a region thinner than itself.
         """
-        step = self.step
+        step, ray = self.step, self.level == 0
         while step >= 10 * self.tol:
             theta = c + step * normal
             if np.all(theta <= self.p.theta_max) and np.all(theta >= self.p.theta_min):
                 i = self.search(theta)
                 if i < 0 or i == ri or not self.regions[i].contains(c, 10 * self.tol):
                     i = self.region_at(theta)
+                if i is None and not ray:  # a refined solve asks how far the feasible set goes beyond c
+                    ray, step = True, 0.5 * feasible_ray(self.p, c, normal, step)
+                    continue
                 if i is None:
                     return -1
                 if i >= 0 and i != ri and self.regions[i].contains(c, 10 * self.tol):
@@ -423,9 +433,35 @@ class _Explorer:
                     self.cover_facet(done, j)
             done += 1
         self.uncovered_samples, self.feasible_samples = self.sampled_coverage(SAMPLES)
+        self.boundary_facets, self.boundary_uncovered = self.boundary_coverage()
         self.lone_facets = sum(1 for R in self.regions for j in range(len(R.g))
                                if R.origin[j, 0] != ROW_BOX and not R.neighbors[j])
         return time.perf_counter() - t0
+
+    def boundary_coverage(self) -> tuple[int, int]:
+        """(facets found on the feasible set's boundary, those beyond which it goes on uncovered). Beyond the
+        Chebyshev centre c of each such facet in its hyperplane, the farthest feasible parameter along the normal
+        (:func:`feasible_ray`) is t away; c + t/2 normal must be in a region, to the containment tolerance or
+        t/4 if smaller (a strip narrower than the tolerance is a strip, not rounding), but not below RESOLUTION
+        of |theta| (rounding). Parameters sampled in
+        the box miss a feasible strip many orders narrower than the box; this check does not."""
+        n_facets = uncovered = 0
+        box = float(np.max(self.p.theta_max - self.p.theta_min))
+        for R in self.regions:
+            for j, found in enumerate(R.neighbors):
+                if -1 not in found:
+                    continue
+                n_facets += 1
+                others = np.arange(len(R.g)) != j
+                c, _ = chebyshev(R.G[others], R.g[others], self.scale, (R.G[j], R.g[j]))
+                if c is None:
+                    continue
+                t = 0.5 * feasible_ray(self.p, c, R.G[j], box)
+                theta = c + t * R.G[j]
+                tol = max(min(self.tol, t / 2), RESOLUTION * float(np.max(np.abs(theta))))
+                if t > 0.0 and self.qp.solve(theta) is not None and self.search(theta, tol) < 0:
+                    uncovered += 1
+        return n_facets, uncovered
 
     def sampled_coverage(self, n: int) -> tuple[int, int]:
         """(feasible parameters in no region, feasible parameters) among ``n`` uniform in the box around the
@@ -441,23 +477,39 @@ class _Explorer:
 
 
 def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0,
-               progress=None) -> Partition:
+               progress=None, refine: bool = False) -> Partition:
     """Partition the feasible parameter set of ``problem`` into critical regions (exact, complete).
 
     The solve stops with an LgcfError beyond the limits of :mod:`lgcf.limits` (regions, seconds); each
     region's work is short, so Ctrl-C stops it promptly. ``progress(done, found)`` is called before each
     region's facets are explored.
 
-    ``r_min_rel`` (times the largest box side) is the smallest Chebyshev radius a region may have; thinner
-    (lower-dimensional) regions are dropped. ``step_rel`` is the step across a facet. ``seed`` drives the
-    perturbation used when the start point lies on a region boundary.
+    ``r_min_rel`` (times ``stats["length_scale"]``: the largest side of the box around the feasible set, or of
+    the parameter box) is the smallest Chebyshev radius a region may have; thinner (lower-dimensional) regions
+    are dropped. ``step_rel`` is the step across a facet. ``seed`` drives the perturbation used when the start
+    point lies on a region boundary.
+
+    Completeness is checked independently (``stats["complete"]``: sampled parameters, facets without a
+    neighbour, the feasible set beyond each facet found on its boundary). With ``refine`` an incomplete solve
+    is repeated with the length scale REFINE times smaller each time (and the step across a facet that
+    leaves the feasible set shortened to the feasible set's extent beyond it), while the containment
+    tolerance stays above RESOLUTION of the largest |theta|: a feasible set far wider than its critical
+    regions (regions 1e3 wide in a box 1e12 wide) is then solved or reported incomplete.
     """
-    ex = _Explorer(problem, r_min_rel, step_rel, seed, progress)
-    solve_s = ex.run()
+    extent = feasible_scale(problem)
+    magnitude = float(np.max(np.abs(np.r_[extent[1], extent[2]])))
+    solve_s, level = 0.0, 0
+    while True:
+        ex = _Explorer(problem, r_min_rel, step_rel, seed, progress, extent, level)
+        solve_s += ex.run()
+        complete = (ex.unresolved == 0 and ex.uncovered_samples == 0 and ex.feasible_samples > 0
+                    and ex.lone_facets == 0 and ex.boundary_uncovered == 0)
+        if complete or not refine or TOL_REL * ex.scale / REFINE < RESOLUTION * magnitude:
+            break
+        level += 1
     stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved,
              "sampled_feasible": ex.feasible_samples, "sampled_uncovered": ex.uncovered_samples,
-             "facets_without_neighbor": ex.lone_facets,
-             "complete": ex.unresolved == 0 and ex.uncovered_samples == 0 and ex.feasible_samples > 0
-             and ex.lone_facets == 0, "length_scale": ex.scale,
-             "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
+             "facets_without_neighbor": ex.lone_facets, "boundary_facets": ex.boundary_facets,
+             "boundary_uncovered": ex.boundary_uncovered, "complete": complete, "length_scale": ex.scale,
+             "refinements": level, "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
     return Partition(problem, ex.regions, solve_s, stats)

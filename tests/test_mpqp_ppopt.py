@@ -105,12 +105,12 @@ def test_a_feasible_set_as_wide_as_a_wide_box_is_solved_at_every_width_or_refuse
     base = _active_sets(_factory(theta_min=[-1e3, -1e3], theta_max=[1e3, 1e3]))
     assert len(base) == 9
     for w in (1e10, 1e11, 1e12):
-        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]), refine=True)
+        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]), strict=True)
         assert part.stats["complete"], w
         assert sorted(r.active for r in part.regions) == base, w
         _checked_against_quadprog(part, w)
     for w in (1e13, 1e14):
-        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]), refine=True)
+        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]), strict=True)
         assert sorted(r.active for r in part.regions) == base or not part.stats["complete"], w
 
 
@@ -146,3 +146,24 @@ def test_unknown_key_is_refused():
     data = json.loads((DATA / "qp_problem.json").read_text())
     with pytest.raises(LgcfError, match="equality_index: unknown key"):
         MPQP.from_dict({**data, "equality_index": [0]})
+
+
+@pytest.mark.parametrize("k", [1.0, 0.1, 3.0, 2.9e4])
+def test_equalities_as_opposite_inequality_pairs_solve(k):
+    """PPOPT's portfolio model with each equality written as a row and its opposite scaled by k (not exactly
+    opposite after rounding): the twin that the active row determines cancels to the data's rounding, which
+    must count as zero, not as a cut; the law is the equalities' law (quadprog on the equality form)."""
+    data = json.loads((DATA / "portfolio_modeler.json").read_text())
+    eq = MPQP.from_dict(data)
+    A, b, S = (np.asarray(data[key], dtype=float) for key in ("A", "b", "S"))
+    pairs = MPQP(eq.H, eq.F, np.r_[A[:2], -k * A[:2], A[2:]], np.r_[b[:2], -k * b[:2], b[2:]],
+                 np.r_[S[:2], -k * S[:2], S[2:]], eq.theta_min, eq.theta_max)
+    part = solve_mpqp(pairs, strict=True)
+    assert part.stats["complete"] and len(part.regions) == 19  # the equalities' 17, two split where a multiplier changes sign
+    law = law_from_partition(part)
+    thetas = np.random.default_rng(2).uniform(eq.theta_min, eq.theta_max, (500, 1))
+    z, region = law.evaluate_many(thetas)
+    for theta, r in zip(thetas, region, strict=True):
+        assert r >= 0, theta
+        ref = reference(eq, theta)
+        assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9, theta

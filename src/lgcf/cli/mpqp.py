@@ -45,7 +45,7 @@ def run(args) -> int:
     if not args.allow_large:
         check_size(problem, f"mpQP file {args.problem}")
     out = output_file(args.out) if args.out else None  # checked before the (long) solve
-    partition = solve_mpqp(problem, progress=region_progress("mpQP"), refine=True)
+    partition = solve_mpqp(problem, progress=region_progress("mpQP"), strict=True)
     st = partition.stats
     if not st["complete"]:
         raise LgcfError(f"mpQP file {args.problem}: the partition is incomplete ({st['unresolved_facets']} facets "

@@ -45,6 +45,27 @@ def solve(K: list, R: list):
     return [row[n:] for row in M], prev
 
 
+CANCEL_BITS = 40  # a sum below 2^-40 (9.1e-13) of its terms' magnitudes is rounding noise of the data
+
+
+def cancelled(row_terms: list, const_terms: list):
+    """(row, constant) of an affine function of theta given as sums of exact terms (``row_terms[j]`` summing
+    to its coefficient j, ``const_terms`` to its constant). Where every coefficient cancels below
+    2^-CANCEL_BITS of its terms' magnitudes, the row is zero, and so is the constant if it cancels likewise:
+    the data are rounded to 1.1e-16 of themselves, so an inactive constraint that the active ones determine
+    only up to that rounding (a pair of opposite inequalities whose coefficients are not exactly opposite)
+    leaves such a remainder, which normalisation would blow up to a unit row."""
+    row = [sum(terms) for terms in row_terms]
+    if all(_noise(x, terms) for x, terms in zip(row, row_terms, strict=True)):
+        const = sum(const_terms)
+        return [0] * len(row), 0 if _noise(const, const_terms) else const
+    return row, sum(const_terms)
+
+
+def _noise(total: int, terms: list) -> bool:
+    return abs(total) << CANCEL_BITS <= sum(abs(t) for t in terms)
+
+
 def unit_rows(G: list, g: list):
     """Integer rows (G, g) of ``G theta <= g`` as float64 unit rows (correctly rounded before the norm);
     a row with G = 0 is returned as zeros with g reduced to its sign (+1, 0 or -1)."""

@@ -34,6 +34,25 @@ def mul(A, B) -> np.ndarray:
     return np.add.reduce(A[..., :, None] * B, axis=-2)
 
 
+def dependent(M: np.ndarray, tol: float) -> bool:
+    """Whether the rows of M are linearly dependent to within ``tol`` of their norms: some row's distance to the
+    span of the others, rows scaled to unit norm, pivoted by a Gram-Schmidt pass (sums in a fixed order), is
+    below ``tol`` (two rows opposite up to the data's rounding, not only exactly dependent ones)."""
+    norms = np.sqrt(np.add.reduce(M * M, axis=1))
+    if np.any(norms == 0.0):
+        return True
+    res = M / norms[:, None]
+    while len(res):
+        q = np.add.reduce(res * res, axis=1)
+        best = int(np.argmax(q))
+        if q[best] <= tol * tol:
+            return True
+        u = res[best] / np.sqrt(q[best])
+        res = np.delete(res, best, axis=0)
+        res = res - np.outer(mul(res, u), u)
+    return False
+
+
 def chebyshev(G: np.ndarray, g: np.ndarray, r_max: float, eq: tuple | None = None):
     """Centre and radius of the largest ball in {G theta <= g} (rows unit-norm), optionally inside a hyperplane.
 

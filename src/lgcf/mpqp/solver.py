@@ -32,7 +32,7 @@ from scipy.optimize import linprog
 from ..errors import LgcfError
 from ..limits import mpqp_max_regions, mpqp_max_seconds
 from . import exact
-from .geometry import chebyshev, dedupe, hyperplane_basis, irredundant, mul, normalize
+from .geometry import chebyshev, dedupe, dependent, hyperplane_basis, irredundant, mul, normalize
 from .partition import ROW_BOX, ROW_INACTIVE, ROW_MULTIPLIER, Partition, Region, stacked_rows
 from .problem import MPQP, QPSolver, feasible_ray, feasible_scale
 
@@ -40,6 +40,7 @@ SAMPLES = 1000  # uniform parameters of the completeness check
 TOL_REL = 1e-10  # the containment tolerance, times the length scale
 REFINE = 10.0  # a solve found incomplete is repeated with every length this much finer
 RESOLUTION = 2.0 ** -48  # ... while the containment tolerance stays above this of the largest |theta| (3.6e-15)
+DEPENDENT_TOL = 2.0 ** -exact.CANCEL_BITS  # active rows this close to dependent violate LICQ (the data's rounding)
 
 
 class _Candidates:
@@ -69,11 +70,11 @@ class _Candidates:
 
 class _Explorer:
     def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None,
-                 extent=None, level: int = 0):
+                 extent=None, level: int = 0, strict: bool = False):
         self.p = problem
         self.qp = QPSolver(problem)
         scale, self.feasible_lo, self.feasible_hi = extent or feasible_scale(problem)
-        self.level = level
+        self.level, self.strict = level, strict
         self.scale = scale * REFINE ** -level
         self.r_min = r_min_rel * self.scale
         self.step = step_rel * self.scale
@@ -101,6 +102,8 @@ class _Explorer:
         if not self.eq <= set(act):
             return None  # the equalities are always active
         nz, d, k = p.n_z, p.n_theta, len(act)
+        if self.strict and k and dependent(p.A[act], DEPENDENT_TOL):
+            return None  # LICQ fails (to the data's rounding)
         H, F, A, b, S, c = self.exact
         K = [H[i] + [A[a][i] for a in act] for i in range(nz)] + [A[a] + [0] * k for a in act]
         R = [[-F[j][i] for j in range(d)] + [-c[i]] for i in range(nz)] + [S[a] + [b[a]] for a in act]
@@ -117,9 +120,14 @@ class _Explorer:
                 rows.append([-sign * x for x in y[:d]])
                 rhs.append(sign * y[d])
         for i in inact:  # A_i z(theta) <= b_i + S_i theta
-            Az = [sum(A[i][c] * zY[c][j] for c in range(nz)) for j in range(d + 1)]
-            rows.append([sign * (Az[j] - D * S[i][j]) for j in range(d)])
-            rhs.append(sign * (D * b[i] - Az[d]))
+            if self.strict:
+                row, c0 = exact.cancelled([[A[i][c] * zY[c][j] for c in range(nz)] + [-D * S[i][j]] for j in range(d)],
+                                          [A[i][c] * zY[c][d] for c in range(nz)] + [-D * b[i]])
+            else:
+                Az = [sum(A[i][c] * zY[c][j] for c in range(nz)) for j in range(d + 1)]
+                row, c0 = [Az[j] - D * S[i][j] for j in range(d)], Az[d] - D * b[i]
+            rows.append([sign * x for x in row])
+            rhs.append(-sign * c0)
         Gx, gx = exact.unit_rows(rows, rhs)
         if np.any((np.abs(Gx).max(axis=1, initial=0.0) == 0.0) & (gx < 0.0)):
             return None  # 0 <= negative
@@ -257,14 +265,14 @@ class _Explorer:
         Index of the neighbour, -1 if the parameter just across is infeasible, None if unresolved. The step
         starts at ``step`` and shrinks (down to 10 tol) while it jumps over a region thinner than itself.
         """
-        step, ray = self.step, self.level == 0
+        step, ray = self.step, not self.strict
         while step >= 10 * self.tol:
             theta = c + step * normal
             if np.all(theta <= self.p.theta_max) and np.all(theta >= self.p.theta_min):
                 i = self.search(theta)
                 if i < 0 or i == ri or not self.regions[i].contains(c, 10 * self.tol):
                     i = self.region_at(theta)
-                if i is None and not ray:  # a refined solve asks how far the feasible set goes beyond c
+                if i is None and not ray:  # a strict solve asks how far the feasible set goes beyond c
                     ray, step = True, 0.5 * feasible_ray(self.p, c, normal, step)
                     continue
                 if i is None:
@@ -477,7 +485,7 @@ class _Explorer:
 
 
 def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0,
-               progress=None, refine: bool = False) -> Partition:
+               progress=None, strict: bool = False) -> Partition:
     """Partition the feasible parameter set of ``problem`` into critical regions (exact, complete).
 
     The solve stops with an LgcfError beyond the limits of :mod:`lgcf.limits` (regions, seconds); each
@@ -490,21 +498,24 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     point lies on a region boundary.
 
     Completeness is checked independently (``stats["complete"]``: sampled parameters, facets without a
-    neighbour, the feasible set beyond each facet found on its boundary). With ``refine`` an incomplete solve
-    is repeated with the length scale REFINE times smaller each time (and the step across a facet that
-    leaves the feasible set shortened to the feasible set's extent beyond it), while the containment
-    tolerance stays above RESOLUTION of the largest |theta|: a feasible set far wider than its critical
-    regions (regions 1e3 wide in a box 1e12 wide) is then solved or reported incomplete.
+    neighbour, the feasible set beyond each facet found on its boundary). ``strict`` (what ``lgcf mpqp solve``
+    uses) decides to the data's precision: a constraint row that cancels to the data's rounding counts as
+    zero (:func:`lgcf.mpqp.exact.cancelled`), active rows dependent to it violate LICQ, a step across a facet
+    that leaves the feasible set is cut to the feasible set's extent beyond it, and an incomplete solve is
+    repeated with the length scale REFINE times smaller each time while the containment tolerance stays above
+    RESOLUTION of the largest |theta| (a feasible set far wider than its critical regions, regions 1e3 wide
+    in a box 1e12 wide, is then solved or reported incomplete). The explicit-MPC laws are built without it:
+    their golden runs pin their regions, and the preview laws have regions cut by such rows.
     """
     extent = feasible_scale(problem)
     magnitude = float(np.max(np.abs(np.r_[extent[1], extent[2]])))
     solve_s, level = 0.0, 0
     while True:
-        ex = _Explorer(problem, r_min_rel, step_rel, seed, progress, extent, level)
+        ex = _Explorer(problem, r_min_rel, step_rel, seed, progress, extent, level, strict)
         solve_s += ex.run()
         complete = (ex.unresolved == 0 and ex.uncovered_samples == 0 and ex.feasible_samples > 0
                     and ex.lone_facets == 0 and ex.boundary_uncovered == 0)
-        if complete or not refine or TOL_REL * ex.scale / REFINE < RESOLUTION * magnitude:
+        if complete or not strict or TOL_REL * ex.scale / REFINE < RESOLUTION * magnitude:
             break
         level += 1
     stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved,

@@ -28,8 +28,8 @@ def reference(p: MPQP, theta):
 @pytest.mark.parametrize("name", sorted(f.stem for f in DATA.glob("*.json")))
 def test_ppopt_problem_solves_and_agrees_with_quadprog(name):
     p = MPQP.load(DATA / f"{name}.json")
-    part = solve_mpqp(p)
-    assert part.stats["unresolved_facets"] == 0
+    part = solve_mpqp(p, strict=True)  # as lgcf mpqp solve does
+    assert part.stats["complete"] and part.stats["refinements"] == 0
     if name in PPOPT_ASSERTS:
         assert len(part.regions) == PPOPT_ASSERTS[name]
     law = law_from_partition(part)
@@ -167,3 +167,16 @@ def test_equalities_as_opposite_inequality_pairs_solve(k):
         assert r >= 0, theta
         ref = reference(eq, theta)
         assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9, theta
+
+
+@pytest.mark.parametrize("key", ["theta_min", "theta_max"])
+def test_an_unbounded_parameter_set_is_refused_in_one_line_naming_the_bound(key, tmp_path, capsys):
+    from lgcf.cli import main
+
+    data = json.loads((DATA / "qp_problem.json").read_text())
+    path, out = tmp_path / "unbounded.json", tmp_path / "law.npz"
+    path.write_text(json.dumps({**data, key: [data[key][0], None]}))
+    assert main(["mpqp", "solve", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{key}[1]: null (unbounded) is not supported" in err
+    assert not out.exists()

@@ -100,6 +100,11 @@ class MPQP:
         unknown = [k for k in data if k not in (*KEYS, *OPTIONAL, *DESCRIPTIVE)]
         if unknown:
             raise LgcfError(f"{unknown[0]}: unknown key (allowed: {', '.join((*KEYS, *OPTIONAL, *DESCRIPTIVE))})")
+        for key in ("theta_min", "theta_max"):
+            if isinstance(data[key], list) and None in data[key]:
+                raise LgcfError(f"{key}[{data[key].index(None)}]: null (unbounded) is not supported: the parameter "
+                                "set is a box of finite bounds; give bounds beyond the parameters of interest (a box "
+                                "far wider than the critical regions is solved with tolerances refined to it)")
         arrays = {k: _numbers(k, data[k], 1 if k in VECTORS else 2) for k in (*KEYS, "c") if k in data}
         return cls(**arrays, equality_indices=data.get("equality_indices", ()))
 

@@ -74,7 +74,7 @@ class _Explorer:
         self.p = problem
         self.qp = QPSolver(problem)
         scale, self.feasible_lo, self.feasible_hi = extent or feasible_scale(problem)
-        self.level, self.strict = level, strict
+        self.strict = strict
         self.scale = scale * REFINE ** -level
         self.r_min = r_min_rel * self.scale
         self.step = step_rel * self.scale
@@ -451,8 +451,8 @@ class _Explorer:
         Chebyshev centre c of each such facet in its hyperplane, the farthest feasible parameter along the normal
         (:func:`feasible_ray`) is t away; c + t/2 normal must be in a region, to the containment tolerance or
         t/4 if smaller (a strip narrower than the tolerance is a strip, not rounding), but not below RESOLUTION
-        of |theta| (rounding). Parameters sampled in
-        the box miss a feasible strip many orders narrower than the box; this check does not."""
+        of |theta| (rounding). Parameters sampled in the box miss a feasible strip many orders narrower than
+        the box; this check does not."""
         n_facets = uncovered = 0
         box = float(np.max(self.p.theta_max - self.p.theta_min))
         for R in self.regions:

@@ -12,7 +12,8 @@ per candidate set; docs/empc.md gives both costs):
    point, else solve the QP there and take (or build) the region that contains it. If that neighbour
    does not cover the whole facet (non-facet-to-facet partitions), the uncovered pieces of the facet are
    split off and explored in turn, so the partition is complete. An infeasible step point means the facet
-   lies on the boundary of the feasible set, which is convex, so the whole facet does. A facet of a region
+   lies on the boundary of the feasible set, which is convex, so the whole facet does (a strict solve first
+   asks an LP how far the feasible set goes on beyond the point, and steps half as far). A facet of a region
    found across another region's facet is skipped when it lies inside that region (it is covered from
    the other side already).
 

@@ -28,8 +28,8 @@ def reference(p: MPQP, theta):
 @pytest.mark.parametrize("name", sorted(f.stem for f in DATA.glob("*.json")))
 def test_ppopt_problem_solves_and_agrees_with_quadprog(name):
     p = MPQP.load(DATA / f"{name}.json")
-    part = solve_mpqp(p)
-    assert part.stats["unresolved_facets"] == 0
+    part = solve_mpqp(p, strict=True)  # as lgcf mpqp solve does
+    assert part.stats["complete"] and part.stats["refinements"] == 0
     if name in PPOPT_ASSERTS:
         assert len(part.regions) == PPOPT_ASSERTS[name]
     law = law_from_partition(part)
@@ -76,18 +76,68 @@ def test_parameter_scaling_gives_the_same_partition():
 
 
 def test_a_box_wider_than_the_feasible_set_keeps_the_partition_or_refuses():
-    """The factory's feasible set lies in [0, 950]^2: a box [0, w]^2 up to w = 1e12 gives the same partition;
-    a box [-w, w]^2 (feasible on the whole negative side) gives it too or a refusal, never an incomplete law
-    reported complete."""
+    """The factory's feasible set lies in [0, 950]^2: a box [0, w]^2 up to w = 1e12 gives the same partition."""
     base = _active_sets(_factory())
     for w in (1e3, 1e6, 1e10, 1e12):
         assert _active_sets(_factory(theta_max=[w, w])) == base, w
-    for w in (1e3, 1e10):
-        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]))
-        law = law_from_partition(part)
-        thetas = np.random.default_rng(1).uniform(-1000.0, 1000.0, (400, 2))
-        covered = all(law.evaluate(t)[1] >= 0 for t in thetas if reference(part.problem, t) is not None)
-        assert covered or not part.stats["complete"], w
+
+
+def _checked_against_quadprog(part, w: float) -> None:
+    """No feasible parameter uncovered, none spurious, the optimiser to 1e-9, near the regions 1e3 wide around
+    the origin and along the strips that run from them to the box's edge."""
+    law = law_from_partition(part)
+    rng = np.random.default_rng(1)
+    thetas = np.r_[rng.uniform(-2000.0, 2000.0, (600, 2)), np.c_[rng.uniform(-50.0, 1000.0, 300), rng.uniform(-w, 0.0, 300)],
+                   np.c_[rng.uniform(-w, 0.0, 300), rng.uniform(-50.0, 1000.0, 300)]]
+    _, region = law.evaluate_many(thetas)
+    for theta, r in zip(thetas, region, strict=True):
+        ref = reference(part.problem, theta)
+        assert (r >= 0) == (ref is not None), theta
+        if ref is not None:
+            assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9 * (1.0 + np.max(np.abs(ref))), theta
+
+
+def test_a_feasible_set_as_wide_as_a_wide_box_is_solved_at_every_width_or_refused():
+    """A box [-w, w]^2: the feasible set is as wide as the box (feasible on the whole negative side) while its
+    regions near the origin are 1e3 wide, and strips 950 wide run from them to the box's edge. A refined solve
+    gives the 9 regions of w = 1e3 up to w = 1e12, checked against quadprog; beyond, where the containment
+    tolerance would reach the float resolution of theta, the same partition or one reported incomplete."""
+    base = _active_sets(_factory(theta_min=[-1e3, -1e3], theta_max=[1e3, 1e3]))
+    assert len(base) == 9
+    for w in (1e10, 1e11, 1e12):
+        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]), strict=True)
+        assert part.stats["complete"], w
+        assert sorted(r.active for r in part.regions) == base, w
+        _checked_against_quadprog(part, w)
+    for w in (1e13, 1e14):
+        part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]), strict=True)
+        assert sorted(r.active for r in part.regions) == base or not part.stats["complete"], w
+
+
+@pytest.mark.parametrize("w", [1e10, 1e12, 1e14])
+def test_a_strip_narrower_than_the_tolerances_is_never_reported_complete(w):
+    """Without refinement the box's length scale makes the tolerances wider than the strips (at 1e12 a step of
+    2e4 jumps the 950-wide strip, and 1000 parameters sampled in the box all miss it): the check beyond the
+    facets found on the feasible set's boundary reports the partition incomplete."""
+    part = solve_mpqp(_factory(theta_min=[-w, -w], theta_max=[w, w]))
+    assert len(part.regions) < 9 and not part.stats["complete"], w
+
+
+def test_the_command_line_solves_a_wide_box_and_refuses_one_beyond_the_float_resolution(tmp_path, capsys):
+    from lgcf.cli import main
+
+    data = json.loads((DATA / "qp_problem.json").read_text())
+    for w, code in ((1e12, 0), (1e14, 2)):
+        path = tmp_path / f"wide-{w:g}.json"
+        path.write_text(json.dumps({**data, "theta_min": [-w, -w], "theta_max": [w, w]}))
+        out = tmp_path / f"wide-{w:g}.npz"
+        assert main(["mpqp", "solve", str(path), "--json", "--out", str(out)]) == code, w
+        captured = capsys.readouterr()
+        if code == 0:
+            assert json.loads(captured.out)["n_regions"] == 9 and out.exists()
+        else:
+            assert not out.exists()
+            assert captured.err.count("\n") == 1 and "the partition is incomplete" in captured.err
 
 
 def test_unknown_key_is_refused():
@@ -96,3 +146,37 @@ def test_unknown_key_is_refused():
     data = json.loads((DATA / "qp_problem.json").read_text())
     with pytest.raises(LgcfError, match="equality_index: unknown key"):
         MPQP.from_dict({**data, "equality_index": [0]})
+
+
+@pytest.mark.parametrize("k", [1.0, 0.1, 3.0, 2.9e4])
+def test_equalities_as_opposite_inequality_pairs_solve(k):
+    """PPOPT's portfolio model with each equality written as a row and its opposite scaled by k (not exactly
+    opposite after rounding): the twin that the active row determines cancels to the data's rounding, which
+    must count as zero, not as a cut; the law is the equalities' law (quadprog on the equality form)."""
+    data = json.loads((DATA / "portfolio_modeler.json").read_text())
+    eq = MPQP.from_dict(data)
+    A, b, S = (np.asarray(data[key], dtype=float) for key in ("A", "b", "S"))
+    pairs = MPQP(eq.H, eq.F, np.r_[A[:2], -k * A[:2], A[2:]], np.r_[b[:2], -k * b[:2], b[2:]],
+                 np.r_[S[:2], -k * S[:2], S[2:]], eq.theta_min, eq.theta_max)
+    part = solve_mpqp(pairs, strict=True)
+    assert part.stats["complete"] and len(part.regions) == 19  # the equalities' 17, two split where a multiplier changes sign
+    law = law_from_partition(part)
+    thetas = np.random.default_rng(2).uniform(eq.theta_min, eq.theta_max, (500, 1))
+    z, region = law.evaluate_many(thetas)
+    for theta, r in zip(thetas, region, strict=True):
+        assert r >= 0, theta
+        ref = reference(eq, theta)
+        assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9, theta
+
+
+@pytest.mark.parametrize("key", ["theta_min", "theta_max"])
+def test_an_unbounded_parameter_set_is_refused_in_one_line_naming_the_bound(key, tmp_path, capsys):
+    from lgcf.cli import main
+
+    data = json.loads((DATA / "qp_problem.json").read_text())
+    path, out = tmp_path / "unbounded.json", tmp_path / "law.npz"
+    path.write_text(json.dumps({**data, key: [data[key][0], None]}))
+    assert main(["mpqp", "solve", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{key}[1]: null (unbounded) is not supported" in err
+    assert not out.exists()

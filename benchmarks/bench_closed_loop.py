@@ -48,21 +48,21 @@ def main() -> None:
     cases = {}
     for name in ("empc", "empc-preview"):
         ctrl = {a: make_controller(name, params, a) for a in AXES}
-        _, rover, _, ref, _ = reference(desired, params, 0, ctrl["crane"].preview)
+        _, rover, _, ref, *_ = reference(desired, params, 0, ctrl["crane"].preview)
         x0 = start_positions(rover[0], params)
         run_closed_loop(params, ctrl, ref[:400], x0, seed=0)  # compile (or load the numba cache)
         cases[f"{name}, compiled engine"] = timed(loop(params, ctrl, ref, x0), args.repeats)
         cases[f"{name}, Python driver (baseline)"] = timed(loop(params, ctrl, ref, x0, compiled=False), 1)
     ctrl = {a: make_controller("empc-preview", params, a) for a in AXES}
     full = ("vision", "cable-angle", "telemetry")
-    _, rover, _, ref, _, _ = sensor_reference(desired, params, 0, full)  # compiles (or loads the numba cache)
+    _, rover, _, ref, *_ = sensor_reference(desired, params, 0, full)  # compiles (or loads the numba cache)
     estimator = timed(lambda: sensor_reference(desired, params, 0, full), args.repeats)
     engine = timed(loop(params, ctrl, ref, start_positions(rover[0], params)), args.repeats)
     cases["empc-preview on all sensors, compiled engine"] = engine
     cases["empc-preview on all sensors, fusion estimator + engine"] = (engine[0] + estimator[0],
                                                                        engine[1] + estimator[1])
     ctrl = {a: make_controller("mpc", params, a) for a in AXES}
-    _, rover, _, ref, _ = reference(desired, params, 0)
+    _, rover, _, ref, *_ = reference(desired, params, 0)
     cases["online MPC (daqp), Python driver"] = timed(loop(params, ctrl, ref, start_positions(rover[0], params)), 1)
     sim_s = desired.duration_s
     print(f"path {args.path}: {sim_s:.2f} s simulated, both axes, 6 motors, 10 kHz, average PWM, one thread")

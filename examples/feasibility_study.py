@@ -74,7 +74,8 @@ def oracle_estimator(jump_times_s):
             frames = oracle_states(np.asarray(z, float), vision.period_s, params.sensors.vision_noise_m, p0,
                                    jump_times_s, params.estimator)
             state[:, axis] = predict_to(t_s, vision.t_s, frames, vision.delay_samples, p0)
-        return RoverEstimate(state, np.zeros(2, dtype=np.int64))
+        unwatched = np.full((len(t_s), 2), np.nan)  # an oracle: no covariance, no stream for the watchdog
+        return RoverEstimate(state, np.zeros(2, dtype=np.int64), unwatched, unwatched)
     return estimate
 
 
@@ -97,7 +98,7 @@ def leading_estimator(fraction, params):
             a_s = np.clip(a * along, -1.0, 1.0)
             state[:, axis, 0] += fraction * along * 0.5 * (
                 peak_after_step(1.0 - a_s, m_f) - peak_after_step(1.0 + a_s, LEAD_BRAKE_MARGIN_MPS2))
-        return RoverEstimate(state, est.rejected)
+        return est._replace(state=state)
     return estimate
 
 

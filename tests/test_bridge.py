@@ -229,7 +229,7 @@ def test_planar_closed_loop_compiled_equals_python_driver():
     outs = []
     for compiled in (True, False):
         ctrl = {a: make_controller("pi", p, a) for a in ("crane", "trolley")}
-        t, rover, held, ref, _ = reference(desired, p, 2, False, ())
+        t, rover, held, ref, *_ = reference(desired, p, 2, False, ())
         ref = ref[:800]
         outs.append(run_closed_loop(p, ctrl, ref, start_positions(rover[0], p), 2, compiled=compiled))
     for key in ("pos", "speed", "cmd", "current", "skew_m", "skew_measured_m"):

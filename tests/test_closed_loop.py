@@ -26,7 +26,7 @@ COMPILED = controllers_with(compiled_step=True)
 
 def both_drivers(name, params, faults=(), seed=3):
     """The same run through the compiled engine and through the Python driver."""
-    t, rover, _, ref, _ = reference(short_path(), params, seed, preview=controller_spec(name).preview)
+    t, rover, _, ref, *_ = reference(short_path(), params, seed, preview=controller_spec(name).preview)
     runs = []
     for compiled in (True, False):
         ctrl = {a: make_controller(name, params, a) for a in ("crane", "trolley")}
@@ -112,7 +112,7 @@ def test_both_engines_count_the_steps_the_law_does_not_cover(fidelity):
 
     p = with_values(FacilityParams(), {"position_loop.trolley.preview.error_range_m": 0.02,
                                        "position_loop.crane.preview.error_range_m": 0.02})
-    t, rover, _, ref, _ = reference(short_path(), p, 5, preview=True)
+    t, rover, _, ref, *_ = reference(short_path(), p, 5, preview=True)
     ctrl = {a: Recorder(make_controller("empc-preview", p, a)) for a in ("crane", "trolley")}
     run = run_kinematic if fidelity == "kinematic" else run_closed_loop
     logs = run(p, ctrl, ref, rover[0], 5)

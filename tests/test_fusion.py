@@ -126,7 +126,7 @@ def test_delay_aware_filter_equals_batch_conditioning_on_the_arrived_samples():
     P0 = P0 + np.diag([1e-6, 1e-6, 0, 0, 0, 0, 0, 0])  # a proper prior for the batch solution
     s0 = np.zeros(8)
     t_ctrl = np.arange(0, 0.3, 0.005)
-    out, var, _, _, excluded, _, counts = fusion_kernel(
+    out, var, _, _, excluded, _, counts, _ = fusion_kernel(
         t_ctrl, mt, marr, mch, mz, np.full(len(mt), np.nan), H, R, np.array([0, 1, 2, 2]), np.array([False, True, False, False]),
         np.array([True, True, False]), np.ones(3, dtype=np.bool_), s0, P0, q, qb,
         np.array([1e3, 0.02]), 0.06, 1e6, np.full(4, 10**6, dtype=np.int64), 25, True,
@@ -147,7 +147,7 @@ def path3():
 
 
 def exclusions(path, faults, sensors=FULL):
-    _, rover, _, ref, stats, events = sensor_reference(path, FacilityParams(), 0, sensors, faults)
+    _, rover, _, ref, stats, events, _ = sensor_reference(path, FacilityParams(), 0, sensors, faults)
     assert all(e.kind is EventKind.SENSOR_EXCLUDED for e in events)
     return rover, ref, [e.reason for e in events], [e.t_s for e in events]
 

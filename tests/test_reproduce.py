@@ -115,11 +115,11 @@ def test_known_path_reference_is_the_rovers_own_path():
 
     params = FacilityParams()
     path = builtin_path(2, seed=1, params=params)
-    t, rover, held, ref, _ = reference(path, params, 1, preview=True, source="path")
+    t, rover, held, ref, *_ = reference(path, params, 1, preview=True, source="path")
     assert np.array_equal(ref[:, :, 0], rover) and np.abs(held - rover).max() > 0.05
     assert np.allclose(ref[:, 0, 1], np.interp(t, path.t_s, path.vx_mps))
     assert np.allclose(ref[:, 1, 2], np.interp(t, path.t_s, path.ay_mps2))
-    _, _, _, ref_paper, _ = reference(path, params, 1, preview=False, source="path")
+    _, _, _, ref_paper, *_ = reference(path, params, 1, preview=False, source="path")
     assert np.array_equal(ref_paper[:, :, 0], rover) and not ref_paper[:, :, 1:].any()
     with pytest.raises(LgcfError, match="reference_source = 'oracle': must be one of vision, path"):
         simulate(2, "pi", reference_source="oracle")

@@ -24,3 +24,15 @@ def sample_index(t_s, period_s: float) -> np.ndarray:
 def first_index_at_or_after(t_s: float, period_s: float) -> int:
     """The index of the first grid instant at or after ``t_s`` (s)."""
     return int(np.ceil(t_s / period_s - TIME_GRID_REL))
+
+
+def newest_age(t_s: np.ndarray, sample_t_s: np.ndarray, known_t_s: np.ndarray) -> np.ndarray:
+    """The age (s) at each instant of ``t_s`` of the newest sample known by then: sample j, taken at
+    ``sample_t_s[j]``, is known from ``known_t_s[j]`` on (its arrival, or the instant it was accepted), up to
+    the grid's rounding. Before any sample is known the age counts from t = 0 (the run's start)."""
+    t = np.asarray(t_s, dtype=float)
+    order = np.argsort(known_t_s, kind="stable")
+    known, newest = np.asarray(known_t_s, dtype=float)[order], np.maximum.accumulate(np.asarray(sample_t_s)[order])
+    tol = TIME_GRID_REL * (t[1] - t[0] if len(t) > 1 else 1.0)
+    i = np.searchsorted(known, t + tol, side="right") - 1
+    return t - np.where(i >= 0, newest[np.maximum(i, 0)] if len(known) else 0.0, 0.0)

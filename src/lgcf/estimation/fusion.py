@@ -43,6 +43,7 @@ import numpy as np
 from ..events import Event, EventKind
 from ..jit import kernel
 from ..params.schema import FacilityParams
+from ..sampling import newest_age
 
 N_STATE = 8
 REFEREE_S = 0.5  # the vision's refereeing of solution separation compares the filters over this time (s)
@@ -78,11 +79,16 @@ class SensorSamples(NamedTuple):
 
 class FusionEstimate(NamedTuple):
     """Both axes at the control instants: [p, v, a] (n, 2, 3); per-sensor statistics (dict) and the
-    exclusion events (list of :class:`lgcf.events.Event`, SENSOR_EXCLUDED)."""
+    exclusion events (list of :class:`lgcf.events.Event`, SENSOR_EXCLUDED); the position's standard deviation
+    (n, 2) (m) and, per sensor in the order given and axis, the age (n, n_sensors, 2) (s) of its newest sample
+    the filter used (:func:`used_ages`; NaN once the sensor is excluded): what the supervisor's watchdog reads
+    (:mod:`lgcf.safety.watchdog`)."""
 
     state: np.ndarray
     stats: dict
     events: list
+    sigma_m: np.ndarray
+    age_s: np.ndarray
 
 
 @kernel
@@ -168,8 +174,8 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, posit
     telemetry acceleration may jump by the rover's largest change). Returns the
     state [p, v, a] at the control instants (n, 3) and its variances (n, 3) (with ``replay`` False: the
     committed filter's), the committed filter's predicted to them (n, 3) and its variances (n, 3), per sensor
-    the time of exclusion (inf: none) and the reason (1 rejected, 2 stuck), and per sensor the samples used,
-    rejected, discarded as too old and lost (3, 4).
+    the time of exclusion (inf: none) and the reason (1 rejected, 2 stuck), per sensor the samples used,
+    rejected, discarded as too old and lost (3, 4), and per sample whether the committed filter used it (m,).
 
     The replay is kept between control instants as a chain of checkpoints (the state after each replayed
     sample, at most ``capacity`` of them): a sample arriving out of sequence restarts it from the checkpoint
@@ -188,6 +194,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, posit
     excluded_t = np.full(n_sensors, np.inf)
     reason = np.zeros(n_sensors, dtype=np.int64)
     counts = np.zeros((n_sensors, 4), dtype=np.int64)
+    used = np.zeros(m, dtype=np.bool_)
     in_a_row = np.zeros(n_channels, dtype=np.int64)
     same, last_raw = np.zeros(n_channels, dtype=np.int64), np.full(n_channels, np.nan)
     ic = 0
@@ -233,6 +240,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, posit
                     continue
             in_a_row[ch] = 0
             counts[sen, 0] += 1
+            used[j] = True
             _update(s, P, H[ch], r, S)
         st, Pt, tt = s.copy(), P.copy(), tc
         _predict(st, Pt, tk - tt, q, qb, mode)
@@ -282,7 +290,7 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, posit
             var[k, i] = Pt[i, i]
     if not replay:
         out, var = cout, cvar
-    return out, var, cout, cvar, excluded_t, reason, counts
+    return out, var, cout, cvar, excluded_t, reason, counts, used
 
 
 class AxisSamples(NamedTuple):
@@ -379,6 +387,19 @@ def normalised_distance(est, est_var, ref, ref_var, k: int, Ts: float) -> float:
     return float(d.max(axis=1).mean())
 
 
+def used_ages(t_ctrl: np.ndarray, samples: AxisSamples, used: np.ndarray, excluded_t: np.ndarray,
+              max_age_s: float) -> np.ndarray:
+    """Per control instant and sensor, the age (s) of the sensor's newest sample the committed filter has
+    used (it decides on a sample ``max_age_s`` after its sampling; :func:`lgcf.sampling.newest_age`), NaN from
+    the sensor's exclusion (``excluded_t``, s) on: (n, n_sensors)."""
+    age = np.empty((len(t_ctrl), len(excluded_t)))
+    for sen in range(len(excluded_t)):
+        mine = used & (samples.sensor_of[samples.channel] == sen)
+        age[:, sen] = newest_age(t_ctrl, samples.t_s[mine], samples.t_s[mine] + max_age_s - EPS_S)
+        age[t_ctrl >= excluded_t[sen], sen] = np.nan
+    return age
+
+
 REASONS = {1: "rejected", 2: "stuck reading", 3: "solution separation"}
 
 
@@ -389,14 +410,15 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
     use = (True,) * len(sensors)
     referee = tuple(s.referee for s in sensors)
     Ts = float(t_ctrl[1] - t_ctrl[0]) if len(t_ctrl) > 1 else 1.0
-    state = np.empty((len(t_ctrl), 2, 3))
+    n = len(t_ctrl)
+    state, sigma, age = np.empty((n, 2, 3)), np.empty((n, 2)), np.empty((n, len(sensors), 2))
     stats = {s.name: {"used": 0, "rejected": 0, "too_old": 0, "lost": 0, "excluded": []} for s in sensors}
     events = []
     for axis in range(2):
         samples = axis_samples(axis, sensors)
-        out, _, full, full_var, excl_t, reason, counts = run_filter(t_ctrl, samples, use, start_m[axis], params,
-                                                                     cable)
-        out = out.copy()
+        out, var, full, full_var, excl_t, reason, counts, used = run_filter(t_ctrl, samples, use, start_m[axis],
+                                                                             params, cable)
+        out, var = out.copy(), var.copy()
         # solution separation on the committed filters (the subsets' replays run only for the one switched to)
         subs, alarms = {}, []  # sensor -> the committed filter without it; (alarm step, sensor, reason)
         for sen in range(len(sensors)):
@@ -415,12 +437,16 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
                 ref, ref_var = run_filter(t_ctrl, samples, referee, start_m[axis], params, cable, False)[2:4]
                 chosen = min(subs, key=lambda c: normalised_distance(subs[c][1], subs[c][2], ref, ref_var, k, Ts))
                 why, sen = (why if chosen == sen else 3), chosen
-            without, _, _, sub_t, sub_reason, counts = subs[sen]
-            out[k:] = run_filter(t_ctrl, samples, without, start_m[axis], params, cable)[0][k:]
+            without, _, _, sub_t, sub_reason, counts, sub_used = subs[sen]
+            switched = run_filter(t_ctrl, samples, without, start_m[axis], params, cable)
+            out[k:], var[k:] = switched[0][k:], switched[1][k:]
+            used = np.where(samples.t_s + params.fusion.max_age_s >= t_ctrl[k], sub_used, used)
             later = excl_t > (t_ctrl[k - 1] if k > 0 else -np.inf)  # from t_k on: the filter without the sensor
             excl_t[later], reason[later] = sub_t[later], sub_reason[later]
             excl_t[sen], reason[sen] = t_ctrl[k], why
         state[:, axis] = out
+        sigma[:, axis] = np.sqrt(var[:, 0])
+        age[:, :, axis] = used_ages(t_ctrl, samples, used, excl_t, params.fusion.max_age_s)
         for sen, name in enumerate(stats):
             st = stats[name]
             st["used"] += int(counts[sen, 0])
@@ -432,4 +458,4 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
                 st["excluded"].append({"axis": axis_name, "t_s": float(excl_t[sen]), "reason": REASONS[reason[sen]]})
                 events.append(Event(float(excl_t[sen]), EventKind.SENSOR_EXCLUDED,
                                     reason=f"{name} ({axis_name}): {REASONS[reason[sen]]}"))
-    return FusionEstimate(state, stats, sorted(events, key=lambda e: e.t_s))
+    return FusionEstimate(state, stats, sorted(events, key=lambda e: e.t_s), sigma, age)

@@ -47,21 +47,27 @@ import numpy as np
 
 from ..jit import kernel
 from ..params.schema import EstimatorParams, FacilityParams
-from ..sampling import sample_index
+from ..sampling import newest_age, sample_index
 
 
 class FrameEstimate(NamedTuple):
-    """Filtered rover states [p, v, a] (n, 3) at each frame's sampling time; frames rejected as outliers."""
+    """Filtered rover states [p, v, a] (n, 3) at each frame's sampling time; frames rejected as outliers; the
+    filter's covariance of [p, v, a] (n, 3, 3) at each frame (jumps committed included)."""
 
     states: np.ndarray
     rejected: np.ndarray
+    covariance: np.ndarray
 
 
 class RoverEstimate(NamedTuple):
-    """Both axes at the control instants: [p, v, a] (n, 2, 3) for X, Y; outliers rejected per axis (2,)."""
+    """Both axes at the control instants: [p, v, a] (n, 2, 3) for X, Y; outliers rejected per axis (2,); the
+    predicted position's standard deviation (n, 2) (m) and the age (n, 2) (s) of the newest frame the filter
+    used (:func:`frame_ages`): what the supervisor's watchdog reads (:mod:`lgcf.safety.watchdog`)."""
 
     state: np.ndarray
     rejected: np.ndarray
+    sigma_m: np.ndarray
+    age_s: np.ndarray
 
 
 def ca_model(T: float, jerk_psd: float) -> tuple[np.ndarray, np.ndarray]:
@@ -85,9 +91,9 @@ def jump_log_odds(A: float, B: float, jump_sigma: float, log_prior_odds: float) 
 def _filter_kernel(z, F, Q, R, p0, start_var, jump_sigma, jump_prob, window, commit_prob, gate_sigma,
                    max_rejected, min_age):
     """The filter of the module docstring over all frames (model F, Q of :func:`ca_model`, noise variance
-    R): states (n, 3) and rejected flags (n,)."""
+    R): states (n, 3), rejected flags (n,) and covariances (n, 3, 3)."""
     n = len(z)
-    out, rejected = np.empty((n, 3)), np.zeros(n, dtype=np.bool_)
+    out, rejected, cov = np.empty((n, 3)), np.zeros(n, dtype=np.bool_), np.empty((n, 3, 3))
     T = F[0, 1]
     s = np.array([p0, 0.0, 0.0])
     P = np.zeros((3, 3))
@@ -156,10 +162,11 @@ def _filter_kernel(z, F, Q, R, p0, start_var, jump_sigma, jump_prob, window, com
             age[:] = -1
             w[:] = 0.0
         out[j] = s
+        cov[j] = P
         for h in range(nh):
             if age[h] >= min_age:
                 out[j] += w[h] * nu[h] * D[h]
-    return out, rejected
+    return out, rejected, cov
 
 
 def jerk_psd_for(noise_m: float, est: EstimatorParams) -> tuple[float, float]:
@@ -174,11 +181,11 @@ def filter_frames(z_m: np.ndarray, T: float, noise_m: float, p0_m: float,
     """Filtered [p, v, a] at each frame time (posterior mean over the jump hypotheses), rejected frames."""
     q, sigma = jerk_psd_for(noise_m, est)
     F, Q = ca_model(float(T), q)
-    states, rejected = _filter_kernel(
+    states, rejected, covariance = _filter_kernel(
         np.asarray(z_m, dtype=np.float64), F, Q, sigma**2, float(p0_m),
         est.start_accel_sigma_mps2**2, est.jump_sigma_mps2, est.jump_prob, est.window_frames,
         est.commit_prob, est.gate_sigma, est.max_rejected, est.min_age_frames)
-    return FrameEstimate(states, rejected)
+    return FrameEstimate(states, rejected, covariance)
 
 
 def predict_to(t_s: np.ndarray, frame_t_s: np.ndarray, states: np.ndarray, delay_frames: int,
@@ -198,6 +205,29 @@ def predict_to(t_s: np.ndarray, frame_t_s: np.ndarray, states: np.ndarray, delay
                            s[:, 2]])
     out[j < 0] = (p0_m, 0.0, 0.0)
     return out
+
+
+def predict_sigma(t_s: np.ndarray, frame_t_s: np.ndarray, covariance: np.ndarray, delay_frames: int,
+                  jerk_psd: float, start_var: float) -> np.ndarray:
+    """Standard deviation (m) of the position :func:`predict_to` gives at each instant of ``t_s``: the newest
+    available frame's covariance P predicted over the time ahead dt, (F P F')[0, 0] + Q[0, 0] (:func:`ca_model`,
+    ``jerk_psd`` q in m^2/s^5); before the first frame arrives, the start's (acceleration variance
+    ``start_var``) predicted from t = 0."""
+    T = float(frame_t_s[1] - frame_t_s[0])
+    t = np.asarray(t_s, dtype=float)
+    j = sample_index(t, T) - delay_frames
+    jc = np.clip(j, 0, len(covariance) - 1)
+    ahead = np.where(j >= 0, t - frame_t_s[jc], t)
+    f = np.stack([np.ones_like(ahead), ahead, ahead**2 / 2], axis=1)
+    P = np.where((j >= 0)[:, None, None], covariance[jc], np.diag([0.0, 0.0, start_var]))
+    return np.sqrt(np.einsum("ni,nij,nj->n", f, P, f) + jerk_psd * ahead**5 / 20)
+
+
+def frame_ages(t_s: np.ndarray, frame_t_s: np.ndarray, used: np.ndarray, delay_frames: int) -> np.ndarray:
+    """Age (s) at each instant of ``t_s`` of the newest frame ``used`` (a mask) that has arrived (taken at
+    frame_t_s, available delay_frames T later; :func:`lgcf.sampling.newest_age`)."""
+    T = float(frame_t_s[1] - frame_t_s[0])
+    return newest_age(t_s, frame_t_s[used], frame_t_s[used] + delay_frames * T)
 
 
 def estimate_at(t_s: np.ndarray, frame_t_s: np.ndarray, z_m: np.ndarray, delay_frames: int,
@@ -223,9 +253,15 @@ def estimate_vision(t_s: np.ndarray, vision, start_m: tuple[float, float],
     """Both axes from a :class:`lgcf.sensors.vision.VisionStream` with ``params.sensors`` noise and
     ``params.estimator`` tuning; the rover starts at rest at ``start_m`` = (X0, Y0)."""
     state, rejected = np.empty((len(t_s), 2, 3)), np.zeros(2, dtype=np.int64)
-    noise = params.sensors.vision_noise_m
+    sigma, age = np.empty((len(t_s), 2)), np.empty((len(t_s), 2))
+    noise, est = params.sensors.vision_noise_m, params.estimator
+    q = jerk_psd_for(noise, est)[0]
     for axis, (z, p0) in enumerate(zip((vision.x_m, vision.y_m), start_m, strict=True)):
-        frames = filter_frames(np.asarray(z, dtype=float), vision.period_s, noise, p0, params.estimator)
+        z = np.asarray(z, dtype=float)
+        frames = filter_frames(z, vision.period_s, noise, p0, est)
         state[:, axis] = predict_to(t_s, vision.t_s, frames.states, vision.delay_samples, p0)
+        sigma[:, axis] = predict_sigma(t_s, vision.t_s, frames.covariance, vision.delay_samples, q,
+                                       est.start_accel_sigma_mps2**2)
+        age[:, axis] = frame_ages(t_s, vision.t_s, np.isfinite(z) & ~frames.rejected, vision.delay_samples)
         rejected[axis] = int(frames.rejected.sum())
-    return RoverEstimate(state, rejected)
+    return RoverEstimate(state, rejected, sigma, age)

@@ -151,8 +151,13 @@ class DriveParams(Params):
 
 @dataclass(frozen=True)
 class SupervisorParams(Params):
-    """Safety supervisor (:mod:`lgcf.safety.supervisor`): vision gating, loss-of-tracking limits, stop.
+    """Safety supervisor (:mod:`lgcf.safety.supervisor`): vision gating, loss-of-tracking limits, the rover
+    watchdog (:mod:`lgcf.safety.watchdog`), stop.
 
+    The watchdog trips when the newest accepted sample of a rover sensor in use is older than its
+    ``<sensor>_stale_s`` (``vision_stale_s``, ``cable_angle_stale_s``, ``telemetry_stale_s``) or the rover
+    estimate's position standard deviation exceeds ``estimate_sigma_limit_m`` (the preview controllers' estimate;
+    without frames the vision-only estimate passes 1.25 m after about 2.8 s of dead reckoning).
     The controlled stop decelerates each axis at the smaller of its ``accel_limit_mps2`` and
     ``stop_accel_fraction`` times what its drives can deliver (:func:`lgcf.params.derived.drive_accel_limit_mps2`).
     """
@@ -168,3 +173,7 @@ class SupervisorParams(Params):
     stop_accel_fraction: float = num(0.9, 0, 1, lo_open=True)
     skew_warning_m: float = num(0.02, 0, 10, unit="m", lo_open=True)
     skew_stop_m: float = num(0.05, 0, 10, unit="m", lo_open=True, lo_field="skew_warning_m")
+    vision_stale_s: float = num(3.0, 0, 3600, unit="s", lo_open=True)
+    cable_angle_stale_s: float = num(3.0, 0, 3600, unit="s", lo_open=True)
+    telemetry_stale_s: float = num(3.0, 0, 3600, unit="s", lo_open=True)
+    estimate_sigma_limit_m: float = num(1.25, 0, 1000, unit="m", lo_open=True)

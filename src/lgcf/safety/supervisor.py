@@ -7,6 +7,8 @@
 * Loss of tracking (:func:`supervise`, every position step): the tracking error e = X_u - reference of an
   axis beyond ``tracking_error_limit_m``, or its rate beyond ``error_rate_limit_mps`` over two consecutive
   windows of ``rate_window_s`` while |e| exceeds a quarter of the limit, trips the supervisor.
+* Lost rover (:mod:`.watchdog`): a rover sensor's stream gone stale or the rover estimate too uncertain trips
+  the supervisor at the first step the watchdog names (``watch`` of :func:`new_supervisor`).
 * Bridge skew (:func:`supervise_skew`, every position step with the planar bridge): the skew x_left -
   x_right the two scales measure beyond ``skew_warning_m`` is a time-stamped warning (once), beyond
   ``skew_stop_m`` it trips the supervisor; a lost scale trips it too (the skew then rests on the lost
@@ -24,18 +26,21 @@ from ..events import Event, EventKind
 from ..jit import kernel
 from ..params import AXES, drive_accel_limit_mps2
 from ..sampling import sample_index
+from .watchdog import scheduled_trip, watch_reason
 
 MODE_TRACK, MODE_STOPPING, MODE_HOLD = 0.0, 1.0, 2.0
-REASON_ERROR, REASON_RATE, REASON_SKEW, REASON_SCALE = 1.0, 2.0, 3.0, 4.0
+REASON_ERROR, REASON_RATE, REASON_SKEW, REASON_SCALE, REASON_WATCH = 1.0, 2.0, 3.0, 4.0, 5.0
 REASONS = {REASON_ERROR: "tracking error beyond its limit", REASON_RATE: "tracking-error rate beyond its limit",
            REASON_SKEW: "bridge skew beyond its limit", REASON_SCALE: "a bridge scale lost"}
-# supervisor state: mode, trip step, reason, axis, standstill step, first skew-warning step, then per axis a
-# ring of 2 windows of errors
-SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL, SV_WARN = range(6)
-SV_N = 6
+# supervisor state: mode, trip step, reason, axis, standstill step, first skew-warning step, a watchdog trip's
+# stream (index in lgcf.choices.SENSORS; -1: the estimate's uncertainty), value and limit (:mod:`.watchdog`),
+# then per axis a ring of 2 windows of errors
+SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL, SV_WARN, SV_STREAM, SV_VALUE, SV_LIMIT = range(9)
+SV_N = 9
 # supervisor limits: enabled, error limit (m), rate limit (m/s), window (steps), position period Ts (s), skew
-# warning and stop limits (m)
+# warning and stop limits (m), then the watchdog's trip: its step (-1: none), stream, axis, value and limit
 SP_ON, SP_ELIM, SP_RLIM, SP_WIN, SP_TS, SP_SKEW_WARN, SP_SKEW_STOP = range(7)
+SP_WATCH_STEP, SP_WATCH_STREAM, SP_WATCH_AXIS, SP_WATCH_VALUE, SP_WATCH_LIMIT = range(7, 12)
 
 
 def clean_frames(z: np.ndarray, gate_m: float, max_rejected: int, fit_frames: int, coast_frames: int):
@@ -113,10 +118,21 @@ def supervisor_state(n_axes: int, window_steps: int) -> np.ndarray:
 def supervise(k, state, limits, errors):
     """Update the supervisor at position step k with the axes' tracking errors (m); returns its mode.
 
-    The rate test needs |e| to grow over two consecutive windows: a runaway does; a single step of the
-    reference (a frame after a frozen camera) does not, nor does the recovery after it.
+    The watchdog's trip (SP_WATCH_STEP, :mod:`.watchdog`) comes first: from that step the errors are measured
+    against a rover the sensors have lost. The rate test needs |e| to grow over two consecutive windows: a
+    runaway does; a single step of the reference (a frame after a frozen camera) does not, nor does the
+    recovery after it.
     """
     if limits[SP_ON] == 0.0 or state[SV_MODE] != MODE_TRACK:
+        return state[SV_MODE]
+    if 0.0 <= limits[SP_WATCH_STEP] <= k:
+        state[SV_MODE] = MODE_STOPPING
+        state[SV_TRIP] = k
+        state[SV_REASON] = REASON_WATCH
+        state[SV_AXIS] = limits[SP_WATCH_AXIS]
+        state[SV_STREAM] = limits[SP_WATCH_STREAM]
+        state[SV_VALUE] = limits[SP_WATCH_VALUE]
+        state[SV_LIMIT] = limits[SP_WATCH_LIMIT]
         return state[SV_MODE]
     win = int(limits[SP_WIN])
     span = win * limits[SP_TS]
@@ -182,12 +198,13 @@ def note_standstill(k, state, v_cmd):
         state[SV_STILL] = k
 
 
-def supervisor_limits(params, Ts: float) -> np.ndarray:
-    """The limits vector of :func:`supervise` from ``params.supervisor``."""
+def supervisor_limits(params, Ts: float, watch=None) -> np.ndarray:
+    """The limits vector of :func:`supervise` from ``params.supervisor``, with the watchdog's trip over
+    ``watch`` (:class:`lgcf.safety.watchdog.StreamWatch`; None: not watched)."""
     s = params.supervisor
     win = max(1, round(s.rate_window_s / Ts))
     return np.array([float(s.enabled), s.tracking_error_limit_m, s.error_rate_limit_mps, win, Ts, s.skew_warning_m,
-                     s.skew_stop_m])
+                     s.skew_stop_m, *scheduled_trip(watch, params)])
 
 
 def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[Event]:
@@ -196,8 +213,10 @@ def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[Event]:
     if state[SV_WARN] >= 0:
         events.append(Event(state[SV_WARN] * Ts, EventKind.SKEW_WARNING))
     if state[SV_TRIP] >= 0:
-        events.append(Event(state[SV_TRIP] * Ts, EventKind.TRIP, axis=axes[int(state[SV_AXIS])],
-                            reason=REASONS[float(state[SV_REASON])]))
+        t_s = state[SV_TRIP] * Ts
+        reason = (watch_reason(int(state[SV_STREAM]), state[SV_VALUE], state[SV_LIMIT], t_s)
+                  if state[SV_REASON] == REASON_WATCH else REASONS[float(state[SV_REASON])])
+        events.append(Event(t_s, EventKind.TRIP, axis=axes[int(state[SV_AXIS])], reason=reason))
     if state[SV_STILL] >= 0:
         events.append(Event(state[SV_STILL] * Ts, EventKind.STANDSTILL))
     return events
@@ -211,7 +230,8 @@ def stop_decelerations(params) -> np.ndarray:
                      for n in AXES])
 
 
-def new_supervisor(params, Ts: float, n_axes: int):
-    """(limits, fresh state, stop decelerations in m/s^2) of a run's supervisor."""
-    limits = supervisor_limits(params, Ts)
+def new_supervisor(params, Ts: float, n_axes: int, watch=None):
+    """(limits, fresh state, stop decelerations in m/s^2) of a run's supervisor; ``watch`` what its watchdog
+    reads (:class:`lgcf.safety.watchdog.StreamWatch`; None: not watched)."""
+    limits = supervisor_limits(params, Ts, watch)
     return limits, supervisor_state(n_axes, int(limits[SP_WIN])), stop_decelerations(params)

@@ -12,14 +12,15 @@ from ..analysis.metrics import drive_duty_summary, drive_limits_summary, summari
 from ..choices import FIDELITIES
 from ..errors import LgcfError
 from ..estimation.fusion import fuse
-from ..estimation.rover import estimate_vision
+from ..estimation.rover import estimate_vision, frame_ages
 from ..limits import check_budget
 from ..params import AXES, FacilityParams
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
 from ..position.registry import controller_spec, controllers_with, make_controller
 from ..safety.faults import apply_rover_faults, check_fault_times, check_fidelity, check_sensor_faults
-from ..safety.supervisor import clean_frames, held_frames
+from ..safety.supervisor import clean_frames, drop_frozen, held_frames
+from ..safety.watchdog import StreamWatch
 from ..sampling import samples_in
 from ..sensors.axis import noise_width
 from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
@@ -40,21 +41,25 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     (Sec. 4.1; vision faults applied, outliers gated and dropouts coasted through by the supervisor), the
     controllers' reference (n, 2, 3) = [position, speed, acceleration] per axis (the held frame with zero
     speed and acceleration for the paper's controllers or, with ``preview``, the rover estimator's
-    prediction to t_k, :mod:`lgcf.estimation.rover`) and the number of vision frames rejected.
+    prediction to t_k, :mod:`lgcf.estimation.rover`), the number of vision frames rejected and what the
+    supervisor's watchdog reads of the reference (:class:`lgcf.safety.watchdog.StreamWatch`: the age of the
+    newest frame accepted and, with ``preview``, the estimate's standard deviation).
     With ``source = "path"`` the reference is the rover's own path at t_k instead (position; with
-    ``preview`` also its speed and acceleration): a controller told the rover's future, no real one."""
+    ``preview`` also its speed and acceleration): a controller told the rover's future, no real one (no
+    watch: None)."""
     Ts = params.position_loop.Ts
     s, sup = params.sensors, params.supervisor
     t = np.arange(samples_in(desired.duration_s, Ts)) * Ts
     x, y, _, _ = desired.at(t)
     rover = np.column_stack([x, y])
     vision = faulted_vision(desired, params, seed, faults)
-    held = np.zeros((len(t), 2))
+    held, held_age = np.zeros((len(t), 2)), np.zeros((len(t), 1, 2))
     gated = 0
-    for a, z in enumerate((vision.x_m, vision.y_m)):
-        z, mask = clean_frames(z, sup.outlier_gate_m, sup.max_rejected, sup.fit_frames,
+    for a, frames in enumerate((vision.x_m, vision.y_m)):
+        z, mask = clean_frames(frames, sup.outlier_gate_m, sup.max_rejected, sup.fit_frames,
                                round(sup.coast_limit_s / s.vision_period_s))
         held[:, a] = held_frames(vision.t_s, z, t, s.vision_delay_samples, rover[0, a])
+        held_age[:, 0, a] = frame_ages(t, vision.t_s, np.isfinite(drop_frozen(frames)) & ~mask, s.vision_delay_samples)
         gated += int(mask.sum())
     ref = np.zeros((len(t), 2, 3))
     if source == "path":
@@ -62,12 +67,13 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
         if preview:
             ref[:, :, 1] = np.column_stack(desired.at(t)[2:])
             ref[:, :, 2] = np.column_stack([np.interp(t, desired.t_s, a) for a in (desired.ax_mps2, desired.ay_mps2)])
-        return t, rover, held, ref, gated
+        return t, rover, held, ref, gated, None
     if not preview:
         ref[:, :, 0] = held
-        return t, rover, held, ref, gated
+        return t, rover, held, ref, gated, StreamWatch(("vision",), held_age, np.full((len(t), 2), np.nan))
     estimate = estimate_vision(t, unfrozen(vision), tuple(rover[0]), params)
-    return t, rover, held, estimate.state, int(estimate.rejected.sum())
+    watch = StreamWatch(("vision",), estimate.age_s[:, None, :], estimate.sigma_m)
+    return t, rover, held, estimate.state, int(estimate.rejected.sum()), watch
 
 
 DEFAULT_SENSORS = ("vision",)
@@ -92,12 +98,12 @@ def check_sensors(sensors, preview: bool) -> tuple:
 
 def sensor_reference(desired, params: FacilityParams, seed: int, sensors: tuple, faults=()):
     """As :func:`reference` with ``preview``, the reference from the fusion estimator
-    (:mod:`lgcf.estimation.fusion`) on ``sensors``: (t, rover, held, ref, sensor statistics, events)."""
-    t, rover, held, _, _ = reference(desired, params, seed, False, faults)
+    (:mod:`lgcf.estimation.fusion`) on ``sensors``: (t, rover, held, ref, sensor statistics, events, watch)."""
+    t, rover, held, *_ = reference(desired, params, seed, False, faults)
     cable = (bow_gain_rad_per_mps2(params), first_mode_radps(params))
     inputs = tuple(fusion_input(name, desired, params, seed, faults, cable[0]) for name in sensors)
     est = fuse(t, inputs, tuple(rover[0]), params, cable)
-    return t, rover, held, est.state, est.stats, est.events
+    return t, rover, held, est.state, est.stats, est.events, StreamWatch(sensors, est.age_s, est.sigma_m)
 
 
 def to_signals(t, rover, held, ref, logs) -> dict:
@@ -220,18 +226,17 @@ def simulate(
     check_sensor_faults(faults, sensors)
     estimator_events = []
     if sensors == DEFAULT_SENSORS or reference_source == "path":
-        t, rover, held, ref, rejected = reference(desired, params, seed, preview, faults,
-                                                  reference_source)
+        t, rover, held, ref, rejected, watch = reference(desired, params, seed, preview, faults, reference_source)
         sensor_stats = {"vision": {"rejected": rejected}}
     else:
-        t, rover, held, ref, sensor_stats, estimator_events = sensor_reference(desired, params, seed, sensors,
-                                                                               faults)
+        t, rover, held, ref, sensor_stats, estimator_events, watch = sensor_reference(desired, params, seed, sensors,
+                                                                                      faults)
         rejected = sensor_stats.get("vision", {}).get("rejected", 0)
     x0 = start_positions(rover[0], params)
     if fidelity == "kinematic":
-        logs = run_kinematic(params, controllers, ref, x0, seed)
+        logs = run_kinematic(params, controllers, ref, x0, seed, watch=watch)
     else:
-        logs = run_closed_loop(params, controllers, ref, x0, seed, faults=faults)
+        logs = run_closed_loop(params, controllers, ref, x0, seed, faults=faults, watch=watch)
     signals = to_signals(t, rover, held, ref, logs)
     meta = {
         "path": desired.name,

@@ -212,14 +212,15 @@ def chunk_starts(n_steps: int, Ts: float, events) -> list[int]:
 
 
 def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, x0: np.ndarray, seed: int,
-                    pwm: str = "average", faults=(), compiled: bool = True) -> dict:
+                    pwm: str = "average", faults=(), compiled: bool = True, watch=None) -> dict:
     """Simulate ``ref.shape[0]`` position steps of both axes; ``ref[k, a]`` is the reference [position (m),
     speed (m/s), acceleration (m/s^2)] of axis a at step k and ``x0`` the initial positions (m); drive
     ``faults`` (:mod:`lgcf.safety.faults`) act at their times. ``compiled=False`` runs the Python driver even
     for controllers with a step kernel. Returns logs per step, the drive arrays' peaks, each motor's MD_I2_INT
     at every step start and at the end (``motor_i2_int_a2s``, (n_steps + 1, n_motors), A^2 s), each axis's
     DC-bus figures (``bus``, keys of BUS_FIGURES) and the time-stamped events (faults, supervisor trip and
-    standstill, steps outside a controller's feasible set)."""
+    standstill, steps outside a controller's feasible set). ``watch`` is what the supervisor's rover watchdog
+    reads (:class:`lgcf.safety.watchdog.StreamWatch`; None: not watched)."""
     Ts = params.position_loop.Ts
     ref = np.ascontiguousarray(ref, dtype=float)
     drv = build_drive(params, AXES, pwm=pwm, position0_m=x0)
@@ -232,7 +233,7 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     forms = [c.compiled_form() for c in ctrl]
     compiled = compiled and all(f is not None for f in forms)
     cmd_limits, cmd_state = command_limits(params), new_command_state(params, x0)
-    sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, n_axes)
+    sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, n_axes, watch)
     logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m, 2))
     meas = np.zeros(n_axes)
     rng = np.random.default_rng([seed, 0x4452])

@@ -88,11 +88,12 @@ def kinematic_chunk(n_steps, Ts, tau_s, axis_state, scale_noise, ref, step0, par
 
 
 def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0: np.ndarray, seed: int,
-                  compiled: bool = True) -> dict:
+                  compiled: bool = True, watch=None) -> dict:
     """Simulate ``ref.shape[0]`` steps (``ref[k, a]`` = reference [position, speed, acceleration] of axis a);
     logs ``pos``, ``speed``, ``cmd`` (n_steps, n_axes) at t_k, the steps outside a controller's feasible
     set and the time-stamped events. ``compiled=False`` runs the Python driver even for controllers with a
-    step kernel."""
+    step kernel; ``watch`` is what the supervisor's rover watchdog reads (:class:`lgcf.safety.watchdog.StreamWatch`;
+    None: not watched)."""
     Ts = params.position_loop.Ts
     tau = params.plant_params().position_loop.speed_loop_tau_s  # the plant's lag; the controllers are nominal
     ref = np.ascontiguousarray(ref, dtype=float)
@@ -106,7 +107,7 @@ def run_kinematic(params: FacilityParams, controllers: dict, ref: np.ndarray, x0
     axis_state = np.zeros((len(AXES), 2))
     axis_state[:, AX_POS] = x0
     cmd_limits, cmd_state = command_limits(params), new_command_state(params, x0)
-    sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, len(AXES))
+    sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, len(AXES), watch)
     meas = np.zeros(len(AXES))
     if compiled and all(f is not None for f in forms):
         kinematic_chunk(n, Ts, tau, axis_state, scale_noise, ref, *forms[0], *forms[1], cmd_limits, cmd_state,

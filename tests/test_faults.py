@@ -43,6 +43,9 @@ def test_every_studied_fault_has_its_outcome_and_no_field_crossing(table):
         else:  # a controlled stop: tripped, then at standstill within the braking time from 5 m/s
             assert row["trip_t_s"] >= 6.0 and 0.0 < row["stop_duration_s"] < 5.0 / 1.2 + 0.1, label
     assert table["vision_outlier(start_s=6.0, magnitude_m=0.5, axis=crane)"]["vision_frames_rejected"] == 1
+    lost = table["vision_dropout(start_s=6.0, duration_s=8.0)"]  # the rover lost: stopped within the stale limit
+    assert lost["outcome"] == "controlled stop"
+    assert lost["detected_after_s"] <= FacilityParams().supervisor.vision_stale_s + FacilityParams().position_loop.Ts
     assert len(table) == len(STUDY) + 1
 
 

@@ -1,8 +1,8 @@
 """The fault study: each fault of :mod:`lgcf.safety.faults` injected into one run, and its outcome.
 
-Outcome of a run: ``rode through`` (no supervisor trip) or ``controlled stop`` (trip time, time to
-standstill); max dP while tracking (up to the trip); whether any axis left its travel (+/- 40 m, +/- 10 m),
-which must never happen.
+Outcome of a run: ``rode through`` (no supervisor trip) or ``controlled stop`` (trip time, its detection
+time after the fault's start, time to standstill); max dP while tracking (up to the trip); whether any axis
+left its travel (+/- 40 m, +/- 10 m), which must never happen.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from .runner import Job, Progress, Runner, digest
 STUDY = (
     Fault("vision_dropout", start_s=6.0, duration_s=0.2),
     Fault("vision_dropout", start_s=6.0, duration_s=2.0),
+    Fault("vision_dropout", start_s=6.0, duration_s=8.0),  # the rover lost: the watchdog's detection time
     Fault("vision_outlier", start_s=6.0, magnitude_m=0.5, axis="crane"),
     Fault("vision_freeze", start_s=6.0, duration_s=1.0),
     Fault("encoder_burst", start_s=6.0, duration_s=1.0, factor=50.0),
@@ -33,10 +34,12 @@ STUDY = (
 # The faults of the sensors beyond the vision (docs/sensors.md), for runs with those sensors.
 SENSOR_STUDY = (
     Fault("angle_dropout", start_s=6.0, duration_s=2.0),
+    Fault("angle_dropout", start_s=6.0, duration_s=8.0),  # a stream lost: the watchdog's detection time
     Fault("angle_stuck", start_s=6.0, duration_s=10.0),
     Fault("angle_bias", start_s=6.0, angle_rad=0.01, axis="crane"),
     Fault("angle_bias", start_s=6.0, angle_rad=0.001, axis="trolley"),
     Fault("telemetry_loss", start_s=6.0, duration_s=2.0),
+    Fault("telemetry_loss", start_s=6.0, duration_s=8.0),
     Fault("telemetry_latency", start_s=6.0, duration_s=2.0, latency_s=0.2),
     Fault("telemetry_bias", start_s=6.0, accel_mps2=0.5, axis="crane"),
     Fault("telemetry_bias", start_s=6.0, accel_mps2=0.1, axis="trolley"),
@@ -63,10 +66,14 @@ def outcome(result, params: FacilityParams) -> dict:
 
 
 def fault_record(path, controller: str, params: FacilityParams, seed: int, fault: Fault | None, sensors) -> dict:
-    """The record of one run of the study (``fault`` None: the run without a fault): its table row."""
+    """The record of one run of the study (``fault`` None: the run without a fault): its table row, with a
+    trip's detection time after the fault's start (``detected_after_s``)."""
     result = simulate(path, controller, "drive", params, seed, faults=() if fault is None else (fault,),
                       sensors=sensors)
-    return {"status": "ok", "row": {"fault": "none" if fault is None else fault.label(), **outcome(result, params)}}
+    row = {"fault": "none" if fault is None else fault.label(), **outcome(result, params)}
+    if fault is not None and "trip_t_s" in row:
+        row["detected_after_s"] = row["trip_t_s"] - fault.start_s
+    return {"status": "ok", "row": row}
 
 
 def fault_jobs(controller: str = "lqi", path: int = 3, seed: int = 0, params: FacilityParams | None = None,
@@ -97,13 +104,14 @@ def fault_table(controller: str = "lqi", path: int = 3, seed: int = 0, params: F
 
 def markdown_table(rows: list[dict], excluded: bool = False) -> str:
     """The fault table as Markdown; with ``excluded`` a column of the sensors the estimator excluded."""
-    lines = ["| fault | outcome | max dP (m) | trip at (s) | stop took (s) | frames rejected | field crossed |"
-             + (" sensors excluded |" if excluded else ""),
-             "| --- | --- | --- | --- | --- | --- | --- |" + (" --- |" if excluded else "")]
+    lines = ["| fault | outcome | max dP (m) | trip at (s) | detected after (s) | stop took (s) | frames rejected "
+             "| field crossed |" + (" sensors excluded |" if excluded else ""),
+             "| --- | --- | --- | --- | --- | --- | --- | --- |" + (" --- |" if excluded else "")]
     for r in rows:
         trip = f"{r['trip_t_s']:.3f}" if "trip_t_s" in r else "-"
+        detected = f"{r['detected_after_s']:.3f}" if "detected_after_s" in r else "-"
         stop = f"{r['stop_duration_s']:.3f}" if r.get("stop_duration_s") is not None else "-"
-        lines.append(f"| {r['fault']} | {r['outcome']} | {r['max_error_m']:.3f} | {trip} | {stop} | "
+        lines.append(f"| {r['fault']} | {r['outcome']} | {r['max_error_m']:.3f} | {trip} | {detected} | {stop} | "
                      f"{r['vision_frames_rejected']} | {'YES' if r['field_crossed'] else 'no'} |"
                      + (f" {'; '.join(r['sensors_excluded']) or '-'} |" if excluded else ""))
     return "\n".join(lines) + "\n"

@@ -197,6 +197,7 @@ def reproduction_document(rows, checks, meta, figures, notes=(), series=None) ->
                  _fmt(v["build_s"], "{:.2f}")] for axis, v in meta.get("explicit_laws", {}).items()]
     study = meta.get("fault_study", {})
     fault_rows = [[r["fault"], r["outcome"], f"{r['max_error_m']:.3f}", _fmt(r.get("trip_t_s"), "{:.3f}"),
+                   _fmt(r.get("detected_after_s"), "{:.3f}"),
                    _fmt(r.get("stop_duration_s"), "{:.3f}"), str(r["vision_frames_rejected"]),
                    "YES" if r["field_crossed"] else "no"] for r in study.get("rows", [])]
     drive = any("thermal_window_s" in r for r in rows)
@@ -242,7 +243,8 @@ def reproduction_document(rows, checks, meta, figures, notes=(), series=None) ->
     if fault_rows:
         sections.append(Section("Faults", [
             Table(f"{study['controller']} on path {study['path']}, each fault injected at 6 s (supervisor outcome; "
-                  "max dP while tracking)", ["fault", "outcome", "max dP (m)", "trip at (s)", "stop took (s)",
+                  "max dP while tracking)", ["fault", "outcome", "max dP (m)", "trip at (s)",
+                                             "detected after (s)", "stop took (s)",
                                              "frames rejected", "field crossed"], fault_rows)]))
     sections.append(Section("Figures", [Image(FIGURE_CAPTIONS.get(k, k), f) for k, f in figures.items()]))
     return Document(title, intro, sections)

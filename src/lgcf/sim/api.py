@@ -132,7 +132,7 @@ def start_positions(rover_start, params: FacilityParams) -> np.ndarray:
     return np.clip(rover_start, -limits, limits)
 
 
-STEP_FLOATS = 64  # floats kept per position step: reference, logs, signals and their copies
+STEP_FLOATS = 72  # floats kept per position step: reference, logs, signals, the watchdog's ages and deviations, copies
 
 
 def run_cost(duration_s: float, params: FacilityParams, fidelity: str) -> tuple[float, float]:

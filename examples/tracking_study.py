@@ -28,9 +28,13 @@ from lgcf.studies.reproduce import rover_offset_m
 LIMITS_X10 = {f"{a}.{k}": v for a, lim in (("crane", (15.58, 50.0)), ("trolley", (26.08, 35.0)))
               for k, v in zip(("accel_limit_mps2", "speed_limit_mps"), lim, strict=True)}
 STRONG_MOTORS = {"crane.motor.rated_current_a": 3 * 63.0, "trolley.motor.rated_current_a": 3 * 20.0}
+# a noiseless camera's frames of an axis the rover stands still on repeat bit for bit: the supervisor takes
+# them for a frozen camera (docs/sensors.md) and its watchdog for a lost rover, so the condition lifts its limits
+NOISELESS_VISION = {"sensors.vision_noise_m": 0.0, "supervisor.vision_stale_s": 3600.0,
+                    "supervisor.estimate_sigma_limit_m": 1000.0}
 BUDGET = {
     "as is": ({}, "drive"),
-    "no vision noise": ({"sensors.vision_noise_m": 0.0}, "drive"),
+    "no vision noise": (NOISELESS_VISION, "drive"),
     "no vision delay": ({"sensors.vision_delay_samples": 0}, "drive"),
     "no drive lag (kinematic)": ({}, "kinematic"),
     "no drive saturation (I_N x3)": (STRONG_MOTORS, "drive"),
@@ -40,7 +44,7 @@ BUDGET = {
 
 # per sensor: what its budget switches off (label -> overrides)
 SENSOR_BUDGET = {
-    "vision": {"vision noise": {"sensors.vision_noise_m": 0.0}, "vision delay": {"sensors.vision_delay_samples": 0},
+    "vision": {"vision noise": NOISELESS_VISION, "vision delay": {"sensors.vision_delay_samples": 0},
                "vision rate (200 Hz)": {"sensors.vision_period_s": 0.005}},
     "cable-angle": {"angle noise": {"cable_angle.noise_rad": 0.0, "cable_angle.quantisation_rad": 0.0},
                     "angle latency": {"cable_angle.latency_s": 0.0},

@@ -43,7 +43,11 @@ def test_same_seed_same_numbers_other_seed_differs():
 def test_noise_free_ideal_loop_follows_a_slow_path_closely():
     """With no sensor noise and no delay, LQI on path 1 must be far better than with the paper's sensors."""
     quiet = with_values(FacilityParams(), {"sensors.vision_noise_m": 0.0, "sensors.vision_delay_samples": 0,
-                                           "sensors.scale_noise_m": 0.0})
+                                           "sensors.scale_noise_m": 0.0,
+                                           # noiseless frames of the standing Y axis repeat bit for bit, which
+                                           # the supervisor takes for a frozen camera and its watchdog for a
+                                           # lost rover (docs/faults.md): lifted here
+                                           "supervisor.vision_stale_s": 3600.0})
     noisy = simulate(1, "lqi", params=FacilityParams(), seed=0).metrics["max_error_m"]
     clean = simulate(1, "lqi", params=quiet, seed=0).metrics["max_error_m"]
     assert clean < 0.8 * noisy

@@ -67,7 +67,8 @@ def test_the_first_stream_beyond_its_limit_or_the_deviation_trips():
     k, what, axis, value = first_trip(age, sigma, limits)
     assert (k, what, axis) == (3, 2, 1) and value == pytest.approx(0.31)
     watch = StreamWatch(("vision", "telemetry"), age, sigma)
-    assert scheduled_trip(watch, params) == (3, -1, 1, pytest.approx(0.31), 0.3)
+    assert scheduled_trip(watch, params)[:5] == (3, -1, 1, pytest.approx(0.31), 0.3)
+    assert scheduled_trip(watch, params)[5] == pytest.approx(0.1)  # the trolley's newest accepted sample
 
 
 def test_the_staleness_limits_are_parameters():
@@ -121,19 +122,24 @@ def test_all_sensors_lost_trips_on_the_fused_estimate():
 MID_DROPOUT = (lost("vision_dropout", 6.0, 8.0),)
 
 
-@pytest.mark.parametrize("controller, sensors, faults", [
-    ("pi", ("vision",), MID_DROPOUT),
-    ("empc-preview", ("vision",), MID_DROPOUT),
-    ("empc-preview", FULL, tuple(lost(k, 6.0, 8.0) for k in ("vision_dropout", "angle_dropout", "telemetry_loss"))),
+@pytest.mark.parametrize("controller, sensors, faults, last_sample", [
+    ("pi", ("vision",), MID_DROPOUT, None),
+    ("empc-preview", ("vision",), MID_DROPOUT, "5.950"),  # the last frame before 6 s (20 Hz)
+    ("empc-preview", FULL, tuple(lost(k, 6.0, 8.0) for k in ("vision_dropout", "angle_dropout", "telemetry_loss")),
+     "5.998"),  # the last cable-angle sample before 6 s (500 Hz)
 ])
-def test_an_8_s_dropout_trips_before_the_frames_return(controller, sensors, faults):
-    """Before the watchdog the 8 s dropout ran to 27.5 m (19.2 m with every sensor out) and tripped only
-    after the frames returned at 14 s; now the stop comes while tracking is still within the error limit."""
+def test_an_8_s_dropout_trips_before_the_frames_return(controller, sensors, faults, last_sample):
+    """Before the watchdog the preview's 8 s dropout dead-reckoned until the frames returned at 14 s (path 1:
+    9.8 m, 9.2 m with every sensor out); now the stop comes while tracking is still within the error limit,
+    and its reason says since when the estimate dead-reckoned. (The held reference of the paper's
+    controllers stops coasting after 2.5 s and the tracking-error test trips first.)"""
     params = FacilityParams()
     result = simulate(1, controller, "kinematic", params, faults=faults, sensors=sensors)
     trip = trip_of(result)
     assert 6.0 < trip.t_s <= 6.0 + params.supervisor.vision_stale_s + TS + 1e-9
     assert max_error_while_tracking(result, trip.t_s) < params.supervisor.tracking_error_limit_m
+    if last_sample is not None:
+        assert trip.reason.startswith("rover estimate too uncertain") and f"since {last_sample} s" in trip.reason
 
 
 @pytest.mark.parametrize("sensor, kind", [("cable-angle", "angle_dropout"), ("telemetry", "telemetry_loss")])

@@ -32,7 +32,7 @@ def newest_age(t_s: np.ndarray, sample_t_s: np.ndarray, known_t_s: np.ndarray) -
     the grid's rounding. Before any sample is known the age counts from t = 0 (the run's start)."""
     t = np.asarray(t_s, dtype=float)
     order = np.argsort(known_t_s, kind="stable")
-    known, newest = np.asarray(known_t_s, dtype=float)[order], np.maximum.accumulate(np.asarray(sample_t_s)[order])
+    known = np.asarray(known_t_s, dtype=float)[order]
+    newest = np.concatenate([[0.0], np.maximum.accumulate(np.asarray(sample_t_s, dtype=float)[order])])
     tol = TIME_GRID_REL * (t[1] - t[0] if len(t) > 1 else 1.0)
-    i = np.searchsorted(known, t + tol, side="right") - 1
-    return t - np.where(i >= 0, newest[np.maximum(i, 0)] if len(known) else 0.0, 0.0)
+    return t - newest[np.searchsorted(known, t + tol, side="right")]  # index 0: none known yet

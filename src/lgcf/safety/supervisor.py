@@ -33,14 +33,15 @@ REASON_ERROR, REASON_RATE, REASON_SKEW, REASON_SCALE, REASON_WATCH = 1.0, 2.0, 3
 REASONS = {REASON_ERROR: "tracking error beyond its limit", REASON_RATE: "tracking-error rate beyond its limit",
            REASON_SKEW: "bridge skew beyond its limit", REASON_SCALE: "a bridge scale lost"}
 # supervisor state: mode, trip step, reason, axis, standstill step, first skew-warning step, a watchdog trip's
-# stream (index in lgcf.choices.SENSORS; -1: the estimate's uncertainty), value and limit (:mod:`.watchdog`),
-# then per axis a ring of 2 windows of errors
-SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL, SV_WARN, SV_STREAM, SV_VALUE, SV_LIMIT = range(9)
-SV_N = 9
+# stream (index in lgcf.choices.SENSORS; -1: the estimate's uncertainty), value, limit and newest sample's age
+# (:func:`.watchdog.scheduled_trip`), then per axis a ring of 2 windows of errors
+SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL, SV_WARN, SV_STREAM, SV_VALUE, SV_LIMIT, SV_NEWEST = range(10)
+SV_N = 10
 # supervisor limits: enabled, error limit (m), rate limit (m/s), window (steps), position period Ts (s), skew
-# warning and stop limits (m), then the watchdog's trip: its step (-1: none), stream, axis, value and limit
+# warning and stop limits (m), then the watchdog's trip: its step (-1: none), stream, axis, value, limit and
+# newest sample's age
 SP_ON, SP_ELIM, SP_RLIM, SP_WIN, SP_TS, SP_SKEW_WARN, SP_SKEW_STOP = range(7)
-SP_WATCH_STEP, SP_WATCH_STREAM, SP_WATCH_AXIS, SP_WATCH_VALUE, SP_WATCH_LIMIT = range(7, 12)
+SP_WATCH_STEP, SP_WATCH_STREAM, SP_WATCH_AXIS, SP_WATCH_VALUE, SP_WATCH_LIMIT, SP_WATCH_NEWEST = range(7, 13)
 
 
 def clean_frames(z: np.ndarray, gate_m: float, max_rejected: int, fit_frames: int, coast_frames: int):
@@ -133,6 +134,7 @@ def supervise(k, state, limits, errors):
         state[SV_STREAM] = limits[SP_WATCH_STREAM]
         state[SV_VALUE] = limits[SP_WATCH_VALUE]
         state[SV_LIMIT] = limits[SP_WATCH_LIMIT]
+        state[SV_NEWEST] = limits[SP_WATCH_NEWEST]
         return state[SV_MODE]
     win = int(limits[SP_WIN])
     span = win * limits[SP_TS]
@@ -214,7 +216,7 @@ def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[Event]:
         events.append(Event(state[SV_WARN] * Ts, EventKind.SKEW_WARNING))
     if state[SV_TRIP] >= 0:
         t_s = state[SV_TRIP] * Ts
-        reason = (watch_reason(int(state[SV_STREAM]), state[SV_VALUE], state[SV_LIMIT], t_s)
+        reason = (watch_reason(int(state[SV_STREAM]), state[SV_VALUE], state[SV_LIMIT], state[SV_NEWEST], t_s)
                   if state[SV_REASON] == REASON_WATCH else REASONS[float(state[SV_REASON])])
         events.append(Event(t_s, EventKind.TRIP, axis=axes[int(state[SV_AXIS])], reason=reason))
     if state[SV_STILL] >= 0:

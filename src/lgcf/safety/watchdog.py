@@ -85,26 +85,31 @@ def first_trip(age_s, sigma_m, limits):
 
 
 def scheduled_trip(watch: StreamWatch | None, params) -> tuple:
-    """(step, stream, axis, value, limit) of the watchdog's first trip over ``watch`` (step -1: none; stream
-    the index in :data:`lgcf.choices.SENSORS`, -1 for the estimate's uncertainty)."""
+    """(step, stream, axis, value, limit, newest) of the watchdog's first trip over ``watch`` (step -1: none;
+    stream the index in :data:`lgcf.choices.SENSORS`, -1 for the estimate's uncertainty; newest the age (s)
+    of the axis's newest accepted sample of any stream then, NaN if none is watched)."""
     if watch is None:
-        return -1, -1, -1, 0.0, 0.0
+        return -1, -1, -1, 0.0, 0.0, np.nan
     limits = watch_limits(params, watch.streams)
     k, what, axis, value = first_trip(np.ascontiguousarray(watch.age_s, dtype=float),
                                       np.ascontiguousarray(watch.sigma_m, dtype=float), limits)
     if k < 0:
-        return -1, -1, -1, 0.0, 0.0
+        return -1, -1, -1, 0.0, 0.0, np.nan
+    ages = watch.age_s[k, :, axis]
+    newest = float(np.min(ages[np.isfinite(ages)])) if np.isfinite(ages).any() else np.nan
     if what == len(watch.streams):
-        return k, -1, axis, value, limits[WL_SIGMA]
-    return k, SENSORS.index(watch.streams[what]), axis, value, limits[WL_STALE + what]
+        return k, -1, axis, value, limits[WL_SIGMA], newest
+    return k, SENSORS.index(watch.streams[what]), axis, value, limits[WL_STALE + what], newest
 
 
-def watch_reason(stream: int, value: float, limit: float, t_s: float) -> str:
+def watch_reason(stream: int, value: float, limit: float, newest_s: float, t_s: float) -> str:
     """The text of a watchdog trip at ``t_s`` (s): the stale stream (index in SENSORS, its age ``value`` in s)
-    or, for stream -1, the estimate's standard deviation ``value`` (m); with the limit it passed."""
+    or, for stream -1, the estimate's standard deviation ``value`` (m), dead-reckoned since its newest accepted
+    sample of any stream ``newest_s`` old (s; NaN: none watched); with the limit it passed."""
     if stream < 0:
+        since = f", dead-reckoned since {t_s - newest_s:.3f} s" if np.isfinite(newest_s) else ""
         return (f"rover estimate too uncertain: position standard deviation {value:.3f} m "
-                f"(supervisor.estimate_sigma_limit_m = {limit:g} m)")
+                f"(supervisor.estimate_sigma_limit_m = {limit:g} m){since}")
     name = SENSORS[stream]
     return (f"{name} stale: its newest accepted sample is {value:.3f} s old, taken at {t_s - value:.3f} s "
             f"(supervisor.{stale_field(name)} = {limit:g} s)")

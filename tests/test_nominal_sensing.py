@@ -61,8 +61,8 @@ def test_the_true_cable_bows_the_angle_the_nominal_forms_the_rover():
 def test_a_late_true_camera_delays_the_held_frames():
     nominal = FacilityParams()
     late = with_plant_values(nominal, {"sensors.vision_delay_samples": 3})
-    t, _, held_nom, _, _ = reference(PATH, nominal, 0)
-    _, _, held_late, _, _ = reference(PATH, late, 0)
+    t, _, held_nom = reference(PATH, nominal, 0)[:3]
+    held_late = reference(PATH, late, 0)[2]
     T = nominal.sensors.vision_period_s
     lag = round(2 * T / nominal.position_loop.Ts)  # two frames more
     np.testing.assert_array_equal(held_late[lag + 100:-1], held_nom[100:-lag - 1])

@@ -166,11 +166,12 @@ def _update(s, P, h, r, S):
 
 @kernel(inline="always")
 def _commit(tk, ic, tc, s, P, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, position, active, q, qb, mode, max_age,
-            gate, reject_n, stuck_n, gate_var, excluded_t, reason, counts, used, in_a_row, same, last_raw):
+            gate, reject_n, stuck_n, gate_var, excluded_t, reason, counts, used, streak, last_raw):
     """The committed filter (s, P at ``tc``) through the samples sampled ``max_age`` or more before ``tk``,
     from sample ``ic`` on: the updates (each sample it updates with marked in ``used``), the rejections and the
-    exclusions of :func:`fusion_kernel`. Returns
-    (ic, tc, restart): the next sample, the filter's time and whether it made a decision the replay did not."""
+    exclusions of :func:`fusion_kernel` (``streak``: per channel the rejections in a row and the repeated raw
+    readings; 30 arguments are as many as numba inlines). Returns (ic, tc, restart): the next sample, the
+    filter's time and whether it made a decision the replay did not."""
     m, n_sensors = len(mt), len(active)
     restart = False
     while ic < m and mt[ic] <= tk - max_age + EPS_S:
@@ -184,9 +185,9 @@ def _commit(tk, ic, tc, s, P, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, p
             counts[sen, 2 if np.isfinite(marr[j]) else 3] += 1
             continue
         if stuck[ch]:
-            same[ch] = same[ch] + 1 if mraw[j] == last_raw[ch] else 0
+            streak[1, ch] = streak[1, ch] + 1 if mraw[j] == last_raw[ch] else 0
             last_raw[ch] = mraw[j]
-            if same[ch] >= stuck_n - 1:
+            if streak[1, ch] >= stuck_n - 1:
                 active[sen] = False
                 excluded_t[sen], reason[sen] = marr[j], 2
                 restart = True
@@ -195,9 +196,9 @@ def _commit(tk, ic, tc, s, P, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, p
         tc = mt[j]
         r, S = _innovation(s, P, H[ch], mz[j], R[ch])
         if r * r > gate * gate * (S + gate_var[ch]):
-            in_a_row[ch] += 1
+            streak[0, ch] += 1
             counts[sen, 1] += 1
-            if in_a_row[ch] < reject_n[ch]:
+            if streak[0, ch] < reject_n[ch]:
                 continue
             other = False
             for o in range(n_sensors):
@@ -210,7 +211,7 @@ def _commit(tk, ic, tc, s, P, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, p
                 active[sen] = False
                 excluded_t[sen], reason[sen] = marr[j], 1
                 continue
-        in_a_row[ch] = 0
+        streak[0, ch] = 0
         counts[sen, 0] += 1
         used[j] = True
         _update(s, P, H[ch], r, S)
@@ -294,15 +295,15 @@ def fusion_kernel(t_ctrl, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, posit
     reason = np.zeros(n_sensors, dtype=np.int64)
     counts = np.zeros((n_sensors, 4), dtype=np.int64)
     used = np.zeros(len(mt), dtype=np.bool_)
-    in_a_row = np.zeros(n_channels, dtype=np.int64)
-    same, last_raw = np.zeros(n_channels, dtype=np.int64), np.full(n_channels, np.nan)
+    streak = np.zeros((2, n_channels), dtype=np.int64)  # per channel: rejections in a row, repeated raw readings
+    last_raw = np.full(n_channels, np.nan)
     ic = 0
     for k in range(n):
         tk = t_ctrl[k]
         ic_old = ic
         ic, tc, restart = _commit(tk, ic, tc, s, P, mt, marr, mch, mz, mraw, H, R, sensor_of, stuck, position, active,
                                   q, qb, mode, max_age, gate, reject_n, stuck_n, gate_var, excluded_t, reason, counts,
-                                  used, in_a_row, same, last_raw)
+                                  used, streak, last_raw)
         st, Pt = s.copy(), P.copy()
         _predict(st, Pt, tk - tc, q, qb, mode)
         for i in range(3):

@@ -104,6 +104,29 @@ def test_braking_returns_the_kinetic_energy_less_friction_and_copper_losses():
     assert p_peak == pytest.approx(-p_bus.min(), rel=1e-12)
 
 
+def test_windowed_braking_power_is_the_largest_energy_one_window_returns():
+    """Trolley braking from 2 m/s to rest: each moving window's peak regenerated power, times the window, is
+    the largest energy the bus returned over one window of the same run (the drop of the logged bus energy
+    int P_bus dt, per tick, over the window at each sub-block's end), no more than the braking's whole returned
+    energy (1/2 m v^2 less the losses, the balance above) and its power no more than one tick's peak."""
+    p = with_values(FacilityParams(), {"sensors.current_noise_a": 0.0, "sensors.encoder_speed_noise_radps": 0.0})
+    r = run_drive(p, np.zeros((20000, 1)), axes=("trolley",), speed0_mps=2.0, log_every=1, seed=0)
+    bus = r.bus_figures("trolley")
+    dt = p.sensors.drive_period_s
+    energy = np.concatenate([[0.0], np.cumsum(r.motor_diag_log[:, :, ly.MD_P_ELEC].sum(axis=1) * dt)])
+    regen = r.arrays.axis_diag[0, ly.AD_E_REGEN]
+    assert bus["bus_windows_s"] == pytest.approx([1e-3, 1e-2], rel=1e-12)
+    for window, p_w, i_w in zip(bus["bus_windows_s"], bus["regen_peak_power_window_w"],
+                                bus["peak_bus_current_window_a"], strict=True):
+        n, sub = round(window / dt), round(window / dt / ly.BUS_RING)
+        ends = np.arange(n, len(energy), sub)
+        returned = energy[ends - n] - energy[ends]  # J returned over the window ending at each sub-block's end
+        assert p_w * window == pytest.approx(returned.max(), rel=1e-9)
+        assert i_w == pytest.approx(np.abs(returned).max() / window / p.trolley.motor.dc_bus_v, rel=1e-9)
+        assert p_w * window <= regen and p_w <= bus["regen_peak_power_w"] * (1 + 1e-12)
+    assert bus["regen_peak_power_window_w"][1] < bus["regen_peak_power_window_w"][0]
+
+
 @pytest.fixture(scope="module")
 def drive_run():
     return simulate(3, "lqi", "drive")
@@ -113,6 +136,7 @@ def test_closed_loop_duty_figures_agree_with_the_logged_currents(drive_run):
     m = drive_run.metrics
     s = drive_run.signals
     assert m["thermal_window_s"] == pytest.approx(len(s["t_s"]) * TS)  # path 3 is shorter than 60 s
+    assert m["bus_windows_s"] == pytest.approx(list(FacilityParams().drive.bus_windows_s))
     for name in ("crane", "trolley"):
         axis = m[name]
         currents = [v for k, v in s.items() if k.startswith("motor") and k.endswith(f"_{name}_current_a")]
@@ -125,8 +149,13 @@ def test_closed_loop_duty_figures_agree_with_the_logged_currents(drive_run):
         assert axis["peak_bus_current_a"] >= axis["regen_peak_power_w"] / 380.0 * (1 - 1e-12)
         assert 0 <= axis["accel_limit_fraction"] <= 1 and axis["rms_jerk_mps3"] > 0
         a = np.abs(np.diff(s[f"{name}_speed_mps"])) / TS
-        assert axis["accel_excursions_axis"] == np.count_nonzero(a > FacilityParams().axis(name).accel_limit_mps2
-                                                                 * (1 + 1e-9))
+        p = FacilityParams()
+        assert axis["accel_excursions_axis"] == np.count_nonzero(a > p.axis(name).accel_limit_mps2
+                                                                 * (1 + p.drive.rated_overshoot))
+        assert axis["accel_excursions_axis"] == axis["violations_axis"]["accel"]
+        windowed = axis["regen_peak_power_window_w"]
+        assert 0 < windowed[1] <= windowed[0] <= axis["regen_peak_power_w"]  # 10 ms within 1 ms within a tick
+        assert axis["peak_bus_current_window_a"][0] <= axis["peak_bus_current_a"]
     assert m["crane"]["accel_excursions_axis"] > 0 and m["crane"]["violations"]["accel"] == 0
 
 

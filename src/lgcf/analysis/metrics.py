@@ -45,20 +45,36 @@ def error_stats(err_m: np.ndarray) -> dict:
     return {"max_m": float(np.max(np.abs(e))), "rms_m": float(np.sqrt(np.mean(e * e)))}
 
 
-def constraint_violations(position_m, speed_mps, speed_cmd_mps, Ts: float, axis: AxisParams,
-                          rel_tol: float = LIMIT_REL_TOL) -> dict:
-    """Samples where the axis exceeds its travel or speed limit, or the position loop's command exceeds the
-    acceleration limit (Eq. 17-18 constrain the model's input u = (v(k) - v(k-1)) / Ts).
-
-    Position and speed are the axis's own (at drive fidelity the physical ones); the acceleration is the
-    backward difference of the speed commands (spaced Ts, s), starting from rest.
-    """
+def command_violations(position_m, speed_cmd_mps, Ts: float, axis: AxisParams,
+                       rel_tol: float = LIMIT_REL_TOL) -> dict:
+    """Position steps where the position loop's command exceeds a limit of Eq. 17-18 (the command basis):
+    the position it plans, X(k) + Ts v(k) (Eq. 12), beyond the travel; the speed command v(k) beyond the
+    speed limit; the commanded acceleration (v(k) - v(k-1)) / Ts (backward differences from rest, spaced Ts,
+    s) beyond a_max. A command is a computed number: it counts past limit x (1 + ``rel_tol``), its rounding."""
     x = np.asarray(position_m, dtype=float)
-    v = np.asarray(speed_mps, dtype=float)
-    a = np.diff(np.asarray(speed_cmd_mps, dtype=float), prepend=0.0) / Ts
+    v = np.asarray(speed_cmd_mps, dtype=float)
+    a = np.diff(v, prepend=0.0) / Ts
     tol = 1.0 + rel_tol
     return {
-        "position": int(np.count_nonzero(np.abs(x) > axis.travel_m * tol)),
+        "position": int(np.count_nonzero(np.abs(x + Ts * v) > axis.travel_m * tol)),
+        "speed": int(np.count_nonzero(np.abs(v) > axis.speed_limit_mps * tol)),
+        "accel": int(np.count_nonzero(np.abs(a) > axis.accel_limit_mps2 * tol)),
+    }
+
+
+def axis_violations(position_m, speed_mps, Ts: float, axis: AxisParams, position_tol_m: float,
+                    overshoot: float) -> dict:
+    """Position steps where the physical axis exceeds a limit (the axis basis): its position beyond the travel
+    by more than ``position_tol_m`` (m: what its position measurement resolves), its speed beyond the speed
+    limit and its own acceleration (forward differences of its speed, spaced Ts, s; the quantity of
+    ``peak_accel_mps2``) beyond a_max, each by more than the drive's rated ``overshoot`` (a fraction of the
+    limit)."""
+    x = np.asarray(position_m, dtype=float)
+    v = np.asarray(speed_mps, dtype=float)
+    a = axis_accel_mps2(v, Ts)
+    tol = 1.0 + overshoot
+    return {
+        "position": int(np.count_nonzero(np.abs(x) > axis.travel_m + position_tol_m)),
         "speed": int(np.count_nonzero(np.abs(v) > axis.speed_limit_mps * tol)),
         "accel": int(np.count_nonzero(np.abs(a) > axis.accel_limit_mps2 * tol)),
     }
@@ -102,32 +118,36 @@ def motor_duty(i2_int_a2s, Ts: float, rated_current_a: float, window_s: float = 
 
 
 def summarize(signals: dict, params) -> dict:
-    """The paper's error measures of a run: per axis and combined max/RMS dP, eps_h and eps_v at max dP,
-    constraint-violation counts (per axis and kind, and their total ``constraint_violations``: the limits
-    the position loop must respect, on its command), and per axis the duty figures of every fidelity: the
-    fraction of steps commanded at the acceleration limit, the RMS jerk and ``accel_excursions_axis``, the
-    steps where the axis's own acceleration exceeds the limit (not in the total: Eq. 17-18 bound the
-    command; the drive's braking and the rolling friction decelerate the axis harder)."""
+    """The paper's error measures of a run: per axis and combined max/RMS dP, eps_h and eps_v at max dP, and
+    the limits counted on two bases (docs/duty.md): per axis ``violations`` on the position loop's command
+    (:func:`command_violations`; their total ``constraint_violations``: the limits of Eq. 17-18 the position
+    loop must respect) and ``violations_axis`` on the physical axis (:func:`axis_violations`, position within
+    the magnetic scale's noise ``sensors.scale_noise_m``, speed and acceleration within the drive's rated
+    overshoot ``drive.rated_overshoot``; their total ``constraint_violations_axis``); and per axis the duty
+    figures of every fidelity: the fraction of steps commanded at the acceleration limit, the RMS jerk and
+    ``accel_excursions_axis`` (``violations_axis["accel"]``)."""
     Ts = float(signals["t_s"][1] - signals["t_s"][0])
     out = {}
-    total = 0
+    total = total_axis = 0
     for name in ("crane", "trolley"):
         axis = params.axis(name)
-        tol = 1.0 + LIMIT_REL_TOL
-        accel = axis_accel_mps2(signals[f"{name}_speed_mps"], Ts)
         stats = error_stats(signals[f"{name}_error_m"])
-        viol = constraint_violations(signals[f"{name}_position_m"], signals[f"{name}_speed_mps"],
-                                     signals[f"{name}_speed_cmd_mps"], Ts, axis)
+        position, speed = signals[f"{name}_position_m"], signals[f"{name}_speed_mps"]
+        viol = command_violations(position, signals[f"{name}_speed_cmd_mps"], Ts, axis)
+        physical = axis_violations(position, speed, Ts, axis, params.sensors.scale_noise_m,
+                                   params.drive.rated_overshoot)
         total += sum(viol.values())
+        total_axis += sum(physical.values())
         out[name] = {
             "max_error_m": stats["max_m"],
             "rms_error_m": stats["rms_m"],
-            "peak_speed_mps": float(np.max(np.abs(signals[f"{name}_speed_mps"]))),
-            "peak_accel_mps2": float(np.max(np.abs(np.diff(signals[f"{name}_speed_mps"]))) / Ts),
+            "peak_speed_mps": float(np.max(np.abs(speed))),
+            "peak_accel_mps2": float(np.max(np.abs(np.diff(speed))) / Ts),
             "violations": viol,
+            "violations_axis": physical,
             "accel_limit_fraction": accel_limit_fraction(signals[f"{name}_speed_cmd_mps"], Ts, axis.accel_limit_mps2),
-            "rms_jerk_mps3": rms_jerk_mps3(signals[f"{name}_speed_mps"], Ts),
-            "accel_excursions_axis": int(np.count_nonzero(np.abs(accel) > axis.accel_limit_mps2 * tol)),
+            "rms_jerk_mps3": rms_jerk_mps3(speed, Ts),
+            "accel_excursions_axis": physical["accel"],
         }
     combined = error_stats(signals["error_m"])
     out.update(
@@ -136,6 +156,7 @@ def summarize(signals: dict, params) -> dict:
         eps_h=float(eps_h(combined["max_m"], params.rover)),
         eps_v=float(eps_v(combined["max_m"], params.rover)),
         constraint_violations=total,
+        constraint_violations_axis=total_axis,
     )
     return out
 

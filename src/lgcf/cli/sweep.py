@@ -44,6 +44,8 @@ def run(args) -> int:
                   f"max {st['max']:.4f} m")
     v = s["violations"]
     print(f"  runs with constraint violations {v['runs_with_violations']} (total {v['total']})")
+    v = s["violations_axis"]
+    print(f"  runs past a limit on the physical axis {v['runs_with_violations']} (total {v['total']})")
     for kind, e in s["events"].items():
         print(f"  runs with event {kind!r}: {e['runs']}")
     for w in s["worst_runs"][:5]:

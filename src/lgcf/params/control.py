@@ -130,7 +130,12 @@ class DriveParams(Params):
     limit times ``current_limit_margin`` (``current``: 127.3 N m). ``disturbance_observer`` is 1 (on: the
     speed loop adds the load-torque deviation a disturbance observer of bandwidth ``observer_bandwidth_radps``
     estimates from the nominal drive train, :func:`lgcf.drive.sync.observer_step`) or 0 (off: the PI alone,
-    the paper's loop).
+    the paper's loop). ``rated_overshoot`` is the drive's rated overshoot of a speed or acceleration limit,
+    a fraction of the limit: the physical axis counts as past its speed or acceleration limit only beyond it
+    (:func:`lgcf.analysis.metrics.axis_violations`, docs/duty.md). ``bus_windows_s`` are the two moving
+    windows over which the DC bus's regenerated power and current are also reported (docs/duty.md: 1 ms the
+    DC-link capacitor's time scale, 10 ms the braking chopper's and resistor's), each rounded to ten
+    sub-blocks of whole drive ticks.
     """
 
     current_bandwidth_radps: float = num(2 * math.pi * 300.0, 1, 1e5, unit="rad/s")
@@ -147,6 +152,8 @@ class DriveParams(Params):
     torque_limit: str = choice("eq10", ("eq10", "current"))
     disturbance_observer: int = num(0, 0, 1, integer=True)
     observer_bandwidth_radps: float = num(2 * math.pi * 40.0, 1, 1e4, unit="rad/s")
+    rated_overshoot: float = num(0.02, 0, 1)
+    bus_windows_s: tuple = vec((1e-3, 1e-2), 1e-5, 10, unit="s", length=2)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,8 @@ from ..layout import (
     AD_F_TRACTION,
     AD_I_BUS_PEAK,
     AD_P_REGEN_PEAK,
+    AD_WIN,
+    AD_WIN_N,
     AI_LOAD_TORQUE,
     AP_ADH_SCALE,
     AP_B_TOT,
@@ -40,6 +42,9 @@ from ..layout import (
     AS_SLIP,
     AS_SPEED,
     AS_THETA,
+    BUS_RING,
+    BUS_WINDOWS,
+    CF_BUS_SUB_TICKS,
     CF_DEAD_TIME,
     CF_DRIVE_PERIOD_S,
     CF_PWM,
@@ -78,6 +83,13 @@ from ..layout import (
     SC_SIN_THETA_E,
     SC_SIN_TURN,
     SC_TORQUE,
+    WIN_FILLED,
+    WIN_HEAD,
+    WIN_I_PEAK,
+    WIN_P_PEAK,
+    WIN_RING,
+    WIN_SUM,
+    WIN_TICKS,
 )
 from . import bridge as br
 from .drivetrain import mechanics_step
@@ -185,13 +197,45 @@ def disable_motor(m, motor_state, motor_diag):
 
 
 @kernel(error_model="numpy", inline="always")
-def bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, period_s):
+def bus_windows(a, p_bus, u_dc, axis_diag, config, period_s):
+    """Advance the moving windows of axis a's bus power P_bus (layout AD_WIN): add this tick to the current
+    sub-block; at its end, store it in the ring and, once the ring is full, update the peaks of the mean
+    over the window (the last BUS_RING sub-blocks)."""
+    for w in range(BUS_WINDOWS):
+        c = AD_WIN + w * AD_WIN_N
+        axis_diag[a, c + WIN_SUM] += p_bus * period_s
+        axis_diag[a, c + WIN_TICKS] += 1.0
+        sub_ticks = config[CF_BUS_SUB_TICKS + w]
+        if axis_diag[a, c + WIN_TICKS] < sub_ticks:
+            continue
+        head = int(axis_diag[a, c + WIN_HEAD])
+        axis_diag[a, c + WIN_RING + head] = axis_diag[a, c + WIN_SUM]
+        axis_diag[a, c + WIN_HEAD] = (head + 1) % BUS_RING
+        axis_diag[a, c + WIN_SUM] = 0.0
+        axis_diag[a, c + WIN_TICKS] = 0.0
+        axis_diag[a, c + WIN_FILLED] = min(axis_diag[a, c + WIN_FILLED] + 1.0, BUS_RING)
+        if axis_diag[a, c + WIN_FILLED] < BUS_RING:
+            continue
+        energy = 0.0
+        for k in range(BUS_RING):
+            energy += axis_diag[a, c + WIN_RING + k]
+        p_mean = energy / (BUS_RING * sub_ticks * period_s)
+        if -p_mean > axis_diag[a, c + WIN_P_PEAK]:
+            axis_diag[a, c + WIN_P_PEAK] = -p_mean
+        if abs(p_mean) / u_dc > axis_diag[a, c + WIN_I_PEAK]:
+            axis_diag[a, c + WIN_I_PEAK] = abs(p_mean) / u_dc
+
+
+@kernel(error_model="numpy", inline="always")
+def bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, config, period_s):
     """Accumulate the DC-bus figures of the bus on which axis a's motors (and the AP_BUS_COUNT motors from
-    its first on: both end trucks of a planar bridge) share, from this tick's motor powers."""
+    its first on: both end trucks of a planar bridge) share, from this tick's motor powers: per tick and
+    over the moving windows (:func:`bus_windows`)."""
     first = int(axis_params[a, AP_FIRST])
     p_bus = 0.0
     for m in range(first, first + int(axis_params[a, AP_BUS_COUNT])):
         p_bus += motor_diag[m, MD_P_ELEC]
+    bus_windows(a, p_bus, motor_params[first, MP_UDC], axis_diag, config, period_s)
     i_bus = abs(p_bus) / motor_params[first, MP_UDC]
     if i_bus > axis_diag[a, AD_I_BUS_PEAK]:
         axis_diag[a, AD_I_BUS_PEAK] = i_bus
@@ -279,7 +323,7 @@ def plant_tick(motor_state, axis_state, motor_diag, axis_diag, motor_input, axis
                                                motor_params, config)
     for a in range(axis_state.shape[0]):
         if axis_params[a, AP_BUS_COUNT] > 0.0:
-            bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, period_s)
+            bus_duty(a, motor_diag, motor_params, axis_diag, axis_params, config, period_s)
     if wheels.shape[0] > 0:
         advance_wheels(motor_diag, axis_state, axis_diag, axis_input, axis_params, wheels, sides, bridge,
                        bridge_state, period_s)

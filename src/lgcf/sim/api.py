@@ -24,13 +24,14 @@ from ..sampling import samples_in
 from ..sensors.axis import noise_width
 from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
 from .closed_loop import CHUNK_STEPS, run_closed_loop
+from .drive_arrays import bus_windows_used_s
 from .kinematic import run_kinematic
 from .results import SimulationResult
 from .rover_sensors import ROVER_SENSORS, faulted_vision, fusion_input, unfrozen
 
 # what the controllers' reference comes from: the vision (the facility's sensor, Sec. 4.1) or, as a
 # counterfactual of the reproduction's assumptions study only, the rover's own path
-REFERENCE_SOURCES = ("vision", "path")
+REFERENCE_SOURCES = ("vision", "estimate", "path")
 
 
 def reference(desired, params: FacilityParams, seed: int, preview: bool = False, faults=(), source: str = "vision"):
@@ -41,8 +42,10 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     controllers' reference (n, 2, 3) = [position, speed, acceleration] per axis (the held frame with zero
     speed and acceleration for the paper's controllers or, with ``preview``, the rover estimator's
     prediction to t_k, :mod:`lgcf.estimation.rover`) and the number of vision frames rejected.
-    With ``source = "path"`` the reference is the rover's own path at t_k instead (position; with
-    ``preview`` also its speed and acceleration): a controller told the rover's future, no real one."""
+    With ``source = "estimate"`` every controller gets the rover estimator's prediction (the paper's
+    controllers use its position); with ``source = "path"`` the reference is the rover's own path at t_k
+    instead (position; with ``preview`` also its speed and acceleration): a controller told the rover's
+    future, no real one."""
     Ts = params.position_loop.Ts
     s, sup = params.sensors, params.supervisor
     t = np.arange(samples_in(desired.duration_s, Ts)) * Ts
@@ -63,7 +66,7 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
             ref[:, :, 1] = np.column_stack(desired.at(t)[2:])
             ref[:, :, 2] = np.column_stack([np.interp(t, desired.t_s, a) for a in (desired.ax_mps2, desired.ay_mps2)])
         return t, rover, held, ref, gated
-    if not preview:
+    if not preview and source == "vision":
         ref[:, :, 0] = held
         return t, rover, held, ref, gated
     estimate = estimate_vision(t, unfrozen(vision), tuple(rover[0]), params)
@@ -253,10 +256,12 @@ def simulate(
     if fidelity == "drive":
         drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],
                                      params)
-        metrics.update(drive, constraint_violations=metrics["constraint_violations"] + drive["eq7_violations"])
+        metrics.update(drive, constraint_violations=metrics["constraint_violations"] + drive["eq7_violations"],
+                       constraint_violations_axis=metrics["constraint_violations_axis"] + drive["eq7_violations"])
         duty = drive_duty_summary(logs["motor_i2_int_a2s"], logs["bus"], logs["motor_axis"],
                                   params.position_loop.Ts, params)
         metrics["thermal_window_s"] = duty.pop("thermal_window_s")
+        metrics["bus_windows_s"] = bus_windows_used_s(params)
         for name, figures in duty.items():
             metrics[name].update(figures)
         if "bridge" in logs:

@@ -73,7 +73,7 @@ from ..safety.faults import DriveInputs, drive_events
 from ..safety.supervisor import MODE_TRACK, new_supervisor, supervise, supervise_skew, supervisor_events
 from ..sampling import first_index_at_or_after
 from ..sensors.axis import noise_width
-from .drive_arrays import axis_mean, build_drive
+from .drive_arrays import axis_mean, build_drive, bus_window_figures
 from .drive_kernel import run_ticks
 from .position_step import (
     CMD_SPEED,
@@ -267,8 +267,8 @@ def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, 
     out["motor_voltage_peak_v"] = drv.motor_diag[:, MD_U_PEAK].copy()
     out["motor_axis"] = drv.motor_axis_names()
     out["motor_i2_int_a2s"] = np.vstack([logs[4], drv.motor_diag[:, MD_I2_INT]])
-    out["bus"] = {name: {key: float(drv.axis_diag[drv.groups_of(name)[0], col]) for key, col in BUS_FIGURES.items()}
-                  for name in drv.axes}
+    out["bus"] = {name: {**{key: float(drv.axis_diag[drv.groups_of(name)[0], col]) for key, col in BUS_FIGURES.items()},
+                         **bus_window_figures(drv.axis_diag[drv.groups_of(name)[0]])} for name in drv.axes}
     if drv.planar:
         out["skew_m"] = logs[5][:, 0].copy()
         out["skew_measured_m"] = logs[5][:, 1].copy()

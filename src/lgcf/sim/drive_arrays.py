@@ -20,6 +20,8 @@ from ..errors import LgcfError
 from ..jit import kernel
 from ..layout import (
     AD_N,
+    AD_WIN,
+    AD_WIN_N,
     AI_LOAD_TORQUE,
     AI_N,
     AI_SCALE_VALID,
@@ -46,7 +48,10 @@ from ..layout import (
     AS_POS,
     AS_POS_MEAS,
     AS_SPEED,
+    BUS_RING,
+    BUS_WINDOWS,
     CF_ACCEL_FF,
+    CF_BUS_SUB_TICKS,
     CF_DEAD_TIME,
     CF_DELAY,
     CF_DOB,
@@ -97,6 +102,8 @@ from ..layout import (
     MP_UDC,
     MS_N,
     SC_N,
+    WIN_I_PEAK,
+    WIN_P_PEAK,
 )
 from ..params.derived import iq_limit_a
 from ..params.schema import AXES, RAILS, SYNC_SCHEMES, FacilityParams
@@ -342,7 +349,29 @@ def config_array(params: FacilityParams, pwm: str) -> np.ndarray:
     cfg[CF_TROLLEY_MASS] = params.trolley.mass_kg
     cfg[CF_KP_SKEW_I] = params.bridge.skew_current_gain_a_per_m
     cfg[CF_KD_SKEW_I] = params.bridge.skew_current_damping_as_per_m
+    cfg[CF_BUS_SUB_TICKS:CF_BUS_SUB_TICKS + BUS_WINDOWS] = bus_sub_ticks(params)
     return cfg
+
+
+def bus_sub_ticks(params: FacilityParams) -> list[int]:
+    """Drive ticks per sub-block of each moving window of the bus power (``drive.bus_windows_s``, layout
+    AD_WIN): the window over BUS_RING sub-blocks, rounded, at least one tick; the window used is BUS_RING
+    times this many ticks."""
+    period = params.sensors.drive_period_s
+    return [max(1, round(w / (BUS_RING * period))) for w in params.drive.bus_windows_s]
+
+
+def bus_windows_used_s(params: FacilityParams) -> list[float]:
+    """The moving windows of the bus power as the kernel takes them (s): BUS_RING sub-blocks of whole ticks."""
+    return [BUS_RING * n * params.sensors.drive_period_s for n in bus_sub_ticks(params)]
+
+
+def bus_window_figures(axis_diag_row: np.ndarray) -> dict:
+    """One bus's peaks over its moving windows (layout AD_WIN), in the order of ``drive.bus_windows_s``: the
+    regenerated power -P_bus (W) and the DC-bus current |P_bus| / U_dc (A), each of the window's mean."""
+    cols = [AD_WIN + w * AD_WIN_N for w in range(BUS_WINDOWS)]
+    return {"regen_peak_power_window_w": [float(axis_diag_row[c + WIN_P_PEAK]) for c in cols],
+            "peak_bus_current_window_a": [float(axis_diag_row[c + WIN_I_PEAK]) for c in cols]}
 
 
 def build_drive(params: FacilityParams, axes=AXES, pwm: str = "average", speed0_mps=None,

@@ -134,9 +134,22 @@ class DriveRun:
             "current_limit_a": float(self.arrays.motor_params[m0, ly.MP_IMAX]),
             "voltage_limit_v": float(self.arrays.motor_params[m0, ly.MP_UDC] / math.sqrt(3)),
             "slipped": bool(np.any(self.axis_state_log[:, groups, ly.AS_SLIP] > 0)),
+            **self.bus_figures(axis),
             "wall_s": self.wall_s,
             "realtime_factor": self.simulated_s / self.wall_s if self.wall_s > 0 else None,
         }
+
+
+    def bus_figures(self, axis: str) -> dict:
+        """The DC bus of ``axis`` over the run (docs/duty.md): the largest regenerated power (W) and bus current
+        (A) of one drive tick and of the means over the moving windows ``bus_windows_s`` (s, as the kernel
+        takes ``drive.bus_windows_s``)."""
+        row = self.arrays.axis_diag[self.arrays.groups_of(axis)[0]]
+        period_s = float(self.arrays.config[ly.CF_DRIVE_PERIOD_S])
+        sub = self.arrays.config[ly.CF_BUS_SUB_TICKS:ly.CF_BUS_SUB_TICKS + ly.BUS_WINDOWS]
+        return {"regen_peak_power_w": float(row[ly.AD_P_REGEN_PEAK]),
+                "peak_bus_current_a": float(row[ly.AD_I_BUS_PEAK]), **da.bus_window_figures(row),
+                "bus_windows_s": [float(ly.BUS_RING * n * period_s) for n in sub]}
 
 
 def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: str = "average",

@@ -13,6 +13,9 @@ from ..position.registry import controllers_with, paper_ranking
 PAPER_MAX_ERROR_M = 0.2
 PAPER_EPS_H = 0.125
 PAPER_EPS_V = 0.00045
+# Eq. 42's bound consistent with Eq. 41's dP = 0.2 m under Eq. 36-40 (H = 10 m): 1 - cos(atan(0.02)); the
+# printed 0.00045 is Eq. 40 at dP = 0.30 m (lgcf.analysis.metrics)
+PAPER_EPS_V_CONSISTENT = 0.0002
 PREVIEW_TARGET_M = 0.10
 PAPER_CONTROLLERS = paper_ranking()  # the paper's ranking, best first (the registry's paper_rank)
 
@@ -30,6 +33,7 @@ COLUMNS = (
     ("trolley_accel_excursions_axis", "axis a_y > a_max (steps)", "{}"),
     ("peak_motor_current_a", "peak motor current (A)", "{:.1f}"),
     ("constraint_violations", "violations (commanded: Eq. 7, 17-18, field)", "{}"),
+    ("constraint_violations_axis", "past a limit on the axis (steps; docs/duty.md)", "{}"),
 )
 
 # the actuator-duty table: one row per run and axis (row keys without the axis prefix)
@@ -51,8 +55,8 @@ LIMITS = (
      "on every step; the MPC's constraint and lgcf's command limiter, counted in 'violations'"),
     ("axis acceleration", "not bounded by Eq. 17-18: the drive follows the speed command with its own speed "
      "loop, and the axis brakes harder than the command (drive braking plus rolling friction, the speed loop's "
-     "overshoot and the chatter at the final stop); counted apart as 'axis a > a_max', bounded only by the "
-     "torque limit (Eq. 10) and the adhesion (Eq. 8-9)"),
+     "overshoot and the chatter at the final stop); counted on the axis basis as 'axis a > a_max' (beyond the "
+     "drive's rated overshoot), bounded only by the torque limit (Eq. 10) and the adhesion (Eq. 8-9)"),
     ("motor current sqrt(2) I_N (Eq. 7)", "each motor's stator-current amplitude at every drive tick, counted in "
      "'violations' (eq7)"),
     ("rated current I_N (Table 1)", "the motors' heating: the I^2t load is the worst mean of I_rms^2 over the "
@@ -71,6 +75,7 @@ def results_table(runs: dict) -> list[dict]:
                 row[f"{axis}_{key}"] = m[axis][key]
         for key in ("max_error_m", "rms_error_m", "eps_h", "eps_v", "constraint_violations"):
             row[key] = m[key]
+        row["constraint_violations_axis"] = m.get("constraint_violations_axis")
         row["peak_motor_current_a"] = m.get("peak_motor_current_a")
         for axis in ("crane", "trolley"):
             row[f"{axis}_accel_violations_cmd"] = m[axis]["violations"]["accel"]
@@ -88,7 +93,8 @@ def paper_claims(by: dict, paths, best: str, order) -> list[dict]:
     out = []
     for key, bound, text in (("max_error_m", PAPER_MAX_ERROR_M, "max dP < {} m on every path"),
                              ("eps_h", PAPER_EPS_H, "eps_h < {} (Eq. 41)"),
-                             ("eps_v", PAPER_EPS_V, "eps_v < {} (Eq. 42)")):
+                             ("eps_v", PAPER_EPS_V, "eps_v < {} (Eq. 42)"),
+                             ("eps_v", PAPER_EPS_V_CONSISTENT, "eps_v < {} (Eq. 42 at Eq. 41's dP = 0.2 m)")):
         worst = max(by[(p, best)][key] for p in paths)
         out.append({"claim": f"{best} " + text.format(bound), "paper": bound, "measured": worst,
                     "holds": worst < bound})
@@ -202,6 +208,7 @@ def reproduction_document(rows, checks, meta, figures, notes=(), series=None) ->
     drive = any("thermal_window_s" in r for r in rows)
     sections = [
         Section("The paper's claims, as measured", [
+            *([meta["summary"]] if meta.get("summary") else []),
             Table("Each checkable claim of Sec. 5 and the Conclusions against this run",
                   ["claim", "paper", "measured", "holds"], claim_rows)]),
         Section("Which assumption each claim depends on", assumption_items(meta.get("assumptions", {}),

@@ -31,7 +31,7 @@ from ..paths import builtin_path, plot_path
 from ..position.formulation import axis_formulation
 from ..position.registry import controllers_with, make_controller
 from ..sim.api import DEFAULT_SENSORS, check_run_args, simulate
-from .assumptions import CONDITIONS, assumption_table, condition_job
+from .assumptions import CONDITIONS, assumption_table, condition_job, summary
 from .fault_study import fault_jobs
 from .report import PAPER_CONTROLLERS, claims, results_table, write_report
 from .runner import Job, Progress, Runner, check_execution, digest, run_file
@@ -43,7 +43,7 @@ PAPER_LAW = controllers_with(study="paper-law")[0]
 # beyond the paper: the preview MPC on the fusion estimator with these sensors (docs/sensors.md), one run per path
 SENSOR_CONFIGS = (("vision", "cable-angle"), ("vision", "cable-angle", "telemetry"), ("vision", "telemetry"))
 SENSOR_CONTROLLER = controllers_with(study="beyond-the-paper")[0]
-RESULTS_FORMAT_VERSION = 2  # 2: the assumptions table
+RESULTS_FORMAT_VERSION = 3  # 2: the assumptions table; 3: its conditions vision-estimate, told-future, summary
 # the signals a run keeps in its run file: a run of the main table those of the figures, the report's dP(t) and
 # its notes; a run of a sensor configuration those of its estimation floor (rover_offset_m)
 KEPT_SIGNALS = ("t_s", "rover_x_m", "rover_y_m", "vision_x_m", "vision_y_m", "reference_x_m", "reference_y_m",
@@ -219,6 +219,7 @@ def _write(out: Path, runs: dict, sensor_runs: dict, fidelity: str, seed: int, p
     meta = {"format_version": RESULTS_FORMAT_VERSION, "lgcf_version": lgcf.__version__, "fidelity": fidelity,
             "seed": seed, "controllers": list(controllers), "explicit_laws": laws,
             "fault_study": {"controller": controllers[-1], "path": 3, "rows": list(faults)}, "assumptions": assumptions,
+            "summary": summary(assumptions, fidelity),
             "params": params.to_dict(), "beyond_the_paper": sensor_rows(sensor_runs), "bridge_skew": list(skew)}
     series = {p: {c: _thinned(runs[(p, c)].signals) for c in controllers} for p in PATHS}
     files.update(write_report(out, rows, checks, meta, files, notes, series))

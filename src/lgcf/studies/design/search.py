@@ -40,7 +40,8 @@ def run_figures(record: dict) -> dict:
     if record["status"] != "ok":
         return {}
     m = record["metrics"]
-    out = {k: m[k] for k in ("max_error_m", "rms_error_m", "eps_h", "eps_v", "constraint_violations")}
+    out = {k: m[k] for k in ("max_error_m", "rms_error_m", "eps_h", "eps_v", "constraint_violations",
+                             "constraint_violations_axis")}
     loads = [x for a in ("crane", "trolley") for x in m[a].get("motor_thermal_load", [])]
     if loads:
         out["thermal_load"] = max(loads)

@@ -54,7 +54,8 @@ REQUIREMENTS = {
     "rms_error_m": ("RMS dP", "m", FIDELITIES),
     "eps_h": ("eps_h (Eq. 41)", "", FIDELITIES),
     "eps_v": ("eps_v (Eq. 42)", "", FIDELITIES),
-    "constraint_violations": ("constraint violations", "steps", FIDELITIES),
+    "constraint_violations": ("constraint violations, on the command", "steps", FIDELITIES),
+    "constraint_violations_axis": ("limit violations, on the physical axis", "steps", FIDELITIES),
     "thermal_load": ("motor I^2t load, worst motor", "x rated", ("drive",)),
     "max_skew_m": ("bridge skew end to end", "m", ("drive",)),
 }
@@ -62,8 +63,8 @@ MOTOR_SCALE = "motor_scale"  # "<axis>.motor_scale": rated current and torque of
 SPECIAL = ("controller", "sensors")  # variables that are not parameters
 MAX_DESIGNS = 100_000
 MAX_RANGE_STEPS = 1000
-# each requirement's bound: > 0 (no design reaches a worst case of 0); constraint_violations >= 0 (none at all)
-REQUIREMENT_BOUNDS = {key: num(None, 0, INF, unit=unit, lo_open=key != "constraint_violations").metadata
+# each requirement's bound: > 0 (no design reaches a worst case of 0); a violation count >= 0 (none at all)
+REQUIREMENT_BOUNDS = {key: num(None, 0, INF, unit=unit, lo_open=not key.startswith("constraint_violations")).metadata
                       for key, (_, unit, _) in REQUIREMENTS.items()}
 
 

@@ -70,13 +70,20 @@ def _or_inf(value) -> float:
     return math.inf if value is None else value
 
 
+def violation_runs(ok: list, key: str) -> dict:
+    """The runs among ``ok`` whose count ``key`` (``constraint_violations``: on the command;
+    ``constraint_violations_axis``: on the physical axis; docs/duty.md) is above 0, and the counts' total."""
+    violating = [r for r in ok if (r["metrics"].get(key) or 0) > 0]
+    return {"runs_with_violations": len(violating), "total": int(sum(r["metrics"].get(key) or 0 for r in ok)),
+            "runs": [r["index"] for r in violating]}
+
+
 def summarize(records, scenario: SweepScenario) -> dict:
     """The content of ``summary.json`` from the run records (ordered by index) alone."""
     ok = [r for r in records if r["status"] == "ok"]
     failed = [{"index": r["index"], "seed": r["seed"], "error": r["error"]} for r in records
               if r["status"] == "error"]
     metrics = {name: statistics([r["metrics"].get(name) for r in ok]) for name in scalar_metrics(records)}
-    violating = [r for r in ok if (r["metrics"].get("constraint_violations") or 0) > 0]
     ranked = sorted(ok, key=lambda r: (-_or_inf(r["metrics"]["max_error_m"]), r["index"]))
     worst = [{"index": r["index"], "seed": r["seed"], "max_error_m": r["metrics"]["max_error_m"],
               "rms_error_m": r["metrics"]["rms_error_m"],
@@ -92,9 +99,8 @@ def summarize(records, scenario: SweepScenario) -> dict:
         "failed": len(failed),
         "failed_runs": failed,
         "metrics": metrics,
-        "violations": {"runs_with_violations": len(violating),
-                       "total": int(sum(r["metrics"].get("constraint_violations") or 0 for r in ok)),
-                       "runs": [r["index"] for r in violating]},
+        "violations": violation_runs(ok, "constraint_violations"),
+        "violations_axis": violation_runs(ok, "constraint_violations_axis"),
         "events": event_runs(records),
         "worst_runs": worst,
         "files": {**OUTPUT_FILES, "runs": "runs/"},

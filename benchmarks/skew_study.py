@@ -33,6 +33,9 @@ from lgcf.sim.api import simulate
 
 PATHS = ("1", "2", "3", "4", "figure8", "slalom", "estop", "accel-step", "span")
 SPAN_CSV = Path(tempfile.gettempdir()) / "lgcf_span_crossing.csv"
+# docs/skew.md's tables were measured with an 8000 N cable pull, set here so that they reproduce; the facility's
+# default derives it from the rover (5/6 m g = 5722 N of the 700 kg rover)
+MEASURED_WITH = {"bridge.cable_force_n": 8000.0}
 
 
 def write_span_path(file: Path = SPAN_CSV) -> Path:
@@ -56,7 +59,7 @@ def run_one(job):
     path, controller, sync, seed, extra = job
     extra = dict(extra)
     faults = tuple(parse_fault(text) for text in extra.pop("faults", ()))
-    values = {"supervisor.skew_stop_m": 1.0, **extra}
+    values = {"supervisor.skew_stop_m": 1.0, **MEASURED_WITH, **extra}
     if sync != "rigid":
         values.update({"bridge.model": "planar", "bridge.sync": sync})
     plant = {k.removeprefix("plant."): v for k, v in values.items() if k.startswith("plant.")}
@@ -131,7 +134,7 @@ def load_step_speed_error(observer: int, model: str = "rigid", seed: int = 3) ->
     from lgcf.sim import drive_arrays as da
     from lgcf.sim import drive_kernel as dk
 
-    p = with_values(FacilityParams(), {"drive.disturbance_observer": observer, "bridge.model": model})
+    p = with_values(FacilityParams(), {**MEASURED_WITH, "drive.disturbance_observer": observer, "bridge.model": model})
     d = da.build_drive(p, axes=("crane",), speed0_mps=LOAD_SPEED_MPS)
     rng = np.random.default_rng(seed)
 

@@ -47,7 +47,7 @@ def test_static_wheel_loads_follow_the_lever_rule():
     y = 6.0
     d = da.build_drive(p, position0_m=(0.0, y))
     run(d, 10, (0.0, 0.0, 0.0))
-    g, m_t, f_c = p.gravity_mps2, p.trolley.mass_kg, p.bridge.cable_force_n
+    g, m_t, f_c = p.gravity_mps2, p.trolley.mass_kg, p.cable_force_n
     m_b = p.crane.mass_kg - m_t
     span = 2 * p.trolley.travel_m + p.bridge.span_clearance_m
     share_right = (y + span / 2) / span

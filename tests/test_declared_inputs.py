@@ -96,6 +96,8 @@ REQUIREMENT_CASES = {
     "eps_v": (float("inf"), "requirements.eps_v = inf: not finite, must be a number in (0, inf)"),
     "constraint_violations": (-1, "requirements.constraint_violations = -1.0: out of range, must be a number in "
                                   "[0, inf) steps"),
+    "constraint_violations_axis": (-1, "requirements.constraint_violations_axis = -1.0: out of range, must be a "
+                                       "number in [0, inf) steps"),
     "thermal_load": (0.0, "requirements.thermal_load = 0.0: out of range, must be a number in (0, inf) x rated"),
     "max_skew_m": (-0.1, "requirements.max_skew_m = -0.1: out of range, must be a number in (0, inf) m"),
 }
@@ -122,7 +124,7 @@ def test_every_requirement_has_a_case():
                    "search, seeds, variables)"),
     ({"requirements": {"max_error": 1}}, "requirements.max_error: unknown key of a requirement (allowed: "
                                          "max_error_m, rms_error_m, eps_h, eps_v, constraint_violations, "
-                                         "thermal_load, max_skew_m)"),
+                                         "constraint_violations_axis, thermal_load, max_skew_m)"),
     ({"variables": {"controller": ["pi", "pid"]}}, "variables.controller = 'pid': must be one of pi, lqi, "),
     ({"variables": {"crane.motor_scale": [1.0, 0.05]}},
      "variables.crane.motor_scale = 0.05: out of range, must be a number in [0.1, 10]"),

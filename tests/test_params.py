@@ -153,3 +153,23 @@ def test_direct_construction_validates():
         MPCParams(prediction_horizon=3, control_horizon=4)
     with pytest.raises(ParameterError, match="axis"):
         FacilityParams().axis("bridge")
+
+
+def test_cable_force_is_derived_from_the_rover_unless_set():
+    """bridge.cable_force_n not set: compensated_fraction x rover.mass_kg x g (5/6 x 700 kg x 9.81 m/s^2);
+    set, it is taken as it is; a complete saved file leaves it out and reads back the same."""
+    p = FacilityParams()
+    assert p.bridge.cable_force_n is None and p.cable_force_n == pytest.approx(5 / 6 * 700 * 9.81, rel=1e-12)
+    assert with_values(p, {"rover.mass_kg": 900.0}).cable_force_n == pytest.approx(5 / 6 * 900 * 9.81, rel=1e-12)
+    assert with_values(p, {"bridge.cable_force_n": 0.0}).cable_force_n == 0.0
+    assert "cable_force_n" not in p.to_dict()["bridge"]
+
+
+def test_a_file_setting_the_cable_force_and_the_rover_apart_is_refused(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[rover]\nmass_kg = 700.0\n[bridge]\ncable_force_n = 8000.0\n")
+    with pytest.raises(ParameterError, match=r"bridge.cable_force_n = 8000.0: contradicts rover.mass_kg = 700.0 "
+                                             r"\(compensated_fraction x rover.mass_kg x gravity_mps2 = 5722.5 N\)"):
+        load_params(f)
+    f.write_text("[rover]\nmass_kg = 700.0\n[bridge]\ncable_force_n = 5720.0\n")  # within 1 %
+    assert load_params(f).cable_force_n == 5720.0

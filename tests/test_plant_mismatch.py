@@ -143,5 +143,5 @@ def test_travel_violations_count_against_the_plants_travel():
     left by the axis (the controllers, planning with the nominal, command up to 39.99 m); the matched plant
     is not."""
     short = with_plant_values(FacilityParams(), {"crane.travel_m": 39.0})
-    assert simulate(1, "pi", "kinematic", short, 0).metrics["crane"]["violations"]["position"] > 0
-    assert simulate(1, "pi", "kinematic", FacilityParams(), 0).metrics["crane"]["violations"]["position"] == 0
+    assert simulate(1, "pi", "kinematic", short, 0).metrics["crane"]["violations_axis"]["position"] > 0
+    assert simulate(1, "pi", "kinematic", FacilityParams(), 0).metrics["crane"]["violations_axis"]["position"] == 0

@@ -24,11 +24,12 @@ class FieldError(LgcfError):
 
 
 def num(default, lo=-INF, hi=INF, *, unit="", lo_open=False, hi_open=False, integer=False, lo_field=None,
-        hi_field=None, field_open=False):
+        hi_field=None, field_open=False, optional=False):
     """A numeric field with an allowed range ``lo <= x <= hi`` (open ends where flagged); ``lo_field`` /
-    ``hi_field`` name a sibling field that bounds it too (closed, open with ``field_open``)."""
+    ``hi_field`` name a sibling field that bounds it too (closed, open with ``field_open``); ``optional``: None
+    is allowed too (not set: its owner derives the value)."""
     meta = {"lo": lo, "hi": hi, "unit": unit, "lo_open": lo_open, "hi_open": hi_open, "integer": integer,
-            "lo_field": lo_field, "hi_field": hi_field, "field_open": field_open}
+            "lo_field": lo_field, "hi_field": hi_field, "field_open": field_open, "optional": optional}
     return field(default=default, metadata=meta)
 
 
@@ -126,7 +127,7 @@ def check(name: str, value, m, error=FieldError):
             raise error(f"{name} = {value!r}: must be a list of {m['length']} numbers")
         return tuple(_check_scalar(f"{name}[{i}]", v, m, error) for i, v in enumerate(value))
     if "lo" in m:
-        return _check_scalar(name, value, m, error)
+        return None if value is None and m.get("optional") else _check_scalar(name, value, m, error)
     return value
 
 

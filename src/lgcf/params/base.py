@@ -23,10 +23,12 @@ class Params:
         check_fields(self, "", ParameterError)
 
     def to_dict(self) -> dict:
+        """The fields as a nested dict (TOML's layout); an optional field not set is left out."""
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
-            out[f.name] = v.to_dict() if isinstance(v, Params) else (list(v) if isinstance(v, tuple) else v)
+            if v is not None:  # an optional field not set (derived) is left out
+                out[f.name] = v.to_dict() if isinstance(v, Params) else (list(v) if isinstance(v, tuple) else v)
         return out
 
     @classmethod

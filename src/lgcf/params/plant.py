@@ -128,7 +128,8 @@ class BridgeParams(Params):
     the crane's motors, every motor on its own wheel; the trolley one body on two wheels of its own). The
     crane axis's ``mass_kg`` is everything its motors move (the paper's gross load): the bridge's own mass
     is that minus the trolley's, its yaw inertia about the vertical ``yaw_inertia_kgm2``. ``cable_force_n``
-    is the cable's pull on the trolley (the compensated part of the rover's weight). Guide flanges touch
+    is the cable's pull on the trolley: not set, the compensated part of the rover's weight
+    (:attr:`lgcf.params.FacilityParams.cable_force_n`, 5/6 m g = 5722 N of the 700 kg rover). Guide flanges touch
     the rail when an end truck's yaw, over its ``wheelbase_m``, closes ``flange_clearance_m``: a stiff,
     dissipative lateral contact (``flange_stiffness_n_per_m``, ``flange_damping_ns_per_m``).
 
@@ -154,7 +155,7 @@ class BridgeParams(Params):
     flange_clearance_m: float = num(0.01, 1e-4, 0.5, unit="m")
     flange_stiffness_n_per_m: float = num(1e8, 1e3, 1e10, unit="N/m")
     flange_damping_ns_per_m: float = num(1e6, 0, 1e9, unit="N s/m")
-    cable_force_n: float = num(8000.0, 0, 1e7, unit="N")
+    cable_force_n: float | None = num(None, 0, 1e7, unit="N", optional=True)
     crane_wheel_diameter_offsets_m: tuple = vec((5e-4, 5e-4, -5e-4, -5e-4), -0.02, 0.02, unit="m")
     trolley_wheel_diameter_offsets_m: tuple = vec((5e-4, -5e-4), -0.02, 0.02, unit="m")
     rail_adhesion_scales: tuple = vec((1.0, 1.0), 1e-3, 10)

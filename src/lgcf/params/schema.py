@@ -99,10 +99,26 @@ class FacilityParams(Params):
         out["plant"] = nested(dict(self.plant))
         return out
 
+    @property
+    def cable_force_n(self) -> float:
+        """The cable's pull on the trolley (N): ``bridge.cable_force_n`` where set, else the compensated part of
+        the rover's weight, compensated_fraction x rover.mass_kg x gravity (Sec. 4.1: 5/6 m g)."""
+        if self.bridge.cable_force_n is not None:
+            return self.bridge.cable_force_n
+        return self.rover.compensated_fraction * self.rover.mass_kg * self.gravity_mps2
+
     @classmethod
     def from_dict(cls, data: dict, prefix: str = "", base=None):
         """As :meth:`Params.from_dict`; a ``plant`` table holds the true plant's overrides with the nominal's
-        keys (e.g. ``[plant.crane] mass_kg = 14000``), merged into those of ``base``."""
+        keys (e.g. ``[plant.crane] mass_kg = 14000``), merged into those of ``base``. Refused: a table that
+        sets ``bridge.cable_force_n`` and a quantity it derives from (:data:`CABLE_SOURCES`) beyond
+        :data:`CABLE_FORCE_REL_TOL` of each other."""
+        params = cls._from_tables(data, prefix, base)
+        check_cable_force(flat_keys(data) if isinstance(data, dict) else {}, params, prefix)
+        return params
+
+    @classmethod
+    def _from_tables(cls, data: dict, prefix: str = "", base=None):
         if not isinstance(data, dict) or "plant" not in data:
             return super().from_dict(data, prefix, base)
         data = dict(data)
@@ -116,6 +132,27 @@ class FacilityParams(Params):
 
 
 AXES = ("crane", "trolley")
+
+# what the cable force derives from (FacilityParams.cable_force_n), and how far a table that sets both may let
+# them part: a cable force written by hand to three figures
+CABLE_SOURCES = ("rover.mass_kg", "rover.compensated_fraction", "gravity_mps2")
+CABLE_FORCE_REL_TOL = 0.01
+
+
+def check_cable_force(values: dict, params: FacilityParams, prefix: str = "") -> None:
+    """Refuse dotted-path ``values`` that set ``bridge.cable_force_n`` and one of :data:`CABLE_SOURCES`
+    inconsistently: the force beyond :data:`CABLE_FORCE_REL_TOL` of compensated_fraction m g."""
+    sources = [k for k in CABLE_SOURCES if k in values]
+    if values.get("bridge.cable_force_n") is None or not sources:
+        return
+    r = params.rover
+    derived = r.compensated_fraction * r.mass_kg * params.gravity_mps2
+    force = params.bridge.cable_force_n
+    if abs(force - derived) > CABLE_FORCE_REL_TOL * derived:
+        raise ParameterError(
+            f"{prefix}bridge.cable_force_n = {force!r}: contradicts {prefix}{sources[0]} = {values[sources[0]]!r} "
+            f"(compensated_fraction x rover.mass_kg x gravity_mps2 = {derived:.6g} N); must be within "
+            f"{CABLE_FORCE_REL_TOL:.0%} of it, or leave bridge.cable_force_n out (derived)")
 
 
 # what the ``plant`` overrides may set: the physical quantities of the axes, their motors and the kinematic

@@ -40,9 +40,9 @@ class AngleStream(NamedTuple):
 
 
 def cable_tension_n(params: FacilityParams) -> float:
-    """Cable tension T (N): the compensated part of the rover's weight, compensated_fraction m g."""
-    r = params.rover
-    return r.compensated_fraction * r.mass_kg * params.gravity_mps2
+    """Cable tension T (N): its pull on the trolley, :attr:`FacilityParams.cable_force_n` (unless set, the
+    compensated part of the rover's weight, compensated_fraction m g)."""
+    return params.cable_force_n
 
 
 def bow_gain_rad_per_mps2(params: FacilityParams) -> float:

@@ -233,7 +233,7 @@ def parameter_arrays(params: FacilityParams, nominal: FacilityParams, axes) -> t
         mp[rows, MP_DECAY] = math.exp(-mot.resistance_ohm * s.drive_period_s / mot.inductance_h)
         k = ax.gear_ratio / ax.wheel_radius_m
         # with the planar bridge the wheels also carry the cable's pull: their rolling friction sees it
-        cable_kg = params.bridge.cable_force_n / params.gravity_mps2 if params.bridge.planar else 0.0
+        cable_kg = params.cable_force_n / params.gravity_mps2 if params.bridge.planar else 0.0
         ap[a, AP_MASS] = (ax.mass_kg + cable_kg) * share if cable_kg else ax.mass_kg * share
         ap[a, AP_K] = k
         ap[a, AP_MU] = ax.rolling_friction
@@ -277,7 +277,7 @@ def bridge_arrays(plant: FacilityParams, axes, mp: np.ndarray, ap: np.ndarray, s
                         f"= {trolley.mass_kg:g} (the crane's mass is everything its motors move)")
     bridge[br.BR_YAW_INERTIA] = b.yaw_inertia_kgm2
     bridge[br.BR_TROLLEY_MASS] = trolley.mass_kg
-    bridge[br.BR_CABLE] = b.cable_force_n
+    bridge[br.BR_CABLE] = params.cable_force_n
     bridge[br.BR_G] = plant.gravity_mps2
     bridge[br.BR_WHEELBASE] = b.wheelbase_m
     bridge[br.BR_CLEARANCE] = b.flange_clearance_m

@@ -277,7 +277,7 @@ def bridge_arrays(plant: FacilityParams, axes, mp: np.ndarray, ap: np.ndarray, s
                         f"= {trolley.mass_kg:g} (the crane's mass is everything its motors move)")
     bridge[br.BR_YAW_INERTIA] = b.yaw_inertia_kgm2
     bridge[br.BR_TROLLEY_MASS] = trolley.mass_kg
-    bridge[br.BR_CABLE] = params.cable_force_n
+    bridge[br.BR_CABLE] = plant.cable_force_n
     bridge[br.BR_G] = plant.gravity_mps2
     bridge[br.BR_WHEELBASE] = b.wheelbase_m
     bridge[br.BR_CLEARANCE] = b.flange_clearance_m

@@ -23,7 +23,7 @@ def reproduction(tmp_path_factory):
 
 def test_files_and_table(reproduction):
     data = json.loads((reproduction / "results.json").read_text())
-    assert data["format_version"] == 2 and data["seed"] == 2 and data["fidelity"] == "kinematic"
+    assert data["format_version"] == 3 and data["seed"] == 2 and data["fidelity"] == "kinematic"
     assert len(data["rows"]) == 8
     for n in range(4, 8):
         assert (reproduction / f"fig{n}_path{n - 3}.png").stat().st_size > 10_000
@@ -89,13 +89,14 @@ def test_assumption_cells_are_the_runs_of_their_conditions(reproduction):
     table = json.loads((reproduction / "results.json").read_text())["assumptions"]
     keys = [c["key"] for c in table["conditions"]]
     assert keys == ["default", "eq20-literal", "no-vision-delay", "vision-control-rate", "perfect-vision",
-                    "known-path", "ideal-drives"]
+                    "vision-estimate", "told-future", "ideal-drives"]
     by = {c["claim"]: c for c in table["claims"]}
     worst = by["lqi max dP < 0.2 m on every path"]["cells"]
     no_delay = with_values(FacilityParams(), {"sensors.vision_delay_samples": 0})
     fast = with_values(FacilityParams(), {"sensors.vision_period_s": 0.005, "sensors.vision_delay_samples": 10})
     expected = {"default": {}, "no-vision-delay": {"params": no_delay}, "vision-control-rate": {"params": fast},
-                "perfect-vision": {"reference_source": "path"}}
+                "perfect-vision": {"reference_source": "path"}, "told-future": {"reference_source": "path"},
+                "vision-estimate": {"reference_source": "estimate"}}  # the same information for every controller
     for key, kwargs in expected.items():
         m = max(simulate(p, "lqi", seed=2, **kwargs).metrics["max_error_m"] for p in (1, 2, 3, 4))
         assert worst[key]["measured"] == m and worst[key]["holds"] == (m < 0.2)
@@ -105,6 +106,8 @@ def test_assumption_cells_are_the_runs_of_their_conditions(reproduction):
     assert ranking["measured"]["pi"] == pi and ranking["holds"] == (ranking["measured"]["lqi"] < pi)
     md = (reproduction / "report.md").read_text()
     assert ". Which assumption each claim depends on" in md and "| vision-control-rate |" in md
+    data = json.loads((reproduction / "results.json").read_text())
+    assert data["summary"] and data["summary"] in md  # the table's reading, at the top of the report
 
 
 def test_known_path_reference_is_the_rovers_own_path():
@@ -121,7 +124,7 @@ def test_known_path_reference_is_the_rovers_own_path():
     assert np.allclose(ref[:, 1, 2], np.interp(t, path.t_s, path.ay_mps2))
     _, _, _, ref_paper, _ = reference(path, params, 1, preview=False, source="path")
     assert np.array_equal(ref_paper[:, :, 0], rover) and not ref_paper[:, :, 1:].any()
-    with pytest.raises(LgcfError, match="reference_source = 'oracle': must be one of vision, path"):
+    with pytest.raises(LgcfError, match="reference_source = 'oracle': must be one of vision, estimate, path"):
         simulate(2, "pi", reference_source="oracle")
 
 
@@ -254,3 +257,36 @@ def test_dask_local_cluster_gives_the_same_reproduction(reproduction, tmp_path, 
         assert main([*argv, "--scheduler", c.scheduler_address]) == 0
     assert (d / "results.json").read_bytes() == (reproduction / "results.json").read_bytes()
     assert sorted(p.name for p in (d / "runs").iterdir()) == sorted(p.name for p in (reproduction / "runs").iterdir())
+
+
+def test_estimate_reference_is_the_rover_estimators_for_every_controller():
+    """source "estimate": a controller without a horizon follows the position of the same prediction the
+    preview MPC gets (the delay removed), not the held frame."""
+    from lgcf.paths import builtin_path
+    from lgcf.sim.api import reference
+
+    params = FacilityParams()
+    path = builtin_path(2, seed=1, params=params)
+    _, rover, held, estimate, _ = reference(path, params, 1, preview=False, source="estimate")
+    _, _, _, preview, _ = reference(path, params, 1, preview=True)
+    assert np.array_equal(estimate, preview)
+    assert np.abs(estimate[:, :, 0] - rover).max() < np.abs(held - rover).max()
+
+
+def test_the_summary_names_who_meets_the_claims():
+    from lgcf.studies.assumptions import CONDITIONS, summary
+
+    keys = [k for k, _ in CONDITIONS]
+    def cells(holds):
+        return {k: {"measured": 0.1, "holds": holds(k)} for k in keys}
+    table = {"conditions": [{"key": k, "label": ""} for k in keys], "controllers": ["empc", "lqi", "pi"],
+             "mpc_of": {k: "empc-preview" if k in ("vision-estimate", "told-future") else "empc" for k in keys},
+             "claims": [{"claim": "empc max dP < 0.2 m on every path", "paper": 0.2,
+                         "cells": cells(lambda k: k in ("vision-estimate", "told-future"))},
+                        {"claim": "path 2: max dP empc < lqi < pi", "paper": "ranking",
+                         "cells": cells(lambda k: k == "told-future")}]}
+    text = summary(table, "drive")
+    assert "holds for empc-preview on the rover's own future path (no sensor) (condition told-future), which no " \
+           "sensor gives" in text
+    assert "On the paper's vision, empc-preview (condition vision-estimate) meets the paper's bounds " \
+           "(max dP < 0.2 m on every path: 0.1); the ranking fails on path 2" in text

@@ -23,17 +23,17 @@ fidelity = "kinematic"
 runs = 8
 seed = 11
 
-[distributions."crane.mass_kg"]
+[distributions."crane.accel_limit_mps2"]
 kind = "uniform_rel"
 low = -0.2
 high = 0.2
 
-[distributions."crane.rolling_friction"]
+[distributions."position_loop.speed_loop_tau_s"]
 kind = "uniform"
 low = 0.03
 high = 0.08
 
-[distributions."crane.motor.resistance_ohm"]
+[distributions."sensors.scale_noise_m"]
 kind = "uniform_rel"
 low = -0.1
 high = 0.1
@@ -73,10 +73,10 @@ def test_draws_are_per_run_and_inside_the_distributions(tmp_path):
     scenario = sw.load_scenario(write(tmp_path, SCENARIO))
     draws = [scenario.draw(i) for i in range(200)]
     assert draws[:5] == [sw.with_runs(scenario, 3).draw(i) for i in range(5)]  # run i keeps its draw
-    mass = np.array([v["crane.mass_kg"] for _, v in draws])
-    friction = np.array([v["crane.rolling_friction"] for _, v in draws])
-    assert 0.8 * 12000 <= mass.min() < 0.85 * 12000 and 1.15 * 12000 < mass.max() <= 1.2 * 12000
-    assert 0.03 <= friction.min() and friction.max() <= 0.08
+    accel = np.array([v["crane.accel_limit_mps2"] for _, v in draws])
+    lag = np.array([v["position_loop.speed_loop_tau_s"] for _, v in draws])
+    assert 0.8 * 1.558 <= accel.min() < 0.85 * 1.558 and 1.15 * 1.558 < accel.max() <= 1.2 * 1.558
+    assert 0.03 <= lag.min() and lag.max() <= 0.08
     assert {v["sensors.vision_delay_samples"] for _, v in draws} == {0, 1, 2}
     assert len({s for s, _ in draws}) == 200
     fixed = sw.scenario_from_dict({"vary_seed": False, "seed": 5, "runs": 3})
@@ -95,7 +95,7 @@ def test_serial_run_files_and_summary(serial):
     assert len(set(maxes)) > 1  # the draws change the outcome
     run = json.loads((out / "runs" / "00003.json").read_text())
     assert run["index"] == 3 and run["status"] == "ok" and set(run["values"]) == {
-        "crane.mass_kg", "crane.rolling_friction", "crane.motor.resistance_ohm", "sensors.vision_noise_m",
+        "crane.accel_limit_mps2", "position_loop.speed_loop_tau_s", "sensors.scale_noise_m", "sensors.vision_noise_m",
         "sensors.vision_delay_samples"}
     for name in ("sweep_hist.png", "sweep_scatter.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -180,7 +180,7 @@ def test_cli_json_and_runs_override(tmp_path, capsys):
 
 
 def test_kinds_reach_the_parameters():
-    s = sw.scenario_from_dict({"runs": 2, "overrides": {"crane": {"mass_kg": 10000.0}},
+    s = sw.scenario_from_dict({"runs": 2, "fidelity": "drive", "overrides": {"crane": {"mass_kg": 10000.0}},
                                "distributions": {"crane": {"motor": {"flux_wb": {"kind": "uniform_rel", "low": 0.1,
                                                                                  "high": 0.1}}}}})
     assert s.base.crane.mass_kg == 10000.0
@@ -271,13 +271,15 @@ def test_binary_scenario_and_bad_arguments(tmp_path, capsys):
 
 
 def test_example_scenarios_load():
-    """The scenarios docs/sweep.md measures: 14 distributions (masses, friction, 4 motor parameters per axis,
-    vision noise and delay), 1,000 kinematic and 50 drive runs."""
+    """The scenarios docs/sweep.md measures: 1,000 kinematic runs of the vision noise and delay (what the
+    kinematic fidelity reads) and 50 drive runs of 14 distributions (those two, the masses, friction and 4 motor
+    parameters per axis)."""
     examples = Path(__file__).resolve().parents[1] / "examples"
     kin, drive = (sw.load_scenario(examples / f"sweep_{name}.toml") for name in ("kinematic", "drive"))
     assert (kin.runs, kin.fidelity, drive.runs, drive.fidelity) == (1000, "kinematic", 50, "drive")
-    assert kin.distributions == drive.distributions and len(kin.distributions) == 14
-    assert {d.param.split(".")[-1] for d in kin.distributions} >= {
+    assert all(d in drive.distributions for d in kin.distributions) and len(drive.distributions) == 14
+    assert {d.param for d in kin.distributions} == {"sensors.vision_noise_m", "sensors.vision_delay_samples"}
+    assert {d.param.split(".")[-1] for d in drive.distributions} >= {
         "mass_kg", "rolling_friction", "resistance_ohm", "flux_wb", "inductance_h", "inertia_kgm2",
         "vision_noise_m", "vision_delay_samples"}
 

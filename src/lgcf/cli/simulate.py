@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ..choices import FIDELITIES, SENSORS
@@ -71,6 +72,9 @@ def run(args) -> int:
                       title=f"{result.meta['path']}, {args.controller}, {params.bridge.sync}")
         result.save(staged.staging / names["results"])
     m = result.metrics
+    if m["ignored_parameters"]:
+        print(f"lgcf: warning: {args.fidelity} fidelity ignores {', '.join(m['ignored_parameters'])} (set, they "
+              "change nothing)", file=sys.stderr)
     bridge = m.get("bridge", {})
     skew = {"max_skew_m": bridge.get("max_skew_m"), "flange_contacts": bridge.get("flange_contacts"),
             "wheel_slip": bridge.get("wheels"), "sync": bridge.get("sync")}

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from ..estimation.fusion import fuse
 from ..estimation.rover import estimate_vision
 from ..limits import check_budget
 from ..params import AXES, FacilityParams
+from ..params.schema import BridgeParams, DriveParams, flat_keys
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
 from ..position.registry import controller_spec, controllers_with, make_controller
@@ -74,6 +75,37 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
 
 
 DEFAULT_SENSORS = ("vision",)
+
+# the parameters each fidelity's engine never reads (dotted keys; a key ending in "." stands for every key under
+# it): the kinematic axis follows its speed command, so it has no drive train, motors, drives or drive sensors
+# (drive.rated_overshoot, a tolerance of the metrics, is read at every fidelity); the drive has no kinematic lag
+_DRIVE_TRAIN = ("mass_kg", "n_motors", "wheel_radius_m", "gear_ratio", "rolling_friction", "design_speed_mps",
+                "motor.")
+IGNORED_AT = {
+    "kinematic": (*(f"{a}.{k}" for a in AXES for k in _DRIVE_TRAIN),
+                  *(f"drive.{f.name}" for f in fields(DriveParams) if f.name != "rated_overshoot"),
+                  "bridge.", "sensors.drive_period_s", "sensors.encoder_bits",
+                  "sensors.encoder_angle_noise_rad", "sensors.encoder_speed_noise_radps", "sensors.current_noise_a",
+                  "sensors.drive_delay_samples", "sensors.encoder_speed_delayed", "sensors.scale_period_s"),
+    "drive": ("position_loop.speed_loop_tau_s",),
+}
+RIGID_IGNORED = tuple(f"bridge.{f.name}" for f in fields(BridgeParams) if f.name != "model")
+
+
+def ignored_by(key: str, fidelity: str, params: FacilityParams) -> bool:
+    """Whether a run at ``fidelity`` never reads the parameter ``key`` (dotted; a ``plant.`` override as its
+    nominal key): :data:`IGNORED_AT`, and with the rigid crane (``bridge.model``) every other bridge key."""
+    key = key.removeprefix("plant.")
+    ignored = IGNORED_AT[fidelity] + (() if params.bridge.planar else RIGID_IGNORED)
+    return any(key == k or (k.endswith(".") and key.startswith(k)) for k in ignored)
+
+
+def ignored_parameters(params: FacilityParams, fidelity: str) -> list[str]:
+    """The parameters ``params`` sets apart from the defaults that a run at ``fidelity`` never reads (sorted
+    dotted keys; the true plant's overrides as ``plant.<key>``): set, they change nothing."""
+    default = flat_keys(FacilityParams().to_dict())
+    values = flat_keys(params.to_dict())
+    return sorted(k for k, v in values.items() if default.get(k) != v and ignored_by(k, fidelity, params))
 
 
 def check_sensors(sensors, preview: bool) -> tuple:
@@ -252,7 +284,8 @@ def simulate(
     metrics = summarize(signals, params.plant_params())  # physical excursions: the true plant's travel
     events = sorted(logs["events"] + estimator_events, key=lambda e: e.t_s)
     metrics.update(events=[e.as_dict() for e in events], vision_frames_rejected=rejected,
-                   outside_feasible_steps=logs.get("outside_feasible_steps", 0))
+                   outside_feasible_steps=logs.get("outside_feasible_steps", 0),
+                   ignored_parameters=ignored_parameters(params, fidelity))
     if fidelity == "drive":
         drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],
                                      params)

@@ -62,23 +62,34 @@ def condition_job(key: str, path, controller: str, fidelity: str, params: Facili
     return path, controller, fidelity, params, seed, source
 
 
+UNREALISABLE = ("perfect-vision", "told-future")  # conditions no sensor gives
+
+
 def summary(assumptions: dict, fidelity: str) -> str:
-    """The reading of the table in one sentence: which controller, on which sensors, meets every claim of the
-    paper (the conditions whose column holds throughout), or that none does."""
+    """The reading of the table: which controller, on which sensors, meets every claim of the paper (the
+    conditions whose column holds throughout), and which realisable one meets the paper's bounds, with the
+    claims it fails beside the others given the same information."""
     if not assumptions:
         return ""
-    best = assumptions["controllers"][0]
-    met = [c["key"] for c in assumptions["conditions"]
-           if all(claim["cells"][c["key"]]["holds"] for claim in assumptions["claims"])]
-    if not met:
-        return (f"No condition meets every claim of the paper at {fidelity} fidelity: under each, some claim "
-                "fails (the table below).")
-    who = "; ".join(f"{assumptions['mpc_of'][k]} on {SENSING[k]} (condition {k})" for k in met)
-    realisable = [k for k in met if k not in ("perfect-vision", "told-future")]
-    tail = (" A realisable controller meets them: " + ", ".join(f"{assumptions['mpc_of'][k]} on {SENSING[k]}"
-                                                                for k in realisable) + "."
-            if realisable else " None of them is realisable: each assumes what no sensor gives.")
-    return (f"Every claim of the paper (in place of {best}) holds at {fidelity} fidelity for: {who}.{tail}")
+    claims, mpc_of = assumptions["claims"], assumptions["mpc_of"]
+    keys = [c["key"] for c in assumptions["conditions"]]
+    met = [k for k in keys if all(c["cells"][k]["holds"] for c in claims)]
+    out = [f"At {fidelity} fidelity every claim of the paper holds for "
+           + ("; ".join(f"{mpc_of[k]} on {SENSING[k]} (condition {k})" for k in met) if met else "no condition")
+           + (", which no sensor gives." if met and all(k in UNREALISABLE for k in met) else ".")]
+    bounds = [c for c in claims if c["paper"] != "ranking"]
+    for k in keys:
+        if k in UNREALISABLE or not all(c["cells"][k]["holds"] for c in bounds):
+            continue
+        values = ", ".join(f"{c['claim'].split(' ', 1)[1].split(' (')[0]}: {c['cells'][k]['measured']:.3g}"
+                           for c in bounds)
+        failed = [c["claim"].split(":")[0] for c in claims if not c["cells"][k]["holds"]]
+        out.append(f"On {SENSING[k]}, {mpc_of[k]} (condition {k}) meets the paper's bounds ({values})"
+                   + (f"; the ranking fails on {', '.join(failed)}, where a controller given the same "
+                      "information is better." if failed else ", and the ranking on every path."))
+    if len(out) == 1:
+        out.append("No realisable controller meets the paper's bounds.")
+    return " ".join(out)
 
 
 def assumption_table(rows_of: dict, paths, controllers) -> dict:

@@ -42,9 +42,18 @@ from ...fields import INF, build, check, check_keys, choice, declared, num, vec
 from ...fileio import read_toml
 from ...params import AXES, FacilityParams, ParameterError, load_params, with_values
 from ...params.derived import max_accel_mps2
+from ...params.schema import flat_keys
 from ...paths import STRESS_PATHS, load_path
 from ...position.registry import CONTROLLERS, controller_spec, controllers_with
-from ...sim.api import DEFAULT_SENSORS, FIDELITIES, check_drive_ticks, check_path_duration, check_seed, check_sensors
+from ...sim.api import (
+    DEFAULT_SENSORS,
+    FIDELITIES,
+    check_drive_ticks,
+    check_path_duration,
+    check_seed,
+    check_sensors,
+    ignored_by,
+)
 from ...sim.rover_sensors import ROVER_SENSORS
 
 SPEC_KEYS = ("base", "costs", "fidelity", "paths", "requirements", "search", "seeds", "variables")
@@ -284,6 +293,15 @@ def load_spec(path: str | os.PathLike) -> DesignSpec:
     return spec_from_dict(read_toml(path, "design spec"), path.parent)
 
 
+def changes_nothing(variable: Variable, fidelity: str, base: FacilityParams, reader: FacilityParams) -> bool:
+    """Whether ``variable``'s candidates give designs that differ only in parameters a run at ``fidelity``
+    ignores (``lgcf.sim.api.ignored_by``, with ``reader``'s bridge model): the limits a design derives from
+    its hardware (Eq. 4-10) count as read."""
+    designs = [flat_keys(design_params(base, {variable.name: c}).to_dict()) for c in variable.candidates]
+    changed = {k for d in designs[1:] for k in set(d) | set(designs[0]) if d.get(k) != designs[0].get(k)}
+    return bool(changed) and all(ignored_by(k, fidelity, reader) for k in changed)
+
+
 def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
     """A validated :class:`DesignSpec` from the spec's table (relative files from ``spec_dir``)."""
     check_keys("", data, SPEC_KEYS, " of a design spec")
@@ -314,6 +332,11 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
         raise LgcfError(f"variables: {n} designs in the grid, at most {MAX_DESIGNS}; give fewer candidates")
     planar = base.bridge.model == "planar" or any(v.name == "bridge.model" and "planar" in v.candidates
                                                   for v in built)
+    as_planar = with_values(base, {"bridge.model": "planar"}) if planar else base
+    for v in built:
+        if v.name not in SPECIAL and changes_nothing(v, fidelity, base, as_planar):
+            raise LgcfError(f"variables.{v.name}: the {fidelity} fidelity ignores it (its candidates would all give "
+                            "the same runs)")
     spec = DesignSpec(_requirements(data.get("requirements"), fidelity, planar), built,
                       _paths(data.get("paths", ["1", "2", "3", "4"]), base, spec_dir), tuple(seeds), fidelity, search,
                       base, data)

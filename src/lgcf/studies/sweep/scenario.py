@@ -41,7 +41,7 @@ from ...params.schema import PLANT_KEYS, Params
 from ...paths import STRESS_PATHS, load_path
 from ...position.registry import CONTROLLERS
 from ...safety.faults import Fault, check_fault_times, check_fidelity, faults_from_tables
-from ...sim.api import FIDELITIES, check_path_duration
+from ...sim.api import FIDELITIES, check_path_duration, ignored_by
 
 DISTRIBUTION_KINDS = ("choice", "uniform", "uniform_rel")
 DISTRIBUTION_TARGETS = ("plant", "both")
@@ -284,6 +284,10 @@ def scenario_from_dict(data: dict, where: str = "scenario", root: str | os.PathL
         raise LgcfError(f"{where}: distributions = {tables!r}: must be a table of tables by parameter path")
     specs = _flatten(tables, leaf=lambda v: not isinstance(v, dict) or "kind" in v)
     dists = tuple(_distribution(where, p, specs[p], base) for p in sorted(specs))
+    for d in dists:
+        if ignored_by(d.param, fidelity, base):
+            raise LgcfError(f'{where}: distributions."{d.param}": the {fidelity} fidelity ignores it (its draws '
+                            "would all give the same runs)")
     return SweepScenario(path, controller, fidelity, runs, seed, base, dists, vary_seed, faults)
 
 

@@ -110,7 +110,7 @@ def test_assumption_cells_are_the_runs_of_their_conditions(reproduction):
     assert data["summary"] and data["summary"] in md  # the table's reading, at the top of the report
 
 
-def test_known_path_reference_is_the_rovers_own_path():
+def test_path_reference_is_the_rovers_own_path():
     """source "path": the reference is the rover's position (and, for the preview, its speed and acceleration)
     at t_k, whatever the vision saw."""
     from lgcf.paths import builtin_path

@@ -29,7 +29,8 @@ class ControllerSpec:
     (``"reproduce"``: the reproduction's default set; ``"paper-law"``: the paper's explicit MPC of Fig. 8 and
     Eq. 20; ``"beyond-the-paper"``: the reproduction's controller on the fusion estimator); ``paper_rank``:
     its place in the paper's ranking (1 the best; 0 not compared by the paper); ``preview_variant``: the
-    controller that runs this one's law on the previewed reference (the known-path condition)."""
+    controller that runs this one's law on the previewed reference (the assumptions table's vision-estimate
+    and told-future conditions)."""
 
     name: str
     factory: Callable[[FacilityParams, str], PositionController]

@@ -116,7 +116,8 @@ def test_sensor_delay_line_delays_by_the_configured_samples():
 
 
 def test_layout_constants_are_distinct_and_dense():
-    layouts = {"MS_": ly.MS_N, "AS_": ly.AS_N, "DL_": ly.DL_N, "GS_": ly.GS_N, "MD_": ly.MD_N, "AD_": ly.AD_N,
+    # axis_diag's named columns end at AD_WIN, where the bus windows' blocks of WIN_* columns begin
+    layouts = {"MS_": ly.MS_N, "AS_": ly.AS_N, "DL_": ly.DL_N, "GS_": ly.GS_N, "MD_": ly.MD_N, "AD_": ly.AD_WIN + 1,
                "MI_": ly.MI_N, "AI_": ly.AI_N, "SC_": ly.SC_N, "MC_": ly.MC_N, "MP_": ly.MP_N, "AP_": ly.AP_N,
                "CF_": ly.CF_N, "D_": len(ly.DRIVE_ARRAYS_TYPE.types)}
     bridge_layouts = {"WH_": br.WH_N, "SD_": br.SD_N, "BR_": br.BR_N, "BS_": br.BS_N}

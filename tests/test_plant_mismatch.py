@@ -108,7 +108,7 @@ def test_kinematic_lag_is_the_plants():
 
 def test_sweep_distributions_act_on_the_plant_unless_told():
     s = scenario_from_dict({
-        "runs": 2, "overrides": {"plant": {"trolley": {"mass_kg": 2100.0}}},
+        "runs": 2, "fidelity": "drive", "overrides": {"plant": {"trolley": {"mass_kg": 2100.0}}},
         "distributions": {"crane.mass_kg": {"kind": "uniform_rel", "low": -0.2, "high": 0.2},
                           "crane.rolling_friction": {"kind": "uniform", "low": 0.03, "high": 0.08,
                                                      "target": "both"},

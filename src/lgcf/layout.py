@@ -109,9 +109,9 @@ AD_E_REGEN_RUN = 4  # the same since the bus last drew power (J)
 AD_E_REGEN_RUN_PEAK = 5  # largest AD_E_REGEN_RUN so far (J): the energy of the longest braking
 AD_P_REGEN_PEAK = 6  # largest -P_bus (W)
 AD_I_BUS_PEAK = 7  # largest |P_bus| / U_dc (A): the DC-bus current
-# P_bus over the BUS_WINDOWS moving windows (drive.bus_windows_s): window w's block of AD_WIN_N columns starts
-# at AD_WIN + w AD_WIN_N; a window is BUS_RING sub-blocks of CF_BUS_SUB_TICKS + w ticks each, its mean P_bus
-# taken at every sub-block's end once BUS_RING sub-blocks have passed
+# P_bus over the BUS_WINDOWS moving windows (drive.bus_windows_s): window w's block of WIN_N columns (WIN_*)
+# starts at AD_WIN + w WIN_N; a window is BUS_RING sub-blocks of CF_BUS_SUB_TICKS + w ticks each, its mean
+# P_bus taken at every sub-block's end once BUS_RING sub-blocks have passed
 BUS_WINDOWS = 2
 BUS_RING = 10
 WIN_SUM = 0  # int P_bus dt over the current sub-block so far (J)
@@ -121,9 +121,9 @@ WIN_FILLED = 3  # sub-blocks completed, up to BUS_RING
 WIN_P_PEAK = 4  # largest -P_bus over the window (W): the windowed regenerated power
 WIN_I_PEAK = 5  # largest |P_bus| / U_dc over the window (A): the windowed DC-bus current
 WIN_RING = 6  # BUS_RING slots: int P_bus dt over each of the last BUS_RING sub-blocks (J)
-AD_WIN_N = WIN_RING + BUS_RING
-AD_WIN = 8
-AD_N = AD_WIN + BUS_WINDOWS * AD_WIN_N
+WIN_N = WIN_RING + BUS_RING
+AD_WIN = 8  # the first column of the windows' blocks; the named AD_ columns end here
+AD_N = AD_WIN + BUS_WINDOWS * WIN_N
 
 # motor_input[n_motors, MI_N]: faults, set by the caller
 MI_TORQUE_SCALE = 0  # multiplies the torque the motor delivers (1: nominal; below: unequal sharing)
@@ -222,5 +222,6 @@ CF_SPAN = 22  # nominal rail span (m)
 CF_TROLLEY_MASS = 23  # nominal trolley mass (kg)
 CF_KP_SKEW_I = 24  # current-level skew coupling, proportional (A/m)
 CF_KD_SKEW_I = 25  # current-level skew coupling, derivative (A s/m)
-CF_BUS_SUB_TICKS = 26  # BUS_WINDOWS slots: ticks per sub-block of each moving window of P_bus (AD_WIN)
-CF_N = CF_BUS_SUB_TICKS + BUS_WINDOWS
+CF_BUS_SUB_TICKS = 26  # ticks per sub-block of the first moving window of P_bus (AD_WIN); window w's at + w
+CF_BUS_SUB_TICKS_1 = 27  # the same of the second (BUS_WINDOWS = 2)
+CF_N = 28

@@ -10,9 +10,14 @@ with c = 5/6 the compensated fraction, u_DP = 0.8 and w = 1/6 the wheel-load fra
 The paper's Eq. 41 (eps_h < 0.125 at dP = 0.2 m) follows; its Eq. 42 (eps_v < 0.00045) does not:
 1 - cos(atan(0.02)) = 2.0e-4 (0.00045 would need dP = 0.30 m). lgcf computes Eq. 40 as written.
 
+Limits (Eq. 17-18, the field) are counted on two bases (docs/duty.md, "Limits on two bases"): on the
+position loop's command, up to rounding (:func:`command_violations`), and on the physical axis, past the
+magnetic scale's noise and the drive's rated overshoot (:func:`axis_violations`).
+
 Actuator duty (docs/duty.md): the fraction of position steps commanded at the acceleration limit, the axes'
 RMS jerk and acceleration excursions at every fidelity; at drive fidelity also each motor's RMS current and
-worst thermal load (:func:`motor_duty`) and each axis's DC-bus figures (:mod:`lgcf.sim.drive_kernel`).
+worst thermal load (:func:`motor_duty`) and each axis's DC-bus figures per drive tick and over moving windows
+(:mod:`lgcf.plant.tick`).
 """
 
 from __future__ import annotations

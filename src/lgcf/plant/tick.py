@@ -22,7 +22,6 @@ from ..layout import (
     AD_I_BUS_PEAK,
     AD_P_REGEN_PEAK,
     AD_WIN,
-    AD_WIN_N,
     AI_LOAD_TORQUE,
     AP_ADH_SCALE,
     AP_B_TOT,
@@ -86,6 +85,7 @@ from ..layout import (
     WIN_FILLED,
     WIN_HEAD,
     WIN_I_PEAK,
+    WIN_N,
     WIN_P_PEAK,
     WIN_RING,
     WIN_SUM,
@@ -202,7 +202,7 @@ def bus_windows(a, p_bus, u_dc, axis_diag, config, period_s):
     sub-block; at its end, store it in the ring and, once the ring is full, update the peaks of the mean
     over the window (the last BUS_RING sub-blocks)."""
     for w in range(BUS_WINDOWS):
-        c = AD_WIN + w * AD_WIN_N
+        c = AD_WIN + w * WIN_N
         axis_diag[a, c + WIN_SUM] += p_bus * period_s
         axis_diag[a, c + WIN_TICKS] += 1.0
         sub_ticks = config[CF_BUS_SUB_TICKS + w]

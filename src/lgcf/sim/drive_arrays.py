@@ -21,7 +21,6 @@ from ..jit import kernel
 from ..layout import (
     AD_N,
     AD_WIN,
-    AD_WIN_N,
     AI_LOAD_TORQUE,
     AI_N,
     AI_SCALE_VALID,
@@ -103,6 +102,7 @@ from ..layout import (
     MS_N,
     SC_N,
     WIN_I_PEAK,
+    WIN_N,
     WIN_P_PEAK,
 )
 from ..params.derived import iq_limit_a
@@ -369,7 +369,7 @@ def bus_windows_used_s(params: FacilityParams) -> list[float]:
 def bus_window_figures(axis_diag_row: np.ndarray) -> dict:
     """One bus's peaks over its moving windows (layout AD_WIN), in the order of ``drive.bus_windows_s``: the
     regenerated power -P_bus (W) and the DC-bus current |P_bus| / U_dc (A), each of the window's mean."""
-    cols = [AD_WIN + w * AD_WIN_N for w in range(BUS_WINDOWS)]
+    cols = [AD_WIN + w * WIN_N for w in range(BUS_WINDOWS)]
     return {"regen_peak_power_window_w": [float(axis_diag_row[c + WIN_P_PEAK]) for c in cols],
             "peak_bus_current_window_a": [float(axis_diag_row[c + WIN_I_PEAK]) for c in cols]}
 

@@ -108,7 +108,7 @@ def test_kinematic_lag_is_the_plants():
 
 def test_sweep_distributions_act_on_the_plant_unless_told():
     s = scenario_from_dict({
-        "runs": 2, "overrides": {"plant": {"trolley": {"mass_kg": 2100.0}}},
+        "runs": 2, "fidelity": "drive", "overrides": {"plant": {"trolley": {"mass_kg": 2100.0}}},
         "distributions": {"crane.mass_kg": {"kind": "uniform_rel", "low": -0.2, "high": 0.2},
                           "crane.rolling_friction": {"kind": "uniform", "low": 0.03, "high": 0.08,
                                                      "target": "both"},
@@ -148,5 +148,5 @@ def test_travel_violations_count_against_the_plants_travel():
     left by the axis (the controllers, planning with the nominal, command up to 39.99 m); the matched plant
     is not."""
     short = with_plant_values(FacilityParams(), {"crane.travel_m": 39.0})
-    assert simulate(1, "pi", "kinematic", short, 0).metrics["crane"]["violations"]["position"] > 0
-    assert simulate(1, "pi", "kinematic", FacilityParams(), 0).metrics["crane"]["violations"]["position"] == 0
+    assert simulate(1, "pi", "kinematic", short, 0).metrics["crane"]["violations_axis"]["position"] > 0
+    assert simulate(1, "pi", "kinematic", FacilityParams(), 0).metrics["crane"]["violations_axis"]["position"] == 0

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -16,6 +16,7 @@ from ..estimation.rover import estimate_vision, frame_ages
 from ..fields import SEED, check
 from ..limits import check_budget
 from ..params import AXES, FacilityParams
+from ..params.schema import BridgeParams, DriveParams, flat_keys
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
 from ..position.registry import controller_spec, controllers_with, make_controller
@@ -26,13 +27,14 @@ from ..sampling import samples_in
 from ..sensors.axis import noise_width
 from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
 from .closed_loop import CHUNK_STEPS, run_closed_loop
+from .drive_arrays import bus_windows_used_s
 from .kinematic import run_kinematic
 from .results import SimulationResult
 from .rover_sensors import ROVER_SENSORS, faulted_vision, fusion_input, unfrozen
 
 # what the controllers' reference comes from: the vision (the facility's sensor, Sec. 4.1) or, as a
 # counterfactual of the reproduction's assumptions study only, the rover's own path
-REFERENCE_SOURCES = ("vision", "path")
+REFERENCE_SOURCES = ("vision", "estimate", "path")
 
 
 def reference(desired, params: FacilityParams, seed: int, preview: bool = False, faults=(), source: str = "vision"):
@@ -44,10 +46,11 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
     speed and acceleration for the paper's controllers or, with ``preview``, the rover estimator's
     prediction to t_k, :mod:`lgcf.estimation.rover`), the number of vision frames rejected and what the
     supervisor's watchdog reads of the reference (:class:`lgcf.safety.watchdog.StreamWatch`: the age of the
-    newest frame accepted and, with ``preview``, the estimate's standard deviation).
-    With ``source = "path"`` the reference is the rover's own path at t_k instead (position; with
-    ``preview`` also its speed and acceleration): a controller told the rover's future, no real one (no
-    watch: None)."""
+    newest frame accepted and, with an estimate, its standard deviation).
+    With ``source = "estimate"`` every controller gets the rover estimator's prediction (the paper's
+    controllers use its position); with ``source = "path"`` the reference is the rover's own path at t_k
+    instead (position; with ``preview`` also its speed and acceleration): a controller told the rover's
+    future, no real one (no watch: None)."""
     Ts = params.position_loop.Ts
     s, sup = params.sensors, params.supervisor
     t = np.arange(samples_in(desired.duration_s, Ts)) * Ts
@@ -69,7 +72,7 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
             ref[:, :, 1] = np.column_stack(desired.at(t)[2:])
             ref[:, :, 2] = np.column_stack([np.interp(t, desired.t_s, a) for a in (desired.ax_mps2, desired.ay_mps2)])
         return t, rover, held, ref, gated, None
-    if not preview:
+    if not preview and source == "vision":
         ref[:, :, 0] = held
         return t, rover, held, ref, gated, StreamWatch(("vision",), held_age, np.full((len(t), 2), np.nan))
     estimate = estimate_vision(t, unfrozen(vision), tuple(rover[0]), params)
@@ -78,6 +81,37 @@ def reference(desired, params: FacilityParams, seed: int, preview: bool = False,
 
 
 DEFAULT_SENSORS = ("vision",)
+
+# the parameters each fidelity's engine never reads (dotted keys; a key ending in "." stands for every key under
+# it): the kinematic axis follows its speed command, so it has no drive train, motors, drives or drive sensors
+# (drive.rated_overshoot, a tolerance of the metrics, is read at every fidelity); the drive has no kinematic lag
+_DRIVE_TRAIN = ("mass_kg", "n_motors", "wheel_radius_m", "gear_ratio", "rolling_friction", "design_speed_mps",
+                "motor.")
+IGNORED_AT = {
+    "kinematic": (*(f"{a}.{k}" for a in AXES for k in _DRIVE_TRAIN),
+                  *(f"drive.{f.name}" for f in fields(DriveParams) if f.name != "rated_overshoot"),
+                  "bridge.", "sensors.drive_period_s", "sensors.encoder_bits",
+                  "sensors.encoder_angle_noise_rad", "sensors.encoder_speed_noise_radps", "sensors.current_noise_a",
+                  "sensors.drive_delay_samples", "sensors.encoder_speed_delayed", "sensors.scale_period_s"),
+    "drive": ("position_loop.speed_loop_tau_s",),
+}
+RIGID_IGNORED = tuple(f"bridge.{f.name}" for f in fields(BridgeParams) if f.name != "model")
+
+
+def ignored_by(key: str, fidelity: str, params: FacilityParams) -> bool:
+    """Whether a run at ``fidelity`` never reads the parameter ``key`` (dotted; a ``plant.`` override as its
+    nominal key): :data:`IGNORED_AT`, and with the rigid crane (``bridge.model``) every other bridge key."""
+    key = key.removeprefix("plant.")
+    ignored = IGNORED_AT[fidelity] + (() if params.bridge.planar else RIGID_IGNORED)
+    return any(key == k or (k.endswith(".") and key.startswith(k)) for k in ignored)
+
+
+def ignored_parameters(params: FacilityParams, fidelity: str) -> list[str]:
+    """The parameters ``params`` sets apart from the defaults that a run at ``fidelity`` never reads (sorted
+    dotted keys; the true plant's overrides as ``plant.<key>``): set, they change nothing."""
+    default = flat_keys(FacilityParams().to_dict())
+    values = flat_keys(params.to_dict())
+    return sorted(k for k, v in values.items() if default.get(k) != v and ignored_by(k, fidelity, params))
 
 
 def check_sensors(sensors, preview: bool) -> tuple:
@@ -250,14 +284,17 @@ def simulate(
     metrics = summarize(signals, params.plant_params())  # physical excursions: the true plant's travel
     events = sorted(logs["events"] + estimator_events, key=lambda e: e.t_s)
     metrics.update(events=[e.as_dict() for e in events], vision_frames_rejected=rejected,
-                   outside_feasible_steps=logs.get("outside_feasible_steps", 0))
+                   outside_feasible_steps=logs.get("outside_feasible_steps", 0),
+                   ignored_parameters=ignored_parameters(params, fidelity))
     if fidelity == "drive":
         drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],
                                      params)
-        metrics.update(drive, constraint_violations=metrics["constraint_violations"] + drive["eq7_violations"])
+        metrics.update(drive, constraint_violations=metrics["constraint_violations"] + drive["eq7_violations"],
+                       constraint_violations_axis=metrics["constraint_violations_axis"] + drive["eq7_violations"])
         duty = drive_duty_summary(logs["motor_i2_int_a2s"], logs["bus"], logs["motor_axis"],
                                   params.position_loop.Ts, params)
         metrics["thermal_window_s"] = duty.pop("thermal_window_s")
+        metrics["bus_windows_s"] = bus_windows_used_s(params)
         for name, figures in duty.items():
             metrics[name].update(figures)
         if "bridge" in logs:

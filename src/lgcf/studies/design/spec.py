@@ -42,9 +42,18 @@ from ...fields import INF, build, check, check_keys, choice, declared, num, vec
 from ...fileio import read_toml
 from ...params import AXES, FacilityParams, ParameterError, load_params, with_values
 from ...params.derived import max_accel_mps2
+from ...params.schema import flat_keys
 from ...paths import STRESS_PATHS, load_path
 from ...position.registry import CONTROLLERS, controller_spec, controllers_with
-from ...sim.api import DEFAULT_SENSORS, FIDELITIES, check_drive_ticks, check_path_duration, check_seed, check_sensors
+from ...sim.api import (
+    DEFAULT_SENSORS,
+    FIDELITIES,
+    check_drive_ticks,
+    check_path_duration,
+    check_seed,
+    check_sensors,
+    ignored_by,
+)
 from ...sim.rover_sensors import ROVER_SENSORS
 
 SPEC_KEYS = ("base", "costs", "fidelity", "paths", "requirements", "search", "seeds", "variables")
@@ -54,7 +63,8 @@ REQUIREMENTS = {
     "rms_error_m": ("RMS dP", "m", FIDELITIES),
     "eps_h": ("eps_h (Eq. 41)", "", FIDELITIES),
     "eps_v": ("eps_v (Eq. 42)", "", FIDELITIES),
-    "constraint_violations": ("constraint violations", "steps", FIDELITIES),
+    "constraint_violations": ("constraint violations, on the command", "steps", FIDELITIES),
+    "constraint_violations_axis": ("limit violations, on the physical axis", "steps", FIDELITIES),
     "thermal_load": ("motor I^2t load, worst motor", "x rated", ("drive",)),
     "max_skew_m": ("bridge skew end to end", "m", ("drive",)),
 }
@@ -62,8 +72,8 @@ MOTOR_SCALE = "motor_scale"  # "<axis>.motor_scale": rated current and torque of
 SPECIAL = ("controller", "sensors")  # variables that are not parameters
 MAX_DESIGNS = 100_000
 MAX_RANGE_STEPS = 1000
-# each requirement's bound: > 0 (no design reaches a worst case of 0); constraint_violations >= 0 (none at all)
-REQUIREMENT_BOUNDS = {key: num(None, 0, INF, unit=unit, lo_open=key != "constraint_violations").metadata
+# each requirement's bound: > 0 (no design reaches a worst case of 0); a violation count >= 0 (none at all)
+REQUIREMENT_BOUNDS = {key: num(None, 0, INF, unit=unit, lo_open=not key.startswith("constraint_violations")).metadata
                       for key, (_, unit, _) in REQUIREMENTS.items()}
 
 
@@ -283,6 +293,15 @@ def load_spec(path: str | os.PathLike) -> DesignSpec:
     return spec_from_dict(read_toml(path, "design spec"), path.parent)
 
 
+def changes_nothing(variable: Variable, fidelity: str, base: FacilityParams, reader: FacilityParams) -> bool:
+    """Whether ``variable``'s candidates give designs that differ only in parameters a run at ``fidelity``
+    ignores (``lgcf.sim.api.ignored_by``, with ``reader``'s bridge model): the limits a design derives from
+    its hardware (Eq. 4-10) count as read."""
+    designs = [flat_keys(design_params(base, {variable.name: c}).to_dict()) for c in variable.candidates]
+    changed = {k for d in designs[1:] for k in set(d) | set(designs[0]) if d.get(k) != designs[0].get(k)}
+    return bool(changed) and all(ignored_by(k, fidelity, reader) for k in changed)
+
+
 def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
     """A validated :class:`DesignSpec` from the spec's table (relative files from ``spec_dir``)."""
     check_keys("", data, SPEC_KEYS, " of a design spec")
@@ -313,6 +332,11 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
         raise LgcfError(f"variables: {n} designs in the grid, at most {MAX_DESIGNS}; give fewer candidates")
     planar = base.bridge.model == "planar" or any(v.name == "bridge.model" and "planar" in v.candidates
                                                   for v in built)
+    as_planar = with_values(base, {"bridge.model": "planar"}) if planar else base
+    for v in built:
+        if v.name not in SPECIAL and changes_nothing(v, fidelity, base, as_planar):
+            raise LgcfError(f"variables.{v.name}: the {fidelity} fidelity ignores it (its candidates would all give "
+                            "the same runs)")
     spec = DesignSpec(_requirements(data.get("requirements"), fidelity, planar), built,
                       _paths(data.get("paths", ["1", "2", "3", "4"]), base, spec_dir), tuple(seeds), fidelity, search,
                       base, data)

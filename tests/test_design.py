@@ -4,12 +4,13 @@ determinism, resume, Dask, a spec no design meets, and the HTML report in a real
 import csv
 import json
 import math
+import re
 import shutil
 
 import pytest
 
 import browser
-from lgcf.cli import main
+from lgcf.cli import EXIT_NO_DESIGN, main
 from lgcf.params import FacilityParams, load_params
 from lgcf.params.derived import max_accel_mps2
 from lgcf.position.registry import controller_spec
@@ -149,8 +150,14 @@ def test_dask_local_cluster_gives_the_same_study(studies, tmp_path):
 def test_a_spec_no_design_meets_ends_with_the_closest(tmp_path, capsys):
     text = SPEC.replace("max_error_m = 0.45", "max_error_m = 0.05").replace("rms_error_m = 0.2", "")
     code = main(["design", str(write_spec(tmp_path, "cheapest", text)), "--out", str(tmp_path / "o"), "--json"])
-    assert code == 0
-    s = json.loads(capsys.readouterr().out)
+    assert code == EXIT_NO_DESIGN == 4  # a status of its own (docs/cli.md), not success
+    captured = capsys.readouterr()
+    s = json.loads(captured.out)
+    assert not (tmp_path / "o" / "recommended.toml").exists()  # no parameter file to mistake for an answer
+    err = captured.err.splitlines()
+    assert err[0].startswith("lgcf design: no design meets the spec") and len(err) == 1 + len(s["closest"])
+    for line, c in zip(err[1:], s["closest"], strict=True):  # each closest design and what it misses by
+        assert line.startswith(f"  design {c['index']} (cost ") and f"max_error_m by {c['misses']['max_error_m']:.4g}" in line
     assert s["recommended"] is None and s["meeting_designs"] == 0
     assert s["search_runs"] == s["n_designs"]  # every design falls at its first run
     best = s["closest"][0]
@@ -238,17 +245,18 @@ def test_motor_scale_recomputes_the_position_loop_limits():
 
 @pytest.mark.slow
 def test_report_renders_in_a_browser(studies, tmp_path):
-    """Headless Chromium loads report.html: no console error, every plot rendered with its traces, a
-    screenshot that is not blank."""
+    """Headless Chromium loads report.html as a reader sees it: nothing fetched, no console error, no table
+    cut off, verdicts coloured, every plot rendered with its traces (a Pareto front's designs one trace per
+    controller), distinct titles, a page that is not blank."""
     folder, _ = studies["grid"]
     html = (folder / "report.html").read_text()
     assert "http://" not in html.split("<script>")[0] and "<script src=" not in html  # nothing fetched
-    errors, plots, contrast = browser.load(folder / "report.html", tmp_path / "shot.png")
-    assert errors == []
-    assert plots["pareto-max_error_m"][0] == 2 and plots["map-0"][0] == 1
-    assert all(drawn >= 1 for _, drawn in plots.values())
+    look = browser.inspect(folder / "report.html", tmp_path / "shot.png")
+    browser.check_reader_view(look)
+    plots = look["plots"]
+    assert plots["pareto-max_error_m"][0] == 2 + 1 and plots["map-0"][0] == 1  # pi, lqi, the front
     assert len(plots) == 2 + 3  # two requirements' fronts, three pairs of variables
-    assert contrast > 0.05  # text, tables and plots, not a blank page
+    assert {g for g, *_ in look["verdicts"]} >= {"good", "bad"}  # margins and the sensitivity's meets
 
 
 @pytest.mark.slow
@@ -276,3 +284,83 @@ def test_example_specs_run_small(name, tmp_path):
         m = simulate("3", s["recommended"]["controller"], data["fidelity"], params, 0,
                      sensors=tuple(s["recommended"]["sensors"])).metrics
         assert m["max_error_m"] == s["recommended"]["figures"]["max_error_m"]
+
+
+@pytest.mark.slow
+def test_a_variable_that_does_not_act_is_run_once_and_not_recommended(tmp_path, capsys):
+    """The cable angle's noise does nothing without a cable-angle sensor: the designs that differ only in it
+    share their runs, it is not part of the recommendation, and the printed command (every option the runs
+    used) gives the recommended design's numbers when run as printed."""
+    from lgcf.params import FacilityParams as Defaults
+
+    text = """
+fidelity = "kinematic"
+paths = ["3"]
+seeds = [0]
+search = "grid"
+[requirements]
+max_error_m = 0.5
+[variables]
+controller = ["lqi", "empc-preview"]
+sensors = ["vision", "vision,cable-angle"]
+"cable_angle.noise_rad" = [0.0003, 0.0006]
+"""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(text)
+    assert main(["design", str(spec), "--out", str(tmp_path / "o"), "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    s = json.loads((tmp_path / "o" / "design.json").read_text())
+    assert s["n_designs"] == 6 and s["distinct_designs"] == 4 and s["grid_runs"] == 4
+    assert s["executed"] == 4  # not 6: the two pairs without the angle sensor ran once each
+    table = {int(r["index"]): r for r in rows(tmp_path / "o")}
+    for a, b in ((0, 1), (4, 5)):  # the same controller on the vision alone, only the angle noise differs
+        assert table[a]["max_error_m"] == table[b]["max_error_m"]
+    with_angle = [r for r in table.values() if r["sensors"] == "vision,cable-angle"]
+    assert len(with_angle) == 2 and with_angle[0]["max_error_m"] != with_angle[1]["max_error_m"]
+    rec = s["recommended"]
+    assert rec["index"] == 0 and "cable_angle.noise_rad" not in rec["values"]
+    assert rec["no_effect"] == {"cable_angle.noise_rad": "no cable-angle sensor in this design"}
+    assert "cable_angle.noise_rad" not in out.split("recommended:")[1].splitlines()[0]
+    assert {r["variable"] for r in s_sensitivity(tmp_path / "o")} == {"controller"}  # not the angle noise
+    header = (tmp_path / "o" / "recommended.toml").read_text().split("\n[")[0]
+    assert "no effect in this design (the base value kept): cable_angle.noise_rad" in header
+    params = load_params(tmp_path / "o" / "recommended.toml")
+    assert params.cable_angle.noise_rad == Defaults().cable_angle.noise_rad
+    command = next(line for line in header.splitlines() if line.startswith("# simulate it: "))
+    assert command.split("# simulate it: ")[1].split(" (P, S")[0] == rec["simulate"] and rec["simulate"] in out
+    argv = rec["simulate"].split()[1:]
+    assert "--fidelity" in argv and argv[argv.index("--fidelity") + 1] == "kinematic"
+    argv[argv.index("recommended.toml")] = str(tmp_path / "o" / "recommended.toml")
+    argv[argv.index("P")], argv[argv.index("S")] = "3", "0"
+    assert main([*argv, "--out", str(tmp_path / "sim"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["max_error_m"] == float(table[0]["max_error_m"])
+
+
+def s_sensitivity(folder):
+    with open(folder / "sensitivity.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_the_printed_command_has_every_option_the_runs_used():
+    """At drive fidelity the command says so (copied without it, a rigid crane would give kinematic numbers
+    and the planar bridge would fail); the sensors when beyond the vision."""
+    from lgcf.studies.design.outputs import simulate_command
+
+    spec = spec_from_dict({"fidelity": "drive", "paths": ["3"], "requirements": {"max_error_m": 0.2},
+                           "variables": {"controller": ["empc-preview"], "sensors": ["vision", "vision,telemetry"]}})
+    plain, fused = spec.designs()
+    assert simulate_command(plain, "drive") == ("lgcf simulate --config recommended.toml --controller empc-preview "
+                                                "--fidelity drive --path P --seed S")
+    assert simulate_command(fused, "drive", "4", "1").endswith("--fidelity drive --sensors vision,telemetry "
+                                                                "--path 4 --seed 1")
+
+
+@pytest.mark.parametrize("search", ["grid", "cheapest"])
+def test_progress_shows_the_total_and_an_eta_in_both_searches(tmp_path, capsys, search):
+    spec = spec_from_dict({"paths": ["3"], "search": search, "requirements": {"max_error_m": 0.45},
+                           "variables": {"controller": ["pi", "lqi"]}})
+    run_design(spec, tmp_path / "o", workers=1, progress=True)
+    lines = capsys.readouterr().err.splitlines()
+    of = "of 2 runs" if search == "grid" else "of at most 2 runs"
+    assert lines and all(of in line for line in lines)
+    assert all(re.search(r"ETA \d+:\d\d$", line) for line in lines)

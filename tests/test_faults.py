@@ -7,13 +7,13 @@ from lgcf.errors import LgcfError
 from lgcf.params import FacilityParams
 from lgcf.safety.faults import Fault, apply_vision_faults, load_faults, parse_fault
 from lgcf.safety.supervisor import clean_frames, held_frames
-from lgcf.studies.fault_study import STUDY, fault_table
+from lgcf.studies.fault_study import RIDE_THROUGH_M, RIDE_THROUGH_MARGIN_M, STUDY, fault_table, verdict
 
 EXPECTED = {  # LQI on path 3 at drive fidelity, seed 0: what the supervisor must do with each fault
     "vision_dropout(start_s=6.0, duration_s=0.2)": "rode through",
     "vision_dropout(start_s=6.0, duration_s=2.0)": "controlled stop",
     "vision_outlier(start_s=6.0, magnitude_m=0.5, axis=crane)": "rode through",
-    "vision_freeze(start_s=6.0, duration_s=1.0)": "rode through",
+    "vision_freeze(start_s=6.0, duration_s=1.0)": "tracking degraded",  # 1.5 m: beyond the ride-through bound
     "encoder_burst(start_s=6.0, duration_s=1.0, factor=50.0)": "rode through",
     "encoder_loss(start_s=6.0, axis=crane, motor=0)": "rode through",
     "motor_failure(start_s=6.0, axis=crane, motor=0)": "rode through",
@@ -38,12 +38,45 @@ def test_every_studied_fault_has_its_outcome_and_no_field_crossing(table):
         assert not row["field_crossed"] and row["constraint_violations"] == 0, label
         if label.startswith("vision_freeze"):  # coasted 1 s through the turn, then one step back: no runaway
             assert baseline["max_error_m"] + 0.5 < row["max_error_m"] < FacilityParams().supervisor.tracking_error_limit_m
+            assert "trip_t_s" not in row  # no trip, but not ridden through
         elif outcome == "rode through":
-            assert row["max_error_m"] < baseline["max_error_m"] + 0.05, label
+            assert row["max_error_m"] <= max(RIDE_THROUGH_M, baseline["max_error_m"] + RIDE_THROUGH_MARGIN_M), label
         else:  # a controlled stop: tripped, then at standstill within the braking time from 5 m/s
             assert row["trip_t_s"] >= 6.0 and 0.0 < row["stop_duration_s"] < 5.0 / 1.2 + 0.1, label
     assert table["vision_outlier(start_s=6.0, magnitude_m=0.5, axis=crane)"]["vision_frames_rejected"] == 1
     assert len(table) == len(STUDY) + 1
+
+
+def test_ride_through_is_judged_against_the_stated_bound():
+    """"rode through" only within the stated bound: the paper's 0.2 m, or the unfaulted run's max dP plus
+    0.05 m where that is larger; a trip is a controlled stop whatever the error."""
+    assert (RIDE_THROUGH_M, RIDE_THROUGH_MARGIN_M) == (0.2, 0.05)
+    assert verdict({"max_error_m": 0.2}, 0.006) == "rode through"
+    assert verdict({"max_error_m": 0.2001}, 0.006) == "tracking degraded"
+    assert verdict({"max_error_m": 1.046}, 0.102) == "tracking degraded"  # a 2 s dropout reaching 1.05 m
+    assert verdict({"max_error_m": 0.391}, 0.341) == "rode through"  # an unfaulted run above 0.2 m
+    assert verdict({"max_error_m": 0.3911}, 0.341) == "tracking degraded"
+    assert verdict({"max_error_m": 0.05, "trip_t_s": 7.0}, 0.10) == "controlled stop"
+
+
+@pytest.mark.slow
+def test_fault_table_renders_in_a_browser(table, tmp_path):
+    """The fault study's section, as the reproduction's report shows it, in headless Chromium: each outcome
+    coloured by its grade, its criterion stated, no table cut off."""
+    import browser
+    from lgcf.analysis.document import Document, html_page
+    from lgcf.studies.report import fault_section
+
+    page = tmp_path / "faults.html"
+    page.write_text(html_page(Document("Faults", "lqi, path 3", [fault_section(
+        {"controller": "lqi", "path": 3, "rows": list(table.values())})])))
+    look = browser.inspect(page, tmp_path / "shot.png")
+    browser.check_reader_view(look, plots=False)
+    grades = {text: grade for grade, _, text in look["verdicts"]}
+    assert grades["rode through"] == "good" and grades["tracking degraded"] == "bad"
+    assert grades["controlled stop"] == "warn" and grades["no"] == "good"
+    assert "at most 0.2 m (the paper&#x27;s bound) or, if larger, the same run&#x27;s without the fault plus 0.05 m" \
+        in page.read_text()
 
 
 def test_faults_from_toml_and_cli_text(tmp_path):

@@ -39,14 +39,22 @@ def test_files_and_table(reproduction):
 
 @pytest.mark.slow
 def test_report_renders_in_a_browser(reproduction, tmp_path):
-    """Headless Chromium loads report.html: no console error, each path's dP(t) drawn with one trace per
-    controller, a screenshot that is not blank."""
+    """Headless Chromium loads report.html as a reader sees it: no console error, no table cut off (the wide
+    results table scrolls inside the page), the claims' verdicts coloured, each path's dP(t) drawn with one
+    trace per controller in that controller's colour, distinct titles."""
     import browser
+    from lgcf.analysis.colours import controller_colour
 
-    errors, plots, contrast = browser.load(reproduction / "report.html", tmp_path / "shot.png")
-    assert errors == [] and contrast > 0.05
-    assert {i: n for i, (n, _) in plots.items()} == {f"dp-{i}": 2 for i in range(4)}
-    assert all(drawn == 2 for _, drawn in plots.values())
+    look = browser.inspect(reproduction / "report.html", tmp_path / "shot.png")
+    browser.check_reader_view(look)
+    assert {i: n for i, (n, *_) in look["plots"].items()} == {f"dp-{i}": 2 for i in range(4)}
+    assert all(drawn == 2 for _, drawn, *_ in look["plots"].values())
+    assert any(t["wider"] and t["scrolls"] for t in look["tables"])  # the results table, wider than 1000 px
+    verdicts = {text for _, _, text in look["verdicts"]}
+    assert {"yes", "NO"} & verdicts and any(v.startswith(("holds", "FAILS")) for v in verdicts)
+    html = (reproduction / "report.html").read_text()
+    for c in ("pi", "lqi"):
+        assert f'"name":"{c}"' in html and f'"line":{{"color":"{controller_colour(c)}"}}' in html
 
 
 def test_rows_match_an_independent_run(reproduction):
@@ -250,7 +258,7 @@ def test_dask_local_cluster_gives_the_same_reproduction(reproduction, tmp_path, 
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
         argv = ["reproduce", "--out", str(d), "--controllers", "pi", "lqi", "--seed", "2", "--json"]
         assert main([*argv, "--scheduler", c.scheduler_address, "--workers", "2"]) == 2  # the cluster's workers
-        assert "workers: not used with a Dask scheduler" in capsys.readouterr().err and not d.exists()
+        assert "--workers: not used with --scheduler" in capsys.readouterr().err and not d.exists()
         assert main([*argv, "--scheduler", c.scheduler_address]) == 0
     assert (d / "results.json").read_bytes() == (reproduction / "results.json").read_bytes()
     assert sorted(p.name for p in (d / "runs").iterdir()) == sorted(p.name for p in (reproduction / "runs").iterdir())

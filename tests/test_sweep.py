@@ -262,7 +262,7 @@ def test_binary_scenario_and_bad_arguments(tmp_path, capsys):
             main(["sweep", str(good), "--out", str(tmp_path / "o"), *argv])
         err = capsys.readouterr().err
         assert exc.value.code == 2 and err.count("\n") == 1 and fragment in err
-    with pytest.raises(LgcfError, match="workers: not used with a Dask scheduler"):
+    with pytest.raises(LgcfError, match="--workers: not used with --scheduler"):
         sw.run_sweep(good, tmp_path / "o", workers=2, scheduler="tcp://127.0.0.1:8786")
     (tmp_path / "file").write_text("x")
     with pytest.raises(LgcfError, match="output folder is a file"):
@@ -334,3 +334,35 @@ def test_runs_compute_on_one_thread_in_the_pool_and_in_this_process():
     with runner.executor(1, None):
         assert _blas_threads() == [1] * len(before)
     assert _blas_threads() == before
+
+
+@pytest.mark.slow
+def test_report_renders_in_a_browser(serial, tmp_path):
+    """The sweep's report.html in headless Chromium: no table cut off (the worst runs' table, one column per
+    drawn parameter, scrolls inside the page), verdicts coloured, one interactive scatter per distribution
+    drawn, the worst runs with their drawn values as numbers with the parameter's unit in the header."""
+    import browser
+
+    _, out, result = serial
+    look = browser.inspect(out / "report.html", tmp_path / "shot.png")
+    browser.check_reader_view(look)
+    assert sorted(look["plots"]) == [f"scatter-{n}" for n in range(5)]
+    assert all(n == 2 for n, *_ in look["plots"].values())  # the runs, the worst marked
+    worst = result.summary["worst_runs"][0]
+    html = (out / "report.html").read_text()
+    assert "<th>crane.mass_kg (kg)</th>" in html
+    assert f"<td>{round(worst['values']['crane.mass_kg'])}</td>" in html
+    assert f"<td>{worst['values']['sensors.vision_delay_samples']}</td>" in html
+
+
+def test_worst_runs_name_the_drawn_values_readably(serial, tmp_path, capsys):
+    """The command's "worst" lines: each drawn value as name = number unit, 4 significant digits."""
+    f, out, result = serial
+    shutil.copytree(out, tmp_path / "o")
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o"), "--resume"]) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("  worst: ")]
+    w = result.summary["worst_runs"][0]
+    assert lines[0].startswith(f"  worst: run {w['index']} (seed {w['seed']}) max dP {w['max_error_m']:.4f} m: ")
+    mass = w["values"]["crane.mass_kg"]
+    assert f"crane.mass_kg = {round(mass)} kg" in lines[0] and "{" not in lines[0]
+    assert f"sensors.vision_noise_m = {w['values']['sensors.vision_noise_m']:.4g} m" in lines[0]

@@ -1,5 +1,6 @@
 """Figures of a run in the layout of the paper's Fig. 9-12: per axis the position against the rover's,
-the tracking error dP and the axis speed; for a 2-D path also the XY track and the combined dP."""
+the tracking error dP and the axis speed; for a 2-D path also the XY track and the combined dP. A run labelled
+with a controller's name is drawn in that controller's colour (:mod:`.colours`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..fileio import atomic_write  # noqa: E402
+from .colours import controller_colour  # noqa: E402
 
 AXIS_LABEL = {"crane": ("X", "x"), "trolley": ("Y", "y")}
 
@@ -57,9 +59,10 @@ def plot_runs(runs: dict, out_png, title: str = "") -> None:
         t = first["t_s"]
         ax[0, j].plot(t, first[f"rover_{c}_m"], "k--", lw=1.2, label="Reference (rover)")
         for label, s in runs.items():
-            ax[0, j].plot(s["t_s"], s[f"{name}_position_m"], lw=1, label=label)
-            ax[1, j].plot(s["t_s"], s[f"{name}_error_m"], lw=1, label=label)
-            ax[2, j].plot(s["t_s"], s[f"{name}_speed_mps"], lw=1, label=label)
+            colour = controller_colour(label)
+            ax[0, j].plot(s["t_s"], s[f"{name}_position_m"], lw=1, label=label, color=colour)
+            ax[1, j].plot(s["t_s"], s[f"{name}_error_m"], lw=1, label=label, color=colour)
+            ax[2, j].plot(s["t_s"], s[f"{name}_speed_mps"], lw=1, label=label, color=colour)
         ax[0, j].set_ylabel(f"{upper} (m)")
         ax[1, j].set_ylabel(f"dP_{c} (m)")
         ax[2, j].set_ylabel(f"v_u{c} (m/s)")
@@ -69,8 +72,9 @@ def plot_runs(runs: dict, out_png, title: str = "") -> None:
     if planar:
         ax[3, 0].plot(first["rover_x_m"], first["rover_y_m"], "k--", lw=1.2, label="Reference (rover)")
         for label, s in runs.items():
-            ax[3, 0].plot(s["crane_position_m"], s["trolley_position_m"], lw=1, label=label)
-            ax[3, 1].plot(s["t_s"], s["error_m"], lw=1, label=label)
+            colour = controller_colour(label)
+            ax[3, 0].plot(s["crane_position_m"], s["trolley_position_m"], lw=1, label=label, color=colour)
+            ax[3, 1].plot(s["t_s"], s["error_m"], lw=1, label=label, color=colour)
         ax[3, 0].set_xlabel("X (m)")
         ax[3, 0].set_ylabel("Y (m)")
         ax[3, 0].set_aspect("equal", adjustable="datalim")

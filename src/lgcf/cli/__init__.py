@@ -7,6 +7,8 @@ Every command's handler is ``func(args) -> int``. Every failure is one line on s
 - 2: bad input: ``lgcf: error: ...`` for invalid arguments, an :class:`~lgcf.errors.LgcfError` (bad
   parameters, files or arguments) or an :class:`OSError` (a full disk, a folder without write permission);
 - 3: an internal error, any other exception: ``lgcf: internal error: <type>: <message>``;
+- 4: ``lgcf design`` found no design that meets the spec (its study written, without ``recommended.toml``;
+  the closest designs and their misses on stderr);
 - 130: interrupted by SIGINT (Ctrl-C); 143: terminated by SIGTERM (``kill``, ``timeout``, CI).
 
 A command's output files appear as a complete set or not at all, also when interrupted. ``--debug`` adds
@@ -28,8 +30,10 @@ import traceback
 from ..errors import LgcfError, Terminated
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_SIGINT, EXIT_SIGTERM = 0, 2, 3, 130, 143
+EXIT_NO_DESIGN = 4  # lgcf design: no design meets the spec
 EPILOG = ("exit status: 0 success, 2 bad input (one line 'lgcf: error: ...'), 3 internal error, "
-          "130 interrupted (SIGINT), 143 terminated (SIGTERM); outputs appear as a complete set or not at all "
+          "4 no design meets the spec (lgcf design), 130 interrupted (SIGINT), 143 terminated (SIGTERM); "
+          "outputs appear as a complete set or not at all "
           "(docs/reliability.md)")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ..choices import SEARCHES
@@ -25,6 +26,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from ..studies.design import load_spec, run_design, with_search
     from ..studies.design.outputs import OUTPUT_FILES
+    from . import EXIT_NO_DESIGN
 
     spec = load_spec(args.spec)
     if args.search is not None:
@@ -34,24 +36,27 @@ def run(args) -> int:
     workers = study_workers(args, f"design: up to {n_runs} runs", n_runs, spec.paths, spec.base, spec.fidelity)
     result = run_design(spec, out, workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
+    rec = s["recommended"]
+    if rec is None:  # on stderr, also with --json: the answer is that there is none
+        print(f"lgcf design: no design meets the spec ({s['n_designs']} designs); closest (also in "
+              f"{result.files['summary']}):", file=sys.stderr)
+        for c in s["closest"]:
+            print(f"  design {c['index']} (cost {c['cost']:.4g}: " + ", ".join(f"{k} = {v}" for k, v in
+                  c["values"].items()) + ") misses " + "; ".join(f"{k} by {v:.4g}" for k, v in c["misses"].items()),
+                  file=sys.stderr)
     if args.json:
         print_json({**s, "files": result.files})
-        return 0
+        return EXIT_NO_DESIGN if rec is None else 0
     print(f"design study ({s['search']}): {s['n_designs']} designs, {s['search_runs']} runs for the answer "
           f"({s['search_runs'] / s['grid_runs']:.0%} of the grid's {s['grid_runs']}), {s['sensitivity_runs']} for "
           f"the sensitivity ({s['executed']} run now, {s['reused']} resumed), {s['wall_s']:.1f} s")
-    rec = s["recommended"]
     if rec:
         print(f"  recommended: design {rec['index']} (cost {rec['cost']:.4g}): "
               + ", ".join(f"{k} = {v}" for k, v in rec["values"].items()))
+        for k, why in rec["no_effect"].items():
+            print(f"  no effect in it (not a recommendation): {k} ({why})")
         print("  worst case: " + ", ".join(f"{k} {rec['figures'][k]:.4g}" for k in s["requirements"]))
-        sensors = "" if rec["sensors"] == ["vision"] else f" --sensors {','.join(rec['sensors'])}"
-        print(f"  parameters: {result.files['recommended']} (lgcf simulate --config it --controller "
-              f"{rec['controller']}{sensors})")
-    else:
-        print("  no design meets the spec; closest:")
-        for c in s["closest"]:
-            print(f"    design {c['index']} (cost {c['cost']:.4g}) misses " +
-                  ", ".join(f"{k} by {v:.4g}" for k, v in c["misses"].items()))
+        print(f"  parameters: {result.files['recommended']}; each run: {rec['simulate']} "
+              f"(P in {', '.join(s['paths'])}, S in {', '.join(map(str, s['seeds']))})")
     print(f"  report: {result.files['report_md']} and {result.files['report_html']}")
-    return 0
+    return 0 if rec else EXIT_NO_DESIGN

@@ -21,7 +21,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from ..studies.sweep import load_scenario, run_sweep, with_runs
-    from ..studies.sweep.summary import OUTPUT_FILES
+    from ..studies.sweep.summary import OUTPUT_FILES, param_unit, values_text
 
     scenario = load_scenario(args.scenario)
     if args.runs is not None:
@@ -46,10 +46,13 @@ def run(args) -> int:
     print(f"  runs with constraint violations {v['runs_with_violations']} (total {v['total']})")
     for kind, e in s["events"].items():
         print(f"  runs with event {kind!r}: {e['runs']}")
+    units = {d.param: param_unit(scenario, d.param) for d in scenario.distributions}
     for w in s["worst_runs"][:5]:
-        print(f"  worst: run {w['index']} (seed {w['seed']}) max dP {w['max_error_m']:.4f} m  {w['values']}")
+        dp = "n/a" if w["max_error_m"] is None else f"{w['max_error_m']:.4f} m"
+        print(f"  worst: run {w['index']} (seed {w['seed']}) max dP {dp}: {values_text(w['values'], units)}")
     for f in s["failed_runs"][:5]:
         print(f"  failed: run {f['index']} (seed {f['seed']}): {f['error']}")
-    print(f"  wrote {result.files['summary']}, {result.files['table']}, {result.files['histograms']}, "
+    print(f"  report: {result.files['report_html']} (and {Path(result.files['report_md']).name}); wrote "
+          f"{result.files['summary']}, {result.files['table']}, {result.files['histograms']}, "
           f"{result.files['scatter']}")
     return 0

@@ -1,6 +1,8 @@
 """The fault study: each fault of :mod:`lgcf.safety.faults` injected into one run, and its outcome.
 
-Outcome of a run: ``rode through`` (no supervisor trip) or ``controlled stop`` (trip time, time to
+Outcome of a run (:func:`verdict`, :data:`RIDE_THROUGH`): ``rode through`` (no supervisor trip, and max dP
+at most the paper's 0.2 m or, if larger, the same run's without the fault plus :data:`RIDE_THROUGH_MARGIN_M`),
+``tracking degraded`` (no trip, but beyond that bound) or ``controlled stop`` (trip time, time to
 standstill); max dP while tracking (up to the trip); whether any axis left its travel (+/- 40 m, +/- 10 m),
 which must never happen.
 """
@@ -16,6 +18,12 @@ from ..params import AXES, FacilityParams
 from ..safety.faults import Fault
 from ..sim.api import simulate
 from .runner import Job, Progress, Runner, digest
+
+RIDE_THROUGH_M = 0.2  # the paper's bound on max dP (Sec. 5): a fault ridden through keeps tracking within it
+RIDE_THROUGH_MARGIN_M = 0.05  # ... or within this of the unfaulted run's max dP, where that is above the bound
+RIDE_THROUGH = (f"rode through: no trip, and max dP while tracking at most {RIDE_THROUGH_M:g} m (the paper's "
+                f"bound) or, if larger, the same run's without the fault plus {RIDE_THROUGH_MARGIN_M:g} m; tracking "
+                "degraded: no trip, but beyond that bound; controlled stop: the supervisor tripped")
 
 # The studied faults: times chosen inside path 3's turn (the rover at 3 m/s on both axes from 4 s on).
 STUDY = (
@@ -44,14 +52,13 @@ SENSOR_STUDY = (
 
 
 def outcome(result, params: FacilityParams) -> dict:
-    """Outcome of one run from its signals and events."""
+    """What one run shows of its fault, from its signals and events (its outcome: :func:`judged`)."""
     events = read_events(result.metrics["events"])
     trip = next((e for e in events if e.kind is EventKind.TRIP), None)
     still = next((e for e in events if e.kind is EventKind.STANDSTILL), None)
     crossed = any(np.max(np.abs(result.signals[f"{a}_position_m"])) > params.axis(a).travel_m for a in AXES)
     tracking = result.signals["t_s"] < (trip.t_s if trip else np.inf)
-    row = {"outcome": "controlled stop" if trip else "rode through",
-           "max_error_m": float(np.max(result.signals["error_m"][tracking])),
+    row = {"max_error_m": float(np.max(result.signals["error_m"][tracking])),
            "field_crossed": bool(crossed), "constraint_violations": result.metrics["constraint_violations"],
            "vision_frames_rejected": result.metrics["vision_frames_rejected"],
            "sensors_excluded": [f"{e.reason} at {e.t_s:.3f} s" for e in events
@@ -67,6 +74,22 @@ def fault_record(path, controller: str, params: FacilityParams, seed: int, fault
     result = simulate(path, controller, "drive", params, seed, faults=() if fault is None else (fault,),
                       sensors=sensors)
     return {"status": "ok", "row": {"fault": "none" if fault is None else fault.label(), **outcome(result, params)}}
+
+
+def verdict(row: dict, baseline_m: float) -> str:
+    """The outcome of a run of the study (:data:`RIDE_THROUGH`), ``baseline_m`` the max dP of the same run
+    without the fault."""
+    if "trip_t_s" in row:
+        return "controlled stop"
+    bound = max(RIDE_THROUGH_M, baseline_m + RIDE_THROUGH_MARGIN_M)
+    return "rode through" if row["max_error_m"] <= bound else "tracking degraded"
+
+
+def judged(rows: list[dict]) -> list[dict]:
+    """The study's rows (the unfaulted one among them, ``fault`` "none") with each outcome judged against the
+    unfaulted run (:func:`verdict`)."""
+    baseline = next(r["max_error_m"] for r in rows if r["fault"] == "none")
+    return [{"fault": r["fault"], "outcome": verdict(r, baseline), **r} for r in rows]
 
 
 def fault_jobs(controller: str = "lqi", path: int = 3, seed: int = 0, params: FacilityParams | None = None,
@@ -92,11 +115,12 @@ def fault_table(controller: str = "lqi", path: int = 3, seed: int = 0, params: F
     jobs = fault_jobs(controller, path, seed, params, faults, sensors)
     with Runner(None, "fault study", "study", Progress("fault study", len(jobs), enabled=False), workers=1) as runner:
         records = runner.run(jobs)
-    return [records[job.key]["row"] for job in jobs]
+    return judged([records[job.key]["row"] for job in jobs])
 
 
 def markdown_table(rows: list[dict], excluded: bool = False) -> str:
-    """The fault table as Markdown; with ``excluded`` a column of the sensors the estimator excluded."""
+    """The fault table as Markdown, its outcomes' criterion below it; with ``excluded`` a column of the sensors
+    the estimator excluded."""
     lines = ["| fault | outcome | max dP (m) | trip at (s) | stop took (s) | frames rejected | field crossed |"
              + (" sensors excluded |" if excluded else ""),
              "| --- | --- | --- | --- | --- | --- | --- |" + (" --- |" if excluded else "")]
@@ -106,4 +130,4 @@ def markdown_table(rows: list[dict], excluded: bool = False) -> str:
         lines.append(f"| {r['fault']} | {r['outcome']} | {r['max_error_m']:.3f} | {trip} | {stop} | "
                      f"{r['vision_frames_rejected']} | {'YES' if r['field_crossed'] else 'no'} |"
                      + (f" {'; '.join(r['sensors_excluded']) or '-'} |" if excluded else ""))
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + f"\n\nOutcomes: {RIDE_THROUGH}.\n"

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..analysis.document import Document, Image, Plot, Section, Table, html_page, markdown
+from ..analysis.colours import controller_colour
+from ..analysis.document import Document, Image, Plot, Section, Table, Verdict, html_page, markdown
 from ..analysis.metrics import THERMAL_WINDOW_S
 from ..fileio import atomic_write_text, json_text
 from ..position.registry import controllers_with, paper_ranking
+from .fault_study import RIDE_THROUGH
 
 # The paper's claims (Sec. 5, Eq. 41-42, Conclusions) that a reproduction can measure.
 PAPER_MAX_ERROR_M = 0.2
@@ -150,7 +152,7 @@ def _cell(cell: dict) -> str:
     """One cell of the assumptions table: verdict and measured value(s)."""
     m = cell["measured"]
     value = "/".join(f"{v:.3g}" for v in m.values()) if isinstance(m, dict) else f"{m:.4g}"
-    return f"{'holds' if cell['holds'] else 'FAILS'} ({value})"
+    return Verdict(f"{'holds' if cell['holds'] else 'FAILS'} ({value})", cell["holds"])
 
 
 def assumption_items(assumptions: dict, fidelity: str) -> list:
@@ -168,6 +170,9 @@ def assumption_items(assumptions: dict, fidelity: str) -> list:
             Table(f"The conditions ({fidelity} fidelity)", ["condition", "what changes"], legend)]
 
 
+# the colour of each fault outcome (lgcf.studies.fault_study.verdict): a controlled stop is safe, not tracking
+OUTCOME_GRADES = {"rode through": "good", "controlled stop": "warn", "tracking degraded": "bad"}
+
 FIGURE_CAPTIONS = {"fig4": "Fig. 4: path 1, the rover's desired path", "fig5": "Fig. 5: path 2",
                    "fig6": "Fig. 6: path 3", "fig7": "Fig. 7: path 4",
                    "fig8": "Fig. 8: the trolley's critical regions at X_ref = 0 m",
@@ -180,10 +185,27 @@ def error_plot(path, series: dict, plot_id: str):
     """Interactive dP(t) of each controller on one path: ``series`` {controller: (t_s, dP_m)}."""
     import plotly.graph_objects as go
 
-    fig = go.Figure([go.Scatter(x=t, y=e, mode="lines", name=c) for c, (t, e) in series.items()])
-    fig.update_layout(xaxis_title="t (s)", yaxis_title="dP (m)", height=340, margin={"t": 30},
-                      hovermode="x unified", title=f"path {path}")
+    fig = go.Figure([go.Scatter(x=t, y=e, mode="lines", name=c, line={"color": controller_colour(c)},
+                                hovertemplate=f"{c}: %{{y:.4f}} m<extra></extra>")
+                     for c, (t, e) in series.items()])
+    fig.update_layout(xaxis_title="t (s)", yaxis_title="dP (m)", height=340, margin={"t": 40},
+                      hovermode="x unified", title=f"Path {path}: dP(t) of each controller",
+                      xaxis={"hoverformat": ".3f", "ticksuffix": " s"})
     return Plot(f"Path {path}: the following error dP(t) of each controller (zoom, hover for values)", fig, plot_id)
+
+
+def fault_section(study: dict) -> Section:
+    """The fault study's section: ``study`` {controller, path, rows of
+    :func:`lgcf.studies.fault_study.fault_table`}, each outcome coloured, its criterion stated."""
+    rows = [[r["fault"], Verdict(r["outcome"], OUTCOME_GRADES[r["outcome"]]), f"{r['max_error_m']:.3f}",
+             _fmt(r.get("trip_t_s"), "{:.3f}"), _fmt(r.get("stop_duration_s"), "{:.3f}"),
+             str(r["vision_frames_rejected"]), Verdict("YES" if r["field_crossed"] else "no", not r["field_crossed"])]
+            for r in study["rows"]]
+    return Section("Faults", [
+        f"Outcomes: {RIDE_THROUGH}.",
+        Table(f"{study['controller']} on path {study['path']}, each fault injected at 6 s (supervisor outcome; "
+              "max dP while tracking)", ["fault", "outcome", "max dP (m)", "trip at (s)", "stop took (s)",
+                                         "frames rejected", "field crossed"], rows)])
 
 
 def reproduction_document(rows, checks, meta, figures, notes=(), series=None) -> Document:
@@ -191,14 +213,10 @@ def reproduction_document(rows, checks, meta, figures, notes=(), series=None) ->
     title = f"Reproduction of the paper's Section 5 ({meta['fidelity']} fidelity, seed {meta['seed']})"
     intro = (f"lgcf {meta['lgcf_version']}; controllers: {', '.join(meta['controllers'])}; paths 1-4 (Sec. 4.1). "
              "Lengths in m, speeds in m/s, accelerations in m/s^2, currents in A.")
-    claim_rows = [[c["claim"], str(c["paper"]), _measured_text(c["measured"]), "yes" if c["holds"] else "NO"]
-                  for c in checks]
+    claim_rows = [[c["claim"], str(c["paper"]), _measured_text(c["measured"]),
+                   Verdict("yes" if c["holds"] else "NO", c["holds"])] for c in checks]
     law_rows = [[axis, str(v["n_regions"]), str(v["paper_n_regions"]), str(v["tree_depth"]),
                  _fmt(v["build_s"], "{:.2f}")] for axis, v in meta.get("explicit_laws", {}).items()]
-    study = meta.get("fault_study", {})
-    fault_rows = [[r["fault"], r["outcome"], f"{r['max_error_m']:.3f}", _fmt(r.get("trip_t_s"), "{:.3f}"),
-                   _fmt(r.get("stop_duration_s"), "{:.3f}"), str(r["vision_frames_rejected"]),
-                   "YES" if r["field_crossed"] else "no"] for r in study.get("rows", [])]
     drive = any("thermal_window_s" in r for r in rows)
     sections = [
         Section("The paper's claims, as measured", [
@@ -239,11 +257,8 @@ def reproduction_document(rows, checks, meta, figures, notes=(), series=None) ->
             Table("The rows above keep the paper's rigid crane; the same runs with the planar bridge (docs/skew.md), "
                   "its skew stop at 1 m so that each run ends",
                   ["path", "controller", "scheme", "max skew (mm)", "flange contacts", "max dP (m)"], skew_rows)]))
-    if fault_rows:
-        sections.append(Section("Faults", [
-            Table(f"{study['controller']} on path {study['path']}, each fault injected at 6 s (supervisor outcome; "
-                  "max dP while tracking)", ["fault", "outcome", "max dP (m)", "trip at (s)", "stop took (s)",
-                                             "frames rejected", "field crossed"], fault_rows)]))
+    if meta.get("fault_study", {}).get("rows"):
+        sections.append(fault_section(meta["fault_study"]))
     sections.append(Section("Figures", [Image(FIGURE_CAPTIONS.get(k, k), f) for k, f in figures.items()]))
     return Document(title, intro, sections)
 

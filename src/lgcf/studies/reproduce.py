@@ -32,7 +32,7 @@ from ..position.formulation import axis_formulation
 from ..position.registry import controllers_with, make_controller
 from ..sim.api import DEFAULT_SENSORS, check_run_args, simulate
 from .assumptions import CONDITIONS, assumption_table, condition_job
-from .fault_study import fault_jobs
+from .fault_study import fault_jobs, judged
 from .report import PAPER_CONTROLLERS, claims, results_table, write_report
 from .runner import Job, Progress, Runner, check_execution, digest, run_file
 
@@ -180,7 +180,7 @@ def reproduce(
         rows_of = {key: {(r["path"], r["controller"]): r for r in results_table(
             {pc: results[run] for pc, run in runs_in.items()})} for key, runs_in in conditions.items()}
         assumptions = assumption_table(rows_of, PATHS, controllers)
-    fault_rows = [records[job.key]["row"] for job in faults]
+    fault_rows = judged([records[job.key]["row"] for job in faults]) if faults else []
     keep = tuple(run_file(out, job.key).relative_to(out).as_posix() for job in every)
     with output_set(out, "lgcf reproduce", keep) as staged:
         files, rows, checks = _write(staged.staging, runs_of, sensor_runs, fidelity, seed, params, controllers,
@@ -271,7 +271,8 @@ def plot_regions(params: FacilityParams, out_png: Path, window_m: float | None =
     if window_m is not None:
         lo[0], hi[0] = -window_m, window_m
     plot_slice(law, out_png, {2: 0.0}, lo, hi, labels=("X_u (m)", "v(k-1) (m/s)"),
-               title="Fig. 8: trolley critical regions at X_ref = 0 m")
+               title="Fig. 8: trolley critical regions at X_ref = 0 m"
+               + ("" if window_m is None else f", zoom |X_u| <= {window_m:g} m"))
     return out_png
 
 

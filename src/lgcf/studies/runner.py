@@ -129,9 +129,9 @@ def check_execution(workers, scheduler) -> int | None:
     workers = check_workers(workers)
     if scheduler is not None:
         if not isinstance(scheduler, str) or not scheduler.strip():
-            raise LgcfError(f"scheduler = {scheduler!r}: must be a scheduler address such as tcp://host:8786")
+            raise LgcfError(f"--scheduler = {scheduler!r}: must be a scheduler address such as tcp://host:8786")
         if workers is not None:
-            raise LgcfError("workers: not used with a Dask scheduler (the cluster's workers run the study)")
+            raise LgcfError("--workers: not used with --scheduler (the Dask cluster's workers run the study)")
     return workers
 
 
@@ -152,7 +152,7 @@ def check_study_folder(out: Path, meta_name: str, study: str, source: str, finge
     has_runs = (out / "runs").is_dir() and any(RUN_FILE.match(p.name) for p in (out / "runs").iterdir())
     if not resume:
         if meta_file.exists() or has_runs:
-            raise LgcfError(f"{out}: already holds a {study}; pass --resume (resume=True) to complete it, "
+            raise LgcfError(f"{out}: already holds a {study}; pass --resume to complete it, "
                             "or choose another output folder")
         return
     if not meta_file.exists():
@@ -215,11 +215,11 @@ def executor(workers: int | None, scheduler: str | None):
         from distributed import Client
         from distributed import as_completed as dask_completed
     except ImportError:
-        raise LgcfError("scheduler: needs the 'distributed' package (pip install distributed)") from None
+        raise LgcfError("--scheduler: needs the 'distributed' package (pip install distributed)") from None
     try:
         client = Client(scheduler, timeout="10s")
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
-        raise LgcfError(f"scheduler = {scheduler!r}: cannot connect ({exc})") from None
+        raise LgcfError(f"--scheduler = {scheduler!r}: cannot connect ({exc})") from None
 
     def execute(jobs: list[Job], done) -> None:
         futures = [client.submit(job.function, *job.arguments, pure=False) for job in jobs]

@@ -2,7 +2,9 @@
 
 A design's figures are the worst case over its runs (every path x seed of the spec). Run ``k`` of design ``d``
 has the index ``d * len(pairs) + k`` and its record is written to ``OUT/runs/NNNNN.json`` as it finishes, so a
-search is resumable and its figures are the same whatever the workers, the order or the cluster.
+search is resumable and its figures are the same whatever the workers, the order or the cluster. A variable
+that does not act in a design (:func:`inactive`) does not make it another design to run: designs that differ
+only in such variables share the runs of the first of them in grid order (:func:`canonical`).
 
 ``cheapest``: designs in order of cost (then grid index), in batches of :data:`BATCH`; each batch runs one
 (path, seed) pair per round for the designs still standing, pairs that failed designs so far first, and a
@@ -16,6 +18,8 @@ from collections import Counter
 from dataclasses import dataclass
 
 from ...fileio import json_ready
+from ...sim.api import DEFAULT_SENSORS
+from ...sim.rover_sensors import ROVER_SENSORS
 from ..runner import Job, Runner, simulation_record
 from .spec import Design, DesignSpec
 
@@ -33,6 +37,33 @@ class Evaluation:
     meets: bool
     failed_at: tuple | None
     runs: int
+
+
+def inactive(design: Design) -> dict:
+    """The variables that do not act in ``design``, each with why: a parameter of a rover sensor's section
+    (``cable_angle.*``, ``telemetry.*``) in a design without that sensor, or of the fusion estimator
+    (``fusion.*``) in a design on the vision alone."""
+    out = {}
+    for name in design.values:
+        section = name.partition(".")[0]
+        sensor = next((s for s in ROVER_SENSORS if s.replace("-", "_") == section), None)
+        if sensor is not None and sensor not in design.sensors:
+            out[name] = f"no {sensor} sensor in this design"
+        elif section == "fusion" and design.sensors == DEFAULT_SENSORS:
+            out[name] = "no fusion estimator in this design (the vision alone)"
+    return out
+
+
+def canonical(designs) -> dict:
+    """{grid index: the design whose runs it takes}: the first design in grid order with the same controller,
+    sensors and values of the variables that act (:func:`inactive`)."""
+    first: dict = {}
+    out = {}
+    for d in sorted(designs, key=lambda d: d.index):
+        off = inactive(d)
+        key = (d.controller, d.sensors, repr(sorted((k, v) for k, v in d.values.items() if k not in off)))
+        out[d.index] = first.setdefault(key, d)
+    return out
 
 
 def run_figures(record: dict) -> dict:
@@ -63,21 +94,27 @@ class Evaluator:
     """Runs designs' (path, seed) pairs through ``runner`` (:class:`lgcf.studies.runner.Runner`: the run files
     in the study folder, resumed or run), keeping every run record (``records``, by run index)."""
 
-    def __init__(self, spec: DesignSpec, runner: Runner):
+    def __init__(self, spec: DesignSpec, runner: Runner, designs=None):
         self.spec, self.runner = spec, runner
         self.records: dict = {}
         self.pairs = spec.pairs()
+        self.canonical = canonical(spec.designs() if designs is None else designs)
+
+    def run_index(self, design: Design, k: int) -> int:
+        """The index of run ``k`` of ``design``: that of the design whose runs it takes (:func:`canonical`)."""
+        return self.canonical[design.index].index * len(self.pairs) + k
 
     def job(self, design: Design, k: int) -> Job:
         path, seed = self.pairs[k]
-        index = design.index * len(self.pairs) + k
+        design = self.canonical[design.index]
+        index = self.run_index(design, k)
         return Job(f"{index:05d}", simulation_record,
                    (path, design.controller, self.spec.fidelity, design.params, seed, (), design.sensors),
                    {"index": index, "seed": seed, "values": json_ready(design.values)})
 
     def run(self, wanted: list[tuple[Design, int]]) -> None:
         """Run the (design, pair index) runs not yet recorded."""
-        indices = [d.index * len(self.pairs) + k for d, k in wanted]
+        indices = [self.run_index(d, k) for d, k in wanted]
         jobs = [self.job(d, k) for d, k in wanted]
         records = self.runner.run(jobs)
         self.records.update({i: records[job.key] for i, job in zip(indices, jobs, strict=True)})
@@ -92,7 +129,7 @@ class Evaluator:
         figures: dict = {}
         first_miss = None
         for k in range(len(self.pairs)):
-            one = run_figures(self.records[design.index * len(self.pairs) + k])
+            one = run_figures(self.records[self.run_index(design, k)])
             if first_miss is None and misses(one, self.spec.requirements):
                 first_miss = self.pairs[k]
             for key, value in one.items():
@@ -125,7 +162,7 @@ def cheapest(evaluator: Evaluator, designs: list[Design]) -> list[Evaluation]:
             evaluator.run(wanted)
             for d, k in wanted:
                 done_pairs[d.index].add(k)
-                record = evaluator.records[d.index * n_pairs + k]
+                record = evaluator.records[evaluator.run_index(d, k)]
                 if misses(run_figures(record), evaluator.spec.requirements):
                     fallen[d.index] = evaluator.pairs[k]
                     failures[k] += 1
@@ -133,7 +170,7 @@ def cheapest(evaluator: Evaluator, designs: list[Design]) -> list[Evaluation]:
         for d in standing:
             figures: dict = {}
             for k in done_pairs[d.index]:
-                for key, value in run_figures(evaluator.records[d.index * n_pairs + k]).items():
+                for key, value in run_figures(evaluator.records[evaluator.run_index(d, k)]).items():
                     figures[key] = max(figures.get(key, value), value)
             ok = d.index not in fallen
             batch.append(Evaluation(d, figures, ok, ok, fallen.get(d.index), len(done_pairs[d.index])))

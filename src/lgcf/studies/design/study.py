@@ -13,8 +13,8 @@ from ...fileio import json_ready, output_set
 from ...params import AXES
 from ...position.registry import controller_spec, make_controller
 from ..runner import Progress, Runner, check_execution, check_output_folder, check_study_folder, write_study_meta
-from .outputs import FORMAT_VERSION, OUTPUT_FILES, closest, write_outputs
-from .search import SEARCH, Evaluator
+from .outputs import FORMAT_VERSION, OUTPUT_FILES, acting_values, closest, simulate_command, write_outputs
+from .search import SEARCH, Evaluator, canonical, inactive
 from .spec import DesignSpec, load_spec
 
 
@@ -51,28 +51,36 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
     check_study_folder(out, "spec.json", "design study", "spec", fingerprint, resume, FORMAT_VERSION)
     designs = spec.designs()
     build_laws(designs)
-    grid_runs = len(designs) * len(spec.pairs())
+    shared = canonical(designs)
+    distinct = len({d.index for d in shared.values()})
+    grid_runs = distinct * len(spec.pairs())
     runner = Runner(out, "design study", "spec", Progress(f"design ({spec.search}, {spec.fidelity})", grid_runs,
                                                           progress, at_most=spec.search != "grid"),
                     workers, scheduler, resume)
     with runner:
         write_study_meta(out, "spec.json", "spec", fingerprint, FORMAT_VERSION)
-        evaluator = Evaluator(spec, runner)
+        evaluator = Evaluator(spec, runner, designs)
         evaluations = SEARCH[spec.search](evaluator, designs)
-        search_runs = sum(e.runs for e in evaluations)
-        searched = {e.design.index: e.runs for e in evaluations}
+        searched: dict = {}  # runs per design run (designs that share their runs counted once)
+        for e in evaluations:
+            key = shared[e.design.index].index
+            searched[key] = max(searched.get(key, 0), e.runs)
+        search_runs = sum(searched.values())
         complete = {e.design.index: e for e in evaluations if e.complete}
         meeting = sorted((e for e in complete.values() if e.meets), key=lambda e: (e.design.cost, e.design.index))
         answer = meeting[0] if meeting else None
         near = []
-        if answer is None:  # the closest designs, over all their runs
-            done = evaluator.complete([e.design for e, _ in closest(evaluations, spec.requirements)])
+        if answer is None:  # the closest designs, over all their runs (of designs sharing runs the cheapest)
+            cheapest_of = {}
+            for e in sorted(evaluations, key=lambda e: (e.design.cost, e.design.index)):
+                cheapest_of.setdefault(shared[e.design.index].index, e)
+            done = evaluator.complete([e.design for e, _ in closest(list(cheapest_of.values()), spec.requirements)])
             complete.update({e.design.index: e for e in done})
             near = closest(done, spec.requirements)
         centre = answer or (near[0][0] if near else None)
         sensitivity = []
         if centre is not None:
-            for v in spec.variables:
+            for v in (v for v in spec.variables if v.name not in inactive(centre.design)):
                 others = [d for d in designs if d.values[v.name] != centre.design.values[v.name]
                           and all(d.values[n] == centre.design.values[n] for n in d.values if n != v.name)]
                 for e in evaluator.complete(others):
@@ -87,12 +95,14 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
         "fidelity": spec.fidelity, "paths": list(spec.paths), "seeds": list(spec.seeds),
         "requirements": spec.requirements, "n_designs": len(designs), "grid_runs": grid_runs,
         "search_runs": search_runs,
-        "sensitivity_runs": sum(len(spec.pairs()) - searched.get(r["index"], 0) for r in sensitivity),
+        "sensitivity_runs": sum(len(spec.pairs()) - searched.get(shared[r["index"]].index, 0) for r in sensitivity),
+        "distinct_designs": distinct,
         "executed": runner.executed, "reused": runner.reused, "evaluated_designs": len(all_evals),
         "meeting_designs": sum(e.meets for e in all_evals), "wall_s": time.perf_counter() - start,
         "recommended": None if answer is None else {
-            "index": answer.design.index, "values": answer.design.values, "controller": answer.design.controller,
-            "sensors": list(answer.design.sensors),
+            "index": answer.design.index, "values": acting_values(answer.design),
+            "controller": answer.design.controller, "sensors": list(answer.design.sensors),
+            "no_effect": inactive(answer.design), "simulate": simulate_command(answer.design, spec.fidelity),
             "cost": answer.design.cost, "figures": answer.figures},
         "closest": [{"index": e.design.index, "values": e.design.values, "cost": e.design.cost, "figures": e.figures,
                      "misses": m} for e, m in near] if answer is None else [],

@@ -1,4 +1,5 @@
-"""Summary of a sweep from its run records alone: statistics, worst runs, events, ``runs.csv``, figures."""
+"""Summary of a sweep from its run records alone: statistics, worst runs, events, ``runs.csv``, figures and
+the report (``report.md``, ``report.html``: the look of every lgcf report, :mod:`lgcf.analysis.document`)."""
 
 from __future__ import annotations
 
@@ -11,15 +12,22 @@ import numpy as np
 
 import lgcf
 
+from ...analysis.colours import controller_colour
+from ...analysis.document import Document, Image, Plot, Section, Table, Verdict, html_page, markdown
 from ...events import read_events
 from ...fileio import atomic_write, atomic_write_text, json_text
-from .scenario import Distribution, SweepScenario
+from .scenario import Distribution, SweepScenario, param_field
 
 SUMMARY_FORMAT_VERSION = 1
 N_WORST = 10
 N_MARKED = 5
 OUTPUT_FILES = {"summary": "summary.json", "table": "runs.csv", "histograms": "sweep_hist.png",
-                "scatter": "sweep_scatter.png"}
+                "scatter": "sweep_scatter.png", "report_md": "report.md", "report_html": "report.html"}
+N_INTERACTIVE = 6  # interactive scatter plots of the report: the first distributions
+# the statistics the report tabulates: metric, label, unit, format
+REPORT_METRICS = (("max_error_m", "max dP", "m", "{:.4f}"), ("rms_error_m", "RMS dP", "m", "{:.4f}"),
+                  ("eps_h", "eps_h (Eq. 41)", "", "{:.4f}"), ("eps_v", "eps_v (Eq. 42)", "", "{:.2e}"),
+                  ("constraint_violations", "constraint violations", "steps", "{:.0f}"))
 
 
 def _is_number(value) -> bool:
@@ -115,18 +123,133 @@ def runs_table(records, params: list[str], metrics: list[str]) -> str:
 
 
 def write_outputs(out: Path, records, summary: dict, scenario: SweepScenario) -> None:
-    """summary.json, runs.csv and the two figures (:data:`OUTPUT_FILES`) in ``out``, each atomically."""
+    """summary.json, runs.csv, the two figures and the report (:data:`OUTPUT_FILES`) in ``out``, each
+    atomically."""
     params = [d.param for d in scenario.distributions]
     atomic_write_text(out / OUTPUT_FILES["table"], runs_table(records, params, scalar_metrics(records)))
     plot_histograms(records, summary, out / OUTPUT_FILES["histograms"])
     plot_scatter(records, summary, scenario.distributions, out / OUTPUT_FILES["scatter"])
+    doc = document(records, summary, scenario, out)
+    atomic_write_text(out / OUTPUT_FILES["report_md"], markdown(doc, OUTPUT_FILES["report_html"]))
+    atomic_write_text(out / OUTPUT_FILES["report_html"], html_page(doc))
     atomic_write_text(out / OUTPUT_FILES["summary"], record_text(summary))
 
 
-def _title(summary: dict) -> str:
+def value_text(value, unit: str = "") -> str:
+    """A drawn value as one reads it: a number to 4 significant digits (all its integer digits, no exponent
+    below 1e15) with its unit, a choice as it is."""
+    if isinstance(value, float) and math.isfinite(value):
+        digits = max(4, math.floor(math.log10(abs(value))) + 1) if value else 4
+        text = f"{value:.{min(digits, 15)}g}"
+    else:
+        text = str(value)
+    return f"{text} {unit}".rstrip()
+
+
+def param_unit(scenario: SweepScenario, param: str) -> str:
+    """The unit of the swept parameter ``param`` ("" for none)."""
+    return param_field(scenario.base, param)[1].get("unit", "")
+
+
+def values_text(values: dict, units: dict) -> str:
+    """A run's drawn values: ``name = value unit`` for each, separated by commas."""
+    return ", ".join(f"{k} = {value_text(v, units.get(k, ''))}" for k, v in values.items())
+
+
+def distribution_text(d: Distribution, unit: str) -> str:
+    """How a distribution draws, in words."""
+    if d.kind == "choice":
+        return "one of " + ", ".join(value_text(v, unit) for v in d.values)
+    if d.kind == "uniform":
+        return f"uniform in [{value_text(d.low, unit)}, {value_text(d.high, unit)}]"
+    return f"base value x (1 + uniform in [{d.low:g}, {d.high:g}])"
+
+
+def document(records, summary: dict, scenario: SweepScenario, out: Path) -> Document:
+    """The sweep's report: scenario, statistics, worst runs, events, failures and the figures."""
+    units = {d.param: param_unit(scenario, d.param) for d in scenario.distributions}
+    sc = summary["scenario"]
+    setting = [["path", str(sc["path"])], ["controller", sc["controller"]], ["fidelity", sc["fidelity"]],
+               ["runs", str(summary["runs"])], ["master seed", str(sc["seed"])],
+               ["run seeds", "drawn per run" if sc["vary_seed"] else "the master seed for every run"]]
+    stats = [[label + (f" ({unit})" if unit else ""), str(st["n"]),
+              *(fmt.format(st[q]) if st[q] is not None else "-" for q in ("min", "median", "p95", "mean", "max"))]
+             for key, label, unit, fmt in REPORT_METRICS if (st := summary["metrics"].get(key)) and st["n"]]
+    v = summary["violations"]
+    worst = [[str(w["index"]), str(w["seed"]), "-" if w["max_error_m"] is None else f"{w['max_error_m']:.4f}",
+              "-" if w["rms_error_m"] is None else f"{w['rms_error_m']:.4f}",
+              Verdict(str(w["constraint_violations"] or 0), not w["constraint_violations"]),
+              *(value_text(w["values"][d.param]) for d in scenario.distributions)]
+             for w in summary["worst_runs"]]
+    sections = [
+        Section("Scenario", [
+            Table("What every run shares", ["setting", "value"], setting),
+            Table("What each run draws", ["parameter", "unit", "drawn", "acts on"],
+                  [[d.param, units[d.param] or "-", distribution_text(d, units[d.param]),
+                    "the true plant only" if d.target == "plant" else "plant and controllers' model"]
+                   for d in scenario.distributions])]),
+        Section("Results", [
+            Table("Over the successful runs", ["figure", "runs", "min", "median", "p95", "mean", "max"], stats),
+            Table("Runs", ["outcome", "runs"], [
+                ["ok", Verdict(str(summary["ok"]), True)],
+                ["failed (an error; listed below)", Verdict(str(summary["failed"]), summary["failed"] == 0)],
+                ["with constraint violations", Verdict(f"{v['runs_with_violations']} ({v['total']} steps)",
+                                                        v["runs_with_violations"] == 0)],
+                *([f"with the event '{kind}'", str(e["runs"])] for kind, e in summary["events"].items())])]),
+        Section("Worst runs", [
+            f"The {len(worst)} runs of the largest max dP, worst first, with what each drew "
+            "(runs.csv has every run).",
+            Table("Worst runs", ["run", "seed", "max dP (m)", "RMS dP (m)", "violations",
+                                 *(d.param + (f" ({units[d.param]})" if units[d.param] else "")
+                                   for d in scenario.distributions)], worst)]),
+    ]
+    if summary["failed_runs"]:
+        sections.append(Section("Failed runs", [
+            Table("Runs that raised an error", ["run", "seed", "error"],
+                  [[str(f["index"]), str(f["seed"]), Verdict(f["error"], False)] for f in summary["failed_runs"]])]))
+    plots = [scatter_plot(records, summary, d, units[d.param], f"scatter-{n}")
+             for n, d in enumerate(scenario.distributions[:N_INTERACTIVE])]
+    sections.append(Section("Figures", [
+        *plots,
+        Image(f"Histograms of max dP and RMS dP ({OUTPUT_FILES['histograms']})", str(out / OUTPUT_FILES["histograms"])),
+        Image(f"max dP against each drawn value and the run seed ({OUTPUT_FILES['scatter']})",
+              str(out / OUTPUT_FILES["scatter"]))]))
+    title = (f"lgcf sweep: path {Path(str(sc['path'])).name}, {sc['controller']}, {sc['fidelity']} fidelity, "
+             f"{summary['runs']} runs")
+    return Document(title, f"lgcf {summary['lgcf_version']}; {summary['ok']} of {summary['runs']} runs ok", sections)
+
+
+def scatter_plot(records, summary: dict, dist: Distribution, unit: str, plot_id: str) -> Plot:
+    """Interactive: max dP of each successful run against its drawn value of ``dist`` (hover: the run)."""
+    import plotly.graph_objects as go
+
+    ok = [r for r in records if r["status"] == "ok" and r["metrics"]["max_error_m"] is not None]
+    worst = {w["index"] for w in summary["worst_runs"][:N_MARKED]}
+    colour = controller_colour(summary["scenario"]["controller"])
+    traces = []
+    for marked in (False, True):
+        mine = [r for r in ok if (r["index"] in worst) == marked]
+        traces.append(go.Scatter(
+            x=[r["values"][dist.param] for r in mine], y=[r["metrics"]["max_error_m"] for r in mine], mode="markers",
+            name=f"worst {N_MARKED}" if marked else "runs",
+            marker={"color": "#000000" if marked else colour, "size": 9 if marked else 6,
+                    "symbol": "diamond" if marked else "circle"},
+            text=[f"run {r['index']} (seed {r['seed']})<br>{dist.param} = {value_text(r['values'][dist.param], unit)}"
+                  f"<br>max dP {r['metrics']['max_error_m']:.4f} m" for r in mine],
+            hovertemplate="%{text}<extra></extra>"))
+    fig = go.Figure(traces)
+    axis_title = dist.param + (f" ({unit})" if unit else "")
+    fig.update_layout(title=f"max dP against {dist.param}", xaxis_title=axis_title, yaxis_title="max dP (m)",
+                      height=360, margin={"t": 40})
+    if dist.kind == "choice":
+        fig.update_xaxes(type="category")
+    return Plot(f"max dP of each run against its {dist.param} (hover for the run)", fig, plot_id)
+
+
+def _title(summary: dict, what: str) -> str:
     s = summary["scenario"]
     return (f"sweep: path {Path(s['path']).name}, {s['controller']}, {s['fidelity']}, {summary['ok']} of "
-            f"{summary['runs']} runs ok")
+            f"{summary['runs']} runs ok: {what}")
 
 
 def plot_histograms(records, summary: dict, png: Path) -> None:
@@ -139,7 +262,8 @@ def plot_histograms(records, summary: dict, png: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, key, label in zip(axes, ("max_error_m", "rms_error_m"), ("max dP (m)", "RMS dP (m)"), strict=True):
         x = [r["metrics"][key] for r in records if r["status"] == "ok" and r["metrics"][key] is not None]
-        ax.hist(x, bins=max(5, min(50, int(math.sqrt(len(x) or 1)) * 2)), color="tab:blue", alpha=0.8)
+        ax.hist(x, bins=max(5, min(50, int(math.sqrt(len(x) or 1)) * 2)),
+                color=controller_colour(summary["scenario"]["controller"]) or "tab:blue", alpha=0.8)
         st = summary["metrics"].get(key)
         if st and st["n"]:
             for q, style in (("median", "-"), ("p95", "--"), ("max", ":")):
@@ -148,7 +272,7 @@ def plot_histograms(records, summary: dict, png: Path) -> None:
         ax.set_xlabel(label)
         ax.set_ylabel("runs")
         ax.grid(alpha=0.3)
-    fig.suptitle(_title(summary))
+    fig.suptitle(_title(summary, "distributions of max dP and RMS dP"))
     fig.tight_layout()
     atomic_write(png, lambda tmp: fig.savefig(tmp, format="png", dpi=100))
     plt.close(fig)
@@ -171,8 +295,9 @@ def plot_scatter(records, summary: dict, distributions, png: Path) -> None:
     marked = np.array([r["index"] in worst for r in ok], dtype=bool)
     for ax, dist in zip(axes.flat, panels, strict=False):
         x = np.array([_abscissa(r, dist) for r in ok], dtype=float)
-        ax.scatter(x[~marked], y[~marked], s=8, alpha=0.6, color="tab:blue")
-        ax.scatter(x[marked], y[marked], s=18, color="tab:red", label=f"worst {N_MARKED}")
+        ax.scatter(x[~marked], y[~marked], s=8, alpha=0.6,
+                   color=controller_colour(summary["scenario"]["controller"]) or "tab:blue")
+        ax.scatter(x[marked], y[marked], s=18, color="black", marker="D", label=f"worst {N_MARKED}")
         for r, xi, yi in zip(ok, x, y, strict=True):
             if r["index"] in worst:
                 ax.annotate(str(r["index"]), (xi, yi), fontsize=7, xytext=(3, 3), textcoords="offset points")
@@ -184,7 +309,7 @@ def plot_scatter(records, summary: dict, distributions, png: Path) -> None:
     axes.flat[0].legend(fontsize=8)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
-    fig.suptitle(_title(summary))
+    fig.suptitle(_title(summary, "max dP against each drawn value"))
     fig.tight_layout()
     atomic_write(png, lambda tmp: fig.savefig(tmp, format="png", dpi=100))
     plt.close(fig)

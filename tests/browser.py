@@ -9,6 +9,7 @@ import numpy as np
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
         "--disable-sync", "--no-first-run"]
 WIDTH = 1000  # narrower than the page's widest tables, so that a table that does not scroll is cut
+TIMEOUT_MS = 120_000  # for loading and drawing a page on a loaded machine (a few seconds on a quiet one)
 
 # run in the page: what its reader sees
 LOOK = """() => {
@@ -48,6 +49,7 @@ def inspect(page_file, screenshot) -> dict:
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=shutil.which("chromium"), args=ARGS)
         page = browser.new_page(viewport={"width": WIDTH, "height": 900})
+        page.set_default_timeout(TIMEOUT_MS)
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto(page_file.as_uri())

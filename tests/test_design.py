@@ -257,6 +257,10 @@ def test_report_renders_in_a_browser(studies, tmp_path):
     assert plots["pareto-max_error_m"][0] == 2 + 1 and plots["map-0"][0] == 1  # pi, lqi, the front
     assert len(plots) == 2 + 3  # two requirements' fronts, three pairs of variables
     assert {g for g, *_ in look["verdicts"]} >= {"good", "bad"}  # margins and the sensitivity's meets
+    assert "{'controller'" not in html and "{&#x27;controller" not in html  # hover text, not a Python dict
+    assert re.search(r'"design \d+<br>controller = (pi|lqi)<br>sensors.vision_delay_samples = \d<br>'
+                     r'crane.motor_scale = [\d.]+<br>cost [\d.]+<br>worst-case max dP [\d.]+ m"',
+                     html.replace("\\u003c", "<").replace("\\u003e", ">"))
 
 
 @pytest.mark.slow
@@ -364,3 +368,25 @@ def test_progress_shows_the_total_and_an_eta_in_both_searches(tmp_path, capsys, 
     of = "of 2 runs" if search == "grid" else "of at most 2 runs"
     assert lines and all(of in line for line in lines)
     assert all(re.search(r"ETA \d+:\d\d$", line) for line in lines)
+
+
+def test_report_scales_costs_and_hover_texts():
+    """A Pareto axis is logarithmic where the figures span more than a decade (one design that tripped far
+    off would squash the front), a map of equal cells gets a scale around its value, one with a far outlier
+    is clipped; each candidate's charged cost includes the sensor grades and the motor power it changes."""
+    from lgcf.studies.design.outputs import charged, map_scale, pareto_axis
+
+    assert pareto_axis([0.05, 0.04, 39.0]) == {"type": "log"} and pareto_axis([0.05, 0.2]) == {"type": "linear"}
+    assert pareto_axis([0, 3, 400]) == {"type": "linear"}  # no log axis with a zero
+    assert map_scale([[0.3, 0.3], [0.3, None]]) == {"zmin": pytest.approx(0.285), "zmax": pytest.approx(0.315)}
+    assert map_scale([[0.1, 0.2], [39.0, None]]) == {"zmin": 0.1, "zmax": pytest.approx(1.0)}
+    spec = spec_from_dict({"paths": ["3"], "requirements": {"max_error_m": 0.2},
+                           "variables": {"controller": ["empc-preview"], "sensors": ["vision", "vision,cable-angle"],
+                                         "crane.motor_scale": [1.0, 1.5]},
+                           "costs": {"sensors": [0, 5]}})
+    sensors, scale = spec.variables[1], spec.variables[2]
+    assert charged(sensors, spec) == "grade 0, 5 + grade 10"
+    kw = 4 * 0.5 * FacilityParams().crane.motor.rated_torque_nm * FacilityParams().crane.motor.rated_speed_radps / 1e3
+    assert charged(scale, spec) == f"0, {kw:+.4g} kW"
+    costs = {d.values["sensors"]: d.cost for d in spec.designs() if d.values["crane.motor_scale"] == 1.0}
+    assert costs["vision,cable-angle"] - costs["vision"] == 5 + 10  # what the table says is what is charged

@@ -23,7 +23,8 @@ h1{font-size:1.7em;border-bottom:2px solid #345;padding-bottom:.3em}h2{font-size
 .scroll{overflow-x:auto;max-width:100%;margin:.5em 0 1.5em}
 table{border-collapse:collapse;font-size:.88em}caption{caption-side:top;text-align:left;
 font-weight:600;padding:.3em 0}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
-th{background:#eef2f6}td.text,th.text{text-align:left}tr:nth-child(even) td{background:#fafbfc}
+th{background:#eef2f6}td.text,th.text{text-align:left}td:not(.text){white-space:nowrap}
+tr:nth-child(even) td{background:#fafbfc}
 figure{margin:1em 0 2em}figcaption{font-size:.9em;color:#444;margin-top:.3em}img{max-width:100%}
 nav.toc{background:#f5f7f9;border:1px solid #dde3ea;padding:.4em 1.2em;display:inline-block}
 nav.toc ol{margin:.3em 0;padding-left:1.4em}

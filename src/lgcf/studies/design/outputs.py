@@ -168,12 +168,14 @@ def charged(v, spec: DesignSpec) -> str:
     for c, cost in zip(v.candidates, v.costs, strict=True):
         if v.name == "sensors":
             grade = sum(ROVER_SENSORS[s].cost for s in sensor_tuple(c))
-            parts.append(f"{cost + grade:g} ({cost:g} + grade {grade:g})" if cost else f"{grade:g} (grade)")
-        elif v.name in ("controller",):
+            parts.append(f"{cost:g} + grade {grade:g}" if cost else f"grade {grade:g}")
+            continue
+        kw = 0.0 if v.name == "controller" else (motor_power_kw(design_params(spec.base, {v.name: c}))
+                                                 - motor_power_kw(spec.base))
+        if abs(kw) <= 1e-9:
             parts.append(f"{cost:g}")
         else:
-            kw = motor_power_kw(design_params(spec.base, {v.name: c})) - motor_power_kw(spec.base)
-            parts.append(f"{cost:g}" + (f" {kw:+.4g} kW" if abs(kw) > 1e-9 else ""))
+            parts.append(f"{cost:g} {kw:+.4g} kW" if cost else f"{kw:+.4g} kW")
     return ", ".join(parts)
 
 

@@ -337,6 +337,7 @@ def test_an_interrupted_sweep_is_resumable_and_never_half_written(tmp_path, caps
     assert code == 0
     names = check_output_set(d)
     assert names == sorted(["runs.csv", "summary.json", "sweep.json", "sweep_hist.png", "sweep_scatter.png",
+                            "report.md", "report.html",
                             *(f"runs/{i:05d}.json" for i in range(4))]) and hidden(tmp_path) == []
 
 

@@ -157,7 +157,7 @@ def test_a_spec_no_design_meets_ends_with_the_closest(tmp_path, capsys):
     err = captured.err.splitlines()
     assert err[0].startswith("lgcf design: no design meets the spec") and len(err) == 1 + len(s["closest"])
     for line, c in zip(err[1:], s["closest"], strict=True):  # each closest design and what it misses by
-        assert line.startswith(f"  design {c['index']} (cost ") and f"max_error_m by {c['misses']['max_error_m']:.4g}" in line
+        assert line.startswith(f"  design {c['index']} (cost ") and f"misses max dP by {c['misses']['max_error_m']:.4g} m" in line
     assert s["recommended"] is None and s["meeting_designs"] == 0
     assert s["search_runs"] == s["n_designs"]  # every design falls at its first run
     best = s["closest"][0]

@@ -25,7 +25,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from ..studies.design import load_spec, run_design, with_search
-    from ..studies.design.outputs import OUTPUT_FILES
+    from ..studies.design.outputs import OUTPUT_FILES, miss_text
     from . import EXIT_NO_DESIGN
 
     spec = load_spec(args.spec)
@@ -42,8 +42,7 @@ def run(args) -> int:
               f"{result.files['summary']}):", file=sys.stderr)
         for c in s["closest"]:
             print(f"  design {c['index']} (cost {c['cost']:.4g}: " + ", ".join(f"{k} = {v}" for k, v in
-                  c["values"].items()) + ") misses " + "; ".join(f"{k} by {v:.4g}" for k, v in c["misses"].items()),
-                  file=sys.stderr)
+                  c["values"].items()) + f") misses {miss_text(c['misses'])}", file=sys.stderr)
     if args.json:
         print_json({**s, "files": result.files})
         return EXIT_NO_DESIGN if rec is None else 0
@@ -58,5 +57,8 @@ def run(args) -> int:
         print("  worst case: " + ", ".join(f"{k} {rec['figures'][k]:.4g}" for k in s["requirements"]))
         print(f"  parameters: {result.files['recommended']}; each run: {rec['simulate']} "
               f"(P in {', '.join(s['paths'])}, S in {', '.join(map(str, s['seeds']))})")
+    else:
+        print(f"  no design meets the spec (exit status {EXIT_NO_DESIGN}): the closest, with what each misses by, "
+              f"on stderr and in {result.files['summary']}")
     print(f"  report: {result.files['report_md']} and {result.files['report_html']}")
     return 0 if rec else EXIT_NO_DESIGN

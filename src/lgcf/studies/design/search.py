@@ -91,14 +91,15 @@ def misses(figures: dict, requirements: dict) -> dict:
 
 
 class Evaluator:
-    """Runs designs' (path, seed) pairs through ``runner`` (:class:`lgcf.studies.runner.Runner`: the run files
-    in the study folder, resumed or run), keeping every run record (``records``, by run index)."""
+    """Runs the (path, seed) pairs of ``designs`` (the spec's) through ``runner``
+    (:class:`lgcf.studies.runner.Runner`: the run files in the study folder, resumed or run), keeping every
+    run record (``records``, by run index)."""
 
-    def __init__(self, spec: DesignSpec, runner: Runner, designs=None):
+    def __init__(self, spec: DesignSpec, runner: Runner, designs):
         self.spec, self.runner = spec, runner
         self.records: dict = {}
         self.pairs = spec.pairs()
-        self.canonical = canonical(spec.designs() if designs is None else designs)
+        self.canonical = canonical(designs)
 
     def run_index(self, design: Design, k: int) -> int:
         """The index of run ``k`` of ``design``: that of the design whose runs it takes (:func:`canonical`)."""

@@ -10,11 +10,18 @@ Array layout (what :func:`evaluate_law` and any other numba kernel take):
 - ``region_start`` (n_regions + 1,), ``region_G`` (rows, d), ``region_g`` (rows,): region r is
   {theta : region_G[k] theta <= region_g[k] for k in region_start[r]..region_start[r+1]-1} (unit rows);
 - ``law_F`` (n_regions, d), ``law_g`` (n_regions,): first move u0 = law_F[r] theta + law_g[r].
+
+A law read from a file is checked before any kernel sees it (:func:`check_law_arrays`: every dtype, shape,
+index and value, the tree's acyclicity) and its arrays must match the content digest written with them
+(:func:`law_digest`), so a damaged or edited file is refused with one line instead of read out of bounds.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import zipfile
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,9 +32,11 @@ from ..fileio import atomic_write, json_text
 from ..jit import kernel
 from .partition import Partition
 
-FILE_VERSION = 1
+FILE_VERSION = 2  # 2: the arrays' content digest in the meta
 ARRAYS = ("node_normal", "node_offset", "node_child", "leaf_start", "leaf_regions", "region_start",
           "region_G", "region_g", "law_F", "law_g", "z_F", "z_g")
+INT_ARRAYS = ("node_child", "leaf_start", "leaf_regions", "region_start")
+ARRAY_NDIM = {"node_normal": 2, "node_child": 2, "region_G": 2, "law_F": 2, "z_F": 3, "z_g": 2}  # others 1
 DEFAULT_TOL = 1e-9
 _F1, _F2 = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
 _I1, _I2 = types.Array(types.int64, 1, "C"), types.Array(types.int64, 2, "C")
@@ -164,28 +173,95 @@ class ExplicitLaw:
         return theta
 
     def save(self, path) -> None:
-        """npz with the arrays and ``meta`` as JSON, written atomically (:func:`lgcf.fileio.atomic_write`)."""
-        meta = np.array(json_text({"file_version": FILE_VERSION, **self.meta}, indent=None))
+        """npz with the arrays and ``meta`` as JSON (with the arrays' :func:`law_digest`), written atomically
+        (:func:`lgcf.fileio.atomic_write`)."""
+        arrays = {k: getattr(self, k) for k in ARRAYS}
+        meta = np.array(json_text({"file_version": FILE_VERSION, **self.meta, "digest": law_digest(arrays)},
+                                  indent=None))
 
         def write(tmp):
             with open(tmp, "wb") as fh:
-                np.savez(fh, meta=meta, **{k: getattr(self, k) for k in ARRAYS})
+                np.savez(fh, meta=meta, **arrays)
 
         atomic_write(path, write)
 
     @classmethod
     def load(cls, path) -> ExplicitLaw:
+        """The law of an npz written by :meth:`save`, checked (:func:`check_law_arrays`, then the digest); any
+        other content is one LgcfError line naming the file and what is wrong."""
         try:
             with np.load(path) as data:
                 meta = json.loads(str(data["meta"]))
-                if meta.get("file_version") != FILE_VERSION:
-                    raise LgcfError(f"{path}: file_version {meta.get('file_version')}, must be {FILE_VERSION}")
+                found = meta.get("file_version") if isinstance(meta, dict) else None
+                if found != FILE_VERSION:
+                    raise LgcfError(f"{path}: file_version {found}, must be {FILE_VERSION}")
                 arrays = {k: np.ascontiguousarray(data[k]) for k in ARRAYS}
-        except (OSError, EOFError, KeyError, ValueError) as exc:
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error) as exc:
             if isinstance(exc, LgcfError):
                 raise
             raise LgcfError(f"{path}: not an explicit-law file ({exc})") from None
+        try:
+            check_law_arrays(arrays)
+        except LgcfError as exc:
+            raise LgcfError(f"{path}: {exc}") from None
+        if meta.get("digest") != law_digest(arrays):
+            raise LgcfError(f"{path}: the arrays differ from the content digest written with them "
+                            "(the file was changed after it was written)")
         return cls(**arrays, meta=meta)
+
+
+def law_digest(arrays: dict) -> str:
+    """SHA-256 (hex) of a law's arrays (:data:`ARRAYS`): each one's name, dtype, shape and bytes in order."""
+    h = hashlib.sha256()
+    for k in ARRAYS:
+        a = np.ascontiguousarray(arrays[k])
+        h.update(f"{k} {a.dtype.str} {a.shape}\n".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _need(ok, name: str, what: str) -> None:
+    if not ok:
+        raise LgcfError(f"{name}: {what}")
+
+
+def check_law_arrays(arrays: dict) -> None:
+    """Refuse (one LgcfError line naming the array) law arrays that a kernel could not descend safely or
+    that do not form a law: a dtype other than float64 (int64 for indices), a shape that does not fit the
+    others (module docstring), an empty tree, leaf list or region list, a non-finite number, an index out of
+    range, bounds that do not ascend from 0 to their array's end, a search tree that is not a tree (a node
+    reached twice: a cycle or a shared subtree) or first moves that are not the optimisers' first entries."""
+    for k in ARRAYS:
+        want = np.int64 if k in INT_ARRAYS else np.float64
+        x = arrays[k]
+        _need(isinstance(x, np.ndarray) and x.dtype == want, k,
+              f"dtype {getattr(x, 'dtype', type(x).__name__)}, must be {np.dtype(want)}")
+        _need(x.ndim == ARRAY_NDIM.get(k, 1), k, f"has {x.ndim} dimensions, must have {ARRAY_NDIM.get(k, 1)}")
+        _need(k in INT_ARRAYS or np.isfinite(x).all(), k, "holds a number that is not finite")
+    a = arrays
+    n_nodes, d = a["node_normal"].shape
+    n_leaves, n_regions, rows = len(a["leaf_start"]) - 1, len(a["region_start"]) - 1, len(a["region_g"])
+    nz = a["z_g"].shape[1]
+    _need(n_nodes >= 1 and d >= 1, "node_normal", f"shape {a['node_normal'].shape}: needs a node and a parameter")
+    _need(n_leaves >= 1, "leaf_start", "holds no leaf")
+    _need(n_regions >= 1, "region_start", "holds no region")
+    _need(nz >= 1, "z_g", "holds no optimiser entry")
+    shapes = {"node_offset": (n_nodes,), "node_child": (n_nodes, 2), "region_G": (rows, d),
+              "law_F": (n_regions, d), "law_g": (n_regions,), "z_F": (n_regions, nz, d), "z_g": (n_regions, nz)}
+    for k, shape in shapes.items():
+        _need(a[k].shape == shape, k, f"shape {a[k].shape}, must be {shape}")
+    for k, end in (("leaf_start", len(a["leaf_regions"])), ("region_start", rows)):
+        _need(a[k][0] == 0 and a[k][-1] == end and (np.diff(a[k]) >= 0).all(), k, f"must ascend from 0 to {end}")
+    r = a["leaf_regions"]
+    _need(((r >= 0) & (r < n_regions)).all(), "leaf_regions", f"an index outside 0..{n_regions - 1}")
+    c = a["node_child"]
+    _need(((c >= -n_leaves) & (c < n_nodes)).all(), "node_child",
+          f"an entry outside -{n_leaves}..{n_nodes - 1} (nodes 0..{n_nodes - 1}, leaves -1..-{n_leaves})")
+    parents = np.bincount(c[c >= 0], minlength=n_nodes)
+    _need(parents[0] == 0 and (parents <= 1).all(), "node_child",
+          "not a tree: a node is reached twice (a cycle or a shared subtree)")
+    _need(np.array_equal(a["law_F"], a["z_F"][:, 0, :]) and np.array_equal(a["law_g"], a["z_g"][:, 0]), "law_F",
+          "the first moves differ from the optimisers' first entries (z_F, z_g)")
 
 
 def tree_depth(node_child: np.ndarray) -> int:

@@ -8,10 +8,9 @@ the solver settings, so a second ``make_controller("empc", ...)`` loads instead 
 
 from __future__ import annotations
 
+import logging
 import os
 import time
-import zipfile
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -48,16 +47,19 @@ def build_law(formulation: Formulation, progress=None) -> ExplicitLaw:
 
 
 def explicit_law(formulation: Formulation, use_cache: bool = True) -> ExplicitLaw:
-    """The explicit law of ``formulation``, from the cache when a build with the same key exists."""
+    """The explicit law of ``formulation``, from the cache when a build with the same key exists. A cache
+    entry that is not that law, whole and unchanged (:meth:`ExplicitLaw.load` checks every array and the
+    content digest), is rebuilt and overwritten, with one note saying why (logger ``lgcf``)."""
     path = law_file(formulation)
     if use_cache and path.exists():
         try:
             law = ExplicitLaw.load(path)
-            if law.meta.get("key") == formulation.key:
-                law.meta["cached"] = True
-                return law
-        except (LgcfError, zipfile.BadZipFile, zlib.error):
-            pass  # unreadable cache entry (truncated, corrupt): rebuild and overwrite
+            if law.meta.get("key") != formulation.key:
+                raise LgcfError(f"{path}: holds the law of another formulation (key {law.meta.get('key')!r})")
+            law.meta["cached"] = True
+            return law
+        except LgcfError as exc:
+            logging.getLogger("lgcf").warning(f"{exc}; rebuilding this cached explicit law")
     law = build_law(formulation)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -172,6 +172,12 @@ def test_a_spec_no_design_meets_ends_with_the_closest(tmp_path, capsys):
     (("\"crane.motor_scale\" = [1.0, 1.5]", "\"crane.motor_scale\" = [1.0, 50]"), "must be a number in [0.1, 10]"),
     (("[costs]", "[costs]\nspeed = [1]"), "costs.speed: costs are given per design variable"),
     (("seeds = [0, 1]", "seeds = [0, 0]"), "seeds: must be a non-empty list of distinct integers"),
+    (("\"crane.motor_scale\" = [1.0, 1.5]", "\"crane.motor_scale\" = [1.5, 1, 1.0]"),
+     "variables.crane.motor_scale: a candidate appears twice (1.0; candidates are compared by value)"),
+    (("\"sensors.vision_delay_samples\" = [0, 1, 2]", "\"sensors.vision_delay_samples\" = [0, 2, 2.0]"),
+     "variables.sensors.vision_delay_samples: a candidate appears twice (2.0;"),
+    (("[variables]", "[variables]\n\"bridge.model\" = [\"rigid\", \"planar\"]"),
+     "variables.bridge.model: bridge.model = \"planar\" contradicts fidelity = 'kinematic'"),
     (("[costs]", "sensors = [\"vision,sonar\"]\n[costs]"), "variables.sensors: 'sonar' is not a sensor"),
     (("[costs]", "sensors = [\"vision,telemetry\"]\n[costs]"), "no design: sensors beyond the vision need a "
                                                                      "preview controller"),
@@ -276,3 +282,13 @@ def test_example_specs_run_small(name, tmp_path):
         m = simulate("3", s["recommended"]["controller"], data["fidelity"], params, 0,
                      sensors=tuple(s["recommended"]["sensors"])).metrics
         assert m["max_error_m"] == s["recommended"]["figures"]["max_error_m"]
+
+
+def test_a_planar_base_in_a_kinematic_spec_is_refused_before_any_run(tmp_path, capsys):
+    (tmp_path / "planar.toml").write_text('[bridge]\nmodel = "planar"\n')
+    f = write_spec(tmp_path, "grid", 'base = "planar.toml"\n' + SPEC)
+    assert main(["design", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err == ("lgcf: error: base: bridge.model = \"planar\" contradicts fidelity = 'kinematic', which moves the "
+                   "crane as one body; use fidelity = \"drive\" (docs/skew.md)\n")
+    assert not (tmp_path / "o").exists()

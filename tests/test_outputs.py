@@ -287,7 +287,8 @@ def test_reproduce_interrupted_at_results_json_leaves_the_previous_set(tmp_path,
 
 def assert_whole_run_files(runs: Path) -> None:
     """``runs`` holds only whole run files (a study's, read by --resume)."""
-    assert runs.is_dir() and all(json.loads(p.read_text())["format_version"] == 1 for p in runs.iterdir())
+    version = lgcf.studies.runner.RUN_FORMAT_VERSION
+    assert runs.is_dir() and all(json.loads(p.read_text())["format_version"] == version for p in runs.iterdir())
 
 
 def test_export_c_writes_both_files_or_neither(tmp_path, capsys, monkeypatch):

@@ -1,6 +1,8 @@
 """``lgcf reproduce``: figures, results.json, report, claims consistent with the table; bad input refused."""
 
+import functools
 import json
+import shutil
 from types import SimpleNamespace
 
 import numpy as np
@@ -209,6 +211,7 @@ def test_an_interrupted_reproduction_resumes_with_its_finished_runs_and_one_work
 
     real, calls = rep.run_record, []
 
+    @functools.wraps(real)  # the same job (its digest names the function), ended after five runs
     def terminated_after_five(*arguments):
         calls.append(arguments)
         if len(calls) == 6:
@@ -222,15 +225,16 @@ def test_an_interrupted_reproduction_resumes_with_its_finished_runs_and_one_work
     assert capsys.readouterr().err == "lgcf: terminated (SIGTERM)\n"
     assert len(list((tmp_path / "d" / "runs").iterdir())) == 5 and not (tmp_path / "d" / "results.json").exists()
     monkeypatch.setattr(rep, "run_record", real)
-    first = sorted((tmp_path / "d" / "runs").iterdir())[0]  # a run file of another run is refused, not reused
-    other = next(p.name for p in sorted((reproduction / "runs").iterdir()) if p.name != first.name)
-    copy = tmp_path / "e" / "runs" / other
-    copy.parent.mkdir(parents=True)
-    copy.write_text(first.read_text())
+    first = sorted((tmp_path / "d" / "runs").iterdir())[0]  # a run file of another run is run again, not reused
+    shutil.copytree(reproduction, tmp_path / "e")
+    other = next(p for p in sorted((tmp_path / "e" / "runs").iterdir()) if p.name != first.name)
+    other.write_text(first.read_text())
     assert main(["reproduce", "--out", str(tmp_path / "e"), "--controllers", "pi", "lqi", "--seed", "2", "--resume",
-                 "--json"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "is not this reproduction's draw" in err and "holds a different reproduction" in err
+                 "--workers", "1", "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert (again["rerun"], again["executed"]) == (1, 1)
+    assert other.read_bytes() == (reproduction / "runs" / other.name).read_bytes()
+    assert (tmp_path / "e" / "results.json").read_bytes() == (reproduction / "results.json").read_bytes()
     assert main([*argv, "--resume"]) == 0
     out = json.loads(capsys.readouterr().out)
     total = len(list((reproduction / "runs").iterdir()))

@@ -1,6 +1,7 @@
 """lgcf.studies.runner: run files written as jobs finish, a resumed runner reuses them (and counts them), a run
 file of another job is refused, and the progress line gives the total and an ETA on its own line."""
 
+import hashlib
 import io
 import json
 
@@ -77,18 +78,27 @@ def test_runner_writes_run_files_and_a_resumed_runner_reuses_them(tmp_path):
     with Runner(tmp_path, "test study", "test", quiet, workers=1) as runner:
         first = runner.run(jobs(3))
     assert runner.executed == 3 and runner.reused == 0
-    assert json.loads(run_file(tmp_path, "00002").read_text()) == {"format_version": 1, "index": 2, "status": "ok",
-                                                                  "value": 4}
-    assert first["00002"] == {"format_version": 1, "index": 2, "status": "ok", "value": 4}
+    written = json.loads(run_file(tmp_path, "00002").read_text())
+    assert written == first["00002"]
+    content = {"format_version": 2, "job": jobs(3)[2].digest(), "index": 2, "status": "ok", "value": 4}
+    assert written == {**content, "digest": hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()}
     with Runner(tmp_path, "test study", "test", quiet, workers=1, resume=True) as again:
         records = again.run(jobs(5))
-    assert (again.reused, again.executed) == (3, 2)
+    assert (again.reused, again.executed, again.rerun) == (3, 2, 0)
     assert [records[k]["value"] for k in sorted(records)] == [0, 1, 4, 9, 16]
     assert {k: records[k] for k in first} == first
-    other = [Job("00001", square, (1,), {"index": 7})]
-    with pytest.raises(LgcfError, match="00001.json: index = 1 is not this test's draw"), \
-            Runner(tmp_path, "test study", "test", quiet, workers=1, resume=True) as third:
-        third.run(other)
+    other = [Job("00001", square, (1,), {"index": 7}), Job("00002", square, (3,), {"index": 2})]
+    with Runner(tmp_path, "test study", "test", quiet, workers=1, resume=True) as third:
+        records = third.run(other)
+    assert (third.reused, third.executed, third.rerun) == (0, 2, 2)  # another job's records are run again
+    assert "00001.json: the record of another job" in third.refused["00001"]
+    assert (records["00001"]["index"], records["00002"]["value"]) == (7, 9)
+
+
+def test_jobs_of_other_arguments_or_functions_have_other_digests():
+    assert Job("a", square, (2,)).digest() == Job("b", square, (2,)).digest()
+    assert len({Job("a", square, (2,)).digest(), Job("a", square, (2.5,)).digest(), Job("a", dict, (2,)).digest(),
+                Job("a", square, (2,), {"index": 1}).digest()}) == 4
 
 
 def test_a_function_that_returns_no_record_is_refused(tmp_path):

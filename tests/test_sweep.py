@@ -124,19 +124,21 @@ def test_resume_runs_only_the_missing_and_gives_the_same_files(serial, tmp_path)
     assert outputs(copy) == outputs(out)
 
 
-def test_resume_refuses_another_scenario(serial, tmp_path):
+def test_resume_refuses_another_scenario_and_runs_again_what_fails_its_check(serial, tmp_path):
     _, out, _ = serial
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
     other = write(tmp_path, SCENARIO.replace("seed = 11", "seed = 12"))
     with pytest.raises(LgcfError, match="different scenario"):
         sw.run_sweep(other, copy, workers=1, resume=True, progress=False)
-    (copy / "sweep.json").unlink()
-    with pytest.raises(LgcfError, match="not this scenario's draw"):
-        sw.run_sweep(other, copy, workers=1, resume=True, progress=False)
-    (copy / "runs" / "00002.json").write_text('{"format_version": 1, "index": 2')
-    with pytest.raises(LgcfError, match="00002.json: not an lgcf sweep run file"):
-        sw.run_sweep(write(tmp_path, SCENARIO), copy, workers=1, resume=True, progress=False)
+    (copy / "runs" / "00002.json").write_text('{"format_version": 2, "index": 2')
+    again = sw.run_sweep(write(tmp_path, SCENARIO, "same.toml"), copy, workers=1, resume=True, progress=False)
+    assert (again.executed, again.reused, again.rerun) == (1, 7, 1)  # the broken run file is run again
+    assert outputs(copy) == outputs(out)
+    (copy / "sweep.json").unlink()  # without it, the other scenario's runs are not this one's: all run again
+    resumed = sw.run_sweep(other, copy, workers=2, resume=True, progress=False)
+    assert (resumed.executed, resumed.reused, resumed.rerun) == (8, 0, 8)
+    assert [r["seed"] for r in resumed.records] != [r["seed"] for r in again.records]
 
 
 @pytest.mark.slow

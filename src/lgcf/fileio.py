@@ -229,14 +229,23 @@ def check_output_set(folder: str | os.PathLike) -> list[str]:
     return [entry["name"] for entry in files]
 
 
-def read_text(path: str | os.PathLike, what: str = "") -> str:
-    """The text of a UTF-8 file of at most :func:`lgcf.limits.max_input_bytes`; a missing, unreadable,
-    undecodable or larger file raises one LgcfError line naming ``what`` (e.g. "--input") and the path.
-    At most limit + 1 bytes are read, so an endless file (``/dev/zero``) is refused at once."""
+def read_bytes(path: str | os.PathLike, what: str = "", regular: bool = False) -> bytes:
+    """The bytes of a file of at most :func:`lgcf.limits.max_input_bytes`; a missing, unreadable or larger
+    file raises one LgcfError line naming ``what`` (e.g. "--input") and the path. At most limit + 1 bytes are
+    read, so an endless file (``/dev/zero``) is refused at once. ``regular``: only a regular file (or a
+    symlink to one), opened without blocking, so a FIFO or a device in its place is refused at once."""
     where = f"{what} {path}".strip()
     limit = max_input_bytes()
     try:
-        with open(path, "rb") as fh:
+        if regular:
+            fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                os.close(fd)
+                raise LgcfError(f"{where}: not a regular file")
+            opened = os.fdopen(fd, "rb")
+        else:
+            opened = open(path, "rb")
+        with opened as fh:
             data = fh.read(limit + 1)
     except FileNotFoundError:
         raise LgcfError(f"{where}: no such file") from None
@@ -247,6 +256,17 @@ def read_text(path: str | os.PathLike, what: str = "") -> str:
     if len(data) > limit:
         raise LgcfError(f"{where}: larger than {size_text(limit)}, the limit of an input file "
                         "(set LGCF_MAX_INPUT_BYTES=<bytes> to allow more)")
+    return data
+
+
+def read_text(path: str | os.PathLike, what: str = "", regular: bool = False) -> str:
+    """The text of a UTF-8 file read by :func:`read_bytes` (its errors, and an undecodable file as one
+    LgcfError line)."""
+    return decode_text(read_bytes(path, what, regular), f"{what} {path}".strip())
+
+
+def decode_text(data: bytes, where: str) -> str:
+    """``data`` as UTF-8 text with universal newlines; else one LgcfError line naming ``where``."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -302,11 +322,14 @@ def read_toml(path: str | os.PathLike, what: str = "") -> dict:
     return data
 
 
-def read_json(path: str | os.PathLike, what: str = ""):
+def read_json(path: str | os.PathLike, what: str = "", regular: bool = False):
     """A JSON file's value (:func:`read_text`'s errors; invalid JSON, NaN or Infinity, and nesting deeper
     than MAX_NESTING as one LgcfError line)."""
-    where = f"{what} {path}".strip()
-    text = read_text(path, what)
+    return parse_json(read_text(path, what, regular), f"{what} {path}".strip())
+
+
+def parse_json(text: str, where: str):
+    """The value of JSON ``text`` (:func:`read_json`'s checks; errors name ``where``)."""
     _check_nesting(text, _JSON_OPAQUE, where)
 
     def constant(name):

@@ -45,7 +45,8 @@ def run(args) -> int:
                        progress=not args.json, scheduler=args.scheduler, resume=args.resume)
     if args.json:
         print_json({"rows": result.rows, "claims": result.claims, "assumptions": result.assumptions,
-                    "files": result.files, "executed": result.executed, "reused": result.reused})
+                    "files": result.files, "executed": result.executed, "reused": result.reused,
+                    "rerun": result.rerun})
         return 0
     print(f"reproduction of {result.executed + result.reused} runs ({result.executed} run now, {result.reused} "
           "reused)")

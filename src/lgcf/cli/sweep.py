@@ -33,7 +33,7 @@ def run(args) -> int:
     s = result.summary
     if args.json:
         print_json({**s, "files": result.files, "executed": result.executed, "reused": result.reused,
-                    "wall_s": result.wall_s})
+                    "rerun": result.rerun, "wall_s": result.wall_s})
         return 0
     print(f"sweep of {s['runs']} runs ({result.executed} run now, {result.reused} resumed) "
           f"in {result.wall_s:.1f} s: {s['ok']} ok, {s['failed']} failed")

@@ -54,8 +54,9 @@ SENSOR_SIGNALS = ("rover_x_m", "rover_y_m", "reference_x_m", "reference_y_m")
 @dataclass(frozen=True)
 class Reproduction:
     """What :func:`reproduce` produced: the table rows, the paper-claim checks, the files written, the
-    assumptions table (:func:`lgcf.studies.assumptions.assumption_table`), the runs executed by this call and
-    those reused from the run files of an earlier one (``resume``)."""
+    assumptions table (:func:`lgcf.studies.assumptions.assumption_table`), the runs executed by this call,
+    those reused from the run files of an earlier one (``resume``) and those of its run files that failed their
+    check and were run again."""
 
     rows: list
     claims: list
@@ -63,6 +64,7 @@ class Reproduction:
     assumptions: dict = field(default_factory=dict)
     executed: int = 0
     reused: int = 0
+    rerun: int = 0
 
 
 @dataclass(frozen=True)
@@ -186,7 +188,7 @@ def reproduce(
         files, rows, checks = _write(staged.staging, runs_of, sensor_runs, fidelity, seed, params, controllers,
                                      assumptions, skew, fault_rows)
     return Reproduction(rows, checks, {k: str(staged.final(v)) for k, v in files.items()}, assumptions,
-                        runner.executed, runner.reused)
+                        runner.executed, runner.reused, runner.rerun)
 
 
 def output_names(controllers: tuple[str, ...]) -> tuple[str, ...]:

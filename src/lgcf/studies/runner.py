@@ -4,16 +4,26 @@ interrupted study resumes; progress with the total and an ETA on stderr.
 
 A :class:`Job` is a key, a module-level function and its arguments; the function returns a JSON-able record
 (``{"status": "ok" | "error", ...}``). The calling process writes ``OUT/runs/KEY.json`` atomically as each job
-finishes (its ``identity``, what the job is, written with it and checked when it is read back), so the workers
-need no shared file system, and hands every study the record read back from that text: a study's results are
-the same whether its jobs ran serially, in parallel, on Dask or were resumed. Wherever they run, jobs compute
-on one thread each (:func:`lgcf.studies.workers.one_thread_per_run`).
+finishes (its ``identity``, what the job is, its ``job`` digest, the digest of what it computes, and the
+record's own content ``digest`` written with it), so the workers need no shared file system, and hands every
+study the record read back from that text: a study's results are the same whether its jobs ran serially, in
+parallel, on Dask or were resumed. Wherever they run, jobs compute on one thread each
+(:func:`lgcf.studies.workers.one_thread_per_run`).
+
+A resumed study trusts no run file unchecked (:func:`verified_record`): a record is reused only if its file
+is a regular file within the input limit, equal to the size and SHA-256 the study's manifest lists for it (if
+it lists it), whole JSON of this format with its content digest, the record of this very job (``job`` digest
+and identity) and of the record schema (:func:`check_record`). Any other is run again; the study says how many
+(:attr:`Runner.rerun`, one line on stderr). A run file that is not a regular file is refused, as every output.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import enum
 import hashlib
 import json
+import logging
 import os
 import re
 import sys
@@ -26,15 +36,28 @@ from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 import lgcf
 
 from ..errors import LgcfError, Terminated
-from ..fileio import MANIFEST, atomic_write_text, check_writable_target, json_ready, json_text
+from ..events import read_events
+from ..fileio import (
+    MANIFEST,
+    atomic_write_text,
+    check_writable_target,
+    decode_text,
+    json_ready,
+    json_text,
+    parse_json,
+    read_bytes,
+    read_json,
+)
 from ..paths import PathWarning
 from ..sim.api import DEFAULT_SENSORS, simulate
 from .workers import check_workers, one_thread_in_this_worker, one_thread_per_run, quiet_worker, stop_workers
 
-RUN_FORMAT_VERSION = 1
+RUN_FORMAT_VERSION = 2  # 2: the job digest and the record's content digest
 RUN_FILE = re.compile(r"^([A-Za-z0-9_.-]+)\.json$")
 
 
@@ -48,6 +71,31 @@ class Job:
     function: Callable[..., dict]
     arguments: tuple
     identity: dict = field(default_factory=dict)
+
+    def digest(self) -> str:
+        """The digest of what this job computes: lgcf's version, the function's name, its arguments (their
+        values, dataclasses field by field: :func:`named`) and the identity; a record answers this job only if
+        it has it."""
+        what = {"lgcf_version": lgcf.__version__, "identity": self.identity, "function": named(self.function),
+                "arguments": self.arguments}
+        return hashlib.sha256(json.dumps(what, sort_keys=True, default=named).encode()).hexdigest()
+
+
+def named(obj):
+    """``obj`` as JSON-able values for a digest (the ``default`` of ``json.dumps``): a dataclass as its class
+    name and fields, an array as its items, a numpy number as its value, an enum as its value, a path as its
+    text, a function as its qualified name; anything else has no stable name and is refused."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {"class": type(obj).__qualname__, **{f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}}
+    if isinstance(obj, np.ndarray | np.generic):
+        return obj.tolist()
+    if isinstance(obj, enum.Enum):
+        return obj.value
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if callable(obj) and hasattr(obj, "__qualname__"):
+        return f"{obj.__module__}.{obj.__qualname__}"
+    raise TypeError(f"a job's argument of type {type(obj).__name__} has no stable name for its digest")
 
 
 def simulation_record(path, controller: str, fidelity: str, params, seed: int, faults=(),
@@ -79,43 +127,122 @@ def run_file(out: Path, key: str) -> Path:
 
 
 def save_run(out: Path | None, job: Job, result: dict) -> dict:
-    """Write ``job``'s record (versioned, with its identity) to :func:`run_file` atomically (nowhere when ``out``
-    is None); returns the record as read back from its text."""
+    """Write ``job``'s record (versioned, with its identity, the job's digest and the record's content
+    digest) to :func:`run_file` atomically (nowhere when ``out`` is None); returns the record as read back
+    from its text."""
     if not isinstance(result, dict) or result.get("status") not in ("ok", "error"):
         raise LgcfError(f"run {job.key}: its function returned no record with status ok or error")
-    clash = sorted(set(result) & {"format_version", *job.identity})
+    clash = sorted(set(result) & {"format_version", "job", "digest", *job.identity})
     if clash:
         raise LgcfError(f"run {job.key}: its record repeats keys of its identity ({', '.join(clash)})")
-    text = record_text({"format_version": RUN_FORMAT_VERSION, **job.identity, **result})
+    record = json.loads(record_text({"format_version": RUN_FORMAT_VERSION, "job": job.digest(), **job.identity,
+                                     **result}))
+    text = record_text({**record, "digest": digest(record)})
     if out is not None:
         atomic_write_text(run_file(out, job.key), text)
     return json.loads(text)
 
 
-def read_versioned(file: Path, what: str, label: str, version: int, hint: str = "") -> dict:
-    """A JSON object written by lgcf with ``format_version`` == ``version``; else one LgcfError line."""
+def read_versioned(file: Path, what: str, label: str, version: int) -> dict:
+    """A JSON object written by lgcf with ``format_version`` == ``version`` (a regular file within the input
+    limit); else one LgcfError line."""
     try:
-        data = json.loads(file.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise LgcfError(f"{file}: not an lgcf {what} ({exc}){hint}") from None
+        data = read_json(file, regular=True)
+    except LgcfError as exc:
+        raise LgcfError(f"{file}: not an lgcf {what} ({str(exc).removeprefix(f'{file}: ')})") from None
+    return _versioned(data, file, label, version)
+
+
+def _versioned(data, file: Path, label: str, version: int) -> dict:
     if not isinstance(data, dict) or data.get("format_version") != version:
         found = data.get("format_version") if isinstance(data, dict) else None
         raise LgcfError(f"{file}: {label} format_version = {found!r}, this lgcf reads {version}")
     return data
 
 
-def load_run(out: Path, job: Job, study: str, source: str) -> dict:
-    """The run file of ``job`` written earlier; it must be whole and hold the job's identity."""
-    file = run_file(out, job.key)
-    record = read_versioned(file, f"{study} run file", "run", RUN_FORMAT_VERSION, "; delete it to run it again")
-    if record.get("status") not in ("ok", "error"):
-        raise LgcfError(f"{file}: status = {record.get('status')!r}: must be ok or error")
-    expected = json_ready(job.identity)
-    for key, value in expected.items():
+def _is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+TEXT_METRICS = ("bridge.model", "bridge.sync")  # the only metrics that are text
+FIGURES = ("max_error_m", "rms_error_m", "eps_h", "eps_v", "constraint_violations")  # every run's, number or null
+
+
+def _check_values(value, where: str) -> None:
+    """Every leaf of ``value`` (dicts and lists) a number or null, or text at :data:`TEXT_METRICS`."""
+    stack = [(value, where)]
+    while stack:
+        node, at = stack.pop()
+        if isinstance(node, dict):
+            stack.extend((v, f"{at}.{k}") for k, v in node.items())
+        elif isinstance(node, list):
+            stack.extend((v, f"{at}[{i}]") for i, v in enumerate(node))
+        elif not (node is None or _is_number(node) or (isinstance(node, str) and at.removeprefix("metrics.")
+                                                       in TEXT_METRICS)):
+            raise LgcfError(f"{at} = {_short(node, 40)}: must be a number or null")
+
+
+def check_record(record: dict) -> None:
+    """The schema of a run record (one LgcfError line naming the field): ``status`` ok or error; an error's
+    ``error`` text; a simulation's ``metrics`` (a table with the figures of :data:`FIGURES` as numbers or
+    null, ``events`` as event records, every other value a number or null, in tables and lists); kept
+    ``signals`` as lists of numbers or null."""
+    status = record.get("status")
+    if status not in ("ok", "error"):
+        raise LgcfError(f"status = {_short(status, 40)}: must be ok or error")
+    if status == "error":
+        if not isinstance(record.get("error"), str):
+            raise LgcfError(f"error = {_short(record.get('error'), 40)}: must be the error's text")
+        return
+    if "metrics" in record:
+        metrics = record["metrics"]
+        if not isinstance(metrics, dict) or not isinstance(metrics.get("events"), list):
+            raise LgcfError("metrics: must be a table with the run's events")
+        for key in FIGURES:
+            if key not in metrics:
+                raise LgcfError(f"metrics.{key}: missing")
+        read_events(metrics["events"])
+        _check_values({k: v for k, v in metrics.items() if k != "events"}, "metrics")
+    if "signals" in record:
+        signals = record["signals"]
+        if not isinstance(signals, dict) or not all(isinstance(v, list) for v in signals.values()):
+            raise LgcfError("signals: must be a table of lists")
+        _check_values(signals, "signals")
+
+
+def verified_record(file: Path, job: Job, listed: dict | None) -> dict:
+    """The record in run file ``file`` if it answers ``job`` (module docstring: a regular file within the
+    input limit, the size and SHA-256 of ``listed``, the manifest's entry if there is one, JSON of this format
+    with its content digest, the job's digest and identity, :func:`check_record`); else one LgcfError line
+    saying why."""
+    data = read_bytes(file, regular=True)
+    if listed is not None and (listed.get("size") != len(data)
+                               or listed.get("sha256") != hashlib.sha256(data).hexdigest()):
+        raise LgcfError(f"{file}: differs from the size and SHA-256 in {MANIFEST}")
+    record = _versioned(parse_json(decode_text(data, str(file)), str(file)), file, "run", RUN_FORMAT_VERSION)
+    content = {k: v for k, v in record.items() if k != "digest"}
+    if record.get("digest") != digest(content):
+        raise LgcfError(f"{file}: differs from the content digest written with it")
+    if record.get("job") != job.digest():
+        raise LgcfError(f"{file}: the record of another job (not this study's, or another lgcf version)")
+    for key, value in json_ready(job.identity).items():
         if record.get(key) != value:
-            raise LgcfError(f"{file}: {key} = {_short(record.get(key))} is not this {source}'s draw "
-                            f"({_short(value)}); the folder holds a different {study}")
+            raise LgcfError(f"{file}: {key} = {_short(record.get(key))} is not this job's ({_short(value)})")
+    try:
+        check_record(record)
+    except LgcfError as exc:
+        raise LgcfError(f"{file}: {exc}") from None
     return record
+
+
+def listed_files(out: Path) -> dict:
+    """{name: entry} of the files the manifest in ``out`` lists ({} without a readable one: its digests are
+    then not used, and every record still has its own)."""
+    try:
+        manifest = read_json(out / MANIFEST, regular=True)
+        return {e["name"]: e for e in manifest["files"] if isinstance(e, dict) and isinstance(e.get("name"), str)}
+    except (LgcfError, KeyError, TypeError):
+        return {}
 
 
 def _short(value, n: int = 120) -> str:
@@ -296,10 +423,11 @@ class Progress:
 
 class Runner:
     """The jobs of one study, used in a ``with``: ``run(jobs)`` executes the jobs whose record it has not got
-    (with ``resume``, a job whose run file is in ``out`` is read back instead, and counted in ``reused``),
-    writes each run file as it finishes and returns {key: record} of ``jobs``. Entering connects the executor
-    (:func:`executor`) before anything is written; ``progress`` is shown for the context. ``out`` None: no
-    run files (the records are only returned)."""
+    (with ``resume``, a job whose run file in ``out`` passes :func:`verified_record` is read back instead, and
+    counted in ``reused``; one that fails is run again, counted in ``rerun`` and, when the context ends
+    without an error, in one line on stderr), writes each run file as it finishes and returns {key: record}
+    of ``jobs``. Entering connects the executor (:func:`executor`) before anything is written; ``progress`` is
+    shown for the context. ``out`` None: no run files (the records are only returned)."""
 
     def __init__(self, out: Path | None, study: str, source: str, progress: Progress, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False):
@@ -307,7 +435,14 @@ class Runner:
         self.workers, self.scheduler, self.resume = workers, scheduler, resume
         self.records: dict = {}
         self.executed = self.reused = 0
+        self.refused: dict[str, str] = {}  # key -> why its run file was not reused
+        self._listed: dict | None = None
         self._stack = ExitStack()
+
+    @property
+    def rerun(self) -> int:
+        """The run files of an earlier call that failed their check (:func:`verified_record`), run again."""
+        return len(self.refused)
 
     def __enter__(self) -> Runner:
         self._execute = self._stack.enter_context(executor(self.workers, self.scheduler))
@@ -316,18 +451,33 @@ class Runner:
     def __exit__(self, kind, exc, tb) -> None:
         try:
             self.progress.close(completed=kind is None)
+            if kind is None and self.refused:
+                first = next(iter(self.refused.values()))
+                logging.getLogger("lgcf").warning(f"{self.study}: {self.rerun} of the {self.source}'s run files "
+                                                  f"failed their check and were run again (first: {first})")
         finally:
             self._stack.__exit__(kind, exc, tb)
 
     def reuse(self, jobs) -> list:
-        """With ``resume``, read back the run files of ``jobs`` that ``out`` holds (checked, counted in
-        ``reused``; nothing is written); returns the jobs still to run."""
+        """With ``resume``, read back the run files of ``jobs`` that ``out`` holds and that pass
+        :func:`verified_record` (counted in ``reused``; the others in :attr:`refused`; nothing is written);
+        returns the jobs still to run. A run file that is not a regular file is refused (it is never
+        replaced)."""
         todo = []
         for job in jobs:
             if job.key in self.records:
                 continue
-            if self.resume and self.out is not None and run_file(self.out, job.key).exists():
-                self.records[job.key] = load_run(self.out, job, self.study, self.source)
+            file = None if self.out is None else run_file(self.out, job.key)
+            if self.resume and file is not None and job.key not in self.refused and os.path.lexists(file):
+                check_writable_target(file)
+                if self._listed is None:
+                    self._listed = listed_files(self.out)
+                try:
+                    self.records[job.key] = verified_record(file, job, self._listed.get(f"runs/{file.name}"))
+                except LgcfError as exc:
+                    self.refused[job.key] = str(exc)
+                    todo.append(job)
+                    continue
                 self.reused += 1
                 self.progress.add(reused=1)
             else:

@@ -209,9 +209,33 @@ def _candidates(name: str, raw) -> tuple:
         raise LgcfError(f"variables.{name}: must be a list of candidates or a range {{low, high, steps}}")
     if not raw:
         raise LgcfError(f"variables.{name}: the candidate list is empty (give at least one value)")
-    if len(set(map(repr, raw))) != len(raw):
-        raise LgcfError(f"variables.{name}: a candidate appears twice")
+    twice = repeated(raw)
+    if twice is not None:
+        raise LgcfError(f"variables.{name}: a candidate appears twice ({twice!r}; candidates are compared by value)")
     return tuple(raw)
+
+
+def _value_key(value):
+    """A hashable key equal for equal values: 10 and 10.0 alike, a flag apart from a number, a list by its
+    items."""
+    if isinstance(value, bool):
+        return ("flag", value)
+    if isinstance(value, list):
+        return ("list", tuple(_value_key(v) for v in value))
+    if isinstance(value, dict):
+        return ("table", tuple(sorted((k, _value_key(v)) for k, v in value.items())))
+    return ("value", value)
+
+
+def repeated(values: list):
+    """The first of ``values`` equal in value to an earlier one (``[10, 10.0]``: 10.0), else None."""
+    seen = set()
+    for v in values:
+        key = _value_key(v)
+        if key in seen:
+            return v
+        seen.add(key)
+    return None
 
 
 def _variable(name: str, raw, costs, base: FacilityParams) -> Variable:
@@ -296,7 +320,7 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
         file = Path(data["base"])
         base = load_params(file if file.is_absolute() else spec_dir / file)
     seeds = data.get("seeds", [0])
-    if not isinstance(seeds, list) or not seeds or len(set(map(repr, seeds))) != len(seeds):
+    if not isinstance(seeds, list) or not seeds or repeated(seeds) is not None:
         raise LgcfError("seeds: must be a non-empty list of distinct integers")
     for s in seeds:
         check_seed(s, "seeds")
@@ -326,6 +350,10 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
     if fidelity == "drive":
         for d in designs:
             check_drive_ticks(d.params)
+    elif any(d.params.bridge.planar for d in designs):
+        where = "base" if base.bridge.planar else "variables.bridge.model"
+        raise LgcfError(f"{where}: bridge.model = \"planar\" contradicts fidelity = {fidelity!r}, which moves the "
+                        "crane as one body; use fidelity = \"drive\" (docs/skew.md)")
     return spec
 
 

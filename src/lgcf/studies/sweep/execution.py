@@ -63,7 +63,8 @@ class SweepSummary:
     """What :func:`run_sweep` produced. ``summary`` is the content of ``summary.json`` (independent of how
     and where the runs were executed); ``records`` the run records by index; ``files`` absolute paths;
     ``executed`` the runs simulated by this call, ``reused`` those read back from the run files of an earlier
-    one (resumed); ``wall_s`` its wall time."""
+    one (resumed), ``rerun`` those of its run files that failed their check and were simulated again
+    (:func:`lgcf.studies.runner.verified_record`); ``wall_s`` its wall time."""
 
     summary: dict
     records: tuple
@@ -71,6 +72,7 @@ class SweepSummary:
     executed: int
     wall_s: float
     reused: int = 0
+    rerun: int = 0
 
 
 def _jobs(scenario: SweepScenario) -> list[RunJob]:
@@ -122,4 +124,5 @@ def run_sweep(
     with output_set(out, "lgcf sweep", keep) as staged:
         write_outputs(staged.staging, ordered, summary, scenario)
     files = {k: str((out / v).resolve()) for k, v in summary["files"].items()}
-    return SweepSummary(summary, ordered, files, runner.executed, time.perf_counter() - start, runner.reused)
+    return SweepSummary(summary, ordered, files, runner.executed, time.perf_counter() - start, runner.reused,
+                        runner.rerun)

@@ -22,8 +22,9 @@ A spec (TOML, docs/design.md)::
     controller = [0, 2000]
 
 Every design of the grid is built and validated here, before any run: an unknown variable or requirement, an
-empty candidate list, a parameter value out of its range, a requirement the fidelity cannot measure or that no
-design can meet each give one line. The spec's own fields (fidelity, search, requirement bounds, range tables,
+empty candidate list, a candidate given twice (compared by value), a parameter value out of its range, a
+requirement the fidelity cannot measure or that no design can meet, a planar bridge at kinematic fidelity each
+give one line. The spec's own fields (fidelity, search, requirement bounds, range tables,
 the candidates that are not parameters, costs) are declared with :mod:`lgcf.fields` and checked by its checker.
 """
 

@@ -179,6 +179,12 @@ def test_a_spec_no_design_meets_ends_with_the_closest(tmp_path, capsys):
     (("\"crane.motor_scale\" = [1.0, 1.5]", "\"crane.motor_scale\" = [1.0, 50]"), "must be a number in [0.1, 10]"),
     (("[costs]", "[costs]\nspeed = [1]"), "costs.speed: costs are given per design variable"),
     (("seeds = [0, 1]", "seeds = [0, 0]"), "seeds: must be a non-empty list of distinct integers"),
+    (("\"crane.motor_scale\" = [1.0, 1.5]", "\"crane.motor_scale\" = [1.5, 1, 1.0]"),
+     "variables.crane.motor_scale: a candidate appears twice (1.0; candidates are compared by value)"),
+    (("\"sensors.vision_delay_samples\" = [0, 1, 2]", "\"sensors.vision_delay_samples\" = [0, 2, 2.0]"),
+     "variables.sensors.vision_delay_samples: a candidate appears twice (2.0;"),
+    (("[variables]", "[variables]\n\"bridge.model\" = [\"rigid\", \"planar\"]"),
+     "variables.bridge.model: bridge.model = \"planar\" contradicts fidelity = 'kinematic'"),
     (("[costs]", "sensors = [\"vision,sonar\"]\n[costs]"), "variables.sensors: 'sonar' is not a sensor"),
     (("[costs]", "sensors = [\"vision,telemetry\"]\n[costs]"), "no design: sensors beyond the vision need a "
                                                                      "preview controller"),
@@ -390,3 +396,13 @@ def test_report_scales_costs_and_hover_texts():
     assert charged(scale, spec) == f"0, {kw:+.4g} kW"
     costs = {d.values["sensors"]: d.cost for d in spec.designs() if d.values["crane.motor_scale"] == 1.0}
     assert costs["vision,cable-angle"] - costs["vision"] == 5 + 10  # what the table says is what is charged
+
+
+def test_a_planar_base_in_a_kinematic_spec_is_refused_before_any_run(tmp_path, capsys):
+    (tmp_path / "planar.toml").write_text('[bridge]\nmodel = "planar"\n')
+    f = write_spec(tmp_path, "grid", 'base = "planar.toml"\n' + SPEC)
+    assert main(["design", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err == ("lgcf: error: base: bridge.model = \"planar\" contradicts fidelity = 'kinematic', which moves the "
+                   "crane as one body; use fidelity = \"drive\" (docs/skew.md)\n")
+    assert not (tmp_path / "o").exists()

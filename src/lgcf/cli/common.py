@@ -58,6 +58,22 @@ def output_dir(path: str | os.PathLike, option: str = "--out", files: tuple[str,
     return path
 
 
+def add_force_option(parser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="replace the files of an earlier run with the same name in the output folder")
+
+
+def refuse_earlier_run(folder: Path, names, force: bool) -> None:
+    """Unless ``force``, refuse (one-line LgcfError) a run whose file ``names`` an earlier run left in
+    ``folder``: a run never replaces another's files silently."""
+    if force:
+        return
+    for name in names:
+        if (folder / name).exists():
+            raise LgcfError(f"--out {folder}: {name} exists (an earlier run's); pass --force to replace it, or "
+                            "choose another --out")
+
+
 def output_file(path: str | os.PathLike, option: str = "--out") -> Path:
     """``path`` as an output file, checked before any work: an existing folder, device node, FIFO or socket
     (or a symlink to one), or a file where a parent folder should be, is refused with a one-line LgcfError

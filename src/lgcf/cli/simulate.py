@@ -1,4 +1,10 @@
-"""``lgcf simulate``: both axes on a desired path with one position controller; figure, results, summary."""
+"""``lgcf simulate``: both axes on a desired path with one position controller; figure, interactive page,
+results, summary.
+
+A run's files are named by what distinguishes it (:func:`run_stem`), and a run never replaces an earlier run's
+files unless ``--force``. A path the facility or the rover cannot follow gives one ``lgcf: warning: ...`` line
+per problem (time and value), or with ``--strict`` the error.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,7 @@ from pathlib import Path
 from ..choices import FIDELITIES, SENSORS
 from ..params.schema import SYNC_SCHEMES, with_values
 from ..position.registry import CONTROLLERS
-from .common import add_config_option, output_dir, params_from_args, print_json
+from .common import add_config_option, add_force_option, output_dir, params_from_args, print_json, refuse_earlier_run
 
 
 def register(subparsers) -> None:
@@ -30,8 +36,75 @@ def register(subparsers) -> None:
                    help="inject a fault, e.g. vision_dropout:start_s=5,duration_s=1 (repeatable)")
     p.add_argument("--faults", metavar="FILE.toml", help="faults from a TOML file ([[faults]] tables)")
     p.add_argument("--out", default="out", metavar="DIR", help="output directory (default ./out)")
+    add_force_option(p)
+    p.add_argument("--strict", action="store_true",
+                   help="refuse a path the facility or the rover cannot follow instead of warning")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
+
+
+def config_digest(params, faults, path: str) -> str:
+    """8 hex digits of SHA-256 over what the run's name does not show: the parameters where they differ from
+    the paper's, the faults and a CSV path's content; '' when there is none of these."""
+    import hashlib
+    import json
+
+    from ..params import FacilityParams
+
+    parts = {}
+    if params.to_dict() != FacilityParams().to_dict():
+        parts["params"] = params.to_dict()
+    if faults:
+        parts["faults"] = [f.label() for f in faults]
+    if Path(path).suffix.lower() == ".csv":
+        parts["path"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    if not parts:
+        return ""
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:8]
+
+
+def run_stem(args, params, faults, sensors: tuple) -> str:
+    """The run's file stem: simulate_<path>_<controller>_<fidelity>_seed<N>, then the planar bridge's scheme,
+    the sensors beyond the vision alone (joined by +) and :func:`config_digest` where they apply."""
+    path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem
+    stem = f"simulate_{path_tag}_{args.controller}_{args.fidelity}_seed{args.seed}"
+    if params.bridge.planar:
+        stem += f"_{params.bridge.sync}"
+    if sensors != ("vision",):
+        stem += "_" + "+".join(sensors)
+    digest = config_digest(params, faults, args.path)
+    return f"{stem}_{digest}" if digest else stem
+
+
+def load_checked_path(args, params):
+    """The run's path, each :class:`~lgcf.paths.PathWarning` one ``lgcf: warning:`` line on stderr, or with
+    ``--strict`` the first one as the error."""
+    import sys
+    import warnings
+
+    from ..errors import LgcfError
+    from ..paths import PathWarning, load_path
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PathWarning)
+        desired = load_path(args.path, seed=args.seed, params=params)
+    for w in caught:
+        if not issubclass(w.category, PathWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        elif args.strict:
+            raise LgcfError(f"--strict: {w.message}")
+        else:
+            print(f"lgcf: warning: {w.message}", file=sys.stderr)
+    return desired
+
+
+def fault_windows(faults, duration_s: float) -> list:
+    """The faults' windows (:class:`~lgcf.analysis.figures_run.Window`): a fault with a duration to its end,
+    any other to the run's end."""
+    from ..analysis.figures_run import Window
+
+    return [Window(f.label(), f.start_s, min(f.end_s, duration_s) if "duration_s" in f.spec.fields else duration_s)
+            for f in faults]
 
 
 def faults_from_args(args, params) -> tuple:
@@ -42,9 +115,18 @@ def faults_from_args(args, params) -> tuple:
     return (*faults, *(parse_fault(text, params) for text in args.fault))
 
 
+def run_title(result, args, digest: str) -> str:
+    """The figure's and the page's title: path, controller, fidelity, sensors, seed and configuration."""
+    config = Path(args.config).name if args.config else "the paper's parameters"
+    config += f", digest {digest}" if digest else ""
+    return (f"{result.meta['path']}: {args.controller}, {args.fidelity} fidelity, sensors "
+            f"{'+'.join(result.meta['sensors'])}, seed {args.seed}, config {config}")
+
+
 def run(args) -> int:
-    from ..analysis.figures import plot_runs, plot_skew
-    from ..fileio import output_set
+    from ..analysis.figures import plot_skew
+    from ..analysis.figures_run import plot_run, run_page
+    from ..fileio import atomic_write_text, output_set
     from ..sim.api import check_seed, simulate
 
     check_seed(args.seed, "--seed")
@@ -52,20 +134,24 @@ def run(args) -> int:
     if args.sync:
         params = with_values(params, {"bridge.model": "planar", "bridge.sync": args.sync})
     faults = faults_from_args(args, params)
-    path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem
-    stem = f"simulate_{path_tag}_{args.controller}_{args.fidelity}_seed{args.seed}"
-    if params.bridge.planar:
-        stem += f"_{params.bridge.sync}"
-    names = {"figure": f"{stem}.png", "results": f"{stem}.npz"}
+    sensors = tuple(filter(None, (n.strip() for n in args.sensors.split(","))))
+    stem = run_stem(args, params, faults, sensors)
+    names = {"figure": f"{stem}.png", "results": f"{stem}.npz", "page": f"{stem}.html"}
     if params.bridge.planar:
         names["skew_figure"] = f"{stem}_skew.png"
     out = output_dir(args.out, files=tuple(names.values()))
-    sensors = tuple(filter(None, (n.strip() for n in args.sensors.split(","))))
-    result = simulate(args.path, args.controller, args.fidelity, params, args.seed, faults, sensors)
+    refuse_earlier_run(out, names.values(), args.force)
+    desired = load_checked_path(args, params)
+    result = simulate(desired, args.controller, args.fidelity, params, args.seed, faults, sensors)
     files = {key: str(out / name) for key, name in names.items()}
+    title = run_title(result, args, config_digest(params, faults, args.path))
+    events, windows = result.metrics["events"], fault_windows(faults, desired.duration_s)
     with output_set(out, "lgcf simulate") as staged:
-        plot_runs({args.controller: result.signals}, staged.staging / names["figure"],
-                  title=f"{result.meta['path']}, {args.controller}")
+        plot_run(result.signals, params, events, windows, staged.staging / names["figure"], title)
+        meta = (f"lgcf simulate {result.meta['lgcf_version']}: run file {names['results']} "
+                f"(lgcf export, lgcf compare read it)")
+        atomic_write_text(staged.staging / names["page"], run_page(result.signals, params, events, windows, title,
+                                                                   meta))
         if "skew_figure" in names:
             plot_skew(result.signals, result.metrics["bridge"], staged.staging / names["skew_figure"],
                       title=f"{result.meta['path']}, {args.controller}, {params.bridge.sync}")

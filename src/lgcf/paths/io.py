@@ -4,13 +4,15 @@ A CSV path is validated (header, column count, finite values, strictly increasin
 ``MIN_ROWS`` rows, inside the field), shifted to start at t = 0 and resampled linearly to a uniform ``dt_s``.
 Speeds and accelerations are finite differences on the file's own samples, then interpolated, so a coarse
 file does not produce spurious acceleration spikes at its knots. Speeds or accelerations above the axis
-limits give a :class:`~lgcf.paths.core.PathWarning`.
+limits give a :class:`~lgcf.paths.core.PathWarning`, and so does a file the rover cannot drive
+(:func:`warn_if_undrivable`: a speed step at t = 0, a speed or an acceleration above the rover's).
 """
 
 from __future__ import annotations
 
 import csv
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -21,10 +23,11 @@ from ..limits import check_budget
 from ..params import FacilityParams
 from ..sampling import samples_in
 from .builtin import ALLOWED, PLANS, STRESS_PLANS, builtin_path
-from .core import ARRAYS, DesiredPath, warn_if_unfollowable
+from .core import ARRAYS, DesiredPath, PathWarning, warn_if_unfollowable
 
 HEADER = ("t", "x", "y")
 MIN_ROWS = 3
+ACCEL_WINDOW_S = 0.1  # the rover's acceleration judged as its mean over two vision frames (20 Hz)
 
 
 def _check_rows(file: Path, data: np.ndarray, lines: np.ndarray, params: FacilityParams) -> None:
@@ -45,6 +48,39 @@ def _check_rows(file: Path, data: np.ndarray, lines: np.ndarray, params: Facilit
             )
 
 
+def warn_if_undrivable(file: Path, t_s: np.ndarray, vx_mps: np.ndarray, vy_mps: np.ndarray,
+                       params: FacilityParams) -> None:
+    """A :class:`~lgcf.paths.core.PathWarning` for each way the file's rover motion is beyond the rover, naming
+    the first time and the value: a speed step at t = 0 (the rover starts at rest, so by the second row it can
+    have reached at most ``rover.max_accel_mps2`` times that row's time), a speed above ``rover.max_speed_mps``
+    or an acceleration (the mean over :data:`ACCEL_WINDOW_S`) above ``rover.max_accel_mps2``, each with the
+    share of the built-in paths' noise on top (10^(-accel_snr_db / 20): 10 % at 20 dB; a file exported from a
+    built-in path is drivable). ``vx_mps``, ``vy_mps``: the speeds on the file's own rows ``t_s`` (s, from 0)."""
+    rover = params.rover
+    allowance = 1 + 10 ** (-rover.accel_snr_db / 20)
+    speed = np.hypot(vx_mps, vy_mps)
+    reach = rover.max_accel_mps2 * t_s[1]
+    if speed[0] > reach * allowance:
+        _warn(f"path file {file}: a speed step at t = 0 s: the rover moves at {speed[0]:.4g} m/s from the first "
+              f"row, but starts at rest and reaches at most {reach:.4g} m/s by the next ({t_s[1]:g} s at "
+              f"rover.max_accel_mps2 = {rover.max_accel_mps2:g} m/s^2)")
+    t_mean = np.arange(0.0, t_s[-1], ACCEL_WINDOW_S)
+    accel = np.hypot(*(np.diff(np.interp([*t_mean, t_s[-1]], t_s, v)) for v in (vx_mps, vy_mps)))
+    accel /= np.diff([*t_mean, t_s[-1]])
+    for name, t, values, limit, unit, key in (
+            ("speed", t_s, speed, rover.max_speed_mps, "m/s", "max_speed_mps"),
+            ("acceleration", t_mean, accel, rover.max_accel_mps2, "m/s^2", "max_accel_mps2")):
+        over = np.flatnonzero(values > limit * allowance)
+        if over.size:
+            k = over[0]
+            _warn(f"path file {file}: rover {name} {values[k]:.4g} {unit} at t = {t[k]:.4g} s is above the "
+                  f"rover's {limit:g} {unit} (rover.{key}, with {allowance - 1:.0%} for the path noise)")
+
+
+def _warn(text: str) -> None:
+    warnings.warn(text, PathWarning, stacklevel=4)
+
+
 def load_path_csv(file, params: FacilityParams | None = None, dt_s: float = 1e-3) -> DesiredPath:
     """Path from a CSV file with header ``t,x,y`` (s, m), resampled to ``dt_s`` from t = 0."""
     params = params or FacilityParams()
@@ -60,12 +96,14 @@ def load_path_csv(file, params: FacilityParams | None = None, dt_s: float = 1e-3
     check_budget(f"path file {file}: lasts {t_raw[-1]:g} s, {n} samples of {dt_s:g} s",
                  memory_bytes=n * 8 * len(ARRAYS))
     t = np.arange(n) * dt_s
-    columns = []
+    columns, speeds = [], []
     for p_raw in (data[:, 1], data[:, 2]):
         v_raw = np.gradient(p_raw, t_raw)
         a_raw = np.gradient(v_raw, t_raw)
+        speeds.append(v_raw)
         columns.append([np.interp(t, t_raw, c) for c in (p_raw, v_raw, a_raw)])
     (x, vx, ax), (y, vy, ay) = columns
+    warn_if_undrivable(file, t_raw, *speeds, params)
     path = DesiredPath(file.name, t, x, y, vx, vy, ax, ay)
     warn_if_unfollowable(path, params, str(file))
     return path

@@ -16,6 +16,16 @@ from ..errors import LgcfError
 from ..fileio import atomic_write
 
 FORMAT_VERSION = 1
+# a signal's unit from the suffix of its name (SI units in the names), longest suffix first; others are
+# dimensionless ("1": flags, counts)
+UNIT_SUFFIXES = (("_mps2", "m/s^2"), ("_radps", "rad/s"), ("_mps", "m/s"), ("_rpm", "rpm"), ("_rad", "rad"),
+                 ("_nm", "N m"), ("_s", "s"), ("_m", "m"), ("_a", "A"), ("_v", "V"), ("_n", "N"), ("_w", "W"),
+                 ("_j", "J"))
+
+
+def signal_unit(name: str) -> str:
+    """The unit of the signal ``name`` from its suffix (``crane_speed_mps`` -> ``m/s``), "1" if it has none."""
+    return next((unit for suffix, unit in UNIT_SUFFIXES if name.endswith(suffix)), "1")
 
 
 @dataclass

@@ -2,8 +2,9 @@
 
 CSV: one column a signal, the header ``name [unit]`` (``t_s [s],crane_position_m [m],...``), every value as
 the shortest text that reads back exactly. MAT (``scipy.io.savemat``, version 5): one variable a signal, a
-struct ``units`` (the unit of each) and ``meta`` (the run's metadata and metrics as JSON text). Parquet is not offered: it needs
-pyarrow, which lgcf does not depend on. The file is written atomically; nothing is written on an error.
+struct ``units`` (the unit of each) and ``meta`` (the run's metadata and metrics as JSON text). Parquet is
+not offered: it needs pyarrow, which lgcf does not depend on. The file is written atomically; nothing is
+written on an error.
 """
 
 from __future__ import annotations

@@ -134,7 +134,8 @@ def run(args) -> int:
     for n, (name, f) in enumerate(zip(names, files, strict=True), 1):
         print(f"[{n}] {name} ({f})")
     width = max(map(len, table), default=0) + 2
-    print(f"{'metric':{width}s}" + "".join(f"{f'[{n}] (- [1])':>24s}" for n in range(1, len(names) + 1)))
+    print(f"{'metric':{width}s}" + "".join(f"{f'[{n}] (- [1])' if n > 1 else '[1]':>24s}"
+                                            for n in range(1, len(names) + 1)))
     for key, t in table.items():
         cells = [_number(v) + (f" ({d:+.3g})" if d is not None else "") for v, d in
                  zip(t["values"], t["differences"], strict=True)]

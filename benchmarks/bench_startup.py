@@ -76,7 +76,7 @@ def main() -> None:
         baseline = min((timed([sys.executable, "-c", "import numpy"], warm_env, tmp) for _ in range(args.repeats)),
                        key=lambda r: r["wall_s"])
         for i, (name, argv) in enumerate(cases.items()):
-            run = [*lgcf, *argv, *(["--out", "out"] if argv[0] == "simulate" else [])]
+            run = [*lgcf, *argv, *(["--out", "out", "--force"] if argv[0] == "simulate" else [])]
             cold = timed(run, cold_env(Path(tmp) / f"cold{i}"), tmp)
             timed(run, warm_env, tmp)  # fills the caches
             warm = min((timed(run, warm_env, tmp) for _ in range(args.repeats)), key=lambda r: r["wall_s"])

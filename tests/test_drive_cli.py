@@ -33,7 +33,7 @@ def test_csv_profile_and_switching(capsys, tmp_path):
     csv = tmp_path / "v.csv"
     csv.write_text("t_s,speed_mps\n0,0\n0.05,0.5\n0.2,0.5\n")
     code, out, err = run_cli(capsys, "--axis", "trolley", "--speed-profile", str(csv), "--pwm", "switching",
-                             "--duration", "0.2", "--json")
+                             "--duration", "0.2", "--json", "--out", str(tmp_path / "o"))
     assert code == 0, err
     s = json.loads(out)
     assert s["pwm"] == "switching" and s["speed_command_mps"] == pytest.approx(0.5)

@@ -2,9 +2,10 @@
 
 Prints a summary (JSON with ``--json``) with ``final_speed_rpm``, ``iq_a``, ``id_a`` (per motor: means over
 the last ``--window`` seconds and over all the axis's motors), ``max_current_a`` and ``max_voltage_v``
-(peaks over all the axis's motors, to compare with the Eq. 7 limits); with ``--out DIR`` writes ``drive.png``
-(speed, dq currents, voltages, torque), ``drive_signals.npz`` and ``drive_summary.json`` as one output set
-(:func:`lgcf.fileio.output_set`).
+(peaks over all the axis's motors, to compare with the Eq. 7 limits); writes ``drive.png`` (speed, dq
+currents, voltages, torque), ``drive_signals.npz`` and ``drive_summary.json`` as one output set
+(:func:`lgcf.fileio.output_set`) into ``--out DIR``, by default ./out like ``lgcf simulate``, and like it never
+over an earlier run's files unless ``--force``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,15 @@ from ..choices import PWM_MODES, SUMMARY_WINDOW_S
 from ..errors import LgcfError
 from ..fields import check, declared, num, within
 from ..params.schema import AXES, with_values
-from .common import add_config_option, check_options, output_dir, params_from_args, print_json
+from .common import (
+    add_config_option,
+    add_force_option,
+    check_options,
+    output_dir,
+    params_from_args,
+    print_json,
+    refuse_earlier_run,
+)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -61,7 +70,9 @@ def register(subparsers) -> None:
     p.add_argument("--window", type=float, default=DriveOptions.window, metavar="S",
                    help="the summary's means are over the last S seconds and all the axis's motors (default 1)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--out", metavar="DIR", help="write figure, signals and summary here")
+    p.add_argument("--out", default="out", metavar="DIR",
+                   help="write figure, signals and summary here (default ./out, like lgcf simulate)")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
@@ -90,7 +101,8 @@ def run(args) -> int:
 
     _check_args(args)
     params = params_from_args(args)
-    out = output_dir(args.out, files=OUTPUT_NAMES) if args.out else None
+    out = output_dir(args.out, files=OUTPUT_NAMES)
+    refuse_earlier_run(out, OUTPUT_NAMES, args.force)
     if args.no_field_weakening:
         params = with_values(params, {"drive.field_weakening": 0})
     _check_load(params, args.axis, args.load_torque)
@@ -102,8 +114,7 @@ def run(args) -> int:
     summary["field_weakening"] = bool(params.drive.field_weakening)
     summary["load_torque_nm"] = args.load_torque
     summary["speed_profile"] = args.speed_profile
-    if out is not None:
-        summary["files"] = [str(p) for p in write_outputs(out, result, summary)]
+    summary["files"] = [str(p) for p in write_outputs(out, result, summary)]
     if args.json:
         print_json(summary)
     else:

@@ -44,8 +44,9 @@ def register(subparsers) -> None:
 
 
 def config_digest(params, faults, path: str) -> str:
-    """8 hex digits of SHA-256 over what the run's name does not show: the parameters where they differ from
-    the paper's, the faults and a CSV path's content; '' when there is none of these."""
+    """8 hex digits of SHA-256 over what the run's name does not show: the parameters of ``--config`` where they
+    differ from the paper's (``--sync`` is in the name), the faults and a CSV path's content; '' when there is
+    none of these."""
     import hashlib
     import json
 
@@ -63,16 +64,15 @@ def config_digest(params, faults, path: str) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:8]
 
 
-def run_stem(args, params, faults, sensors: tuple) -> str:
+def run_stem(args, params, sensors: tuple, digest: str) -> str:
     """The run's file stem: simulate_<path>_<controller>_<fidelity>_seed<N>, then the planar bridge's scheme,
-    the sensors beyond the vision alone (joined by +) and :func:`config_digest` where they apply."""
+    the sensors beyond the vision alone (joined by +) and the :func:`config_digest` where they apply."""
     path_tag = f"path{args.path}" if args.path.isdigit() else Path(args.path).stem
     stem = f"simulate_{path_tag}_{args.controller}_{args.fidelity}_seed{args.seed}"
     if params.bridge.planar:
         stem += f"_{params.bridge.sync}"
     if sensors != ("vision",):
         stem += "_" + "+".join(sensors)
-    digest = config_digest(params, faults, args.path)
     return f"{stem}_{digest}" if digest else stem
 
 
@@ -130,12 +130,13 @@ def run(args) -> int:
     from ..sim.api import check_seed, simulate
 
     check_seed(args.seed, "--seed")
-    params = params_from_args(args)
+    params = configured = params_from_args(args)
     if args.sync:
         params = with_values(params, {"bridge.model": "planar", "bridge.sync": args.sync})
     faults = faults_from_args(args, params)
     sensors = tuple(filter(None, (n.strip() for n in args.sensors.split(","))))
-    stem = run_stem(args, params, faults, sensors)
+    digest = config_digest(configured, faults, args.path)
+    stem = run_stem(args, params, sensors, digest)
     names = {"figure": f"{stem}.png", "results": f"{stem}.npz", "page": f"{stem}.html"}
     if params.bridge.planar:
         names["skew_figure"] = f"{stem}_skew.png"
@@ -144,7 +145,7 @@ def run(args) -> int:
     desired = load_checked_path(args, params)
     result = simulate(desired, args.controller, args.fidelity, params, args.seed, faults, sensors)
     files = {key: str(out / name) for key, name in names.items()}
-    title = run_title(result, args, config_digest(params, faults, args.path))
+    title = run_title(result, args, digest)
     events, windows = result.metrics["events"], fault_windows(faults, desired.duration_s)
     with output_set(out, "lgcf simulate") as staged:
         plot_run(result.signals, params, events, windows, staged.staging / names["figure"], title)

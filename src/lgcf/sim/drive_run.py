@@ -20,6 +20,7 @@ from ..errors import LgcfError
 from ..fields import check, num, within
 from ..fileio import read_csv_table
 from ..limits import check_budget
+from ..params.derived import drive_accel_limit_mps2
 from ..params.schema import AXES, FacilityParams
 from . import drive_arrays as da
 from . import drive_kernel as dk
@@ -189,8 +190,10 @@ def profile_command(params: FacilityParams, axis: str, profile: str, duration_s:
                     speed_mps: float | None = None) -> np.ndarray:
     """Per-tick speed command (m/s) of ``axis`` for ``profile`` (step, ramp or a CSV path).
 
-    step: ``speed_mps`` (default the design speed) from t = 0; ramp: the same at the axis's acceleration
-    limit; CSV: see :func:`csv_profile`.
+    step: ``speed_mps`` (default the design speed) from t = 0; ramp: the same at an acceleration the drives
+    reach, the axis's acceleration limit or, where that is more, what the drives give it
+    (:func:`lgcf.params.derived.drive_accel_limit_mps2`: the trolley's 2.608 m/s^2 is beyond its motors,
+    docs/derivations.md); CSV: see :func:`csv_profile`.
     """
     ax = params.axis(axis)
     ts = params.sensors.drive_period_s
@@ -203,5 +206,6 @@ def profile_command(params: FacilityParams, axis: str, profile: str, duration_s:
     if profile == "step":
         return step_profile(t, target)
     if profile == "ramp":
-        return ramp_profile(t, target, ax.accel_limit_mps2)
+        reach = drive_accel_limit_mps2(ax, params.drive, params.gravity_mps2)
+        return ramp_profile(t, target, min(ax.accel_limit_mps2, reach))
     return csv_profile(profile, t, ax.speed_limit_mps)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import re
 import sys
@@ -194,7 +195,8 @@ def _in_pool(pool: ProcessPoolExecutor):
 def executor(workers: int | None, scheduler: str | None):
     """The runner of jobs, ``execute(jobs, done)``, for the context: in this process (one worker), in one
     local process pool of ``workers`` (default one per core) kept for every call, or on the Dask cluster at
-    ``scheduler`` (connected on entry, so an unreachable scheduler fails before anything is written). Jobs
+    ``scheduler`` (connected on entry, so an unreachable scheduler fails before anything is written; the
+    dashboard's address is said once, :func:`dashboard_note`). Jobs
     compute on one thread each (in this process for the context only)."""
     if scheduler is None:
         n = workers or os.cpu_count() or 1
@@ -229,7 +231,15 @@ def executor(workers: int | None, scheduler: str | None):
 
     with client:
         client.run(one_thread_in_this_worker)
+        logging.getLogger("lgcf").info(dashboard_note(client))
         yield execute
+
+
+def dashboard_note(client) -> str:
+    """The line that says where the Dask cluster's dashboard is (its address, or that it has none)."""
+    if "dashboard" not in client.scheduler_info().get("services", {}):
+        return f"Dask scheduler {client.scheduler.address}: no dashboard (the scheduler runs none)"
+    return f"Dask dashboard: {client.dashboard_link}"
 
 
 def clock(seconds: float) -> str:

@@ -136,7 +136,8 @@ def check(argv, capsys, out: Path | None = None, fragment: str = ""):
 def test_every_command_is_covered():
     """A new command must get bad-input cases here: the list is compared with ``lgcf --help``."""
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == {"info", "simulate", "reproduce", "drive", "empc", "mpqp", "sweep", "design"}
+    assert set(sub.choices) == {"info", "simulate", "export", "compare", "reproduce", "drive", "empc", "mpqp", "sweep",
+                                "design"}
 
 
 DESIGN_SPEC = 'paths = ["3"]\n[requirements]\nmax_error_m = 0.5\n[variables]\ncontroller = ["pi"]\n'
@@ -287,6 +288,11 @@ BAD_ARGS = {
     "design_missing": (["design", "{out}/none.toml", "--out", "{out}/d"], "none.toml: no such file"),
     "design_workers": (["design", "{out}/none.toml", "--workers", "0"], "--workers = 0: out of range, must be an integer in [1, 1024]"),
     "design_search": (["design", "{out}/none.toml", "--search", "random"], "invalid choice: 'random'"),
+    "export_no_file": (["export"], "required"),
+    "export_missing": (["export", "{out}/none.npz"], "none.npz: no such file"),
+    "export_format": (["export", "{out}/none.npz", "--format", "xls"], "--format = 'xls': must be one of csv, mat"),
+    "compare_no_file": (["compare"], "required"),
+    "compare_missing": (["compare", "{out}/a.npz", "{out}/b.npz", "--out", "{out}/c.html"], "a.npz: no such file"),
 }
 
 

@@ -71,10 +71,10 @@ def test_no_output_file_left_half_written(capsys, tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
-def test_summary_means_all_motors_over_the_stated_window(capsys):
+def test_summary_means_all_motors_over_the_stated_window(capsys, tmp_path):
     """Crane, step to its 5 m/s design speed, 6 s: the summary's i_q is the mean over the last second and
     the four motors, and equals Newton's law at 5 m/s: (mu m g r_w / (r_g q) + B omega) / k_t."""
-    code, out, err = run_cli(capsys, "--duration", "6", "--json")
+    code, out, err = run_cli(capsys, "--duration", "6", "--json", "--out", str(tmp_path))
     assert code == 0, err
     s = json.loads(out)
     omega = 10 * 5.0 / 0.2

@@ -336,7 +336,7 @@ def test_drive_duration_is_never_stretched(tmp_path, capsys):
     refused(["drive", "--config", f, "--duration", "0.0001"], capsys, tmp_path,
             "duration = 0.0001: out of range, must be a number in [0.001, inf) s (at least one drive tick, "
             "sensors.drive_period_s)")
-    assert main(["drive", "--config", str(f), "--duration", "0.2", "--json"]) == 0
+    assert main(["drive", "--config", str(f), "--duration", "0.2", "--json", "--out", str(tmp_path / "o")]) == 0
     assert json.loads(capsys.readouterr().out)["duration_s"] == pytest.approx(0.2)
 
 

@@ -102,8 +102,11 @@ def test_too_much_acceleration_warns_with_peak_and_limit(tmp_path):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         load_path_csv(file)
-    assert [w.category for w in caught] == [PathWarning]  # speed (<= 3 m/s) is fine, only ay warns
-    assert re.search(r"peak \|ay\| = 3 m/s\^2 .* trolley acceleration limit 2.608 m/s\^2", str(caught[0].message))
+    assert {w.category for w in caught} == {PathWarning}
+    axis = [str(w.message) for w in caught if "peak |" in str(w.message)]  # the axes' limits (Eq. 17-18)
+    assert len(axis) == 1  # speed (<= 3 m/s) is fine, only ay warns
+    assert re.search(r"peak \|ay\| = 3 m/s\^2 .* trolley acceleration limit 2.608 m/s\^2", axis[0])
+    assert any("rover acceleration 3 m/s^2" in str(w.message) for w in caught)  # beyond the rover's 1 m/s^2 too
 
 
 def test_load_path_dispatch(tmp_path):

@@ -102,11 +102,11 @@ def run(args) -> int:
     _check_args(args)
     params = params_from_args(args)
     out = output_dir(args.out, files=OUTPUT_NAMES)
-    refuse_earlier_run(out, OUTPUT_NAMES, args.force)
     if args.no_field_weakening:
         params = with_values(params, {"drive.field_weakening": 0})
     _check_load(params, args.axis, args.load_torque)
     cmd = profile_command(params, args.axis, args.speed_profile, args.duration, args.speed)
+    refuse_earlier_run(out, OUTPUT_NAMES, args.force)
     log_every = max(1, len(cmd) // 20000)
     result = run_drive(params, cmd[:, None], axes=(args.axis,), pwm=args.pwm, seed=args.seed,
                        load_torque_nm=args.load_torque, log_every=log_every)

@@ -9,6 +9,10 @@ from dataclasses import fields
 from ..fields import range_text
 from .base import Params
 
+# the fields declared by their own check rather than by lgcf.fields, with what they allow
+UNDECLARED = {"plant": "a table of parameter keys with the true plant's values where it departs from the nominal "
+                       "(each key's own range; docs/mismatch.md)"}
+
 
 def allowed_text(m: dict) -> str:
     """What a declaration allows, as the checker words it (``a number in (0, inf) m``, ``one of a, b``); a
@@ -37,7 +41,7 @@ def parameter_fields(params: Params, prefix: str = "") -> dict[str, dict]:
             out.update(parameter_fields(value, f"{key}."))
             continue
         entry = {"value": list(value) if isinstance(value, tuple) else value, "unit": m.get("unit", ""),
-                 "allowed": allowed_text(m)}
+                 "allowed": allowed_text(m) or UNDECLARED.get(f.name, "")}
         if "choices" in m:
             entry["choices"] = list(m["choices"])
         elif "lo" in m:

@@ -72,7 +72,7 @@ def warn_if_undrivable(file: Path, t_s: np.ndarray, vx_mps: np.ndarray, vy_mps: 
             ("acceleration", t_mean, accel, rover.max_accel_mps2, "m/s^2", "max_accel_mps2")):
         over = np.flatnonzero(values > limit * allowance)
         if over.size:
-            k = over[0]
+            k = over[np.argmax(values[over])]
             _warn(f"path file {file}: rover {name} {values[k]:.4g} {unit} at t = {t[k]:.4g} s is above the "
                   f"rover's {limit:g} {unit} (rover.{key}, with {allowance - 1:.0%} for the path noise)")
 

@@ -138,7 +138,11 @@ def test_drive_page_shows_currents_torques_and_skew(capsys, tmp_path, gentle_csv
     result = load_result(d["files"]["results"])
     kt = FacilityParams().crane.motor.torque_constant_nm_per_a
     torque = next(t for t in figure if t["name"] == "crane (X): motor torques: motor0")
-    np.testing.assert_allclose(values(torque["y"]), kt * result.signals["motor0_crane_current_a"], rtol=1e-12)
+    t = result.signals["t_s"]
+    at = np.searchsorted(t, values(torque["x"]))  # the page keeps each stretch's extremes, at their own times
+    np.testing.assert_array_equal(t[at], values(torque["x"]))
+    np.testing.assert_allclose(values(torque["y"]), kt * result.signals["motor0_crane_current_a"][at], rtol=1e-12)
+    assert values(torque["y"]).max() == pytest.approx(kt * result.signals["motor0_crane_current_a"].max())
     shapes = json.loads(re.search(r"\"shapes\":(\[.*?\])", page, re.S).group(1))
     lines = {round(s["y0"], 6) for s in shapes if s["type"] == "line" and s.get("y0") == s.get("y1")}
     p = FacilityParams()
@@ -343,3 +347,24 @@ def test_a_study_on_a_scheduler_prints_the_dashboard_once(capsys, tmp_path):
     assert code == 0, err
     lines = [line for line in err.splitlines() if "dashboard" in line]
     assert len(lines) == 1 and re.fullmatch(rf"lgcf: Dask dashboard: http://[\w.-]+:{port}/status", lines[0]), err
+
+
+# ---- the pages in a browser
+
+
+@pytest.mark.slow
+def test_run_page_and_comparison_render_in_a_browser(capsys, tmp_path):
+    """Headless Chromium loads a run's page and a comparison: no console error, every trace drawn."""
+    import browser
+
+    a, _ = simulate_json(capsys, "--path", "2", "--out", tmp_path)
+    b, _ = simulate_json(capsys, "--path", "2", "--controller", "lqi", "--fault",
+                         "vision_dropout:start_s=3,duration_s=0.5", "--out", tmp_path)
+    errors, plots, contrast = browser.load(Path(b["files"]["page"]), tmp_path / "run.png")
+    assert errors == [] and contrast > 0.05 and set(plots) == {"run"}
+    n, drawn = plots["run"]
+    assert n == drawn >= 2 * 2 + 2 * 1 + 2 * 2 + 2 * 1 + 1  # positions with the rover, dP, speeds, accelerations, dP
+    code, _, err = cli(capsys, "compare", a["files"]["results"], b["files"]["results"], "--out", tmp_path / "c.html")
+    assert code == 0, err
+    errors, plots, contrast = browser.load(tmp_path / "c.html", tmp_path / "cmp.png")
+    assert errors == [] and contrast > 0.05 and plots["overlay"][0] == plots["overlay"][1] == 2 + 2 * 7

@@ -106,6 +106,24 @@ def run_panels(signals: dict, params: FacilityParams) -> list[tuple[Panel | None
     return [*zip(crane, trolley, strict=True), (combined, skew)]
 
 
+PAGE_POINTS = 1500  # points of a page's trace at most: every bucket's min and max (the peaks stay)
+
+
+def envelope(t: np.ndarray, y: np.ndarray, n_max: int = PAGE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` cut to at most ``n_max`` points keeping each bucket's minimum and maximum in time order, so a
+    plot of it shows every peak (the page stays light enough to open at once)."""
+    if len(y) <= n_max:
+        return t, y
+    k = -(-2 * len(y) // n_max)
+    cut = len(y) // k * k
+    blocks = y[:cut].reshape(-1, k)
+    lo, hi = np.argmin(blocks, axis=1), np.argmax(blocks, axis=1)
+    first, second = np.minimum(lo, hi), np.maximum(lo, hi)
+    idx = (np.arange(len(blocks)) * k)[:, None] + np.stack([first, second], axis=1)
+    idx = np.concatenate([idx.ravel(), np.arange(cut, len(y))])
+    return t[idx], y[idx]
+
+
 def _limit_lines(p: Panel):
     for value, label in p.limits:
         for sign in ((1, -1) if p.symmetric else (1,)):
@@ -153,7 +171,7 @@ def plot_run(signals: dict, params: FacilityParams, events: list, windows: list,
 
 def run_figure(signals: dict, params: FacilityParams, events: list, windows: list, title: str):
     """The run's panels (:func:`run_panels`) as one interactive plotly figure (a shared time axis, hover values
-    with units); events as vertical lines named on hover, fault windows shaded."""
+    with units, each trace's :func:`envelope`); events as vertical lines named on hover, fault windows shaded."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
@@ -165,7 +183,8 @@ def run_figure(signals: dict, params: FacilityParams, events: list, windows: lis
             if p is None:
                 continue
             for tr in p.traces:
-                fig.add_trace(go.Scattergl(x=tr.t, y=tr.y, name=f"{p.title}: {tr.label}", mode="lines",
+                t, y = envelope(tr.t, tr.y)
+                fig.add_trace(go.Scatter(x=t, y=y, name=f"{p.title}: {tr.label}", mode="lines",
                                            line={"dash": "dash" if tr.dashed else "solid", "width": 1},
                                            hovertemplate=f"{tr.label}: %{{y:.4g}} {_unit(p.ylabel)}"
                                                          "<br>t = %{x:.3f} s<extra></extra>"),

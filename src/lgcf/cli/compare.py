@@ -55,8 +55,16 @@ def labels(files: list[Path]) -> list[str]:
     return [f"{f.parent.name}/{f.stem}" if stems.count(f.stem) > 1 else f.stem for f in files]
 
 
+def _xy(t, y) -> dict:
+    from ..analysis.figures_run import envelope
+
+    t, y = envelope(t, y)
+    return {"x": t, "y": y}
+
+
 def overlay_figure(results: list, names: list[str]):
-    """Per axis position, dP and speed, and the combined dP of every run, overlaid (plotly)."""
+    """Per axis position, dP and speed, and the combined dP of every run, overlaid (plotly; each trace's
+    :func:`~lgcf.analysis.figures_run.envelope`)."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
@@ -67,18 +75,18 @@ def overlay_figure(results: list, names: list[str]):
     colors = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
     first = results[0].signals
     for j, c in enumerate(("x", "y"), 1):
-        fig.add_trace(go.Scattergl(x=first["t_s"], y=first[f"rover_{c}_m"], name=f"rover ({names[0]})",
+        fig.add_trace(go.Scatter(**_xy(first["t_s"], first[f"rover_{c}_m"]), name=f"rover ({names[0]})",
                                    line={"color": "black", "dash": "dash", "width": 1}, showlegend=j == 1,
                                    legendgroup="rover"), row=1, col=j)
     for n, (r, name) in enumerate(zip(results, names, strict=True)):
         s, color = r.signals, colors[n % len(colors)]
         for i, (_, key, unit) in enumerate(rows, 1):
             for j, axis in enumerate(("crane", "trolley"), 1):
-                fig.add_trace(go.Scattergl(x=s["t_s"], y=s[key.format(axis=axis)], name=name, legendgroup=name,
+                fig.add_trace(go.Scatter(**_xy(s["t_s"], s[key.format(axis=axis)]), name=name, legendgroup=name,
                                            showlegend=i == 1 and j == 1, line={"color": color, "width": 1},
                                            hovertemplate=f"{name}: %{{y:.4g}} {unit}<br>t = %{{x:.3f}} s"
                                                          "<extra></extra>"), row=i, col=j)
-        fig.add_trace(go.Scattergl(x=s["t_s"], y=s["error_m"], name=name, legendgroup=name, showlegend=False,
+        fig.add_trace(go.Scatter(**_xy(s["t_s"], s["error_m"]), name=name, legendgroup=name, showlegend=False,
                                    line={"color": color, "width": 1},
                                    hovertemplate=f"{name}: %{{y:.4g}} m<br>t = %{{x:.3f}} s<extra></extra>"),
                       row=len(rows) + 1, col=1)

@@ -30,7 +30,8 @@ from lgcf.fileio import MANIFEST, atomic_write, atomic_write_text, check_output_
 
 QP = {"H": [[1.0]], "F": [[0.0]], "A": [[1.0], [-1.0]], "b": [1.0, 1.0], "S": [[0.0], [0.0]],
       "theta_min": [-1.0], "theta_max": [1.0]}
-SIMULATE_FILES = ("simulate_path1_pi_kinematic_seed0.png", "simulate_path1_pi_kinematic_seed0.npz")
+SIMULATE_FILES = ("simulate_path1_pi_kinematic_seed0.png", "simulate_path1_pi_kinematic_seed0.npz",
+                  "simulate_path1_pi_kinematic_seed0.html")
 DRIVE_FILES = ("drive.png", "drive_signals.npz", "drive_summary.json")
 EXPECTED = {signal.SIGINT: (EXIT_SIGINT, "lgcf: interrupted (SIGINT)\n"),
             signal.SIGTERM: (EXIT_SIGTERM, "lgcf: terminated (SIGTERM)\n")}
@@ -387,7 +388,7 @@ def test_random_interrupts_inside_the_output_layer(tmp_path, capsys):
     rng = random.Random(20240613)
     d = tmp_path / "d"
     traced = SignalAtLine(capsys)
-    drive = ["drive", "--duration", "0.01", "--out", d, "--seed"]
+    drive = ["drive", "--duration", "0.01", "--out", d, "--force", "--seed"]
     traced([*drive, 0])
     traced([*drive, 1])  # into an existing folder
     total = traced.lines
@@ -444,7 +445,7 @@ def test_random_signals_to_a_running_simulate(tmp_path):
     while len(outcomes) < 2 or (len(outcomes) < 5 and time.monotonic() - started < 12):  # < 30 s when loaded
         previous = (d / MANIFEST).read_text()
         sig = rng.choice([signal.SIGINT, signal.SIGTERM])
-        p = start("simulate", "--out", str(d))
+        p = start("simulate", "--out", str(d), "--force")
         if rng.random() < 0.5:  # any moment of the run
             time.sleep(rng.uniform(2 * imported + 0.2, 0.9 * whole))
         else:  # a moment of the writing: once the staging folder is there

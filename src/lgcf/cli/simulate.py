@@ -135,6 +135,7 @@ def run(args) -> int:
         params = with_values(params, {"bridge.model": "planar", "bridge.sync": args.sync})
     faults = faults_from_args(args, params)
     sensors = tuple(filter(None, (n.strip() for n in args.sensors.split(","))))
+    desired = load_checked_path(args, params)
     digest = config_digest(configured, faults, args.path)
     stem = run_stem(args, params, sensors, digest)
     names = {"figure": f"{stem}.png", "results": f"{stem}.npz", "page": f"{stem}.html"}
@@ -142,7 +143,6 @@ def run(args) -> int:
         names["skew_figure"] = f"{stem}_skew.png"
     out = output_dir(args.out, files=tuple(names.values()))
     refuse_earlier_run(out, names.values(), args.force)
-    desired = load_checked_path(args, params)
     result = simulate(desired, args.controller, args.fidelity, params, args.seed, faults, sensors)
     files = {key: str(out / name) for key, name in names.items()}
     title = run_title(result, args, digest)

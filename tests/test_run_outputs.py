@@ -340,7 +340,7 @@ def test_a_study_on_a_scheduler_prints_the_dashboard_once(capsys, tmp_path):
     scenario = tmp_path / "s.toml"
     scenario.write_text('path = "2"\ncontroller = "pi"\nfidelity = "kinematic"\nruns = 2\nseed = 1\n\n'
                         '[distributions."crane.mass_kg"]\nkind = "uniform_rel"\nlow = -0.1\nhigh = 0.1\n')
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
         code, _, err = cli(capsys, "sweep", scenario, "--out", tmp_path / "o", "--scheduler", c.scheduler_address,
                            "--json")
         port = c.scheduler.services["dashboard"].port

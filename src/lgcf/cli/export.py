@@ -39,25 +39,6 @@ def chosen_signals(signals: dict, names, run: Path) -> list[str]:
     return ["t_s", *dict.fromkeys(n for n in names if n != "t_s")]
 
 
-def write_csv(path: Path, signals: dict, names: list[str]) -> None:
-    """``names`` of ``signals`` as CSV columns under the header ``name [unit]`` (values written as Python
-    writes them: the shortest text that reads back exactly), atomically."""
-    import numpy as np
-
-    from ..fileio import atomic_write
-    from ..sim.results import signal_unit
-
-    table = np.column_stack([np.asarray(signals[n], dtype=float) for n in names])
-    header = ",".join(f"{n} [{signal_unit(n)}]" for n in names)
-
-    def write(tmp):
-        with open(tmp, "w", encoding="utf-8", newline="") as fh:
-            fh.write(header + "\n")
-            fh.writelines(",".join(map(repr, row)) + "\n" for row in table.tolist())
-
-    atomic_write(path, write)
-
-
 def write_mat(path: Path, result, names: list[str]) -> None:
     """``names`` of the run as MATLAB variables with a ``units`` struct and the ``meta`` JSON text, atomically."""
     import numpy as np
@@ -91,7 +72,7 @@ def run(args) -> int:
     result = load_result(run_file)
     names = chosen_signals(result.signals, args.signals, run_file)
     if fmt == "csv":
-        write_csv(out, result.signals, names)
+        result.to_csv(out, names, units=True)
     else:
         write_mat(out, result, names)
     print(f"wrote {out} ({len(names)} signals, {len(result.signals['t_s'])} samples)")

@@ -49,13 +49,20 @@ class SimulationResult:
 
         return atomic_write(Path(path), write)
 
-    def to_csv(self, path: str | os.PathLike) -> Path:
-        """All signals as columns of a CSV file (header = signal names)."""
-        names = list(self.signals)
+    def to_csv(self, path: str | os.PathLike, names=None, units: bool = False) -> Path:
+        """The signals ``names`` (default all) as columns of a CSV file, atomically: the header their names, with
+        ``units`` each followed by its unit (``t_s [s]``, :func:`signal_unit`); each value the shortest text
+        that reads back exactly."""
+        names = list(self.signals) if names is None else list(names)
         table = np.column_stack([np.asarray(self.signals[n], dtype=float) for n in names])
-        return atomic_write(
-            Path(path), lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="")
-        )
+        header = ",".join(f"{n} [{signal_unit(n)}]" if units else n for n in names)
+
+        def write(tmp):
+            with open(tmp, "w", encoding="utf-8", newline="") as fh:
+                fh.write(header + "\n")
+                fh.writelines(",".join(map(repr, row)) + "\n" for row in table.tolist())
+
+        return atomic_write(Path(path), write)
 
 
 def load_result(path: str | os.PathLike) -> SimulationResult:

@@ -16,6 +16,16 @@ from ..errors import LgcfError
 from ..fileio import atomic_write
 
 FORMAT_VERSION = 1
+# a signal's unit from the suffix of its name (SI units in the names), longest suffix first; others are
+# dimensionless ("1": flags, counts)
+UNIT_SUFFIXES = (("_mps2", "m/s^2"), ("_radps", "rad/s"), ("_mps", "m/s"), ("_rpm", "rpm"), ("_rad", "rad"),
+                 ("_nm", "N m"), ("_s", "s"), ("_m", "m"), ("_a", "A"), ("_v", "V"), ("_n", "N"), ("_w", "W"),
+                 ("_j", "J"))
+
+
+def signal_unit(name: str) -> str:
+    """The unit of the signal ``name`` from its suffix (``crane_speed_mps`` -> ``m/s``), "1" if it has none."""
+    return next((unit for suffix, unit in UNIT_SUFFIXES if name.endswith(suffix)), "1")
 
 
 @dataclass
@@ -39,13 +49,20 @@ class SimulationResult:
 
         return atomic_write(Path(path), write)
 
-    def to_csv(self, path: str | os.PathLike) -> Path:
-        """All signals as columns of a CSV file (header = signal names)."""
-        names = list(self.signals)
+    def to_csv(self, path: str | os.PathLike, names=None, units: bool = False) -> Path:
+        """The signals ``names`` (default all) as columns of a CSV file, atomically: the header their names, with
+        ``units`` each followed by its unit (``t_s [s]``, :func:`signal_unit`); each value the shortest text
+        that reads back exactly."""
+        names = list(self.signals) if names is None else list(names)
         table = np.column_stack([np.asarray(self.signals[n], dtype=float) for n in names])
-        return atomic_write(
-            Path(path), lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="")
-        )
+        header = ",".join(f"{n} [{signal_unit(n)}]" if units else n for n in names)
+
+        def write(tmp):
+            with open(tmp, "w", encoding="utf-8", newline="") as fh:
+                fh.write(header + "\n")
+                fh.writelines(",".join(map(repr, row)) + "\n" for row in table.tolist())
+
+        return atomic_write(Path(path), write)
 
 
 def load_result(path: str | os.PathLike) -> SimulationResult:

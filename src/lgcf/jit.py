@@ -11,21 +11,27 @@ on stderr. Setting the environment variable ``NUMBA_DISABLE_JIT=1`` runs everyth
 Compiled kernels are cached in ``$NUMBA_CACHE_DIR`` if set, else beside the source (``__pycache__``),
 else in numba's user-wide folder (``~/.cache/numba``); where none of them can be written (a read-only
 installation run with an unwritable HOME) a private temporary folder, removed at exit, is used instead.
+A cached kernel is valid only for the lgcf sources it was compiled from, all of them: numba stamps an entry
+with its own file alone, while a kernel inlines others from other files (the drive tick, the sensors), so
+lgcf's kernels are stamped with :func:`package_stamp` instead (an edit anywhere in the package recompiles).
 """
 
 from __future__ import annotations
 
 import atexit
+import functools
+import hashlib
 import inspect
 import logging
 import shutil
 import tempfile
+from pathlib import Path
 
 import numba
-from numba.core import event
+from numba.core import caching, event
 from numba.core.caching import InTreeCacheLocator, UserProvidedCacheLocator, UserWideCacheLocator
 
-LOCATORS = (UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator)
+PACKAGE = Path(__file__).resolve().parent
 COMPILE_NOTE = "compiling the numerical kernels this run uses (once: later runs load them from the cache)"
 
 
@@ -71,6 +77,29 @@ class OneSignature:
             self.dispatcher.compile(self.signature)
             self.dispatcher.disable_compile()
         return self.dispatcher(*args)
+
+
+@functools.cache
+def package_stamp() -> str:
+    """A digest of every lgcf source file's content: the stamp of every cached lgcf kernel."""
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        digest.update(path.relative_to(PACKAGE).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+class _PackageStamp:
+    """A numba cache locator's mixin: an lgcf kernel's entry stamped with :func:`package_stamp`."""
+
+    def get_source_stamp(self):
+        if Path(self._py_file).resolve().is_relative_to(PACKAGE):
+            return package_stamp()
+        return super().get_source_stamp()
+
+
+LOCATORS = tuple(type(base.__name__, (_PackageStamp, base), {})
+                 for base in (UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator))
+caching.CacheImpl._locator_classes = [*LOCATORS, *caching.CacheImpl._locator_classes[len(LOCATORS):]]
 
 
 def _ensure_cache_folder(fn) -> None:

@@ -192,6 +192,24 @@ def test_a_path_lasting_ten_million_seconds_is_refused_before_allocating(tmp_pat
     assert "LGCF_MAX_MEMORY" in err
 
 
+def test_the_rover_sensors_streams_count_in_the_memory_budget(tmp_path, capsys):
+    """An hour with a 10 kHz cable angle and 1 kHz telemetry (both in range) is refused before it starts, naming
+    each stream's period and parameter; the vision alone over the same hour is well inside the budget."""
+    from lgcf.sim.api import run_cost
+
+    path, config = tmp_path / "hour.csv", tmp_path / "fast.toml"
+    path.write_text("t,x,y\n0,0,0\n1800,1,1\n3600,0,0\n")
+    config.write_text("[cable_angle]\nperiod_s = 1e-4\n[telemetry]\nperiod_s = 1e-3\n")
+    err = refused(["simulate", "--path", path, "--controller", "empc-preview", "--sensors",
+                   "vision,cable-angle,telemetry", "--config", config, "--out", tmp_path / "o"], capsys, tmp_path,
+                  "cable-angle every 0.0001 s (cable_angle.period_s): 7.2e+07 samples, telemetry every 0.001 s "
+                  "(telemetry.period_s): 1.44e+07 samples: needs about 10.7 GiB of memory, beyond the limit of 8 GiB")
+    assert "LGCF_MAX_MEMORY" in err
+    params = FacilityParams()
+    assert run_cost(3600.0, params, "kinematic")[1] < 2**30
+    assert run_cost(3600.0, params, "kinematic", ("vision", "cable-angle"))[1] > run_cost(3600.0, params, "kinematic")[1]
+
+
 def test_verify_with_a_billion_samples_is_refused(tmp_path, capsys, monkeypatch):
     refused(["empc", "verify", "--axis", "crane", "--samples", "1000000000"], capsys, tmp_path,
             "needs about 74.5 GiB of memory")

@@ -1,4 +1,7 @@
-"""Error types: every user-facing failure is an :class:`LgcfError` with a one-line message."""
+"""Error types: every user-facing failure is an :class:`LgcfError` with a one-line message; the interrupts the
+command line was sent (:data:`RECEIVED`), so that no output is committed after one was swallowed on the way."""
+
+import signal
 
 
 class LgcfError(ValueError):
@@ -15,3 +18,21 @@ class LgcfError(ValueError):
 class Terminated(BaseException):
     """SIGTERM, raised in the main thread by the CLI's handler so that clean-up runs (exit status 143).
     A BaseException like KeyboardInterrupt: code that records failures and goes on does not catch it."""
+
+
+RECEIVED: list[int] = []  # the signals (SIGINT, SIGTERM) the running command was sent, in order (lgcf.cli.main)
+
+
+def first_interrupt() -> BaseException | None:
+    """The exception of the first signal in :data:`RECEIVED` (KeyboardInterrupt or :class:`Terminated`), else None."""
+    if not RECEIVED:
+        return None
+    return KeyboardInterrupt() if RECEIVED[0] == signal.SIGINT else Terminated()
+
+
+def raise_if_interrupted() -> None:
+    """Raise :func:`first_interrupt` if the command was sent a signal: one that a finalizer or a library's
+    callback swallowed (reported as "Exception ignored") still stops the command before it commits anything."""
+    interrupt = first_interrupt()
+    if interrupt is not None:
+        raise interrupt

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LgcfError
+from .errors import LgcfError, raise_if_interrupted
 from .limits import MAX_NESTING, max_input_bytes, size_text
 
 MANIFEST = "lgcf-manifest.json"
@@ -67,6 +67,7 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
         write(tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the mode open() would
         check_writable_target(path)
+        raise_if_interrupted()
         os.replace(tmp, path)
     finally:
         if tmp is not None and os.path.lexists(tmp):
@@ -176,6 +177,7 @@ def output_set(target: str | os.PathLike, command: str, keep: tuple[str, ...] = 
                 raise
             raise LgcfError(f"{target}: cannot write the output files ({exc.strerror or exc})") from None
         with signals_deferred():
+            raise_if_interrupted()
             _commit(target, staging, command, keep)
             staging = None
             created = []

@@ -25,7 +25,7 @@ import sys
 import threading
 import traceback
 
-from ..errors import LgcfError, Terminated
+from ..errors import RECEIVED, LgcfError, Terminated, first_interrupt, raise_if_interrupted
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_SIGINT, EXIT_SIGTERM = 0, 2, 3, 130, 143
 EPILOG = ("exit status: 0 success, 2 bad input (one line 'lgcf: error: ...'), 3 internal error, "
@@ -83,11 +83,11 @@ def _notes_on_stderr():
         logger.setLevel(level)
 
 
-_received: list[int] = []  # the signals this main() was sent, in order
+REDELIVER_S = 0.05  # a swallowed interrupt is raised again this much later
 
 
 def _on_signal(signum, frame):
-    _received.append(signum)
+    RECEIVED.append(signum)
     if signum == signal.SIGINT:
         raise KeyboardInterrupt
     raise Terminated()
@@ -96,24 +96,38 @@ def _on_signal(signum, frame):
 @contextlib.contextmanager
 def _signals_raise():
     """SIGINT raises KeyboardInterrupt and SIGTERM :class:`~lgcf.errors.Terminated` in the main thread for the
-    block (so clean-up runs), and each is recorded: an extension module that turns the exception into another
-    one (matplotlib's C++ layer does) or swallows it (a ctypes callback, such as llvmlite's while numba
-    compiles, reports it as "Exception ignored" and goes on) still ends the command as interrupted, and the
-    swallowed interrupt is not reported twice."""
+    block (so clean-up runs), and each is recorded (:data:`lgcf.errors.RECEIVED`): an extension module that
+    turns the exception into another one (matplotlib's C++ layer does) still ends the command as interrupted,
+    and one swallowed where Python cannot raise it (a finalizer, a ctypes callback such as llvmlite's while
+    numba compiles: "Exception ignored") is not reported there but raised again :data:`REDELIVER_S` later,
+    until it lands where it stops the command; no output is committed after a recorded signal
+    (:func:`lgcf.errors.raise_if_interrupted`)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     previous_hook = sys.unraisablehook
+    active = threading.Event()
+    active.set()
+
+    def redeliver(signum: int) -> None:
+        if active.is_set():
+            signal.raise_signal(signum)
 
     def unraisable(report):
         if not isinstance(report.exc_value, KeyboardInterrupt | Terminated):
             previous_hook(report)
+            return
+        signum = signal.SIGINT if isinstance(report.exc_value, KeyboardInterrupt) else signal.SIGTERM
+        timer = threading.Timer(REDELIVER_S, redeliver, (signum,))
+        timer.daemon = True
+        timer.start()
 
     sys.unraisablehook = unraisable
     try:
         yield
     finally:
+        active.clear()
         sys.unraisablehook = previous_hook
         for s, handler in previous.items():
             signal.signal(s, handler)
@@ -125,13 +139,12 @@ def _one_line(text: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = None
-    _received.clear()
+    RECEIVED.clear()
     try:
         with _signals_raise(), _notes_on_stderr():
             args = build_parser().parse_args(argv)
             code = int(args.func(args) or 0)
-            if _received:  # the interrupt was swallowed on the way (see _signals_raise)
-                raise _first_interrupt()
+            raise_if_interrupted()  # the interrupt was swallowed on the way (see _signals_raise)
             return code
     except (Exception, KeyboardInterrupt, Terminated) as exc:  # every failure: one line and an exit status
         code, line = _failure(_signal_cause(exc))
@@ -143,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(line, file=sys.stderr)
         return code
+    finally:
+        RECEIVED.clear()
 
 
 def run() -> None:
@@ -161,15 +176,10 @@ def run() -> None:
     sys.exit(code)
 
 
-def _first_interrupt() -> BaseException:
-    """The exception of the first signal this main() was sent."""
-    return KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated()
-
-
 def _signal_cause(exc: BaseException) -> BaseException:
     """``exc``, or the interrupt it stands for when a signal came in first (whatever it was turned into)."""
-    if _received and not isinstance(exc, KeyboardInterrupt | Terminated):
-        return _first_interrupt()
+    if RECEIVED and not isinstance(exc, KeyboardInterrupt | Terminated):
+        return first_interrupt()
     return exc
 
 

@@ -26,7 +26,15 @@ from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
 from .closed_loop import CHUNK_STEPS, run_closed_loop
 from .kinematic import run_kinematic
 from .results import SimulationResult
-from .rover_sensors import ROVER_SENSORS, faulted_vision, fusion_input, unfrozen
+from .rover_sensors import (
+    ROVER_SENSORS,
+    STREAM_SAMPLE_BYTES,
+    faulted_vision,
+    fusion_input,
+    stream_samples,
+    streams_text,
+    unfrozen,
+)
 
 # what the controllers' reference comes from: the vision (the facility's sensor, Sec. 4.1) or, as a
 # counterfactual of the reproduction's assumptions study only, the rover's own path
@@ -129,12 +137,18 @@ def start_positions(rover_start, params: FacilityParams) -> np.ndarray:
 STEP_FLOATS = 64  # floats kept per position step: reference, logs, signals and their copies
 
 
-def run_cost(duration_s: float, params: FacilityParams, fidelity: str) -> tuple[float, float]:
-    """(work in simulation steps, memory in bytes) of one run over ``duration_s`` seconds: one step per
-    position step and axis, and at drive fidelity one per drive tick and motor (memory: the per-step arrays
-    and, at drive fidelity, a chunk's sensor noise)."""
+def run_cost(duration_s: float, params: FacilityParams, fidelity: str,
+             sensors: tuple = DEFAULT_SENSORS) -> tuple[float, float]:
+    """(work in simulation steps, memory in bytes) of one run over ``duration_s`` seconds with the rover's
+    ``sensors``: one step per position step and axis, one per sample of each sensor's stream and filter run
+    through the fusion, and at drive fidelity one per drive tick and motor (memory: the per-step arrays, each
+    stream's samples (:data:`~lgcf.sim.rover_sensors.STREAM_SAMPLE_BYTES` per sample of a channel on an axis;
+    the vision alone: its frames) and, at drive fidelity, a chunk's sensor noise)."""
     steps = duration_s / params.position_loop.Ts + 1
-    work, memory = steps * len(AXES), steps * STEP_FLOATS * 8
+    samples = sum(stream_samples(sensors, duration_s, params).values())
+    work, memory = steps * len(AXES), steps * STEP_FLOATS * 8 + samples * STREAM_SAMPLE_BYTES
+    if sensors != DEFAULT_SENSORS:
+        work += samples * len(sensors)  # the filter on all sensors and without each but the referee
     if fidelity == "drive":
         ticks = round(params.position_loop.Ts / params.sensors.drive_period_s)
         motors = sum(params.axis(a).n_motors for a in AXES)
@@ -209,14 +223,16 @@ def simulate(
     elif params.bridge.planar:
         raise LgcfError("bridge.model = 'planar': needs fidelity = 'drive' (the kinematic engine moves the crane "
                         "as one body)")
-    check_budget(f"simulate: {desired.name}, {fidelity} fidelity, {desired.duration_s:g} s",
-                 *run_cost(desired.duration_s, params, fidelity))
+    preview = controller_spec(controller).preview
+    sensors = check_sensors(sensors, preview)
+    what = f"simulate: {desired.name}, {fidelity} fidelity, {desired.duration_s:g} s"
+    if sensors != DEFAULT_SENSORS:
+        what += f", sensors {streams_text(stream_samples(sensors, desired.duration_s, params), params)}"
+    check_budget(what, *run_cost(desired.duration_s, params, fidelity, sensors))
     check_path_duration(desired, params)
     check_fault_times(faults, desired)
     desired = apply_rover_faults(desired, faults)
-    preview = controller_spec(controller).preview
     controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
-    sensors = check_sensors(sensors, preview)
     check_sensor_faults(faults, sensors)
     estimator_events = []
     if sensors == DEFAULT_SENSORS or reference_source == "path":

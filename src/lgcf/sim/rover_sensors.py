@@ -25,6 +25,7 @@ from ..estimation.fusion import SensorSamples
 from ..params import FacilityParams
 from ..safety.faults import apply_angle_faults, apply_telemetry_faults, apply_vision_faults
 from ..safety.supervisor import drop_frozen
+from ..sampling import samples_in
 from ..sensors.cable_angle import measure_angle, rover_from_angle
 from ..sensors.telemetry import measure_telemetry
 from ..sensors.vision import measure
@@ -42,6 +43,7 @@ class RoverSensorSpec:
     samples: Callable
     channels: Callable[[FacilityParams, float], tuple]
     referee: bool = False
+    period_field: str = ""  # the parameter setting its sampling period, named when a run's streams are refused
 
 
 ROVER_SENSORS: dict[str, RoverSensorSpec] = {}
@@ -53,6 +55,28 @@ def register(spec: RoverSensorSpec) -> RoverSensorSpec:
         raise LgcfError(f"sensor {spec.name!r}: registered already")
     ROVER_SENSORS[spec.name] = spec
     return spec
+
+
+# memory per sample of one channel on one axis through the fusion (the sensor's stream, the merged and sorted
+# copies, the filter's inputs): measured about 92 B (docs/limits.md, "Work budget")
+STREAM_SAMPLE_BYTES = 128
+
+
+def stream_samples(sensors: tuple, duration_s: float, params: FacilityParams) -> dict[str, int]:
+    """The samples each of ``sensors`` delivers to the fusion over ``duration_s`` (s): every channel, both axes."""
+    return {name: 2 * sum(samples_in(duration_s, c.period_s) for c in ROVER_SENSORS[name].channels(params, 0.0))
+            for name in sensors}
+
+
+def streams_text(counts: dict[str, int], params: FacilityParams) -> str:
+    """``counts`` (:func:`stream_samples`) as text naming each sensor's period and the parameter setting it."""
+    parts = []
+    for name, n in counts.items():
+        spec = ROVER_SENSORS[name]
+        period = min(c.period_s for c in spec.channels(params, 0.0))
+        field = f" ({spec.period_field})" if spec.period_field else ""
+        parts.append(f"{name} every {period:g} s{field}: {n:.3g} samples")
+    return ", ".join(parts)
 
 
 def fusion_input(name: str, desired, params: FacilityParams, seed: int, faults, bow_gain: float) -> SensorSamples:
@@ -89,10 +113,10 @@ def _telemetry(desired, params: FacilityParams, seed: int, faults) -> tuple:
 
 for _spec in (
     RoverSensorSpec("vision", 0.0, "the rover's position, 20 Hz, one frame late (Sec. 4.1)", _vision,
-                    vision_channels, referee=True),
+                    vision_channels, referee=True, period_field="sensors.vision_period_s"),
     RoverSensorSpec("cable-angle", 10.0, "the cable's angle at the lifting point: rover = scale reading - L theta",
-                    _cable_angle, angle_channels),
+                    _cable_angle, angle_channels, period_field="cable_angle.period_s"),
     RoverSensorSpec("telemetry", 5.0, "the rover's own acceleration and speed over radio, time-stamped",
-                    _telemetry, telemetry_channels),
+                    _telemetry, telemetry_channels, period_field="telemetry.period_s"),
 ):
     register(_spec)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import threading
 from pathlib import Path
 
 from ..errors import LgcfError
@@ -85,14 +86,52 @@ def capped_workers(requested: int | None, jobs: int) -> int | None:
     return workers
 
 
-def region_progress(label: str, every: int = 200):
+WAIT_S = 0.05  # the main thread's wait for a worker thread between looks at its signals
+
+
+def interruptible(work):
+    """``work(stop)`` run in a worker thread while the main thread waits, returning its result or raising its
+    exception: SIGINT and SIGTERM are honoured within :data:`WAIT_S` even inside one long library call that
+    runs no Python code (qhull in an mpQP solve), because the main thread is the one that raises; the command
+    then ends and its process with the thread. ``stop`` (a :class:`threading.Event`) is set when the wait is
+    interrupted, for ``work`` to leave at its next check. The same computation as a direct call; off the main
+    thread a direct call."""
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        return work(stop)
+    outcome: dict = {}
+
+    def target() -> None:
+        try:
+            outcome["value"] = work(stop)
+        except BaseException as exc:  # noqa: BLE001 - handed to the waiting thread
+            outcome["error"] = exc
+
+    worker = threading.Thread(target=target, name="lgcf-work", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(WAIT_S)
+    except BaseException:
+        stop.set()
+        raise
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["value"]
+
+
+def region_progress(label: str, every: int = 200, stop=None):
     """A progress callback for :func:`lgcf.mpqp.solver.solve_mpqp`: a stderr line every ``every`` regions,
-    only on a terminal (scripts and logs see no progress lines); None elsewhere."""
-    if not sys.stderr.isatty():
+    only on a terminal (scripts and logs see no progress lines); with ``stop`` (an event set by
+    :func:`interruptible`) it also ends the solve once ``stop`` is set. None when it has nothing to do."""
+    tty = sys.stderr.isatty()
+    if not tty and stop is None:
         return None
 
     def show(done: int, found: int) -> None:
-        if done and done % every == 0:
+        if stop is not None and stop.is_set():
+            raise KeyboardInterrupt  # the waiting thread was interrupted: this solve's result is not wanted
+        if tty and done and done % every == 0:
             print(f"{label}: {done} regions explored, {found} found", file=sys.stderr)
 
     return show

@@ -7,7 +7,15 @@ import argparse
 from ..errors import LgcfError
 from ..limits import QP_SOLVE_STEPS, check_budget
 from ..params import AXES
-from .common import add_config_option, output_dir, output_file, params_from_args, print_summary, region_progress
+from .common import (
+    add_config_option,
+    interruptible,
+    output_dir,
+    output_file,
+    params_from_args,
+    print_summary,
+    region_progress,
+)
 
 VERIFY_BYTES = 80  # per sample: the parameter (3 floats), the law's answer and region, temporaries
 
@@ -69,7 +77,8 @@ def run_build(args) -> int:
     from ..position.empc import build_law, law_file
 
     formulation = _formulation(args)
-    law = build_law(formulation, progress=region_progress(f"empc build {args.axis}"))
+    law = interruptible(lambda stop: build_law(formulation, progress=region_progress(f"empc build {args.axis}",
+                                                                                      stop=stop)))
     explicit_path = law_file(formulation)
     law.save(explicit_path)
     out = {"axis": args.axis, "n_regions": law.n_regions, "build_s": law.meta["build_s"],

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ..errors import LgcfError
-from .common import output_file, print_summary, region_progress
+from .common import interruptible, output_file, print_summary, region_progress
 
 if TYPE_CHECKING:
     from ..mpqp.problem import MPQP
@@ -45,7 +45,7 @@ def run(args) -> int:
     if not args.allow_large:
         check_size(problem, f"mpQP file {args.problem}")
     out = output_file(args.out) if args.out else None  # checked before the (long) solve
-    partition = solve_mpqp(problem, progress=region_progress("mpQP"))
+    partition = interruptible(lambda stop: solve_mpqp(problem, progress=region_progress("mpQP", stop=stop)))
     st = partition.stats
     if not st["complete"]:
         raise LgcfError(f"mpQP file {args.problem}: the partition is incomplete ({st['unresolved_facets']} facets "

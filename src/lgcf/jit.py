@@ -11,6 +11,10 @@ on stderr. Setting the environment variable ``NUMBA_DISABLE_JIT=1`` runs everyth
 Compiled kernels are cached in ``$NUMBA_CACHE_DIR`` if set, else beside the source (``__pycache__``),
 else in numba's user-wide folder (``~/.cache/numba``); where none of them can be written (a read-only
 installation run with an unwritable HOME) a private temporary folder, removed at exit, is used instead.
+
+A kernel reads its arrays without bounds checks, so every public entry point into compiled code checks its
+inputs first (:func:`kernel_array`, :func:`kernel_number`): shapes, lengths and finiteness, a ValueError
+(:class:`lgcf.errors.LgcfError`) naming the input otherwise.
 """
 
 from __future__ import annotations
@@ -22,8 +26,11 @@ import shutil
 import tempfile
 
 import numba
+import numpy as np
 from numba.core import event
 from numba.core.caching import InTreeCacheLocator, UserProvidedCacheLocator, UserWideCacheLocator
+
+from .errors import LgcfError
 
 LOCATORS = (UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator)
 COMPILE_NOTE = "compiling the numerical kernels this run uses (once: later runs load them from the cache)"
@@ -102,3 +109,36 @@ class CompileNote(event.Listener):
 
 compile_note = CompileNote()
 event.register("numba:compile", compile_note)
+
+
+def kernel_array(name: str, value, shape: tuple, allow: str = "", dtype=np.float64) -> np.ndarray:
+    """``value`` as the C-contiguous array of ``dtype`` a kernel takes, of ``shape`` (per axis a length, or
+    None: any length >= 1), every entry finite; ``allow`` = "nan" allows NaN (a missing value), "inf" allows
+    +-inf (never), "any" both. Else an LgcfError (a ValueError) naming ``name``."""
+    try:
+        array = np.ascontiguousarray(value, dtype=dtype)
+    except (TypeError, ValueError):
+        raise LgcfError(f"{name}: must be an array of numbers") from None
+    if array.ndim != len(shape) or any(n < 1 if want is None else n != want
+                                       for n, want in zip(array.shape, shape, strict=False)):
+        wanted = ", ".join("n" if want is None else str(want) for want in shape)
+        raise LgcfError(f"{name}: shape {array.shape}, must be ({wanted}{',' if len(shape) == 1 else ''})"
+                        + (" with n >= 1" if None in shape else ""))
+    if allow != "any":
+        bad = np.isinf(array) if allow == "nan" else np.isnan(array) if allow == "inf" else ~np.isfinite(array)
+        if bad.any():
+            where = tuple(int(i) for i in np.argwhere(bad)[0])
+            raise LgcfError(f"{name}: entry {where} is {array[where]}, must be "
+                            f"{dict(nan='finite or NaN', inf='a number').get(allow, 'finite')}")
+    return array
+
+
+def kernel_number(name: str, value, lo: float = -np.inf) -> float:
+    """``value`` as a finite float >= ``lo``, else an LgcfError naming ``name``."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise LgcfError(f"{name} = {value!r}: must be a number") from None
+    if not (np.isfinite(number) and number >= lo):
+        raise LgcfError(f"{name} = {number!r}: must be a finite number" + (f" >= {lo:g}" if lo > -np.inf else ""))
+    return number

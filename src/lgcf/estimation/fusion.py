@@ -40,8 +40,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..errors import LgcfError
 from ..events import Event, EventKind
-from ..jit import kernel
+from ..jit import kernel, kernel_array, kernel_number
 from ..params.schema import FacilityParams
 
 N_STATE = 8
@@ -298,6 +299,33 @@ class AxisSamples(NamedTuple):
     position: np.ndarray  # per sensor: it has a position channel
 
 
+def checked_sensor(sensor: SensorSamples) -> SensorSamples:
+    """``sensor`` as the filter takes it, else an LgcfError (a ValueError) naming what is wrong: each channel's
+    h of :data:`N_STATE` finite entries, a finite variance >= 0 and period > 0; per axis (two) one tuple per
+    channel of four arrays of one length >= 1: finite sampling times, arrival times that are not NaN (inf:
+    lost), values and raw readings (NaN: none)."""
+    channels = tuple(c._replace(h=kernel_array(f"{sensor.name} channel {i} h", c.h, (N_STATE,)),
+                                variance=kernel_number(f"{sensor.name} channel {i} variance", c.variance, 0.0),
+                                period_s=kernel_number(f"{sensor.name} channel {i} period_s", c.period_s, 1e-300),
+                                gate_var=kernel_number(f"{sensor.name} channel {i} gate_var", c.gate_var, 0.0))
+                     for i, c in enumerate(sensor.channels))
+    if len(sensor.samples) != 2 or any(len(per_axis) != len(channels) for per_axis in sensor.samples):
+        raise LgcfError(f"{sensor.name} samples: must be per axis (2) one tuple per channel ({len(channels)})")
+    samples = []
+    for a, per_axis in enumerate(sensor.samples):
+        checked = []
+        for c, part in enumerate(per_axis):
+            where = f"{sensor.name} samples[{a}][{c}]"
+            if len(part) != 4:
+                raise LgcfError(f"{where}: must be (sampling times, arrival times, values, raw readings)")
+            t = kernel_array(f"{where} sampling times", part[0], (None,))
+            checked.append((t, kernel_array(f"{where} arrival times", part[1], t.shape, "inf"),
+                            kernel_array(f"{where} values", part[2], t.shape, "nan"),
+                            kernel_array(f"{where} raw readings", part[3], t.shape, "nan")))
+        samples.append(tuple(checked))
+    return sensor._replace(channels=channels, samples=tuple(samples))
+
+
 def axis_samples(axis: int, sensors: tuple) -> AxisSamples:
     """Merge the samples of ``sensors`` (:class:`SensorSamples`) into one axis's, channel after channel."""
     parts, channels, sensor_of = [], [], []
@@ -330,7 +358,15 @@ def model_arrays(params: FacilityParams):
 
 def run_filter(t_ctrl, samples: AxisSamples, use, p0_m: float, params: FacilityParams, cable, replay=True):
     """:func:`fusion_kernel` on one axis with the sensors ``use`` (a bool per sensor) on; ``cable`` = (bow
-    gain (rad s^2/m), first mode (rad/s))."""
+    gain (rad s^2/m), first mode (rad/s)). The inputs are checked first (the kernel indexes by them)."""
+    t_ctrl, p0_m = kernel_array("t_ctrl", t_ctrl, (None,)), kernel_number("p0_m", p0_m)
+    n, n_channels, n_sensors = len(samples.t_s), len(samples.channels), len(samples.position)
+    use = kernel_array("use", use, (n_sensors,), dtype=np.bool_)
+    if (any(len(a) != n for a in (samples.arrival_s, samples.channel, samples.z, samples.raw))
+            or len(samples.sensor_of) != n_channels
+            or not np.all((samples.channel >= 0) & (samples.channel < n_channels))
+            or not np.all((samples.sensor_of >= 0) & (samples.sensor_of < n_sensors))):
+        raise LgcfError("fusion samples: arrays of unequal length, or a channel or sensor index out of range")
     P0, q, qb = model_arrays(params)
     omega = cable[1] if math.isfinite(cable[1]) else 1e3  # no bow: the mode's states are not observed
     f = params.fusion
@@ -386,6 +422,12 @@ def fuse(t_ctrl: np.ndarray, sensors: tuple, start_m, params: FacilityParams, ca
     """Both axes at the control instants from ``sensors`` (:class:`SensorSamples`), with solution separation
     against the filter without each sensor but the referee when another sensor remains; ``cable`` = (bow gain
     (rad s^2/m), first mode (rad/s)) of :mod:`lgcf.sensors.cable_angle`."""
+    t_ctrl = kernel_array("t_ctrl", t_ctrl, (None,))
+    start_m = kernel_array("start_m", start_m, (2,))
+    cable = (kernel_number("bow gain", cable[0]), kernel_array("first mode", [cable[1]], (1,), "inf")[0])
+    if not sensors:
+        raise LgcfError("sensors: none, must be one or more")
+    sensors = tuple(checked_sensor(s) for s in sensors)
     use = (True,) * len(sensors)
     referee = tuple(s.referee for s in sensors)
     Ts = float(t_ctrl[1] - t_ctrl[0]) if len(t_ctrl) > 1 else 1.0

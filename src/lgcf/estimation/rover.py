@@ -45,7 +45,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..jit import kernel
+from ..errors import LgcfError
+from ..jit import kernel, kernel_array, kernel_number
 from ..params.schema import EstimatorParams, FacilityParams
 from ..sampling import sample_index
 
@@ -171,11 +172,15 @@ def jerk_psd_for(noise_m: float, est: EstimatorParams) -> tuple[float, float]:
 
 def filter_frames(z_m: np.ndarray, T: float, noise_m: float, p0_m: float,
                   est: EstimatorParams) -> FrameEstimate:
-    """Filtered [p, v, a] at each frame time (posterior mean over the jump hypotheses), rejected frames."""
+    """Filtered [p, v, a] at each frame time (posterior mean over the jump hypotheses), rejected frames.
+    ``z_m``: one or more frames (NaN: missed), ``T`` > 0, ``noise_m`` >= 0 and ``p0_m`` finite, else an
+    LgcfError (a ValueError)."""
+    z_m = kernel_array("z_m", z_m, (None,), "nan")
+    T, noise_m = kernel_number("T", T, 1e-300), kernel_number("noise_m", noise_m, 0.0)
     q, sigma = jerk_psd_for(noise_m, est)
-    F, Q = ca_model(float(T), q)
+    F, Q = ca_model(T, q)
     states, rejected = _filter_kernel(
-        np.asarray(z_m, dtype=np.float64), F, Q, sigma**2, float(p0_m),
+        z_m, F, Q, sigma**2, kernel_number("p0_m", p0_m),
         est.start_accel_sigma_mps2**2, est.jump_sigma_mps2, est.jump_prob, est.window_frames,
         est.commit_prob, est.gate_sigma, est.max_rejected, est.min_age_frames)
     return FrameEstimate(states, rejected)
@@ -211,6 +216,10 @@ def estimate_at(t_s: np.ndarray, frame_t_s: np.ndarray, z_m: np.ndarray, delay_f
     ``jerk_psd`` (m^2/s^5) is used as it is at this noise, instead of ``est``'s noise-scaled one.
     """
     est = est or EstimatorParams()
+    t_s, frame_t_s = kernel_array("t_s", t_s, (None,)), kernel_array("frame_t_s", frame_t_s, (None,))
+    if len(frame_t_s) < 2:
+        raise LgcfError(f"frame_t_s: {len(frame_t_s)} frame times, must be 2 or more (they give the period)")
+    z_m = kernel_array("z_m", z_m, frame_t_s.shape, "nan")
     if jerk_psd is not None:
         est = replace(est, jerk_psd=jerk_psd, jerk_psd_noise_m=max(noise_m, est.noise_floor_m))
     T = float(frame_t_s[1] - frame_t_s[0])
@@ -221,7 +230,13 @@ def estimate_at(t_s: np.ndarray, frame_t_s: np.ndarray, z_m: np.ndarray, delay_f
 def estimate_vision(t_s: np.ndarray, vision, start_m: tuple[float, float],
                     params: FacilityParams) -> RoverEstimate:
     """Both axes from a :class:`lgcf.sensors.vision.VisionStream` with ``params.sensors`` noise and
-    ``params.estimator`` tuning; the rover starts at rest at ``start_m`` = (X0, Y0)."""
+    ``params.estimator`` tuning; the rover starts at rest at ``start_m`` = (X0, Y0). The instants ``t_s``, the
+    frame times and ``start_m`` must be finite and the frames one per frame time (NaN: missed), else an
+    LgcfError (a ValueError)."""
+    t_s, start_m = kernel_array("t_s", t_s, (None,)), kernel_array("start_m", start_m, (2,))
+    frame_t = kernel_array("vision.t_s", vision.t_s, (None,))
+    for name in ("x_m", "y_m"):
+        kernel_array(f"vision.{name}", getattr(vision, name), frame_t.shape, "nan")
     state, rejected = np.empty((len(t_s), 2, 3)), np.zeros(2, dtype=np.int64)
     noise = params.sensors.vision_noise_m
     for axis, (z, p0) in enumerate(zip((vision.x_m, vision.y_m), start_m, strict=True)):

@@ -22,7 +22,7 @@ from numba import types
 
 from ..errors import LgcfError
 from ..fileio import atomic_write, json_text
-from ..jit import kernel
+from ..jit import kernel, kernel_number
 from .partition import Partition
 
 FILE_VERSION = 1
@@ -148,15 +148,16 @@ class ExplicitLaw:
         return self.node_normal.shape[1]
 
     def evaluate(self, theta, tol: float = DEFAULT_TOL):
-        """(u0, region) at one theta; (nan, -1) outside the feasible set or with a non-finite entry."""
-        theta = self._checked(np.asarray(theta, dtype=float), 1)
-        u, r = evaluate_law_arrays(theta, self.kernel_args(), tol)
+        """(u0, region) at one theta; (nan, -1) outside the feasible set or with a non-finite entry. A theta of
+        another shape or a ``tol`` that is not a finite number >= 0 is refused (LgcfError, a ValueError)."""
+        theta = self._checked(np.ascontiguousarray(theta, dtype=float), 1)
+        u, r = evaluate_law_arrays(theta, self.kernel_args(), kernel_number("tol", tol, 0.0))
         return float(u), int(r)
 
     def evaluate_many(self, thetas, tol: float = DEFAULT_TOL):
-        """(u0 array, region array) over the rows of ``thetas``."""
+        """(u0 array, region array) over the rows of ``thetas`` (none: empty arrays), as :meth:`evaluate`."""
         thetas = self._checked(np.ascontiguousarray(thetas, dtype=float), 2)
-        return evaluate_many(thetas, *self.kernel_args(), tol)
+        return evaluate_many(thetas, *self.kernel_args(), kernel_number("tol", tol, 0.0))
 
     def _checked(self, theta: np.ndarray, ndim: int) -> np.ndarray:
         if theta.ndim != ndim or theta.shape[-1] != self.n_theta:

@@ -19,6 +19,7 @@ from scipy.optimize import linprog
 
 from ..errors import LgcfError
 from ..fileio import atomic_write_text, json_text, read_json
+from ..jit import kernel_array
 from .geometry import mul
 
 KEYS = ("H", "F", "A", "b", "S", "theta_min", "theta_max")
@@ -150,8 +151,12 @@ class QPSolver:
         self._sense[self._eq] = 5  # daqp: active and immutable, i.e. an equality
 
     def solve(self, theta):
+        """(z, multipliers) of the QP at ``theta``, or None where it is infeasible or ``theta`` is not finite (a
+        theta of another shape is refused: daqp reads the arrays unchecked)."""
         p = self.p
-        theta = np.asarray(theta, dtype=float)
+        theta = kernel_array("theta", theta, (p.n_theta,), "any")
+        if not np.isfinite(theta).all():
+            return None
         f = mul(p.F.T, theta) + p.c
         bu = (p.b + mul(p.S, theta)) / self._scale
         bl = self._blower.copy()

@@ -19,12 +19,23 @@ from __future__ import annotations
 import numpy as np
 from numba import types
 
+from ..jit import kernel_array, kernel_number
 from ..mpqp.law import LAW_ARRAYS_TYPE, empty_law
 from ..params import AxisParams
 
 _F1 = types.Array(types.float64, 1, "C")
 STEP_SIGNATURE = types.float64(_F1, _F1, LAW_ARRAYS_TYPE, types.float64, types.float64, _F1)
 STEP_KERNEL_TYPE = types.FunctionType(STEP_SIGNATURE)
+
+
+def step_inputs(position_m, speed_prev_mps, reference, finite: bool = True) -> tuple[float, float, np.ndarray]:
+    """A step's inputs as the kernels take them: two numbers and a reference row of 3 (the kernel reads the
+    row unchecked), all finite (the measured position and the reference may be non-finite where ``finite``
+    is False: a guarded controller takes the safe law there), else an LgcfError (a ValueError) naming the
+    input."""
+    allow = "" if finite else "any"
+    return (float(kernel_array("position_m", [position_m], (1,), allow)[0]),
+            kernel_number("speed_prev_mps", speed_prev_mps), kernel_array("reference", reference, (3,), allow))
 
 
 class PositionController:
@@ -37,6 +48,7 @@ class PositionController:
 
     step_kernel = None
     formulation = None
+    takes_non_finite = False  # a non-finite input is refused (True: the step takes its safe law there)
     feasibility_label = ""  # subject of the outside-the-feasible-set event, for controllers that have one
 
     def __init__(self, axis: AxisParams, Ts: float, parameters: np.ndarray, initial_state: np.ndarray,
@@ -53,14 +65,17 @@ class PositionController:
         self.state[:] = self.initial_state
 
     def command(self, position_m: float, speed_prev_mps: float, reference: np.ndarray) -> float:
-        """Speed command v(k) (m/s) from X_u(k) (m), v(k-1) (m/s) and the reference row (m, m/s, m/s^2)."""
+        """Speed command v(k) (m/s) from X_u(k) (m), v(k-1) (m/s) and the reference row (m, m/s, m/s^2),
+        each checked (:func:`step_inputs`)."""
+        position_m, speed_prev_mps, reference = step_inputs(position_m, speed_prev_mps, reference,
+                                                            not self.takes_non_finite)
         return self.step_kernel(self.parameters, self.state, self.law_arrays, position_m, speed_prev_mps, reference)
 
     def step(self, position_m: float, speed_prev_mps: float, reference_m: float, reference_speed_mps: float = 0.0,
              reference_accel_mps2: float = 0.0) -> float:
         """:meth:`command` with the reference given as position (m), speed (m/s), acceleration (m/s^2)."""
         reference = np.array([reference_m, reference_speed_mps, reference_accel_mps2])
-        return self.command(float(position_m), float(speed_prev_mps), reference)
+        return self.command(position_m, speed_prev_mps, reference)
 
     def compiled_form(self):
         """(step kernel, parameters, state, law arrays) for the compiled engine, or None without a kernel."""

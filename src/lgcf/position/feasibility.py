@@ -60,7 +60,10 @@ def feasibility_events(controllers, Ts: float, axes) -> list[Event]:
 
 class GuardedController(PositionController):
     """A controller whose state starts with the counts of this module and whose step ends in
-    :func:`guarded_command`."""
+    :func:`guarded_command`: a non-finite measurement or reference lies outside every region and takes the
+    safe law."""
+
+    takes_non_finite = True
 
     def outside_feasible(self) -> tuple[int, int]:
         return outside_counts(self.state)

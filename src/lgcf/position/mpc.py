@@ -6,6 +6,7 @@ import numpy as np
 
 from ..mpqp.problem import QPSolver
 from ..params import AxisParams
+from .base import step_inputs
 from .feasibility import GuardedController, feasibility_state, guarded_command
 from .formulation import Formulation, axis_formulation
 
@@ -22,6 +23,7 @@ class OnlineMPC(GuardedController):
         super().__init__(axis, Ts, np.array([Ts, axis.accel_limit_mps2]), feasibility_state())
 
     def command(self, position_m: float, speed_prev_mps: float, reference: np.ndarray) -> float:
+        position_m, speed_prev_mps, reference = step_inputs(position_m, speed_prev_mps, reference, False)
         u, region = self.solver.first_move(np.array([position_m, speed_prev_mps, reference[0]]))
         return guarded_command(self.state, u, region, speed_prev_mps, self.axis.accel_limit_mps2, self.Ts)
 

@@ -32,6 +32,7 @@ from ..jit import kernel
 from ..mpqp.law import DEFAULT_TOL, evaluate_law_arrays
 from ..mpqp.problem import MPQP, QPSolver
 from ..params import AxisParams, FacilityParams, PreviewParams
+from .base import step_inputs
 from .empc import explicit_law
 from .feasibility import GuardedController, feasibility_state, guarded_command
 from .formulation import Formulation, limit_rows
@@ -143,6 +144,7 @@ class PreviewMPC(GuardedController):
     def command(self, position_m: float, speed_prev_mps: float, reference: np.ndarray) -> float:
         if self.explicit:
             return super().command(position_m, speed_prev_mps, reference)
+        position_m, speed_prev_mps, reference = step_inputs(position_m, speed_prev_mps, reference, False)
         p = self.parameters
         theta = preview_theta(position_m, speed_prev_mps, reference, p[PV_VMAX], p[PV_AMAX])
         du, region = self.solver.first_move(theta)

@@ -19,6 +19,7 @@ from ..choices import PWM_MODES, SUMMARY_WINDOW_S
 from ..errors import LgcfError
 from ..fields import check, num, within
 from ..fileio import read_csv_table
+from ..jit import kernel_array
 from ..limits import check_budget
 from ..params.schema import AXES, FacilityParams
 from . import drive_arrays as da
@@ -147,11 +148,17 @@ def run_drive(params: FacilityParams, v_cmd_mps: np.ndarray, *, axes=AXES, pwm: 
 
     ``arrays`` resumes from a previous state (its axes and pwm mode win); otherwise a new state is built
     with :func:`lgcf.sim.drive_arrays.build_drive` from ``axes``, ``pwm``, ``speed0_mps`` and
-    ``load_torque_nm`` (per motor shaft). Sensor noise: standard normals from ``default_rng(seed)``.
+    ``load_torque_nm`` (per motor shaft). Sensor noise: standard normals from ``default_rng(seed)``. The
+    command (one tick or more, finite), the load torques and the start speeds are checked before the kernel
+    runs (an LgcfError, a ValueError, names the input).
     """
+    cmd = kernel_array("speed command", v_cmd_mps, (None,) if np.ndim(v_cmd_mps) <= 1 else (None, None))
+    cmd = np.ascontiguousarray(cmd.reshape(len(cmd), -1))
+    for name, value in (("load_torque_nm", load_torque_nm), ("speed0_mps", speed0_mps)):
+        if value is not None:
+            kernel_array(name, np.atleast_1d(value), (None,))
     if arrays is None:
         arrays = da.build_drive(params, axes, pwm, speed0_mps, load_torque_nm)
-    cmd = np.ascontiguousarray(np.asarray(v_cmd_mps, dtype=float).reshape(len(v_cmd_mps), -1))
     n_a = arrays.axis_state.shape[0]
     if cmd.shape[1] == len(arrays.axes) != n_a:  # the planar bridge: each end truck follows the crane's command
         cmd = np.ascontiguousarray(cmd[:, arrays.axis_params[:, ly.AP_POSITION_AXIS].astype(int)])

@@ -48,25 +48,29 @@ def test_progress_line_gives_total_reused_elapsed_and_eta_from_the_runs_executed
     assert q.line().startswith("design (cheapest, kinematic): 0 of at most 324 runs (0 reused)")
 
 
-def test_progress_off_a_terminal_is_whole_lines_at_most_every_interval_and_a_last_one():
+def test_progress_off_a_terminal_writes_nothing():
     t, stream = Clock(), io.StringIO()
-    p = Progress("reproduce (kinematic)", 3, stream=stream, clock_s=t, every_s=10.0)
+    p = Progress("reproduce (kinematic)", 3, stream=stream, clock_s=t)
     p.add(executed=1)
-    t.now += 1
-    p.add(executed=1)  # within 10 s of the last line: not shown
+    t.now += 20
+    p.add(executed=1)
+    p.close(completed=False)
     p.close()
-    lines = stream.getvalue().splitlines(keepends=True)
-    assert [line.split(":")[1].split(" runs")[0] for line in lines] == [" 1 of 3", " 2 of 3"]
-    assert all(line.endswith("\n") and "\r" not in line for line in lines)
+    assert stream.getvalue() == ""
 
 
-def test_progress_on_a_terminal_updates_in_place_and_ends_its_line_before_an_error():
+def test_progress_on_a_terminal_updates_in_place_and_is_erased_before_an_error():
     t, stream = Clock(), Terminal()
     p = Progress("reproduce (kinematic)", 3, stream=stream, clock_s=t)
     p.add(executed=1)
     assert stream.getvalue().startswith("\rreproduce (kinematic): 1 of 3 runs") and not stream.getvalue().endswith("\n")
-    p.close(completed=False)  # an error follows: its line must start on a line of its own
-    assert stream.getvalue().endswith("\x1b[K\n") and stream.getvalue().count("\n") == 1
+    p.close(completed=False)  # an error follows: its line replaces the progress line
+    assert stream.getvalue().endswith("\r\x1b[K") and "\n" not in stream.getvalue()
+    done = Terminal()
+    q = Progress("reproduce (kinematic)", 1, stream=done, clock_s=t)
+    q.add(executed=1)
+    q.close()
+    assert done.getvalue().endswith("reproduce (kinematic): 1 of 1 runs (0 reused), 0:00 elapsed, ETA 0:00\x1b[K\n")
     off = Terminal()
     Progress("x", 1, enabled=False, stream=off).add(executed=1)
     assert off.getvalue() == ""

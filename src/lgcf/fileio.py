@@ -64,7 +64,7 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
             fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:200]}.",
                                        suffix=(path.suffix or ".tmp")[:20])
             os.close(fd)
-        write(tmp)
+        _write_naming(path, write, tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the mode open() would
         check_writable_target(path)
         raise_if_interrupted()
@@ -73,6 +73,16 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
         if tmp is not None and os.path.lexists(tmp):
             os.unlink(tmp)
     return path
+
+
+def _write_naming(path: Path, write, tmp: str) -> None:
+    """``write(tmp)``; an OSError that names no file (a full disk, a file size limit) is raised naming ``path``."""
+    try:
+        write(tmp)
+    except OSError as exc:
+        if exc.filename is not None:
+            raise
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
@@ -172,8 +182,8 @@ def output_set(target: str | os.PathLike, command: str, keep: tuple[str, ...] = 
             staging = Path(tempfile.mkdtemp(dir=home, prefix=prefix))
         try:
             yield OutputSet(target, staging)
-        except OSError as exc:
-            if exc.filename is None or not Path(exc.filename).is_relative_to(staging):
+        except OSError as exc:  # a write error names the output folder (without a file name: a writer's)
+            if exc.filename is not None and not Path(exc.filename).is_relative_to(staging):
                 raise
             raise LgcfError(f"{target}: cannot write the output files ({exc.strerror or exc})") from None
         with signals_deferred():

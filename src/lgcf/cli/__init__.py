@@ -24,6 +24,7 @@ import signal
 import sys
 import threading
 import traceback
+import warnings
 
 from ..errors import RECEIVED, LgcfError, Terminated, first_interrupt, raise_if_interrupted
 
@@ -83,6 +84,26 @@ def _notes_on_stderr():
         logger.setLevel(level)
 
 
+@contextlib.contextmanager
+def _warnings_as_lines(debug: list[bool]):
+    """Python warnings for the block: lgcf's own (a :class:`~lgcf.paths.PathWarning`) as one line
+    ``lgcf: warning: ...`` on stderr; a library's (numpy's RuntimeWarning of an overflow inside a computation
+    whose result is checked) only with ``--debug`` (``debug[0]``), in Python's format."""
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if category.__module__.split(".")[0] == "lgcf":
+            print(_one_line(f"lgcf: warning: {message}"), file=sys.stderr, flush=True)
+        elif debug[0]:
+            previous(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = previous
+
+
 REDELIVER_S = 0.05  # a swallowed interrupt is raised again this much later
 
 
@@ -140,9 +161,11 @@ def _one_line(text: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = None
     RECEIVED.clear()
+    debug = [False]  # --debug, once parsed
     try:
-        with _signals_raise(), _notes_on_stderr():
+        with _signals_raise(), _notes_on_stderr(), _warnings_as_lines(debug):
             args = build_parser().parse_args(argv)
+            debug[0] = args.debug
             code = int(args.func(args) or 0)
             raise_if_interrupted()  # the interrupt was swallowed on the way (see _signals_raise)
             return code

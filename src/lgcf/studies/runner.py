@@ -241,15 +241,16 @@ def clock(seconds: float) -> str:
 
 class Progress:
     """The progress of a study on ``stream`` (stderr): ``label: done/total runs (R reused), m:ss elapsed, ETA
-    m:ss``, the ETA from the rate of the runs this call executed. On a terminal one line updated in place,
-    elsewhere a line every ``every_s`` seconds; :meth:`close` ends the line, so an error line that follows
-    starts on its own. ``at_most``: the total is an upper bound (a search may stop earlier)."""
+    m:ss``, the ETA from the rate of the runs this call executed, one line updated in place, only on a terminal
+    (a log or a pipe gets none, so a failing study's stderr is its error line alone); :meth:`close` ends the
+    line after a complete study and erases it before an error line. ``at_most``: the total is an upper bound
+    (a search may stop earlier)."""
 
     def __init__(self, label: str, total: int, enabled: bool = True, at_most: bool = False, stream=None,
-                 clock_s: Callable[[], float] = time.monotonic, every_s: float = 10.0):
+                 clock_s: Callable[[], float] = time.monotonic):
         self.label, self.total, self.enabled, self.at_most = label, total, enabled, at_most
         self.stream = stream if stream is not None else sys.stderr
-        self.clock_s, self.every_s = clock_s, every_s
+        self.clock_s = clock_s
         self.start_s = clock_s()
         self.done = self.reused = self.executed = 0
         self.shown_s: float | None = None
@@ -270,26 +271,22 @@ class Progress:
         self.show()
 
     def show(self, final: bool = False) -> None:
-        if not self.enabled:
+        if not self.enabled or not getattr(self.stream, "isatty", lambda: False)():
             return
         now = self.clock_s()
-        tty = getattr(self.stream, "isatty", lambda: False)()
-        if not final and self.shown_s is not None and now - self.shown_s < (0.1 if tty else self.every_s):
+        if not final and self.shown_s is not None and now - self.shown_s < 0.1:
             return
         self.shown_s = now
-        if tty:
-            self.stream.write(f"\r{self.line()}\x1b[K" + ("\n" if final else ""))
-            self.open = not final
-        else:
-            self.stream.write(self.line() + "\n")
+        self.stream.write(f"\r{self.line()}\x1b[K" + ("\n" if final else ""))
+        self.open = not final
         self.stream.flush()
 
     def close(self, completed: bool = True) -> None:
-        """The last line (when ``completed``), or only the end of the open one."""
+        """The last line (when ``completed``), or the open one erased."""
         if completed:
             self.show(final=True)
         elif self.open:
-            self.stream.write("\n")
+            self.stream.write("\r\x1b[K")
             self.stream.flush()
         self.open = False
 

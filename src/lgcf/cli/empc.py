@@ -11,6 +11,7 @@ from ..params import AXES
 from .common import (
     add_config_option,
     declared_option,
+    interruptible,
     output_dir,
     output_file,
     params_from_args,
@@ -79,7 +80,8 @@ def run_build(args) -> int:
     from ..position.empc import build_law, law_file
 
     formulation = _formulation(args)
-    law = build_law(formulation, progress=region_progress(f"empc build {args.axis}"))
+    law = interruptible(lambda stop: build_law(formulation, progress=region_progress(f"empc build {args.axis}",
+                                                                                      stop=stop)))
     explicit_path = law_file(formulation)
     law.save(explicit_path)
     out = {"axis": args.axis, "n_regions": law.n_regions, "build_s": law.meta["build_s"],

@@ -6,6 +6,7 @@ import json
 import math
 import re
 import shutil
+import sys
 
 import pytest
 
@@ -366,11 +367,13 @@ def test_the_printed_command_has_every_option_the_runs_used():
 
 
 @pytest.mark.parametrize("search", ["grid", "cheapest"])
-def test_progress_shows_the_total_and_an_eta_in_both_searches(tmp_path, capsys, search):
+def test_progress_shows_the_total_and_an_eta_in_both_searches(tmp_path, capsys, monkeypatch, search):
     spec = spec_from_dict({"paths": ["3"], "search": search, "requirements": {"max_error_m": 0.45},
                            "variables": {"controller": ["pi", "lqi"]}})
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)  # the line shows on a terminal only
     run_design(spec, tmp_path / "o", workers=1, progress=True)
-    lines = capsys.readouterr().err.splitlines()
+    text = capsys.readouterr().err.replace("\x1b[K", "")
+    lines = [line for line in re.split(r"[\r\n]", text) if line]
     of = "of 2 runs" if search == "grid" else "of at most 2 runs"
     assert lines and all(of in line for line in lines)
     assert all(re.search(r"ETA \d+:\d\d$", line) for line in lines)

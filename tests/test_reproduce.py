@@ -280,7 +280,7 @@ def test_estimate_reference_is_the_rover_estimators_for_every_controller():
     params = FacilityParams()
     path = builtin_path(2, seed=1, params=params)
     _, rover, held, estimate, *_ = reference(path, params, 1, preview=False, source="estimate")
-    _, _, _, preview, _ = reference(path, params, 1, preview=True)
+    _, _, _, preview, *_ = reference(path, params, 1, preview=True)
     assert np.array_equal(estimate, preview)
     assert np.abs(estimate[:, :, 0] - rover).max() < np.abs(held - rover).max()
 

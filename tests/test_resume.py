@@ -24,10 +24,10 @@ fidelity = "kinematic"
 runs = 3
 seed = 5
 
-[distributions."crane.mass_kg"]
-kind = "uniform_rel"
-low = -0.2
-high = 0.2
+[distributions."sensors.vision_noise_m"]
+kind = "uniform"
+low = 0.005
+high = 0.02
 """
 
 SPEC = """
@@ -185,5 +185,5 @@ def test_an_unreachable_scheduler_leaves_nothing(tmp_path, capsys):
     spec.write_text(SPEC.format(path="3", bound=0.45))
     assert main(["design", str(spec), "--out", str(tmp_path / "d"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("lgcf: error: scheduler = 'tcp://127.0.0.1:9': cannot connect") and err.count("\n") == 1
+    assert err.startswith("lgcf: error: --scheduler = 'tcp://127.0.0.1:9': cannot connect") and err.count("\n") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["spec.toml"]

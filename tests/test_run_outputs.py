@@ -291,14 +291,16 @@ def test_info_lists_every_parameter_with_unit_and_allowed_values(capsys):
         for k, v in tree.items():
             yield from leaves(v, f"{prefix}{k}.") if isinstance(v, dict) else [f"{prefix}{k}"]
 
-    assert set(d["fields"]) == {*leaves(d["parameters"]), "plant"}  # plant: a table of overrides, empty here
+    written = {*leaves(d["parameters"]), "plant"}  # plant: a table of overrides, empty here
+    unset = set(d["fields"]) - written  # optional parameters derived unless set (bridge.cable_force_n)
+    assert written <= set(d["fields"]) and unset and all(d["fields"][k]["value"] is None for k in unset)
     assert d["fields"]["crane.accel_limit_mps2"] == {
         "value": 1.558, "unit": "m/s^2", "allowed": "a number in [0.01, 100] m/s^2", "lo": 0.01, "hi": 100,
         "lo_open": False, "hi_open": False, "integer": False}
     assert d["fields"]["bridge.sync"]["choices"] == ["independent", "master-slave", "cross-coupled"]
     for key, f in d["fields"].items():
         assert f["allowed"], key
-        if "lo" in f and not isinstance(f["value"], list):
+        if "lo" in f and not isinstance(f["value"], list | type(None)):
             assert (f["lo"] is None or f["value"] >= f["lo"]) and (f["hi"] is None or f["value"] <= f["hi"]), key
 
 
@@ -339,7 +341,7 @@ def test_a_study_on_a_scheduler_prints_the_dashboard_once(capsys, tmp_path):
     distributed = pytest.importorskip("distributed")
     scenario = tmp_path / "s.toml"
     scenario.write_text('path = "2"\ncontroller = "pi"\nfidelity = "kinematic"\nruns = 2\nseed = 1\n\n'
-                        '[distributions."crane.mass_kg"]\nkind = "uniform_rel"\nlow = -0.1\nhigh = 0.1\n')
+                        '[distributions."sensors.vision_noise_m"]\nkind = "uniform"\nlow = 0.005\nhigh = 0.02\n')
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
         code, _, err = cli(capsys, "sweep", scenario, "--out", tmp_path / "o", "--scheduler", c.scheduler_address,
                            "--json")
@@ -360,11 +362,12 @@ def test_run_page_and_comparison_render_in_a_browser(capsys, tmp_path):
     a, _ = simulate_json(capsys, "--path", "2", "--out", tmp_path)
     b, _ = simulate_json(capsys, "--path", "2", "--controller", "lqi", "--fault",
                          "vision_dropout:start_s=3,duration_s=0.5", "--out", tmp_path)
-    errors, plots, contrast = browser.load(Path(b["files"]["page"]), tmp_path / "run.png")
-    assert errors == [] and contrast > 0.05 and set(plots) == {"run"}
-    n, drawn = plots["run"]
+    look = browser.inspect(Path(b["files"]["page"]), tmp_path / "run.png")
+    assert look["errors"] == [] and look["contrast"] > 0.05 and set(look["plots"]) == {"run"}
+    n, drawn, _, _ = look["plots"]["run"]
     assert n == drawn >= 2 * 2 + 2 * 1 + 2 * 2 + 2 * 1 + 1  # positions with the rover, dP, speeds, accelerations, dP
     code, _, err = cli(capsys, "compare", a["files"]["results"], b["files"]["results"], "--out", tmp_path / "c.html")
     assert code == 0, err
-    errors, plots, contrast = browser.load(tmp_path / "c.html", tmp_path / "cmp.png")
-    assert errors == [] and contrast > 0.05 and plots["overlay"][0] == plots["overlay"][1] == 2 + 2 * 7
+    look = browser.inspect(tmp_path / "c.html", tmp_path / "cmp.png")
+    assert look["errors"] == [] and look["contrast"] > 0.05
+    assert look["plots"]["overlay"][0] == look["plots"]["overlay"][1] == 2 + 2 * 7

@@ -354,8 +354,8 @@ def test_report_renders_in_a_browser(serial, tmp_path):
     assert all(n == 2 for n, *_ in look["plots"].values())  # the runs, the worst marked
     worst = result.summary["worst_runs"][0]
     html = (out / "report.html").read_text()
-    assert "<th>crane.mass_kg (kg)</th>" in html
-    assert f"<td>{round(worst['values']['crane.mass_kg'])}</td>" in html
+    assert "<th>crane.accel_limit_mps2 (m/s^2)</th>" in html
+    assert f"{worst['values']['crane.accel_limit_mps2']:.4g}" in html
     assert f"<td>{worst['values']['sensors.vision_delay_samples']}</td>" in html
 
 
@@ -367,6 +367,6 @@ def test_worst_runs_name_the_drawn_values_readably(serial, tmp_path, capsys):
     lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("  worst: ")]
     w = result.summary["worst_runs"][0]
     assert lines[0].startswith(f"  worst: run {w['index']} (seed {w['seed']}) max dP {w['max_error_m']:.4f} m: ")
-    mass = w["values"]["crane.mass_kg"]
-    assert f"crane.mass_kg = {round(mass)} kg" in lines[0] and "{" not in lines[0]
+    accel = w["values"]["crane.accel_limit_mps2"]
+    assert f"crane.accel_limit_mps2 = {accel:.4g} m/s^2" in lines[0] and "{" not in lines[0]
     assert f"sensors.vision_noise_m = {w['values']['sensors.vision_noise_m']:.4g} m" in lines[0]

@@ -303,21 +303,27 @@ def simulate(
                    outside_feasible_steps=logs.get("outside_feasible_steps", 0),
                    ignored_parameters=ignored_parameters(params, fidelity))
     if fidelity == "drive":
-        drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],
-                                     params)
-        metrics.update(drive, constraint_violations=metrics["constraint_violations"] + drive["eq7_violations"],
-                       constraint_violations_axis=metrics["constraint_violations_axis"] + drive["eq7_violations"])
-        duty = drive_duty_summary(logs["motor_i2_int_a2s"], logs["bus"], logs["motor_axis"],
-                                  params.position_loop.Ts, params)
-        metrics["thermal_window_s"] = duty.pop("thermal_window_s")
-        metrics["bus_windows_s"] = bus_windows_used_s(params)
-        for name, figures in duty.items():
-            metrics[name].update(figures)
-        if "bridge" in logs:
-            metrics["bridge"] = {"model": "planar", "sync": params.bridge.sync,
-                                 "max_skew_measured_m": float(np.max(np.abs(logs["skew_measured_m"]))),
-                                 **logs["bridge"]}
+        add_drive_metrics(metrics, logs, params)
     return SimulationResult(signals, meta, metrics)
+
+
+def add_drive_metrics(metrics: dict, logs: dict, params: FacilityParams) -> None:
+    """Add a drive-fidelity run's figures to its ``metrics``: the Eq. 7 limits (counted as constraint
+    violations), each motor's duty and each bus's, the planar bridge's skew and wheels."""
+    drive = drive_limits_summary(logs["motor_current_peak_a"], logs["motor_voltage_peak_v"], logs["motor_axis"],
+                                 params)
+    metrics.update(drive, constraint_violations=metrics["constraint_violations"] + drive["eq7_violations"],
+                   constraint_violations_axis=metrics["constraint_violations_axis"] + drive["eq7_violations"])
+    duty = drive_duty_summary(logs["motor_i2_int_a2s"], logs["bus"], logs["motor_axis"],
+                              params.position_loop.Ts, params)
+    metrics["thermal_window_s"] = duty.pop("thermal_window_s")
+    metrics["bus_windows_s"] = bus_windows_used_s(params)
+    for name, figures in duty.items():
+        metrics[name].update(figures)
+    if "bridge" in logs:
+        metrics["bridge"] = {"model": "planar", "sync": params.bridge.sync,
+                             "max_skew_measured_m": float(np.max(np.abs(logs["skew_measured_m"]))),
+                             **logs["bridge"]}
 
 
 @dataclass(frozen=True)

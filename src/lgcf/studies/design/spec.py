@@ -359,7 +359,8 @@ def spec_from_dict(data: dict, spec_dir: Path = Path(".")) -> DesignSpec:
                                                   for v in built)
     as_planar = with_values(base, {"bridge.model": "planar"}) if planar else base
     for v in built:
-        if v.name not in SPECIAL and changes_nothing(v, fidelity, base, as_planar):
+        if v.name not in (*SPECIAL, "bridge.model") and changes_nothing(v, fidelity, base, as_planar):  # the
+            # bridge model acts or is refused with its fidelity below
             raise LgcfError(f"variables.{v.name}: the {fidelity} fidelity ignores it (its candidates would all give "
                             "the same runs)")
     spec = DesignSpec(_requirements(data.get("requirements"), fidelity, planar), built,

@@ -64,7 +64,7 @@ class SweepSummary:
     and where the runs were executed); ``records`` the run records by index; ``files`` absolute paths;
     ``executed`` the runs simulated by this call, ``reused`` those read back from the run files of an earlier
     one (resumed), ``rerun`` those of its run files that failed their check and were simulated again
-    (:func:`lgcf.studies.runner.verified_record`); ``wall_s`` its wall time."""
+    (:func:`lgcf.studies.records.verified_record`); ``wall_s`` its wall time."""
 
     summary: dict
     records: tuple

@@ -90,6 +90,7 @@ from ..layout import (
     WIN_RING,
     WIN_SUM,
     WIN_TICKS,
+    WIN_TOTAL,
 )
 from . import bridge as br
 from .drivetrain import mechanics_step
@@ -199,8 +200,8 @@ def disable_motor(m, motor_state, motor_diag):
 @kernel(error_model="numpy", inline="always")
 def bus_windows(a, p_bus, u_dc, axis_diag, config, period_s):
     """Advance the moving windows of axis a's bus power P_bus (layout AD_WIN): add this tick to the current
-    sub-block; at its end, store it in the ring and, once the ring is full, update the peaks of the mean
-    over the window (the last BUS_RING sub-blocks)."""
+    sub-block; at its end, store it in the ring (its total updated by the slot entering and the one leaving)
+    and, once the ring is full, update the peaks of the mean over the window (the last BUS_RING sub-blocks)."""
     for w in range(BUS_WINDOWS):
         c = AD_WIN + w * WIN_N
         axis_diag[a, c + WIN_SUM] += p_bus * period_s
@@ -209,6 +210,7 @@ def bus_windows(a, p_bus, u_dc, axis_diag, config, period_s):
         if axis_diag[a, c + WIN_TICKS] < sub_ticks:
             continue
         head = int(axis_diag[a, c + WIN_HEAD])
+        axis_diag[a, c + WIN_TOTAL] += axis_diag[a, c + WIN_SUM] - axis_diag[a, c + WIN_RING + head]
         axis_diag[a, c + WIN_RING + head] = axis_diag[a, c + WIN_SUM]
         axis_diag[a, c + WIN_HEAD] = (head + 1) % BUS_RING
         axis_diag[a, c + WIN_SUM] = 0.0
@@ -216,10 +218,7 @@ def bus_windows(a, p_bus, u_dc, axis_diag, config, period_s):
         axis_diag[a, c + WIN_FILLED] = min(axis_diag[a, c + WIN_FILLED] + 1.0, BUS_RING)
         if axis_diag[a, c + WIN_FILLED] < BUS_RING:
             continue
-        energy = 0.0
-        for k in range(BUS_RING):
-            energy += axis_diag[a, c + WIN_RING + k]
-        p_mean = energy / (BUS_RING * sub_ticks * period_s)
+        p_mean = axis_diag[a, c + WIN_TOTAL] / (BUS_RING * sub_ticks * period_s)
         if -p_mean > axis_diag[a, c + WIN_P_PEAK]:
             axis_diag[a, c + WIN_P_PEAK] = -p_mean
         if abs(p_mean) / u_dc > axis_diag[a, c + WIN_I_PEAK]:

@@ -4,9 +4,10 @@ the explicit law evaluated inside the compiled engine, in simulated seconds per 
 Baseline measured in the same run: the same loop driven from Python, one position step at a time (the
 controller called from Python every 5 ms around compiled blocks of 50 drive ticks), with the same
 explicit law; and the online MPC (daqp) in that Python driver. The ratio compiled / baseline is printed.
-Beside the vision-only preview, the preview on the fusion estimator with all sensors (vision, cable angle,
-telemetry; docs/sensors.md): the compiled engine on its reference and the engine plus the estimator (which
-runs before the loop: the rover's sensors do not depend on the crane).
+Each run's controller unit (vision intake, estimator, supervisor, controllers, limiter) is stepped inside
+the loop. Beside the vision-only preview, the preview on the fusion estimator with all sensors (vision,
+cable angle, telemetry; docs/sensors.md): the compiled engine and the engine plus the fusion's estimate,
+which is computed before the loop.
 
 Run: python benchmarks/bench_closed_loop.py [--path 3] [--repeats 3]
 """
@@ -17,10 +18,9 @@ import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-from lgcf.params import AXES, FacilityParams  # noqa: E402
+from lgcf.params import FacilityParams  # noqa: E402
 from lgcf.paths import load_path  # noqa: E402
-from lgcf.position.registry import make_controller  # noqa: E402
-from lgcf.sim.api import reference, sensor_reference, start_positions  # noqa: E402
+from lgcf.sim.api import prepare_run  # noqa: E402
 from lgcf.sim.closed_loop import run_closed_loop  # noqa: E402
 
 
@@ -34,8 +34,9 @@ def timed(fn, repeats):
     return best
 
 
-def loop(params, controllers, ref, x0, compiled=True):
-    return lambda: run_closed_loop(params, controllers, ref, x0, seed=0, compiled=compiled)
+def loop(params, run, compiled=True, n_steps=None):
+    n = len(run.t_s) if n_steps is None else n_steps
+    return lambda: run_closed_loop(params, run.unit, run.packets, n, run.x0_m, seed=0, compiled=compiled)
 
 
 def main() -> None:
@@ -47,23 +48,18 @@ def main() -> None:
     desired = load_path(args.path, seed=0, params=params)
     cases = {}
     for name in ("empc", "empc-preview"):
-        ctrl = {a: make_controller(name, params, a) for a in AXES}
-        _, rover, _, ref, *_ = reference(desired, params, 0, ctrl["crane"].preview)
-        x0 = start_positions(rover[0], params)
-        run_closed_loop(params, ctrl, ref[:400], x0, seed=0)  # compile (or load the numba cache)
-        cases[f"{name}, compiled engine"] = timed(loop(params, ctrl, ref, x0), args.repeats)
-        cases[f"{name}, Python driver (baseline)"] = timed(loop(params, ctrl, ref, x0, compiled=False), 1)
-    ctrl = {a: make_controller("empc-preview", params, a) for a in AXES}
+        run = prepare_run(desired, params, name)
+        loop(params, run, n_steps=400)()  # compile (or load the numba cache)
+        cases[f"{name}, compiled engine"] = timed(loop(params, run), args.repeats)
+        cases[f"{name}, Python driver (baseline)"] = timed(loop(params, run, compiled=False), 1)
     full = ("vision", "cable-angle", "telemetry")
-    _, rover, _, ref, *_ = sensor_reference(desired, params, 0, full)  # compiles (or loads the numba cache)
-    estimator = timed(lambda: sensor_reference(desired, params, 0, full), args.repeats)
-    engine = timed(loop(params, ctrl, ref, start_positions(rover[0], params)), args.repeats)
+    run = prepare_run(desired, params, "empc-preview", 0, full)  # compiles (or loads the numba cache)
+    estimator = timed(lambda: prepare_run(desired, params, "empc-preview", 0, full), args.repeats)
+    engine = timed(loop(params, run), args.repeats)
     cases["empc-preview on all sensors, compiled engine"] = engine
     cases["empc-preview on all sensors, fusion estimator + engine"] = (engine[0] + estimator[0],
                                                                        engine[1] + estimator[1])
-    ctrl = {a: make_controller("mpc", params, a) for a in AXES}
-    _, rover, _, ref, *_ = reference(desired, params, 0)
-    cases["online MPC (daqp), Python driver"] = timed(loop(params, ctrl, ref, start_positions(rover[0], params)), 1)
+    cases["online MPC (daqp), Python driver"] = timed(loop(params, prepare_run(desired, params, "mpc")), 1)
     sim_s = desired.duration_s
     print(f"path {args.path}: {sim_s:.2f} s simulated, both axes, 6 motors, 10 kHz, average PWM, one thread")
     for label, (wall, cpu) in cases.items():

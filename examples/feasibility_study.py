@@ -29,19 +29,23 @@ import numpy as np
 from scipy.stats import norm
 from tracking_study import study_parser  # the sibling script (examples/ is on sys.path when run)
 
-import lgcf.sim.api as api
-from lgcf.estimation.rover import RoverEstimate, ca_model, jerk_psd_for, predict_to
+from lgcf.analysis.metrics import summarize
+from lgcf.controller.unit import ControllerUnit
+from lgcf.estimation.rover import RoverEstimate, ca_model, estimate_vision, jerk_psd_for, predict_to
 from lgcf.params import FacilityParams, with_values
 from lgcf.params.derived import drive_accel_limit_mps2
+from lgcf.paths import load_path
 from lgcf.paths.builtin import PLANS
-from lgcf.sim.api import simulate
+from lgcf.sim.api import prepare_run, simulate, to_signals
+from lgcf.sim.closed_loop import run_closed_loop
+from lgcf.sim.kinematic import run_kinematic
+from lgcf.sim.rover_sensors import faulted_vision, unfrozen
 from lgcf.studies.reproduce import rover_offset_m
 
 GRIDS = {"full": {"q_output": (300.0, 1000.0, 3000.0), "q_speed": (0.3, 10.0, 30.0, 100.0),
                   "r_input": (0.01, 0.08, 0.5)},
          "small": {"q_output": (1000.0,), "q_speed": (3.0, 10.0), "r_input": (0.08,)}}
 ORACLE_JUMP_SIGMA = 1.5  # m/s^2: the largest jumps of paths 1-4 are 2 m/s^2
-LGCF_ESTIMATOR = api.estimate_vision
 LEAD_TAU_S, LEAD_BRAKE_MARGIN_MPS2 = 0.3, 1.2
 LEAD_FRACTIONS = (0.25, 0.5)
 
@@ -90,7 +94,7 @@ def leading_estimator(fraction, params):
                for n in ("crane", "trolley")]
 
     def estimate(t_s, vision, start_m, p):
-        est = LGCF_ESTIMATOR(t_s, vision, start_m, p)
+        est = estimate_vision(t_s, vision, start_m, p)
         state = est.state.copy()
         for axis, m_f in enumerate(forward):
             v, a = state[:, axis, 1], state[:, axis, 2]
@@ -102,17 +106,30 @@ def leading_estimator(fraction, params):
     return estimate
 
 
+def counterfactual_signals(path, fidelity, params, seed, estimator):
+    """The preview MPC's run with its reference from ``estimator`` (an oracle, computed from the run's vision
+    frames before the loop and given to the controller unit as a table): the run's signals."""
+    desired = load_path(path, seed=seed, params=params)
+    run = prepare_run(desired, params, "empc-preview", seed)
+    est = estimator(run.t_s, unfrozen(faulted_vision(desired, params, seed)), tuple(run.rover_m[0]), params)
+    n = len(run.t_s)
+    unit = ControllerUnit(params, "empc-preview", run.rover_m[0], run.x0_m, "table",
+                          (est.state, np.full((n, 2), np.nan), np.zeros((n, 0, 2))), ())
+    engine = run_kinematic if fidelity == "kinematic" else run_closed_loop
+    return to_signals(run.t_s, run.rover_m, engine(params, unit, run.packets, n, run.x0_m, seed))
+
+
 def run(job):
     path, fidelity, overrides, seed, oracle = job
     params = with_values(FacilityParams(), overrides)
-    if oracle == "jumps":
-        api.estimate_vision = oracle_estimator(np.cumsum([s.duration_s for s in PLANS[int(path)].segments]))
-    elif oracle:
-        api.estimate_vision = leading_estimator(oracle, params)
+    if not oracle:
+        signals = simulate(path, "empc-preview", fidelity, params, seed).signals
     else:
-        api.estimate_vision = LGCF_ESTIMATOR
-    r = simulate(path, "empc-preview", fidelity, params, seed)
-    return r.metrics["max_error_m"], r.metrics["rms_error_m"], rover_offset_m(r.signals)
+        estimator = (oracle_estimator(np.cumsum([s.duration_s for s in PLANS[int(path)].segments]))
+                     if oracle == "jumps" else leading_estimator(oracle, params))
+        signals = counterfactual_signals(path, fidelity, params, seed, estimator)
+    metrics = summarize(signals, params.plant_params())
+    return metrics["max_error_m"], metrics["rms_error_m"], rover_offset_m(signals)
 
 
 def worst(pool, paths, seeds, fidelity, overrides, oracle=None):

@@ -20,6 +20,7 @@ LAYERS = (
     ("drive", "estimation", "mpqp"),
     ("position",),
     ("safety",),
+    ("controller",),
     ("analysis",),
     ("sim",),
     ("studies",),

@@ -220,18 +220,12 @@ def test_drive_summary_of_the_planar_bridge_reads_its_own_kernel_axes():
 
 def test_planar_closed_loop_compiled_equals_python_driver():
     from lgcf.paths import load_path
-    from lgcf.position.registry import make_controller
-    from lgcf.sim.api import reference, start_positions
+    from lgcf.sim.api import prepare_run
     from lgcf.sim.closed_loop import run_closed_loop
 
     p = with_values(FacilityParams(), {"bridge.model": "planar"})
-    desired = load_path("3", seed=2, params=p)
-    outs = []
-    for compiled in (True, False):
-        ctrl = {a: make_controller("pi", p, a) for a in ("crane", "trolley")}
-        t, rover, held, ref, *_ = reference(desired, p, 2, False, ())
-        ref = ref[:800]
-        outs.append(run_closed_loop(p, ctrl, ref, start_positions(rover[0], p), 2, compiled=compiled))
+    run = prepare_run(load_path("3", seed=2, params=p), p, "pi", 2)
+    outs = [run_closed_loop(p, run.unit, run.packets, 800, run.x0_m, 2, compiled=compiled) for compiled in (True, False)]
     for key in ("pos", "speed", "cmd", "current", "skew_m", "skew_measured_m"):
         assert np.array_equal(outs[0][key], outs[1][key]), key
     assert outs[0]["bridge"] == outs[1]["bridge"]

@@ -3,12 +3,13 @@
 import numpy as np
 import pytest
 
+from lgcf.controller.unit import ControllerUnit
 from lgcf.events import EventKind
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import DesiredPath
 from lgcf.position.feasibility import FS_REGION
-from lgcf.position.registry import controller_spec, controllers_with, make_controller
-from lgcf.sim.api import reference, simulate
+from lgcf.position.registry import controllers_with, make_controller
+from lgcf.sim.api import prepare_run, simulate
 from lgcf.sim.closed_loop import run_closed_loop
 
 
@@ -26,12 +27,9 @@ COMPILED = controllers_with(compiled_step=True)
 
 def both_drivers(name, params, faults=(), seed=3):
     """The same run through the compiled engine and through the Python driver."""
-    t, rover, _, ref, *_ = reference(short_path(), params, seed, preview=controller_spec(name).preview)
-    runs = []
-    for compiled in (True, False):
-        ctrl = {a: make_controller(name, params, a) for a in ("crane", "trolley")}
-        runs.append(run_closed_loop(params, ctrl, ref, rover[0], seed, faults=faults, compiled=compiled))
-    return runs
+    run = prepare_run(short_path(), params, name, seed)
+    return [run_closed_loop(params, run.unit, run.packets, len(run.t_s), run.rover_m[0], seed, faults=faults,
+                            compiled=compiled) for compiled in (True, False)]
 
 
 def assert_command_limits(run, params):
@@ -112,10 +110,12 @@ def test_both_engines_count_the_steps_the_law_does_not_cover(fidelity):
 
     p = with_values(FacilityParams(), {"position_loop.trolley.preview.error_range_m": 0.02,
                                        "position_loop.crane.preview.error_range_m": 0.02})
-    t, rover, _, ref, *_ = reference(short_path(), p, 5, preview=True)
+    prepared = prepare_run(short_path(), p, "empc-preview", 5)
     ctrl = {a: Recorder(make_controller("empc-preview", p, a)) for a in ("crane", "trolley")}
+    start = prepared.rover_m[0]
+    unit = ControllerUnit(p, ctrl, start, start, "vision")
     run = run_kinematic if fidelity == "kinematic" else run_closed_loop
-    logs = run(p, ctrl, ref, rover[0], 5)
+    logs = run(p, unit, prepared.packets, len(prepared.t_s), start, 5)
     total = 0
     for axis, c in ctrl.items():
         ax = p.axis(axis)

@@ -3,10 +3,12 @@
 import numpy as np
 import pytest
 
+from lgcf.controller.intake import run_intake
+from lgcf.controller.packets import vision_packets
 from lgcf.errors import LgcfError
 from lgcf.params import FacilityParams
 from lgcf.safety.faults import Fault, apply_vision_faults, load_faults, parse_fault
-from lgcf.safety.supervisor import clean_frames, held_frames
+from lgcf.sensors.vision import VisionStream
 from lgcf.studies.fault_study import RIDE_THROUGH_M, RIDE_THROUGH_MARGIN_M, STUDY, fault_table, verdict
 
 EXPECTED = {  # LQI on path 3 at drive fidelity, seed 0: what the supervisor must do with each fault
@@ -138,11 +140,21 @@ def test_gating_rejects_outliers_and_coasts_through_dropouts_and_freezes():
     faulty[40] += 0.5  # outlier
     faulty[60:70] = np.nan  # 0.5 s dropout
     faulty[80:85] = faulty[79]  # frozen camera
-    out, rejected = clean_frames(faulty, 0.1, 3, 10, 50)
-    assert rejected[40] and rejected.sum() == 1
-    assert np.max(np.abs(out - truth)) < 0.05  # coasted at the fitted speed
-    held = held_frames(frames, out, np.array([0.0, 0.07, 3.2]), 1, -1.0)
-    assert held[0] == -1.0 and held[1] == out[0] and held[2] == out[63]
+    packets = vision_packets(VisionStream(frames, faulty, faulty, 0.05, 1))
+    t = np.arange(0.0, 5.0, 0.005)
+    held, _, rejected = run_intake(FacilityParams(), (-1.0, -1.0), packets, t)
+    assert list(rejected) == [1, 1]
+    frame_of = np.floor(t / 0.05 + 1e-9).astype(int) - 1  # the newest frame decided at t (one frame late)
+    seen = frame_of >= 0
+    assert np.all(held[~seen] == -1.0) and np.max(np.abs(held[seen, 0] - truth[frame_of[seen]])) < 0.05
+    # each frame of the dropout is the least-squares line through the last 10 accepted frames (numpy's polyfit)
+    accepted = [j for j in range(60) if j != 40][-10:]
+    line = np.polyfit(accepted, faulty[accepted], 1)
+    for j in (60, 65, 69):
+        k = np.flatnonzero(frame_of == j)[0]
+        assert held[k, 0] == pytest.approx(np.polyval(line, j), abs=1e-12)
+    frozen = np.flatnonzero((frame_of >= 80) & (frame_of < 85))  # frozen frames are coasted through too
+    assert np.max(np.abs(held[frozen, 0] - truth[frame_of[frozen]])) < 0.05 and held[frozen[-1], 0] != faulty[79]
 
 
 def test_vision_faults_act_on_frames():
@@ -152,19 +164,6 @@ def test_vision_faults_act_on_frames():
     frozen = apply_vision_faults(t, z, 0, (Fault("vision_freeze", 0.2, 0.1),))
     assert list(frozen[3:7]) == [3.0, 3.0, 3.0, 6.0]  # frames at 0.2 and 0.25 s repeat the one at 0.15 s
     assert apply_vision_faults(t, z, 1, (Fault("vision_outlier", 0.0, axis="crane"),))[0] == 0.0
-
-
-def test_constant_speed_prediction_is_the_least_squares_line():
-    """The supervisor's gate predicts with the least-squares line through the accepted frames (numpy's
-    polyfit as the independent reference), None with fewer than two frames."""
-    from lgcf.safety.supervisor import cv_prediction
-
-    rng = np.random.default_rng(3)
-    z = np.cumsum(rng.normal(0.0, 0.1, 40))
-    frames = [3, 4, 6, 7, 9, 10, 11]
-    slope, intercept = np.polyfit(frames, z[frames], 1)
-    assert cv_prediction(z, frames, 14) == pytest.approx(slope * 14 + intercept, rel=1e-12, abs=1e-12)
-    assert cv_prediction(z, [5], 6) is None
 
 
 def test_a_fault_kind_added_through_the_table_alone_runs(monkeypatch):

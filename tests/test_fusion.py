@@ -16,7 +16,7 @@ from lgcf.paths import DesiredPath, load_path
 from lgcf.safety.faults import FAULT_KINDS, parse_fault
 from lgcf.sensors.cable_angle import measure_angle
 from lgcf.sensors.telemetry import measure_telemetry
-from lgcf.sim.api import sensor_reference, simulate
+from lgcf.sim.api import prepare_run, references, simulate
 from lgcf.studies.fault_study import SENSOR_STUDY
 
 FULL = ("vision", "cable-angle", "telemetry")
@@ -147,9 +147,9 @@ def path3():
 
 
 def exclusions(path, faults, sensors=FULL):
-    _, rover, _, ref, stats, events, _ = sensor_reference(path, FacilityParams(), 0, sensors, faults)
-    assert all(e.kind is EventKind.SENSOR_EXCLUDED for e in events)
-    return rover, ref, [e.reason for e in events], [e.t_s for e in events]
+    run = prepare_run(path, FacilityParams(), "empc-preview", 0, sensors, faults)
+    assert all(e.kind is EventKind.SENSOR_EXCLUDED for e in run.events)
+    return run.rover_m, references(run)[0], [e.reason for e in run.events], [e.t_s for e in run.events]
 
 
 def test_no_sensor_excluded_without_faults_and_centimetre_estimate(path3):

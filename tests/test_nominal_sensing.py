@@ -7,7 +7,7 @@ import pytest
 from lgcf.params import FacilityParams, ParameterError, with_plant_values, with_values
 from lgcf.paths import load_path
 from lgcf.sensors.cable_angle import bow_gain_rad_per_mps2
-from lgcf.sim.api import reference, simulate
+from lgcf.sim.api import prepare_run, references, simulate
 from lgcf.sim.rover_sensors import ROVER_SENSORS, fusion_input
 
 PATH = load_path(3)
@@ -61,8 +61,9 @@ def test_the_true_cable_bows_the_angle_the_nominal_forms_the_rover():
 def test_a_late_true_camera_delays_the_held_frames():
     nominal = FacilityParams()
     late = with_plant_values(nominal, {"sensors.vision_delay_samples": 3})
-    t, _, held_nom = reference(PATH, nominal, 0)[:3]
-    held_late = reference(PATH, late, 0)[2]
+    run = prepare_run(PATH, nominal, "pi")
+    t, held_nom = run.t_s, references(run)[1]
+    held_late = references(prepare_run(PATH, late, "pi"))[1]
     T = nominal.sensors.vision_period_s
     lag = round(2 * T / nominal.position_loop.Ts)  # two frames more
     np.testing.assert_array_equal(held_late[lag + 100:-1], held_nom[100:-lag - 1])

@@ -124,15 +124,17 @@ def test_path_reference_is_the_rovers_own_path():
     """source "path": the reference is the rover's position (and, for the preview, its speed and acceleration)
     at t_k, whatever the vision saw."""
     from lgcf.paths import builtin_path
-    from lgcf.sim.api import reference
+    from lgcf.sim.api import prepare_run, references
 
     params = FacilityParams()
     path = builtin_path(2, seed=1, params=params)
-    t, rover, held, ref, *_ = reference(path, params, 1, preview=True, source="path")
+    run = prepare_run(path, params, "empc-preview", 1, reference_source="path")
+    ref, held = references(run)
+    t, rover = run.t_s, run.rover_m
     assert np.array_equal(ref[:, :, 0], rover) and np.abs(held - rover).max() > 0.05
     assert np.allclose(ref[:, 0, 1], np.interp(t, path.t_s, path.vx_mps))
     assert np.allclose(ref[:, 1, 2], np.interp(t, path.t_s, path.ay_mps2))
-    _, _, _, ref_paper, *_ = reference(path, params, 1, preview=False, source="path")
+    ref_paper = references(prepare_run(path, params, "empc", 1, reference_source="path"))[0]
     assert np.array_equal(ref_paper[:, :, 0], rover) and not ref_paper[:, :, 1:].any()
     with pytest.raises(LgcfError, match="reference_source = 'oracle': must be one of vision, estimate, path"):
         simulate(2, "pi", reference_source="oracle")
@@ -275,12 +277,14 @@ def test_estimate_reference_is_the_rover_estimators_for_every_controller():
     """source "estimate": a controller without a horizon follows the position of the same prediction the
     preview MPC gets (the delay removed), not the held frame."""
     from lgcf.paths import builtin_path
-    from lgcf.sim.api import reference
+    from lgcf.sim.api import prepare_run, references
 
     params = FacilityParams()
     path = builtin_path(2, seed=1, params=params)
-    _, rover, held, estimate, *_ = reference(path, params, 1, preview=False, source="estimate")
-    _, _, _, preview, *_ = reference(path, params, 1, preview=True)
+    run = prepare_run(path, params, "pi", 1, reference_source="estimate")
+    estimate, held = references(run)
+    rover = run.rover_m
+    preview = references(prepare_run(path, params, "empc-preview", 1))[0]
     assert np.array_equal(estimate, preview)
     assert np.abs(estimate[:, :, 0] - rover).max() < np.abs(held - rover).max()
 

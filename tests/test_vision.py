@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from lgcf.params import SensorParams
-from lgcf.safety.supervisor import held_frames
+from lgcf.controller.intake import run_intake
+from lgcf.controller.packets import vision_packets
+from lgcf.params import FacilityParams, SensorParams
 from lgcf.sensors.vision import measure
 
 
@@ -32,10 +33,11 @@ def test_sampling_noise_and_seed():
 def test_one_sample_delay_and_hold():
     s = SensorParams(vision_noise_m=0.0)
     v = measure(Ramp(), s, seed=0)
-    t = np.array([0.0, 0.049, 0.05, 0.099, 0.1, 0.149, 1.0, 1.03])
-    x = held_frames(v.t_s, v.x_m, t, s.vision_delay_samples, v.x_m[0])  # what the loop holds
+    t = np.arange(0, 1.031, 0.001)  # the intake decides the frames due by each step of a 1 ms loop
+    at = [0, 49, 50, 99, 100, 149, 1000, 1030]  # t = 0, 0.049, 0.05, 0.099, 0.1, 0.149, 1.0, 1.03 s
+    x = run_intake(FacilityParams(), (0.0, 0.0), vision_packets(v), t)[0][at, 0]  # what the loop holds
     # the sample taken at t_j = j * 0.05 is seen from t_(j+1) on, held until t_(j+2)
     assert np.allclose(x, [0.0, 0.0, 0.0, 0.0, 0.05, 0.05, 0.95, 0.95])
     v0 = measure(Ramp(), SensorParams(vision_noise_m=0.0, vision_delay_samples=0), 0)
-    x2 = held_frames(v0.t_s, v0.x_m, t, 0, v0.x_m[0])
+    x2 = run_intake(FacilityParams(), (0.0, 0.0), vision_packets(v0), t)[0][at, 0]  # the latency its packets show
     assert np.allclose(x2, [0.0, 0.0, 0.05, 0.05, 0.1, 0.1, 1.0, 1.0])

@@ -8,11 +8,11 @@ from scipy.optimize import brentq
 from lgcf.errors import LgcfError
 from lgcf.events import EventKind, read_events
 from lgcf.params import FacilityParams, with_values
-from lgcf.paths import load_path
 from lgcf.safety.faults import Fault
-from lgcf.safety.watchdog import StreamWatch, first_trip, scheduled_trip, watch_limits
+from lgcf.safety.supervisor import REASONS
+from lgcf.safety.watchdog import newest_accepted_age, watch_limits, watch_step
 from lgcf.sampling import newest_age
-from lgcf.sim.api import reference, sensor_reference, simulate
+from lgcf.sim.api import simulate
 
 FULL = ("vision", "cable-angle", "telemetry")
 FOREVER = 1000.0  # s: longer than every path
@@ -26,8 +26,17 @@ def lost(kind: str, start_s: float = 0.0, duration_s: float = FOREVER) -> Fault:
 ALL_LOST = (lost("vision_dropout"), lost("angle_dropout"), lost("telemetry_loss"))
 
 
+def trips_of(result) -> list:
+    return [e for e in read_events(result.metrics["events"]) if e.kind is EventKind.TRIP]
+
+
+def watchdog_trips(result) -> list:
+    """The trips of the rover watchdog (not of the tracking error)."""
+    return [e for e in trips_of(result) if e.reason not in REASONS.values()]
+
+
 def trip_of(result):
-    trips = [e for e in read_events(result.metrics["events"]) if e.kind is EventKind.TRIP]
+    trips = trips_of(result)
     assert len(trips) == 1, result.metrics["events"]
     return trips[0]
 
@@ -58,17 +67,21 @@ def test_the_first_stream_beyond_its_limit_or_the_deviation_trips():
     age = np.full((n, 2, 2), 0.1)
     sigma = np.full((n, 2), 0.01)
     limits = watch_limits(params, ("vision", "telemetry"))
-    assert first_trip(age, sigma, limits)[0] == -1
+
+    def first_trip():
+        return next(((k, *watch_step(age[k], sigma[k], limits)) for k in range(n)
+                     if watch_step(age[k], sigma[k], limits)[0] >= 0), (-1,))
+
+    assert first_trip()[0] == -1
     age[6:, 1, 1] = 0.6  # the telemetry of the trolley axis stale from step 6
     sigma[4:, 0] = np.nan  # no covariance: not watched
     age[:, 0, 0] = np.nan  # an excluded stream: not watched
-    assert first_trip(age, sigma, limits)[:3] == (6, 1, 1)
+    assert first_trip()[:3] == (6, 1, 1)
     sigma[3:, 1] = 0.31
-    k, what, axis, value = first_trip(age, sigma, limits)
+    k, what, axis, value = first_trip()
     assert (k, what, axis) == (3, 2, 1) and value == pytest.approx(0.31)
-    watch = StreamWatch(("vision", "telemetry"), age, sigma)
-    assert scheduled_trip(watch, params)[:5] == (3, -1, 1, pytest.approx(0.31), 0.3)
-    assert scheduled_trip(watch, params)[5] == pytest.approx(0.1)  # the trolley's newest accepted sample
+    assert newest_accepted_age(age[3], 1) == pytest.approx(0.1)  # the trolley's newest accepted sample
+    assert np.isnan(newest_accepted_age(np.full((2, 2), np.nan), 0))
 
 
 def test_the_staleness_limits_are_parameters():
@@ -164,16 +177,11 @@ def test_no_false_alarm_without_faults_or_with_a_short_dropout(path):
     """Paths 1-4 and the stress paths: the watchdog never trips, without a fault or through a 2.5 s vision
     dropout (inside both bounds; the golden dropout run holds the same at drive fidelity), on the held
     reference and the vision-only estimate for seeds 0-2, and through the dropout on every fused configuration
-    (seed 0). The watchdog reads only the estimate, computed before the loop, so its trip step is the run's."""
-    params = FacilityParams()
+    (seed 0); kinematic runs (a tracking-error trip through the dropout is the supervisor's, not the watchdog's)."""
     short = (Fault("vision_dropout", start_s=6.0, duration_s=2.5),)
     for seed in (0, 1, 2):
-        desired = load_path(path, seed=seed, params=params)
         for faults in ((), short):
-            for preview in (False, True):
-                watch = reference(desired, params, seed, preview, faults)[-1]
-                assert scheduled_trip(watch, params)[0] == -1, (path, seed, preview, faults)
-    desired = load_path(path, seed=0, params=params)
+            for controller in ("pi", "empc-preview"):
+                assert not watchdog_trips(simulate(path, controller, seed=seed, faults=faults)), (path, seed, faults)
     for sensors in (("vision", "cable-angle"), FULL, ("vision", "telemetry")):
-        watch = sensor_reference(desired, params, 0, sensors, short)[-1]
-        assert scheduled_trip(watch, params)[0] == -1, (path, sensors)
+        assert not watchdog_trips(simulate(path, "empc-preview", faults=short, sensors=sensors)), (path, sensors)

@@ -48,7 +48,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     # here: an interrupt while importing is reported by main() like any other
     from .. import __version__
-    from . import compare, design, drive, empc, export, info, mpqp, reproduce, simulate, sweep
+    from . import compare, design, drive, empc, export, info, mpqp, replay, reproduce, simulate, sweep
 
     parser = _Parser(prog="lgcf", description=__doc__.splitlines()[0], epilog=EPILOG)
 
@@ -56,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true",
                         help="on a failure, print the traceback before the one-line error")
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for module in (info, simulate, export, compare, reproduce, drive, empc, mpqp, sweep, design):
+    for module in (info, simulate, replay, export, compare, reproduce, drive, empc, mpqp, sweep, design):
         module.register(subparsers)
     return parser
 

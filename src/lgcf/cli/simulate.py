@@ -47,6 +47,9 @@ def register(subparsers) -> None:
                    help="inject a fault, e.g. vision_dropout:start_s=5,duration_s=1 (repeatable)")
     p.add_argument("--faults", metavar="FILE.toml", help="faults from a TOML file ([[faults]] tables)")
     p.add_argument("--out", default="out", metavar="DIR", help="output directory (default ./out)")
+    p.add_argument("--log-packets", action="store_true",
+                   help="also write the controller unit's inputs as a packet log (<stem>_packets.csv; lgcf replay "
+                        "reads it)")
     add_force_option(p)
     p.add_argument("--strict", action="store_true",
                    help="refuse a path the facility or the rover cannot follow instead of warning")
@@ -151,9 +154,12 @@ def run(args) -> int:
     names = {"figure": f"{stem}.png", "results": f"{stem}.npz", "page": f"{stem}.html"}
     if params.bridge.planar:
         names["skew_figure"] = f"{stem}_skew.png"
+    if args.log_packets:
+        names["packets"] = f"{stem}_packets.csv"
     out = output_dir(args.out, files=tuple(names.values()))
     refuse_earlier_run(out, names.values(), args.force)
-    result = simulate(desired, args.controller, args.fidelity, params, args.seed, faults, sensors)
+    result = simulate(desired, args.controller, args.fidelity, params, args.seed, faults, sensors,
+                      packet_log=args.log_packets)
     files = {key: str(out / name) for key, name in names.items()}
     title = run_title(result, args, digest)
     events, windows = result.metrics["events"], fault_windows(faults, desired.duration_s)
@@ -167,6 +173,8 @@ def run(args) -> int:
             plot_skew(result.signals, result.metrics["bridge"], staged.staging / names["skew_figure"],
                       title=f"{result.meta['path']}, {args.controller}, {params.bridge.sync}")
         result.save(staged.staging / names["results"])
+        if args.log_packets:
+            atomic_write_text(staged.staging / names["packets"], result.packet_log)
     m = result.metrics
     if m["ignored_parameters"]:
         print(f"lgcf: warning: {args.fidelity} fidelity ignores {', '.join(m['ignored_parameters'])} (set, they "

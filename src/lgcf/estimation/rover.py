@@ -88,86 +88,183 @@ def jump_log_odds(A: float, B: float, jump_sigma: float, log_prior_odds: float) 
     return log_prior_odds - 0.5 * math.log1p(A * jump_sigma**2) + 0.5 * B * B / (A + 1.0 / jump_sigma**2)
 
 
+# the filter's parameters: F and Q (row-major), R, start variance, jump sigma and probability, the bank's window,
+# commit probability, gate, most rejected in a row, least age to commit (frames), the jerk PSD q, start (m) per axis
+VP_F, VP_Q = 0, 9
+VP_R, VP_START_VAR, VP_JUMP_SIGMA, VP_JUMP_PROB, VP_WINDOW, VP_COMMIT, VP_GATE, VP_MAX_REJECTED, VP_MIN_AGE, VP_PSD = \
+    range(18, 28)
+VP_START = 28
+VP_N = 30
+# one axis's filter state: s, P (row-major), rejected in a row, frames seen, rejected, the newest frame's estimate
+# and covariance, its sampling time (s), the newest used frame's (s), then the bank (VB_* blocks of ``window``)
+VS_S, VS_P, VS_RUN, VS_FRAMES, VS_REJECTED, VS_OUT, VS_COV, VS_T, VS_USED = 0, 3, 12, 13, 14, 15, 18, 27, 28
+VS_BANK = 29
+VB_D, VB_A, VB_B, VB_AGE, VB_W, VB_NU = range(6)  # the bank's blocks: D (window x 3), then one number each
+
+
 @kernel
-def _filter_kernel(z, F, Q, R, p0, start_var, jump_sigma, jump_prob, window, commit_prob, gate_sigma,
-                   max_rejected, min_age):
-    """The filter of the module docstring over all frames (model F, Q of :func:`ca_model`, noise variance
-    R): states (n, 3), rejected flags (n,) and covariances (n, 3, 3)."""
-    n = len(z)
-    out, rejected, cov = np.empty((n, 3)), np.zeros(n, dtype=np.bool_), np.empty((n, 3, 3))
+def axis_state_size(window):
+    """Numbers in one axis's filter state with a bank of ``window`` hypotheses."""
+    return VS_BANK + 8 * window
+
+
+@kernel
+def frame_update(par, st, z):
+    """One frame of the filter of the module docstring on one axis's state ``st`` (its layout VS_*), ``z``
+    the frame (NaN: missed or frozen); returns whether it was rejected as an outlier."""
+    nh = int(par[VP_WINDOW]) if par[VP_JUMP_PROB] > 0 else 0
+    F, Q, R = par[VP_F:VP_F + 9].reshape((3, 3)), par[VP_Q:VP_Q + 9].reshape((3, 3)), par[VP_R]
+    jump_sigma, jump_prob, gate_sigma = par[VP_JUMP_SIGMA], par[VP_JUMP_PROB], par[VP_GATE]
+    s, P = st[VS_S:VS_S + 3], st[VS_P:VS_P + 9].reshape((3, 3))
+    bank = VS_BANK
+    D = st[bank:bank + 3 * nh].reshape((nh, 3))
+    A, B = st[bank + 3 * nh:bank + 4 * nh], st[bank + 4 * nh:bank + 5 * nh]
+    age, w, nu = st[bank + 5 * nh:bank + 6 * nh], st[bank + 6 * nh:bank + 7 * nh], st[bank + 7 * nh:bank + 8 * nh]
     T = F[0, 1]
-    s = np.array([p0, 0.0, 0.0])
-    P = np.zeros((3, 3))
-    P[2, 2] = start_var
     inv_var = 1.0 / jump_sigma**2
     log_prior = math.log(jump_prob / (1.0 - jump_prob)) if jump_prob > 0 else -np.inf
-    nh = window if jump_prob > 0 else 0
-    D, A, B = np.zeros((nh, 3)), np.zeros(nh), np.zeros(nh)
-    age = np.full(nh, -1)  # -1: slot unused; hypotheses live in a ring of ``window`` slots
-    w, nu = np.zeros(nh), np.zeros(nh)
-    in_a_row = 0
-    for j in range(n):
-        if j > 0:
-            s = F @ s
-            P = F @ P @ F.T + Q
+    j = int(st[VS_FRAMES])
+    rejected = False
+    if j > 0:
+        s[:] = F @ s
+        P[:, :] = F @ P @ F.T + Q
+        for h in range(nh):
+            if age[h] >= 0:
+                D[h] = F @ D[h]
+                age[h] += 1
+    if nh > 0:  # the new hypothesis replaces the oldest one
+        h = j % nh
+        D[h, 0], D[h, 1], D[h, 2] = T * T / 8, T / 2, 1.0
+        A[h], B[h], age[h], w[h], nu[h] = 0.0, 0.0, 0, 0.0, 0.0
+    if np.isfinite(z):
+        S = P[0, 0] + R
+        r = z - s[0]
+        r_mix = r
+        for h in range(nh):
+            r_mix -= w[h] * nu[h] * D[h, 0]
+        beyond = r_mix * r_mix > gate_sigma**2 * S
+        if beyond and st[VS_RUN] < par[VP_MAX_REJECTED]:
+            rejected = True
+            st[VS_RUN] += 1
+        else:
+            if beyond:  # the rover is not where predicted: re-acquire its position from this frame
+                P[0, 0] += r * r
+                S += r * r
+            st[VS_RUN] = 0
+            K = P[:, 0] / S
+            s[:] = s + K * r
+            P[:, :] = P - np.outer(K, P[0])
             for h in range(nh):
                 if age[h] >= 0:
-                    D[h] = F @ D[h]
-                    age[h] += 1
-        if nh > 0:  # the new hypothesis replaces the oldest one
-            h = j % nh
-            D[h, 0], D[h, 1], D[h, 2] = T * T / 8, T / 2, 1.0
-            A[h], B[h], age[h], w[h], nu[h] = 0.0, 0.0, 0, 0.0, 0.0
-        if np.isfinite(z[j]):
-            S = P[0, 0] + R
-            r = z[j] - s[0]
-            r_mix = r
-            for h in range(nh):
-                r_mix -= w[h] * nu[h] * D[h, 0]
-            beyond = r_mix * r_mix > gate_sigma**2 * S
-            if beyond and in_a_row < max_rejected:
-                rejected[j] = True
-                in_a_row += 1
-            else:
-                if beyond:  # the rover is not where predicted: re-acquire its position from this frame
-                    P[0, 0] += r * r
-                    S += r * r
-                in_a_row = 0
-                K = P[:, 0] / S
-                s = s + K * r
-                P = P - np.outer(K, P[0])
-                for h in range(nh):
-                    if age[h] >= 0:
-                        g = D[h, 0]
-                        A[h] += g * g / S
-                        B[h] += g * r / S
-                        D[h] = D[h] - g * K
-        top, best, k = 0.0, 0.0, -1
-        for h in range(nh):
-            if age[h] >= 0:
-                w[h] = jump_log_odds(A[h], B[h], jump_sigma, log_prior)
-                nu[h] = B[h] / (A[h] + inv_var)
-                top = max(top, w[h])
-        total = math.exp(-top)
-        for h in range(nh):
-            if age[h] >= 0:
-                w[h] = math.exp(w[h] - top)
-                total += w[h]
-        for h in range(nh):
-            w[h] /= total
-            if age[h] >= min_age and w[h] > max(best, commit_prob):
-                best, k = w[h], h
-        if k >= 0:
-            s = s + D[k] * nu[k]
-            P = P + np.outer(D[k], D[k]) / (A[k] + inv_var)
-            age[:] = -1
-            w[:] = 0.0
-        out[j] = s
-        cov[j] = P
-        for h in range(nh):
-            if age[h] >= min_age:
-                out[j] += w[h] * nu[h] * D[h]
+                    g = D[h, 0]
+                    A[h] += g * g / S
+                    B[h] += g * r / S
+                    D[h] = D[h] - g * K
+    top, best, k = 0.0, 0.0, -1
+    for h in range(nh):
+        if age[h] >= 0:
+            w[h] = jump_log_odds(A[h], B[h], jump_sigma, log_prior)
+            nu[h] = B[h] / (A[h] + inv_var)
+            top = max(top, w[h])
+    total = math.exp(-top)
+    for h in range(nh):
+        if age[h] >= 0:
+            w[h] = math.exp(w[h] - top)
+            total += w[h]
+    for h in range(nh):
+        w[h] /= total
+        if age[h] >= par[VP_MIN_AGE] and w[h] > max(best, par[VP_COMMIT]):
+            best, k = w[h], h
+    if k >= 0:
+        s[:] = s + D[k] * nu[k]
+        P[:, :] = P + np.outer(D[k], D[k]) / (A[k] + inv_var)
+        age[:] = -1
+        w[:] = 0.0
+    out = st[VS_OUT:VS_OUT + 3]
+    out[:] = s
+    st[VS_COV:VS_COV + 9] = P.ravel()
+    for h in range(nh):
+        if age[h] >= par[VP_MIN_AGE]:
+            out[:] += w[h] * nu[h] * D[h]
+    st[VS_REJECTED] += rejected
+    st[VS_FRAMES] = j + 1
+    return rejected
+
+
+def filter_parameters(T: float, noise_m: float, start_m, est: EstimatorParams) -> np.ndarray:
+    """The filter's parameters (VP_*) for frames every ``T`` s of noise ``noise_m`` (m), the rover starting at
+    rest at ``start_m`` (m, per axis)."""
+    q, sigma = jerk_psd_for(noise_m, est)
+    F, Q = ca_model(T, q)
+    return np.array([*F.ravel(), *Q.ravel(), sigma**2, est.start_accel_sigma_mps2**2, est.jump_sigma_mps2,
+                     est.jump_prob, est.window_frames, est.commit_prob, est.gate_sigma, est.max_rejected,
+                     est.min_age_frames, q, *start_m])
+
+
+def filter_state(par: np.ndarray) -> np.ndarray:
+    """Both axes' filter states before the first frame: at rest at the start, the bank empty."""
+    size = axis_state_size(int(par[VP_WINDOW]))
+    st = np.zeros(2 * size)
+    for a in range(2):
+        st[a * size + VS_S] = par[VP_START + a]
+        st[a * size + VS_P + 8] = par[VP_START_VAR]
+        st[a * size + VS_BANK + 5 * int(par[VP_WINDOW]):a * size + VS_BANK + 6 * int(par[VP_WINDOW])] = -1.0
+    return st
+
+
+@kernel
+def _filter_kernel(z, par, st):
+    """:func:`frame_update` over all frames ``z`` of one axis from its state ``st``: states (n, 3), rejected
+    flags (n,) and covariances (n, 3, 3)."""
+    n = len(z)
+    out, rejected, cov = np.empty((n, 3)), np.zeros(n, dtype=np.bool_), np.empty((n, 3, 3))
+    for j in range(n):
+        rejected[j] = frame_update(par, st, z[j])
+        out[j] = st[VS_OUT:VS_OUT + 3]
+        cov[j] = st[VS_COV:VS_COV + 9].reshape((3, 3))
     return out, rejected, cov
+
+
+@kernel
+def predicted_row(st, t_s, start_m, start_var, q, row):
+    """Write [p, v, a] predicted to ``t_s`` (s) from the newest frame of one axis's state ``st`` into ``row``
+    (at rest at ``start_m`` before any frame); returns the position's standard deviation (m): the frame's
+    covariance P over the time ahead dt, (F P F')[0, 0] + Q[0, 0] (:func:`ca_model`, q in m^2/s^5), before any
+    frame the start's (acceleration variance ``start_var``) from t = 0."""
+    f = np.empty(3)
+    P = np.zeros((3, 3))
+    if st[VS_FRAMES] > 0:
+        ahead = t_s - st[VS_T]
+        p, v, a = st[VS_OUT], st[VS_OUT + 1], st[VS_OUT + 2]
+        row[0], row[1], row[2] = p + v * ahead + 0.5 * a * ahead**2, v + a * ahead, a
+        P[:, :] = st[VS_COV:VS_COV + 9].reshape((3, 3))
+    else:
+        ahead = t_s
+        row[0], row[1], row[2] = start_m, 0.0, 0.0
+        P[2, 2] = start_var
+    f[0], f[1], f[2] = 1.0, ahead, ahead**2 / 2
+    var = 0.0
+    for i in range(3):
+        for k in range(3):
+            var += f[i] * P[i, k] * f[k]
+    return math.sqrt(var + q * ahead**5 / 20)
+
+
+@kernel
+def vision_step(parameters, state, packets, slots, n_slots, t_s, held, reference, age_s, sigma_m):
+    """The rover estimator of the module docstring as the controller unit steps it: the frame slots decided
+    at t_s (s) through :func:`frame_update`, then each axis predicted to t_s from its newest frame."""
+    size = axis_state_size(int(parameters[VP_WINDOW]))
+    for a in range(2):
+        st = state[a * size:(a + 1) * size]
+        for i in range(n_slots):
+            rejected = frame_update(parameters, st, slots[i, 1 + a])
+            st[VS_T] = slots[i, 0]
+            if np.isfinite(slots[i, 1 + a]) and not rejected:
+                st[VS_USED] = max(st[VS_USED], slots[i, 0])
+        sigma_m[a] = predicted_row(st, t_s, parameters[VP_START + a], parameters[VP_START_VAR], parameters[VP_PSD],
+                                   reference[a])
+        age_s[0, a] = t_s - st[VS_USED]
 
 
 def jerk_psd_for(noise_m: float, est: EstimatorParams) -> tuple[float, float]:
@@ -184,12 +281,9 @@ def filter_frames(z_m: np.ndarray, T: float, noise_m: float, p0_m: float,
     LgcfError (a ValueError)."""
     z_m = kernel_array("z_m", z_m, (None,), "nan")
     T, noise_m = kernel_number("T", T, 1e-300), kernel_number("noise_m", noise_m, 0.0)
-    q, sigma = jerk_psd_for(noise_m, est)
-    F, Q = ca_model(T, q)
-    states, rejected, covariance = _filter_kernel(
-        z_m, F, Q, sigma**2, kernel_number("p0_m", p0_m),
-        est.start_accel_sigma_mps2**2, est.jump_sigma_mps2, est.jump_prob, est.window_frames,
-        est.commit_prob, est.gate_sigma, est.max_rejected, est.min_age_frames)
+    p0_m = kernel_number("p0_m", p0_m)
+    par = filter_parameters(T, noise_m, (p0_m, p0_m), est)
+    states, rejected, covariance = _filter_kernel(z_m, par, filter_state(par)[:axis_state_size(est.window_frames)])
     return FrameEstimate(states, rejected, covariance)
 
 
@@ -280,3 +374,17 @@ def estimate_vision(t_s: np.ndarray, vision, start_m: tuple[float, float],
         age[:, axis] = frame_ages(t_s, vision.t_s, np.isfinite(z) & ~frames.rejected, vision.delay_samples)
         rejected[axis] = int(frames.rejected.sum())
     return RoverEstimate(state, rejected, sigma, age)
+
+
+def vision_estimator(params: FacilityParams, start_m, table=None):
+    """The vision estimator's (step kernel, parameters, state) from the nominal ``params`` (the vision's
+    period and noise, the estimator's tuning) for a rover starting at rest at ``start_m`` (m)."""
+    par = filter_parameters(params.sensors.vision_period_s, params.sensors.vision_noise_m, start_m, params.estimator)
+    return vision_step, par, filter_state(par)
+
+
+def frames_rejected(parameters: np.ndarray, state: np.ndarray) -> int:
+    """The frames the vision estimator rejected as outliers, both axes."""
+    size = axis_state_size(int(parameters[VP_WINDOW]))
+    return int(state[VS_REJECTED] + state[size + VS_REJECTED])
+

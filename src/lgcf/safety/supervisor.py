@@ -1,14 +1,11 @@
 """Safety supervisor: vision gating, loss-of-tracking detection and the controlled stop.
 
-* Vision gating and coasting (:func:`clean_frames`): outliers, missing and frozen frames are replaced by a
-  constant-speed prediction from the last accepted frames for up to ``coast_limit_s``, so the held
-  reference of the paper's controllers coasts through short dropouts; the rover estimator predicts
-  through them by itself.
+* Vision gating and coasting: the controller unit's intake (:mod:`lgcf.controller.intake`).
 * Loss of tracking (:func:`supervise`, every position step): the tracking error e = X_u - reference of an
   axis beyond ``tracking_error_limit_m``, or its rate beyond ``error_rate_limit_mps`` over two consecutive
   windows of ``rate_window_s`` while |e| exceeds a quarter of the limit, trips the supervisor.
 * Lost rover (:mod:`.watchdog`): a rover sensor's stream gone stale or the rover estimate too uncertain trips
-  the supervisor at the first step the watchdog names (``watch`` of :func:`new_supervisor`).
+  the supervisor (:func:`trip_watch`) at the step the watchdog names.
 * Bridge skew (:func:`supervise_skew`, every position step with the planar bridge): the skew x_left -
   x_right the two scales measure beyond ``skew_warning_m`` is a time-stamped warning (once), beyond
   ``skew_stop_m`` it trips the supervisor; a lost scale trips it too (the skew then rests on the lost
@@ -25,8 +22,7 @@ import numpy as np
 from ..events import Event, EventKind
 from ..jit import kernel
 from ..params import AXES, drive_accel_limit_mps2
-from ..sampling import sample_index
-from .watchdog import scheduled_trip, watch_reason
+from .watchdog import watch_reason
 
 MODE_TRACK, MODE_STOPPING, MODE_HOLD = 0.0, 1.0, 2.0
 REASON_ERROR, REASON_RATE, REASON_SKEW, REASON_SCALE, REASON_WATCH = 1.0, 2.0, 3.0, 4.0, 5.0
@@ -38,74 +34,8 @@ REASONS = {REASON_ERROR: "tracking error beyond its limit", REASON_RATE: "tracki
 SV_MODE, SV_TRIP, SV_REASON, SV_AXIS, SV_STILL, SV_WARN, SV_STREAM, SV_VALUE, SV_LIMIT, SV_NEWEST = range(10)
 SV_N = 10
 # supervisor limits: enabled, error limit (m), rate limit (m/s), window (steps), position period Ts (s), skew
-# warning and stop limits (m), then the watchdog's trip: its step (-1: none), stream, axis, value, limit and
-# newest sample's age
+# warning and stop limits (m)
 SP_ON, SP_ELIM, SP_RLIM, SP_WIN, SP_TS, SP_SKEW_WARN, SP_SKEW_STOP = range(7)
-SP_WATCH_STEP, SP_WATCH_STREAM, SP_WATCH_AXIS, SP_WATCH_VALUE, SP_WATCH_LIMIT, SP_WATCH_NEWEST = range(7, 13)
-
-
-def clean_frames(z: np.ndarray, gate_m: float, max_rejected: int, fit_frames: int, coast_frames: int):
-    """Vision frames of one axis as the held reference should use them: (frames, rejected mask).
-
-    A frame is unusable when missing (NaN: a dropout), bit-identical to the previous frame (a frozen camera:
-    real frames always differ by their noise) or farther than ``gate_m`` from the constant-speed
-    prediction fitted to the last ``fit_frames`` accepted frames (an outlier; at most ``max_rejected`` in a
-    row, then the track is re-acquired, starting a new fit). An unusable frame is replaced by that
-    prediction for up to ``coast_frames`` frames after the last accepted one (coasting), then left as the
-    last accepted value.
-    """
-    raw = drop_frozen(z)
-    out = raw.copy()
-    rejected = np.zeros(len(raw), dtype=bool)
-    accepted: list[int] = []
-    run = 0
-    for j, value in enumerate(raw):
-        missing = not np.isfinite(value)
-        predicted = cv_prediction(raw, accepted[-fit_frames:], j)
-        outlier = (not missing and predicted is not None and run < max_rejected
-                   and abs(value - predicted) > gate_m)
-        if missing or outlier:
-            rejected[j] = outlier
-            run += outlier
-            last = accepted[-1] if accepted else None
-            if last is None:
-                out[j] = np.nan
-            else:
-                out[j] = predicted if predicted is not None and j - last <= coast_frames else raw[last]
-            continue
-        if run >= max_rejected or (accepted and j - accepted[-1] > coast_frames):
-            accepted = []  # re-acquired after a rejection streak or a long gap: forget the old track
-        accepted.append(j)
-        run = 0
-    return out, rejected
-
-
-def drop_frozen(z: np.ndarray) -> np.ndarray:
-    """Frames with every frame bit-identical to its predecessor (a frozen camera) set to NaN (missing)."""
-    z = np.array(z, dtype=float)
-    frozen = np.zeros(len(z), dtype=bool)
-    frozen[1:] = z[1:] == z[:-1]
-    z[frozen] = np.nan
-    return z
-
-
-def cv_prediction(z: np.ndarray, frames: list, j: int):
-    """Least-squares constant-speed fit to the frames ``frames`` of ``z``, evaluated at frame j (None if
-    fewer than two)."""
-    if len(frames) < 2:
-        return None
-    x = np.asarray(frames, dtype=float)
-    y = z[frames]
-    dx = x - x.mean()
-    return float(y.mean() + (dx @ (y - y.mean())) / (dx @ dx) * (j - x.mean()))
-
-
-def held_frames(frame_t_s: np.ndarray, z: np.ndarray, t_s: np.ndarray, delay_frames: int, z0: float) -> np.ndarray:
-    """The newest frame the loop holds at each t_s (delay included); before any usable frame, ``z0``."""
-    T = frame_t_s[1] - frame_t_s[0]
-    k = sample_index(t_s, T) - delay_frames
-    held = z[np.clip(k, 0, len(z) - 1)]
-    return np.where((k >= 0) & np.isfinite(held), held, z0)
 
 
 def supervisor_state(n_axes: int, window_steps: int) -> np.ndarray:
@@ -119,22 +49,11 @@ def supervisor_state(n_axes: int, window_steps: int) -> np.ndarray:
 def supervise(k, state, limits, errors):
     """Update the supervisor at position step k with the axes' tracking errors (m); returns its mode.
 
-    The watchdog's trip (SP_WATCH_STEP, :mod:`.watchdog`) comes first: from that step the errors are measured
-    against a rover the sensors have lost. The rate test needs |e| to grow over two consecutive windows: a
+    The rate test needs |e| to grow over two consecutive windows: a
     runaway does; a single step of the reference (a frame after a frozen camera) does not, nor does the
     recovery after it.
     """
     if limits[SP_ON] == 0.0 or state[SV_MODE] != MODE_TRACK:
-        return state[SV_MODE]
-    if 0.0 <= limits[SP_WATCH_STEP] <= k:
-        state[SV_MODE] = MODE_STOPPING
-        state[SV_TRIP] = k
-        state[SV_REASON] = REASON_WATCH
-        state[SV_AXIS] = limits[SP_WATCH_AXIS]
-        state[SV_STREAM] = limits[SP_WATCH_STREAM]
-        state[SV_VALUE] = limits[SP_WATCH_VALUE]
-        state[SV_LIMIT] = limits[SP_WATCH_LIMIT]
-        state[SV_NEWEST] = limits[SP_WATCH_NEWEST]
         return state[SV_MODE]
     win = int(limits[SP_WIN])
     span = win * limits[SP_TS]
@@ -157,6 +76,24 @@ def supervise(k, state, limits, errors):
             state[SV_AXIS] = a
             return state[SV_MODE]
     return state[SV_MODE]
+
+
+@kernel
+def trip_watch(k, state, limits, stream, axis, value, limit, newest_s):
+    """Trip at position step k on the rover watchdog's finding (:mod:`.watchdog`): ``stream`` the stale stream's
+    index in :data:`lgcf.choices.SENSORS` (-1: the estimate too uncertain), its ``axis``, ``value`` and
+    ``limit``, and the age (s) of the axis's newest accepted sample of any stream (NaN: none watched): from
+    then on the errors are measured against a rover the sensors have lost."""
+    if limits[SP_ON] == 0.0 or state[SV_MODE] != MODE_TRACK:
+        return
+    state[SV_MODE] = MODE_STOPPING
+    state[SV_TRIP] = k
+    state[SV_REASON] = REASON_WATCH
+    state[SV_AXIS] = axis
+    state[SV_STREAM] = stream
+    state[SV_VALUE] = value
+    state[SV_LIMIT] = limit
+    state[SV_NEWEST] = newest_s
 
 
 @kernel
@@ -200,13 +137,12 @@ def note_standstill(k, state, v_cmd):
         state[SV_STILL] = k
 
 
-def supervisor_limits(params, Ts: float, watch=None) -> np.ndarray:
-    """The limits vector of :func:`supervise` from ``params.supervisor``, with the watchdog's trip over
-    ``watch`` (:class:`lgcf.safety.watchdog.StreamWatch`; None: not watched)."""
+def supervisor_limits(params, Ts: float) -> np.ndarray:
+    """The limits vector of :func:`supervise` from ``params.supervisor``."""
     s = params.supervisor
     win = max(1, round(s.rate_window_s / Ts))
     return np.array([float(s.enabled), s.tracking_error_limit_m, s.error_rate_limit_mps, win, Ts, s.skew_warning_m,
-                     s.skew_stop_m, *scheduled_trip(watch, params)])
+                     s.skew_stop_m])
 
 
 def supervisor_events(state: np.ndarray, Ts: float, axes) -> list[Event]:
@@ -232,8 +168,7 @@ def stop_decelerations(params) -> np.ndarray:
                      for n in AXES])
 
 
-def new_supervisor(params, Ts: float, n_axes: int, watch=None):
-    """(limits, fresh state, stop decelerations in m/s^2) of a run's supervisor; ``watch`` what its watchdog
-    reads (:class:`lgcf.safety.watchdog.StreamWatch`; None: not watched)."""
-    limits = supervisor_limits(params, Ts, watch)
+def new_supervisor(params, Ts: float, n_axes: int):
+    """(limits, fresh state, stop decelerations in m/s^2) of a run's supervisor."""
+    limits = supervisor_limits(params, Ts)
     return limits, supervisor_state(n_axes, int(limits[SP_WIN])), stop_decelerations(params)

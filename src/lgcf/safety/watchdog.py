@@ -14,15 +14,13 @@ what the estimate rests on:
   which bounds how long dead reckoning may carry the estimate (the held reference of the paper's controllers
   has no covariance: only its stream is watched).
 
-Either trips the supervisor's controlled stop with a ``trip`` event saying which and when. The tests are
-the kernel :func:`watch_step` on one step's ages and deviations; :func:`first_trip` runs it over a run's
-arrays (the estimate is computed before the loop, :func:`lgcf.sim.api.reference`), and the supervisor trips
-at that step (:func:`lgcf.safety.supervisor.supervise`).
+Either trips the supervisor's controlled stop with a ``trip`` event saying which and when. The test is the
+kernel :func:`watch_step` on one step's ages and deviations, which the controller unit runs every step on
+what its estimator reports (:mod:`lgcf.controller.unit`), and the supervisor trips at that step
+(:func:`lgcf.safety.supervisor.trip_watch`).
 """
 
 from __future__ import annotations
-
-from typing import NamedTuple
 
 import numpy as np
 
@@ -32,17 +30,6 @@ from ..jit import kernel
 # the limits vector of watch_step: the position standard deviation's limit (m), then each stream's age limit (s)
 WL_SIGMA = 0
 WL_STALE = 1
-
-
-class StreamWatch(NamedTuple):
-    """What the watchdog reads of a run's rover estimate at each position step: ``streams`` the rover sensors
-    in use; ``age_s`` (n, n_streams, 2) per stream and axis the age (s) of its newest accepted sample (NaN: not
-    watched, e.g. excluded); ``sigma_m`` (n, 2) per axis the estimate's position standard deviation (m; NaN:
-    no covariance, the held reference)."""
-
-    streams: tuple
-    age_s: np.ndarray
-    sigma_m: np.ndarray
 
 
 def stale_field(sensor: str) -> str:
@@ -74,32 +61,13 @@ def watch_step(age_s, sigma_m, limits):
 
 
 @kernel
-def first_trip(age_s, sigma_m, limits):
-    """The first step k at which :func:`watch_step` trips over a run's arrays ((n, n_streams, 2), (n, 2)):
-    (k, what, axis, value), k = -1 if it never does."""
-    for k in range(age_s.shape[0]):
-        what, axis, value = watch_step(age_s[k], sigma_m[k], limits)
-        if what >= 0:
-            return k, what, axis, value
-    return -1, -1, -1, 0.0
-
-
-def scheduled_trip(watch: StreamWatch | None, params) -> tuple:
-    """(step, stream, axis, value, limit, newest) of the watchdog's first trip over ``watch`` (step -1: none;
-    stream the index in :data:`lgcf.choices.SENSORS`, -1 for the estimate's uncertainty; newest the age (s)
-    of the axis's newest accepted sample of any stream then, NaN if none is watched)."""
-    if watch is None:
-        return -1, -1, -1, 0.0, 0.0, np.nan
-    limits = watch_limits(params, watch.streams)
-    k, what, axis, value = first_trip(np.ascontiguousarray(watch.age_s, dtype=float),
-                                      np.ascontiguousarray(watch.sigma_m, dtype=float), limits)
-    if k < 0:
-        return -1, -1, -1, 0.0, 0.0, np.nan
-    ages = watch.age_s[k, :, axis]
-    newest = float(np.min(ages[np.isfinite(ages)])) if np.isfinite(ages).any() else np.nan
-    if what == len(watch.streams):
-        return k, -1, axis, value, limits[WL_SIGMA], newest
-    return k, SENSORS.index(watch.streams[what]), axis, value, limits[WL_STALE + what], newest
+def newest_accepted_age(age_s, axis):
+    """The age (s) of axis ``axis``'s newest accepted sample of any stream in ``age_s`` (NaN: none watched)."""
+    newest = np.nan
+    for s in range(age_s.shape[0]):
+        if np.isfinite(age_s[s, axis]) and not age_s[s, axis] >= newest:
+            newest = age_s[s, axis]
+    return newest
 
 
 def watch_reason(stream: int, value: float, limit: float, newest_s: float, t_s: float) -> str:

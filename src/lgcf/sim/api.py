@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -10,20 +11,20 @@ import lgcf
 
 from ..analysis.metrics import drive_duty_summary, drive_limits_summary, summarize
 from ..choices import FIDELITIES
+from ..controller.intake import PK_ARRIVAL
+from ..controller.packets import log_header, log_text, vision_packets
+from ..controller.unit import ControllerUnit
 from ..errors import LgcfError
 from ..estimation.fusion import fuse
-from ..estimation.rover import estimate_vision, frame_ages
 from ..fields import SEED, check
 from ..limits import check_budget
 from ..params import AXES, FacilityParams
 from ..params.schema import BridgeParams, DriveParams, flat_keys
 from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
-from ..position.registry import controller_spec, controllers_with, make_controller
+from ..position.registry import controller_spec, controllers_with
 from ..safety.faults import apply_rover_faults, check_fault_times, check_fidelity, check_sensor_faults
-from ..safety.supervisor import clean_frames, drop_frozen, held_frames
-from ..safety.watchdog import StreamWatch
-from ..sampling import samples_in
+from ..sampling import TIME_GRID_REL, samples_in
 from ..sensors.axis import noise_width
 from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
 from .closed_loop import CHUNK_STEPS, run_closed_loop
@@ -37,7 +38,6 @@ from .rover_sensors import (
     fusion_input,
     stream_samples,
     streams_text,
-    unfrozen,
 )
 
 # what the controllers' reference comes from: the vision (the facility's sensor, Sec. 4.1) or, as a
@@ -45,47 +45,47 @@ from .rover_sensors import (
 REFERENCE_SOURCES = ("vision", "estimate", "path")
 
 
-def reference(desired, params: FacilityParams, seed: int, preview: bool = False, faults=(), source: str = "vision"):
-    """What the position loop sees of the rover at each t_k = k Ts over the path.
-
-    Returns t (n,), the rover's true (X, Y) (n, 2), the newest usable delayed vision frame held (n, 2)
-    (Sec. 4.1; vision faults applied, outliers gated and dropouts coasted through by the supervisor), the
-    controllers' reference (n, 2, 3) = [position, speed, acceleration] per axis (the held frame with zero
-    speed and acceleration for the paper's controllers or, with ``preview``, the rover estimator's
-    prediction to t_k, :mod:`lgcf.estimation.rover`), the number of vision frames rejected and what the
-    supervisor's watchdog reads of the reference (:class:`lgcf.safety.watchdog.StreamWatch`: the age of the
-    newest frame accepted and, with an estimate, its standard deviation).
-    With ``source = "estimate"`` every controller gets the rover estimator's prediction (the paper's
-    controllers use its position); with ``source = "path"`` the reference is the rover's own path at t_k
-    instead (position; with ``preview`` also its speed and acceleration): a controller told the rover's
-    future, no real one (no watch: None)."""
-    Ts = params.position_loop.Ts
-    s, sup = params.sensors, params.supervisor
-    t = np.arange(samples_in(desired.duration_s, Ts)) * Ts
+def rover_truth(desired, params: FacilityParams) -> tuple[np.ndarray, np.ndarray]:
+    """The position steps' instants t_k = k Ts (s) over the path and the rover's true (X, Y) then (n, 2)."""
+    t = np.arange(samples_in(desired.duration_s, params.position_loop.Ts)) * params.position_loop.Ts
     x, y, _, _ = desired.at(t)
-    rover = np.column_stack([x, y])
-    vision = faulted_vision(desired, params, seed, faults)
-    held, held_age = np.zeros((len(t), 2)), np.zeros((len(t), 1, 2))
-    gated = 0
-    for a, frames in enumerate((vision.x_m, vision.y_m)):
-        z, mask = clean_frames(frames, sup.outlier_gate_m, sup.max_rejected, sup.fit_frames,
-                               round(sup.coast_limit_s / s.vision_period_s))
-        held[:, a] = held_frames(vision.t_s, z, t, vision.delay_samples, rover[0, a])  # as frames arrive
-        held_age[:, 0, a] = frame_ages(t, vision.t_s, np.isfinite(drop_frozen(frames)) & ~mask, vision.delay_samples)
-        gated += int(mask.sum())
+    return t, np.column_stack([x, y])
+
+
+def told_future(desired, t: np.ndarray, preview: bool) -> tuple:
+    """The table of a controller told the rover's future (``reference_source = "path"``): the path's position
+    at t_k and, with ``preview``, its speed and acceleration; no deviation, no stream watched."""
     ref = np.zeros((len(t), 2, 3))
-    if source == "path":
-        ref[:, :, 0] = rover
-        if preview:
-            ref[:, :, 1] = np.column_stack(desired.at(t)[2:])
-            ref[:, :, 2] = np.column_stack([np.interp(t, desired.t_s, a) for a in (desired.ax_mps2, desired.ay_mps2)])
-        return t, rover, held, ref, gated, None
-    if not preview and source == "vision":
-        ref[:, :, 0] = held
-        return t, rover, held, ref, gated, StreamWatch(("vision",), held_age, np.full((len(t), 2), np.nan))
-    estimate = estimate_vision(t, unfrozen(vision), tuple(rover[0]), params)
-    watch = StreamWatch(("vision",), estimate.age_s[:, None, :], estimate.sigma_m)
-    return t, rover, held, estimate.state, int(estimate.rejected.sum()), watch
+    ref[:, :, 0] = np.column_stack(desired.at(t)[:2])
+    if preview:
+        ref[:, :, 1] = np.column_stack(desired.at(t)[2:])
+        ref[:, :, 2] = np.column_stack([np.interp(t, desired.t_s, a) for a in (desired.ax_mps2, desired.ay_mps2)])
+    return ref, np.full((len(t), 2), np.nan), np.zeros((len(t), 0, 2))
+
+
+def fused_table(desired, params: FacilityParams, seed: int, sensors: tuple, faults, t, start) -> tuple:
+    """The fusion estimator's (:mod:`lgcf.estimation.fusion`) estimate on ``sensors`` at the instants ``t``,
+    computed before the loop from the sensors' samples: (table, sensor statistics, events)."""
+    cable = (bow_gain_rad_per_mps2(params), first_mode_radps(params))
+    inputs = tuple(fusion_input(name, desired, params, seed, faults, cable[0]) for name in sensors)
+    est = fuse(t, inputs, tuple(start), params, cable)
+    return (est.state, est.sigma_m, est.age_s), est.stats, est.events
+
+
+def build_unit(desired, params: FacilityParams, controller: str, seed: int, sensors: tuple, faults,
+               reference_source: str, t: np.ndarray, rover: np.ndarray, x0: np.ndarray) -> tuple:
+    """The run's controller unit (:class:`lgcf.controller.unit.ControllerUnit`) and the fusion's statistics
+    and events (None, [] without it): the held frame for the paper's controllers, the vision estimator for a
+    preview controller (or every controller with ``reference_source = "estimate"``), the fused estimate on
+    sensors beyond the vision, the path itself with ``reference_source = "path"``."""
+    preview = controller_spec(controller).preview
+    if reference_source == "path":
+        return ControllerUnit(params, controller, rover[0], x0, "table", told_future(desired, t, preview), ()), None, []
+    if sensors != DEFAULT_SENSORS:
+        table, stats, events = fused_table(desired, params, seed, sensors, faults, t, rover[0])
+        return ControllerUnit(params, controller, rover[0], x0, "table", table, sensors), stats, events
+    estimator = "vision" if preview or reference_source == "estimate" else "hold"
+    return ControllerUnit(params, controller, rover[0], x0, estimator), None, []
 
 
 DEFAULT_SENSORS = ("vision",)
@@ -139,20 +139,52 @@ def check_sensors(sensors, preview: bool) -> tuple:
     return ordered
 
 
-def sensor_reference(desired, params: FacilityParams, seed: int, sensors: tuple, faults=()):
-    """As :func:`reference` with ``preview``, the reference from the fusion estimator
-    (:mod:`lgcf.estimation.fusion`) on ``sensors``: (t, rover, held, ref, sensor statistics, events, watch)."""
-    t, rover, held, *_ = reference(desired, params, seed, False, faults)
-    cable = (bow_gain_rad_per_mps2(params), first_mode_radps(params))
-    inputs = tuple(fusion_input(name, desired, params, seed, faults, cable[0]) for name in sensors)
-    est = fuse(t, inputs, tuple(rover[0]), params, cable)
-    return t, rover, held, est.state, est.stats, est.events, StreamWatch(sensors, est.age_s, est.sigma_m)
+class PreparedRun(NamedTuple):
+    """A run before its loop: the position steps' instants (s), the rover's true (X, Y) then (n, 2), the axes'
+    start (m), the controller unit, the vision's packets (rows of PK_* sorted by arrival), the fusion's
+    statistics and events (None, [] without it)."""
+
+    t_s: np.ndarray
+    rover_m: np.ndarray
+    x0_m: np.ndarray
+    unit: ControllerUnit
+    packets: np.ndarray
+    sensor_stats: dict | None
+    events: list
 
 
-def to_signals(t, rover, held, ref, logs) -> dict:
+def prepare_run(desired, params: FacilityParams, controller: str, seed: int = 0, sensors: tuple = DEFAULT_SENSORS,
+                faults=(), reference_source: str = "vision") -> PreparedRun:
+    """What the engines take for a run of ``controller`` following ``desired`` (its rover faults applied):
+    the unit (:func:`build_unit`) and the packets its sensors send (faults applied)."""
+    t, rover = rover_truth(desired, params)
+    x0 = start_positions(rover[0], params)
+    unit, stats, events = build_unit(desired, params, controller, seed, sensors, faults, reference_source, t, rover,
+                                     x0)
+    return PreparedRun(t, rover, x0, unit, vision_packets(faulted_vision(desired, params, seed, faults)), stats,
+                       events)
+
+
+def references(run: PreparedRun) -> tuple[np.ndarray, np.ndarray]:
+    """The reference rows (n, 2, 3) and held frames (n, 2) the run's unit forms at each step from its packets
+    alone (its estimator does not read the axes: the axes are held at their start here)."""
+    unit, Ts = run.unit, run.unit.Ts
+    unit.reset()
+    ref, held = np.empty((len(run.t_s), 2, 3)), np.empty((len(run.t_s), 2))
+    arrival = run.packets[:, PK_ARRIVAL]
+    c = 0
+    for k in range(len(run.t_s)):
+        c1 = int(np.searchsorted(arrival, k * Ts + TIME_GRID_REL * Ts, side="right"))
+        unit.step(k, run.packets[c:c1], run.x0_m, (0.0, 0.0))
+        c = c1
+        ref[k], held[k] = unit.reference, unit.held
+    return ref, held
+
+
+def to_signals(t, rover, logs) -> dict:
     """Named signals (SI units in the names) of a run from the engine's logs."""
-    sig = {"t_s": t, "rover_x_m": rover[:, 0], "rover_y_m": rover[:, 1], "vision_x_m": held[:, 0],
-           "vision_y_m": held[:, 1], "reference_x_m": ref[:, 0, 0], "reference_y_m": ref[:, 1, 0]}
+    sig = {"t_s": t, "rover_x_m": rover[:, 0], "rover_y_m": rover[:, 1], "vision_x_m": logs["held"][:, 0],
+           "vision_y_m": logs["held"][:, 1], "reference_x_m": logs["ref"][:, 0], "reference_y_m": logs["ref"][:, 1]}
     for a, name in enumerate(AXES):
         sig[f"{name}_position_m"] = logs["pos"][:, a]
         sig[f"{name}_speed_mps"] = logs["speed"][:, a]
@@ -244,12 +276,15 @@ def simulate(
     faults=(),
     sensors=DEFAULT_SENSORS,
     reference_source: str = "vision",
+    packet_log: bool = False,
 ) -> SimulationResult:
     """Simulate both axes following ``path`` (1-4, a CSV file name, or a DesiredPath) with the named
     position controller on every axis; ``seed`` drives the path noise and every sensor; ``faults``
     (:class:`lgcf.safety.faults.Fault`) are injected at their times; ``sensors`` (of
     :data:`lgcf.sim.rover_sensors.ROVER_SENSORS`) are the rover's sensors (default the paper's vision);
-    ``reference_source`` is one of :data:`REFERENCE_SOURCES` (:func:`reference`)."""
+    ``reference_source`` is one of :data:`REFERENCE_SOURCES` (:func:`build_unit`); with ``packet_log`` the
+    result holds the controller unit's inputs as a packet log (:mod:`lgcf.controller.packets`), which
+    ``lgcf replay`` feeds through the unit again."""
     params = params or FacilityParams()
     seed = check_run_args(fidelity, seed, reference_source)
     check_fidelity(faults, fidelity, params)
@@ -268,22 +303,21 @@ def simulate(
     check_path_duration(desired, params)
     check_fault_times(faults, desired)
     desired = apply_rover_faults(desired, faults)
-    controllers = {axis: make_controller(controller, params, axis) for axis in AXES}
     check_sensor_faults(faults, sensors)
-    estimator_events = []
-    if sensors == DEFAULT_SENSORS or reference_source == "path":
-        t, rover, held, ref, rejected, watch = reference(desired, params, seed, preview, faults, reference_source)
-        sensor_stats = {"vision": {"rejected": rejected}}
-    else:
-        t, rover, held, ref, sensor_stats, estimator_events, watch = sensor_reference(desired, params, seed, sensors,
-                                                                                      faults)
-        rejected = sensor_stats.get("vision", {}).get("rejected", 0)
-    x0 = start_positions(rover[0], params)
+    if packet_log and (sensors != DEFAULT_SENSORS or reference_source == "path"):
+        raise LgcfError(f"packet log: sensors = {','.join(sensors)!r}, reference_source = {reference_source!r}: "
+                        "needs the vision alone and the reference_source 'vision' or 'estimate' (the fused "
+                        "estimate and the told future are computed before the loop, not from packets)")
+    run = prepare_run(desired, params, controller, seed, sensors, faults, reference_source)
+    t, rover, x0, unit = run.t_s, run.rover_m, run.x0_m, run.unit
     if fidelity == "kinematic":
-        logs = run_kinematic(params, controllers, ref, x0, seed, watch=watch)
+        logs = run_kinematic(params, unit, run.packets, len(t), x0, seed)
     else:
-        logs = run_closed_loop(params, controllers, ref, x0, seed, faults=faults, watch=watch)
-    signals = to_signals(t, rover, held, ref, logs)
+        logs = run_closed_loop(params, unit, run.packets, len(t), x0, seed, faults=faults)
+    sensor_stats, estimator_events = run.sensor_stats, run.events
+    rejected = unit.frames_rejected() if sensor_stats is None else sensor_stats.get("vision", {}).get("rejected", 0)
+    sensor_stats = sensor_stats or {"vision": {"rejected": rejected}}
+    signals = to_signals(t, rover, logs)
     meta = {
         "path": desired.name,
         "controller": controller,
@@ -293,7 +327,8 @@ def simulate(
         "params": params.to_dict(),
         "faults": [f.label() for f in faults],
         "reference_source": reference_source,
-        "formulation_keys": {a: c.formulation.key for a, c in controllers.items() if c.formulation is not None},
+        "formulation_keys": {a: c.formulation.key for a, c in zip(AXES, unit.controllers, strict=True)
+                             if c.formulation is not None},
         "sensors": list(sensors),
         "sensor_stats": sensor_stats,
     }
@@ -304,7 +339,9 @@ def simulate(
                    ignored_parameters=ignored_parameters(params, fidelity))
     if fidelity == "drive":
         add_drive_metrics(metrics, logs, params)
-    return SimulationResult(signals, meta, metrics)
+    log = log_text(log_header(params, controller, unit.spec.name), (*rover[0], *x0), run.packets, logs["inputs"],
+                   params.position_loop.Ts) if packet_log else ""
+    return SimulationResult(signals, meta, metrics, log)
 
 
 def add_drive_metrics(metrics: dict, logs: dict, params: FacilityParams) -> None:

@@ -2,23 +2,20 @@
 
 Rates: drive, current/speed loops and their sensors every ``drive_period_s`` (10 kHz, :mod:`.drive_kernel`),
 magnetic scale every ``scale_period_s`` (1 kHz, inside the drive kernel), position loop every Ts (5 ms),
-vision every 50 ms with its delay (the reference arrays, computed before the run since vision sees only
-the rover). At the start of each position step k (t = k Ts) the controller of each axis reads the latest
-scale sample and the reference row, returns its speed request (Eq. 13-14);
-:func:`.position_step.command_step` makes it the speed command v(k) (command band, Eq. 17-18 and the
-braking bound on the commanded position), and
-v(k) is the speed reference of the axis's drives for the next Ts (Eq. 12: omega_ref = r_g / r_w v). Logs
-hold the state at t_k.
+vision every 50 ms with its delay (packets delivered to the controller unit as they arrive). At the start
+of each position step k (t = k Ts) the controller unit (:mod:`lgcf.controller.unit`) reads the latest scale
+samples, the drives' measured speeds and the packets that have arrived, and commands v(k) (Eq. 13-18); v(k -
+d) is the speed reference of the axis's drives for the next Ts (Eq. 12: omega_ref = r_g / r_w v;
+:mod:`.loop`). Logs hold the state at t_k.
 
-One position step is :func:`begin_step` (log, supervisor), the controllers' requests, then :func:`end_step`
-(command limiter, drive ticks). Two drivers run it, with the same numbers for the same controller:
+One position step is :func:`begin_step` (log, the axes' readings), the unit's step, then :func:`end_step`
+(the command delay, drive ticks). Two drivers run it, with the same numbers for the same controller:
 
-* :func:`closed_loop_chunk` (compiled): each axis's controller is its step kernel, passed as a first-class
-  function of :data:`lgcf.position.base.STEP_SIGNATURE`, with its parameter, state and law arrays; no
-  Python call per step;
+* :func:`closed_loop_chunk` (compiled): the unit's compiled step (:func:`lgcf.controller.unit.unit_step`),
+  each axis's controller its step kernel passed as a first-class function; no Python call per step;
 * the Python driver in :func:`run_closed_loop`, for a controller without a step kernel (online MPC) or on
-  request (``compiled=False``): a Python loop over the position steps calling each controller's
-  ``command``, around the same compiled step parts.
+  request (``compiled=False``): a Python loop over the position steps calling the unit's ``step_inputs``,
+  around the same compiled step parts.
 
 Noise is drawn per chunk of ``CHUNK_STEPS`` position steps from one seeded generator, so results do not
 depend on which driver ran them.
@@ -29,6 +26,20 @@ from __future__ import annotations
 import numpy as np
 from numba import types
 
+from ..controller.unit import (
+    CONTROLLER_TYPES,
+    F1,
+    F2,
+    IN_N,
+    IN_POSITION,
+    IN_SCALES_OK,
+    IN_SKEW,
+    IN_SPEED,
+    UNIT_F1,
+    UNIT_F2,
+    unit_step,
+)
+from ..estimation.base import ESTIMATOR_KERNEL_TYPE
 from ..events import Event, EventKind
 from ..jit import kernel
 from ..layout import (
@@ -68,25 +79,13 @@ from ..layout import (
 )
 from ..params import AXES, FacilityParams
 from ..plant import bridge as br
-from ..position.feasibility import feasibility_events
 from ..safety.drive_faults import DriveInputs
 from ..safety.faults import apply_drive_faults, drive_events
-from ..safety.supervisor import MODE_TRACK, new_supervisor, supervise, supervise_skew, supervisor_events
 from ..sampling import first_index_at_or_after
 from ..sensors.axis import noise_width
 from .drive_arrays import axis_mean, build_drive, bus_window_figures
 from .drive_kernel import run_ticks
-from .position_step import (
-    CMD_SPEED,
-    CONTROLLER_TYPES,
-    F1,
-    F2,
-    F3,
-    command_limits,
-    command_step,
-    new_command_state,
-    stop_requests,
-)
+from .loop import carry_commands, deliver, new_delay_line
 
 CHUNK_STEPS = 200
 # each axis's DC-bus figures at the end of a run: metrics key -> axis_diag column
@@ -95,31 +94,32 @@ BUS_FIGURES = {"regen_energy_j": AD_E_REGEN, "regen_peak_energy_j": AD_E_REGEN_R
 
 
 @kernel(error_model="numpy")
-def begin_step(k, drive, ref, sup_state, sup_limits, logs, meas):
+def begin_step(k, drive, logs, inputs):
     """Log the state at position step k (axis position and speed, each motor's |i| and MD_I2_INT; with the
-    planar bridge its true and measured skew x_left - x_right), write each axis's measured position into
-    ``meas`` (its scale; a planar bridge's mean of its end trucks' working scales; a lost scale's truck is
-    read by odometry, for the skew) and run the supervisor on the scale readings; returns True while the axes
-    track."""
+    planar bridge its true and measured skew x_left - x_right) and write the axes' readings into the unit's
+    ``inputs``: each axis's measured position (its scale; a planar bridge's mean of its end trucks' working
+    scales; a lost scale's truck is read by odometry, for the skew), its drives' measured speed and the
+    bridge's measured skew and scales (logged too)."""
     ms, axs, md = drive[D_MOTOR_STATE], drive[D_AXIS_STATE], drive[D_MOTOR_DIAG]
     ap, ai = drive[D_AXIS_PARAMS], drive[D_AXIS_INPUT]
-    log_pos, log_speed, _, log_current, log_i2, log_skew = logs
-    errors = np.empty(meas.shape[0])
-    for a in range(meas.shape[0]):
+    log_pos, log_speed, _, log_current, log_i2, log_skew = logs[:6]
+    n_axes = log_pos.shape[1]
+    v_meas = measured_speeds(drive, n_axes)
+    for a in range(n_axes):
         log_pos[k, a] = axis_mean(axs, ap, ai, a, AS_POS, False)
         log_speed[k, a] = axis_mean(axs, ap, ai, a, AS_SPEED, False)
-        meas[a] = axis_mean(axs, ap, ai, a, AS_POS_MEAS, True)
-        errors[a] = meas[a] - ref[k, a, 0]
+        inputs[IN_POSITION + a] = axis_mean(axs, ap, ai, a, AS_POS_MEAS, True)
+        inputs[IN_SPEED + a] = v_meas[a]
     for m in range(ms.shape[0]):
         log_current[k, m] = np.hypot(ms[m, MS_ID], ms[m, MS_IQ])
         log_i2[k, m] = md[m, MD_I2_INT]
-    mode = supervise(k, sup_state, sup_limits, errors)
-    if drive[D_WHEELS].shape[0] > 0 and axs.shape[0] > meas.shape[0]:  # the bridge's end trucks: kernel axes 0, 1
+    inputs[IN_SKEW], inputs[IN_SCALES_OK] = np.nan, 1.0
+    if drive[D_WHEELS].shape[0] > 0 and axs.shape[0] > n_axes:  # the bridge's end trucks: kernel axes 0, 1
         log_skew[k, 0] = axs[0, AS_POS] - axs[1, AS_POS]
         log_skew[k, 1] = axs[0, AS_POS_MEAS] - axs[1, AS_POS_MEAS]
-        mode = supervise_skew(k, sup_state, sup_limits, log_skew[k, 1],
-                              ai[0, AI_SCALE_VALID] != 0.0 and ai[1, AI_SCALE_VALID] != 0.0)
-    return mode == MODE_TRACK
+        inputs[IN_SKEW] = log_skew[k, 1]
+        inputs[IN_SCALES_OK] = 1.0 if ai[0, AI_SCALE_VALID] != 0.0 and ai[1, AI_SCALE_VALID] != 0.0 else 0.0
+    logs[8][k] = inputs
 
 
 @kernel(error_model="numpy")
@@ -157,37 +157,33 @@ def drive_ticks(drive, v_from, v_cmd, noise, first, count):
 
 
 @kernel(error_model="numpy")
-def end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, first_tick, ticks, logs):
-    """Turn the requests of step k into speed commands v(k) (logged; :func:`.position_step.command_step`)
-    and run the step's ``ticks`` drive ticks (noise rows from ``first_tick``) towards v(k - d) from
-    v(k - 1 - d), d = the command delay."""
-    v_meas = measured_speeds(drive, cmd_state.shape[0])
-    v_from, v_to = command_step(k, v_request, v_meas, cmd_limits, cmd_state, Ts, sup_state, logs[2])
+def end_step(k, v_cmd, u2, drive, delay_line, noise, first_tick, ticks, logs):
+    """Log the unit's outputs of step k and run the step's ``ticks`` drive ticks (noise rows from
+    ``first_tick``) towards v(k - d) from v(k - 1 - d), d = the command delay."""
+    v_from, v_to = carry_commands(k, v_cmd, u2, delay_line, (logs[2], logs[6], logs[7]))
     drive_ticks(drive, v_from, v_to, noise, first_tick, ticks)
 
 
 _CHUNK_SIGNATURE = types.none(
-    types.int64, types.int64, types.int64, types.float64, DRIVE_ARRAYS_TYPE, F2, F3, *CONTROLLER_TYPES,
-    *CONTROLLER_TYPES, F2, F2, F1, F1, F1, types.UniTuple(F2, 6), F1)
+    types.int64, types.int64, types.int64, types.float64, DRIVE_ARRAYS_TYPE, F2, F2, F1, UNIT_F1, UNIT_F2,
+    ESTIMATOR_KERNEL_TYPE, *CONTROLLER_TYPES, *CONTROLLER_TYPES, F2, types.UniTuple(F2, 9))
 
 
 @kernel(_CHUNK_SIGNATURE, error_model="numpy")
-def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, ref, step0, parameters0, state0, law0, step1,
-                      parameters1, state1, law1, cmd_limits, cmd_state, sup_state, sup_limits, stop_decel, logs, meas):
-    """Position steps k0 .. k0 + n_steps - 1 of the two axes, each followed by ``ticks`` drive ticks (noise
-    rows from 0). Axis a's controller is the step kernel ``step<a>`` with its ``parameters<a>``,
-    ``state<a>`` and ``law<a>``; ``sup_state``/``sup_limits`` the supervisor's, ``stop_decel`` each axis's
-    controlled-stop deceleration (m/s^2); ``logs`` = (position, speed, speed command, motor |i|, motor
-    MD_I2_INT, skew true and measured); ``meas`` receives the axes' measured positions."""
-    v_request = np.empty(2)
+def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, packets, cursor, u1, u2, estimate, step0, parameters0,
+                      state0, law0, step1, parameters1, state1, law1, delay_line, logs):
+    """Position steps k0 .. k0 + n_steps - 1 of the two axes with the unit compiled in the loop (its arrays
+    ``u1``, ``u2``, its estimator and each axis's controller), each step followed by ``ticks`` drive ticks
+    (noise rows from 0); ``logs`` = (position, speed, speed command, motor |i|, motor MD_I2_INT, skew true and
+    measured, reference, held frame, the unit's inputs)."""
+    v_cmd = np.empty(2)
     for k in range(n_steps):
         kk = k0 + k
-        if begin_step(kk, drive, ref, sup_state, sup_limits, logs, meas):
-            v_request[0] = step0(parameters0, state0, law0, meas[0], cmd_state[0, CMD_SPEED], ref[kk, 0])
-            v_request[1] = step1(parameters1, state1, law1, meas[1], cmd_state[1, CMD_SPEED], ref[kk, 1])
-        else:
-            stop_requests(v_request, cmd_state, stop_decel, Ts)
-        end_step(kk, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, k * ticks, ticks, logs)
+        begin_step(kk, drive, logs, u1[10])
+        t_s = kk * Ts
+        unit_step(kk, t_s, deliver(packets, cursor, t_s, Ts), u1, u2, estimate, step0, parameters0, state0, law0,
+                  step1, parameters1, state1, law1, v_cmd)
+        end_step(kk, v_cmd, u2, drive, delay_line, noise, k * ticks, ticks, logs)
 
 
 def drive_inputs(drv) -> DriveInputs:
@@ -230,56 +226,49 @@ def chunk_starts(n_steps: int, Ts: float, events) -> list[int]:
     return sorted(cuts)
 
 
-def run_closed_loop(params: FacilityParams, controllers: dict, ref: np.ndarray, x0: np.ndarray, seed: int,
-                    pwm: str = "average", faults=(), compiled: bool = True, watch=None) -> dict:
-    """Simulate ``ref.shape[0]`` position steps of both axes; ``ref[k, a]`` is the reference [position (m),
-    speed (m/s), acceleration (m/s^2)] of axis a at step k and ``x0`` the initial positions (m); drive
-    ``faults`` (:mod:`lgcf.safety.faults`) act at their times. ``compiled=False`` runs the Python driver even
-    for controllers with a step kernel. Returns logs per step, the drive arrays' peaks, each motor's MD_I2_INT
-    at every step start and at the end (``motor_i2_int_a2s``, (n_steps + 1, n_motors), A^2 s), each axis's
-    DC-bus figures (``bus``, keys of BUS_FIGURES) and the time-stamped events (faults, supervisor trip and
-    standstill, steps outside a controller's feasible set). ``watch`` is what the supervisor's rover watchdog
-    reads (:class:`lgcf.safety.watchdog.StreamWatch`; None: not watched)."""
+def run_closed_loop(params: FacilityParams, unit, packets: np.ndarray, n_steps: int, x0: np.ndarray, seed: int,
+                    pwm: str = "average", faults=(), compiled: bool = True) -> dict:
+    """Simulate ``n_steps`` position steps of both axes with the controller ``unit``
+    (:class:`lgcf.controller.unit.ControllerUnit`) fed ``packets`` (rows of PK_* sorted by arrival) as they
+    arrive, the axes starting at rest at ``x0`` (m); drive ``faults`` (:mod:`lgcf.safety.faults`) act at their
+    times. ``compiled=False`` steps the unit from Python even for controllers with a step kernel. Returns logs
+    per step (``ref`` and ``held`` the unit's reference and held frame), the drive arrays' peaks, each motor's
+    MD_I2_INT at every step start and at the end (``motor_i2_int_a2s``, (n_steps + 1, n_motors), A^2 s), each
+    axis's DC-bus figures (``bus``, keys of BUS_FIGURES) and the time-stamped events (faults, the unit's:
+    supervisor trip and standstill, steps outside a controller's feasible set)."""
     Ts = params.position_loop.Ts
-    ref = np.ascontiguousarray(ref, dtype=float)
     drv = build_drive(params, AXES, pwm=pwm, position0_m=x0)
     drive = drv.kernel_args()
     ticks = round(Ts / params.sensors.drive_period_s)
-    n_steps, n_axes, n_m = ref.shape[0], len(AXES), drv.n_motors
-    ctrl = [controllers[name] for name in AXES]
-    for c in ctrl:
-        c.reset()
-    forms = [c.compiled_form() for c in ctrl]
-    compiled = compiled and all(f is not None for f in forms)
-    cmd_limits, cmd_state = command_limits(params), new_command_state(params, x0)
-    sup_limits, sup_state, stop_decel = new_supervisor(params, Ts, n_axes, watch)
-    logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m, 2))
-    meas = np.zeros(n_axes)
+    n_axes, n_m = len(AXES), drv.n_motors
+    unit.reset()
+    u1, u2, estimate = unit.kernel_args()
+    forms = unit.compiled_forms()
+    compiled = compiled and forms is not None
+    logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m, 2, n_axes, n_axes, IN_N))
+    delay_line, cursor = new_delay_line(params, n_axes), np.zeros(1)
+    packets = np.ascontiguousarray(packets, dtype=float)
     rng = np.random.default_rng([seed, 0x4452])
     width = noise_width(n_m, drv.axis_state.shape[0])
     clock = DriveFaultClock(drv, params, faults)
     starts = chunk_starts(n_steps, Ts, clock.pending)
     fault_log = []
-    v_request = np.zeros(n_axes)
     for k0, k1 in zip(starts, [*starts[1:], n_steps], strict=True):
         fault_log += clock.advance(k0 * Ts)
         n = k1 - k0
         noise = rng.standard_normal((n * ticks, width))
         if compiled:
-            closed_loop_chunk(k0, n, ticks, Ts, drive, noise, ref, *forms[0], *forms[1], cmd_limits, cmd_state,
-                              sup_state, sup_limits, stop_decel, logs, meas)
+            closed_loop_chunk(k0, n, ticks, Ts, drive, noise, packets, cursor, u1, u2, estimate, *forms[0], *forms[1],
+                              delay_line, logs)
             continue
         for k in range(k0, k1):
-            if begin_step(k, drive, ref, sup_state, sup_limits, logs, meas):
-                for a, c in enumerate(ctrl):
-                    v_request[a] = c.command(meas[a], cmd_state[a, CMD_SPEED], ref[k, a])
-            else:
-                stop_requests(v_request, cmd_state, stop_decel, Ts)
-            end_step(k, v_request, drive, cmd_limits, cmd_state, Ts, sup_state, noise, (k - k0) * ticks, ticks, logs)
-    law_log = feasibility_events(ctrl, Ts, AXES)
+            begin_step(k, drive, logs, u1[10])
+            v_cmd = unit.step_inputs(k, deliver(packets, cursor, k * Ts, Ts))
+            end_step(k, v_cmd, u2, drive, delay_line, noise, (k - k0) * ticks, ticks, logs)
     out = dict(zip(("pos", "speed", "cmd", "current"), logs[:4], strict=True))
-    out["outside_feasible_steps"] = sum(c.outside_feasible()[0] for c in ctrl)
-    out["events"] = sorted(fault_log + law_log + supervisor_events(sup_state, Ts, AXES), key=lambda e: e.t_s)
+    out["ref"], out["held"], out["inputs"] = logs[6], logs[7], logs[8]
+    out["outside_feasible_steps"] = unit.outside_feasible_steps()
+    out["events"] = sorted(fault_log + unit.events(), key=lambda e: e.t_s)
     out["motor_current_peak_a"] = drv.motor_diag[:, MD_I_PEAK].copy()
     out["motor_voltage_peak_v"] = drv.motor_diag[:, MD_U_PEAK].copy()
     out["motor_axis"] = drv.motor_axis_names()

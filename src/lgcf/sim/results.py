@@ -31,11 +31,14 @@ def signal_unit(name: str) -> str:
 @dataclass
 class SimulationResult:
     """One simulated run. ``signals`` are 1-D arrays on the time base ``signals['t_s']`` (SI units in the
-    names); ``meta`` holds path, controller, fidelity, seed, parameters and versions; ``metrics`` the summary."""
+    names); ``meta`` holds path, controller, fidelity, seed, parameters and versions; ``metrics`` the summary;
+    ``packet_log`` the controller unit's inputs as a packet log (:mod:`lgcf.controller.packets`; '' unless asked
+    for, never saved in the run file)."""
 
     signals: dict[str, np.ndarray]
     meta: dict
     metrics: dict = field(default_factory=dict)
+    packet_log: str = ""
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write ``path`` (.npz) atomically."""

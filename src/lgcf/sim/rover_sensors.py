@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from ..choices import Registry
+from ..controller.intake import drop_frozen
 from ..estimation.channels import (
     angle_channels,
     angle_samples,
@@ -26,7 +27,6 @@ from ..estimation.channels import (
 from ..estimation.fusion import SensorSamples
 from ..params import FacilityParams
 from ..safety.faults import apply_angle_faults, apply_telemetry_faults, apply_vision_faults
-from ..safety.supervisor import drop_frozen
 from ..sampling import samples_in
 from ..sensors.cable_angle import measure_angle, rover_from_angle
 from ..sensors.telemetry import measure_telemetry

@@ -10,11 +10,24 @@ cable angle, telemetry; docs/sensors.md): the compiled engine and the engine plu
 which is computed before the loop.
 
 Run: python benchmarks/bench_closed_loop.py [--path 3] [--repeats 3]
+     python benchmarks/bench_closed_loop.py --compare TREE [--pairs 3] [--path 3]
+
+``--compare TREE`` (another checkout's root, with its src/) measures whole runs of ``simulate()`` in this tree
+against it: kinematic PI and preview MPC, and the preview MPC at drive fidelity on the vision alone and on all
+sensors. Each run is a fresh process (PYTHONPATH the tree's src) that runs the case once to compile or load
+its numba cache, then times a second run in CPU seconds; the two trees' processes of a case run back to back,
+which goes first alternating; the result per case is the median over the pairs of this tree's CPU time over
+the other's (1: as fast; above: slower).
 """
 
 import argparse
+import json
 import os
+import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
@@ -39,11 +52,50 @@ def loop(params, run, compiled=True, n_steps=None):
     return lambda: run_closed_loop(params, run.unit, run.packets, n, run.x0_m, seed=0, compiled=compiled)
 
 
+WORKER = """
+import json, sys, time
+from lgcf.sim.api import simulate
+path, controller, fidelity, sensors = sys.argv[1], sys.argv[2], sys.argv[3], tuple(sys.argv[4].split(","))
+simulate(path, controller, fidelity, sensors=sensors)
+t0 = time.process_time()
+simulate(path, controller, fidelity, sensors=sensors)
+print(json.dumps(time.process_time() - t0))
+"""
+COMPARE_CASES = (("pi", "kinematic", "vision"), ("empc-preview", "kinematic", "vision"),
+                 ("empc-preview", "drive", "vision"), ("empc-preview", "drive", "vision,cable-angle,telemetry"))
+
+
+def cpu_seconds(tree: Path, path: str, case: tuple) -> float:
+    """CPU seconds of one timed run of ``case`` in the checkout ``tree`` (a fresh process)."""
+    env = {**os.environ, "PYTHONPATH": str(tree / "src"), "NUMBA_NUM_THREADS": "1"}
+    done = subprocess.run([sys.executable, "-c", WORKER, path, *case], env=env, capture_output=True, text=True,
+                          check=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def compare(other: Path, path: str, pairs: int) -> None:
+    here = Path(__file__).resolve().parents[1]
+    print(f"path {path}: CPU time of this tree ({here}) over {other}'s, median of {pairs} alternating pairs")
+    for case in COMPARE_CASES:
+        ratios = []
+        for i in range(pairs):
+            order = (here, other) if i % 2 == 0 else (other, here)
+            cpu = {tree: cpu_seconds(tree, path, case) for tree in order}
+            ratios.append(cpu[here] / cpu[other])
+        label = f"{case[0]}, {case[1]}, sensors {case[2]}"
+        print(f"  {label:60s} {statistics.median(ratios):6.3f}  (pairs {', '.join(f'{r:.3f}' for r in ratios)})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--path", default="3")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--compare", metavar="TREE", type=Path, help="another checkout to measure this tree against")
+    ap.add_argument("--pairs", type=int, default=3)
     args = ap.parse_args()
+    if args.compare:
+        compare(args.compare.resolve(), args.path, args.pairs)
+        return
     params = FacilityParams()
     desired = load_path(args.path, seed=0, params=params)
     cases = {}

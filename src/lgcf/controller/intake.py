@@ -46,8 +46,9 @@ SL_T, SL_X = range(2)
 SL_N = 3
 # the held frame per axis: its value (m), the age (s) of the newest accepted frame
 HD_VALUE, HD_AGE = range(2)
-# a packet's columns: arrival time (s), stream, sampling time (s), then its values
+# a packet's columns: arrival time (s), stream, sampling time (s), then its values (a vision frame's X and Y)
 PK_ARRIVAL, PK_STREAM, PK_SAMPLE, PK_VALUES = range(4)
+PK_N = PK_VALUES + 2
 STREAM_VISION = 0.0
 
 
@@ -183,15 +184,13 @@ def run_intake(params, start_m, packets: np.ndarray, t_s: np.ndarray) -> tuple[n
     """The intake of the nominal ``params`` alone over the increasing instants ``t_s`` (s), fed ``packets``
     (sorted by arrival) as they arrive: the held frame (n, 2) (m), the newest accepted frame's age (n, 2) (s)
     and the outliers rejected per axis."""
-    from ..sampling import TIME_GRID_REL as tol
-
     config = intake_config(params, start_m)
     state = intake_state(config)
     slots, held = np.zeros((SLOTS_PER_STEP, SL_N)), np.zeros((2, 2))
     values, ages = np.empty((len(t_s), 2)), np.empty((len(t_s), 2))
     c = 0
     for k, t in enumerate(t_s):
-        c1 = int(np.searchsorted(packets[:, PK_ARRIVAL], t + tol * params.position_loop.Ts, side="right"))
+        c1 = int(np.searchsorted(packets[:, PK_ARRIVAL], t + TIME_GRID_REL * params.position_loop.Ts, side="right"))
         intake_step(config, state, np.ascontiguousarray(packets[c:c1]), float(t), slots, held)
         c = c1
         values[k], ages[k] = held[:, HD_VALUE], held[:, HD_AGE]

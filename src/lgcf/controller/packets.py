@@ -22,7 +22,8 @@ import numpy as np
 
 from ..errors import LgcfError
 from ..params import FacilityParams
-from .intake import PK_ARRIVAL, PK_SAMPLE, PK_STREAM, PK_VALUES, STREAM_VISION
+from ..sampling import TIME_GRID_REL
+from .intake import PK_ARRIVAL, PK_N, PK_SAMPLE, PK_STREAM, PK_VALUES, STREAM_VISION
 from .unit import IN_POSITION, IN_SCALES_OK, IN_SKEW, IN_SPEED, ControllerUnit
 
 STREAMS = ("vision",)  # packet streams by index (PK_STREAM)
@@ -45,8 +46,6 @@ def vision_packets(vision) -> np.ndarray:
 def delivery_steps(packets: np.ndarray, n_steps: int, Ts: float) -> np.ndarray:
     """The position step at which each packet reaches the unit (:func:`lgcf.sim.loop.deliver`'s rule; n_steps:
     after the run)."""
-    from ..sampling import TIME_GRID_REL
-
     t = np.arange(n_steps) * Ts
     return np.searchsorted(t + TIME_GRID_REL * Ts, packets[:, PK_ARRIVAL], side="left")
 
@@ -104,7 +103,7 @@ def read_log(text: str, where: str):
     for n, cells in rows[1:]:
         values = _numbers((n, cells), where)
         if cells[1] == AXES_ROW:
-            steps.append((np.array(pending).reshape(-1, 5), values))
+            steps.append((np.array(pending).reshape(-1, PK_N), values))
             pending = []
         elif cells[1] in STREAMS:
             pending.append([float(cells[0]), float(STREAMS.index(cells[1])), float(cells[2]), *values[:2]])

@@ -42,17 +42,23 @@ from ..safety.supervisor import (
     trip_watch,
 )
 from ..safety.watchdog import WL_SIGMA, WL_STALE, newest_accepted_age, watch_limits, watch_step
-from .intake import AX_REJECTED, SL_N, SLOTS_PER_STEP, axis_offset, intake_config, intake_state, intake_step
+from .intake import AX_REJECTED, PK_N, SL_N, SLOTS_PER_STEP, axis_offset, intake_config, intake_state, intake_step
 from .limiter import CMD_SPEED, command_limits, limit_commands, new_command_state, stop_requests
 
 # the axes' readings each step: scale reading per axis (m), measured speed per axis (m/s), the planar bridge's
 # measured skew (m; NaN: a rigid crane) and whether both of its scales work (1.0 or 0.0)
 IN_POSITION, IN_SPEED, IN_SKEW, IN_SCALES_OK = 0, 2, 4, 5
 IN_N = 6
+STATE_NAMES = ("intake", "estimator", "supervisor", "command")  # the unit's own state arrays, by name
 INPUTS = ("crane_position_m", "trolley_position_m", "crane_speed_mps", "trolley_speed_mps", "skew_m", "scales_ok")
 
 F1, F2 = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
-# the unit's arrays as the compiled step takes them (:meth:`ControllerUnit.kernel_args`)
+# the unit's arrays as the compiled step takes them (:meth:`ControllerUnit.kernel_args`): the 1-D ones (the
+# intake's configuration and state, the estimator's parameters and state, its deviations, the watchdog's limits
+# and streams, the supervisor's limits and state, the stop decelerations, the axes' readings) and the 2-D ones
+# (decided frame slots, held frame, reference, ages, command limits and commanded state)
+U_INTAKE_CFG, U_INTAKE, U_EST_PAR, U_EST, U_SIGMA, U_WATCH, U_STREAMS, U_SUP_LIMITS, U_SUP, U_STOP, U_INPUTS = range(11)
+V_SLOTS, V_HELD, V_REF, V_AGE, V_CMD_LIMITS, V_CMD = range(6)
 UNIT_F1 = types.UniTuple(F1, 11)
 UNIT_F2 = types.UniTuple(F2, 6)
 # one axis's controller in a compiled step: its step kernel, parameters, state and law arrays
@@ -83,8 +89,8 @@ def unit_begin(k, t_s, packets, u1, u2, estimate):
 @kernel(error_model="numpy")
 def unit_end(k, v_request, tracking, u1, u2, v_cmd):
     """The controlled stop's requests (once tripped) and the command limiter: v(k) into ``v_cmd``."""
-    sup_limits, sup_state, stop_decel, inputs = u1[7], u1[8], u1[9], u1[10]
-    cmd_limits, cmd_state = u2[4], u2[5]
+    sup_limits, sup_state, stop_decel, inputs = u1[U_SUP_LIMITS], u1[U_SUP], u1[U_STOP], u1[U_INPUTS]
+    cmd_limits, cmd_state = u2[V_CMD_LIMITS], u2[V_CMD]
     Ts = sup_limits[SP_TS]
     if not tracking:
         stop_requests(v_request, cmd_state, stop_decel, Ts)
@@ -97,7 +103,7 @@ def unit_step(k, t_s, packets, u1, u2, estimate, step0, parameters0, state0, law
     """One position step of the unit with each axis's controller a compiled step kernel (its parameters,
     state and law arrays): the speed commands v(k) (m/s) into ``v_cmd``."""
     tracking = unit_begin(k, t_s, packets, u1, u2, estimate)
-    ref, cmd_state, inputs = u2[2], u2[5], u1[10]
+    ref, cmd_state, inputs = u2[V_REF], u2[V_CMD], u1[U_INPUTS]
     v_request = np.zeros(2)
     if tracking:
         v_request[0] = step0(parameters0, state0, law0, inputs[IN_POSITION], cmd_state[0, CMD_SPEED], ref[0])
@@ -147,19 +153,19 @@ class ControllerUnit:
 
     def state(self) -> dict:
         """The whole state as named arrays (copies): the unit's and each axis's controller's."""
-        names = ("intake", "estimator", "supervisor", "command")
-        arrays = (self._u1[1], self._u1[3], self._u1[8], self._u2[5])
-        out = {n: a.copy() for n, a in zip(names, arrays, strict=True)}
+        out = {n: a.copy() for n, a in zip(STATE_NAMES, self._states(), strict=True)}
         out.update({f"controller_{axis}": c.state.copy() for axis, c in zip(AXES, self.controllers, strict=True)})
         return out
 
     def load_state(self, state: dict) -> None:
         """Restore a :meth:`state`."""
-        arrays = (self._u1[1], self._u1[3], self._u1[8], self._u2[5])
-        for name, a in zip(("intake", "estimator", "supervisor", "command"), arrays, strict=True):
+        for name, a in zip(STATE_NAMES, self._states(), strict=True):
             a[...] = state[name]
         for axis, c in zip(AXES, self.controllers, strict=True):
             c.state[...] = state[f"controller_{axis}"]
+
+    def _states(self) -> tuple:
+        return self._u1[U_INTAKE], self._u1[U_EST], self._u1[U_SUP], self._u2[V_CMD]
 
     def kernel_args(self) -> tuple:
         """(unit F1 arrays, unit F2 arrays, estimator kernel) as :func:`unit_step` takes them."""
@@ -172,16 +178,14 @@ class ControllerUnit:
 
     def set_inputs(self, positions_m, speeds_mps, skew_m: float = np.nan, scales_ok: bool = True) -> None:
         """The axes' readings of this step (:data:`INPUTS`)."""
-        self._u1[10][:] = (*positions_m, *speeds_mps, skew_m, float(scales_ok))
+        self._u1[U_INPUTS][:] = (*positions_m, *speeds_mps, skew_m, float(scales_ok))
 
     def step(self, k: int, packets: np.ndarray, positions_m, speeds_mps, skew_m: float = np.nan,
              scales_ok: bool = True) -> np.ndarray:
         """Position step k (t = k Ts) with the packets that arrived since the last step (rows of PK_*) and the
         axes' readings (:data:`INPUTS`): the speed commands v(k) (m/s, per axis)."""
         self.set_inputs(positions_m, speeds_mps, skew_m, scales_ok)
-        packets = np.ascontiguousarray(np.reshape(packets, (-1, packets.shape[-1] if np.size(packets) else 5)),
-                                       dtype=float)
-        return self.step_inputs(k, packets)
+        return self.step_inputs(k, np.ascontiguousarray(np.reshape(packets, (-1, PK_N)), dtype=float))
 
     def step_inputs(self, k: int, packets: np.ndarray) -> np.ndarray:
         """:meth:`step` with the axes' readings already set (:meth:`set_inputs`)."""
@@ -193,7 +197,7 @@ class ControllerUnit:
         tracking = unit_begin(k, k * self.Ts, packets, self._u1, self._u2, self.estimate)
         v_request = np.zeros(2)
         if tracking:
-            inputs, cmd_state, ref = self._u1[10], self._u2[5], self._u2[2]
+            inputs, cmd_state, ref = self._u1[U_INPUTS], self._u2[V_CMD], self._u2[V_REF]
             for a, c in enumerate(self.controllers):
                 v_request[a] = c.command(inputs[IN_POSITION + a], cmd_state[a, CMD_SPEED], ref[a])
         unit_end(k, v_request, tracking, self._u1, self._u2, v_cmd)
@@ -202,29 +206,29 @@ class ControllerUnit:
     @property
     def reference(self) -> np.ndarray:
         """The reference rows [position (m), speed (m/s), acceleration (m/s^2)] per axis of the last step."""
-        return self._u2[2]
+        return self._u2[V_REF]
 
     @property
     def held(self) -> np.ndarray:
         """The held frame per axis (m) of the last step."""
-        return self._u2[1][:, 0]
+        return self._u2[V_HELD][:, 0]
 
     @property
     def mode(self) -> float:
         """The supervisor's mode (:data:`lgcf.safety.supervisor.MODE_TRACK` while tracking)."""
-        return float(self._u1[8][SV_MODE])
+        return float(self._u1[U_SUP][SV_MODE])
 
     def frames_rejected(self) -> int:
         """Vision frames rejected as outliers so far, both axes: the estimator's where it gates them itself,
         else the intake's."""
         if self.spec.rejected is not None:
-            return self.spec.rejected(self._u1[2], self._u1[3])
-        cfg, st = self._u1[0], self._u1[1]
+            return self.spec.rejected(self._u1[U_EST_PAR], self._u1[U_EST])
+        cfg, st = self._u1[U_INTAKE_CFG], self._u1[U_INTAKE]
         return int(sum(st[axis_offset(cfg, a) + AX_REJECTED] for a in range(2)))
 
     def events(self) -> list:
         """The supervisor's and the controllers' events so far (time-stamped)."""
-        return feasibility_events(self.controllers, self.Ts, AXES) + supervisor_events(self._u1[8], self.Ts, AXES)
+        return feasibility_events(self.controllers, self.Ts, AXES) + supervisor_events(self._u1[U_SUP], self.Ts, AXES)
 
     def outside_feasible_steps(self) -> int:
         """Steps any controller spent outside its feasible set."""

@@ -35,6 +35,7 @@ from ..controller.unit import (
     IN_SCALES_OK,
     IN_SKEW,
     IN_SPEED,
+    U_INPUTS,
     UNIT_F1,
     UNIT_F2,
     unit_step,
@@ -179,7 +180,7 @@ def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, packets, cursor, u1,
     v_cmd = np.empty(2)
     for k in range(n_steps):
         kk = k0 + k
-        begin_step(kk, drive, logs, u1[10])
+        begin_step(kk, drive, logs, u1[U_INPUTS])
         t_s = kk * Ts
         unit_step(kk, t_s, deliver(packets, cursor, t_s, Ts), u1, u2, estimate, step0, parameters0, state0, law0,
                   step1, parameters1, state1, law1, v_cmd)
@@ -262,7 +263,7 @@ def run_closed_loop(params: FacilityParams, unit, packets: np.ndarray, n_steps: 
                               delay_line, logs)
             continue
         for k in range(k0, k1):
-            begin_step(k, drive, logs, u1[10])
+            begin_step(k, drive, logs, u1[U_INPUTS])
             v_cmd = unit.step_inputs(k, deliver(packets, cursor, k * Ts, Ts))
             end_step(k, v_cmd, u2, drive, delay_line, noise, (k - k0) * ticks, ticks, logs)
     out = dict(zip(("pos", "speed", "cmd", "current"), logs[:4], strict=True))

@@ -24,6 +24,7 @@ from ..controller.unit import (
     IN_SCALES_OK,
     IN_SKEW,
     IN_SPEED,
+    U_INPUTS,
     UNIT_F1,
     UNIT_F2,
     unit_step,
@@ -74,7 +75,7 @@ def kinematic_chunk(n_steps, Ts, tau_s, axis_state, scale_noise, packets, cursor
     held frame, the unit's inputs)."""
     v_cmd = np.empty(2)
     for k in range(n_steps):
-        begin_step(k, axis_state, scale_noise, u1[10], logs)
+        begin_step(k, axis_state, scale_noise, u1[U_INPUTS], logs)
         t_s = k * Ts
         unit_step(k, t_s, deliver(packets, cursor, t_s, Ts), u1, u2, estimate, step0, parameters0, state0, law0,
                   step1, parameters1, state1, law1, v_cmd)
@@ -106,7 +107,7 @@ def run_kinematic(params: FacilityParams, unit, packets: np.ndarray, n_steps: in
                         *forms[1], delay_line, logs)
     else:
         for k in range(n):
-            begin_step(k, axis_state, scale_noise, u1[10], logs)
+            begin_step(k, axis_state, scale_noise, u1[U_INPUTS], logs)
             v_cmd = unit.step_inputs(k, deliver(packets, cursor, k * Ts, Ts))
             end_step(k, v_cmd, u2, axis_state, delay_line, Ts, tau, logs)
     out = dict(zip(("pos", "speed", "cmd", "ref", "held", "inputs"), logs, strict=True))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..controller.intake import PK_ARRIVAL
+from ..controller.unit import V_HELD, V_REF
 from ..jit import kernel
 from ..sampling import TIME_GRID_REL
 
@@ -39,7 +40,7 @@ def deliver(packets, cursor, t_s, Ts):
 def carry_commands(k, v_cmd, u2, delay_line, unit_logs):
     """Log step k's commands, reference and held frame; returns (v(k-1-d), v(k-d)), the speeds the axes follow
     from and to over the step."""
-    ref, held = u2[2], u2[1]
+    ref, held = u2[V_REF], u2[V_HELD]
     d = delay_line.shape[1] - 1
     v_from = delay_line[:, d].copy()
     for a in range(delay_line.shape[0]):

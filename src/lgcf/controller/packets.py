@@ -24,7 +24,7 @@ from ..errors import LgcfError
 from ..params import FacilityParams
 from ..sampling import TIME_GRID_REL
 from .intake import PK_ARRIVAL, PK_N, PK_SAMPLE, PK_STREAM, PK_VALUES, STREAM_VISION
-from .unit import IN_POSITION, IN_SCALES_OK, IN_SKEW, IN_SPEED, ControllerUnit
+from .unit import ControllerUnit
 
 STREAMS = ("vision",)  # packet streams by index (PK_STREAM)
 LOG_FORMAT = 1
@@ -149,10 +149,9 @@ def replay_log(text: str, where: str) -> Replay:
     params = FacilityParams.from_dict(header["params"])
     unit = ControllerUnit(params, header["controller"], start[:2], start[2:4], header["estimator"])
     n = len(steps)
-    commands, reference, mode = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
-    for k, (packets, row) in enumerate(steps):
-        commands[k] = unit.step(k, packets, row[IN_POSITION:IN_POSITION + 2], row[IN_SPEED:IN_SPEED + 2], row[IN_SKEW],
-                                row[IN_SCALES_OK] != 0.0)
-        reference[k], mode[k] = unit.reference[:, 0], unit.mode
+    packets = np.concatenate([np.zeros((0, PK_N)), *(p for p, _ in steps)])
+    delivered = np.concatenate([[0], np.cumsum([len(p) for p, _ in steps])])
+    inputs = np.array([row for _, row in steps]).reshape(n, LOG_VALUES)
+    commands, reference, mode = unit.run(packets, delivered, inputs)
     return Replay(np.arange(n) * unit.Ts, commands, reference, mode, sorted(unit.events(), key=lambda e: e.t_s),
                   unit.frames_rejected())

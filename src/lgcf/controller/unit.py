@@ -24,6 +24,7 @@ import numpy as np
 from numba import types
 
 from ..choices import SENSORS
+from ..estimation.base import ESTIMATOR_KERNEL_TYPE
 from ..estimation.registry import ESTIMATORS
 from ..jit import kernel
 from ..mpqp.law import LAW_ARRAYS_TYPE
@@ -95,6 +96,27 @@ def unit_end(k, v_request, tracking, u1, u2, v_cmd):
     if not tracking:
         stop_requests(v_request, cmd_state, stop_decel, Ts)
     limit_commands(k, v_request, inputs[IN_SPEED:IN_SPEED + 2], cmd_limits, cmd_state, Ts, sup_state, v_cmd)
+
+
+_RUN_SIGNATURE = types.none(F2, F1, F2, UNIT_F1, UNIT_F2, ESTIMATOR_KERNEL_TYPE, *CONTROLLER_TYPES, *CONTROLLER_TYPES,
+                            F2, F2, F1)
+
+
+@kernel(_RUN_SIGNATURE, error_model="numpy")
+def unit_run(packets, delivered, inputs, u1, u2, estimate, step0, parameters0, state0, law0, step1, parameters1,
+             state1, law1, commands, reference, mode):
+    """The unit over recorded inputs, compiled: at step k the packets ``delivered[k]`` .. ``delivered[k + 1]``
+    of ``packets`` and the axes' readings ``inputs[k]``; writes each step's commands, reference positions and
+    mode."""
+    v_cmd = np.empty(2)
+    Ts = u1[U_SUP_LIMITS][SP_TS]
+    for k in range(inputs.shape[0]):
+        u1[U_INPUTS][:] = inputs[k]
+        unit_step(k, k * Ts, packets[int(delivered[k]):int(delivered[k + 1])], u1, u2, estimate, step0, parameters0,
+                  state0, law0, step1, parameters1, state1, law1, v_cmd)
+        commands[k] = v_cmd
+        reference[k] = u2[V_REF][:, 0]
+        mode[k] = u1[U_SUP][SV_MODE]
 
 
 @kernel(error_model="numpy")
@@ -171,6 +193,24 @@ class ControllerUnit:
         """(unit F1 arrays, unit F2 arrays, estimator kernel) as :func:`unit_step` takes them."""
         return self._u1, self._u2, self.estimate
 
+    def run(self, packets: np.ndarray, delivered: np.ndarray, inputs: np.ndarray) -> tuple:
+        """From the start, the unit over recorded inputs (:func:`unit_run`'s; compiled where both controllers have
+        a step kernel): (commands (n, 2) m/s, reference positions (n, 2) m, mode (n,))."""
+        self.reset()
+        n = len(inputs)
+        commands, reference, mode = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
+        packets = np.ascontiguousarray(np.reshape(packets, (-1, PK_N)), dtype=float)
+        forms = self.compiled_forms()
+        if forms is not None:
+            unit_run(packets, np.asarray(delivered, dtype=float), np.ascontiguousarray(inputs, dtype=float), self._u1,
+                     self._u2, self.estimate, *forms[0], *forms[1], commands, reference, mode)
+            return commands, reference, mode
+        for k in range(n):
+            self._u1[U_INPUTS][:] = inputs[k]
+            commands[k] = self.step_inputs(k, packets[int(delivered[k]):int(delivered[k + 1])])
+            reference[k], mode[k] = self.reference[:, 0], self.mode
+        return commands, reference, mode
+
     def compiled_forms(self):
         """Each axis's controller as (step kernel, parameters, state, law arrays), or None if one has no kernel."""
         forms = [c.compiled_form() for c in self.controllers]
@@ -187,11 +227,12 @@ class ControllerUnit:
         self.set_inputs(positions_m, speeds_mps, skew_m, scales_ok)
         return self.step_inputs(k, np.ascontiguousarray(np.reshape(packets, (-1, PK_N)), dtype=float))
 
-    def step_inputs(self, k: int, packets: np.ndarray) -> np.ndarray:
-        """:meth:`step` with the axes' readings already set (:meth:`set_inputs`)."""
+    def step_inputs(self, k: int, packets: np.ndarray, compiled: bool = True) -> np.ndarray:
+        """:meth:`step` with the axes' readings already set (:meth:`set_inputs`); ``compiled=False`` calls each
+        controller's ``command`` from Python even where it has a step kernel."""
         v_cmd = np.zeros(2)
         forms = self.compiled_forms()
-        if forms is not None:
+        if compiled and forms is not None:
             unit_step(k, k * self.Ts, packets, self._u1, self._u2, self.estimate, *forms[0], *forms[1], v_cmd)
             return v_cmd
         tracking = unit_begin(k, k * self.Ts, packets, self._u1, self._u2, self.estimate)

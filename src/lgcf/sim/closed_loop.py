@@ -264,7 +264,7 @@ def run_closed_loop(params: FacilityParams, unit, packets: np.ndarray, n_steps: 
             continue
         for k in range(k0, k1):
             begin_step(k, drive, logs, u1[U_INPUTS])
-            v_cmd = unit.step_inputs(k, deliver(packets, cursor, k * Ts, Ts))
+            v_cmd = unit.step_inputs(k, deliver(packets, cursor, k * Ts, Ts), compiled)
             end_step(k, v_cmd, u2, drive, delay_line, noise, (k - k0) * ticks, ticks, logs)
     out = dict(zip(("pos", "speed", "cmd", "current"), logs[:4], strict=True))
     out["ref"], out["held"], out["inputs"] = logs[6], logs[7], logs[8]

@@ -108,7 +108,7 @@ def run_kinematic(params: FacilityParams, unit, packets: np.ndarray, n_steps: in
     else:
         for k in range(n):
             begin_step(k, axis_state, scale_noise, u1[U_INPUTS], logs)
-            v_cmd = unit.step_inputs(k, deliver(packets, cursor, k * Ts, Ts))
+            v_cmd = unit.step_inputs(k, deliver(packets, cursor, k * Ts, Ts), compiled)
             end_step(k, v_cmd, u2, axis_state, delay_line, Ts, tau, logs)
     out = dict(zip(("pos", "speed", "cmd", "ref", "held", "inputs"), logs, strict=True))
     out["outside_feasible_steps"] = unit.outside_feasible_steps()

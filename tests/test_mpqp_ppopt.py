@@ -75,6 +75,48 @@ def test_parameter_scaling_gives_the_same_partition():
         assert _active_sets(scaled) == base, s
 
 
+def _rescaled(p: MPQP, D, T, k: float) -> MPQP:
+    """``p`` in the parameters theta' = D theta and variables z' = T z (D, T diagonal, as vectors), its cost times
+    k: the same problem in other units, z'(theta') = T z(theta' / D)."""
+    D, T = np.asarray(D, dtype=float), np.asarray(T, dtype=float)
+    return MPQP(k * p.H / T[:, None] / T, k * p.F / D[:, None] / T, p.A / T, p.b, p.S / D, p.theta_min * D,
+                p.theta_max * D, k * p.c / T, p.equality_indices)
+
+
+SCALES = (1e-6, 1e-3, 1.0, 1e3, 1e6)
+UNITS = {"parameters": lambda s: ([s, s], [1.0] * 4, s * s),  # theta -> s theta, the cost with it
+         "each parameter": lambda s: ([s, 1.0 / s], [1.0] * 4, 1.0),  # theta_1 -> s theta_1, theta_2 -> theta_2 / s
+         "variables": lambda s: ([1.0, 1.0], [s] * 4, 1.0),  # z -> s z (H / s^2: 3e14 at s = 1e-6)
+         "cost": lambda s: ([1.0, 1.0], [1.0] * 4, s)}
+
+
+@pytest.mark.parametrize("units", sorted(UNITS))
+@pytest.mark.parametrize("box", [(0.0, 1e3), (-1e3, 1e3)])
+def test_a_problem_in_other_units_gives_the_same_partition_and_law(units, box):
+    """The factory problem (4 regions in its box [0, 1e3]^2, 9 in [-1e3, 1e3]^2, where the feasible set reaches
+    the box's edge) in other units, each scale from 1e-6 to 1e6: a strict solve gives as many regions, complete
+    and unrefined, and the law agrees with quadprog at random parameters (none uncovered, none spurious,
+    optimiser to 1e-9). quadprog solves the problem in its own units (z = z'/T at theta = theta'/D): its
+    absolute tolerances fail on the rescaled data (a cost times 1e6: 'constraints are inconsistent')."""
+    base = _factory(theta_min=[box[0]] * 2, theta_max=[box[1]] * 2)
+    rng = np.random.default_rng(4)
+    thetas = rng.uniform(base.theta_min, base.theta_max, (300, 2))
+    refs = [reference(base, theta) for theta in thetas]
+    assert sum(r is not None for r in refs) > 100
+    for s in SCALES:
+        D, T, k = UNITS[units](s)
+        part = solve_mpqp(_rescaled(base, D, T, k), strict=True)
+        assert part.stats["complete"] and part.stats["refinements"] == 0, s
+        assert len(part.regions) == (4 if box[0] == 0.0 else 9), s
+        law = law_from_partition(part)
+        _, region = law.evaluate_many(thetas * D)
+        for theta, ref, r in zip(thetas * D, refs, region, strict=True):
+            assert (r >= 0) == (ref is not None), (s, theta)
+            if ref is not None:
+                z = (law.z_F[r] @ theta + law.z_g[r]) / T
+                assert np.max(np.abs(z - ref)) <= 1e-9 * (1.0 + np.max(np.abs(ref))), (s, theta)
+
+
 def test_a_box_wider_than_the_feasible_set_keeps_the_partition_or_refuses():
     """The factory's feasible set lies in [0, 950]^2: a box [0, w]^2 up to w = 1e12 gives the same partition."""
     base = _active_sets(_factory())

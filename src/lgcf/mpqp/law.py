@@ -296,9 +296,10 @@ def build_tree(partition: Partition, tol: float = 1e-9):
     regions = partition.regions
     d = partition.problem.n_theta
     hN, hc = _hyperplanes(partition, 1e-9)
-    # the solver's length scale (the parameter box's side unless the feasible set is far smaller or finer)
+    # the solver's length scale (the parameter box's side unless the feasible set is far smaller or finer),
+    # along the parameter it scaled most (a strict solve's ``parameter_scales``)
     box = float(np.max(partition.problem.theta_max - partition.problem.theta_min))
-    scale = partition.stats.get("length_scale", box)
+    scale = partition.stats.get("length_scale", box) * min(partition.stats.get("parameter_scales", [1.0]))
     side = np.zeros((len(hc), len(regions)), dtype=np.int8)  # -1 left, +1 right, 0 both
     for i, r in enumerate(regions):
         s = r.vertices @ hN.T - hc

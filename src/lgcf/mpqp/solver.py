@@ -11,7 +11,7 @@ import numpy as np
 
 from .explorer import REFINE, RESOLUTION, TOL_REL, Explorer
 from .geometry import chebyshev
-from .partition import ROW_BOX, Partition
+from .partition import ROW_BOX, Partition, Region
 from .problem import MPQP, feasible_ray, feasible_scale
 
 SAMPLES = 1000  # uniform parameters of the completeness check
@@ -66,6 +66,44 @@ def coverage(ex: Explorer) -> dict:
             "boundary_facets": boundary, "boundary_uncovered": boundary_uncovered}
 
 
+def parameter_scales(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Per parameter the power of two D_j <= 1 that brings the side hi_j - lo_j of the box around the feasible
+    set to within a factor 2 of its largest side (1 for that side, for sides already within a factor 2 and for
+    empty ones): theta = D u is exact in floats, and in u every side is as long as the largest."""
+    sides = np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float)
+    top = float(np.max(sides, initial=0.0))
+    out = np.ones(len(sides))
+    for j, side in enumerate(sides):
+        if 0.0 < side < 0.5 * top:
+            out[j] = 2.0 ** -int(np.floor(np.log2(top / side)))
+    return out
+
+
+def variable_scales(H: np.ndarray) -> np.ndarray:
+    """Per variable the power of two T_i with T_i^2 H_ii in [1/2, 2): z = T y is exact in floats and the cost's
+    curvature in y is about 1, which daqp's absolute tolerances need (at H = 3e14 it finds feasible QPs
+    infeasible)."""
+    return np.array([2.0 ** -int(np.round(0.5 * np.log2(h))) for h in np.diag(H)])
+
+
+def _in_units(p: MPQP, D: np.ndarray, T: np.ndarray) -> MPQP:
+    """The mpQP of ``p`` in the parameters u = theta / D and variables y = z / T (theta' F z = u' D F T y,
+    S theta = S D u, A z = A T y; exact, the multipliers unchanged)."""
+    return MPQP(T[:, None] * p.H * T, D[:, None] * p.F * T, p.A * T, p.b, p.S * D, p.theta_min / D,
+                p.theta_max / D, p.c * T, p.equality_indices)
+
+
+def _in_problem_units(R: Region, D: np.ndarray, T: np.ndarray) -> Region:
+    """Region ``R`` of :func:`_in_units`'s mpQP as a region of the original one: its rows G u <= g as
+    (G / D) theta <= g, normalised again, its laws' columns divided by D and the optimiser's rows times T, its
+    vertices and centre times D, and as radius that of the ball about the centre inside the image of R's
+    Chebyshev ball."""
+    G = R.G / D
+    norms = np.sqrt(np.add.reduce(G * G, axis=1))
+    return Region(R.active, G / norms[:, None], R.g / norms, R.origin, T[:, None] * R.z_F / D, T * R.z_g,
+                  R.lam_F / D, R.lam_g, R.center * D, R.radius * float(np.min(D)), R.vertices * D, R.neighbors)
+
+
 def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8, seed: int = 0,
                progress=None, strict: bool = False) -> Partition:
     """Partition the feasible parameter set of ``problem`` into critical regions (exact, complete).
@@ -81,14 +119,22 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
 
     Completeness is checked independently (``stats["complete"]``: sampled parameters, facets without a
     neighbour, the feasible set beyond each facet found on its boundary). ``strict`` (what ``lgcf mpqp solve``
-    uses) decides to the data's precision: a constraint row that cancels to the data's rounding counts as
-    zero (:func:`lgcf.mpqp.exact.cancelled`), active rows dependent to it violate LICQ, a step across a facet
-    that leaves the feasible set is cut to the feasible set's extent beyond it, and an incomplete solve is
-    repeated with the length scale REFINE times smaller each time while the containment tolerance stays above
-    RESOLUTION of the largest |theta| (a feasible set far wider than its critical regions, regions 1e3 wide
-    in a box 1e12 wide, is then solved or reported incomplete). The explicit-MPC laws are built without it:
-    their golden runs pin their regions, and the preview laws have regions cut by such rows.
+    uses) solves in the problem's own units, each parameter scaled by a power of two to the largest side of
+    the box around the feasible set (:func:`parameter_scales`) and each variable to a unit curvature of the
+    cost (:func:`variable_scales`), the regions mapped back (``stats["parameter_scales"]``,
+    ``stats["variable_scales"]``), and decides to the data's precision: a constraint row that cancels to the
+    data's rounding counts as zero (:func:`lgcf.mpqp.exact.cancelled`), active rows dependent to it violate
+    LICQ, a step across a facet that leaves the feasible set is cut to the feasible set's extent beyond it,
+    and an incomplete solve is repeated with the length scale REFINE times smaller each time while the
+    containment tolerance stays above RESOLUTION of the largest |theta| (a feasible set far wider than its
+    critical regions, regions 1e3 wide in a box 1e12 wide, is then solved or reported incomplete). The
+    explicit-MPC laws are built without it: their golden runs pin their regions, and the preview laws have
+    regions cut by such rows.
     """
+    original, D, T = problem, np.ones(problem.n_theta), np.ones(problem.n_z)
+    if strict:
+        D, T = parameter_scales(*feasible_scale(problem)[1:]), variable_scales(problem.H)
+        problem = _in_units(problem, D, T)
     extent = feasible_scale(problem)
     magnitude = float(np.max(np.abs(np.r_[extent[1], extent[2]])))
     solve_s, level = 0.0, 0
@@ -105,5 +151,7 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
         level += 1
     stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved, **figures,
              "complete": complete, "length_scale": ex.scale,
-             "refinements": level, "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap}
-    return Partition(problem, ex.regions, solve_s, stats)
+             "refinements": level, "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap,
+             "parameter_scales": D.tolist(), "variable_scales": T.tolist()}
+    regions = ex.regions if np.all(D == 1.0) and np.all(T == 1.0) else [_in_problem_units(R, D, T) for R in ex.regions]
+    return Partition(original, regions, solve_s, stats)

@@ -211,14 +211,56 @@ def test_equalities_as_opposite_inequality_pairs_solve(k):
         assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9, theta
 
 
-@pytest.mark.parametrize("key", ["theta_min", "theta_max"])
-def test_an_unbounded_parameter_set_is_refused_in_one_line_naming_the_bound(key, tmp_path, capsys):
+def test_open_bounds_are_closed_beyond_a_bounded_feasible_set(tmp_path, capsys):
+    """The factory's feasible set lies in [0, 950]^2: with theta_max open (null in the file) the box is closed a
+    quarter of the set's side beyond it, and the law covers the whole feasible set: as many regions as in PPOPT's
+    box, none uncovered or spurious against quadprog up to 3x beyond it, the optimiser to 1e-9."""
+    from lgcf.cli import main
+
+    data = json.loads((DATA / "qp_problem.json").read_text())
+    path, out = tmp_path / "open.json", tmp_path / "law.npz"
+    path.write_text(json.dumps({**data, "theta_max": [None, None]}))
+    p = MPQP.load(path)
+    assert p.open_bounds == ["theta_max[0]", "theta_max[1]"] and MPQP.from_dict(p.to_dict()).open_bounds == p.open_bounds
+    part = solve_mpqp(p, strict=True)
+    assert part.stats["complete"] and len(part.regions) == 4
+    closed = part.stats["closed_bounds"]
+    assert sorted(closed) == ["theta_max[0]", "theta_max[1]"] and all(950.0 < x < 1e4 for x in closed.values())
+    law = law_from_partition(part)
+    thetas = np.random.default_rng(6).uniform(0.0, 3000.0, (1000, 2))
+    _, region = law.evaluate_many(thetas)
+    for theta, r in zip(thetas, region, strict=True):
+        ref = reference(p, theta)
+        assert (r >= 0) == (ref is not None), theta
+        if ref is not None:
+            assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9 * (1.0 + np.max(np.abs(ref))), theta
+    assert main(["mpqp", "solve", str(path), "--json", "--out", str(out)]) == 0 and out.exists()
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["n_regions"] == 4 and summary["closed_bounds"] == closed
+
+
+@pytest.mark.parametrize("bounds", [([None, 0.0], [1e3, 1e3]), ([None, None], [None, None])])
+def test_an_unbounded_feasible_set_is_refused_in_one_line_naming_the_bound(bounds, tmp_path, capsys):
+    """The factory's QP is feasible for every theta_1 <= 0: with theta_min[0] open the feasible set is unbounded,
+    which is refused naming the bound and what to give."""
     from lgcf.cli import main
 
     data = json.loads((DATA / "qp_problem.json").read_text())
     path, out = tmp_path / "unbounded.json", tmp_path / "law.npz"
-    path.write_text(json.dumps({**data, key: [data[key][0], None]}))
+    path.write_text(json.dumps({**data, "theta_min": bounds[0], "theta_max": bounds[1]}))
     assert main(["mpqp", "solve", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"{key}[1]: null (unbounded) is not supported" in err
+    assert err.count("\n") == 1 and err.startswith("lgcf: error: theta_min[0]: null (unbounded), but the feasible "
+                                                   "parameter set is unbounded below along theta[0]")
+    assert err.rstrip().endswith("give a finite theta_min[0]")
     assert not out.exists()
+
+
+def test_a_bound_may_be_open_only_outwards():
+    from lgcf.errors import LgcfError
+
+    p = _factory()
+    with pytest.raises(LgcfError, match=r"theta_min: every entry must be a finite number or -inf \(unbounded\)"):
+        MPQP(p.H, p.F, p.A, p.b, p.S, [np.inf, 0.0], p.theta_max, p.c)
+    with pytest.raises(LgcfError, match="b: every entry must be a finite number$"):
+        MPQP(p.H, p.F, p.A, np.r_[np.inf, p.b[1:]], p.S, p.theta_min, p.theta_max, p.c)

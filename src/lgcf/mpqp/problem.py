@@ -6,7 +6,9 @@
 Shapes: H (nz, nz) symmetric positive definite, F (d, nz), c (nz,), A (m, nz), b (m,), S (m, d), theta box
 (d,); E the rows held with equality. The JSON file holds these keys (lists of lists / lists; ``c`` and
 ``equality_indices`` optional, default zero and none), so other tools can solve the same problem; any other
-key is refused except the descriptive ``description``, ``options``, ``riccati`` and ``source``.
+key is refused except the descriptive ``description``, ``options``, ``riccati`` and ``source``. A bound may be
+open: -inf in theta_min, +inf in theta_max (``null`` in the file); :func:`bounded` closes it where the
+constraints bound the feasible parameter set.
 """
 
 from __future__ import annotations
@@ -48,8 +50,10 @@ class MPQP:
             object.__setattr__(self, "c", np.zeros(np.shape(self.H)[0]))
         for key in (*KEYS, "c"):
             value = np.ascontiguousarray(np.asarray(getattr(self, key), dtype=float))
-            if not np.all(np.isfinite(value)):
-                raise LgcfError(f"{key}: every entry must be a finite number")
+            open_bound = {"theta_min": -np.inf, "theta_max": np.inf}.get(key)
+            if not np.all(np.isfinite(value) | (value == open_bound)):
+                raise LgcfError(f"{key}: every entry must be a finite number"
+                                + (f" or {open_bound} (unbounded)" if open_bound is not None else ""))
             object.__setattr__(self, key, value)
         nz, d = self.H.shape[0], self.theta_min.shape[0] if self.theta_min.ndim == 1 else -1
         m = self.A.shape[0] if self.A.ndim == 2 else -1
@@ -81,8 +85,16 @@ class MPQP:
     def n_theta(self) -> int:
         return self.theta_min.shape[0]
 
+    @property
+    def open_bounds(self) -> list:
+        """The open bounds, as the file names them (``theta_min[1]``, ...)."""
+        return [f"{key}[{j}]" for key in ("theta_min", "theta_max")
+                for j in np.flatnonzero(~np.isfinite(getattr(self, key)))]
+
     def to_dict(self) -> dict:
         out = {key: getattr(self, key).tolist() for key in KEYS}
+        for key in ("theta_min", "theta_max"):  # an open bound is null (JSON has no infinity)
+            out[key] = [x if np.isfinite(x) else None for x in out[key]]
         if np.any(self.c):
             out["c"] = self.c.tolist()
         if self.equality_indices:
@@ -101,12 +113,10 @@ class MPQP:
         unknown = [k for k in data if k not in (*KEYS, *OPTIONAL, *DESCRIPTIVE)]
         if unknown:
             raise LgcfError(f"{unknown[0]}: unknown key (allowed: {', '.join((*KEYS, *OPTIONAL, *DESCRIPTIVE))})")
-        for key in ("theta_min", "theta_max"):
-            if isinstance(data[key], list) and None in data[key]:
-                raise LgcfError(f"{key}[{data[key].index(None)}]: null (unbounded) is not supported: the parameter "
-                                "set is a box of finite bounds; give bounds beyond the parameters of interest (a box "
-                                "far wider than the critical regions is solved with tolerances refined to it)")
-        arrays = {k: _numbers(k, data[k], 1 if k in VECTORS else 2) for k in (*KEYS, "c") if k in data}
+        arrays = {k: _numbers(k, _closed(k, data[k]), 1 if k in VECTORS else 2) for k in (*KEYS, "c") if k in data}
+        for key, value in (("theta_min", -np.inf), ("theta_max", np.inf)):
+            if isinstance(data[key], list):
+                arrays[key][[i for i, x in enumerate(data[key]) if x is None]] = value
         return cls(**arrays, equality_indices=data.get("equality_indices", ()))
 
     def save(self, path, extra: dict | None = None) -> None:
@@ -117,6 +127,13 @@ class MPQP:
     def load(cls, path) -> MPQP:
         """The mpQP of a JSON file (:func:`lgcf.fileio.read_json`'s limits, then :meth:`from_dict`)."""
         return cls.from_dict(read_json(path, "mpQP file"))
+
+
+def _closed(key: str, value):
+    """``value`` with each ``null`` of a bound list (an open bound) as 0.0, for :func:`_numbers`."""
+    if key in ("theta_min", "theta_max") and isinstance(value, list):
+        return [0.0 if x is None else x for x in value]
+    return value
 
 
 def _numbers(key: str, value, ndim: int) -> np.ndarray:
@@ -202,6 +219,48 @@ def feasible_scale(p: MPQP):
             out[j] = res.x[nz + j]
     extent = float(np.max(hi - lo))
     return (extent if 0.0 < extent < 0.5 * box else box), lo, hi
+
+
+def bounded(p: MPQP) -> tuple[MPQP, dict]:
+    """(``p`` with each open bound closed, {bound: value}): an open bound becomes the feasible parameter set's
+    extent on that side (one LP over (z, theta)), widened by a quarter of the set's side along it (of its
+    largest side where it is flat), so no row of the box touches the feasible set and the partition covers all
+    of it. One LgcfError line naming the bound where the constraints leave the set unbounded on that side."""
+    if not p.open_bounds:
+        return p, {}
+    nz, d = p.n_z, p.n_theta
+    eq = np.zeros(len(p.b), dtype=bool)
+    eq[list(p.equality_indices)] = True
+    M = np.c_[p.A, -p.S]
+    box = [(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None)
+           for lo, hi in zip(p.theta_min, p.theta_max, strict=True)]
+    extent = np.empty((2, d))  # the feasible set's lowest and highest theta_j
+    for j in range(d):
+        for side, key in enumerate(("theta_min", "theta_max")):
+            cost = np.zeros(nz + d)
+            cost[nz + j] = 1.0 if side == 0 else -1.0
+            res = linprog(cost, A_ub=M[~eq], b_ub=p.b[~eq], A_eq=M[eq] if eq.any() else None,
+                          b_eq=p.b[eq] if eq.any() else None, bounds=[(None, None)] * nz + box, method="highs")
+            if res.status == 2:
+                raise LgcfError("mpQP: the QP is infeasible for every theta in [theta_min, theta_max]")
+            if res.status == 3:
+                raise LgcfError(f"{key}[{j}]: null (unbounded), but the feasible parameter set is unbounded "
+                                f"{('below', 'above')[side]} along theta[{j}] (the QP is feasible however "
+                                f"{('low', 'high')[side]} theta[{j}] goes) and only a bounded one is partitioned: "
+                                f"give a finite {key}[{j}]")
+            if res.status != 0:
+                raise LgcfError(f"{key}[{j}]: the feasible parameter set's extent along theta[{j}] could not be "
+                                f"computed ({res.message}): give a finite {key}[{j}]")
+            extent[side, j] = res.x[nz + j]
+    sides = extent[1] - extent[0]
+    top = float(np.max(sides))
+    margin = 0.25 * np.where(sides > 0.0, sides, top if top > 0.0 else 1.0)
+    theta_min = np.where(np.isfinite(p.theta_min), p.theta_min, extent[0] - margin)
+    theta_max = np.where(np.isfinite(p.theta_max), p.theta_max, extent[1] + margin)
+    closed = {f"{key}[{j}]": float(value[j]) for key, value, given in (("theta_min", theta_min, p.theta_min),
+                                                                       ("theta_max", theta_max, p.theta_max))
+              for j in np.flatnonzero(~np.isfinite(given))}
+    return MPQP(p.H, p.F, p.A, p.b, p.S, theta_min, theta_max, p.c, p.equality_indices), closed
 
 
 def feasible_ray(p: MPQP, theta: np.ndarray, direction: np.ndarray, t_max: float) -> float:

@@ -12,7 +12,7 @@ import numpy as np
 from .explorer import REFINE, RESOLUTION, TOL_REL, Explorer
 from .geometry import chebyshev
 from .partition import ROW_BOX, Partition, Region
-from .problem import MPQP, feasible_ray, feasible_scale
+from .problem import MPQP, bounded, feasible_ray, feasible_scale
 
 SAMPLES = 1000  # uniform parameters of the completeness check
 
@@ -117,6 +117,10 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     are dropped. ``step_rel`` is the step across a facet. ``seed`` drives the perturbation used when the start
     point lies on a region boundary.
 
+    An open bound (-inf in theta_min, +inf in theta_max) is closed beyond the feasible set
+    (:func:`lgcf.mpqp.problem.bounded`, ``stats["closed_bounds"]``), so the partition covers all of it; where
+    the constraints leave the set unbounded on that side, the solve is refused naming the bound.
+
     Completeness is checked independently (``stats["complete"]``: sampled parameters, facets without a
     neighbour, the feasible set beyond each facet found on its boundary). ``strict`` (what ``lgcf mpqp solve``
     uses) solves in the problem's own units, each parameter scaled by a power of two to the largest side of
@@ -131,6 +135,7 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     explicit-MPC laws are built without it: their golden runs pin their regions, and the preview laws have
     regions cut by such rows.
     """
+    problem, closed = bounded(problem)
     original, D, T = problem, np.ones(problem.n_theta), np.ones(problem.n_z)
     if strict:
         D, T = parameter_scales(*feasible_scale(problem)[1:]), variable_scales(problem.H)
@@ -152,6 +157,8 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     stats = {"n_qp": ex.n_qp, "facet_points": ex.n_pieces, "unresolved_facets": ex.unresolved, **figures,
              "complete": complete, "length_scale": ex.scale,
              "refinements": level, "thin_pieces": ex.n_thin, "facets_across_gaps": ex.n_gap, "max_gap": ex.max_gap,
-             "parameter_scales": D.tolist(), "variable_scales": T.tolist()}
-    regions = ex.regions if np.all(D == 1.0) and np.all(T == 1.0) else [_in_problem_units(R, D, T) for R in ex.regions]
+             **({"parameter_scales": D.tolist(), "variable_scales": T.tolist()} if strict else {}),
+             **({"closed_bounds": closed} if closed else {})}
+    rescaled = np.any(D != 1.0) or np.any(T != 1.0)
+    regions = [_in_problem_units(R, D, T) for R in ex.regions] if rescaled else ex.regions
     return Partition(original, regions, solve_s, stats)

@@ -264,3 +264,28 @@ def test_a_bound_may_be_open_only_outwards():
         MPQP(p.H, p.F, p.A, p.b, p.S, [np.inf, 0.0], p.theta_max, p.c)
     with pytest.raises(LgcfError, match="b: every entry must be a finite number$"):
         MPQP(p.H, p.F, p.A, np.r_[np.inf, p.b[1:]], p.S, p.theta_min, p.theta_max, p.c)
+
+
+def test_the_exploration_shows_the_completeness_check_its_boundary_facets_and_samples():
+    """Explorer's view for the completeness check, against quadprog on the factory problem: just beyond each
+    facet it reports on the feasible set's boundary the QP is infeasible, just beyond every other facet explored
+    (not the box's) it is feasible; every facet has a neighbour; its samples lie in the box around the feasible
+    set ([0, 950]^2) and its feasibility is quadprog's."""
+    from lgcf.mpqp.explorer import Explorer
+    from lgcf.mpqp.partition import ROW_BOX
+
+    p = _factory()
+    ex = Explorer(p, 1e-9, 1e-8, 0)
+    ex.run()
+    boundary = {(id(R), j) for R, j in ex.boundary_facets()}
+    assert boundary and ex.facets_without_neighbor() == 0
+    for R in ex.regions:
+        for j in range(len(R.g)):
+            if R.origin[j, 0] == ROW_BOX:
+                continue
+            on = R.vertices[np.abs(R.vertices @ R.G[j] - R.g[j]) <= 1e-7]
+            beyond = on.mean(axis=0) + 1e-3 * R.G[j]
+            assert (reference(p, beyond) is None) == ((id(R), j) in boundary), (R.active, j)
+    thetas = ex.sample(300)
+    assert np.all(thetas >= -1e-6) and np.all(thetas <= 950.0 + 1e-6)
+    assert [ex.feasible(t) for t in thetas] == [reference(p, t) is not None for t in thetas]

@@ -70,6 +70,11 @@ class _Candidates:
 
 
 class Explorer:
+    """One exploration (the module's algorithm) of ``p``: :meth:`run` fills ``regions``; ``scale`` is its length
+    scale and ``tol`` its containment tolerance; ``n_qp``, ``n_pieces``, ``unresolved``, ``n_thin``, ``n_gap``,
+    ``max_gap`` its statistics; :meth:`search`, :meth:`feasible`, :meth:`sample`, :meth:`boundary_facets` and
+    :meth:`facets_without_neighbor` what its completeness check reads."""
+
     def __init__(self, problem: MPQP, r_min_rel: float, step_rel: float, seed: int, progress=None,
                  extent=None, level: int = 0, strict: bool = False):
         self.p = problem
@@ -408,6 +413,23 @@ class Explorer:
             verts = N.vertices[np.abs(mul(N.vertices, N.G[m]) - N.g[m]) <= 1e-7 * self.scale]
             if len(verts) >= self.p.n_theta and np.all(mul(verts, R.G.T) <= R.g + self.r_min):
                 covered.setdefault(int(m), [ri])
+
+    # -- what the completeness check reads (lgcf.mpqp.solver.coverage) --
+    def boundary_facets(self) -> list:
+        """(region, row) of every facet explored with the feasible set's outside across it."""
+        return [(R, j) for R in self.regions for j, found in enumerate(R.neighbors) if -1 in found]
+
+    def facets_without_neighbor(self) -> int:
+        """Facets explored (not the box's) with nothing found across, not even the outside."""
+        return sum(1 for R in self.regions for j in range(len(R.g)) if R.origin[j, 0] != ROW_BOX and not R.neighbors[j])
+
+    def feasible(self, theta) -> bool:
+        """Whether the QP at ``theta`` has a solution (daqp)."""
+        return self.qp.solve(theta) is not None
+
+    def sample(self, n: int) -> np.ndarray:
+        """``n`` parameters uniform in the box around the feasible set (the exploration's random stream)."""
+        return self.rng.uniform(self.feasible_lo, self.feasible_hi, (n, self.p.n_theta))
 
     def run(self):
         t0 = time.perf_counter()

@@ -11,7 +11,7 @@ import numpy as np
 
 from .explorer import REFINE, RESOLUTION, TOL_REL, Explorer
 from .geometry import chebyshev
-from .partition import ROW_BOX, Partition, Region
+from .partition import Partition, Region
 from .problem import MPQP, bounded, feasible_ray, feasible_scale
 
 SAMPLES = 1000  # uniform parameters of the completeness check
@@ -24,33 +24,29 @@ def boundary_coverage(ex: Explorer) -> tuple[int, int]:
     t/4 if smaller (a strip narrower than the tolerance is a strip, not rounding), but not below RESOLUTION
     of |theta| (rounding). Parameters sampled in the box miss a feasible strip many orders narrower than
     the box; this check does not."""
-    n_facets = uncovered = 0
+    uncovered = 0
     box = float(np.max(ex.p.theta_max - ex.p.theta_min))
-    for R in ex.regions:
-        for j, found in enumerate(R.neighbors):
-            if -1 not in found:
-                continue
-            n_facets += 1
-            others = np.arange(len(R.g)) != j
-            c, _ = chebyshev(R.G[others], R.g[others], ex.scale, (R.G[j], R.g[j]))
-            if c is None:
-                continue
-            t = 0.5 * feasible_ray(ex.p, c, R.G[j], box)
-            theta = c + t * R.G[j]
-            tol = max(min(ex.tol, t / 2), RESOLUTION * float(np.max(np.abs(theta))))
-            if t > 0.0 and ex.qp.solve(theta) is not None and ex.search(theta, tol) < 0:
-                uncovered += 1
-    return n_facets, uncovered
+    facets = ex.boundary_facets()
+    for R, j in facets:
+        others = np.arange(len(R.g)) != j
+        c, _ = chebyshev(R.G[others], R.g[others], ex.scale, (R.G[j], R.g[j]))
+        if c is None:
+            continue
+        t = 0.5 * feasible_ray(ex.p, c, R.G[j], box)
+        theta = c + t * R.G[j]
+        tol = max(min(ex.tol, t / 2), RESOLUTION * float(np.max(np.abs(theta))))
+        if t > 0.0 and ex.feasible(theta) and ex.search(theta, tol) < 0:
+            uncovered += 1
+    return len(facets), uncovered
 
 
 def sampled_coverage(ex: Explorer, n: int) -> tuple[int, int]:
     """(feasible parameters in no region of ``ex``, feasible parameters) among ``n`` uniform in the box around
     the feasible set: the independent completeness check (the QP at each, against one pass over all regions'
     rows)."""
-    thetas = ex.rng.uniform(ex.feasible_lo, ex.feasible_hi, (n, ex.p.n_theta))
     uncovered = feasible = 0
-    for theta in thetas:
-        if ex.qp.solve(theta) is not None:
+    for theta in ex.sample(n):
+        if ex.feasible(theta):
             feasible += 1
             uncovered += ex.search(theta) < 0
     return uncovered, feasible
@@ -61,8 +57,8 @@ def coverage(ex: Explorer) -> dict:
     feasible set beyond the facets found on its boundary."""
     uncovered, feasible = sampled_coverage(ex, SAMPLES)
     boundary, boundary_uncovered = boundary_coverage(ex)
-    lone = sum(1 for R in ex.regions for j in range(len(R.g)) if R.origin[j, 0] != ROW_BOX and not R.neighbors[j])
-    return {"sampled_feasible": feasible, "sampled_uncovered": uncovered, "facets_without_neighbor": lone,
+    return {"sampled_feasible": feasible, "sampled_uncovered": uncovered,
+            "facets_without_neighbor": ex.facets_without_neighbor(),
             "boundary_facets": boundary, "boundary_uncovered": boundary_uncovered}
 
 

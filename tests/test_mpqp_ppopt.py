@@ -117,6 +117,28 @@ def test_a_problem_in_other_units_gives_the_same_partition_and_law(units, box):
                 assert np.max(np.abs(z - ref)) <= 1e-9 * (1.0 + np.max(np.abs(ref))), (s, theta)
 
 
+@pytest.mark.parametrize("units", sorted(UNITS))
+def test_a_solve_in_the_given_units_is_complete_only_when_it_is(units):
+    """Without ``strict`` the problem is explored in the units given, where some of the rescaled factory problems
+    are lost (daqp finds feasible QPs infeasible at a cost curvature of 3e14); the completeness check solves its
+    QPs in its own units, so each is refused, reported incomplete, or complete and right (quadprog)."""
+    from lgcf.errors import LgcfError
+
+    base = _factory(theta_min=[-1e3] * 2, theta_max=[1e3] * 2)
+    thetas = np.random.default_rng(4).uniform(base.theta_min, base.theta_max, (300, 2))
+    refs = [reference(base, theta) for theta in thetas]
+    for s in (1e-6, 1e6):
+        D, T, k = UNITS[units](s)
+        try:
+            part = solve_mpqp(_rescaled(base, D, T, k))
+        except LgcfError:
+            continue
+        if not part.stats["complete"]:
+            continue
+        _, region = law_from_partition(part).evaluate_many(thetas * D)
+        assert [r >= 0 for r in region] == [ref is not None for ref in refs], s
+
+
 def test_a_box_wider_than_the_feasible_set_keeps_the_partition_or_refuses():
     """The factory's feasible set lies in [0, 950]^2: a box [0, w]^2 up to w = 1e12 gives the same partition."""
     base = _active_sets(_factory())

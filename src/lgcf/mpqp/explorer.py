@@ -79,6 +79,7 @@ class Explorer:
                  extent=None, level: int = 0, strict: bool = False):
         self.p = problem
         self.qp = QPSolver(problem)
+        self._check_qp = QPSolver(problem, scale_variables=True)  # the completeness check's, in its own units
         scale, self.feasible_lo, self.feasible_hi = extent or feasible_scale(problem)
         self.strict = strict
         self.scale = scale * REFINE ** -level
@@ -424,8 +425,10 @@ class Explorer:
         return sum(1 for R in self.regions for j in range(len(R.g)) if R.origin[j, 0] != ROW_BOX and not R.neighbors[j])
 
     def feasible(self, theta) -> bool:
-        """Whether the QP at ``theta`` has a solution (daqp)."""
-        return self.qp.solve(theta) is not None
+        """Whether the QP at ``theta`` has a solution (daqp, the variables scaled to a unit curvature of the cost
+        whatever the exploration's scaling: a solve without ``strict`` of a cost of curvature 3e14, where
+        daqp unscaled finds feasible QPs infeasible, is then found incomplete instead of complete)."""
+        return self._check_qp.solve(theta) is not None
 
     def sample(self, n: int) -> np.ndarray:
         """``n`` parameters uniform in the box around the feasible set (the exploration's random stream)."""

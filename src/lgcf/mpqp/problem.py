@@ -157,17 +157,28 @@ def _numbers(key: str, value, ndim: int) -> np.ndarray:
     return np.array(value, dtype=float).reshape(len(value), width) if ndim == 2 else np.array(value, dtype=float)
 
 
-class QPSolver:
-    """Solves the mpQP at one parameter with daqp: ``solve(theta) -> (z, lam) or None if infeasible``."""
+def variable_scales(H: np.ndarray) -> np.ndarray:
+    """Per variable the power of two T_i with T_i^2 H_ii in [1/2, 2): z = T y is exact in floats and the cost's
+    curvature in y is about 1, which daqp's absolute tolerances need (at H = 3e14 it finds feasible QPs
+    infeasible)."""
+    return np.array([2.0 ** -int(np.round(0.5 * np.log2(h))) for h in np.diag(H)])
 
-    def __init__(self, problem: MPQP):
+
+class QPSolver:
+    """Solves the mpQP at one parameter with daqp: ``solve(theta) -> (z, lam) or None if infeasible``;
+    ``scale_variables`` solves it in y = z / T (:func:`variable_scales`)."""
+
+    def __init__(self, problem: MPQP, scale_variables: bool = False):
         self.p = problem
+        self._T = variable_scales(problem.H) if scale_variables else np.ones(problem.n_z)
+        self._H = self._T[:, None] * problem.H * self._T
         self._blower = np.full(problem.A.shape[0], -_BIG)
         # rows scaled to unit norm in z, so that daqp's primal tolerance means the same on every row (a
         # limit row on x_1 has coefficients Ts^2 / travel = 6e-7)
-        norms = np.linalg.norm(problem.A, axis=1)
+        A = problem.A * self._T
+        norms = np.linalg.norm(A, axis=1)
         self._scale = np.where(norms > 0.0, norms, 1.0)
-        self._A = problem.A / self._scale[:, None]
+        self._A = A / self._scale[:, None]
         self._sense = np.zeros(problem.A.shape[0], dtype=np.int32)
         self._eq = np.asarray(problem.equality_indices, dtype=int)
         self._sense[self._eq] = 5  # daqp: active and immutable, i.e. an equality
@@ -179,14 +190,15 @@ class QPSolver:
         theta = kernel_array("theta", theta, (p.n_theta,), "any")
         if not np.isfinite(theta).all():
             return None
-        f = mul(p.F.T, theta) + p.c
+        f = (mul(p.F.T, theta) + p.c) * self._T
         bu = (p.b + mul(p.S, theta)) / self._scale
         bl = self._blower.copy()
         bl[self._eq] = bu[self._eq]
-        z, _, flag, info = daqp.solve(p.H, f, self._A, bu, bl, self._sense.copy(), primal_tol=1e-12, dual_tol=1e-12)
+        y, _, flag, info = daqp.solve(self._H, f, self._A, bu, bl, self._sense.copy(), primal_tol=1e-12,
+                                      dual_tol=1e-12)
         if flag != 1:
             return None
-        return np.asarray(z), np.asarray(info["lam"]) / self._scale
+        return self._T * np.asarray(y), np.asarray(info["lam"]) / self._scale
 
     def first_move(self, theta) -> tuple[float, int]:
         """(z[0], 0) at theta, or (nan, -1) where the QP is infeasible: the convention of the explicit law's

@@ -12,7 +12,7 @@ import numpy as np
 from .explorer import REFINE, RESOLUTION, TOL_REL, Explorer
 from .geometry import chebyshev
 from .partition import Partition, Region
-from .problem import MPQP, bounded, feasible_ray, feasible_scale
+from .problem import MPQP, bounded, feasible_ray, feasible_scale, variable_scales
 
 SAMPLES = 1000  # uniform parameters of the completeness check
 
@@ -75,13 +75,6 @@ def parameter_scales(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return out
 
 
-def variable_scales(H: np.ndarray) -> np.ndarray:
-    """Per variable the power of two T_i with T_i^2 H_ii in [1/2, 2): z = T y is exact in floats and the cost's
-    curvature in y is about 1, which daqp's absolute tolerances need (at H = 3e14 it finds feasible QPs
-    infeasible)."""
-    return np.array([2.0 ** -int(np.round(0.5 * np.log2(h))) for h in np.diag(H)])
-
-
 def _in_units(p: MPQP, D: np.ndarray, T: np.ndarray) -> MPQP:
     """The mpQP of ``p`` in the parameters u = theta / D and variables y = z / T (theta' F z = u' D F T y,
     S theta = S D u, A z = A T y; exact, the multipliers unchanged)."""
@@ -121,7 +114,7 @@ def solve_mpqp(problem: MPQP, *, r_min_rel: float = 1e-9, step_rel: float = 1e-8
     neighbour, the feasible set beyond each facet found on its boundary). ``strict`` (what ``lgcf mpqp solve``
     uses) solves in the problem's own units, each parameter scaled by a power of two to the largest side of
     the box around the feasible set (:func:`parameter_scales`) and each variable to a unit curvature of the
-    cost (:func:`variable_scales`), the regions mapped back (``stats["parameter_scales"]``,
+    cost (:func:`lgcf.mpqp.problem.variable_scales`), the regions mapped back (``stats["parameter_scales"]``,
     ``stats["variable_scales"]``), and decides to the data's precision: a constraint row that cancels to the
     data's rounding counts as zero (:func:`lgcf.mpqp.exact.cancelled`), active rows dependent to it violate
     LICQ, a step across a facet that leaves the feasible set is cut to the feasible set's extent beyond it,

@@ -75,6 +75,70 @@ def test_parameter_scaling_gives_the_same_partition():
         assert _active_sets(scaled) == base, s
 
 
+def _rescaled(p: MPQP, D, T, k: float) -> MPQP:
+    """``p`` in the parameters theta' = D theta and variables z' = T z (D, T diagonal, as vectors), its cost times
+    k: the same problem in other units, z'(theta') = T z(theta' / D)."""
+    D, T = np.asarray(D, dtype=float), np.asarray(T, dtype=float)
+    return MPQP(k * p.H / T[:, None] / T, k * p.F / D[:, None] / T, p.A / T, p.b, p.S / D, p.theta_min * D,
+                p.theta_max * D, k * p.c / T, p.equality_indices)
+
+
+SCALES = (1e-6, 1e-3, 1.0, 1e3, 1e6)
+UNITS = {"parameters": lambda s: ([s, s], [1.0] * 4, s * s),  # theta -> s theta, the cost with it
+         "each parameter": lambda s: ([s, 1.0 / s], [1.0] * 4, 1.0),  # theta_1 -> s theta_1, theta_2 -> theta_2 / s
+         "variables": lambda s: ([1.0, 1.0], [s] * 4, 1.0),  # z -> s z (H / s^2: 3e14 at s = 1e-6)
+         "cost": lambda s: ([1.0, 1.0], [1.0] * 4, s)}
+
+
+@pytest.mark.parametrize("units", sorted(UNITS))
+@pytest.mark.parametrize("box", [(0.0, 1e3), (-1e3, 1e3)])
+def test_a_problem_in_other_units_gives_the_same_partition_and_law(units, box):
+    """The factory problem (4 regions in its box [0, 1e3]^2, 9 in [-1e3, 1e3]^2, where the feasible set reaches
+    the box's edge) in other units, each scale from 1e-6 to 1e6: a strict solve gives as many regions, complete
+    and unrefined, and the law agrees with quadprog at random parameters (none uncovered, none spurious,
+    optimiser to 1e-9). quadprog solves the problem in its own units (z = z'/T at theta = theta'/D): its
+    absolute tolerances fail on the rescaled data (a cost times 1e6: 'constraints are inconsistent')."""
+    base = _factory(theta_min=[box[0]] * 2, theta_max=[box[1]] * 2)
+    rng = np.random.default_rng(4)
+    thetas = rng.uniform(base.theta_min, base.theta_max, (300, 2))
+    refs = [reference(base, theta) for theta in thetas]
+    assert sum(r is not None for r in refs) > 100
+    for s in SCALES:
+        D, T, k = UNITS[units](s)
+        part = solve_mpqp(_rescaled(base, D, T, k), strict=True)
+        assert part.stats["complete"] and part.stats["refinements"] == 0, s
+        assert len(part.regions) == (4 if box[0] == 0.0 else 9), s
+        law = law_from_partition(part)
+        _, region = law.evaluate_many(thetas * D)
+        for theta, ref, r in zip(thetas * D, refs, region, strict=True):
+            assert (r >= 0) == (ref is not None), (s, theta)
+            if ref is not None:
+                z = (law.z_F[r] @ theta + law.z_g[r]) / T
+                assert np.max(np.abs(z - ref)) <= 1e-9 * (1.0 + np.max(np.abs(ref))), (s, theta)
+
+
+@pytest.mark.parametrize("units", sorted(UNITS))
+def test_a_solve_in_the_given_units_is_complete_only_when_it_is(units):
+    """Without ``strict`` the problem is explored in the units given, where some of the rescaled factory problems
+    are lost (daqp finds feasible QPs infeasible at a cost curvature of 3e14); the completeness check solves its
+    QPs in its own units, so each is refused, reported incomplete, or complete and right (quadprog)."""
+    from lgcf.errors import LgcfError
+
+    base = _factory(theta_min=[-1e3] * 2, theta_max=[1e3] * 2)
+    thetas = np.random.default_rng(4).uniform(base.theta_min, base.theta_max, (300, 2))
+    refs = [reference(base, theta) for theta in thetas]
+    for s in (1e-6, 1e6):
+        D, T, k = UNITS[units](s)
+        try:
+            part = solve_mpqp(_rescaled(base, D, T, k))
+        except LgcfError:
+            continue
+        if not part.stats["complete"]:
+            continue
+        _, region = law_from_partition(part).evaluate_many(thetas * D)
+        assert [r >= 0 for r in region] == [ref is not None for ref in refs], s
+
+
 def test_a_box_wider_than_the_feasible_set_keeps_the_partition_or_refuses():
     """The factory's feasible set lies in [0, 950]^2: a box [0, w]^2 up to w = 1e12 gives the same partition."""
     base = _active_sets(_factory())
@@ -169,14 +233,81 @@ def test_equalities_as_opposite_inequality_pairs_solve(k):
         assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9, theta
 
 
-@pytest.mark.parametrize("key", ["theta_min", "theta_max"])
-def test_an_unbounded_parameter_set_is_refused_in_one_line_naming_the_bound(key, tmp_path, capsys):
+def test_open_bounds_are_closed_beyond_a_bounded_feasible_set(tmp_path, capsys):
+    """The factory's feasible set lies in [0, 950]^2: with theta_max open (null in the file) the box is closed a
+    quarter of the set's side beyond it, and the law covers the whole feasible set: as many regions as in PPOPT's
+    box, none uncovered or spurious against quadprog up to 3x beyond it, the optimiser to 1e-9."""
+    from lgcf.cli import main
+
+    data = json.loads((DATA / "qp_problem.json").read_text())
+    path, out = tmp_path / "open.json", tmp_path / "law.npz"
+    path.write_text(json.dumps({**data, "theta_max": [None, None]}))
+    p = MPQP.load(path)
+    assert p.open_bounds == ["theta_max[0]", "theta_max[1]"] and MPQP.from_dict(p.to_dict()).open_bounds == p.open_bounds
+    part = solve_mpqp(p, strict=True)
+    assert part.stats["complete"] and len(part.regions) == 4
+    closed = part.stats["closed_bounds"]
+    assert sorted(closed) == ["theta_max[0]", "theta_max[1]"] and all(950.0 < x < 1e4 for x in closed.values())
+    law = law_from_partition(part)
+    thetas = np.random.default_rng(6).uniform(0.0, 3000.0, (1000, 2))
+    _, region = law.evaluate_many(thetas)
+    for theta, r in zip(thetas, region, strict=True):
+        ref = reference(p, theta)
+        assert (r >= 0) == (ref is not None), theta
+        if ref is not None:
+            assert np.max(np.abs(law.z_F[r] @ theta + law.z_g[r] - ref)) <= 1e-9 * (1.0 + np.max(np.abs(ref))), theta
+    assert main(["mpqp", "solve", str(path), "--json", "--out", str(out)]) == 0 and out.exists()
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["n_regions"] == 4 and summary["closed_bounds"] == closed
+
+
+@pytest.mark.parametrize("bounds", [([None, 0.0], [1e3, 1e3]), ([None, None], [None, None])])
+def test_an_unbounded_feasible_set_is_refused_in_one_line_naming_the_bound(bounds, tmp_path, capsys):
+    """The factory's QP is feasible for every theta_1 <= 0: with theta_min[0] open the feasible set is unbounded,
+    which is refused naming the bound and what to give."""
     from lgcf.cli import main
 
     data = json.loads((DATA / "qp_problem.json").read_text())
     path, out = tmp_path / "unbounded.json", tmp_path / "law.npz"
-    path.write_text(json.dumps({**data, key: [data[key][0], None]}))
+    path.write_text(json.dumps({**data, "theta_min": bounds[0], "theta_max": bounds[1]}))
     assert main(["mpqp", "solve", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"{key}[1]: null (unbounded) is not supported" in err
+    assert err.count("\n") == 1 and err.startswith("lgcf: error: theta_min[0]: null (unbounded), but the feasible "
+                                                   "parameter set is unbounded below along theta[0]")
+    assert err.rstrip().endswith("give a finite theta_min[0]")
     assert not out.exists()
+
+
+def test_a_bound_may_be_open_only_outwards():
+    from lgcf.errors import LgcfError
+
+    p = _factory()
+    with pytest.raises(LgcfError, match=r"theta_min: every entry must be a finite number or -inf \(unbounded\)"):
+        MPQP(p.H, p.F, p.A, p.b, p.S, [np.inf, 0.0], p.theta_max, p.c)
+    with pytest.raises(LgcfError, match="b: every entry must be a finite number$"):
+        MPQP(p.H, p.F, p.A, np.r_[np.inf, p.b[1:]], p.S, p.theta_min, p.theta_max, p.c)
+
+
+def test_the_exploration_shows_the_completeness_check_its_boundary_facets_and_samples():
+    """Explorer's view for the completeness check, against quadprog on the factory problem: just beyond each
+    facet it reports on the feasible set's boundary the QP is infeasible, just beyond every other facet explored
+    (not the box's) it is feasible; every facet has a neighbour; its samples lie in the box around the feasible
+    set ([0, 950]^2) and its feasibility is quadprog's."""
+    from lgcf.mpqp.explorer import Explorer
+    from lgcf.mpqp.partition import ROW_BOX
+
+    p = _factory()
+    ex = Explorer(p, 1e-9, 1e-8, 0)
+    ex.run()
+    boundary = {(id(R), j) for R, j in ex.boundary_facets()}
+    assert boundary and ex.facets_without_neighbor() == 0
+    for R in ex.regions:
+        for j in range(len(R.g)):
+            if R.origin[j, 0] == ROW_BOX:
+                continue
+            on = R.vertices[np.abs(R.vertices @ R.G[j] - R.g[j]) <= 1e-7]
+            beyond = on.mean(axis=0) + 1e-3 * R.G[j]
+            assert (reference(p, beyond) is None) == ((id(R), j) in boundary), (R.active, j)
+    thetas = ex.sample(300)
+    assert np.all(thetas >= -1e-6) and np.all(thetas <= 950.0 + 1e-6)
+    assert [ex.feasible(t) for t in thetas] == [reference(p, t) is not None for t in thetas]

@@ -12,7 +12,7 @@ from lgcf.controller.intake import IS_LATE, IS_OVERFLOW, QUEUE_SLOTS, intake_con
 from lgcf.controller.packets import read_log, replay_log
 from lgcf.controller.unit import ControllerUnit
 from lgcf.errors import LgcfError
-from lgcf.params import FacilityParams, with_plant_values
+from lgcf.params import FacilityParams, with_plant_values, with_values
 from lgcf.paths import DesiredPath, load_path
 from lgcf.safety.faults import Fault
 from lgcf.sim.api import prepare_run, simulate
@@ -44,6 +44,17 @@ def test_a_packet_log_replays_the_runs_commands_bit_for_bit(controller, fidelity
     assert np.array_equal(replay.commands_mps, commands(result))
     assert np.array_equal(replay.reference_m[:, 0], result.signals["reference_x_m"])
     assert [e.as_dict() for e in replay.events] == [e for e in result.metrics["events"] if e["event"] != "fault"]
+
+
+def test_a_planar_bridges_log_replays_its_skew_stop():
+    """The measured skew and the scales' state reach the unit as inputs: a replay trips where the run did."""
+    params = with_values(FacilityParams(), {"bridge.model": "planar", "bridge.sync": "independent",
+                                            "supervisor.skew_warning_m": 2e-5, "supervisor.skew_stop_m": 5e-5})
+    result = simulate(short_path(), "pi", "drive", params, packet_log=True)
+    replay = replay_log(result.packet_log, "log")
+    assert np.array_equal(replay.commands_mps, commands(result))
+    kinds = [e["event"] for e in result.metrics["events"]]
+    assert "trip" in kinds and [e.as_dict()["event"] for e in replay.events] == kinds
 
 
 def test_the_unit_reads_nothing_of_the_future():

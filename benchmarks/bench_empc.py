@@ -36,6 +36,7 @@ from lgcf.position.formulation import PAPER_LITERAL, axis_formulation, paper_lit
 def compiled_eval_s(law, thetas, batch=10_000):
     """Per-call seconds of evaluate_law inside the compiled loop evaluate_many: median over batches."""
     args = law.kernel_args()
+    batch = min(batch, len(thetas))
     evaluate_many(thetas[:batch], *args, DEFAULT_TOL)  # compile / load from cache
     times = []
     for i in range(0, len(thetas) - batch + 1, batch):

@@ -135,7 +135,33 @@ def test_the_comparison_sees_every_kind_of_change():
         assert line.startswith("metrics.events: event list changed")
 
 
+def readme_rows() -> dict[str, list[str]]:
+    """tests/golden/README.md's table: run name -> its other cells (path, controller, fidelity, seed, ...)."""
+    lines = (GOLDEN / "README.md").read_text().splitlines()
+    return {line.split("`")[1]: [c.strip() for c in line.strip().strip("|").split("|")[1:]]
+            for line in lines if line.startswith("| `")}
+
+
 def test_the_readme_lists_every_golden_run():
-    """tests/golden/README.md's table has one row per case, and no row for a case that is gone."""
-    rows = {line.split("`")[1] for line in (GOLDEN / "README.md").read_text().splitlines() if line.startswith("| `")}
-    assert rows == set(gen.CASES) | set(gen.DRIVE_CASES)
+    """tests/golden/README.md's table has one row per case, and no row for a case that is gone; every case
+    has its file in runs/ and every file there is a case."""
+    assert set(readme_rows()) == set(gen.CASES) | set(gen.DRIVE_CASES)
+    assert {f.stem for f in FILES} == set(gen.CASES) | set(gen.DRIVE_CASES)
+
+
+def test_the_readme_describes_each_golden_run_as_it_is():
+    """Each row of tests/golden/README.md names its case's path, controller, fidelity and seed; the text its
+    command, the samples per signal and the tolerances as the check uses them."""
+    rows = readme_rows()
+    for name, case in gen.CASES.items():
+        path, controller, fidelity, seed = rows[name][:4]
+        assert (path, controller.split()[0], fidelity, int(seed)) == (
+            str(case["path"]), case["controller"], case["fidelity"], case["seed"]), name
+    for name, args in gen.DRIVE_CASES.items():
+        assert (rows[name][2], int(rows[name][3])) == ("drive only", int(args[args.index("--seed") + 1])), name
+    text = " ".join((GOLDEN / "README.md").read_text().split())
+    assert f".venv/bin/{gen.COMMAND}" in text
+    assert text.count(f"{gen.POINTS} evenly spaced samples") == 2
+    def printed(x):
+        return f"{x:.0e}".replace("e-0", "e-")
+    assert f"beyond {printed(RTOL)} relative ({printed(ATOL)} absolute near zero)" in text

@@ -5,6 +5,7 @@ of these figures fails here until the document moves with it. And every table of
 names the command that regenerates it."""
 
 import importlib.util
+import json
 import math
 import re
 from functools import cache
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from lgcf.cli import main
 from lgcf.drive.tuning import drive_gains
 from lgcf.limits import DEFAULTS, MAX_NESTING
 from lgcf.params import FacilityParams
@@ -130,6 +132,21 @@ def test_drive_md_gains():
             printed = printed_numbers(cells[column])[: len(values)]
             for value, figure in zip(values, printed, strict=True):
                 assert rounds_to(value, figure), (first, column, value, figure)
+
+
+@pytest.mark.parametrize("column", [0, 1])
+def test_drive_md_field_weakening_table(column, tmp_path, capsys):
+    """docs/drive.md, "Field weakening at 5 m/s": the crane's 8 s drive-only run with (column 0) and without
+    (column 1) field weakening, by its command: final speed, steady currents and voltages, peaks."""
+    flag = ["--no-field-weakening"] if column else []
+    assert main(["drive", "--axis", "crane", "--duration", "8", "--json", *flag, "--out", str(tmp_path)]) == 0
+    run = json.loads(capsys.readouterr().out)
+    for first, keys in (("final speed", ("final_speed_mps", "final_speed_rpm")), ("steady i_d, i_q (per motor, "
+                        "mean of the 4 motors over the last 1 s)", ("id_a", "iq_a")), ("steady u_d, u_q", ("ud_v", "uq_v")),
+                        ("peak current / voltage", ("max_current_a", "max_voltage_v"))):
+        (cells,) = rows("drive.md", first)
+        for key, figure in zip(keys, printed_numbers(cells[column]), strict=True):
+            assert rounds_to(run[key], figure), (first, column, key, run[key], figure)
 
 
 @pytest.mark.parametrize("section", ["cable_angle", "telemetry"])

@@ -231,6 +231,20 @@ def test_mismatch_md_cases_from_the_parameters():
     assert float(nominal) == p.crane.rolling_friction == p.trolley.rolling_friction
 
 
+def test_skew_and_sensors_md_figures_from_the_parameters():
+    """docs/skew.md: the bridge's mass and yaw inertia (a uniform beam's m_b L^2 / 12) and the derived cable
+    force; docs/sensors.md: the same cable force and the rover's mass."""
+    p, text = FacilityParams(), doc_text("skew.md")
+    inertia, beam_t, length_m, beam = re.search(
+        r"`yaw_inertia_kgm2` = (\S+) kg m\^2 \(a uniform (\d+) t beam of (\d+) m: m_b L\^2 / 12 = (\S+)\)", text).groups()
+    assert rounds_to(p.bridge.yaw_inertia_kgm2, inertia)
+    assert 1e3 * float(beam_t) == p.crane.mass_kg - p.trolley.mass_kg
+    assert rounds_to(1e3 * float(beam_t) * float(length_m) ** 2 / 12, beam)
+    assert rounds_to(p.cable_force_n, re.search(r"5/6 m g = (\d+) N", text).group(1))
+    mass, force_kn = re.search(r"`rover.mass_kg` = (\d+) kg.*?T = 5/6 m g = ([\d.]+) kN", doc_text("sensors.md")).groups()
+    assert float(mass) == p.rover.mass_kg and rounds_to(p.cable_force_n / 1e3, force_kn)
+
+
 def test_limits_md_tables():
     """docs/limits.md: the input-file and budget defaults (``lgcf.limits``) and the range of each single
     parameter of "Parameter ranges" (``lgcf info``)."""

@@ -22,6 +22,7 @@ from lgcf.params.listing import parameter_fields
 from lgcf.position.formulation import paper_literal
 from lgcf.position.registry import make_controller
 from lgcf.sim.api import simulate
+from lgcf.studies.assumptions import CONDITIONS, condition_job
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -77,16 +78,34 @@ def test_empc_md_kinematic_tracking_row():
             assert rounds_to(run(p), figure), (first, p, run(p), figure)
 
 
-def test_assumptions_md_kinematic_default_column():
-    """docs/assumptions.md, the kinematic table's default column: the explicit MPC's worst max dP and each
-    path's ranking empc / lqi / pi (``lgcf reproduce``, seed 0)."""
+CONDITION_KEYS = [key for key, _ in CONDITIONS]
+# the columns rerun: the default, the printed Eq. 20, and the three the reading rests on (a sample: the vision
+# delay's and rate's columns cost the most and are left to the reproduction)
+SAMPLED_CONDITIONS = ("default", "eq20-literal", "perfect-vision", "vision-estimate", "told-future")
+
+
+@cache
+def condition_max_dp(key: str, path: int, controller: str) -> float:
+    """Max dP of ``controller`` on ``path`` under the assumptions table's condition ``key``, kinematic, seed 0."""
+    p, c, fidelity, params, seed, source = condition_job(key, path, controller, "kinematic", FacilityParams(), 0)
+    return simulate(p, c, fidelity, params, seed, reference_source=source).metrics["max_error_m"]
+
+
+@pytest.mark.parametrize("key", [k if k == "default" else pytest.param(k, marks=pytest.mark.slow)
+                                 for k in SAMPLED_CONDITIONS])
+def test_assumptions_md_kinematic_column(key):
+    """docs/assumptions.md, the kinematic table (``lgcf reproduce``, seed 0): a condition's worst max dP of
+    the explicit MPC and each path's max dP of empc / lqi / pi, as the reproduction runs them."""
     tables = rows("assumptions.md", "empc max dP < 0.2 m on every path")
     assert len(tables) == 2  # drive, then kinematic
-    assert rounds_to(max(max_dp(p, "empc") for p in PATHS), printed_numbers(tables[1][0])[0])
+    column = CONDITION_KEYS.index(key)
+    worst = max(condition_max_dp(key, p, "empc") for p in PATHS)
+    assert rounds_to(worst, printed_numbers(tables[1][column])[0]), (key, worst)
     for p in PATHS:
-        cell = rows("assumptions.md", f"path {p}: max dP empc < lqi < pi")[1][0]
+        cell = rows("assumptions.md", f"path {p}: max dP empc < lqi < pi")[1][column]
         for controller, figure in zip(("empc", "lqi", "pi"), printed_numbers(cell), strict=True):
-            assert rounds_to(max_dp(p, controller), figure), (p, controller, max_dp(p, controller), figure)
+            value = condition_max_dp(key, p, controller)
+            assert rounds_to(value, figure), (key, p, controller, value, figure)
 
 
 @pytest.mark.parametrize("formulation", ["lgcf, default", "lgcf, paper literal"])

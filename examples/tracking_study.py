@@ -29,9 +29,10 @@ LIMITS_X10 = {f"{a}.{k}": v for a, lim in (("crane", (15.58, 50.0)), ("trolley",
               for k, v in zip(("accel_limit_mps2", "speed_limit_mps"), lim, strict=True)}
 STRONG_MOTORS = {"crane.motor.rated_current_a": 3 * 63.0, "trolley.motor.rated_current_a": 3 * 20.0}
 # a noiseless camera's frames of an axis the rover stands still on repeat bit for bit: the supervisor takes
-# them for a frozen camera (docs/sensors.md) and its watchdog for a lost rover, so the condition lifts its limits
-NOISELESS_VISION = {"sensors.vision_noise_m": 0.0, "supervisor.vision_stale_s": 3600.0,
-                    "supervisor.estimate_sigma_limit_m": 1000.0}
+# them for a frozen camera (docs/sensors.md), that axis's estimate dead-reckons from the start, and the watchdog
+# would stop the facility (3 s without a frame; past the largest allowed standard deviation, 1000 m, 18 s into
+# paths 1 and 2), so the condition switches the supervisor's trips off
+NOISELESS_VISION = {"sensors.vision_noise_m": 0.0, "supervisor.enabled": 0}
 BUDGET = {
     "as is": ({}, "drive"),
     "no vision noise": (NOISELESS_VISION, "drive"),

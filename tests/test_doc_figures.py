@@ -56,28 +56,6 @@ def rounds_to(value: float, printed: str) -> bool:
     return abs(value - float(printed)) <= 0.5 * 10.0**-decimals * (1 + 1e-9)
 
 
-@cache
-def max_dp(path: int, controller: str) -> float:
-    return simulate(path, controller, "kinematic", seed=0).metrics["max_error_m"]
-
-
-@cache
-def max_dp_literal(path: int) -> float:
-    return simulate(path, "empc", "kinematic", paper_literal(FacilityParams()), seed=0).metrics["max_error_m"]
-
-
-def test_empc_md_kinematic_tracking_row():
-    """docs/empc.md, "The default and why": the explicit MPC's (default and paper-literal) and LQI's max dP on
-    paths 1-4 (kinematic)."""
-    for first, run in (("empc, default", lambda p: max_dp(p, "empc")), ("lqi (Eq. 31-34)", lambda p: max_dp(p, "lqi")),
-                       ("empc, paper literal", max_dp_literal)):
-        (cells,) = rows("empc.md", first)
-        printed = printed_numbers(cells[0])
-        assert len(printed) == 4
-        for p, figure in zip(PATHS, printed, strict=True):
-            assert rounds_to(run(p), figure), (first, p, run(p), figure)
-
-
 CONDITION_KEYS = [key for key, _ in CONDITIONS]
 # the columns rerun: the default, the printed Eq. 20, and the three the reading rests on (a sample: the vision
 # delay's and rate's columns cost the most and are left to the reproduction)
@@ -89,6 +67,22 @@ def condition_max_dp(key: str, path: int, controller: str) -> float:
     """Max dP of ``controller`` on ``path`` under the assumptions table's condition ``key``, kinematic, seed 0."""
     p, c, fidelity, params, seed, source = condition_job(key, path, controller, "kinematic", FacilityParams(), 0)
     return simulate(p, c, fidelity, params, seed, reference_source=source).metrics["max_error_m"]
+
+
+def max_dp(path: int, controller: str) -> float:
+    return condition_max_dp("default", path, controller)
+
+
+def test_empc_md_kinematic_tracking_row():
+    """docs/empc.md, "The default and why": the explicit MPC's (default and paper-literal) and LQI's max dP on
+    paths 1-4 (kinematic)."""
+    for first, run in (("empc, default", lambda p: max_dp(p, "empc")), ("lqi (Eq. 31-34)", lambda p: max_dp(p, "lqi")),
+                       ("empc, paper literal", lambda p: condition_max_dp("eq20-literal", p, "empc"))):
+        (cells,) = rows("empc.md", first)
+        printed = printed_numbers(cells[0])
+        assert len(printed) == 4
+        for p, figure in zip(PATHS, printed, strict=True):
+            assert rounds_to(run(p), figure), (first, p, run(p), figure)
 
 
 @pytest.mark.parametrize("key", [k if k == "default" else pytest.param(k, marks=pytest.mark.slow)

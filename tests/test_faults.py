@@ -50,6 +50,20 @@ def test_every_studied_fault_has_its_outcome_and_no_field_crossing(table):
     assert len(table) == len(STUDY) + 1
 
 
+
+@pytest.mark.slow
+def test_the_documented_lqi_fault_table_is_the_study(table):
+    """docs/faults.md, "Fault table": the LQI table row for row as its command prints it
+    (``markdown_table(fault_table('lqi', 3, 0))``), so a change that moves a figure fails until the doc moves."""
+    from pathlib import Path
+
+    from lgcf.studies.fault_study import markdown_table
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "faults.md").read_text()
+    documented = text.split("\nLQI (the paper's controller with the held reference):\n\n", 1)[1].split("\n\n", 1)[0]
+    printed = [line for line in markdown_table(list(table.values())).splitlines() if line.startswith("|")]
+    assert documented.splitlines() == printed
+
 def test_ride_through_is_judged_against_the_stated_bound():
     """"rode through" only within the stated bound: the paper's 0.2 m, or the unfaulted run's max dP plus
     0.05 m where that is larger; a trip is a controlled stop whatever the error."""

@@ -227,7 +227,7 @@ def test_a_simulate_run_beyond_the_work_budget_is_refused(tmp_path, capsys, monk
 def test_a_huge_sweep_is_refused(tmp_path, capsys):
     f = tmp_path / "s.toml"
     f.write_text('path = 2\nfidelity = "drive"\nruns = 100000\n')
-    refused(["sweep", f, "--out", tmp_path / "o"], capsys, tmp_path, "sweep: 100000 runs of")
+    refused(["sweep", f, "--out", tmp_path / "o"], capsys, tmp_path, "sweep: 100000 runs, the first ")
 
 
 def test_worker_counts_are_capped_by_jobs_and_cores():
@@ -383,3 +383,57 @@ def test_a_seed_beyond_the_range_is_refused_before_anything_is_written(argv, cap
     huge = str(10**400)
     refused([*argv, "--seed", huge, "--out", str(tmp_path / "o")], capsys, tmp_path,
             "--seed = 10000000000000000000... (401 characters): out of range, must be an integer in [0, 9223372036854775807]")
+
+
+HOUR = "t,x,y\n0,0,0\n1800,1,1\n3600,0,0\n"
+
+
+def test_a_design_whose_sensors_streams_are_beyond_the_budget_is_refused_before_any_run(tmp_path, capsys):
+    """The design study costs each design's runs with its own sensors: the vision alone over the hour is well
+    inside the budget, the candidate with a 10 kHz cable angle and 1 kHz telemetry is not."""
+    from lgcf.sim.api import run_cost
+
+    (tmp_path / "hour.csv").write_text(HOUR)
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'paths = ["{tmp_path / "hour.csv"}"]\nseeds = [0]\nsearch = "grid"\n[requirements]\n'
+                    'max_error_m = 0.5\n[variables]\ncontroller = ["empc-preview"]\n'
+                    'sensors = ["vision", "vision,cable-angle,telemetry"]\n"cable_angle.period_s" = [1e-4]\n'
+                    '"telemetry.period_s" = [1e-3]\n')
+    err = refused(["design", spec, "--out", tmp_path / "o"], capsys, tmp_path,
+                  "design: up to 2 runs: a run of path ")
+    assert ("cable-angle every 0.0001 s (cable_angle.period_s): 7.2e+07 samples, telemetry every 0.001 s "
+            "(telemetry.period_s): 1.44e+07 samples: needs about 10.7 GiB of memory, beyond the limit of 8 GiB") in err
+    assert run_cost(3600.0, FacilityParams(), "kinematic")[1] < 2**30
+
+
+def test_a_design_whose_sensors_work_is_beyond_the_budget_is_refused(tmp_path, capsys, monkeypatch):
+    """The work of a design's fusion over every stream counts: within a budget that the vision-only designs
+    fit, the cable angle's samples push the study beyond it."""
+    from lgcf.sim.api import run_cost
+
+    path = tmp_path / "p.csv"
+    path.write_text("t,x,y\n0,0,0\n10,1,1\n20,0,0\n")
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'paths = ["{path}"]\nseeds = [0, 1]\nsearch = "grid"\n[requirements]\nmax_error_m = 0.5\n'
+                    '[variables]\ncontroller = ["mpc-preview", "empc-preview"]\n'
+                    'sensors = ["vision", "vision,cable-angle"]\n"cable_angle.period_s" = [1e-3]\n')
+    vision_only = 4 * run_cost(20.0, FacilityParams(), "kinematic")[0]
+    monkeypatch.setenv("LGCF_MAX_WORK", str(2 * vision_only))
+    refused(["design", spec, "--out", tmp_path / "o"], capsys, tmp_path,
+            "design: up to 8 runs, the first ")
+
+
+def test_a_sweep_whose_drawn_vision_period_is_beyond_the_memory_budget_is_refused(tmp_path, capsys, monkeypatch):
+    """A sweep costs each run with its drawn parameters: the vision's frames at a drawn period of about 1 ms
+    over the hour are beyond a budget that the scenario's base (20 Hz) fits."""
+    from lgcf.sim.api import run_cost
+
+    (tmp_path / "hour.csv").write_text(HOUR)
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'path = "{tmp_path / "hour.csv"}"\nruns = 4\nseed = 3\n'
+                        '[distributions."sensors.vision_period_s"]\nkind = "uniform"\nlow = 0.001\nhigh = 0.0011\n')
+    monkeypatch.setenv("LGCF_MAX_MEMORY", "1e9")
+    assert run_cost(3600.0, FacilityParams(), "kinematic")[1] < 1e9
+    err = refused(["sweep", scenario, "--out", tmp_path / "o"], capsys, tmp_path,
+                  "sweep: 4 runs: a run of path ")
+    assert "sensors vision every 0.001" in err and "of memory, beyond the limit of 954 MiB" in err

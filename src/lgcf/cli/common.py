@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..errors import LgcfError
 from ..fields import WORKERS, FieldError, check, declared
-from ..limits import check_budget, worker_count
+from ..limits import worker_count
 from ..params import FacilityParams, load_params
 
 
@@ -208,14 +208,8 @@ def add_study_options(p) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
-def study_workers(args, what: str, n_runs: int, paths, params: FacilityParams, fidelity: str) -> int | None:
-    """A study's work checked against the budget before anything runs (``what``, e.g. "sweep: 100 runs", of
-    the longest of ``paths``) and its ``--workers`` capped by ``n_runs`` and the cores (not with a Dask
-    ``--scheduler``, whose workers run it)."""
-    from ..paths import load_path
-    from ..sim.api import run_cost
-
-    duration = max(load_path(p, params=params).duration_s for p in paths)
-    work, memory = run_cost(duration, params, fidelity)
-    check_budget(f"{what} of {work:.3g} simulation steps", n_runs * work, memory)
+def study_workers(args, n_runs: int) -> int | None:
+    """A study's ``--workers`` capped by ``n_runs`` and the cores (not with a Dask ``--scheduler``, whose
+    workers run it); the study checks its work against the budget before anything runs
+    (:class:`lgcf.studies.runner.StudyBudget`)."""
     return args.workers if args.scheduler is not None else capped_workers(args.workers, n_runs)

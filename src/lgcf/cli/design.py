@@ -33,7 +33,7 @@ def run(args) -> int:
         spec = with_search(spec, args.search)
     out = output_dir(args.out or f"design_{Path(args.spec).stem}", files=("spec.json", *OUTPUT_FILES.values()))
     n_runs = len(spec.designs()) * len(spec.pairs())
-    workers = study_workers(args, f"design: up to {n_runs} runs", n_runs, spec.paths, spec.base, spec.fidelity)
+    workers = study_workers(args, n_runs)
     result = run_design(spec, out, workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
     rec = s["recommended"]

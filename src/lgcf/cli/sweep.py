@@ -26,8 +26,7 @@ def run(args) -> int:
     if args.runs is not None:
         scenario = with_runs(scenario, args.runs)
     out = output_dir(args.out or f"sweep_{Path(args.scenario).stem}", files=("sweep.json", *OUTPUT_FILES.values()))
-    workers = study_workers(args, f"sweep: {scenario.runs} runs", scenario.runs, (scenario.path,), scenario.base,
-                            scenario.fidelity)
+    workers = study_workers(args, scenario.runs)
     result = run_sweep(scenario, out, workers, args.scheduler, args.resume, progress=not args.json)
     s = result.summary
     if args.json:

@@ -49,8 +49,10 @@ from ..fileio import (
     json_ready,
     json_text,
 )
-from ..paths import PathWarning
-from ..sim.api import DEFAULT_SENSORS, simulate
+from ..limits import check_budget, max_work
+from ..paths import PathWarning, load_path
+from ..sim.api import DEFAULT_SENSORS, run_cost, simulate
+from ..sim.rover_sensors import stream_samples, streams_text
 from .records import RUN_FORMAT_VERSION, digest, listed_files, read_versioned, record_text, verified_record
 from .workers import check_workers, one_thread_in_this_worker, one_thread_per_run, quiet_worker, stop_workers
 
@@ -106,6 +108,35 @@ def simulation_record(path, controller: str, fidelity: str, params, seed: int, f
     except Exception as exc:  # noqa: BLE001 - recorded as a failed run
         text = f"{type(exc).__name__}: {exc}".strip().splitlines()[0]
         return {"status": "error", "error": text}
+
+
+class StudyBudget:
+    """A study's runs costed as its jobs are built, before any runs: each run as :func:`lgcf.sim.api.simulate`
+    costs it (:func:`lgcf.sim.api.run_cost`: its position steps, drive ticks and every stream of its rover
+    sensors, with its own parameters), the work summed over the runs. ``what`` names the study ("sweep: 100
+    runs", ``n_runs`` of them); :meth:`add` refuses (:func:`lgcf.limits.check_budget`, one line) the first run
+    whose memory is beyond the budget, or the study as soon as the runs counted so far are beyond it."""
+
+    def __init__(self, what: str, n_runs: int):
+        self.what, self.n_runs = what, n_runs
+        self.work, self.counted = 0.0, 0
+        self._durations: dict[str, float] = {}
+
+    def add(self, path: str, params, fidelity: str, sensors: tuple = DEFAULT_SENSORS) -> None:
+        """Count one run of ``path`` (a path name or CSV file) with ``params``, ``fidelity`` and ``sensors``."""
+        if path not in self._durations:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", PathWarning)  # shown once when the study was loaded
+                self._durations[path] = load_path(path, params=params).duration_s
+        duration = self._durations[path]
+        work, memory = run_cost(duration, params, fidelity, sensors)
+        check_budget(f"{self.what}: a run of path {path}, {fidelity} fidelity, {duration:g} s, sensors "
+                     f"{streams_text(stream_samples(sensors, duration, params), params)}", memory_bytes=memory)
+        self.work += work
+        self.counted += 1
+        if self.work > max_work():
+            part = "" if self.counted == self.n_runs else f", the first {self.counted} of them"
+            check_budget(f"{self.what}{part}", work=self.work)
 
 
 def run_file(out: Path, key: str) -> Path:

@@ -12,7 +12,15 @@ import lgcf
 from ...fileio import json_ready, output_set
 from ...params import AXES
 from ...position.registry import controller_spec, make_controller
-from ..runner import Progress, Runner, check_execution, check_output_folder, check_study_folder, write_study_meta
+from ..runner import (
+    Progress,
+    Runner,
+    StudyBudget,
+    check_execution,
+    check_output_folder,
+    check_study_folder,
+    write_study_meta,
+)
 from .outputs import FORMAT_VERSION, OUTPUT_FILES, acting_values, closest, simulate_command, write_outputs
 from .search import SEARCH, Evaluator, canonical, inactive
 from .spec import DesignSpec, load_spec
@@ -50,10 +58,14 @@ def run_design(spec: DesignSpec | str | os.PathLike, out_dir: str | os.PathLike,
     fingerprint = json_ready({"lgcf_version": lgcf.__version__, "spec": spec.source, "base": spec.base.to_dict()})
     check_study_folder(out, "spec.json", "design study", "spec", fingerprint, resume, FORMAT_VERSION)
     designs = spec.designs()
-    build_laws(designs)
     shared = canonical(designs)
     distinct = len({d.index for d in shared.values()})
     grid_runs = distinct * len(spec.pairs())
+    budget = StudyBudget(f"design: up to {grid_runs} runs", grid_runs)
+    for d in {d.index: d for d in shared.values()}.values():
+        for path, _ in spec.pairs():
+            budget.add(path, d.params, spec.fidelity, d.sensors)
+    build_laws(designs)
     runner = Runner(out, "design study", "spec", Progress(f"design ({spec.search}, {spec.fidelity})", grid_runs,
                                                           progress, at_most=spec.search != "grid"),
                     workers, scheduler, resume)

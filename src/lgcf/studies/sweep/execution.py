@@ -24,6 +24,7 @@ from ..runner import (
     Job,
     Progress,
     Runner,
+    StudyBudget,
     check_execution,
     check_output_folder,
     check_study_folder,
@@ -76,14 +77,16 @@ class SweepSummary:
 
 
 def _jobs(scenario: SweepScenario) -> list[RunJob]:
-    """Every run's job, built (and so validated) before anything is written."""
-    jobs = []
+    """Every run's job, built (and so validated) and costed (:class:`lgcf.studies.runner.StudyBudget`) before
+    anything is written."""
+    jobs, budget = [], StudyBudget(f"sweep: {scenario.runs} runs", scenario.runs)
     for i in range(scenario.runs):
         seed, values = scenario.draw(i)
         try:
             params = scenario.run_params(values)
         except ParameterError as exc:
             raise LgcfError(f"run {i} (seed {seed}): drawn parameters are invalid: {exc}") from None
+        budget.add(scenario.path, params, scenario.fidelity)
         jobs.append(RunJob(i, seed, values, params, scenario.path, scenario.controller, scenario.fidelity,
                            scenario.faults))
     return jobs

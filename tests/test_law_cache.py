@@ -136,3 +136,24 @@ def test_a_law_saved_and_loaded_is_the_same_law(built, tmp_path):
     back = ExplicitLaw.load(tmp_path / "law.npz")
     assert all(np.array_equal(getattr(back, k), getattr(law, k)) for k in ARRAYS)
     assert np.array_equal(back.evaluate_many(THETAS)[0], good)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device link", "folder"])
+def test_a_cache_entry_that_is_no_regular_file_is_refused_at_once(kind, cache, tmp_path):
+    """A FIFO in a cached law's place used to block the command forever (the loader opened it); now it, a link
+    to /dev/zero and a folder are refused with one line before anything is opened or written."""
+    import os
+
+    path = law_file(axis_formulation(FacilityParams(), "trolley"))
+    path.parent.mkdir(parents=True)
+    {"fifo": os.mkfifo, "device link": lambda p: p.symlink_to("/dev/zero"), "folder": Path.mkdir}[kind](path)
+    np.savetxt(tmp_path / "theta.csv", THETAS, delimiter=",", header="X_u,v_prev,X_ref", comments="")
+    script = Path(sys.executable).with_name("lgcf")
+    try:
+        proc = subprocess.run([str(script), "empc", "eval", "--axis", "trolley", "--input", tmp_path / "theta.csv",
+                               "--output", tmp_path / "u.csv"], capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"{kind}: the command hangs")
+    assert proc.returncode == 2 and proc.stderr == (f"lgcf: error: cached explicit law {path}: exists and is not a "
+                                                   "regular file\n"), proc.stderr
+    assert not (tmp_path / "u.csv").exists() and sorted(p.name for p in path.parent.iterdir()) == [path.name]

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LgcfError
+from ..fileio import check_writable_target
 from ..jit import kernel
 from ..mpqp.law import DEFAULT_TOL, ExplicitLaw, evaluate_law_arrays, law_from_partition
 from ..mpqp.solver import solve_mpqp
@@ -49,8 +50,11 @@ def build_law(formulation: Formulation, progress=None) -> ExplicitLaw:
 def explicit_law(formulation: Formulation, use_cache: bool = True) -> ExplicitLaw:
     """The explicit law of ``formulation``, from the cache when a build with the same key exists. A cache
     entry that is not that law, whole and unchanged (:meth:`ExplicitLaw.load` checks every array and the
-    content digest), is rebuilt and overwritten, with one note saying why (logger ``lgcf``)."""
+    content digest), is rebuilt and overwritten, with one note saying why (logger ``lgcf``); an entry that is
+    not a regular file (a folder, a FIFO, a link to a device) is refused before it is opened, as every output."""
     path = law_file(formulation)
+    if use_cache:
+        check_writable_target(path, "cached explicit law")
     if use_cache and path.exists():
         try:
             law = ExplicitLaw.load(path)

@@ -64,8 +64,13 @@ def main() -> int:
             cls = classes[index % len(classes)]
             seed = case_seed(args.seed, index)
             index += 1
-            case = make_case(cls, random.Random(seed), root, False, templates)
-            problems = run_case(case, args.timeout)
+            try:
+                case = make_case(cls, random.Random(seed), root, False, templates)
+                problems = run_case(case, args.timeout)
+            except Exception as exc:  # noqa: BLE001 - the harness's own fault, reported with its seed
+                print(f"HARNESS {cls}:{seed}: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+                counts[cls]["harness_errors"] = counts[cls].get("harness_errors", 0) + 1
+                continue
             counts[cls]["cases"] += 1
             if problems:
                 counts[cls]["failures"] += 1

@@ -181,7 +181,7 @@ def cli_options(rng: random.Random, root: Path, quick: bool) -> Case:
         op = rng.choice(("value", "drop", "repeat", "unknown"))
         i = rng.randrange(len(argv))
         if op == "value":
-            argv[i] = token(rng).replace("\x00", "")
+            argv[i] = token(rng)
         elif op == "drop" and len(argv) > 2:
             del argv[i]
         elif op == "repeat":
@@ -311,8 +311,8 @@ def sensor_bridge_params(rng: random.Random, root: Path, quick: bool) -> Case:
 
 # Damaged state: a resumed sweep and the law cache, each against its undamaged answer ----------------------
 
-SCENARIO = 'path = "p.csv"\ncontroller = "pi"\nruns = 3\nseed = 1\n[distributions."sensors.vision_noise_m"]\n' \
-           'kind = "uniform"\nlow = 0.005\nhigh = 0.02\n'
+SCENARIO = 'path = "{path}"\ncontroller = "pi"\nruns = 2\nseed = 1\n[distributions."sensors.vision_noise_m"]\n' \
+           'kind = "uniform"\nlow = 0.005\nhigh = 0.02\n'  # the path where the copies of the sweep find it
 ROWS = "X_u,v_prev,X_ref\n0,0,1\n0.5,0.1,0.2\n-1,0,0\n"
 
 
@@ -332,12 +332,15 @@ class Templates:
             folder = self.root / "template-sweep"
             folder.mkdir()
             (folder / "p.csv").write_text(PATH)
-            (folder / "s.toml").write_text(SCENARIO)
+            (folder / "s.toml").write_text(self.scenario())
             run = _run([str(LGCF), "sweep", "s.toml", "--workers", "1", "--json", "--out", "out"], folder, {}, 300)
             assert run.returncode == 0, run.stderr
             self.summary = comparable(json.loads((folder / "out" / "summary.json").read_text()))
             self._sweep = folder
         return self._sweep
+
+    def scenario(self, seed: int = 1) -> str:
+        return SCENARIO.format(path=self.root / "template-sweep" / "p.csv").replace("seed = 1", f"seed = {seed}")
 
     def cache(self) -> Path:
         if self._cache is None:
@@ -426,7 +429,7 @@ def resume_state(rng: random.Random, root: Path, quick: bool, templates: Templat
             done.append("runs: extra file")
     same_scenario = rng.random() < 0.8
     if not same_scenario:
-        (folder / "s.toml").write_text(SCENARIO.replace("seed = 1", "seed = 2"))
+        (folder / "s.toml").write_text(templates.scenario(seed=2))
         done.append("another scenario")
 
     def expect(stdout: str, out_dir: Path | None) -> list[str]:
@@ -519,7 +522,9 @@ NEEDS_TEMPLATES = ("resume_state", "caches")
 
 def make_case(cls: str, rng: random.Random, root: Path, quick: bool, templates: Templates) -> Case:
     make = CLASSES[cls]
-    return make(rng, root, quick, templates) if cls in NEEDS_TEMPLATES else make(rng, root, quick)
+    case = make(rng, root, quick, templates) if cls in NEEDS_TEMPLATES else make(rng, root, quick)
+    case.argv = [a.replace("\x00", "") for a in case.argv]  # no process takes a NUL in its arguments
+    return case
 
 
 # Running a case ------------------------------------------------------------------------------------------

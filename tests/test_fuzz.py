@@ -8,10 +8,16 @@ asking for a long run is refused quickly (status 2), as any over-budget run is.
 
 Seeded (``derandomize``) and bounded: about 200 cases, under a minute. ``pytest tests/test_fuzz.py
 --fuzz-long`` runs 20000 random cases per input kind, without a deadline (docs/limits.md).
+
+The installed console script is fuzzed too (:mod:`fuzzing`): a seeded case of every input class (options,
+parameter files, design specs, path CSVs, resume state, the law cache, fault specs, sensor and bridge
+parameters), each in its own process with a time limit, its success output checked as well as its failures;
+``benchmarks/fuzz.py --minutes 30`` runs them for long.
 """
 
 import json
 import os
+import random
 import re
 import tempfile
 from pathlib import Path
@@ -20,6 +26,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fuzzing import CLASSES, Templates, make_case, run_case
 from lgcf.cli import main
 
 LONG = os.environ.get("LGCF_FUZZ_LONG") == "1"  # the fuzz-long profile of tests/conftest.py is loaded
@@ -156,3 +163,18 @@ def test_fuzz_mpqp_files(capsys, budget, text):
     f, out, tmp = _folder(text, "qp.json")
     with tmp:
         run_cli(["mpqp", "solve", f, "--json", "--out", out / "law.npz"], capsys, out)
+
+
+@pytest.fixture(scope="module")
+def templates(tmp_path_factory):
+    """The complete sweep and the law cache the damaged-state classes start from, made once by the command."""
+    return Templates(tmp_path_factory.mktemp("fuzz-templates"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cls", sorted(CLASSES))
+def test_fuzz_the_console_script(cls, templates, tmp_path):
+    """One seeded case of the class through ``lgcf`` in a process (kinematic runs: no compilation of the drive
+    kernel in the suite), with a time limit; every promise of :mod:`fuzzing` kept."""
+    case = make_case(cls, random.Random(f"suite-{cls}"), tmp_path, True, templates)
+    assert run_case(case, timeout_s=60) == [], (case.argv, case.label)

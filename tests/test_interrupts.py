@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 import lgcf.sim.api
 from lgcf.cli import EXIT_SIGINT, main
 from lgcf.errors import RECEIVED
@@ -105,3 +107,40 @@ def test_sigint_inside_a_long_library_call_of_mpqp_solve_is_honoured_at_once(tmp
     assert time.perf_counter() - sent < 2.0
     assert (p.returncode, err, stdout) == (EXIT_SIGINT, "lgcf: interrupted (SIGINT)\n", "")
     assert sorted(x.name for x in tmp_path.iterdir()) == ["qp.json"]
+
+
+STUDY_PATH = "t,x,y\n0,0,0\n0.5,0.2,0.1\n1,0.4,0.2\n1.5,0.5,0.3\n2,0.5,0.3\n"
+STUDIES = {"sweep": 'path = "p.csv"\ncontroller = "pi"\nruns = 8\nseed = 1\n[distributions."sensors.vision_noise_m"]\n'
+                    'kind = "uniform"\nlow = 0.005\nhigh = 0.02\n',
+           "design": 'paths = ["p.csv"]\nseeds = [0, 1]\nsearch = "cheapest"\n[requirements]\nmax_error_m = 0.5\n'
+                     '[variables]\ncontroller = ["pi", "lqi"]\n"sensors.vision_delay_samples" = [0, 1, 2]\n'}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("study", "workers", "delay_s"), [("design", "2", 0.3), ("design", "2", 1.5),
+                                                           ("sweep", "1", 0.1), ("sweep", "2", 1.0)])
+def test_ctrl_c_during_a_study_is_never_swallowed(tmp_path, study, workers, delay_s):
+    """Ctrl-C (SIGINT to the whole process group) at an instant of a study's set-up or runs, in this process or
+    with its local pool: status 130 within two seconds, the one line, and nothing committed (no summary, no
+    manifest): the study does not finish its runs and report the interrupt afterwards."""
+    (tmp_path / "p.csv").write_text(STUDY_PATH)
+    (tmp_path / "study.toml").write_text(STUDIES[study])
+    out = tmp_path / "out"
+    p = subprocess.Popen([str(SCRIPT), study, "study.toml", "--workers", workers, "--out", str(out)], cwd=tmp_path,
+                         env={**os.environ, "PYTHONWARNINGS": "ignore"}, text=True, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        while p.poll() is None and not handlers_installed(p.pid):
+            time.sleep(0.002)
+        time.sleep(delay_s)
+        assert p.poll() is None, "the study ended before the interrupt: give it more runs"
+        os.killpg(p.pid, signal.SIGINT)
+        sent = time.perf_counter()
+        stdout, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert (p.returncode, err) == (EXIT_SIGINT, "lgcf: interrupted (SIGINT)\n")
+    assert time.perf_counter() - sent < 2.0
+    kept = {x.name for x in out.iterdir()} if out.exists() else set()
+    assert kept <= {"runs", "sweep.json", "spec.json"}, kept  # the runs done, never the study's results

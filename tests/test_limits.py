@@ -437,3 +437,13 @@ def test_a_sweep_whose_drawn_vision_period_is_beyond_the_memory_budget_is_refuse
     err = refused(["sweep", scenario, "--out", tmp_path / "o"], capsys, tmp_path,
                   "sweep: 4 runs: a run of path ")
     assert "sensors vision every 0.001" in err and "of memory, beyond the limit of 954 MiB" in err
+
+
+def test_a_slack_cable_with_the_cable_angle_sensor_is_refused(tmp_path, capsys):
+    """A cable pull of 0 N (in range for the bridge) with the cable-angle sensor, whose bow model divides by the
+    tension, used to end in ZeroDivisionError (exit 3)."""
+    (tmp_path / "p.csv").write_text("t,x,y\n0,0,0\n1,0.4,0.2\n2,0.5,0.3\n")
+    (tmp_path / "c.toml").write_text("[bridge]\ncable_force_n = 0.0\n")
+    refused(["simulate", "--path", tmp_path / "p.csv", "--controller", "mpc-preview", "--sensors", "vision,cable-angle",
+             "--config", tmp_path / "c.toml", "--out", tmp_path / "o"], capsys, tmp_path,
+            "bridge.cable_force_n = 0.0: the cable-angle sensor needs a taut cable")

@@ -23,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import expm
 
+from ..errors import LgcfError
 from ..params.schema import FacilityParams
 from ..sampling import samples_in
 
@@ -41,7 +42,11 @@ class AngleStream(NamedTuple):
 
 def cable_tension_n(params: FacilityParams) -> float:
     """Cable tension T (N): its pull on the trolley, :attr:`FacilityParams.cable_force_n` (unless set, the
-    compensated part of the rover's weight, compensated_fraction m g)."""
+    compensated part of the rover's weight, compensated_fraction m g). The cable's model (its bow, its mode)
+    needs a taut cable: a pull of 0 N is refused with one line."""
+    if not params.cable_force_n > 0:
+        raise LgcfError(f"bridge.cable_force_n = {params.cable_force_n!r}: the cable-angle sensor needs a taut "
+                        "cable (a pull > 0 N; unset: the compensated part of the rover's weight)")
     return params.cable_force_n
 
 

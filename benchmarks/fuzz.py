@@ -72,6 +72,8 @@ def main() -> int:
                 counts[cls]["harness_errors"] = counts[cls].get("harness_errors", 0) + 1
                 continue
             counts[cls]["cases"] += 1
+            outcome = {0: "succeeded", 2: "refused", 4: "succeeded"}.get(case.status, "other")
+            counts[cls][outcome] = counts[cls].get(outcome, 0) + 1
             if problems:
                 counts[cls]["failures"] += 1
                 keep = Path(args.keep) / f"{cls}-{seed}"
@@ -88,7 +90,8 @@ def main() -> int:
         print(f"{total['cases']} cases of {total['classes']} classes in {args.minutes:g} min (seed {args.seed}): "
               f"{total['failures']} failures")
         for cls, c in counts.items():
-            print(f"  {cls:22s} {c['cases']:5d} cases, {c['failures']} failures")
+            print(f"  {cls:22s} {c['cases']:5d} cases ({c.get('succeeded', 0)} succeeded, {c.get('refused', 0)} "
+                  f"refused), {c['failures']} failures")
     return 1 if failures else 0
 
 

@@ -66,6 +66,7 @@ class Case:
     out: Path | None = None
     env: dict = field(default_factory=dict)
     expect: Callable[[str, Path | None], list[str]] | None = None
+    status: int | None = None  # the exit status, once run (None: ended by its time limit)
 
 
 def token(rng: random.Random) -> str:
@@ -569,6 +570,7 @@ def run_case(case: Case, timeout_s: float = 120.0) -> list[str]:
     run = _run([str(LGCF), *case.argv], case.folder, case.env, timeout_s)
     problems = []
     code, err = run.returncode, run.stderr
+    case.status = code
     if code is None:
         return [f"no end within {timeout_s:g} s"]
     allowed = (0, 2, 4) if case.argv[:1] == ["design"] else (0, 2)

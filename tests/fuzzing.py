@@ -211,7 +211,9 @@ def param_files(rng: random.Random, root: Path, quick: bool) -> Case:
 
 def design_specs(rng: random.Random, root: Path, quick: bool) -> Case:
     """A design spec: random requirements, variables (candidates, ranges, repeated values, sensors) and costs,
-    sometimes mutated; run serially on a short path."""
+    sometimes mutated, or (one in three) a valid spec; run serially on a short path."""
+    if rng.random() < 1 / 3:
+        return valid_design_spec(rng, root)
     requirements = {k: rng.choice(("0.5", "0.05", "1e-9", "-1", "nan", "2")) for k in
                     rng.sample(["max_error_m", "rms_error_m", "eps_h", "constraint_violations", "thermal_load"],
                                rng.randint(1, 2))}
@@ -237,6 +239,50 @@ def design_specs(rng: random.Random, root: Path, quick: bool) -> Case:
                 out, dict(BUDGET))
 
 
+def valid_design_spec(rng: random.Random, root: Path) -> Case:
+    """A spec every field of which is valid (it may have no answer: status 4)."""
+    preview = rng.random() < 0.5
+    variables = {"controller": '["mpc-preview", "empc-preview"]' if preview else rng.choice(('["pi", "lqi"]', '["pi"]'))}
+    if preview and rng.random() < 0.5:
+        variables["sensors"] = rng.choice(('["vision", "vision,cable-angle"]', '["vision", "vision,telemetry"]'))
+    name, values = rng.choice((("sensors.vision_delay_samples", "[0, 1]"), ("sensors.vision_noise_m", "[0.005, 0.02]"),
+                               ("estimator.gate_sigma", "[4.0, 8.0]")))
+    if rng.random() < 0.7:
+        variables[f'"{name}"'] = values
+    text = (f'paths = ["p.csv"]\nseeds = [0{rng.choice(("", ", 1"))}]\nsearch = "{rng.choice(["grid", "cheapest"])}"\n'
+            f'[requirements]\nmax_error_m = {rng.choice(("0.5", "0.2", "0.01"))}\n[variables]\n'
+            + "".join(f"{k} = {v}\n" for k, v in variables.items()))
+    folder = folder_of(root, {"p.csv": PATH, "spec.toml": text})
+    out = folder / "out"
+    return Case("design_specs", text, folder, ["design", "spec.toml", "--workers", rng.choice(("1", "2")), "--json",
+                                               "--out", str(out)], out, dict(BUDGET))
+
+
+VALID_FAULT = {"start_s": ("0", "0.3", "1"), "duration_s": ("0.3", "0.5"), "axis": ("crane", "trolley"),
+               "motor": ("0", "1"), "factor": ("20",), "fraction": ("0.3",), "accel_mps2": ("1", "-1"),
+               "magnitude_m": ("0.3",), "angle_rad": ("0.01",), "latency_s": ("0.2",), "rail": ("left", "right"),
+               "offset_m": ("0.002",)}
+KINEMATIC_FAULTS = ("vision_dropout", "vision_outlier", "vision_freeze", "rover_overrun")
+SENSOR_FAULTS = ("angle_dropout", "angle_stuck", "angle_bias", "telemetry_loss", "telemetry_latency", "telemetry_bias")
+DRIVE_FAULTS = ("encoder_burst", "encoder_loss", "motor_failure", "bus_sag")
+
+
+def valid_faults(rng: random.Random, root: Path, quick: bool) -> Case:
+    """One to three valid faults (overlapping as they fall) the run's fidelity and sensors can take."""
+    drive = not quick and rng.random() < 0.4
+    sensors = rng.random() < 0.4
+    kinds = KINEMATIC_FAULTS + (SENSOR_FAULTS if sensors else ()) + (DRIVE_FAULTS if drive else ())
+    extra = ["--fidelity", "drive" if drive else "kinematic"]
+    extra += (["--controller", "mpc-preview", "--sensors", "vision,cable-angle,telemetry"] if sensors else
+              ["--controller", rng.choice(("pi", "lqi", "mpc-preview"))])
+    for _ in range(rng.randint(1, 3)):
+        kind = rng.choice(kinds)
+        extra += ["--fault", f"{kind}:" + ",".join(f"{k}={rng.choice(VALID_FAULT[k])}" for k in FAULT_KINDS[kind].fields)]
+    folder = folder_of(root, {"p.csv": PATH})
+    argv, out = simulate_argv(folder, *extra)
+    return Case("fault_specs", " ".join(extra), folder, argv, out, dict(BUDGET))
+
+
 def path_csvs(rng: random.Random, root: Path, quick: bool) -> Case:
     """A path CSV: random rows (times out of order, repeated, non-finite, huge), headers, encodings, or the
     template mutated."""
@@ -257,7 +303,10 @@ def path_csvs(rng: random.Random, root: Path, quick: bool) -> Case:
 
 def fault_specs(rng: random.Random, root: Path, quick: bool) -> Case:
     """One to three faults (overlapping or not) of any kind, as --fault options or a fault file, each field a
-    valid value or not; kinematic, or drive when not ``quick``."""
+    valid value or not, or (one in three) valid ones (:func:`valid_faults`); kinematic, or drive when not
+    ``quick``."""
+    if rng.random() < 1 / 3:
+        return valid_faults(rng, root, quick)
     defaults = {f.name: f.default for f in fields(Fault)}
     specs = []
     for _ in range(rng.randint(1, 3)):

@@ -141,8 +141,13 @@ def test_drive_page_shows_currents_torques_and_skew(capsys, tmp_path, gentle_csv
     t = result.signals["t_s"]
     at = np.searchsorted(t, values(torque["x"]))  # the page keeps each stretch's extremes, at their own times
     np.testing.assert_array_equal(t[at], values(torque["x"]))
-    np.testing.assert_allclose(values(torque["y"]), kt * result.signals["motor0_crane_current_a"][at], rtol=1e-12)
-    assert values(torque["y"]).max() == pytest.approx(kt * result.signals["motor0_crane_current_a"].max())
+    shaft = result.signals["motor0_crane_torque_nm"]
+    np.testing.assert_array_equal(values(torque["y"]), shaft[at])
+    assert values(torque["y"]).max() == shaft.max() and values(torque["y"]).min() == shaft.min()
+    # the torque k_t i_q of the tick before t_k: within k_t |i| (i_d takes the rest), braking as well as driving
+    current = result.signals["motor0_crane_current_a"]
+    assert np.all(np.abs(shaft) <= 1.05 * kt * current + 1.0) and shaft.min() < 0.0 < shaft.max()
+    assert np.max(np.abs(shaft)) > 0.5 * kt * current.max()
     shapes = json.loads(re.search(r"\"shapes\":(\[.*?\])", page, re.S).group(1))
     lines = {round(s["y0"], 6) for s in shapes if s["type"] == "line" and s.get("y0") == s.get("y1")}
     p = FacilityParams()

@@ -1,6 +1,6 @@
 """One run as a drives engineer reads it: per axis (crane X, trolley Y) the position against the rover's, dP,
 the speed and its command, the acceleration against its limits (Eq. 17-18 and what the drives give), at drive
-fidelity each motor's current |i| against the Eq. 7 limit and the torque k_t |i| it stands for, the combined
+fidelity each motor's current |i| against the Eq. 7 limit and its torque against the torque at that limit, the combined
 dP and the planar bridge's skew; events as vertical lines, fault windows shaded. The same panels are drawn as a
 PNG (:func:`plot_run`) and as an interactive plotly figure (:func:`run_figure`, for :func:`run_page`).
 """
@@ -83,10 +83,11 @@ def _axis_panels(signals: dict, params: FacilityParams, axis: str, drive: bool) 
                           [Trace(n, t, signals[k]) for n, k in zip(names, motors, strict=True)],
                           [(m.current_limit_a, "current limit sqrt(2) I_N"), (m.rated_current_a, "rated I_N")],
                           symmetric=False))
-        kt = m.torque_constant_nm_per_a
-        rows.append(Panel(f"{axis} ({upper}): motor torques", "k_t |i| (N m)",
-                          [Trace(n, t, kt * signals[k]) for n, k in zip(names, motors, strict=True)],
-                          [(kt * m.current_limit_a, "torque at the current limit")], symmetric=False))
+        limit = m.torque_constant_nm_per_a * m.current_limit_a
+        rows.append(Panel(f"{axis} ({upper}): motor torques", "torque (N m)",
+                          [Trace(n, t, signals[k.replace("_current_a", "_torque_nm")])
+                           for n, k in zip(names, motors, strict=True)],
+                          [(limit, "torque at the current limit")]))
     return rows
 
 

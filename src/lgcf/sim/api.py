@@ -194,6 +194,7 @@ def to_signals(t, rover, logs) -> dict:
     if "current" in logs:
         for m, name in enumerate(logs["motor_axis"]):
             sig[f"motor{m}_{name}_current_a"] = logs["current"][:, m]
+            sig[f"motor{m}_{name}_torque_nm"] = logs["torque"][:, m]
     if "skew_m" in logs:
         sig["skew_m"] = logs["skew_m"]
         sig["skew_measured_m"] = logs["skew_measured_m"]

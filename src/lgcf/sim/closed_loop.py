@@ -71,6 +71,7 @@ from ..layout import (
     DRIVE_ARRAYS_TYPE,
     MD_I2_INT,
     MD_I_PEAK,
+    MD_TORQUE,
     MD_U_PEAK,
     MI_ENABLE,
     MI_ENCODER_VALID,
@@ -96,11 +97,11 @@ BUS_FIGURES = {"regen_energy_j": AD_E_REGEN, "regen_peak_energy_j": AD_E_REGEN_R
 
 @kernel(error_model="numpy")
 def begin_step(k, drive, logs, inputs):
-    """Log the state at position step k (axis position and speed, each motor's |i| and MD_I2_INT; with the
-    planar bridge its true and measured skew x_left - x_right) and write the axes' readings into the unit's
-    ``inputs``: each axis's measured position (its scale; a planar bridge's mean of its end trucks' working
-    scales; a lost scale's truck is read by odometry, for the skew), its drives' measured speed and the
-    bridge's measured skew and scales (logged too)."""
+    """Log the state at position step k (axis position and speed, each motor's |i|, MD_I2_INT and torque over
+    the last tick, MD_TORQUE; with the planar bridge its true and measured skew x_left - x_right) and write the
+    axes' readings into the unit's ``inputs`` (logged too): each axis's measured position (its scale; a planar
+    bridge's mean of its end trucks' working scales; a lost scale's truck is read by odometry, for the skew),
+    its drives' measured speed and the bridge's measured skew and scales."""
     ms, axs, md = drive[D_MOTOR_STATE], drive[D_AXIS_STATE], drive[D_MOTOR_DIAG]
     ap, ai = drive[D_AXIS_PARAMS], drive[D_AXIS_INPUT]
     log_pos, log_speed, _, log_current, log_i2, log_skew = logs[:6]
@@ -114,6 +115,7 @@ def begin_step(k, drive, logs, inputs):
     for m in range(ms.shape[0]):
         log_current[k, m] = np.hypot(ms[m, MS_ID], ms[m, MS_IQ])
         log_i2[k, m] = md[m, MD_I2_INT]
+        logs[9][k, m] = md[m, MD_TORQUE]
     inputs[IN_SKEW], inputs[IN_SCALES_OK] = np.nan, 1.0
     if drive[D_WHEELS].shape[0] > 0 and axs.shape[0] > n_axes:  # the bridge's end trucks: kernel axes 0, 1
         log_skew[k, 0] = axs[0, AS_POS] - axs[1, AS_POS]
@@ -167,7 +169,7 @@ def end_step(k, v_cmd, u2, drive, delay_line, noise, first_tick, ticks, logs):
 
 _CHUNK_SIGNATURE = types.none(
     types.int64, types.int64, types.int64, types.float64, DRIVE_ARRAYS_TYPE, F2, F2, F1, UNIT_F1, UNIT_F2,
-    ESTIMATOR_KERNEL_TYPE, *CONTROLLER_TYPES, *CONTROLLER_TYPES, F2, types.UniTuple(F2, 9))
+    ESTIMATOR_KERNEL_TYPE, *CONTROLLER_TYPES, *CONTROLLER_TYPES, F2, types.UniTuple(F2, 10))
 
 
 @kernel(_CHUNK_SIGNATURE, error_model="numpy")
@@ -176,7 +178,7 @@ def closed_loop_chunk(k0, n_steps, ticks, Ts, drive, noise, packets, cursor, u1,
     """Position steps k0 .. k0 + n_steps - 1 of the two axes with the unit compiled in the loop (its arrays
     ``u1``, ``u2``, its estimator and each axis's controller), each step followed by ``ticks`` drive ticks
     (noise rows from 0); ``logs`` = (position, speed, speed command, motor |i|, motor MD_I2_INT, skew true and
-    measured, reference, held frame, the unit's inputs)."""
+    measured, reference, held frame, the unit's inputs, motor torque)."""
     v_cmd = np.empty(2)
     for k in range(n_steps):
         kk = k0 + k
@@ -246,7 +248,7 @@ def run_closed_loop(params: FacilityParams, unit, packets: np.ndarray, n_steps: 
     u1, u2, estimate = unit.kernel_args()
     forms = unit.compiled_forms()
     compiled = compiled and forms is not None
-    logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m, 2, n_axes, n_axes, IN_N))
+    logs = tuple(np.zeros((n_steps, n)) for n in (n_axes, n_axes, n_axes, n_m, n_m, 2, n_axes, n_axes, IN_N, n_m))
     delay_line, cursor = new_delay_line(params, n_axes), np.zeros(1)
     packets = np.ascontiguousarray(packets, dtype=float)
     rng = np.random.default_rng([seed, 0x4452])
@@ -267,7 +269,7 @@ def run_closed_loop(params: FacilityParams, unit, packets: np.ndarray, n_steps: 
             v_cmd = unit.step_inputs(k, deliver(packets, cursor, k * Ts, Ts), compiled)
             end_step(k, v_cmd, u2, drive, delay_line, noise, (k - k0) * ticks, ticks, logs)
     out = dict(zip(("pos", "speed", "cmd", "current"), logs[:4], strict=True))
-    out["ref"], out["held"], out["inputs"] = logs[6], logs[7], logs[8]
+    out["ref"], out["held"], out["inputs"], out["torque"] = logs[6], logs[7], logs[8], logs[9]
     out["outside_feasible_steps"] = unit.outside_feasible_steps()
     out["events"] = sorted(fault_log + unit.events(), key=lambda e: e.t_s)
     out["motor_current_peak_a"] = drv.motor_diag[:, MD_I_PEAK].copy()

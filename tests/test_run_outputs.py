@@ -376,3 +376,25 @@ def test_run_page_and_comparison_render_in_a_browser(capsys, tmp_path):
     look = browser.inspect(tmp_path / "c.html", tmp_path / "cmp.png")
     assert look["errors"] == [] and look["contrast"] > 0.05
     assert look["plots"]["overlay"][0] == look["plots"]["overlay"][1] == 2 + 2 * 7
+
+
+def test_compare_overlays_the_motors_where_every_run_has_them():
+    from types import SimpleNamespace
+
+    from lgcf.cli.compare import overlay_figure
+
+    t = np.linspace(0.0, 1.0, 11)
+    base = {"t_s": t, "rover_x_m": t, "rover_y_m": t, "error_m": 0 * t,
+            **{f"{a}_{k}": t for a in ("crane", "trolley") for k in ("position_m", "error_m", "speed_mps")}}
+    drive = {**base, "motor0_crane_current_a": np.sin(t), "motor1_crane_current_a": np.cos(t),
+             "motor2_trolley_current_a": t, "motor0_crane_torque_nm": t, "motor1_crane_torque_nm": 2 * t,
+             "motor2_trolley_torque_nm": -t}
+    runs = [SimpleNamespace(signals=s) for s in (drive, drive)]
+    fig = overlay_figure(runs, ["a", "b"])
+    titles = [a.text for a in fig.layout.annotations]
+    assert "crane: largest motor |i| (A)" in titles and "trolley: summed motor torque (N m)" in titles
+    ys = [np.asarray(tr.y) for tr in fig.data if tr.name == "a"]
+    assert any(len(y) == len(t) and np.array_equal(y, np.maximum(np.sin(t), np.cos(t))) for y in ys)
+    assert any(len(y) == len(t) and np.array_equal(y, 3 * t) for y in ys)
+    mixed = overlay_figure([SimpleNamespace(signals=drive), SimpleNamespace(signals=base)], ["a", "b"])
+    assert not any("motor" in a.text for a in mixed.layout.annotations)

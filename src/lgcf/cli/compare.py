@@ -62,13 +62,33 @@ def _xy(t, y) -> dict:
     return {"x": t, "y": y}
 
 
+def with_drive_signals(signals: dict) -> dict:
+    """``signals`` and, at drive fidelity, per axis the largest motor current |i| of its motors (A) and their
+    summed torque (N m) at each step (``<axis>_motor_current_max_a``, ``<axis>_motor_torque_sum_nm``)."""
+    import numpy as np
+
+    out = dict(signals)
+    for axis in ("crane", "trolley"):
+        currents = [v for k, v in signals.items() if k.startswith("motor") and k.endswith(f"_{axis}_current_a")]
+        torques = [v for k, v in signals.items() if k.startswith("motor") and k.endswith(f"_{axis}_torque_nm")]
+        if currents:
+            out[f"{axis}_motor_current_max_a"] = np.max(currents, axis=0)
+        if torques:
+            out[f"{axis}_motor_torque_sum_nm"] = np.sum(torques, axis=0)
+    return out
+
+
 def overlay_figure(results: list, names: list[str]):
-    """Per axis position, dP and speed, and the combined dP of every run, overlaid (plotly; each trace's
-    :func:`~lgcf.analysis.figures_run.envelope`)."""
+    """Per axis position, dP and speed, where every run has them its motors' largest current and summed torque,
+    and the combined dP of every run, overlaid (plotly; each trace's :func:`~lgcf.analysis.figures_run.envelope`)."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
+    signals = [with_drive_signals(r.signals) for r in results]
     rows = [("position", "{axis}_position_m", "m"), ("dP", "{axis}_error_m", "m"), ("speed", "{axis}_speed_mps", "m/s")]
+    rows += [(what, key, unit) for what, key, unit in (("largest motor |i|", "{axis}_motor_current_max_a", "A"),
+                                                       ("summed motor torque", "{axis}_motor_torque_sum_nm", "N m"))
+             if all(key.format(axis=a) in s for s in signals for a in ("crane", "trolley"))]
     titles = [f"{axis}: {what} ({unit})" for what, _, unit in rows for axis in ("crane", "trolley")]
     fig = make_subplots(rows=len(rows) + 1, cols=2, shared_xaxes=True, vertical_spacing=0.05,
                         subplot_titles=[*titles, "combined dP (m)", ""])
@@ -78,8 +98,8 @@ def overlay_figure(results: list, names: list[str]):
         fig.add_trace(go.Scatter(**_xy(first["t_s"], first[f"rover_{c}_m"]), name=f"rover ({names[0]})",
                                    line={"color": "black", "dash": "dash", "width": 1}, showlegend=j == 1,
                                    legendgroup="rover"), row=1, col=j)
-    for n, (r, name) in enumerate(zip(results, names, strict=True)):
-        s, color = r.signals, colors[n % len(colors)]
+    for n, (s, name) in enumerate(zip(signals, names, strict=True)):
+        color = colors[n % len(colors)]
         for i, (_, key, unit) in enumerate(rows, 1):
             for j, axis in enumerate(("crane", "trolley"), 1):
                 fig.add_trace(go.Scatter(**_xy(s["t_s"], s[key.format(axis=axis)]), name=name, legendgroup=name,
@@ -110,7 +130,8 @@ def compare_page(results: list, names: list[str], table: dict) -> str:
     header = ["metric", *names, *(f"{n} - {names[0]}" for n in names[1:])]
     rows = [[key, *map(_number, t["values"]), *map(_number, t["differences"][1:])] for key, t in table.items()]
     metrics = Table(f"metrics side by side, differences from {names[0]}", header, rows)
-    plot = Plot("signals overlaid: per axis position (the first run's rover dashed), dP and speed; the combined dP",
+    plot = Plot("signals overlaid: per axis position (the first run's rover dashed), dP, speed and, at drive fidelity, "
+                "the motors' largest current and summed torque; the combined dP",
                 overlay_figure(results, names), "overlay")
     title = "lgcf compare: " + " vs ".join(names)
     doc = Document(title, f"{len(results)} runs", [Section("runs", [runs]), Section("metrics", [metrics]),

@@ -16,9 +16,11 @@ import sys
 
 import numpy as np
 
+from lgcf.estimation.rover import estimate_vision
 from lgcf.params import FacilityParams, with_values
 from lgcf.paths import load_path
-from lgcf.sim.api import reference
+from lgcf.sim.api import rover_truth
+from lgcf.sim.rover_sensors import faulted_vision, unfrozen
 
 
 def errors(path: str, sigma_m: float, seeds: range) -> tuple[np.ndarray, np.ndarray]:
@@ -27,7 +29,8 @@ def errors(path: str, sigma_m: float, seeds: range) -> tuple[np.ndarray, np.ndar
     position, speed = [], []
     for seed in seeds:
         desired = load_path(path, seed=seed, params=params)
-        t, _, _, estimate, _, _ = reference(desired, params, seed, True)
+        t, rover = rover_truth(desired, params)  # the preview MPC's estimate: the vision estimator on the frames
+        estimate = estimate_vision(t, unfrozen(faulted_vision(desired, params, seed)), tuple(rover[0]), params).state
         x, y, vx, vy = desired.at(t)
         position.append(np.hypot(estimate[:, 0, 0] - x, estimate[:, 1, 0] - y))
         speed.append(np.hypot(estimate[:, 0, 1] - vx, estimate[:, 1, 1] - vy))

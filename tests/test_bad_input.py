@@ -136,8 +136,8 @@ def check(argv, capsys, out: Path | None = None, fragment: str = ""):
 def test_every_command_is_covered():
     """A new command must get bad-input cases here: the list is compared with ``lgcf --help``."""
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == {"info", "simulate", "export", "compare", "reproduce", "drive", "empc", "mpqp", "sweep",
-                                "design"}
+    assert set(sub.choices) == {"info", "simulate", "replay", "export", "compare", "reproduce", "drive", "empc", "mpqp",
+                                "sweep", "design"}
 
 
 DESIGN_SPEC = 'paths = ["3"]\n[requirements]\nmax_error_m = 0.5\n[variables]\ncontroller = ["pi"]\n'
@@ -292,8 +292,38 @@ BAD_ARGS = {
     "export_missing": (["export", "{out}/none.npz"], "none.npz: no such file"),
     "export_format": (["export", "{out}/none.npz", "--format", "xls"], "--format = 'xls': must be one of csv, mat"),
     "compare_no_file": (["compare"], "required"),
+    "replay_no_file": (["replay"], "required"),
+    "replay_missing": (["replay", "{out}/none.csv", "--out", "{out}/r"], "none.csv: no such file"),
     "compare_missing": (["compare", "{out}/a.npz", "{out}/b.npz", "--out", "{out}/c.html"], "a.npz: no such file"),
 }
+
+
+LOG_HEAD = '# lgcf packet log, format = 1\n# controller = "pi"\n# estimator = "hold"\n# params = {}\n'
+LOG_ROWS = "arrival_s,stream,sample_s,value_0,value_1,value_2,value_3,value_4,value_5\n0,start,0,0,0,0,0,,\n"
+AXES_ROW = "0.0,axes,0.0,0,0,0,0,nan,1\n"
+LOGS = {
+    "binary": (GARBAGE, "not a UTF-8 text file"),
+    "not_a_log": ("t,x,y\n0,0,0\n", "not an lgcf packet log"),
+    "format": (LOG_HEAD.replace("format = 1", "format = 2") + LOG_ROWS, "format = 2, must be 1"),
+    "header_not_json": (LOG_HEAD.replace('"pi"', "pi") + LOG_ROWS, "header value 'pi' is not JSON"),
+    "no_controller": (LOG_HEAD.replace('# controller = "pi"\n', "") + LOG_ROWS, "no 'controller' line"),
+    "unknown_controller": (LOG_HEAD.replace('"pi"', '"pid"') + LOG_ROWS + AXES_ROW, "pid"),
+    "unknown_estimator": (LOG_HEAD.replace('"hold"', '"oracle"') + LOG_ROWS + AXES_ROW, "oracle"),
+    "bad_params": (LOG_HEAD.replace("{}", '{"crane": {"mass_kg": -1}}') + LOG_ROWS + AXES_ROW, "crane.mass_kg = -1"),
+    "no_start": (LOG_HEAD + LOG_ROWS.replace(",start,", ",axes,"), "the first row must be the 'start' row"),
+    "short_row": (LOG_HEAD + LOG_ROWS + "0.0,axes,0.0,0,0\n", "5 columns, must be 9"),
+    "not_a_number": (LOG_HEAD + LOG_ROWS + AXES_ROW.replace("0,0,0,0", "a,0,0,0"), "a time or value is not a number"),
+    "unknown_stream": (LOG_HEAD + LOG_ROWS + AXES_ROW.replace("axes", "radar"), "stream 'radar'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(LOGS))
+def test_bad_packet_log(tmp_path, capsys, case):
+    content, fragment = LOGS[case]
+    log = write(tmp_path, "log.csv", content)
+    out = tmp_path / "out"
+    out.mkdir()
+    check(["replay", log, "--out", out], capsys, out, fragment)
 
 
 @pytest.mark.parametrize("case", sorted(BAD_ARGS))

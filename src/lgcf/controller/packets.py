@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import LgcfError
+from ..estimation.registry import ESTIMATORS
 from ..params import FacilityParams
 from ..sampling import TIME_GRID_REL
 from .intake import PK_ARRIVAL, PK_N, PK_SAMPLE, PK_STREAM, PK_VALUES, STREAM_VISION
@@ -146,6 +147,9 @@ def replay_log(text: str, where: str) -> Replay:
     for key in ("controller", "estimator", "params"):
         if key not in header:
             raise LgcfError(f"{where}: its header has no '{key}' line")
+    replayable = [name for name in ESTIMATORS if name != "table"]  # a table's rows are not in a log
+    if header["estimator"] not in replayable:
+        raise LgcfError(f"{where}: estimator = {header['estimator']!r}, must be one of {', '.join(replayable)}")
     params = FacilityParams.from_dict(header["params"])
     unit = ControllerUnit(params, header["controller"], start[:2], start[2:4], header["estimator"])
     n = len(steps)

@@ -40,6 +40,9 @@ def test_an_edit_in_an_inlined_kernels_file_recompiles_its_caller(tmp_path):
     (package / "_callee.py").write_text(CALLEE.format(1))
     assert run(tmp_path) == "1"
     assert any((package / "__pycache__").glob("_caller.caller-*.nbi"))  # cached
-    (package / "_callee.py").write_text(CALLEE.format(2))  # the caller's own file is unchanged
-    assert run(tmp_path) == "2"
-    assert run(tmp_path) == "2"
+    # the caller's own file is unchanged. The callee's new text is longer: Python's bytecode cache compares a
+    # source's size and its modification time in whole seconds, so a text of the old size written within the
+    # same second as the first run's import is served as the old bytecode (7 of 10 trials of a bare module)
+    (package / "_callee.py").write_text(CALLEE.format(20))
+    assert run(tmp_path) == "20"
+    assert run(tmp_path) == "20"

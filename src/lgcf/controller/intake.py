@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from ..estimation.base import HD_AGE, HD_VALUE
 from ..jit import kernel
 from ..sampling import TIME_GRID_REL
 
@@ -44,8 +45,6 @@ AX_N = 8
 # a decided slot as the estimator takes it: sampling time (s), then the frame per axis (NaN: none)
 SL_T, SL_X = range(2)
 SL_N = 3
-# the held frame per axis: its value (m), the age (s) of the newest accepted frame
-HD_VALUE, HD_AGE = range(2)
 # a packet's columns: arrival time (s), stream, sampling time (s), then its values (a vision frame's X and Y)
 PK_ARRIVAL, PK_STREAM, PK_SAMPLE, PK_VALUES = range(4)
 PK_N = PK_VALUES + 2
@@ -180,6 +179,12 @@ def intake_step(config, state, packets, t_s, slots, held):
     return n
 
 
+def arrived(packets: np.ndarray, t_s, Ts: float) -> np.ndarray:
+    """How many of ``packets`` (sorted by arrival) have arrived by each instant of ``t_s`` (s), up to the time
+    grid's rounding of a position period Ts: :func:`lgcf.sim.loop.deliver`'s rule, for whole arrays."""
+    return np.searchsorted(packets[:, PK_ARRIVAL], np.asarray(t_s) + TIME_GRID_REL * Ts, side="right")
+
+
 def run_intake(params, start_m, packets: np.ndarray, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The intake of the nominal ``params`` alone over the increasing instants ``t_s`` (s), fed ``packets``
     (sorted by arrival) as they arrive: the held frame (n, 2) (m), the newest accepted frame's age (n, 2) (s)
@@ -188,11 +193,9 @@ def run_intake(params, start_m, packets: np.ndarray, t_s: np.ndarray) -> tuple[n
     state = intake_state(config)
     slots, held = np.zeros((SLOTS_PER_STEP, SL_N)), np.zeros((2, 2))
     values, ages = np.empty((len(t_s), 2)), np.empty((len(t_s), 2))
-    c = 0
+    bounds = np.concatenate([[0], arrived(packets, t_s, params.position_loop.Ts)])
     for k, t in enumerate(t_s):
-        c1 = int(np.searchsorted(packets[:, PK_ARRIVAL], t + TIME_GRID_REL * params.position_loop.Ts, side="right"))
-        intake_step(config, state, np.ascontiguousarray(packets[c:c1]), float(t), slots, held)
-        c = c1
+        intake_step(config, state, np.ascontiguousarray(packets[bounds[k]:bounds[k + 1]]), float(t), slots, held)
         values[k], ages[k] = held[:, HD_VALUE], held[:, HD_AGE]
     return values, ages, np.array([state[axis_offset(config, a) + AX_REJECTED] for a in range(2)])
 

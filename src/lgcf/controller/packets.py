@@ -23,8 +23,7 @@ import numpy as np
 from ..errors import LgcfError
 from ..estimation.registry import ESTIMATORS
 from ..params import FacilityParams
-from ..sampling import TIME_GRID_REL
-from .intake import PK_ARRIVAL, PK_N, PK_SAMPLE, PK_STREAM, PK_VALUES, STREAM_VISION
+from .intake import PK_ARRIVAL, PK_N, PK_SAMPLE, PK_STREAM, PK_VALUES, STREAM_VISION, arrived
 from .unit import ControllerUnit
 
 STREAMS = ("vision",)  # packet streams by index (PK_STREAM)
@@ -44,13 +43,6 @@ def vision_packets(vision) -> np.ndarray:
     return rows[np.argsort(rows[:, PK_ARRIVAL], kind="stable")]
 
 
-def delivery_steps(packets: np.ndarray, n_steps: int, Ts: float) -> np.ndarray:
-    """The position step at which each packet reaches the unit (:func:`lgcf.sim.loop.deliver`'s rule; n_steps:
-    after the run)."""
-    t = np.arange(n_steps) * Ts
-    return np.searchsorted(t + TIME_GRID_REL * Ts, packets[:, PK_ARRIVAL], side="left")
-
-
 def _number(x: float) -> str:
     return repr(float(x))
 
@@ -62,15 +54,13 @@ def log_text(header: dict, start: tuple, packets: np.ndarray, inputs: np.ndarray
     lines += [f"# {key} = {json.dumps(value, sort_keys=True)}" for key, value in header.items()]
     lines.append(",".join(LOG_COLUMNS))
     lines.append(",".join(["0", START, "0", *map(_number, start), *[""] * (LOG_VALUES - len(start))]))
-    steps = delivery_steps(packets, len(inputs), Ts)
-    p = 0
+    bounds = np.concatenate([[0], arrived(packets, np.arange(len(inputs)) * Ts, Ts)])
     for k, row in enumerate(inputs):
-        while p < len(packets) and steps[p] == k:
+        for p in range(bounds[k], bounds[k + 1]):
             values = packets[p, PK_VALUES:]
             lines.append(",".join([_number(packets[p, PK_ARRIVAL]), STREAMS[int(packets[p, PK_STREAM])],
                                    _number(packets[p, PK_SAMPLE]), *map(_number, values),
                                    *[""] * (LOG_VALUES - len(values))]))
-            p += 1
         t = _number(k * Ts)
         lines.append(",".join([t, AXES_ROW, t, *map(_number, row)]))
     return "\n".join(lines) + "\n"

@@ -28,7 +28,7 @@ from ..jit import kernel
 _F1, _F2 = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
 ESTIMATOR_SIGNATURE = types.none(_F1, _F1, _F2, _F2, types.int64, types.float64, _F2, _F2, _F2, _F1)
 ESTIMATOR_KERNEL_TYPE = types.FunctionType(ESTIMATOR_SIGNATURE)
-HD_VALUE, HD_AGE = range(2)  # the held frame's columns (lgcf.controller.intake)
+HD_VALUE, HD_AGE = range(2)  # the held frame's columns: its value (m), the newest accepted frame's age (s)
 
 
 @dataclass(frozen=True)

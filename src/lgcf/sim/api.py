@@ -11,7 +11,7 @@ import lgcf
 
 from ..analysis.metrics import drive_duty_summary, drive_limits_summary, summarize
 from ..choices import FIDELITIES
-from ..controller.intake import PK_ARRIVAL
+from ..controller.intake import arrived
 from ..controller.packets import log_header, log_text, vision_packets
 from ..controller.unit import ControllerUnit
 from ..errors import LgcfError
@@ -24,7 +24,7 @@ from ..paths import DesiredPath, load_path
 from ..position.model import command_travel_m
 from ..position.registry import controller_spec, controllers_with
 from ..safety.faults import apply_rover_faults, check_fault_times, check_fidelity, check_sensor_faults
-from ..sampling import TIME_GRID_REL, samples_in
+from ..sampling import samples_in
 from ..sensors.axis import noise_width
 from ..sensors.cable_angle import bow_gain_rad_per_mps2, first_mode_radps
 from .closed_loop import CHUNK_STEPS, run_closed_loop
@@ -171,12 +171,9 @@ def references(run: PreparedRun) -> tuple[np.ndarray, np.ndarray]:
     unit, Ts = run.unit, run.unit.Ts
     unit.reset()
     ref, held = np.empty((len(run.t_s), 2, 3)), np.empty((len(run.t_s), 2))
-    arrival = run.packets[:, PK_ARRIVAL]
-    c = 0
+    bounds = np.concatenate([[0], arrived(run.packets, np.arange(len(run.t_s)) * Ts, Ts)])
     for k in range(len(run.t_s)):
-        c1 = int(np.searchsorted(arrival, k * Ts + TIME_GRID_REL * Ts, side="right"))
-        unit.step(k, run.packets[c:c1], run.x0_m, (0.0, 0.0))
-        c = c1
+        unit.step(k, run.packets[bounds[k]:bounds[k + 1]], run.x0_m, (0.0, 0.0))
         ref[k], held[k] = unit.reference, unit.held
     return ref, held
 
